@@ -1,0 +1,18 @@
+# The paper's communication protocol "ID"+"Position"+"fusion" (section 3.2.6), broadcast on
+# /swarm/neighbourhood by a robot whose joint sensing event is not 000 (Algorithm 1). It carries
+# the sender's personal best as well, since Eq. 6 elects the neighbourhood best over personal
+# bests.
+
+# Constants for event_code: the joint event (A_GAS, A_RF, A_CALL) as 3 bits, GAS most significant.
+uint8 EVENT_GAS = 4
+uint8 EVENT_RF = 2
+uint8 EVENT_CALL = 1
+
+std_msgs/Header header               # stamp: sim time of the control step (s); frame_id: frame of every position below (normally "map")
+uint32 robot_id                      # the sender's unique ID (-)
+uint32 step                          # control step k at which the sender formed this beacon (-)
+geometry_msgs/Point position         # the sender's position estimate (m); z is 0
+float64 fusion                       # the sender's fusion f = V . W at this step (dimensionless, 0 <= f <= 3)
+uint8 event_code                     # the sender's joint sensing event, 3 bits (-), see EVENT_* above
+geometry_msgs/Point personal_best    # the sender's best-found position p_i* (m); z is 0
+float64 personal_best_fusion         # the fusion at personal_best (dimensionless, 0 <= f <= 3)

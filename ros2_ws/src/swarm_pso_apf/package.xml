@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>swarm_pso_apf</name>
+  <version>0.1.0</version>
+  <description>Motion for PSO-type swarm search: extended PSO (Eq. 7), sensor-based artificial potential field over 16 proximity rays (Eq. 19), kinematic control (Eq. 3-9), spiral search and local-minimum escape (Algorithm 2).</description>
+  <maintainer email="maintainers@swarm-search.org">Swarm search maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>swarm_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
