@@ -1,0 +1,215 @@
+"""Real-time heterogeneous signals fusion (section 3.2, Algorithm 1), pure numpy.
+
+Readings come as arrays (N, 3) in the order GAS, RF, CALL: gas concentration (kg/m^3), RF RSSI
+(dBm, -inf for no burst) and sound energy (sensor units). Every function takes a leading robot
+axis, so the fusion node calls it for one robot and the batch engine for all of them.
+
+Normalisation (3.2.1): a reading x beyond its threshold x_th becomes Nm = 1 - x_th / x in
+linear units (for RF the powers in mW: Nm = 1 - 10^((x_th - x) / 10)), the fraction of the
+received level above the threshold. It is 0 at the threshold, tends to 1 as the reading grows,
+and is strictly increasing: the nearer the source, the higher Nm.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from swarm_fusion.errors import FusionError
+
+__all__ = [
+    'GAS',
+    'RF',
+    'CALL',
+    'BIT',
+    'Election',
+    'FusionParams',
+    'code_string',
+    'elect_neighbourhood_best',
+    'entropies',
+    'event_code',
+    'fuse',
+    'fusion',
+    'normalise',
+    'poisson_entropy',
+    'update_personal_best',
+    'weights',
+]
+
+GAS, RF, CALL = 0, 1, 2
+#: Bit of each signal in the 3-bit joint event code (A_GAS, A_RF, A_CALL): GAS is the MSB.
+BIT: tuple[int, int, int] = (4, 2, 1)
+
+
+@dataclass(frozen=True)
+class FusionParams:
+    """Parameters of the fusion; defaults from Table 3 and section 5.3 (see the README).
+
+    Attributes:
+        thresholds: detection thresholds (GAS kg/m^3, RF dBm, CALL sensor units).
+        rf_intensity: lambda_RF (1/s); 1/7.5 s, the tag period of 3.2.
+        call_intensity: lambda_C (1/s); 0.00548 gives Table 3's 0.0156.
+        sample_period: the sampling period Delta t of Eq. 13-15 (s).
+        a, b, c: the coefficients of Eq. 16 (section 5.3).
+        kappa: localisation type per signal, 0 indirect, 1 direct (3.2.4).
+        tau: localisation accuracy per signal (m), Table 3.
+    """
+
+    thresholds: tuple[float, float, float] = (0.0016, -90.0, 1e-3)
+    rf_intensity: float = 1.0 / 7.5
+    call_intensity: float = 0.00548
+    sample_period: float = 0.4
+    a: float = 1.0
+    b: float = 0.001
+    c: float = 1.0
+    kappa: tuple[int, int, int] = (0, 1, 1)
+    tau: tuple[float, float, float] = (200.0, 2.0, 15.0)
+
+    def __post_init__(self) -> None:
+        for name in ('rf_intensity', 'call_intensity', 'sample_period'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                msg = f'fusion.{name} must be positive, got {value}'
+                raise FusionError(msg)
+        for name in ('a', 'b', 'c'):  # Eq. 16: a, b, c in (0, 1]
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0 < value <= 1):
+                msg = f'fusion.{name} must be in (0, 1], got {value}'
+                raise FusionError(msg)
+        if len(self.tau) != 3 or not all(math.isfinite(t) and t > 0 for t in self.tau):
+            msg = f'fusion.tau must be three positive accuracies (m), got {self.tau}'
+            raise FusionError(msg)
+        if len(self.kappa) != 3 or any(k not in (0, 1) for k in self.kappa):
+            msg = f'fusion.kappa must be three values of 0 or 1, got {self.kappa}'
+            raise FusionError(msg)
+        if len(self.thresholds) != 3 or not all(math.isfinite(t) for t in self.thresholds) \
+                or self.thresholds[GAS] <= 0 or self.thresholds[CALL] <= 0:
+            msg = f'fusion.thresholds must be (gas > 0, rf, call > 0), got {self.thresholds}'
+            raise FusionError(msg)
+
+    @property
+    def max_fusion(self) -> float:
+        """The largest fusion possible, sum(W) (every Nm below 1)."""
+        return float(np.sum(weights(self)))
+
+
+# Eq. 13-15: entropy of a Poisson-process signal sampled every Delta t (natural log).
+def poisson_entropy(intensity: float, sample_period: float) -> float:
+    """H = lambda dt + (e^(-lambda dt) - 1) ln(lambda dt)  (Eq. 14, 15)."""
+    x = intensity * sample_period
+    return x + math.expm1(-x) * math.log(x)
+
+
+def entropies(p: FusionParams) -> NDArray[np.float64]:
+    """(H_GAS, H_RF, H_CALL): gas is continuous and decisive, H = 0 (3.2.3)."""
+    return np.array([0.0, poisson_entropy(p.rf_intensity, p.sample_period),
+                     poisson_entropy(p.call_intensity, p.sample_period)])
+
+
+# Eq. 16: w_i = a H_i / sum H + b kappa_i + c / (tau_i sum 1/tau).
+def weights(p: FusionParams) -> NDArray[np.float64]:
+    """The weight vector W (3,) of Eq. 16."""
+    h = entropies(p)
+    inv_tau = 1.0 / np.asarray(p.tau, dtype=np.float64)
+    return np.asarray(p.a * h / h.sum() + p.b * np.asarray(p.kappa, dtype=np.float64)
+                      + p.c * inv_tau / inv_tau.sum())
+
+
+# 3.2.1: sensing events A_i and the normalised readings Nm_i.
+def normalise(readings: NDArray[np.float64], p: FusionParams
+              ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """(A, V) for readings (N, 3): A_i = reading beyond threshold; V = Nm_i where A_i, else 0.
+
+    Non-finite readings (NaN, -inf for "no RF burst") are no detection.
+    """
+    r = np.asarray(readings, dtype=np.float64)
+    th = np.asarray(p.thresholds, dtype=np.float64)
+    with np.errstate(invalid='ignore', divide='ignore', over='ignore'):
+        detected = np.isfinite(r) & (r > th)
+        linear_ratio = np.empty_like(r)  # threshold / reading, in linear units
+        linear_ratio[..., GAS] = th[GAS] / r[..., GAS]
+        linear_ratio[..., RF] = 10.0 ** ((th[RF] - r[..., RF]) / 10.0)
+        linear_ratio[..., CALL] = th[CALL] / r[..., CALL]
+        v = np.where(detected, 1.0 - linear_ratio, 0.0)
+    return detected, v
+
+
+def event_code(detected: NDArray[np.bool_]) -> NDArray[np.uint8]:
+    """Joint event (A_GAS, A_RF, A_CALL) of (N, 3) detections as 3-bit codes (N,)."""
+    bits = np.asarray(BIT, dtype=np.uint8)
+    return np.asarray((detected.astype(np.uint8) * bits).sum(axis=-1), dtype=np.uint8)
+
+
+def code_string(code: int) -> str:
+    """A 3-bit code as the paper prints it, GAS first: 6 -> '110'."""
+    return format(int(code), '03b')
+
+
+# 3.2.5: f = V . W.
+def fusion(v: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Fusion (N,) of normalised readings V (N, 3) with weights W (3,)."""
+    return np.asarray(v @ w)
+
+
+def fuse(readings: NDArray[np.float64], p: FusionParams
+         ) -> tuple[NDArray[np.uint8], NDArray[np.float64], NDArray[np.float64]]:
+    """(event codes (N,), V (N, 3), fusion (N,)) of readings (N, 3)."""
+    detected, v = normalise(readings, p)
+    return event_code(detected), v, fusion(v, weights(p))
+
+
+# Algorithm 1 lines 15-19: a robot that senses something elects its personal best.
+def update_personal_best(best_position: NDArray[np.float64], best_fusion: NDArray[np.float64],
+                         position: NDArray[np.float64], fusion_now: NDArray[np.float64],
+                         code: NDArray[np.uint8]
+                         ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """New (personal best positions (N, 2), fusions (N,), improved (N,)).
+
+    The best moves when the code is not 000 and the fusion beats the best strictly (a tie keeps
+    the older best).
+    """
+    improved = (code != 0) & np.isfinite(fusion_now) & (fusion_now > best_fusion)
+    return (np.where(improved[:, None], position, best_position),
+            np.where(improved, fusion_now, best_fusion), improved)
+
+
+@dataclass(frozen=True)
+class Election:
+    """The neighbourhood best after one election (Eq. 6), (N, ...) each."""
+
+    position: NDArray[np.float64]  # (N, 2) (m)
+    fusion: NDArray[np.float64]  # (N,)
+    robot_id: NDArray[np.int64]  # (N,) -1 while nobody has sensed anything
+
+
+# Eq. 6 and Algorithm 1 lines 22-24: elect the best over the neighbourhood's personal bests.
+def elect_neighbourhood_best(current: Election, candidate_position: NDArray[np.float64],
+                             candidate_fusion: NDArray[np.float64],
+                             candidate_id: NDArray[np.int64]) -> Election:
+    """Elect each robot's neighbourhood best from its candidates.
+
+    Args:
+        current: the neighbourhood bests so far (the historical best, section 2.2).
+        candidate_position: (N, M, 2) personal bests heard this step, the robot's own included.
+        candidate_fusion: (N, M) their fusions; -inf (or NaN) marks an empty slot.
+        candidate_id: (N, M) the robot each candidate came from.
+
+    A candidate replaces the current best only with a strictly higher fusion; among candidates
+    of equal fusion the lowest robot id wins. The result is deterministic.
+    """
+    fit = np.where(np.isfinite(candidate_fusion), candidate_fusion, -np.inf)
+    if fit.shape[1] == 0:
+        return current
+    top = fit.max(axis=1)
+    big = np.iinfo(np.int64).max
+    pick = np.where(fit == top[:, None], candidate_id, big).argmin(axis=1)
+    rows = np.arange(fit.shape[0])
+    better = np.isfinite(top) & (top > current.fusion)
+    return Election(
+        np.where(better[:, None], candidate_position[rows, pick], current.position),
+        np.where(better, top, current.fusion),
+        np.where(better, candidate_id[rows, pick], current.robot_id),
+    )

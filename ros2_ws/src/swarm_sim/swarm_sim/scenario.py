@@ -1,0 +1,341 @@
+"""Scenarios: one YAML file each, loaded into frozen dataclasses and validated field by field.
+
+A scenario names the map, the target and its signals, the robots and their limits, the fusion
+parameters and the run's length (``../shared/DESIGN.md``, Scenarios). Every problem raises
+:class:`SimError` as ``<file>: <field>: <what is wrong>``. The shipped scenarios are in
+``swarm_sim/scenarios``; :func:`find_scenario` takes a name or a path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+from swarm_fusion.fusion import FusionParams
+from swarm_pso_apf.keyed_random import Stream, uniform
+
+from swarm_sim.config import from_mapping
+from swarm_sim.errors import SimError
+from swarm_sim.maps import FIG10_GRID, OccupancyMap, grid_from_rows, load_map_yaml
+from swarm_sim.robots import disc_hits_wall
+from swarm_sim.signals import SignalParams
+
+__all__ = ['RobotParams', 'Scenario', 'find_scenario', 'load_scenario', 'scenario_names']
+
+SCENARIO_DIR = Path(__file__).parent / 'scenarios'
+_TOP_KEYS = ('name', 'description', 'seed', 'map', 'target', 'signals', 'robots', 'comm_range',
+             'fusion', 'run')
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """The swarm: how many robots, their size, limits, sensors and where they start.
+
+    ``radius`` is one radius for all, or one per robot (unequal sizes, Fig. 12).
+    ``start_poses`` ([x, y, theta] each) places the robots explicitly; otherwise they are put
+    at random (keyed by the seed) inside ``start_region`` [xmin, ymin, xmax, ymax].
+    """
+
+    count: int = 5
+    radius: tuple[float, ...] = (0.3,)  # (m)
+    v_max: float = 1.0  # (m/s), Eq. 2
+    omega_max: float = 2.0  # (rad/s), Eq. 2
+    wheel_radius: float = 0.05  # (m)
+    axle_length: float = 0.4  # distance between the wheels (m)
+    sensor_range: float = 2.0  # S_R of the 16 proximity sensors (m)
+    ray_noise_std: float = 0.01  # std of the range noise (m)
+    odometry_noise: float = 0.01  # std of each encoder's error, fraction of its increment (-)
+    start_region: tuple[float, float, float, float] | None = None  # (m)
+    start_poses: tuple[tuple[float, float, float], ...] | None = None  # (m, m, rad)
+
+    def __post_init__(self) -> None:
+        if self.count < 1:
+            msg = f'robots.count must be at least 1, got {self.count}'
+            raise SimError(msg)
+        for name in ('v_max', 'omega_max', 'wheel_radius', 'axle_length', 'sensor_range'):
+            if getattr(self, name) <= 0:
+                msg = f'robots.{name} must be positive, got {getattr(self, name)}'
+                raise SimError(msg)
+        for name in ('ray_noise_std', 'odometry_noise'):
+            if getattr(self, name) < 0:
+                msg = f'robots.{name} must be >= 0, got {getattr(self, name)}'
+                raise SimError(msg)
+        if not self.radius or any(r <= 0 for r in self.radius):
+            msg = f'robots.radius must be positive, got {list(self.radius)}'
+            raise SimError(msg)
+        if len(self.radius) not in (1, self.count):
+            msg = (f'robots.radius must be one value or {self.count} (one per robot), '
+                   f'got {len(self.radius)}')
+            raise SimError(msg)
+        if (self.start_region is None) == (self.start_poses is None):
+            msg = 'robots: give exactly one of start_region and start_poses'
+            raise SimError(msg)
+        if self.start_poses is not None and len(self.start_poses) != self.count:
+            msg = (f'robots.start_poses must hold {self.count} poses (robots.count), '
+                   f'got {len(self.start_poses)}')
+            raise SimError(msg)
+        if self.start_region is not None:
+            x0, y0, x1, y1 = self.start_region
+            if not (x1 > x0 and y1 > y0):
+                msg = f'robots.start_region must be [xmin, ymin, xmax, ymax], got {self.start_region}'
+                raise SimError(msg)
+
+    @property
+    def radii(self) -> NDArray[np.float64]:
+        """(N,) radius of every robot (m)."""
+        return np.broadcast_to(np.asarray(self.radius, dtype=np.float64), (self.count,)).copy()
+
+
+@dataclass(frozen=True)
+class RunParams:
+    """Time: the control period and when a run ends."""
+
+    dt: float = 0.1  # control period (s), section 4.3
+    max_steps: int = 3000  # the run stops here if the target is not found (-)
+
+    def __post_init__(self) -> None:
+        if not self.dt > 0:
+            msg = f'run.dt must be positive, got {self.dt}'
+            raise SimError(msg)
+        if self.max_steps < 1:
+            msg = f'run.max_steps must be at least 1, got {self.max_steps}'
+            raise SimError(msg)
+
+
+@dataclass(frozen=True)
+class TargetParams:
+    """The trapped miner: where, and how near a robot must come to find them."""
+
+    position: tuple[float, float] = (0.0, 0.0)  # (m)
+    capture_radius: float = 2.0  # (m)
+
+    def __post_init__(self) -> None:
+        if not self.capture_radius > 0:
+            msg = f'target.capture_radius must be positive, got {self.capture_radius}'
+            raise SimError(msg)
+
+
+@dataclass(frozen=True)
+class MapParams:
+    """The map: an inline 0/1 grid (``grid``: rows, or ``fig10``) or a map_server ``file``."""
+
+    grid: tuple[str, ...] | str | None = None
+    file: str | None = None
+    resolution: float = 1.0  # cell size of an inline grid (m)
+    origin: tuple[float, float] = (0.0, 0.0)  # lower-left corner of an inline grid (m)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario; ``start_poses`` are resolved (N, 3)."""
+
+    name: str
+    path: Path
+    description: str
+    seed: int
+    grid: OccupancyMap
+    target: TargetParams
+    signals: SignalParams
+    robots: RobotParams
+    comm_range: float
+    fusion: FusionParams
+    run: RunParams
+    start_poses: NDArray[np.float64] = field(repr=False)
+    source: dict[str, Any] = field(repr=False, default_factory=dict)
+
+    @property
+    def radii(self) -> NDArray[np.float64]:
+        """(N,) robot radii (m)."""
+        return self.robots.radii
+
+    def with_overrides(self, robots: int | None = None, seed: int | None = None,
+                       max_steps: int | None = None) -> Scenario:
+        """The same scenario with another robot count, seed or step limit (re-validated)."""
+        data = {k: v for k, v in self.source.items()}
+        if robots is not None:
+            rob = dict(data.get('robots') or {})
+            rob['count'] = robots
+            radius = rob.get('radius')
+            if isinstance(radius, list) and len(radius) not in (1, robots):
+                rob['radius'] = [radius[i % len(radius)] for i in range(robots)]
+            if rob.get('start_poses') is not None and len(rob['start_poses']) != robots:
+                msg = (f'{self.path}: robots.start_poses lists {len(rob["start_poses"])} poses; '
+                       f'--robots {robots} needs a scenario with a start_region')
+                raise SimError(msg)
+            data['robots'] = rob
+        if seed is not None:
+            data['seed'] = seed
+        if max_steps is not None:
+            data['run'] = {**(data.get('run') or {}), 'max_steps': max_steps}
+        return _build(data, self.path)
+
+
+def scenario_names() -> list[str]:
+    """Names of the shipped scenarios."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob('*.yaml'))
+
+
+def find_scenario(name_or_path: str) -> Path:
+    """A scenario file from a shipped name (``fig10_mine``) or a path."""
+    path = Path(name_or_path)
+    if path.suffix in ('.yaml', '.yml') or path.exists():
+        return path
+    shipped = SCENARIO_DIR / f'{name_or_path}.yaml'
+    if shipped.exists():
+        return shipped
+    msg = (f'{name_or_path}: no such scenario file or shipped scenario '
+           f'(shipped: {", ".join(scenario_names())})')
+    raise SimError(msg)
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load and validate a scenario (a shipped name or a YAML path)."""
+    path = find_scenario(str(name_or_path))
+    try:
+        text = path.read_text()
+    except OSError as err:
+        msg = f'{path}: cannot read scenario file ({err.strerror})'
+        raise SimError(msg) from err
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        first = str(err).replace('\n', ' ')
+        msg = f'{path}: invalid YAML ({first})'
+        raise SimError(msg) from err
+    if not isinstance(data, dict):
+        msg = f'{path}: a scenario must be a YAML mapping of sections'
+        raise SimError(msg)
+    return _build(data, path)
+
+
+def _build(data: dict[str, Any], path: Path) -> Scenario:
+    try:
+        return _build_unchecked(data, path)
+    except SimError as err:
+        text = str(err)
+        if text.startswith(str(path)):
+            raise
+        raise SimError(f'{path}: {text}') from err
+
+
+def _build_unchecked(data: dict[str, Any], path: Path) -> Scenario:
+    for key in data:
+        if key not in _TOP_KEYS:
+            msg = f'{key}: unknown key (expected one of {", ".join(_TOP_KEYS)})'
+            raise SimError(msg)
+    name = data.get('name', path.stem)
+    description = data.get('description', '')
+    seed = data.get('seed', 1)
+    if not isinstance(name, str) or not isinstance(description, str):
+        msg = 'name and description must be strings'
+        raise SimError(msg)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        msg = f'seed: must be a non-negative integer, got {seed!r}'
+        raise SimError(msg)
+
+    grid = _load_map(from_mapping(MapParams, data.get('map'), 'map'), path)
+    target = from_mapping(TargetParams, data.get('target'), 'target')
+    signals = _signals(data.get('signals'), target)
+    robots = from_mapping(RobotParams, data.get('robots'), 'robots')
+    run = from_mapping(RunParams, data.get('run'), 'run')
+    comm = data.get('comm_range', 20.0)
+    if isinstance(comm, bool) or not isinstance(comm, int | float) or not comm > 0 \
+            or not math.isfinite(comm):
+        msg = f'comm_range: must be a positive number (m), got {comm!r}'
+        raise SimError(msg)
+    fusion = from_mapping(
+        FusionParams, data.get('fusion'), 'fusion',
+        thresholds=(signals.gas.threshold, signals.rf.threshold, signals.call.threshold),
+        rf_intensity=signals.rf.intensity, call_intensity=signals.call.intensity,
+        sample_period=signals.sample_period)
+
+    if grid.is_blocked(np.asarray([target.position]))[0]:
+        msg = f'target.position: {list(target.position)} is inside a wall or outside the map'
+        raise SimError(msg)
+    radii = robots.radii
+    starts = _start_poses(robots, grid, radii, seed)
+    return Scenario(name, path, description, seed, grid, target, signals, robots, float(comm),
+                    fusion, run, starts, dict(data))
+
+
+def _load_map(m: MapParams, path: Path) -> OccupancyMap:
+    if (m.grid is None) == (m.file is None):
+        msg = 'map: give exactly one of grid (inline rows or fig10) and file (map_server YAML)'
+        raise SimError(msg)
+    if m.file is not None:
+        file = Path(m.file)
+        if not file.is_absolute():
+            local = path.parent / file
+            file = local if local.exists() else SCENARIO_DIR.parent / 'maps' / file.name
+        return load_map_yaml(file)
+    if m.resolution <= 0:
+        msg = f'map.resolution: must be positive, got {m.resolution}'
+        raise SimError(msg)
+    rows: Any = FIG10_GRID if m.grid == 'fig10' else m.grid
+    if isinstance(rows, str):
+        msg = f'map.grid: must be a list of rows of 0 and 1, or fig10, got {rows!r}'
+        raise SimError(msg)
+    return grid_from_rows(list(rows), m.resolution, m.origin, where='map.grid')
+
+
+def _signals(data: Any, target: TargetParams) -> SignalParams:
+    if data is not None and not isinstance(data, dict):
+        msg = f'signals: must be a mapping, got {data!r}'
+        raise SimError(msg)
+    if data and 'target' in data:
+        msg = 'signals.target: unknown key (the target is set in target.position)'
+        raise SimError(msg)
+    return from_mapping(SignalParams, data, 'signals', target=target.position)
+
+
+def _start_poses(robots: RobotParams, grid: OccupancyMap, radii: NDArray[np.float64],
+                 seed: int) -> NDArray[np.float64]:
+    n = robots.count
+    if robots.start_poses is not None:
+        poses = np.asarray(robots.start_poses, dtype=np.float64)
+        xmin, ymin, xmax, ymax = grid.bounds
+        for i, (x, y, _) in enumerate(poses):
+            where = f'robots.start_poses[{i}]'
+            if not (xmin + radii[i] <= x <= xmax - radii[i]
+                    and ymin + radii[i] <= y <= ymax - radii[i]):
+                msg = f'{where}: ({x}, {y}) is outside the map {list(grid.bounds)}'
+                raise SimError(msg)
+        walls = disc_hits_wall(grid, poses[:, :2], radii)
+        if walls.any():
+            i = int(np.flatnonzero(walls)[0])
+            msg = f'robots.start_poses[{i}]: robot {i} starts inside a wall'
+            raise SimError(msg)
+        for i in range(n):
+            for j in range(i):
+                if math.dist(poses[i, :2], poses[j, :2]) < radii[i] + radii[j]:
+                    msg = f'robots.start_poses[{i}]: robot {i} overlaps robot {j}'
+                    raise SimError(msg)
+        return poses
+    assert robots.start_region is not None
+    x0, y0, x1, y1 = robots.start_region
+    placed: list[NDArray[np.float64]] = []
+    attempts = 200
+    for i in range(n):
+        u = uniform(seed, i, np.arange(attempts), Stream.START_POSE, 3)
+        cand = np.stack([x0 + (x1 - x0) * u[:, 0], y0 + (y1 - y0) * u[:, 1],
+                         -np.pi + 2 * np.pi * u[:, 2]], axis=-1)
+        ok = ~disc_hits_wall(grid, cand[:, :2], np.full(attempts, radii[i]))
+        for j, other in enumerate(placed):
+            ok &= np.hypot(*(cand[:, :2] - other[:2]).T) >= radii[i] + radii[j] + 0.05
+        if not ok.any():
+            msg = (f'robots.start_region: no free place for robot {i} of {n} in '
+                   f'{list(robots.start_region)} (too small, walled, or crowded)')
+            raise SimError(msg)
+        placed.append(cand[int(np.argmax(ok))])
+    return np.asarray(placed)
+
+
+def replace_signals(s: Scenario, **changes: Any) -> Scenario:
+    """A copy of ``s`` with fields of its SignalParams replaced (for figure set-ups)."""
+    return dataclasses.replace(s, signals=dataclasses.replace(s.signals, **changes))
