@@ -21,10 +21,10 @@ from numpy.typing import NDArray
 from swarm_fusion.errors import FusionError
 
 __all__ = [
+    'BIT',
+    'CALL',
     'GAS',
     'RF',
-    'CALL',
-    'BIT',
     'Election',
     'FusionParams',
     'code_string',

@@ -53,9 +53,10 @@ def _convert(value: Any, kind: Any, where: str) -> Any:
             return tuple(_convert(v, args[0], f'{where}[{i}]') for i, v in enumerate(value))
         if len(value) != len(args):
             _fail(where, f'must be a list of {len(args)} values, got {value!r}')
-        return tuple(_convert(v, a, f'{where}[{i}]') for i, (v, a) in enumerate(zip(value, args)))
+        pairs = enumerate(zip(value, args, strict=True))
+        return tuple(_convert(v, a, f'{where}[{i}]') for i, (v, a) in pairs)
     if origin in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(kind) if a is not type(None)]
+        args = tuple(a for a in typing.get_args(kind) if a is not type(None))
         if value is None and len(args) < len(typing.get_args(kind)):
             return None
         for a in args:

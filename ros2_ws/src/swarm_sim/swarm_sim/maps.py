@@ -113,7 +113,7 @@ def grid_from_rows(rows: list[str] | list[list[int]] | tuple[str, ...], resoluti
     """An inline 0/1 grid (first row = top of the picture) as an :class:`OccupancyMap`."""
     parsed: list[list[int]] = []
     for i, row in enumerate(rows):
-        cells = list(row.replace(' ', '')) if isinstance(row, str) else list(row)
+        cells: list[Any] = list(row.replace(' ', '')) if isinstance(row, str) else list(row)
         try:
             values = [int(c) for c in cells]
         except (TypeError, ValueError):
@@ -186,14 +186,15 @@ def load_map_yaml(path: Path) -> OccupancyMap:
 
     def number(key: str) -> float:
         value = data[key]
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        if (isinstance(value, bool) or not isinstance(value, int | float)
+                or not math.isfinite(value)):
             msg = f'{path}: field {key!r} must be a number, got {value!r}'
             raise SimError(msg)
         return float(value)
 
     resolution = number('resolution')
     if resolution <= 0:
-        msg = f'{path}: field \'resolution\' must be positive, got {resolution}'
+        msg = f"{path}: field 'resolution' must be positive, got {resolution}"
         raise SimError(msg)
     occ, free = number('occupied_thresh'), number('free_thresh')
     if not 0.0 <= free <= occ <= 1.0:
@@ -201,23 +202,23 @@ def load_map_yaml(path: Path) -> OccupancyMap:
         raise SimError(msg)
     negate = data['negate']
     if negate not in (0, 1, True, False):
-        msg = f'{path}: field \'negate\' must be 0 or 1, got {negate!r}'
+        msg = f"{path}: field 'negate' must be 0 or 1, got {negate!r}"
         raise SimError(msg)
     mode = data.get('mode', 'trinary')
     if mode not in ('trinary', 'scale', 'raw'):
-        msg = f'{path}: field \'mode\' must be trinary, scale or raw, got {mode!r}'
+        msg = f"{path}: field 'mode' must be trinary, scale or raw, got {mode!r}"
         raise SimError(msg)
     origin = data['origin']
     if (not isinstance(origin, list) or len(origin) != 3
             or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in origin)):
-        msg = f'{path}: field \'origin\' must be [x, y, yaw], got {origin!r}'
+        msg = f"{path}: field 'origin' must be [x, y, yaw], got {origin!r}"
         raise SimError(msg)
     if origin[2] != 0:
-        msg = f'{path}: field \'origin\': a non-zero yaw ({origin[2]}) is not supported'
+        msg = f"{path}: field 'origin': a non-zero yaw ({origin[2]}) is not supported"
         raise SimError(msg)
     image = data['image']
     if not isinstance(image, str):
-        msg = f'{path}: field \'image\' must be a file name, got {image!r}'
+        msg = f"{path}: field 'image' must be a file name, got {image!r}"
         raise SimError(msg)
     image_path = Path(image) if Path(image).is_absolute() else path.parent / image
     try:
@@ -230,10 +231,10 @@ def load_map_yaml(path: Path) -> OccupancyMap:
                 gray = gray.convert('L')
             pixels = np.asarray(gray, dtype=np.float64)
     except FileNotFoundError as err:
-        msg = f'{path}: field \'image\': file not found: {image_path}'
+        msg = f"{path}: field 'image': file not found: {image_path}"
         raise SimError(msg) from err
     except (UnidentifiedImageError, OSError, ValueError) as err:
-        msg = f'{path}: field \'image\': {image_path} is not a readable image ({err})'
+        msg = f"{path}: field 'image': {image_path} is not a readable image ({err})"
         raise SimError(msg) from err
     if pixels.ndim == 3:  # colour: map_server averages the channels
         pixels = pixels[..., :3].mean(axis=-1)

@@ -22,7 +22,7 @@ from swarm_sim.maps import OccupancyMap
 __all__ = ['SENSOR_ANGLES', 'add_range_noise', 'cast_rays', 'cast_rays_loop', 'sensor_angles']
 
 #: Table 1: sensor j (1-based) at -7pi/8 + (j - 1) pi/8 relative to the heading (rad).
-SENSOR_ANGLES: NDArray[np.float64] = -7.0 * np.pi / 8.0 + np.arange(16) * np.pi / 8.0
+SENSOR_ANGLES: NDArray[np.float64] = (-7.0 + np.arange(16, dtype=np.float64)) * (np.pi / 8.0)
 
 _EPS = 1e-12
 
@@ -54,7 +54,7 @@ def _wall_distance(grid: OccupancyMap, origins: NDArray[np.float64], dirs: NDArr
     active = np.ones(len(origins), dtype=bool)
     t_now = np.zeros(len(origins))
     # Each iteration moves every active ray into its next cell.
-    limit = 2 * (int(math.ceil(max_range / res)) + 2)
+    limit = 2 * (math.ceil(max_range / res) + 2)
     for _ in range(limit + 1):
         idx = np.flatnonzero(active)
         if idx.size == 0:

@@ -98,7 +98,7 @@ def disc_hits_wall(grid: OccupancyMap, centres: NDArray[np.float64],
     dx = np.maximum(np.maximum(x0 - px, 0.0), px - (x0 + res))
     dy = np.maximum(np.maximum(y0 - py, 0.0), py - (y0 + res))
     near = dx * dx + dy * dy < (radii * radii)[:, None, None]
-    return np.any(blocked & near, axis=(1, 2))
+    return np.asarray(np.any(blocked & near, axis=(1, 2)))
 
 
 def _robot_overlaps(centres: NDArray[np.float64], radii: NDArray[np.float64]
@@ -109,7 +109,7 @@ def _robot_overlaps(centres: NDArray[np.float64], radii: NDArray[np.float64]
     reach = radii[:, None] + radii[None, :]
     hit = d2 < reach * reach
     np.fill_diagonal(hit, False)
-    return hit
+    return np.asarray(hit)
 
 
 @dataclass(frozen=True)

@@ -83,7 +83,8 @@ class RobotParams:
         if self.start_region is not None:
             x0, y0, x1, y1 = self.start_region
             if not (x1 > x0 and y1 > y0):
-                msg = f'robots.start_region must be [xmin, ymin, xmax, ymax], got {self.start_region}'
+                msg = ('robots.start_region must be [xmin, ymin, xmax, ymax], '
+                       f'got {list(self.start_region)}')
                 raise SimError(msg)
 
     @property

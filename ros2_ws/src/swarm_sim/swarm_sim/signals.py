@@ -92,7 +92,8 @@ class RfParams:
     @property
     def detection_range(self) -> float:
         """Distance at which the expected RSSI equals the threshold (m)."""
-        return self.d0 * 10.0 ** ((self.power_d0 - self.threshold) / (10.0 * self.loss_rate))
+        exponent = (self.power_d0 - self.threshold) / (10.0 * self.loss_rate)
+        return float(self.d0 * 10.0**exponent)
 
 
 @dataclass(frozen=True)
@@ -122,7 +123,7 @@ class CallParams:
     @property
     def detection_range(self) -> float:
         """Distance at which the expected energy equals the threshold (m)."""
-        return float((self.source_energy / self.threshold) ** (1.0 / self.decay))
+        return float(math.pow(self.source_energy / self.threshold, 1.0 / self.decay))
 
 
 @dataclass(frozen=True)
@@ -209,7 +210,7 @@ def walls_crossed(grid: OccupancyMap, points: NDArray[np.float64],
     """
     tgt = np.asarray(target, dtype=np.float64)
     length = np.hypot(*(points - tgt).T)
-    samples = max(2, int(math.ceil(float(np.max(length, initial=0.0)) / (0.25 * grid.resolution)))
+    samples = max(2, math.ceil(float(np.max(length, initial=0.0)) / (0.25 * grid.resolution))
                   + 1)
     s = np.linspace(0.0, 1.0, samples)
     along = points[:, None, :] + (tgt - points)[:, None, :] * s[None, :, None]

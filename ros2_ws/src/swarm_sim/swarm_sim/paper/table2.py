@@ -65,7 +65,7 @@ def sample_points(s: Scenario, per_area: int) -> dict[int, NDArray[np.float64]]:
     g, r, c = sig.gas, sig.rf, sig.call
     clear = (
         ((gas == 0) | (gas < g.threshold * (1 - 5 * g.noise_ratio))
-         | (gas > g.threshold * (1 + 5 * g.noise_ratio)))
+         | (gas > g.threshold * (1 + 6.5 * g.noise_ratio)))
         & ((rf < r.threshold - 5 * r.shadowing_std) | (rf > r.threshold + 0.5))
         & ((call < c.threshold - 8 * c.noise_std) | (call > 1.1 * c.threshold))
     )
