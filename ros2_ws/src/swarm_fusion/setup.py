@@ -16,5 +16,7 @@ setup(
     maintainer_email='maintainers@swarm-search.org',
     description='Signal fusion and election for PSO-type swarm search (Algorithm 1).',
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={'console_scripts': [
+        'fusion = swarm_fusion.fusion_node:main',
+    ]},
 )

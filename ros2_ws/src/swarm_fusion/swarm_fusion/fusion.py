@@ -24,17 +24,24 @@ __all__ = [
     'BIT',
     'CALL',
     'GAS',
+    'REASONS',
     'RF',
     'Election',
+    'FusionMemory',
     'FusionParams',
+    'beacon_problem',
     'code_string',
     'elect_neighbourhood_best',
     'entropies',
     'event_code',
     'fuse',
     'fusion',
+    'hear',
+    'initial_memory',
+    'is_blind',
     'normalise',
     'poisson_entropy',
+    'sense',
     'update_personal_best',
     'weights',
 ]
@@ -213,3 +220,130 @@ def elect_neighbourhood_best(current: Election, candidate_position: NDArray[np.f
         np.where(better, top, current.fusion),
         np.where(better, candidate_id[rows, pick], current.robot_id),
     )
+
+
+# --- Algorithm 1 as a state machine over all robots at once --------------------------------
+
+
+@dataclass(frozen=True)
+class FusionMemory:
+    """What each robot's fusion module remembers between steps, (N, ...) each.
+
+    Attributes:
+        code: (N,) event code of the latest reading.
+        normalised: (N, 3) V of the latest reading.
+        fusion: (N,) fusion of the latest reading.
+        position: (N, 2) where the latest reading was taken (m).
+        personal_best: (N, 2) p_i* (m); personal_best_fusion: (N,) I(p_i*).
+        neighbourhood: the elected neighbourhood bests p_(i)* (Eq. 6).
+    """
+
+    code: NDArray[np.uint8]
+    normalised: NDArray[np.float64]
+    fusion: NDArray[np.float64]
+    position: NDArray[np.float64]
+    personal_best: NDArray[np.float64]
+    personal_best_fusion: NDArray[np.float64]
+    neighbourhood: Election
+
+
+def initial_memory(positions: NDArray[np.float64]) -> FusionMemory:
+    """Algorithm 1 lines 4-10: code 000, fusion 0, ibPos = sbPos = the start position."""
+    n = len(positions)
+    pos = np.asarray(positions, dtype=np.float64)[:, :2].copy()
+    return FusionMemory(
+        code=np.zeros(n, dtype=np.uint8), normalised=np.zeros((n, 3)), fusion=np.zeros(n),
+        position=pos.copy(), personal_best=pos.copy(), personal_best_fusion=np.zeros(n),
+        neighbourhood=Election(pos.copy(), np.zeros(n), np.full(n, -1, dtype=np.int64)))
+
+
+def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArray[np.float64],
+          fresh: NDArray[np.bool_], p: FusionParams) -> tuple[FusionMemory, NDArray[np.bool_]]:
+    """Algorithm 1 lines 12-20 for the robots with a ``fresh`` reading (N,).
+
+    Returns the new memory and which robots broadcast a beacon (fresh and code != 000).
+    """
+    code, v, f = fuse(readings, p)
+    code = np.where(fresh, code, memory.code).astype(np.uint8)
+    v = np.where(fresh[:, None], v, memory.normalised)
+    f = np.where(fresh, f, memory.fusion)
+    pos = np.where(fresh[:, None], positions[:, :2], memory.position)
+    pb, pbf, _ = update_personal_best(memory.personal_best, memory.personal_best_fusion, pos,
+                                      np.where(fresh, f, -np.inf), code)
+    broadcast = fresh & (code != 0)
+    return FusionMemory(code, v, f, pos, pb, pbf, memory.neighbourhood), broadcast
+
+
+def hear(memory: FusionMemory, robot_ids: NDArray[np.int64],
+         beacon_best: NDArray[np.float64], beacon_fusion: NDArray[np.float64],
+         beacon_id: NDArray[np.int64]) -> FusionMemory:
+    """Algorithm 1 lines 21-24: elect the neighbourhood best from beacons and the own best.
+
+    Args:
+        robot_ids: (N,) each robot's own id.
+        beacon_best: (N, M, 2) personal bests in the beacons each robot heard.
+        beacon_fusion: (N, M) their fusions, -inf for empty slots.
+        beacon_id: (N, M) their senders.
+    """
+    own_f = np.where(memory.personal_best_fusion > 0, memory.personal_best_fusion, -np.inf)
+    cand_pos = np.concatenate([memory.personal_best[:, None, :], beacon_best], axis=1)
+    cand_f = np.concatenate([own_f[:, None], beacon_fusion], axis=1)
+    cand_id = np.concatenate([robot_ids[:, None], beacon_id], axis=1)
+    nb = elect_neighbourhood_best(memory.neighbourhood, cand_pos, cand_f, cand_id)
+    return FusionMemory(memory.code, memory.normalised, memory.fusion, memory.position,
+                        memory.personal_best, memory.personal_best_fusion, nb)
+
+
+# 3.2.1: robots in the blind area (Area 1) search on their own, by a spiral.
+def is_blind(personal_best_fusion: NDArray[np.float64], neighbourhood_best_id: NDArray[np.int64]
+             ) -> NDArray[np.bool_]:
+    """True for robots that have sensed nothing and heard no beacon yet (N,).
+
+    A robot's personal best fusion is above 0 once it sensed anything (every Nm and weight is
+    positive), and its neighbourhood best has a sender once it heard a beacon.
+    """
+    return np.asarray((personal_best_fusion <= 0) & (neighbourhood_best_id < 0))
+
+
+# --- plausibility of received beacons (a spoofed beacon must not drag the swarm away) -------
+
+REASONS = ('non-finite value', 'unknown frame', 'fusion out of range', 'unknown robot id',
+           'position outside the map', 'position jump faster than v_max', 'own id')
+
+
+def beacon_problem(robot_id: int, frame_id: str, x: float, y: float, fusion_value: float,
+                   best_x: float, best_y: float, best_fusion: float, p: FusionParams,
+                   expected_frame: str, own_id: int | None = None,
+                   known_ids: frozenset[int] | None = None,
+                   bounds: tuple[float, float, float, float] | None = None,
+                   last: tuple[float, float, float] | None = None, time: float = 0.0,
+                   max_speed: float | None = None) -> str | None:
+    """Why a received beacon is implausible, or None when it may be used.
+
+    Args:
+        last: (x, y, time) of the sender's previous accepted beacon, for the speed check.
+        max_speed: the largest speed a robot can have (m/s); None skips the check.
+    """
+    values = (x, y, fusion_value, best_x, best_y, best_fusion, time)
+    if not all(math.isfinite(v) for v in values):
+        return REASONS[0]
+    if frame_id != expected_frame:
+        return REASONS[1]
+    top = p.max_fusion * (1.0 + 1e-9)
+    if not (0.0 <= fusion_value <= top and 0.0 <= best_fusion <= top):
+        return REASONS[2]
+    if own_id is not None and robot_id == own_id:
+        return REASONS[6]
+    if known_ids is not None and robot_id not in known_ids:
+        return REASONS[3]
+    if bounds is not None:
+        x0, y0, x1, y1 = bounds
+        if not (x0 <= x <= x1 and y0 <= y <= y1 and x0 <= best_x <= x1 and y0 <= best_y <= y1):
+            return REASONS[4]
+    if last is not None and max_speed is not None:
+        lx, ly, lt = last
+        dt = time - lt
+        slack = 0.5  # m: odometry drift and rounding between two beacons
+        if dt >= 0 and math.hypot(x - lx, y - ly) > max_speed * dt + slack:
+            return REASONS[5]
+    return None

@@ -1,0 +1,271 @@
+"""The ``fusion`` node: one per robot, in its namespace (Algorithm 1).
+
+Subscribes ``signals`` (swarm_msgs/SignalReadings), ``odom`` (nav_msgs/Odometry) and
+``neighbours`` (swarm_msgs/BeaconArray, delivered by the world's radio); publishes ``fusion``
+(swarm_msgs/FusionState) every control step and, when its joint event is not 000, a
+swarm_msgs/Beacon on ``/swarm/neighbourhood``. On a real fleet with no world node, set
+``comm_range`` > 0: the node then listens to ``/swarm/neighbourhood`` itself and keeps the
+beacons from senders within that range.
+
+In lockstep (``lockstep: true``) step k is processed once its odom, its neighbours and, on a
+sampling step, its signal reading have all arrived, whatever their order. Otherwise every odom
+triggers a step with the latest reading. Malformed or implausible beacons are dropped with a
+warning and counted (``beacons_rejected``); the node never dies of a message.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import Point
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from swarm_msgs.msg import Beacon, BeaconArray, FusionState, SignalReadings
+
+from swarm_fusion.errors import FusionError
+from swarm_fusion.fusion import (
+    FusionMemory,
+    FusionParams,
+    beacon_problem,
+    hear,
+    initial_memory,
+    sense,
+    weights,
+)
+from swarm_fusion.node_tools import declare, run_nodes, step_of, time_msg
+from swarm_fusion.qos import STEP, sensor_qos
+
+__all__ = ['FusionNode', 'main']
+
+
+@dataclass
+class _Step:
+    position: tuple[float, float] | None = None
+    readings: tuple[float, float, float] | None = None
+    beacons: list[Beacon] | None = None
+
+
+@dataclass
+class _Counters:
+    rejected: int = 0
+    by_reason: dict[str, int] = field(default_factory=dict)
+
+
+class FusionNode(Node):
+    """Signal fusion and election for one robot."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('fusion', **kwargs)
+        d = FusionParams()
+        self.robot_id = int(declare(self, 'robot_id', 0, "this robot's unique ID", 0, 2**31 - 1))
+        self.frame_id = str(declare(self, 'frame_id', 'map', 'frame of every position'))
+        self.dt = float(declare(self, 'control_period', 0.1, 'control period dt (s)', 1e-3, 10.0))
+        self.lockstep = bool(declare(self, 'lockstep', True,
+                                     "wait for all of a step's inputs before fusing it"))
+        th = (declare(self, 'gas_threshold', d.thresholds[0], 'gas threshold (kg/m^3)',
+                      1e-12, 1e6),
+              declare(self, 'rf_threshold', d.thresholds[1], 'RF threshold (dBm)', -300.0, 100.0),
+              declare(self, 'call_threshold', d.thresholds[2], 'call threshold (sensor units)',
+                      1e-12, 1e12))
+        tau = (declare(self, 'gas_accuracy', d.tau[0], 'tau_GAS (m), Table 3', 1e-6, 1e6),
+               declare(self, 'rf_accuracy', d.tau[1], 'tau_RF (m), Table 3', 1e-6, 1e6),
+               declare(self, 'call_accuracy', d.tau[2], 'tau_CALL (m), Table 3', 1e-6, 1e6))
+        try:
+            self.params = FusionParams(
+                thresholds=(float(th[0]), float(th[1]), float(th[2])),
+                rf_intensity=float(declare(self, 'rf_intensity', d.rf_intensity,
+                                           'lambda_RF (1/s)', 1e-9, 1e3)),
+                call_intensity=float(declare(self, 'call_intensity', d.call_intensity,
+                                             'lambda_C (1/s)', 1e-9, 1e3)),
+                sample_period=float(declare(self, 'sample_period', d.sample_period,
+                                            'signal sampling period (s)', 1e-3, 100.0)),
+                a=float(declare(self, 'a', d.a, 'Eq. 16 entropy coefficient', 1e-9, 1.0)),
+                b=float(declare(self, 'b', d.b, 'Eq. 16 localisation-type coefficient',
+                                1e-9, 1.0)),
+                c=float(declare(self, 'c', d.c, 'Eq. 16 accuracy coefficient', 1e-9, 1.0)),
+                tau=(float(tau[0]), float(tau[1]), float(tau[2])))
+        except FusionError as err:
+            raise ValueError(str(err)) from err
+        self.comm_range = float(declare(
+            self, 'comm_range', 0.0, 'take beacons from /swarm/neighbourhood within this range '
+            '(m); 0: the world delivers them on neighbours', 0.0, 1e6))
+        ids = declare(self, 'known_robot_ids', [-1], 'IDs beacons may come from ([-1]: any)')
+        self.known_ids = None if list(ids) == [-1] else frozenset(int(i) for i in ids)
+        bounds = declare(self, 'map_bounds', [0.0], '[xmin, ymin, xmax, ymax] beacons must lie '
+                         'in ([0.0]: no check) (m)')
+        self.bounds = tuple(float(b) for b in bounds) if len(bounds) == 4 else None
+        vmax = float(declare(self, 'max_speed', 0.0, 'fastest a sender can move (m/s); beacons '
+                             'jumping faster are rejected (0: no check)', 0.0, 1e3))
+        self.max_speed = vmax if vmax > 0 else None
+        qos_name = str(declare(self, 'sensor_qos', 'reliable',
+                               'QoS of the odom and signals subscriptions: reliable|best_effort'))
+        self.samples_every = max(1, round(self.params.sample_period / self.dt))
+        self.w = weights(self.params)
+
+        self.memory: FusionMemory | None = None
+        self.pending: dict[int, _Step] = {}
+        self.last_done = -1
+        self.latest_readings: tuple[float, float, float] | None = None
+        self.range_buffer: list[Beacon] = []
+        self.last_seen: dict[int, tuple[float, float, float]] = {}
+        self.counters = _Counters()
+
+        self.pub_state = self.create_publisher(FusionState, 'fusion', STEP)
+        self.pub_beacon = self.create_publisher(Beacon, '/swarm/neighbourhood', STEP)
+        self.create_subscription(SignalReadings, 'signals', self._on_signals, sensor_qos(qos_name))
+        if self.comm_range > 0:
+            self.create_subscription(Beacon, '/swarm/neighbourhood', self._on_beacon, STEP)
+        else:
+            self.create_subscription(BeaconArray, 'neighbours', self._on_neighbours, STEP)
+        # odom last: when several inputs are ready at once the executor takes them in order.
+        self.create_subscription(Odometry, 'odom', self._on_odom, sensor_qos(qos_name))
+
+    # --- inputs: convert, check, store --------------------------------------------------------
+
+    def _slot(self, step: int) -> _Step | None:
+        if step <= self.last_done:
+            return None
+        return self.pending.setdefault(step, _Step())
+
+    def _on_odom(self, msg: Odometry) -> None:
+        x, y = msg.pose.pose.position.x, msg.pose.pose.position.y
+        if not (math.isfinite(x) and math.isfinite(y)):
+            self.get_logger().warning('odom with a non-finite position dropped')
+            return
+        step = step_of(msg.header.stamp, self.dt)
+        slot = self._slot(step)
+        if slot is None:
+            return
+        slot.position = (x, y)
+        if self.comm_range > 0:
+            slot.beacons = self._take_in_range(x, y)
+        self._try(step)
+
+    def _on_signals(self, msg: SignalReadings) -> None:
+        readings = (msg.gas_concentration, msg.rf_rssi, msg.sound_energy)
+        if any(math.isnan(r) for r in readings):
+            self.get_logger().warning('signal readings with NaN dropped')
+            return
+        self.latest_readings = readings
+        slot = self._slot(step_of(msg.header.stamp, self.dt))
+        if slot is not None:
+            slot.readings = readings
+            self._try(step_of(msg.header.stamp, self.dt))
+
+    def _on_neighbours(self, msg: BeaconArray) -> None:
+        slot = self._slot(int(msg.step))
+        if slot is not None:
+            slot.beacons = list(msg.beacons)
+            self._try(int(msg.step))
+
+    def _on_beacon(self, msg: Beacon) -> None:
+        if msg.robot_id != self.robot_id:
+            self.range_buffer.append(msg)
+
+    def _take_in_range(self, x: float, y: float) -> list[Beacon]:
+        taken = [b for b in self.range_buffer
+                 if math.hypot(b.position.x - x, b.position.y - y) <= self.comm_range]
+        self.range_buffer = []
+        return taken
+
+    def _accept(self, b: Beacon) -> bool:
+        t = b.header.stamp.sec + b.header.stamp.nanosec * 1e-9
+        problem = beacon_problem(
+            int(b.robot_id), b.header.frame_id, b.position.x, b.position.y, b.fusion,
+            b.personal_best.x, b.personal_best.y, b.personal_best_fusion, self.params,
+            self.frame_id, own_id=self.robot_id, known_ids=self.known_ids,
+            bounds=self.bounds,  # type: ignore[arg-type]
+            last=self.last_seen.get(int(b.robot_id)), time=t, max_speed=self.max_speed)
+        if problem is None:
+            self.last_seen[int(b.robot_id)] = (b.position.x, b.position.y, t)
+            return True
+        self.counters.rejected += 1
+        self.counters.by_reason[problem] = self.counters.by_reason.get(problem, 0) + 1
+        self.get_logger().warning(
+            f'beacon from robot {b.robot_id} rejected: {problem} '
+            f'({self.counters.rejected} rejected so far)', throttle_duration_sec=5.0)
+        return False
+
+    # --- one step of Algorithm 1 ----------------------------------------------------------------
+
+    def _try(self, step: int) -> None:
+        slot = self.pending.get(step)
+        if slot is None or slot.position is None:
+            return
+        sampling = step % self.samples_every == 0
+        if self.lockstep and (slot.beacons is None or (sampling and slot.readings is None)):
+            return
+        try:
+            self._process(step, slot, sampling)
+        except Exception as err:  # a callback must never kill the spin loop
+            self.get_logger().error(f'step {step} could not be fused: {err}')
+        self.last_done = step
+        for k in [k for k in self.pending if k <= step]:
+            del self.pending[k]
+
+    def _process(self, step: int, slot: _Step, sampling: bool) -> None:
+        assert slot.position is not None
+        pos = np.array([slot.position])
+        if self.memory is None:
+            self.memory = initial_memory(pos)
+        readings = slot.readings if self.lockstep else self.latest_readings
+        fresh = readings is not None and (sampling or not self.lockstep)
+        if not self.lockstep:
+            self.latest_readings = None
+        r = np.array([readings if readings is not None else (0.0, -math.inf, 0.0)])
+        self.memory, broadcast = sense(self.memory, r, pos, np.array([fresh]), self.params)
+        stamp = time_msg(step * self.dt)
+        if broadcast[0]:
+            self.pub_beacon.publish(self._beacon(step, stamp))
+        good = [b for b in (slot.beacons or []) if self._accept(b)]
+        m = len(good)
+        self.memory = hear(
+            self.memory, np.array([self.robot_id]),
+            np.array([[(b.personal_best.x, b.personal_best.y) for b in good]]).reshape(1, m, 2),
+            np.array([[b.personal_best_fusion for b in good]]).reshape(1, m),
+            np.array([[int(b.robot_id) for b in good]], dtype=np.int64).reshape(1, m))
+        self.pub_state.publish(self._state(step, stamp, bool(broadcast[0]), m))
+
+    # --- outputs --------------------------------------------------------------------------------
+
+    def _beacon(self, step: int, stamp: Any) -> Beacon:
+        mem = self.memory
+        assert mem is not None
+        b = Beacon()
+        b.header.stamp, b.header.frame_id = stamp, self.frame_id
+        b.robot_id, b.step = self.robot_id, step
+        b.position = Point(x=float(mem.position[0, 0]), y=float(mem.position[0, 1]))
+        b.fusion, b.event_code = float(mem.fusion[0]), int(mem.code[0])
+        b.personal_best = Point(x=float(mem.personal_best[0, 0]),
+                                y=float(mem.personal_best[0, 1]))
+        b.personal_best_fusion = float(mem.personal_best_fusion[0])
+        return b
+
+    def _state(self, step: int, stamp: Any, broadcast: bool, heard: int) -> FusionState:
+        mem = self.memory
+        assert mem is not None
+        s = FusionState()
+        s.header.stamp, s.header.frame_id = stamp, self.frame_id
+        s.robot_id, s.step, s.event_code = self.robot_id, step, int(mem.code[0])
+        s.normalised = [float(v) for v in mem.normalised[0]]
+        s.weights = [float(w) for w in self.w]
+        s.fusion = float(mem.fusion[0])
+        s.position = Point(x=float(mem.position[0, 0]), y=float(mem.position[0, 1]))
+        s.personal_best = Point(x=float(mem.personal_best[0, 0]),
+                                y=float(mem.personal_best[0, 1]))
+        s.personal_best_fusion = float(mem.personal_best_fusion[0])
+        nb = mem.neighbourhood
+        s.neighbourhood_best = Point(x=float(nb.position[0, 0]), y=float(nb.position[0, 1]))
+        s.neighbourhood_best_fusion = float(nb.fusion[0])
+        s.neighbourhood_best_id = int(nb.robot_id[0])
+        s.broadcast, s.beacons_heard = broadcast, heard
+        s.beacons_rejected = self.counters.rejected
+        return s
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of the ``fusion`` executable."""
+    return run_nodes([FusionNode], args)

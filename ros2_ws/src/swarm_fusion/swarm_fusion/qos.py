@@ -1,0 +1,38 @@
+"""The QoS profiles of the swarm's topics, named once (nav2's convention), for every package.
+
+* ``STEP``: the per-step streams of the lockstep graph (odom, scan, signals, neighbours,
+  fusion, beacons, cmd_vel): reliable, so that no step loses a message; a reliable publisher
+  also serves best-effort subscribers (RViz, Foxglove, a fleet's tools).
+* ``SENSOR_BEST_EFFORT``: what a node subscribes with when its ``sensor_qos`` parameter is
+  ``best_effort``, to take sensor streams from a real robot's best-effort drivers.
+* ``LATCHED``: static data (the map, the run manifest): reliable, transient local, depth 1.
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+
+__all__ = ['LATCHED', 'SENSOR_BEST_EFFORT', 'STEP', 'sensor_qos']
+
+STEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+SENSOR_BEST_EFFORT = qos_profile_sensor_data
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def sensor_qos(name: str) -> QoSProfile:
+    """The subscription profile for a ``sensor_qos`` parameter value (reliable|best_effort)."""
+    if name == 'reliable':
+        return STEP
+    if name == 'best_effort':
+        return SENSOR_BEST_EFFORT
+    msg = f"sensor_qos must be 'reliable' or 'best_effort', got {name!r}"
+    raise ValueError(msg)

@@ -1,0 +1,97 @@
+"""The fusion node in a private ROS domain: readings and a beacon in, state and beacon out."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import Point
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from swarm_fusion.fusion import FusionParams, weights
+from swarm_fusion.fusion_node import FusionNode
+from swarm_fusion.node_tools import time_msg
+from swarm_fusion.qos import STEP
+from swarm_msgs.msg import Beacon, BeaconArray, FusionState, SignalReadings
+
+
+@pytest.fixture
+def graph():
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    node = FusionNode(context=context, namespace='robot_3',
+                      parameter_overrides=[Parameter('robot_id', value=3)])
+    probe = rclpy.create_node('probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    yield node, probe, executor
+    executor.shutdown()
+    node.destroy_node()
+    probe.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+def _beacon(robot: int, best_fusion: float, x: float = 5.0) -> Beacon:
+    b = Beacon()
+    b.header.stamp, b.header.frame_id = time_msg(0.0), 'map'
+    b.robot_id, b.step = robot, 0
+    b.position, b.personal_best = Point(x=x, y=5.0), Point(x=x, y=5.0)
+    b.fusion, b.personal_best_fusion, b.event_code = best_fusion, best_fusion, 6
+    return b
+
+
+def test_fusion_node_publishes_state_and_beacon(graph) -> None:
+    _node, probe, executor = graph
+    states: list[FusionState] = []
+    beacons: list[Beacon] = []
+    probe.create_subscription(FusionState, '/robot_3/fusion', states.append, STEP)
+    probe.create_subscription(Beacon, '/swarm/neighbourhood', beacons.append, STEP)
+    pub_sig = probe.create_publisher(SignalReadings, '/robot_3/signals', STEP)
+    pub_odom = probe.create_publisher(Odometry, '/robot_3/odom', STEP)
+    pub_nb = probe.create_publisher(BeaconArray, '/robot_3/neighbours', STEP)
+    deadline = time.monotonic() + 10
+    while (pub_nb.get_subscription_count() == 0 or pub_odom.get_subscription_count() == 0
+           or len(probe.get_publishers_info_by_topic('/robot_3/fusion')) == 0) \
+            and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+
+    sig = SignalReadings(robot_id=3, sample_period=0.4, gas_concentration=0.0032,
+                         rf_rssi=-80.0, sound_energy=0.0)
+    sig.header.stamp = time_msg(0.0)
+    odom = Odometry()
+    odom.header.stamp, odom.header.frame_id = time_msg(0.0), 'robot_3/odom'
+    odom.pose.pose.position.x, odom.pose.pose.position.y = 1.0, 2.0
+    bad = _beacon(8, math.nan)
+    arr = BeaconArray(step=0, beacons=[_beacon(7, 1.9), bad])
+    arr.header.stamp = time_msg(0.0)
+    # Out of order on purpose: lockstep waits for all three inputs of step 0.
+    pub_nb.publish(arr)
+    pub_odom.publish(odom)
+    for _ in range(20):
+        executor.spin_once(timeout_sec=0.02)
+    assert not states  # the sampling step's reading has not arrived yet
+    pub_sig.publish(sig)
+    deadline = time.monotonic() + 10
+    while (not states or not beacons) and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    assert states and beacons
+    s = states[0]
+    w = weights(FusionParams())
+    expected = 0.5 * w[0] + 0.9 * w[1]  # Nm_GAS = 1 - 0.0016/0.0032, Nm_RF = 1 - 10^-1
+    assert s.event_code == 0b110 and s.broadcast
+    assert s.fusion == pytest.approx(expected)
+    assert list(s.normalised) == pytest.approx([0.5, 0.9, 0.0])
+    assert (s.personal_best.x, s.personal_best.y) == (1.0, 2.0)
+    assert s.neighbourhood_best_id == 7  # 1.9 beats the own best
+    assert (s.neighbourhood_best.x, s.neighbourhood_best.y) == (5.0, 5.0)
+    assert s.beacons_heard == 1 and s.beacons_rejected == 1  # the NaN beacon was dropped
+    b = beacons[0]
+    assert b.robot_id == 3 and b.event_code == 0b110 and b.fusion == pytest.approx(expected)
+    assert (b.position.x, b.position.y) == (1.0, 2.0)
+    assert np.isclose(b.personal_best_fusion, expected)
