@@ -16,5 +16,7 @@ setup(
     maintainer_email='maintainers@swarm-search.org',
     description='Extended PSO, sensor-based APF and kinematic control (Algorithm 2).',
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={'console_scripts': [
+        'controller = swarm_pso_apf.controller_node:main',
+    ]},
 )

@@ -16,13 +16,12 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
+from swarm_pso_apf.apf import SENSOR_ANGLES
 
 from swarm_sim.maps import OccupancyMap
 
 __all__ = ['SENSOR_ANGLES', 'add_range_noise', 'cast_rays', 'cast_rays_loop', 'sensor_angles']
 
-#: Table 1: sensor j (1-based) at -7pi/8 + (j - 1) pi/8 relative to the heading (rad).
-SENSOR_ANGLES: NDArray[np.float64] = (-7.0 + np.arange(16, dtype=np.float64)) * (np.pi / 8.0)
 
 _EPS = 1e-12
 
@@ -48,7 +47,9 @@ def _wall_distance(grid: OccupancyMap, origins: NDArray[np.float64], dirs: NDArr
     with np.errstate(divide='ignore'):
         inv = np.where(np.abs(dirs) > _EPS, 1.0 / np.abs(dirs), np.inf)
     frac = np.where(step > 0, cell + 1 - local, local - cell)
-    t_max = frac * inv * res  # distance to the next x / y cell boundary (m)
+    with np.errstate(invalid='ignore'):
+        # distance to the next x / y cell boundary (m); never for a ray parallel to that axis
+        t_max = np.where(np.isinf(inv), np.inf, frac * inv * res)
     t_delta = inv * res
     out = np.full(len(origins), np.inf)
     active = np.ones(len(origins), dtype=bool)

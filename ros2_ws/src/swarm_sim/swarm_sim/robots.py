@@ -22,6 +22,7 @@ __all__ = [
     'integrate_unicycle',
     'move_robots',
     'odometry_update',
+    'wall_distance',
     'wheel_speeds',
 ]
 
@@ -73,21 +74,17 @@ def _wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def disc_hits_wall(grid: OccupancyMap, centres: NDArray[np.float64],
-                   radii: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """True where a disc (N,) overlaps a non-free cell or leaves the map.
-
-    Exact: the distance from each centre to each nearby blocked cell (a square) is compared with
-    the radius.
-    """
+def wall_distance(grid: OccupancyMap, centres: NDArray[np.float64], reach: float
+                  ) -> NDArray[np.float64]:
+    """Distance (N,) from each centre to the nearest non-free cell (a square) or the map's edge,
+    exact within ``reach`` metres and +inf beyond it."""
     res = grid.resolution
     rows, cols = grid.shape
-    reach = int(np.ceil(float(np.max(radii, initial=0.0)) / res)) + 1
-    offs = np.arange(-reach, reach + 1)
+    cells = int(np.ceil(reach / res)) + 1
+    offs = np.arange(-cells, cells + 1)
     row0, col0 = grid.cell_of(centres)
-    r = row0[:, None, None] + offs[None, :, None]
-    c = col0[:, None, None] + offs[None, None, :]
-    r, c = np.broadcast_arrays(r, c)
+    r, c = np.broadcast_arrays(row0[:, None, None] + offs[None, :, None],
+                               col0[:, None, None] + offs[None, None, :])
     inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
     blocked = np.ones(r.shape, dtype=bool)
     blocked[inside] = grid.occupied[r[inside], c[inside]]
@@ -97,8 +94,15 @@ def disc_hits_wall(grid: OccupancyMap, centres: NDArray[np.float64],
     py = centres[:, 1, None, None]
     dx = np.maximum(np.maximum(x0 - px, 0.0), px - (x0 + res))
     dy = np.maximum(np.maximum(y0 - py, 0.0), py - (y0 + res))
-    near = dx * dx + dy * dy < (radii * radii)[:, None, None]
-    return np.asarray(np.any(blocked & near, axis=(1, 2)))
+    dist = np.where(blocked, np.hypot(dx, dy), np.inf).min(axis=(1, 2))
+    return np.asarray(np.where(dist <= reach, dist, np.inf))
+
+
+def disc_hits_wall(grid: OccupancyMap, centres: NDArray[np.float64],
+                   radii: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """True where a disc (N,) overlaps a non-free cell or leaves the map (exact)."""
+    reach = float(np.max(radii, initial=0.0))
+    return np.asarray(wall_distance(grid, centres, reach) < radii)
 
 
 def _robot_overlaps(centres: NDArray[np.float64], radii: NDArray[np.float64]

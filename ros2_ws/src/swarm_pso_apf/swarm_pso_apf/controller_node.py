@@ -1,0 +1,200 @@
+"""The ``controller`` node: one per robot (Algorithm 2).
+
+Subscribes ``odom`` (nav_msgs/Odometry, the robot's own estimate), ``scan``
+(sensor_msgs/LaserScan: the 16 proximity rays of Table 1, or any planar scan, resampled) and
+``fusion`` (swarm_msgs/FusionState: personal and neighbourhood bests); publishes ``cmd_vel``
+(geometry_msgs/Twist) and ``expected_position`` (geometry_msgs/PointStamped).
+
+In lockstep step k is computed once its odom, scan and fusion state have all arrived; otherwise
+every odom triggers a step with the latest scan and fusion. Non-finite inputs never reach
+cmd_vel: they are dropped, and the commands are clipped to the limits of Eq. 2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import PointStamped, Twist
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import LaserScan
+from swarm_fusion.fusion import is_blind
+from swarm_fusion.node_tools import declare, run_nodes, step_of, time_msg
+from swarm_fusion.qos import STEP, sensor_qos
+from swarm_msgs.msg import FusionState
+
+from swarm_pso_apf.apf import scan_to_sensors
+from swarm_pso_apf.errors import MotionError
+from swarm_pso_apf.motion import MotionParams, MotionState, initial_state, motion_step
+from swarm_pso_apf.pso import PsoParams
+
+__all__ = ['ControllerNode', 'main']
+
+
+@dataclass
+class _Step:
+    pose: tuple[float, float, float] | None = None
+    ranges: np.ndarray | None = None
+    fusion: FusionState | None = None
+
+
+def yaw_of(q: Any) -> float:
+    """Heading (rad) of a geometry_msgs/Quaternion (rotation about z)."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+class ControllerNode(Node):
+    """Extended PSO, sensor-based APF and kinematic control for one robot."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('controller', **kwargs)
+        dm, dp = MotionParams(), PsoParams()
+        self.robot_id = int(declare(self, 'robot_id', 0, "this robot's unique ID", 0, 2**31 - 1))
+        self.seed = int(declare(self, 'seed', 1, 'seed of the keyed randomness (r1, r2, '
+                                'random walk)', 0, 2**62))
+        self.lockstep = bool(declare(self, 'lockstep', True,
+                                     "wait for all of a step's inputs before answering it"))
+        self.frame_id = str(declare(self, 'frame_id', 'map', 'frame of expected_position'))
+        qos_name = str(declare(self, 'sensor_qos', 'reliable',
+                               'QoS of the odom and scan subscriptions: reliable|best_effort'))
+        try:
+            self.motion = MotionParams(
+                dt=float(declare(self, 'control_period', dm.dt, 'control period dt (s)',
+                                 1e-3, 10.0)),
+                v_max=float(declare(self, 'v_max', dm.v_max, 'speed limit (m/s), Eq. 2',
+                                    1e-3, 100.0)),
+                omega_max=float(declare(self, 'omega_max', dm.omega_max,
+                                        'turn-rate limit (rad/s), Eq. 2', 1e-3, 100.0)),
+                sensor_range=float(declare(self, 'sensor_range', dm.sensor_range,
+                                           'S_R of the proximity sensors (m)', 1e-3, 100.0)),
+                attraction_gain=float(declare(self, 'attraction_gain', dm.attraction_gain,
+                                              "gain of x' - x in Eq. 19", 0.0, 100.0)),
+                repulsion_gain=float(declare(self, 'repulsion_gain', dm.repulsion_gain,
+                                             "gain of the rays' increments in Eq. 19 (1/s)",
+                                             0.0, 100.0)),
+                escape=str(declare(self, 'escape', dm.escape,
+                                   'local-minimum escape: wall_follow|random_walk')),
+                use_apf=bool(declare(self, 'use_apf', dm.use_apf, 'use the potential field')))
+            self.pso = PsoParams(
+                inertia=float(declare(self, 'inertia', dp.inertia, 'zeta_0 of Eq. 7',
+                                      0.0, 1.5)),
+                inertia_decay=float(declare(self, 'inertia_decay', dp.inertia_decay,
+                                            'c3 of Algorithm 2 line 27', 1e-6, 0.999999)),
+                inertia_floor=float(declare(self, 'inertia_floor', dp.inertia_floor,
+                                            'lowest zeta', 0.0, 1.5)),
+                c1=float(declare(self, 'c1', dp.c1, 'cognitive constant (1/s)', 0.0, 100.0)),
+                c2=float(declare(self, 'c2', dp.c2, 'social constant (1/s)', 0.0, 100.0)),
+                gain=float(declare(self, 'gain', dp.gain, 'local controller gain K', 1e-6, 1.0)))
+        except MotionError as err:
+            raise ValueError(str(err)) from err
+
+        self.state: MotionState | None = None
+        self.pending: dict[int, _Step] = {}
+        self.last_done = -1
+        self.latest_ranges: np.ndarray | None = None
+        self.latest_fusion: FusionState | None = None
+        self.dropped = 0
+        self.pub_cmd = self.create_publisher(Twist, 'cmd_vel', STEP)
+        self.pub_expected = self.create_publisher(PointStamped, 'expected_position', STEP)
+        self.create_subscription(LaserScan, 'scan', self._on_scan, sensor_qos(qos_name))
+        self.create_subscription(FusionState, 'fusion', self._on_fusion, STEP)
+        self.create_subscription(Odometry, 'odom', self._on_odom, sensor_qos(qos_name))
+
+    def _slot(self, step: int) -> _Step | None:
+        if step <= self.last_done:
+            return None
+        return self.pending.setdefault(step, _Step())
+
+    def _drop(self, what: str) -> None:
+        self.dropped += 1
+        self.get_logger().warning(f'{what} dropped ({self.dropped} so far)',
+                                  throttle_duration_sec=5.0)
+
+    def _on_odom(self, msg: Odometry) -> None:
+        p = msg.pose.pose
+        pose = (p.position.x, p.position.y, yaw_of(p.orientation))
+        if not all(math.isfinite(v) for v in pose):
+            self._drop('odom with a non-finite pose')
+            return
+        step = step_of(msg.header.stamp, self.motion.dt)
+        slot = self._slot(step)
+        if slot is not None:
+            slot.pose = pose
+            self._try(step)
+
+    def _on_scan(self, msg: LaserScan) -> None:
+        ranges = scan_to_sensors(msg.angle_min, msg.angle_increment,
+                                 np.asarray(msg.ranges, dtype=np.float64), msg.range_min,
+                                 msg.range_max)
+        self.latest_ranges = ranges
+        step = step_of(msg.header.stamp, self.motion.dt)
+        slot = self._slot(step)
+        if slot is not None:
+            slot.ranges = ranges
+            self._try(step)
+
+    def _on_fusion(self, msg: FusionState) -> None:
+        values = (msg.personal_best.x, msg.personal_best.y, msg.neighbourhood_best.x,
+                  msg.neighbourhood_best.y, msg.personal_best_fusion)
+        if not all(math.isfinite(v) for v in values):
+            self._drop('fusion state with a non-finite best')
+            return
+        self.latest_fusion = msg
+        slot = self._slot(int(msg.step))
+        if slot is not None:
+            slot.fusion = msg
+            self._try(int(msg.step))
+
+    def _try(self, step: int) -> None:
+        slot = self.pending.get(step)
+        if slot is None or slot.pose is None:
+            return
+        if self.lockstep and (slot.ranges is None or slot.fusion is None):
+            return
+        ranges = slot.ranges if slot.ranges is not None else self.latest_ranges
+        fusion = slot.fusion if slot.fusion is not None else self.latest_fusion
+        try:
+            self._answer(step, slot.pose, ranges, fusion)
+        except Exception as err:  # never let a callback kill the spin loop
+            self.get_logger().error(f'step {step}: no command computed: {err}')
+            self.pub_cmd.publish(Twist())
+        self.last_done = step
+        for k in [k for k in self.pending if k <= step]:
+            del self.pending[k]
+
+    def _answer(self, step: int, pose: tuple[float, float, float], ranges: np.ndarray | None,
+                fusion: FusionState | None) -> None:
+        p = np.array([pose])
+        if self.state is None:
+            self.state = initial_state(p, self.pso)
+        r = np.full((1, 16), np.inf) if ranges is None else ranges[None, :]
+        if fusion is None:
+            pb = nb = p[:, :2]
+            blind = np.array([True])
+        else:
+            pb = np.array([[fusion.personal_best.x, fusion.personal_best.y]])
+            nb = np.array([[fusion.neighbourhood_best.x, fusion.neighbourhood_best.y]])
+            blind = is_blind(np.array([fusion.personal_best_fusion]),
+                             np.array([fusion.neighbourhood_best_id]))
+        out = motion_step(self.state, p, r, pb, nb, blind, self.pso, self.motion, self.seed,
+                          np.array([self.robot_id], dtype=np.int64), step)
+        self.state = out.state
+        v, w = float(out.v[0]), float(out.omega[0])
+        cmd = Twist()
+        if math.isfinite(v) and math.isfinite(w):
+            cmd.linear.x = min(max(v, 0.0), self.motion.v_max)
+            cmd.angular.z = min(max(w, -self.motion.omega_max), self.motion.omega_max)
+        expected = PointStamped()
+        expected.header.stamp, expected.header.frame_id = time_msg(step * self.motion.dt), \
+            self.frame_id
+        expected.point.x, expected.point.y = float(out.expected[0, 0]), float(out.expected[0, 1])
+        self.pub_expected.publish(expected)
+        self.pub_cmd.publish(cmd)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of the ``controller`` executable."""
+    return run_nodes([ControllerNode], args)

@@ -1,0 +1,267 @@
+"""Algorithm 2 for all robots at once: PSO or spiral, APF, local-minimum escape, control.
+
+One call of :func:`motion_step` is one control step of every robot's controller. The
+``controller`` node calls it with one robot, the batch engine with all of them: there is no
+other implementation. Modes per robot:
+
+* ``PSO``: extended PSO (Eq. 7) picks the expected position; the sensor-based APF (Eq. 19)
+  steers towards it around obstacles.
+* spiral: a robot in the blind area (nothing sensed, no beacon heard; section 3.2.1)
+  follows an expanding Archimedean spiral from where it became blind, APF still active.
+* ``ESCAPE``: stuck in a local minimum of the field (no progress towards the attractor over a
+  window, or a vanishing resultant while attracted): wall following (the default; Bug2-like,
+  it leaves the wall once nearer the goal than where it met it and the way is clear) or a
+  random walk, for at most ``escape_steps``.
+* goal: drive to a fixed goal (Figs. 12 and 13); the expected position is one step
+  towards it at v_max.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from swarm_pso_apf.apf import SENSOR_ANGLES, attraction, repulsion
+from swarm_pso_apf.control import steer, wrap_angle
+from swarm_pso_apf.errors import MotionError
+from swarm_pso_apf.keyed_random import Stream, uniform
+from swarm_pso_apf.pso import PsoParams, decay_inertia, pso_step
+
+__all__ = ['ESCAPE', 'PSO', 'MotionParams', 'MotionState', 'StepResult',
+           'initial_state', 'motion_step']
+
+PSO, ESCAPE = 0, 1
+
+
+@dataclass(frozen=True)
+class MotionParams:
+    """The controller's parameters (APF, limits, escape, spiral); PSO constants apart.
+
+    Attributes:
+        dt: control period (s).
+        v_max, omega_max: limits of Eq. 2 (m/s, rad/s).
+        sensor_range: S_R of the proximity sensors (m).
+        attraction_gain: multiplies (x' - x) / dt in Eq. 19 (-).
+        repulsion_gain: multiplies the sum of reading increments (1/s).
+        escape: 'wall_follow' or 'random_walk'.
+        stuck_window: steps over which progress is judged (-).
+        stuck_progress: progress towards the attractor below this in a window is stuck (m).
+        min_force: a resultant below this (while attracted) is a local minimum (m/s).
+        escape_steps: longest escape (-).
+        follow_distance: distance to keep from the wall while following it (m).
+        spiral_spacing: distance between the spiral's turns (m).
+        use_apf: False disables the potential field (the no-apf baseline).
+    """
+
+    dt: float = 0.1
+    v_max: float = 1.0
+    omega_max: float = 2.0
+    sensor_range: float = 1.5
+    attraction_gain: float = 1.0
+    repulsion_gain: float = 0.6
+    escape: str = 'wall_follow'
+    stuck_window: int = 20
+    stuck_progress: float = 0.15
+    min_force: float = 0.05
+    escape_steps: int = 300
+    follow_distance: float = 0.6
+    spiral_spacing: float = 2.0
+    use_apf: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ('dt', 'v_max', 'omega_max', 'sensor_range', 'follow_distance',
+                     'spiral_spacing'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                msg = f'motion.{name} must be positive, got {value}'
+                raise MotionError(msg)
+        for name in ('attraction_gain', 'repulsion_gain', 'stuck_progress', 'min_force'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                msg = f'motion.{name} must be >= 0, got {value}'
+                raise MotionError(msg)
+        if self.escape not in ('wall_follow', 'random_walk'):
+            msg = f"motion.escape must be 'wall_follow' or 'random_walk', got {self.escape!r}"
+            raise MotionError(msg)
+        if self.stuck_window < 2 or self.escape_steps < 1:
+            msg = 'motion.stuck_window must be >= 2 and motion.escape_steps >= 1'
+            raise MotionError(msg)
+
+
+@dataclass(frozen=True)
+class MotionState:
+    """Each robot's controller memory, (N, ...) each."""
+
+    velocity: NDArray[np.float64]  # (N, 2) PSO velocity v(t) (m/s)
+    inertia: NDArray[np.float64]  # (N,) zeta_k
+    mode: NDArray[np.int64]  # (N,) PSO (or spiral while blind) or ESCAPE
+    escape_left: NDArray[np.int64]  # (N,) steps of escape left
+    escape_side: NDArray[np.float64]  # (N,) +1 wall on the left, -1 on the right
+    escape_heading: NDArray[np.float64]  # (N,) random-walk heading (rad)
+    hit_distance: NDArray[np.float64]  # (N,) distance to the attractor when the escape began
+    window_start: NDArray[np.float64]  # (N,) distance to the attractor at the window's start
+    window_count: NDArray[np.int64]  # (N,) steps into the window
+    spiral_centre: NDArray[np.float64]  # (N, 2)
+    spiral_angle: NDArray[np.float64]  # (N,) (rad)
+    was_blind: NDArray[np.bool_]  # (N,)
+
+
+def initial_state(positions: NDArray[np.float64], pso: PsoParams) -> MotionState:
+    """Algorithm 2 lines 1-13: v = 0, zeta = zeta_0, every robot in PSO mode."""
+    n = len(positions)
+    return MotionState(
+        velocity=np.zeros((n, 2)), inertia=np.full(n, pso.inertia),
+        mode=np.zeros(n, dtype=np.int64), escape_left=np.zeros(n, dtype=np.int64),
+        escape_side=np.ones(n), escape_heading=np.zeros(n), hit_distance=np.full(n, np.inf),
+        window_start=np.full(n, np.inf), window_count=np.zeros(n, dtype=np.int64),
+        spiral_centre=np.asarray(positions, dtype=np.float64)[:, :2].copy(),
+        spiral_angle=np.zeros(n), was_blind=np.zeros(n, dtype=bool))
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """One control step's output: commands, expected positions and the new state."""
+
+    v: NDArray[np.float64]  # (N,) (m/s)
+    omega: NDArray[np.float64]  # (N,) (rad/s)
+    expected: NDArray[np.float64]  # (N, 2) the expected position x' (m)
+    state: MotionState
+
+
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    n = np.hypot(v[:, 0], v[:, 1])
+    return np.asarray(v / np.maximum(n, 1e-12)[:, None])
+
+
+def _rotate(v: NDArray[np.float64], angle: NDArray[np.float64]) -> NDArray[np.float64]:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]], axis=-1)
+
+
+def _spiral_target(s: MotionState, position: NDArray[np.float64], blind: NDArray[np.bool_],
+                   m: MotionParams) -> tuple[NDArray[np.float64], MotionState]:
+    """Expected positions on each blind robot's expanding spiral (r = spacing angle / 2 pi)."""
+    start = blind & ~s.was_blind
+    centre = np.where(start[:, None], position, s.spiral_centre)
+    angle = np.where(start, 0.0, s.spiral_angle)
+    radius = m.spiral_spacing * angle / (2.0 * np.pi)
+    point = centre + radius[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+    # Advance along the spiral at about v_max, but wait for a robot the walls hold back.
+    lag = np.hypot(*(point - position).T)
+    step = m.v_max * m.dt / np.maximum(radius, 0.5 * m.spiral_spacing)
+    angle = np.where(blind & (lag < 1.0), angle + step, angle)
+    radius = m.spiral_spacing * angle / (2.0 * np.pi)
+    point = centre + radius[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+    return point, replace(s, spiral_centre=centre, spiral_angle=angle, was_blind=blind)
+
+
+def _ray_clear(ranges: NDArray[np.float64], headings: NDArray[np.float64],
+               bearing: NDArray[np.float64], distance: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """True where the three rays nearest ``bearing`` see nothing nearer than ``distance``."""
+    rel = wrap_angle(bearing[:, None] - headings[:, None] - SENSOR_ANGLES[None, :])
+    nearest = np.argsort(np.abs(rel), axis=1)[:, :3]
+    seen = np.take_along_axis(ranges, nearest, axis=1)
+    seen = np.where(np.isnan(seen), np.inf, seen)
+    return np.asarray(np.all(seen > np.minimum(distance, 1e9)[:, None], axis=1))
+
+
+def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[np.float64],
+                personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
+                blind: NDArray[np.bool_], pso: PsoParams, m: MotionParams, seed: int,
+                robot_ids: NDArray[np.int64], step: int,
+                goal: NDArray[np.float64] | None = None) -> StepResult:
+    """One control step of Algorithm 2 for every robot.
+
+    Args:
+        state: controller memory from the previous step.
+        pose: (N, 3) the robots' own pose estimates (odometry) (m, m, rad).
+        ranges: (N, 16) proximity readings (m), +inf for no return.
+        personal_best, neighbourhood_best: (N, 2) from the fusion (m).
+        blind: (N,) nothing sensed and no beacon heard (spiral search).
+        seed, robot_ids, step: the key of the PSO's and the random walk's draws.
+        goal: (N, 2) fixed goals instead of PSO (Figs. 12, 13), or None.
+    """
+    pose = np.where(np.isfinite(pose), pose, 0.0)
+    ranges = np.where(np.isnan(ranges), np.inf, ranges)
+    x, heading = pose[:, :2], pose[:, 2]
+    n = len(pose)
+
+    # 1. Expected positions: PSO (Eq. 7), spiral (blind), or one step towards a fixed goal.
+    if goal is None:
+        r = uniform(seed, robot_ids, step, Stream.PSO, 2)
+        velocity, expected = pso_step(state.velocity, x, personal_best, neighbourhood_best,
+                                      state.inertia, r, pso, m.dt, m.v_max)
+        inertia = decay_inertia(state.inertia, pso)
+        attractor = neighbourhood_best
+        spiral, s = _spiral_target(state, x, blind, m)
+        expected = np.where(blind[:, None], spiral, expected)
+        attractor = np.where(blind[:, None], spiral, attractor)
+        velocity = np.where(blind[:, None], 0.0, velocity)
+    else:
+        to_goal = goal - x
+        dist = np.hypot(to_goal[:, 0], to_goal[:, 1])
+        velocity = _unit(to_goal) * np.minimum(m.v_max, dist / m.dt)[:, None]
+        expected = x + velocity * m.dt
+        inertia, attractor, s = state.inertia, goal, state
+
+    # 2. Eq. 19: attraction to the expected position plus the rays' repulsion.
+    attract = attraction(expected, x, m.attraction_gain, m.dt)
+    repel = repulsion(ranges, heading, m.sensor_range, m.repulsion_gain) if m.use_apf else \
+        np.zeros((n, 2))
+    force = attract + repel
+
+    # 3. Local minima: judge progress towards the attractor over a window.
+    to_attr = np.hypot(*(attractor - x).T)
+    attracted = np.hypot(attract[:, 0], attract[:, 1]) > m.min_force
+    count = s.window_count + 1
+    window_start = np.where(s.window_count == 0, to_attr, s.window_start)
+    window_over = count >= m.stuck_window
+    no_progress = window_over & (window_start - to_attr < m.stuck_progress) & (to_attr > 1.0)
+    vanishing = attracted & (np.hypot(force[:, 0], force[:, 1]) < m.min_force)
+    stuck = (s.mode != ESCAPE) & m.use_apf & (no_progress | vanishing)
+    count = np.where(window_over, 0, count)
+
+    mode = np.where(stuck, ESCAPE, s.mode)
+    left = np.where(stuck, m.escape_steps, s.escape_left)
+    hit = np.where(stuck, to_attr, s.hit_distance)
+    rep_dir = _unit(repel)
+    wants = _unit(attract)
+    tangent_left = _rotate(rep_dir, np.full(n, np.pi / 2))
+    side = np.where(stuck, np.where(np.sum(tangent_left * wants, axis=1) >= 0, 1.0, -1.0),
+                    s.escape_side)
+    u = uniform(seed, robot_ids, step, Stream.ESCAPE, 1)[:, 0]
+    walk = np.where(stuck, -np.pi + 2 * np.pi * u, s.escape_heading)
+
+    escaping = mode == ESCAPE
+    if escaping.any():
+        if m.escape == 'wall_follow':
+            near = np.min(np.where(np.isfinite(ranges), ranges, np.inf), axis=1)
+            has_wall = np.isfinite(near)
+            tangent = _rotate(rep_dir, side * np.pi / 2)
+            keep = np.where(has_wall, (m.follow_distance - near) * 2.0, 0.0)
+            along = tangent + keep[:, None] * rep_dir
+            lost = _rotate(np.stack([np.cos(heading), np.sin(heading)], -1), side * np.pi / 3)
+            follow = np.where(has_wall[:, None], _unit(along), lost) * m.v_max
+            desired = np.where(escaping[:, None], follow, force)
+        else:
+            walk_dir = np.stack([np.cos(walk), np.sin(walk)], -1) * m.v_max
+            desired = np.where(escaping[:, None], walk_dir + repel, force)
+        left = np.where(escaping, left - 1, left)
+        bearing = np.arctan2(attractor[:, 1] - x[:, 1], attractor[:, 0] - x[:, 0])
+        clear = _ray_clear(ranges, heading, bearing, to_attr)
+        done = escaping & ((left <= 0) | ((m.escape_steps - left > 10) & clear
+                                          & (to_attr < hit - 0.3)))
+        mode = np.where(done, PSO, mode)
+        count = np.where(done, 0, count)
+    else:
+        desired = force
+
+    # 4. Eq. 3, 4, 8, 9: (v, omega) along the desired direction, within the limits.
+    v, omega = steer(desired, heading, m.v_max, m.omega_max, m.dt)
+    new = replace(s, velocity=velocity, inertia=inertia, mode=mode, escape_left=left,
+                  escape_side=side, escape_heading=walk, hit_distance=hit,
+                  window_start=window_start, window_count=count)
+    return StepResult(v, omega, expected, new)

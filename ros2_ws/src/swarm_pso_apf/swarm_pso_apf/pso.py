@@ -1,0 +1,83 @@
+"""Extended PSO for robots (Eq. 7; Algorithm 2 lines 23-27), with a leading robot axis."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from swarm_pso_apf.errors import MotionError
+
+__all__ = ['PsoParams', 'decay_inertia', 'pso_step']
+
+
+@dataclass(frozen=True)
+class PsoParams:
+    """Constants of Eq. 7 and Algorithm 2 (the paper gives no values; these are ours).
+
+    Attributes:
+        inertia: zeta at step 0 (-).
+        inertia_decay: c3 of Algorithm 2 line 27, 0 < c3 < 1: zeta_k+1 = c3 zeta_k (-).
+        inertia_floor: zeta never decays below this (-).
+        c1: cognitive acceleration constant (1/s).
+        c2: social acceleration constant (1/s).
+        gain: K, the local controller gain smoothing v towards the PSO velocity (-), (0, 1].
+    """
+
+    inertia: float = 0.9
+    inertia_decay: float = 0.995
+    inertia_floor: float = 0.4
+    c1: float = 0.6
+    c2: float = 1.2
+    gain: float = 0.5
+
+    def __post_init__(self) -> None:
+        checks = {
+            'inertia': 0 <= self.inertia <= 1.5,
+            'inertia_decay': 0 < self.inertia_decay < 1,
+            'inertia_floor': 0 <= self.inertia_floor <= self.inertia,
+            'c1': self.c1 >= 0,
+            'c2': self.c2 >= 0,
+            'gain': 0 < self.gain <= 1,
+        }
+        for name, ok in checks.items():
+            value = getattr(self, name)
+            if not ok or not math.isfinite(value):
+                msg = f'pso.{name} out of range: {value}'
+                raise MotionError(msg)
+
+
+# Eq. 7: v(t+1) = zeta v(t) + c1 r1 (p* - x) + c2 r2 (p(i)* - x);
+#        v(t+dt) = v(t) + K (v(t+1) - v(t));  x(t+dt) = x(t) + v(t+dt) dt.
+def pso_step(velocity: NDArray[np.float64], position: NDArray[np.float64],
+             personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
+             inertia: NDArray[np.float64], r: NDArray[np.float64], p: PsoParams, dt: float,
+             v_max: NDArray[np.float64] | float
+             ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(new velocity (N, 2), expected position (N, 2)).
+
+    Args:
+        velocity: (N, 2) v(t) (m/s).
+        position: (N, 2) x(t) (m).
+        personal_best, neighbourhood_best: (N, 2) p_i* and p_(i)* (m).
+        inertia: (N,) zeta_k.
+        r: (N, 2) r1, r2 ~ U(0, 1).
+        v_max: the speed limit; the new velocity's magnitude is clipped to it (Eq. 9).
+    """
+    pso = (inertia[:, None] * velocity
+           + p.c1 * r[:, :1] * (personal_best - position)
+           + p.c2 * r[:, 1:2] * (neighbourhood_best - position))
+    smoothed = velocity + p.gain * (pso - velocity)
+    speed = np.hypot(smoothed[:, 0], smoothed[:, 1])
+    limit = np.broadcast_to(np.asarray(v_max, dtype=np.float64), speed.shape)
+    scale = np.where(speed > limit, limit / np.maximum(speed, 1e-12), 1.0)
+    smoothed = smoothed * scale[:, None]
+    return smoothed, position + smoothed * dt
+
+
+# Algorithm 2 line 27: zeta_k+1 = c3 zeta_k, 0 < c3 < 1, kept above a floor.
+def decay_inertia(inertia: NDArray[np.float64], p: PsoParams) -> NDArray[np.float64]:
+    """The inertia of the next step (N,)."""
+    return np.maximum(inertia * p.inertia_decay, p.inertia_floor)

@@ -1,0 +1,85 @@
+"""The controller node in a private ROS domain: odom, scan and fusion in, cmd_vel out."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import pytest
+import rclpy
+from geometry_msgs.msg import PointStamped, Twist
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import LaserScan
+from swarm_fusion.node_tools import time_msg
+from swarm_fusion.qos import STEP
+from swarm_msgs.msg import FusionState
+from swarm_pso_apf.controller_node import ControllerNode
+
+
+@pytest.fixture
+def graph():
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    node = ControllerNode(context=context, namespace='robot_2',
+                          parameter_overrides=[Parameter('robot_id', value=2),
+                                               Parameter('v_max', value=0.5)])
+    probe = rclpy.create_node('probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    yield probe, executor
+    executor.shutdown()
+    node.destroy_node()
+    probe.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+def _inputs(step: int, x: float, ranges: list[float]):
+    odom = Odometry()
+    odom.header.stamp = time_msg(step * 0.1)
+    odom.pose.pose.position.x, odom.pose.pose.orientation.w = x, 1.0
+    scan = LaserScan(angle_min=-7 * math.pi / 8, angle_max=math.pi,
+                     angle_increment=math.pi / 8, range_min=0.0, range_max=1.5, ranges=ranges)
+    scan.header.stamp = odom.header.stamp
+    fusion = FusionState(step=step, robot_id=2, personal_best_fusion=0.5,
+                         neighbourhood_best_fusion=0.7, neighbourhood_best_id=1)
+    fusion.header.stamp = odom.header.stamp
+    fusion.neighbourhood_best.x = 10.0  # the swarm's best is far ahead along +x
+    return odom, scan, fusion
+
+
+def test_controller_answers_each_step_and_never_sends_non_finite(graph) -> None:
+    probe, executor = graph
+    cmds: list[Twist] = []
+    expected: list[PointStamped] = []
+    probe.create_subscription(Twist, '/robot_2/cmd_vel', cmds.append, STEP)
+    probe.create_subscription(PointStamped, '/robot_2/expected_position', expected.append, STEP)
+    pubs = [probe.create_publisher(t, f'/robot_2/{n}', STEP)
+            for t, n in ((Odometry, 'odom'), (LaserScan, 'scan'), (FusionState, 'fusion'))]
+    deadline = time.monotonic() + 10
+    while any(p.get_subscription_count() == 0 for p in pubs) and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+
+    bad_odom, scan, fusion = _inputs(0, math.nan, [math.nan] * 16)
+    for pub, msg in zip(pubs, (bad_odom, scan, fusion), strict=True):
+        pub.publish(msg)
+    for _ in range(30):
+        executor.spin_once(timeout_sec=0.02)
+    assert not cmds  # the NaN pose was dropped: no command from it
+
+    for step in (1, 2, 3):
+        msgs = _inputs(step, 0.1 * step, [math.inf] * 16)
+        for pub, msg in zip(pubs, msgs, strict=True):
+            pub.publish(msg)
+        deadline = time.monotonic() + 10
+        while len(cmds) < step and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+    assert len(cmds) == 3
+    for c in cmds:
+        assert math.isfinite(c.linear.x) and math.isfinite(c.angular.z)
+        assert 0.0 <= c.linear.x <= 0.5 and abs(c.angular.z) <= 2.0
+    assert cmds[-1].linear.x > 0  # heading +x towards the best at x = 10: drives forward
+    assert expected and expected[-1].header.frame_id == 'map'
