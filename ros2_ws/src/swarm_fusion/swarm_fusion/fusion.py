@@ -63,6 +63,11 @@ class FusionParams:
         a, b, c: the coefficients of Eq. 16 (section 5.3).
         kappa: localisation type per signal, 0 indirect, 1 direct (3.2.4).
         tau: localisation accuracy per signal (m), Table 3.
+        best_decay: each sampling period the remembered best fusions (personal and
+            neighbourhood) are multiplied by this, so that old readings give way to new ones
+            (1: the paper's plain maximum; see the README).
+        signals_used: which signals count in the fitness (GAS, RF, CALL); the single-signal
+            baselines keep one. A signal not used has weight 0.
     """
 
     thresholds: tuple[float, float, float] = (0.0016, -90.0, 1e-3)
@@ -74,6 +79,8 @@ class FusionParams:
     c: float = 1.0
     kappa: tuple[int, int, int] = (0, 1, 1)
     tau: tuple[float, float, float] = (200.0, 2.0, 15.0)
+    best_decay: float = 1.0
+    signals_used: tuple[bool, bool, bool] = (True, True, True)
 
     def __post_init__(self) -> None:
         for name in ('rf_intensity', 'call_intensity', 'sample_period'):
@@ -88,6 +95,12 @@ class FusionParams:
                 raise FusionError(msg)
         if len(self.tau) != 3 or not all(math.isfinite(t) and t > 0 for t in self.tau):
             msg = f'fusion.tau must be three positive accuracies (m), got {self.tau}'
+            raise FusionError(msg)
+        if not (math.isfinite(self.best_decay) and 0 < self.best_decay <= 1):
+            msg = f'fusion.best_decay must be in (0, 1], got {self.best_decay}'
+            raise FusionError(msg)
+        if len(self.signals_used) != 3 or not any(self.signals_used):
+            msg = f'fusion.signals_used must name three flags, one true, got {self.signals_used}'
             raise FusionError(msg)
         if len(self.kappa) != 3 or any(k not in (0, 1) for k in self.kappa):
             msg = f'fusion.kappa must be three values of 0 or 1, got {self.kappa}'
@@ -121,8 +134,9 @@ def weights(p: FusionParams) -> NDArray[np.float64]:
     """The weight vector W (3,) of Eq. 16."""
     h = entropies(p)
     inv_tau = 1.0 / np.asarray(p.tau, dtype=np.float64)
-    return np.asarray(p.a * h / h.sum() + p.b * np.asarray(p.kappa, dtype=np.float64)
-                      + p.c * inv_tau / inv_tau.sum())
+    w = (p.a * h / h.sum() + p.b * np.asarray(p.kappa, dtype=np.float64)
+         + p.c * inv_tau / inv_tau.sum())
+    return np.asarray(np.where(np.asarray(p.signals_used), w, 0.0))
 
 
 # 3.2.1: sensing events A_i and the normalised readings Nm_i.
@@ -264,14 +278,20 @@ def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArra
     Returns the new memory and which robots broadcast a beacon (fresh and code != 000).
     """
     code, v, f = fuse(readings, p)
+    if not all(p.signals_used):  # a baseline's fitness: unused signals are not sensed
+        detected = v > 0
+        code = event_code(detected & np.asarray(p.signals_used))
     code = np.where(fresh, code, memory.code).astype(np.uint8)
     v = np.where(fresh[:, None], v, memory.normalised)
     f = np.where(fresh, f, memory.fusion)
     pos = np.where(fresh[:, None], positions[:, :2], memory.position)
-    pb, pbf, _ = update_personal_best(memory.personal_best, memory.personal_best_fusion, pos,
-                                      np.where(fresh, f, -np.inf), code)
+    decay = np.where(fresh, p.best_decay, 1.0)
+    pb, pbf, _ = update_personal_best(memory.personal_best, memory.personal_best_fusion * decay,
+                                      pos, np.where(fresh, f, -np.inf), code)
+    nb = memory.neighbourhood
+    nb = Election(nb.position, nb.fusion * decay, nb.robot_id)
     broadcast = fresh & (code != 0)
-    return FusionMemory(code, v, f, pos, pb, pbf, memory.neighbourhood), broadcast
+    return FusionMemory(code, v, f, pos, pb, pbf, nb), broadcast
 
 
 def hear(memory: FusionMemory, robot_ids: NDArray[np.int64],

@@ -30,7 +30,7 @@ from swarm_pso_apf.errors import MotionError
 from swarm_pso_apf.keyed_random import Stream, uniform
 from swarm_pso_apf.pso import PsoParams, decay_inertia, pso_step
 
-__all__ = ['ESCAPE', 'PSO', 'MotionParams', 'MotionState', 'StepResult',
+__all__ = ['ESCAPE', 'PSO', 'MotionParams', 'MotionState', 'StepResult', 'free_ahead',
            'initial_state', 'motion_step']
 
 PSO, ESCAPE = 0, 1
@@ -52,6 +52,12 @@ class MotionParams:
         min_force: a resultant below this (while attracted) is a local minimum (m/s).
         escape_steps: longest escape (-).
         follow_distance: distance to keep from the wall while following it (m).
+        escape_detour: an escape that leads this much farther from the attractor than where
+            it began is abandoned (m).
+        radius: the robot's own radius (m): ranges are measured from its centre.
+        brake_time, margin: the speed governor: v <= (free distance ahead - margin) /
+            brake_time, where the free distance is how far the disc can go straight on before
+            it touches what a ray sees (the actuator-side filtering of section 2.1.2).
         spiral_spacing: distance between the spiral's turns (m).
         use_apf: False disables the potential field (the no-apf baseline).
     """
@@ -68,17 +74,22 @@ class MotionParams:
     min_force: float = 0.05
     escape_steps: int = 300
     follow_distance: float = 0.6
+    escape_detour: float = 6.0
+    radius: float = 0.3
+    brake_time: float = 0.4
+    margin: float = 0.05
     spiral_spacing: float = 2.0
     use_apf: bool = True
 
     def __post_init__(self) -> None:
         for name in ('dt', 'v_max', 'omega_max', 'sensor_range', 'follow_distance',
-                     'spiral_spacing'):
+                     'spiral_spacing', 'escape_detour', 'radius', 'brake_time'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 msg = f'motion.{name} must be positive, got {value}'
                 raise MotionError(msg)
-        for name in ('attraction_gain', 'repulsion_gain', 'stuck_progress', 'min_force'):
+        for name in ('attraction_gain', 'repulsion_gain', 'stuck_progress', 'min_force',
+                     'margin'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 msg = f'motion.{name} must be >= 0, got {value}'
@@ -95,8 +106,11 @@ class MotionParams:
 class MotionState:
     """Each robot's controller memory, (N, ...) each."""
 
-    velocity: NDArray[np.float64]  # (N, 2) PSO velocity v(t) (m/s)
+    velocity: NDArray[np.float64]  # (N, 2) PSO velocity v(t) (m per iteration)
     inertia: NDArray[np.float64]  # (N,) zeta_k
+    target: NDArray[np.float64]  # (N, 2) the current iteration's expected position x' (m)
+    since: NDArray[np.int64]  # (N,) control steps since the iteration began
+    last_best: NDArray[np.float64]  # (N, 2) neighbourhood best the iteration was made with
     mode: NDArray[np.int64]  # (N,) PSO (or spiral while blind) or ESCAPE
     escape_left: NDArray[np.int64]  # (N,) steps of escape left
     escape_side: NDArray[np.float64]  # (N,) +1 wall on the left, -1 on the right
@@ -112,8 +126,10 @@ class MotionState:
 def initial_state(positions: NDArray[np.float64], pso: PsoParams) -> MotionState:
     """Algorithm 2 lines 1-13: v = 0, zeta = zeta_0, every robot in PSO mode."""
     n = len(positions)
+    pos = np.asarray(positions, dtype=np.float64)[:, :2]
     return MotionState(
-        velocity=np.zeros((n, 2)), inertia=np.full(n, pso.inertia),
+        velocity=np.zeros((n, 2)), inertia=np.full(n, pso.inertia), target=pos.copy(),
+        since=np.full(n, 10**9, dtype=np.int64), last_best=np.full((n, 2), np.nan),
         mode=np.zeros(n, dtype=np.int64), escape_left=np.zeros(n, dtype=np.int64),
         escape_side=np.ones(n), escape_heading=np.zeros(n), hit_distance=np.full(n, np.inf),
         window_start=np.full(n, np.inf), window_count=np.zeros(n, dtype=np.int64),
@@ -127,7 +143,7 @@ class StepResult:
 
     v: NDArray[np.float64]  # (N,) (m/s)
     omega: NDArray[np.float64]  # (N,) (rad/s)
-    expected: NDArray[np.float64]  # (N, 2) the expected position x' (m)
+    expected: NDArray[np.float64]  # (N, 2) the temporary target x' the robot drives to (m)
     state: MotionState
 
 
@@ -168,6 +184,23 @@ def _ray_clear(ranges: NDArray[np.float64], headings: NDArray[np.float64],
     return np.asarray(np.all(seen > np.minimum(distance, 1e9)[:, None], axis=1))
 
 
+def free_ahead(ranges: NDArray[np.float64], radius: float, margin: float
+               ) -> NDArray[np.float64]:
+    """(N,) how far each disc can drive straight ahead before touching a ray's return (m).
+
+    A return at range d on a sensor at angle a lies in the disc's path when |d sin a| is below
+    radius + margin; the disc then touches it after d cos a - radius, less the margin.
+    """
+    a = SENSOR_ANGLES[None, :]
+    d = np.where(np.isfinite(ranges), ranges, np.inf)
+    with np.errstate(invalid='ignore'):
+        lateral = np.abs(d * np.sin(a))
+        ahead = d * np.cos(a)
+    in_path = np.isfinite(d) & (np.cos(a) > 0) & (lateral < radius + margin)
+    gap = np.where(in_path, ahead - radius - margin, np.inf)
+    return np.asarray(np.maximum(gap.min(axis=1), 0.0))
+
+
 def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[np.float64],
                 personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
                 blind: NDArray[np.bool_], pso: PsoParams, m: MotionParams, seed: int,
@@ -189,23 +222,35 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     x, heading = pose[:, :2], pose[:, 2]
     n = len(pose)
 
-    # 1. Expected positions: PSO (Eq. 7), spiral (blind), or one step towards a fixed goal.
+    # 1. The temporary target x' (section 4.4): the PSO iteration's expected position (Eq. 7),
+    #    a point of the spiral (blind robots), or a fixed goal. A new PSO iteration starts when
+    #    the target is reached, the neighbourhood best changed, or iteration_steps have passed.
     if goal is None:
-        r = uniform(seed, robot_ids, step, Stream.PSO, 2)
-        velocity, expected = pso_step(state.velocity, x, personal_best, neighbourhood_best,
-                                      state.inertia, r, pso, m.dt, m.v_max)
-        inertia = decay_inertia(state.inertia, pso)
-        attractor = neighbourhood_best
         spiral, s = _spiral_target(state, x, blind, m)
-        expected = np.where(blind[:, None], spiral, expected)
-        attractor = np.where(blind[:, None], spiral, attractor)
+        reached = np.hypot(*(state.target - x).T) < pso.reach
+        changed = np.any(np.abs(neighbourhood_best - state.last_best) > 1e-9, axis=1) | \
+            np.isnan(state.last_best).any(axis=1)
+        iterate = ~blind & (state.mode != ESCAPE) & (
+            reached | changed | (state.since >= pso.iteration_steps))
+        r = uniform(seed, robot_ids, step, Stream.PSO, 2)
+        v_new, t_new = pso_step(state.velocity, x, personal_best, neighbourhood_best,
+                                state.inertia, r, pso, 1.0, pso.max_step)
+        velocity = np.where(iterate[:, None], v_new, state.velocity)
         velocity = np.where(blind[:, None], 0.0, velocity)
+        target = np.where(iterate[:, None], t_new, state.target)
+        target = np.where(blind[:, None], spiral, target)
+        inertia = np.where(iterate, decay_inertia(state.inertia, pso), state.inertia)
+        since = np.where(iterate | blind, 0, state.since + 1)
+        last_best = np.where(iterate[:, None], neighbourhood_best, state.last_best)
+        s = replace(s, target=target, since=since, last_best=last_best)
     else:
-        to_goal = goal - x
-        dist = np.hypot(to_goal[:, 0], to_goal[:, 1])
-        velocity = _unit(to_goal) * np.minimum(m.v_max, dist / m.dt)[:, None]
-        expected = x + velocity * m.dt
-        inertia, attractor, s = state.inertia, goal, state
+        target = goal
+        velocity, inertia, s = state.velocity, state.inertia, state
+    attractor = target
+    # This control step's expected position: one step of at most v_max dt towards x'.
+    to_target = target - x
+    reach_now = np.minimum(np.hypot(to_target[:, 0], to_target[:, 1]), m.v_max * m.dt)
+    expected = x + _unit(to_target) * reach_now[:, None]
 
     # 2. Eq. 19: attraction to the expected position plus the rays' repulsion.
     attract = attraction(expected, x, m.attraction_gain, m.dt)
@@ -219,9 +264,11 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     count = s.window_count + 1
     window_start = np.where(s.window_count == 0, to_attr, s.window_start)
     window_over = count >= m.stuck_window
-    no_progress = window_over & (window_start - to_attr < m.stuck_progress) & (to_attr > 1.0)
+    no_progress = window_over & (window_start - to_attr < m.stuck_progress) & (to_attr > 1.5)
     vanishing = attracted & (np.hypot(force[:, 0], force[:, 1]) < m.min_force)
-    stuck = (s.mode != ESCAPE) & m.use_apf & (no_progress | vanishing)
+    # A local minimum of the field needs an obstacle in sight: in the open nothing is stuck.
+    obstacle = np.isfinite(ranges).any(axis=1)
+    stuck = (s.mode != ESCAPE) & m.use_apf & obstacle & (no_progress | vanishing)
     count = np.where(window_over, 0, count)
 
     mode = np.where(stuck, ESCAPE, s.mode)
@@ -244,7 +291,7 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
             keep = np.where(has_wall, (m.follow_distance - near) * 2.0, 0.0)
             along = tangent + keep[:, None] * rep_dir
             lost = _rotate(np.stack([np.cos(heading), np.sin(heading)], -1), side * np.pi / 3)
-            follow = np.where(has_wall[:, None], _unit(along), lost) * m.v_max
+            follow = np.where(has_wall[:, None], _unit(along), lost) * m.v_max + repel
             desired = np.where(escaping[:, None], follow, force)
         else:
             walk_dir = np.stack([np.cos(walk), np.sin(walk)], -1) * m.v_max
@@ -252,16 +299,22 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
         left = np.where(escaping, left - 1, left)
         bearing = np.arctan2(attractor[:, 1] - x[:, 1], attractor[:, 0] - x[:, 0])
         clear = _ray_clear(ranges, heading, bearing, to_attr)
-        done = escaping & ((left <= 0) | ((m.escape_steps - left > 10) & clear
-                                          & (to_attr < hit - 0.3)))
+        # Leave the escape: out of time, nothing in sight any more, nearer the attractor than
+        # where the escape began with the way clear (Bug2), or led astray (another robot
+        # followed as if it were a wall): farther than that by more than escape_detour.
+        astray = to_attr > hit + m.escape_detour
+        done = escaping & ((left <= 0) | ~obstacle | astray
+                           | ((m.escape_steps - left > 10) & clear & (to_attr < hit - 0.3)))
         mode = np.where(done, PSO, mode)
         count = np.where(done, 0, count)
     else:
         desired = force
 
-    # 4. Eq. 3, 4, 8, 9: (v, omega) along the desired direction, within the limits.
+    # 4. Eq. 3, 4, 8, 9: (v, omega) along the desired direction, within the limits, and no
+    #    faster than the robot can stop before what its rays see ahead.
     v, omega = steer(desired, heading, m.v_max, m.omega_max, m.dt)
+    v = np.minimum(v, free_ahead(ranges, m.radius, m.margin) / m.brake_time)
     new = replace(s, velocity=velocity, inertia=inertia, mode=mode, escape_left=left,
                   escape_side=side, escape_heading=walk, hit_distance=hit,
                   window_start=window_start, window_count=count)
-    return StepResult(v, omega, expected, new)
+    return StepResult(v, omega, target, new)

@@ -1,4 +1,11 @@
-"""Extended PSO for robots (Eq. 7; Algorithm 2 lines 23-27), with a leading robot axis."""
+"""Extended PSO for robots (Eq. 7; Algorithm 2 lines 23-27), with a leading robot axis.
+
+One PSO iteration gives a robot its next expected position; the robot then drives there,
+around obstacles, over several control steps ("several time steps lambda dt", section 2.2) and
+the next iteration starts when it arrives, when its neighbourhood's shared information changes
+(Algorithm 2 lines 31-33), or after ``iteration_steps`` control steps. The velocity of Eq. 7 is
+therefore a displacement per iteration (m), and x' = x + v (Eq. 7 with dt one iteration).
+"""
 
 from __future__ import annotations
 
@@ -18,20 +25,26 @@ class PsoParams:
     """Constants of Eq. 7 and Algorithm 2 (the paper gives no values; these are ours).
 
     Attributes:
-        inertia: zeta at step 0 (-).
+        inertia: zeta at iteration 0 (-).
         inertia_decay: c3 of Algorithm 2 line 27, 0 < c3 < 1: zeta_k+1 = c3 zeta_k (-).
         inertia_floor: zeta never decays below this (-).
-        c1: cognitive acceleration constant (1/s).
-        c2: social acceleration constant (1/s).
+        c1: cognitive acceleration constant (-).
+        c2: social acceleration constant (-).
         gain: K, the local controller gain smoothing v towards the PSO velocity (-), (0, 1].
+        max_step: longest displacement of one iteration (m).
+        iteration_steps: most control steps one iteration may take (-).
+        reach: an expected position closer than this counts as reached (m).
     """
 
-    inertia: float = 0.9
-    inertia_decay: float = 0.995
-    inertia_floor: float = 0.4
-    c1: float = 0.6
-    c2: float = 1.2
-    gain: float = 0.5
+    inertia: float = 0.8
+    inertia_decay: float = 0.99
+    inertia_floor: float = 0.5
+    c1: float = 1.5
+    c2: float = 1.5
+    gain: float = 0.8
+    max_step: float = 6.0
+    iteration_steps: int = 40
+    reach: float = 0.5
 
     def __post_init__(self) -> None:
         checks = {
@@ -41,6 +54,9 @@ class PsoParams:
             'c1': self.c1 >= 0,
             'c2': self.c2 >= 0,
             'gain': 0 < self.gain <= 1,
+            'max_step': self.max_step > 0,
+            'iteration_steps': self.iteration_steps >= 1,
+            'reach': self.reach > 0,
         }
         for name, ok in checks.items():
             value = getattr(self, name)
@@ -56,15 +72,16 @@ def pso_step(velocity: NDArray[np.float64], position: NDArray[np.float64],
              inertia: NDArray[np.float64], r: NDArray[np.float64], p: PsoParams, dt: float,
              v_max: NDArray[np.float64] | float
              ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(new velocity (N, 2), expected position (N, 2)).
+    """(new velocity (N, 2), expected position (N, 2)) of one iteration.
 
     Args:
-        velocity: (N, 2) v(t) (m/s).
+        velocity: (N, 2) v(t), the previous iteration's displacement rate.
         position: (N, 2) x(t) (m).
         personal_best, neighbourhood_best: (N, 2) p_i* and p_(i)* (m).
         inertia: (N,) zeta_k.
         r: (N, 2) r1, r2 ~ U(0, 1).
-        v_max: the speed limit; the new velocity's magnitude is clipped to it (Eq. 9).
+        dt: the iteration's time unit (1 for a displacement per iteration).
+        v_max: the largest |v| (clipped, direction kept; Eq. 9's min(v_max, |v|)).
     """
     pso = (inertia[:, None] * velocity
            + p.c1 * r[:, :1] * (personal_best - position)

@@ -19,6 +19,8 @@ import yaml
 from numpy.typing import NDArray
 from swarm_fusion.fusion import FusionParams
 from swarm_pso_apf.keyed_random import Stream, uniform
+from swarm_pso_apf.motion import MotionParams
+from swarm_pso_apf.pso import PsoParams
 
 from swarm_sim.config import from_mapping
 from swarm_sim.errors import SimError
@@ -30,7 +32,7 @@ __all__ = ['RobotParams', 'Scenario', 'find_scenario', 'load_scenario', 'scenari
 
 SCENARIO_DIR = Path(__file__).parent / 'scenarios'
 _TOP_KEYS = ('name', 'description', 'seed', 'map', 'target', 'signals', 'robots', 'comm_range',
-             'fusion', 'run')
+             'fusion', 'pso', 'motion', 'run')
 
 
 @dataclass(frozen=True)
@@ -146,6 +148,8 @@ class Scenario:
     robots: RobotParams
     comm_range: float
     fusion: FusionParams
+    pso: PsoParams
+    motion: MotionParams
     run: RunParams
     start_poses: NDArray[np.float64] = field(repr=False)
     source: dict[str, Any] = field(repr=False, default_factory=dict)
@@ -256,13 +260,17 @@ def _build_unchecked(data: dict[str, Any], path: Path) -> Scenario:
         rf_intensity=signals.rf.intensity, call_intensity=signals.call.intensity,
         sample_period=signals.sample_period)
 
+    pso = from_mapping(PsoParams, data.get('pso'), 'pso')
+    motion = from_mapping(MotionParams, data.get('motion'), 'motion', dt=run.dt,
+                          v_max=robots.v_max, omega_max=robots.omega_max,
+                          sensor_range=robots.sensor_range, radius=float(robots.radii.max()))
     if grid.is_blocked(np.asarray([target.position]))[0]:
         msg = f'target.position: {list(target.position)} is inside a wall or outside the map'
         raise SimError(msg)
     radii = robots.radii
     starts = _start_poses(robots, grid, radii, seed)
     return Scenario(name, path, description, seed, grid, target, signals, robots, float(comm),
-                    fusion, run, starts, dict(data))
+                    fusion, pso, motion, run, starts, dict(data))
 
 
 def _load_map(m: MapParams, path: Path) -> OccupancyMap:

@@ -29,7 +29,7 @@ def simulate() -> tuple[OccupancyMap, DriveResult, np.ndarray]:
     """The Fig. 12 drive: a 16 m x 10 m open hall at 0.1 m a cell."""
     grid = OccupancyMap(np.zeros((100, 160), dtype=np.int8), 0.1)
     goals = STARTS[::-1, :2].copy()
-    m = MotionParams(sensor_range=2.0)
+    m = MotionParams(sensor_range=2.0, radius=float(RADII.max()))
     return grid, drive_to_goals(grid, STARTS.copy(), RADII, goals, m), goals
 
 

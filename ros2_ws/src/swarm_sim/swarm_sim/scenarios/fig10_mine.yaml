@@ -12,7 +12,7 @@ map:
   origin: [0.0, 0.0]
 target:
   position: [25.5, 22.5]
-  capture_radius: 1.5
+  capture_radius: 2.0
 signals:
   wind_direction: -2.236   # downwind: from the miner towards the entry (rad)
   sample_period: 0.4
@@ -26,4 +26,4 @@ robots:
 comm_range: 15.0
 run:
   dt: 0.1
-  max_steps: 3000
+  max_steps: 5000

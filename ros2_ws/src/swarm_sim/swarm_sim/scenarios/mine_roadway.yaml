@@ -10,7 +10,7 @@ map:
   file: ../maps/mine_roadway.yaml
 target:
   position: [88.0, 50.0]
-  capture_radius: 1.5
+  capture_radius: 2.0
 signals:
   wind_direction: 3.0   # downwind: roughly west, towards the portal (rad)
 robots:

@@ -1,0 +1,181 @@
+"""The world of one run: ground truth, sensors, the radio channel and motion, stepped in time.
+
+This is the simulator's single model of a run. The ``world`` node publishes what
+:meth:`World.observe` returns and applies the commands it receives with :meth:`World.apply`;
+the headless batch engine calls the same methods with the robots' answers computed in-process.
+
+Step k: :meth:`observe` gives every robot its odometry, 16 rays and (every sampling period)
+its signal readings at the step's ground truth, and :meth:`deliver` hands each robot the
+beacons sent at step k - 1 by senders within ``comm_range`` (and not lost, nor occluded when
+occlusion is on). The robots answer; :meth:`apply` moves them for dt (stopping at contact),
+integrates their odometry and checks whether one is within the capture radius of the target.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from swarm_pso_apf.keyed_random import Stream, normal, uniform
+
+from swarm_sim.rays import add_range_noise, cast_rays
+from swarm_sim.robots import clip_commands, move_robots, odometry_update
+from swarm_sim.scenario import Scenario
+from swarm_sim.signals import sample_signals, walls_crossed
+
+__all__ = ['Faults', 'Observation', 'World']
+
+
+@dataclass(frozen=True)
+class Faults:
+    """Injected faults: beacon loss, occlusion, dropped-out sensors."""
+
+    beacon_loss: float = 0.0  # probability that one beacon misses one receiver (-)
+    occlusion: bool = False  # walls between sender and receiver block beacons
+    sensor_dropout: float = 0.0  # probability that a robot's signal reading is missing (-)
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What every robot senses at one step, (N, ...) each."""
+
+    step: int
+    odometry: NDArray[np.float64]  # (N, 3) each robot's own pose estimate
+    ranges: NDArray[np.float64]  # (N, 16) proximity readings (m), +inf for no return
+    readings: NDArray[np.float64] | None  # (N, 3) gas, RSSI, sound; None off sampling steps
+    reading_ok: NDArray[np.bool_]  # (N,) the robot's reading arrived (sensor dropout)
+
+
+@dataclass
+class World:
+    """Mutable state of one run; every random draw is keyed by (seed, robot, step, stream)."""
+
+    scenario: Scenario
+    seed: int
+    faults: Faults = field(default_factory=Faults)
+    step: int = 0
+    truth: NDArray[np.float64] = field(init=False)
+    odometry: NDArray[np.float64] = field(init=False)
+    alive: NDArray[np.bool_] = field(init=False)
+    distance: NDArray[np.float64] = field(init=False)
+    wall_contacts: int = 0
+    robot_contacts: int = 0
+    found: bool = False
+    finder: int = -1
+    _in_wall: NDArray[np.bool_] = field(init=False)
+    _in_robot: NDArray[np.bool_] = field(init=False)
+
+    def __post_init__(self) -> None:
+        poses = self.scenario.start_poses
+        self.truth = poses.copy()
+        self.odometry = poses.copy()  # odom starts aligned with map at deployment (REP 105)
+        n = len(poses)
+        self.alive = np.ones(n, dtype=bool)
+        self.distance = np.zeros(n)
+        self._in_wall = np.zeros(n, dtype=bool)
+        self._in_robot = np.zeros(n, dtype=bool)
+        self.ids = np.arange(n, dtype=np.int64)
+        self.samples_every = max(1, round(self.scenario.signals.sample_period
+                                          / self.scenario.run.dt))
+        self._check_found()
+
+    @property
+    def n(self) -> int:
+        """Number of robots."""
+        return len(self.truth)
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated time of the current step (s)."""
+        return self.step * self.scenario.run.dt
+
+    def is_sampling_step(self, step: int | None = None) -> bool:
+        """True when the step starts a sampling period (every sample_period / dt steps)."""
+        return (self.step if step is None else step) % self.samples_every == 0
+
+    def observe(self) -> Observation:
+        """The sensors of every robot at the current step."""
+        s, k = self.scenario, self.step
+        rob = s.robots
+        clean = cast_rays(s.grid, self.truth, s.radii, rob.sensor_range)
+        noise = normal(self.seed, self.ids, k, Stream.RAY_NOISE, 16)
+        ranges = add_range_noise(clean, noise, rob.ray_noise_std, rob.sensor_range)
+        readings = None
+        ok = np.ones(self.n, dtype=bool)
+        if self.is_sampling_step():
+            period = k // self.samples_every
+            walls = None
+            if s.signals.rf.wall_loss > 0 or s.signals.call.wall_factor < 1:
+                walls = walls_crossed(s.grid, self.truth[:, :2], s.signals.target)
+            sample = sample_signals(self.truth[:, :2], self.ids, period, self.seed, s.signals,
+                                    walls)
+            readings = np.stack([sample.gas, sample.rf_rssi, sample.sound], axis=-1)
+            if self.faults.sensor_dropout > 0:
+                u = uniform(self.seed, self.ids, k, Stream.SENSOR_DROPOUT)[:, 0]
+                ok = u >= self.faults.sensor_dropout
+        return Observation(k, self.odometry.copy(), ranges, readings, ok)
+
+    def deliver(self, senders: NDArray[np.int64], sent_from: NDArray[np.float64]
+                ) -> NDArray[np.bool_]:
+        """Which robot hears which beacon: (N, M) for M beacons sent at the previous step.
+
+        Args:
+            senders: (M,) sender ids.
+            sent_from: (M, 2) the senders' true positions when they sent (m).
+        """
+        m = len(senders)
+        if m == 0:
+            return np.zeros((self.n, 0), dtype=bool)
+        d = np.hypot(*(self.truth[:, None, :2] - sent_from[None, :, :]).transpose(2, 0, 1))
+        heard = (d <= self.scenario.comm_range) & (self.ids[:, None] != senders[None, :])
+        heard &= self.alive[:, None]
+        if self.faults.beacon_loss > 0:
+            u = uniform(self.seed, self.ids, self.step, Stream.CHANNEL_LOSS, self.n)
+            heard &= u[:, senders] >= self.faults.beacon_loss
+        if self.faults.occlusion and heard.any():
+            i, j = np.nonzero(heard)
+            blocked = np.array([walls_crossed(self.scenario.grid, self.truth[a:a + 1, :2],
+                                              (float(sent_from[b, 0]), float(sent_from[b, 1])))[0]
+                                > 0 for a, b in zip(i, j, strict=True)])
+            heard[i[blocked], j[blocked]] = False
+        return np.asarray(heard)
+
+    def apply(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
+        """Move every live robot by its command for dt and advance to the next step."""
+        s = self.scenario
+        rob = s.robots
+        v, omega = clip_commands(v, omega, rob.v_max, rob.omega_max)
+        v = np.where(self.alive, v, 0.0)
+        omega = np.where(self.alive, omega, 0.0)
+        moved = move_robots(s.grid, self.truth, s.radii, v, omega, s.run.dt, alive=self.alive)
+        travelled = moved.fraction * v * s.run.dt
+        turned = moved.fraction * omega * s.run.dt
+        noise = normal(self.seed, self.ids, self.step, Stream.ODOMETRY, 2)
+        self.odometry = odometry_update(self.odometry, travelled, turned, rob.axle_length,
+                                        noise, rob.odometry_noise)
+        self.distance += np.hypot(*(moved.poses[:, :2] - self.truth[:, :2]).T)
+        self.truth = moved.poses
+        self.wall_contacts += int(np.sum(moved.wall_contact & ~self._in_wall))
+        self.robot_contacts += int(np.sum(moved.robot_contact & ~self._in_robot))
+        self._in_wall, self._in_robot = moved.wall_contact, moved.robot_contact
+        self.step += 1
+        self._check_found()
+
+    def _check_found(self) -> None:
+        if self.found:
+            return
+        d = np.hypot(*(self.truth[:, :2] - np.asarray(self.scenario.target.position)).T)
+        inside = self.alive & (d <= self.scenario.target.capture_radius)
+        if inside.any():
+            self.found = True
+            self.finder = int(np.flatnonzero(inside)[0])
+
+    def mark_lost(self, robot: int) -> None:
+        """A robot that stopped answering: it stops, and hears and moves no more."""
+        self.alive[robot] = False
+
+    @property
+    def done(self) -> bool:
+        """The run is over: found, every robot lost, or the step limit reached."""
+        return self.found or not self.alive.any() or self.step >= self.scenario.run.max_steps
