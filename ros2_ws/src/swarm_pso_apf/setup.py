@@ -18,5 +18,6 @@ setup(
     license='Apache-2.0',
     entry_points={'console_scripts': [
         'controller = swarm_pso_apf.controller_node:main',
+        'robot = swarm_pso_apf.robot_node:main',
     ]},
 )

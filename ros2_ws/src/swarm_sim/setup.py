@@ -38,6 +38,8 @@ setup(
     entry_points={
         'console_scripts': [
             'swarm = swarm_sim.cli:main',
+            'world = swarm_sim.world_node:main',
+            'recorder = swarm_sim.recorder_node:main',
         ],
     },
 )

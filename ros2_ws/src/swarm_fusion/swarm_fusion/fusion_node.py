@@ -35,7 +35,7 @@ from swarm_fusion.fusion import (
     sense,
     weights,
 )
-from swarm_fusion.node_tools import declare, run_nodes, step_of, time_msg
+from swarm_fusion.node_tools import declare, declare_from, run_nodes, step_of, time_msg
 from swarm_fusion.qos import STEP, sensor_qos
 
 __all__ = ['FusionNode', 'main']
@@ -45,6 +45,7 @@ __all__ = ['FusionNode', 'main']
 class _Step:
     position: tuple[float, float] | None = None
     readings: tuple[float, float, float] | None = None
+    missing: bool = False
     beacons: list[Beacon] | None = None
 
 
@@ -59,36 +60,25 @@ class FusionNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('fusion', **kwargs)
-        d = FusionParams()
         self.robot_id = int(declare(self, 'robot_id', 0, "this robot's unique ID", 0, 2**31 - 1))
         self.frame_id = str(declare(self, 'frame_id', 'map', 'frame of every position'))
-        self.dt = float(declare(self, 'control_period', 0.1, 'control period dt (s)', 1e-3, 10.0))
+        self.dt = float(declare(self, 'dt', 0.1, 'control period (s)', 1e-3, 10.0))
         self.lockstep = bool(declare(self, 'lockstep', True,
                                      "wait for all of a step's inputs before fusing it"))
-        th = (declare(self, 'gas_threshold', d.thresholds[0], 'gas threshold (kg/m^3)',
-                      1e-12, 1e6),
-              declare(self, 'rf_threshold', d.thresholds[1], 'RF threshold (dBm)', -300.0, 100.0),
-              declare(self, 'call_threshold', d.thresholds[2], 'call threshold (sensor units)',
-                      1e-12, 1e12))
-        tau = (declare(self, 'gas_accuracy', d.tau[0], 'tau_GAS (m), Table 3', 1e-6, 1e6),
-               declare(self, 'rf_accuracy', d.tau[1], 'tau_RF (m), Table 3', 1e-6, 1e6),
-               declare(self, 'call_accuracy', d.tau[2], 'tau_CALL (m), Table 3', 1e-6, 1e6))
-        try:
-            self.params = FusionParams(
-                thresholds=(float(th[0]), float(th[1]), float(th[2])),
-                rf_intensity=float(declare(self, 'rf_intensity', d.rf_intensity,
-                                           'lambda_RF (1/s)', 1e-9, 1e3)),
-                call_intensity=float(declare(self, 'call_intensity', d.call_intensity,
-                                             'lambda_C (1/s)', 1e-9, 1e3)),
-                sample_period=float(declare(self, 'sample_period', d.sample_period,
-                                            'signal sampling period (s)', 1e-3, 100.0)),
-                a=float(declare(self, 'a', d.a, 'Eq. 16 entropy coefficient', 1e-9, 1.0)),
-                b=float(declare(self, 'b', d.b, 'Eq. 16 localisation-type coefficient',
-                                1e-9, 1.0)),
-                c=float(declare(self, 'c', d.c, 'Eq. 16 accuracy coefficient', 1e-9, 1.0)),
-                tau=(float(tau[0]), float(tau[1]), float(tau[2])))
-        except FusionError as err:
-            raise ValueError(str(err)) from err
+        self.params = declare_from(self, FusionParams, {
+            'thresholds': 'detection thresholds [gas kg/m^3, RF dBm, call sensor units]',
+            'rf_intensity': 'lambda_RF (1/s), Eq. 14',
+            'call_intensity': 'lambda_C (1/s), Eq. 15',
+            'sample_period': 'signal sampling period dt of Eq. 13-15 (s)',
+            'a': 'Eq. 16 entropy coefficient, (0, 1]',
+            'b': 'Eq. 16 localisation-type coefficient, (0, 1]',
+            'c': 'Eq. 16 accuracy coefficient, (0, 1]',
+            'kappa': 'localisation type [gas, RF, call]: 0 indirect, 1 direct',
+            'tau': 'localisation accuracy [gas, RF, call] (m), Table 3',
+            'best_decay': 'remembered best fusions are multiplied by this every sampling '
+                          'period, (0, 1]',
+            'signals_used': 'signals in the fitness [gas, RF, call] (baselines use one)',
+        }, error=FusionError)
         self.comm_range = float(declare(
             self, 'comm_range', 0.0, 'take beacons from /swarm/neighbourhood within this range '
             '(m); 0: the world delivers them on neighbours', 0.0, 1e6))
@@ -146,14 +136,18 @@ class FusionNode(Node):
 
     def _on_signals(self, msg: SignalReadings) -> None:
         readings = (msg.gas_concentration, msg.rf_rssi, msg.sound_energy)
-        if any(math.isnan(r) for r in readings):
-            self.get_logger().warning('signal readings with NaN dropped')
-            return
-        self.latest_readings = readings
-        slot = self._slot(step_of(msg.header.stamp, self.dt))
+        missing = any(math.isnan(r) for r in readings)  # a sensor that produced nothing
+        if missing:
+            self.get_logger().warning('signal readings with NaN: no reading this period',
+                                      throttle_duration_sec=5.0)
+        else:
+            self.latest_readings = readings
+        step = step_of(msg.header.stamp, self.dt)
+        slot = self._slot(step)
         if slot is not None:
             slot.readings = readings
-            self._try(step_of(msg.header.stamp, self.dt))
+            slot.missing = missing
+            self._try(step)
 
     def _on_neighbours(self, msg: BeaconArray) -> None:
         slot = self._slot(int(msg.step))
@@ -212,7 +206,8 @@ class FusionNode(Node):
         if self.memory is None:
             self.memory = initial_memory(pos)
         readings = slot.readings if self.lockstep else self.latest_readings
-        fresh = readings is not None and (sampling or not self.lockstep)
+        fresh = readings is not None and not (self.lockstep and slot.missing) \
+            and (sampling or not self.lockstep)
         if not self.lockstep:
             self.latest_readings = None
         r = np.array([readings if readings is not None else (0.0, -math.inf, 0.0)])

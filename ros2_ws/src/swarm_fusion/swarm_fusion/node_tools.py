@@ -5,9 +5,10 @@ Node layer (rclpy); the pure modules never import this.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, TypeVar
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -16,7 +17,9 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-__all__ = ['declare', 'run_nodes', 'step_of', 'time_msg']
+__all__ = ['declare', 'declare_from', 'run_nodes', 'step_of', 'time_msg']
+
+T = TypeVar('T')
 
 
 def declare(node: Node, name: str, default: Any, description: str,
@@ -65,3 +68,25 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
             n.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def declare_from(node: Node, cls: type[T], descriptions: dict[str, str],
+                 fixed: dict[str, Any] | None = None, error: type[Exception] = ValueError) -> T:
+    """Declare one parameter per field of the frozen dataclass ``cls`` and build it.
+
+    Defaults come from the dataclass (tuples become arrays); ``fixed`` fields are not
+    declared. A value the dataclass rejects raises ``ValueError`` naming it.
+    """
+    fixed = fixed or {}
+    values: dict[str, Any] = dict(fixed)
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        if not f.init or f.name in fixed:
+            continue
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+        value = declare(node, f.name, list(default) if isinstance(default, tuple) else default,
+                        descriptions.get(f.name, f'{cls.__name__}.{f.name}'))
+        values[f.name] = tuple(value) if isinstance(default, tuple) else value
+    try:
+        return cls(**values)
+    except error as err:
+        raise ValueError(str(err)) from err

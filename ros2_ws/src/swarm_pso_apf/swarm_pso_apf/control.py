@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['steer', 'wrap_angle']
+__all__ = ['quaternion_of', 'steer', 'through_quaternion', 'wrap_angle', 'yaw_of']
 
 
 def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -33,3 +35,23 @@ def steer(desired: NDArray[np.float64], headings: NDArray[np.float64],
     v = np.minimum(v_max, speed) * np.maximum(np.cos(beta), 0.0)
     moving = ok & (speed > 1e-9)
     return np.where(moving, v, 0.0), np.where(moving, omega, 0.0)
+
+
+def quaternion_of(yaw: float) -> tuple[float, float]:
+    """(z, w) of the rotation by ``yaw`` about z (x = y = 0), as in nav_msgs/Odometry."""
+    return math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+
+
+def yaw_of(x: float, y: float, z: float, w: float) -> float:
+    """Heading (rad) of a quaternion (rotation about z)."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def through_quaternion(yaw: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Headings (N,) after quaternion_of then yaw_of, bit for bit as a message carries them.
+
+    The batch engine applies it so that its robots see the headings the nodes see.
+    """
+    z, w = np.sin(yaw / 2.0), np.cos(yaw / 2.0)
+    zero = np.zeros_like(yaw)
+    return np.asarray(np.arctan2(2.0 * (w * z + zero * zero), 1.0 - 2.0 * (zero * zero + z * z)))

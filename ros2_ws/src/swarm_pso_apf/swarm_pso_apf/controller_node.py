@@ -22,11 +22,12 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from swarm_fusion.fusion import is_blind
-from swarm_fusion.node_tools import declare, run_nodes, step_of, time_msg
+from swarm_fusion.node_tools import declare, declare_from, run_nodes, step_of, time_msg
 from swarm_fusion.qos import STEP, sensor_qos
 from swarm_msgs.msg import FusionState
 
 from swarm_pso_apf.apf import scan_to_sensors
+from swarm_pso_apf.control import yaw_of
 from swarm_pso_apf.errors import MotionError
 from swarm_pso_apf.motion import MotionParams, MotionState, initial_state, motion_step
 from swarm_pso_apf.pso import PsoParams
@@ -41,17 +42,11 @@ class _Step:
     fusion: FusionState | None = None
 
 
-def yaw_of(q: Any) -> float:
-    """Heading (rad) of a geometry_msgs/Quaternion (rotation about z)."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-
-
 class ControllerNode(Node):
     """Extended PSO, sensor-based APF and kinematic control for one robot."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('controller', **kwargs)
-        dm, dp = MotionParams(), PsoParams()
         self.robot_id = int(declare(self, 'robot_id', 0, "this robot's unique ID", 0, 2**31 - 1))
         self.seed = int(declare(self, 'seed', 1, 'seed of the keyed randomness (r1, r2, '
                                 'random walk)', 0, 2**62))
@@ -60,36 +55,25 @@ class ControllerNode(Node):
         self.frame_id = str(declare(self, 'frame_id', 'map', 'frame of expected_position'))
         qos_name = str(declare(self, 'sensor_qos', 'reliable',
                                'QoS of the odom and scan subscriptions: reliable|best_effort'))
-        try:
-            self.motion = MotionParams(
-                dt=float(declare(self, 'control_period', dm.dt, 'control period dt (s)',
-                                 1e-3, 10.0)),
-                v_max=float(declare(self, 'v_max', dm.v_max, 'speed limit (m/s), Eq. 2',
-                                    1e-3, 100.0)),
-                omega_max=float(declare(self, 'omega_max', dm.omega_max,
-                                        'turn-rate limit (rad/s), Eq. 2', 1e-3, 100.0)),
-                sensor_range=float(declare(self, 'sensor_range', dm.sensor_range,
-                                           'S_R of the proximity sensors (m)', 1e-3, 100.0)),
-                attraction_gain=float(declare(self, 'attraction_gain', dm.attraction_gain,
-                                              "gain of x' - x in Eq. 19", 0.0, 100.0)),
-                repulsion_gain=float(declare(self, 'repulsion_gain', dm.repulsion_gain,
-                                             "gain of the rays' increments in Eq. 19 (1/s)",
-                                             0.0, 100.0)),
-                escape=str(declare(self, 'escape', dm.escape,
-                                   'local-minimum escape: wall_follow|random_walk')),
-                use_apf=bool(declare(self, 'use_apf', dm.use_apf, 'use the potential field')))
-            self.pso = PsoParams(
-                inertia=float(declare(self, 'inertia', dp.inertia, 'zeta_0 of Eq. 7',
-                                      0.0, 1.5)),
-                inertia_decay=float(declare(self, 'inertia_decay', dp.inertia_decay,
-                                            'c3 of Algorithm 2 line 27', 1e-6, 0.999999)),
-                inertia_floor=float(declare(self, 'inertia_floor', dp.inertia_floor,
-                                            'lowest zeta', 0.0, 1.5)),
-                c1=float(declare(self, 'c1', dp.c1, 'cognitive constant (1/s)', 0.0, 100.0)),
-                c2=float(declare(self, 'c2', dp.c2, 'social constant (1/s)', 0.0, 100.0)),
-                gain=float(declare(self, 'gain', dp.gain, 'local controller gain K', 1e-6, 1.0)))
-        except MotionError as err:
-            raise ValueError(str(err)) from err
+        self.motion = declare_from(self, MotionParams, {
+            'dt': 'control period (s)',
+            'v_max': 'speed limit (m/s), Eq. 2',
+            'omega_max': 'turn-rate limit (rad/s), Eq. 2',
+            'sensor_range': 'S_R of the proximity sensors (m)',
+            'attraction_gain': "gain of (x' - x) / dt in Eq. 19",
+            'repulsion_gain': "gain of the rays' increments in Eq. 19 (1/s)",
+            'escape': 'local-minimum escape: wall_follow or random_walk',
+            'use_apf': 'use the potential field (false: the no-apf baseline)',
+            'radius': "this robot's radius (m)",
+        }, error=MotionError)
+        self.pso = declare_from(self, PsoParams, {
+            'inertia': 'zeta_0 of Eq. 7', 'inertia_decay': 'c3 of Algorithm 2 line 27',
+            'inertia_floor': 'lowest zeta', 'c1': 'cognitive constant', 'c2': 'social constant',
+            'gain': 'local controller gain K of Eq. 7',
+            'max_step': 'longest displacement of one PSO iteration (m)',
+            'iteration_steps': 'most control steps one PSO iteration may take',
+            'reach': 'an expected position this near counts as reached (m)',
+        }, error=MotionError)
 
         self.state: MotionState | None = None
         self.pending: dict[int, _Step] = {}
@@ -115,7 +99,8 @@ class ControllerNode(Node):
 
     def _on_odom(self, msg: Odometry) -> None:
         p = msg.pose.pose
-        pose = (p.position.x, p.position.y, yaw_of(p.orientation))
+        q = p.orientation
+        pose = (p.position.x, p.position.y, yaw_of(q.x, q.y, q.z, q.w))
         if not all(math.isfinite(v) for v in pose):
             self._drop('odom with a non-finite pose')
             return

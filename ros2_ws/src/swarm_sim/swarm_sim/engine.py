@@ -16,12 +16,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 from swarm_fusion.fusion import hear, initial_memory, is_blind, sense
+from swarm_pso_apf.control import through_quaternion
 from swarm_pso_apf.motion import initial_state, motion_step
 
 from swarm_sim.scenario import Scenario
-from swarm_sim.world import Faults, World
+from swarm_sim.world import Faults, Observation, World
 
-__all__ = ['RunResult', 'simulate']
+__all__ = ['RunResult', 'as_transported', 'simulate']
 
 
 @dataclass
@@ -41,6 +42,15 @@ class RunResult:
     beacons_delivered: int
     robots_lost: list[int]
     trajectory: NDArray[np.float64] | None = field(default=None, repr=False)  # (K+1, N, 3)
+
+
+def as_transported(obs: Observation) -> Observation:
+    """The observation as the robots' nodes receive it: ranges as float32 (LaserScan) and
+    headings through the Odometry quaternion; so that batch and graph runs agree exactly."""
+    odom = obs.odometry.copy()
+    odom[:, 2] = through_quaternion(odom[:, 2])
+    ranges = obs.ranges.astype(np.float32).astype(np.float64)
+    return Observation(obs.step, odom, ranges, obs.readings, obs.reading_ok)
 
 
 def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None = None,
@@ -72,7 +82,7 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
         for robot, at in kill.items():
             if at == world.step:
                 world.mark_lost(robot)
-        obs = world.observe()
+        obs = as_transported(world.observe())
         heard = world.deliver(senders, sent_from)
         beacons_delivered += int(heard.sum())
         fresh = world.alive & obs.reading_ok & (obs.readings is not None)

@@ -1,0 +1,19 @@
+"""The ``robot`` executable: one robot's fusion and controller nodes in one process.
+
+What a real robot of the swarm runs (``ros2 run swarm_pso_apf robot --ros-args
+-r __ns:=/robot_3 -p robot_id:=3``); both nodes read the process's parameters.
+"""
+
+from __future__ import annotations
+
+from swarm_fusion.fusion_node import FusionNode
+from swarm_fusion.node_tools import run_nodes
+
+from swarm_pso_apf.controller_node import ControllerNode
+
+__all__ = ['main']
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of the ``robot`` executable."""
+    return run_nodes([FusionNode, ControllerNode], args)

@@ -1,0 +1,268 @@
+"""``swarm run``: the whole node graph of one run, recorded, composed or one process per robot.
+
+Composed (default): the world, the recorder and every robot's fusion and controller nodes in
+this process, on one executor. ``--processes``: the ``world`` and ``recorder`` executables and
+one ``robot`` executable (its fusion and controller) per robot, started as installed, the way
+``ros2 run`` would start them, with the run's parameters in ``<run>/params.yaml``.
+
+Every run gets a ROS domain of its own (unless ROS_DOMAIN_ID is set) and localhost-only
+discovery (unless ROS_AUTOMATIC_DISCOVERY_RANGE is set). Ctrl-C or SIGTERM stops every child,
+closes the bag, and leaves no process behind.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from swarm_sim.errors import SimError
+from swarm_sim.progress import progress
+from swarm_sim.scenario import Scenario
+from swarm_sim.topics import robot_ns
+
+__all__ = ['RunOptions', 'node_parameters', 'run']
+
+_INSTALL = Path(__file__).resolve()
+
+
+@dataclasses.dataclass(frozen=True)
+class RunOptions:
+    """What ``swarm run`` was asked for."""
+
+    mode: str = 'lockstep'
+    processes: bool = False
+    record: Path | None = None
+    beacon_loss: float = 0.0
+    occlusion: bool = False
+    sensor_dropout: float = 0.0
+    kill: tuple[int, ...] = ()
+    kill_at_step: int = 0
+    lost_timeout: float = 5.0
+    quiet: bool = False
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def node_parameters(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, dict[str, Any]]:
+    """Parameters of every node of the run, by fully qualified node name."""
+    lockstep = opts.mode == 'lockstep'
+    n = s.robots.count
+    out: dict[str, dict[str, Any]] = {
+        '/world': {
+            'scenario': str(s.path), 'robots': n, 'seed': s.seed, 'mode': opts.mode,
+            'max_steps': s.run.max_steps, 'lost_timeout': opts.lost_timeout,
+            'wait_for_recorder': opts.record is not None,
+            'summary_file': str(run_dir / 'summary.json'),
+            'beacon_loss': opts.beacon_loss, 'occlusion': opts.occlusion,
+            'sensor_dropout': opts.sensor_dropout,
+            'kill': list(opts.kill) or [-1], 'kill_at_step': opts.kill_at_step,
+        },
+        '/recorder': {'output': str(run_dir / 'bag'), 'robots': n},
+    }
+    fusion = {k: _plain(v) for k, v in dataclasses.asdict(s.fusion).items()}
+    pso = {k: _plain(v) for k, v in dataclasses.asdict(s.pso).items()}
+    radii = s.radii
+    for i in range(n):
+        motion = {k: _plain(v) for k, v in dataclasses.asdict(s.motion).items()}
+        motion['radius'] = float(radii[i])
+        common = {'robot_id': i, 'lockstep': lockstep, 'use_sim_time': True}
+        out[f'{robot_ns(i)}/fusion'] = {
+            **common, **fusion, 'dt': s.run.dt, 'frame_id': 'map',
+            'known_robot_ids': list(range(n)), 'map_bounds': list(s.grid.bounds),
+            'max_speed': s.robots.v_max}
+        out[f'{robot_ns(i)}/controller'] = {**common, **motion, **pso, 'seed': s.seed}
+    return out
+
+
+def _pick_domain() -> None:
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if 'ROS_DOMAIN_ID' not in os.environ:
+        os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 100))
+
+
+def _overrides(params: dict[str, Any]) -> list[Any]:
+    from rclpy.parameter import Parameter
+    return [Parameter(k, value=v) for k, v in params.items()]
+
+
+def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
+    """Run the graph to the end; returns the summary (also in ``<run>/summary.json``)."""
+    _pick_domain()
+    run_dir = opts.record or Path('runs') / f'{s.name}-{time.strftime("%Y%m%d-%H%M%S")}'
+    if (run_dir / 'bag').exists():
+        msg = f'{run_dir / "bag"} already exists: choose another --record folder'
+        raise SimError(msg)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    opts = dataclasses.replace(opts, record=run_dir)
+    params = node_parameters(s, opts, run_dir)
+    (run_dir / 'params.yaml').write_text(yaml.safe_dump(
+        {name: {'ros__parameters': p} for name, p in params.items()}, sort_keys=False))
+    if not opts.quiet:
+        print(f'swarm run: {s.name}, {s.robots.count} robots, seed {s.seed}, {opts.mode}, '
+              f'{"processes" if opts.processes else "composed"}, ROS_DOMAIN_ID='
+              f'{os.environ["ROS_DOMAIN_ID"]}, recording to {run_dir / "bag"}', flush=True)
+    if opts.processes:
+        interrupted = _run_processes(s, opts, run_dir)
+    else:
+        interrupted = _run_composed(s, opts, params)
+    summary_path = run_dir / 'summary.json'
+    summary: dict[str, Any] = json.loads(summary_path.read_text()) if summary_path.exists() \
+        else {'scenario': s.name, 'seed': s.seed, 'found': False, 'steps': None}
+    summary['interrupted'] = interrupted
+    summary['bag'] = str(run_dir / 'bag')
+    summary['domain_id'] = int(os.environ['ROS_DOMAIN_ID'])
+    summary_path.write_text(json.dumps(summary, indent=2) + '\n')
+    return summary
+
+
+def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any]]) -> bool:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from swarm_fusion.fusion_node import FusionNode
+    from swarm_pso_apf.controller_node import ControllerNode
+
+    from swarm_sim.recorder_node import RecorderNode
+    from swarm_sim.world_node import WorldNode
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']),
+               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    nodes: list[Any] = []
+    recorder = None
+    interrupted = False
+    stop = {'flag': False}
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop['flag'] = True
+
+    old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        recorder = RecorderNode(context=context, parameter_overrides=_overrides(
+            params['/recorder']))
+        nodes.append(recorder)
+        for i in range(s.robots.count):
+            ns = robot_ns(i).lstrip('/')
+            nodes.append(FusionNode(context=context, namespace=ns, parameter_overrides=_overrides(
+                params[f'/{ns}/fusion'])))
+            nodes.append(ControllerNode(context=context, namespace=ns,
+                                        parameter_overrides=_overrides(
+                                            params[f'/{ns}/controller'])))
+        world = WorldNode(scenario=s, context=context,
+                          parameter_overrides=_overrides(params['/world']))
+        nodes.append(world)
+        executor = SingleThreadedExecutor(context=context)
+        for n in nodes:
+            executor.add_node(n)
+        with progress(total=s.run.max_steps, desc='steps', unit='step',
+                      disable=opts.quiet or not sys.stderr.isatty()) as bar:
+            while not world.finished and not stop['flag']:
+                executor.spin_once(timeout_sec=0.05)
+                bar.update(world.world.step - bar.n)
+        interrupted = stop['flag']
+        if interrupted:
+            world.write_summary()  # the run as far as it went
+        _drain(executor, recorder)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        interrupted = True
+    finally:
+        if recorder is not None:
+            recorder.close()
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=context)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+    return interrupted
+
+
+def _drain(executor: Any, recorder: Any, quiet_for: float = 0.3, limit: float = 5.0) -> None:
+    """Spin until the recorder has received nothing new for ``quiet_for`` seconds."""
+    end = time.monotonic() + limit
+    last, since = -1, time.monotonic()
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.02)
+        total = sum(recorder.counts.values())
+        if total != last:
+            last, since = total, time.monotonic()
+        elif time.monotonic() - since > quiet_for:
+            return
+
+
+def _executable(package: str, name: str) -> str:
+    prefix = os.environ.get('AMENT_PREFIX_PATH', '').split(':')
+    for p in prefix:
+        exe = Path(p) / 'lib' / package / name
+        if exe.exists():
+            return str(exe)
+    msg = f'executable {package}/{name} not found in AMENT_PREFIX_PATH (run scripts/setup)'
+    raise SimError(msg)
+
+
+def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path) -> bool:
+    params_file = str(run_dir / 'params.yaml')
+    logs = run_dir / 'logs'
+    logs.mkdir(exist_ok=True)
+    env = dict(os.environ)
+    children: list[tuple[str, subprocess.Popen[bytes]]] = []
+
+    def start(name: str, argv: list[str]) -> subprocess.Popen[bytes]:
+        log = (logs / f'{name}.log').open('wb')
+        proc = subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL)
+        children.append((name, proc))
+        return proc
+
+    stop = {'flag': False}
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop['flag'] = True
+
+    old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        recorder = start('recorder', [_executable('swarm_sim', 'recorder'), '--ros-args',
+                                      '--params-file', params_file])
+        for i in range(s.robots.count):
+            start(f'robot_{i}', [_executable('swarm_pso_apf', 'robot'), '--ros-args',
+                                 '-r', f'__ns:={robot_ns(i)}', '--params-file', params_file])
+        world = start('world', [_executable('swarm_sim', 'world'), '--ros-args',
+                                '--params-file', params_file])
+        summary = run_dir / 'summary.json'
+        with progress(total=None, desc='running', unit='s',
+                      disable=opts.quiet or not sys.stderr.isatty()) as bar:
+            while world.poll() is None and not stop['flag']:
+                time.sleep(0.1)
+                bar.update(0)
+                if recorder.poll() is not None and not stop['flag']:
+                    stop['flag'] = True  # without a recorder nothing is kept: stop
+        interrupted = stop['flag'] and not summary.exists()
+        if world.poll() is None:
+            world.send_signal(signal.SIGINT)
+        time.sleep(0.5)  # the recorder takes the last messages
+    finally:
+        for _, proc in children:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + 10.0
+        for _, proc in children:
+            try:
+                proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+    return interrupted

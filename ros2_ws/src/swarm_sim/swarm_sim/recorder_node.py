@@ -1,0 +1,92 @@
+"""The ``recorder`` node: every topic of a run, raw, into a rosbag2 directory (MCAP storage).
+
+Subscribes with raw (serialized) subscriptions, so messages are stored byte for byte as they
+crossed DDS, and writes them with rosbags into ``<output>/`` (``metadata.yaml`` and an
+``.mcap`` file with every message definition embedded, so that rosbags, the mcap reader and
+Foxglove decode the bag without this workspace). Each message is handed to the writer as it
+arrives; on Ctrl-C or SIGTERM the bag is closed properly, so everything received is kept.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from rclpy.node import Node
+from rosbags.rosbag2 import StoragePlugin, Writer
+from swarm_fusion.node_tools import declare
+from swarm_fusion.qos import LATCHED, STEP
+
+from swarm_sim.bagtypes import swarm_typestore
+from swarm_sim.topics import LATCHED_TOPICS, message_class, run_topics
+
+__all__ = ['RecorderNode', 'main']
+
+
+class RecorderNode(Node):
+    """Records a run's topics into a rosbag2 MCAP directory."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('recorder', **kwargs)
+        out = str(declare(self, 'output', 'bag', 'rosbag2 directory to create (must not exist)'))
+        robots = int(declare(self, 'robots', 1, 'robot count of the run', 1, 100000))
+        self.path = Path(out)
+        if self.path.exists():
+            msg = f'recorder: output {self.path} already exists'
+            raise ValueError(msg)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.closed = False
+        store = swarm_typestore()
+        self.counts: dict[str, int] = {}
+        self.connections: dict[str, Any] = {}
+        for topic, kind in run_topics(robots).items():
+            self.connections[topic] = self.writer.add_connection(topic, kind, typestore=store)
+            self.counts[topic] = 0
+            self.create_subscription(message_class(kind), topic,
+                                     lambda data, t=topic: self._on_message(t, data),
+                                     LATCHED if topic in LATCHED_TOPICS else STEP, raw=True)
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        if self.closed:
+            return
+        self.writer.write(self.connections[topic], time.time_ns(), data)
+        self.counts[topic] += 1
+        if topic == '/swarm/manifest':  # also into metadata.yaml (custom_data)
+            text = swarm_typestore().deserialize_cdr(data, 'std_msgs/msg/String').data
+            self.writer.set_custom_data('swarm.manifest', text)
+
+    def close(self) -> None:
+        """Finish the bag (metadata.yaml, MCAP summary); safe to call twice."""
+        if not self.closed:
+            self.closed = True
+            self.writer.close()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of the ``recorder`` executable: records until Ctrl-C or SIGTERM."""
+    import rclpy
+    from rclpy.exceptions import ParameterException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    try:
+        node = RecorderNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, ParameterException) as err:
+        print(f'recorder: error: {err}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

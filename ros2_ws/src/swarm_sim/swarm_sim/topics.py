@@ -1,0 +1,54 @@
+"""The run's topics, named once: what the world, the recorder and the launcher agree on."""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__all__ = ['GLOBAL_TOPICS', 'LATCHED_TOPICS', 'ROBOT_TOPICS', 'message_class', 'robot_ns',
+           'run_topics']
+
+#: Topics of the whole run and their types.
+GLOBAL_TOPICS: dict[str, str] = {
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/map': 'nav_msgs/msg/OccupancyGrid',
+    '/swarm/manifest': 'std_msgs/msg/String',
+    '/swarm/status': 'swarm_msgs/msg/SearchStatus',
+    '/swarm/markers': 'visualization_msgs/msg/MarkerArray',
+    '/swarm/neighbourhood': 'swarm_msgs/msg/Beacon',
+}
+
+#: Topics in every robot's namespace and their types.
+ROBOT_TOPICS: dict[str, str] = {
+    'odom': 'nav_msgs/msg/Odometry',
+    'ground_truth': 'nav_msgs/msg/Odometry',
+    'scan': 'sensor_msgs/msg/LaserScan',
+    'signals': 'swarm_msgs/msg/SignalReadings',
+    'neighbours': 'swarm_msgs/msg/BeaconArray',
+    'fusion': 'swarm_msgs/msg/FusionState',
+    'cmd_vel': 'geometry_msgs/msg/Twist',
+    'expected_position': 'geometry_msgs/msg/PointStamped',
+}
+
+#: Topics published once and kept for late joiners (transient local).
+LATCHED_TOPICS = frozenset({'/map', '/swarm/manifest'})
+
+
+def robot_ns(robot: int) -> str:
+    """The namespace of robot ``robot``: ``/robot_<id>``."""
+    return f'/robot_{robot}'
+
+
+def run_topics(robots: int) -> dict[str, str]:
+    """Every topic of a run with ``robots`` robots, with its type."""
+    out = dict(GLOBAL_TOPICS)
+    for i in range(robots):
+        for name, kind in ROBOT_TOPICS.items():
+            out[f'{robot_ns(i)}/{name}'] = kind
+    return out
+
+
+def message_class(kind: str) -> Any:
+    """The Python message class of a type name such as ``nav_msgs/msg/Odometry``."""
+    package, _, name = kind.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), name)

@@ -1,0 +1,472 @@
+"""The ``world`` node: physics, sensors and the radio of one run (swarm_sim.world.World).
+
+Publishes ``/clock``, ``/map`` (transient local), ``/swarm/status``, ``/swarm/markers``,
+``/swarm/manifest`` (transient local) and, per robot ``/robot_<id>/``: ``odom`` (its own
+drifting estimate, Eq. 5), ``ground_truth``, ``scan`` (16 rays, REP 117), ``signals`` (every
+sampling period) and ``neighbours`` (the beacons heard). Subscribes per robot ``cmd_vel``,
+``fusion`` and ``expected_position``, and ``/swarm/neighbourhood``.
+
+``mode: lockstep``: step k + 1 is published when every live robot has answered step k (its
+cmd_vel, its fusion state and, if that state says so, its beacon); a robot silent for
+``lost_timeout`` seconds is marked lost. ``mode: realtime``: the world steps every dt of wall
+time with the latest commands (zero-order hold) and never waits.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import Point, PointStamped, Twist
+from nav_msgs.msg import OccupancyGrid, Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import ColorRGBA, String
+from swarm_fusion.node_tools import declare, time_msg
+from swarm_fusion.qos import LATCHED, STEP
+from swarm_msgs.msg import Beacon, BeaconArray, FusionState, SearchStatus, SignalReadings
+from swarm_pso_apf.control import quaternion_of
+from visualization_msgs.msg import Marker, MarkerArray
+
+from swarm_sim.errors import SimError
+from swarm_sim.manifest import manifest
+from swarm_sim.scenario import Scenario, load_scenario
+from swarm_sim.topics import robot_ns
+from swarm_sim.world import Faults, World
+
+__all__ = ['WorldNode', 'main']
+
+
+@dataclass
+class _Answers:
+    cmd: tuple[float, float] | None = None
+    fusion: FusionState | None = None
+    beacon: Beacon | None = None
+
+    def complete(self) -> bool:
+        if self.cmd is None or self.fusion is None:
+            return False
+        return not self.fusion.broadcast or self.beacon is not None
+
+
+@dataclass
+class _Counters:
+    cmd_rejected: int = 0
+    beacons_late: int = 0
+    beacons_unknown: int = 0
+    extra: dict[str, int] = field(default_factory=dict)
+
+
+class WorldNode(Node):
+    """One run's world, stepped in lockstep or in real time."""
+
+    def __init__(self, scenario: Scenario | None = None, **kwargs: Any) -> None:
+        super().__init__('world', **kwargs)
+        path = str(declare(self, 'scenario', 'fig10_mine', 'scenario name or YAML file'))
+        robots = int(declare(self, 'robots', 0, "robot count (0: the scenario's)", 0, 100000))
+        seed = int(declare(self, 'seed', -1, "seed (-1: the scenario's)", -1, 2**62))
+        max_steps = int(declare(self, 'max_steps', 0, "step limit (0: the scenario's)",
+                                0, 10**9))
+        self.mode = str(declare(self, 'mode', 'lockstep', 'lockstep or realtime'))
+        if self.mode not in ('lockstep', 'realtime'):
+            msg = f"mode must be 'lockstep' or 'realtime', got {self.mode!r}"
+            raise ValueError(msg)
+        self.lost_timeout = float(declare(self, 'lost_timeout', 5.0, 'a robot silent this '
+                                          'long (wall s) is marked lost', 0.1, 3600.0))
+        self.start_timeout = float(declare(self, 'start_timeout', 60.0, 'how long to wait for '
+                                           'the robots (and recorder) to appear (s)', 0.1, 3600.0))
+        self.wait_recorder = bool(declare(self, 'wait_for_recorder', False,
+                                          'do not start before a recorder listens'))
+        self.markers_every = int(declare(self, 'markers_every', 5, 'publish markers every N '
+                                         'steps (0: never)', 0, 10**6))
+        self.summary_file = str(declare(self, 'summary_file', '', 'write the run summary here '
+                                        '(JSON) when the run ends'))
+        faults = Faults(
+            beacon_loss=float(declare(self, 'beacon_loss', 0.0, 'probability a beacon misses '
+                                      'a receiver', 0.0, 1.0)),
+            occlusion=bool(declare(self, 'occlusion', False, 'walls block beacons')),
+            sensor_dropout=float(declare(self, 'sensor_dropout', 0.0, 'probability a signal '
+                                         'reading is missing', 0.0, 1.0)))
+        kills = declare(self, 'kill', [-1], 'robot ids to stop answering ([-1]: none)')
+        kill_at = int(declare(self, 'kill_at_step', 0, 'step at which those robots die',
+                              0, 10**9))
+        try:
+            s = scenario if scenario is not None else load_scenario(path)
+            s = s.with_overrides(robots=robots or None, seed=None if seed < 0 else seed,
+                                 max_steps=max_steps or None)
+        except SimError as err:
+            raise ValueError(str(err)) from err
+        self.scenario = s
+        self.world = World(s, s.seed, faults)
+        self.kills = {int(k): kill_at for k in kills if int(k) >= 0}
+        self.dt = s.run.dt
+        self.n = self.world.n
+        self.counters = _Counters()
+        self.finished = False
+        self.started = False
+        self.answers: list[_Answers] = [_Answers() for _ in range(self.n)]
+        self.last_heard = np.full(self.n, time.monotonic())
+        self.outbox: list[Beacon] = []  # beacons of the current step, delivered at the next
+        self.inbox: list[Beacon] = []
+        self.sent_from: dict[int, tuple[float, float]] = {}
+        self.latest_cmd = np.zeros((self.n, 2))
+        self.expected = np.full((self.n, 2), np.nan)
+        self.bests: list[FusionState | None] = [None] * self.n
+        self.status_msg: SearchStatus | None = None
+
+        self.pub_clock = self.create_publisher(ClockMsg, '/clock', STEP)
+        self.pub_map = self.create_publisher(OccupancyGrid, '/map', LATCHED)
+        self.pub_manifest = self.create_publisher(String, '/swarm/manifest', LATCHED)
+        self.pub_status = self.create_publisher(SearchStatus, '/swarm/status', STEP)
+        self.pub_markers = self.create_publisher(MarkerArray, '/swarm/markers', STEP)
+        self.pubs: list[dict[str, Any]] = []
+        for i in range(self.n):
+            ns = robot_ns(i)
+            self.pubs.append({
+                'odom': self.create_publisher(Odometry, f'{ns}/odom', STEP),
+                'ground_truth': self.create_publisher(Odometry, f'{ns}/ground_truth', STEP),
+                'scan': self.create_publisher(LaserScan, f'{ns}/scan', STEP),
+                'signals': self.create_publisher(SignalReadings, f'{ns}/signals', STEP),
+                'neighbours': self.create_publisher(BeaconArray, f'{ns}/neighbours', STEP),
+            })
+            self.create_subscription(Twist, f'{ns}/cmd_vel',
+                                     lambda m, i=i: self._on_cmd(i, m), STEP)
+            self.create_subscription(FusionState, f'{ns}/fusion',
+                                     lambda m, i=i: self._on_fusion(i, m), STEP)
+            self.create_subscription(PointStamped, f'{ns}/expected_position',
+                                     lambda m, i=i: self._on_expected(i, m), STEP)
+        self.create_subscription(Beacon, '/swarm/neighbourhood', self._on_beacon, STEP)
+
+        self.pub_map.publish(self._map_msg())
+        self.manifest_text = manifest(
+            s.path, s.seed, self.mode, self.n, s.run.max_steps,
+            {'beacon_loss': faults.beacon_loss, 'occlusion': faults.occlusion,
+             'sensor_dropout': faults.sensor_dropout, 'kill': sorted(self.kills)})
+        self.pub_manifest.publish(String(data=self.manifest_text))
+        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.t_start = time.monotonic()
+        self.create_timer(0.05, self._wait_for_graph, clock=self.wall)
+        self.step_timer = None
+
+    # --- start-up: wait until every robot (and the recorder) is there ---------------------------
+
+    def missing(self) -> list[str]:
+        """What the world still waits for before step 0."""
+        out = []
+        for i in range(self.n):
+            ns = robot_ns(i)
+            if (self.count_publishers(f'{ns}/cmd_vel') < 1
+                    or self.count_publishers(f'{ns}/fusion') < 1
+                    or self.count_subscribers(f'{ns}/odom') < 1):
+                out.append(f'robot_{i}')
+        if self.wait_recorder and self.count_subscribers('/swarm/status') < 1:
+            out.append('recorder')
+        return out
+
+    def _wait_for_graph(self) -> None:
+        if self.started:
+            return
+        missing = self.missing()
+        waited = time.monotonic() - self.t_start
+        if missing and waited < self.start_timeout:
+            if int(waited * 20) % 100 == 99:
+                self.get_logger().info(f'waiting for {", ".join(missing)}')
+            return
+        if missing:
+            self.get_logger().error(f'after {self.start_timeout:.0f} s still missing: '
+                                    f'{", ".join(missing)}; they are marked lost')
+            for name in missing:
+                if name.startswith('robot_'):
+                    self.world.mark_lost(int(name.split('_')[1]))
+        self.started = True
+        self.t_start = time.monotonic()
+        if self.mode == 'realtime':
+            self.step_timer = self.create_timer(self.dt, self._realtime_tick, clock=self.wall)
+            self._publish_step()
+        else:
+            self.create_timer(0.1, self._check_lost, clock=self.wall)
+            self._publish_step()
+
+    # --- inputs ----------------------------------------------------------------------------------
+
+    def _on_cmd(self, i: int, msg: Twist) -> None:
+        v, w = msg.linear.x, msg.angular.z
+        if not (math.isfinite(v) and math.isfinite(w)) or abs(v) > 1e3 or abs(w) > 1e3:
+            self.counters.cmd_rejected += 1
+            self.get_logger().warning(f'robot_{i}: implausible cmd_vel ({v}, {w}) ignored '
+                                      f'({self.counters.cmd_rejected} so far)',
+                                      throttle_duration_sec=5.0)
+            v, w = 0.0, 0.0
+        self.latest_cmd[i] = (v, w)
+        self.last_heard[i] = time.monotonic()
+        if self.mode == 'lockstep' and self.answers[i].cmd is None:
+            self.answers[i].cmd = (v, w)
+            self._maybe_advance()
+
+    def _on_fusion(self, i: int, msg: FusionState) -> None:
+        self.bests[i] = msg
+        self.last_heard[i] = time.monotonic()
+        if self.mode == 'lockstep' and msg.step == self.world.step:
+            self.answers[i].fusion = msg
+            self._maybe_advance()
+
+    def _on_expected(self, i: int, msg: PointStamped) -> None:
+        if math.isfinite(msg.point.x) and math.isfinite(msg.point.y):
+            self.expected[i] = (msg.point.x, msg.point.y)
+
+    def _on_beacon(self, msg: Beacon) -> None:
+        sender = int(msg.robot_id)
+        if not 0 <= sender < self.n:
+            self.counters.beacons_unknown += 1
+            return
+        if self.mode == 'lockstep':
+            if msg.step != self.world.step:
+                self.counters.beacons_late += 1
+                return
+            self.answers[sender].beacon = msg
+            self.outbox.append(msg)
+            self.sent_from[sender] = (float(self.world.truth[sender, 0]),
+                                      float(self.world.truth[sender, 1]))
+            self._maybe_advance()
+        else:
+            self.outbox.append(msg)
+            self.sent_from[sender] = (float(self.world.truth[sender, 0]),
+                                      float(self.world.truth[sender, 1]))
+
+    # --- stepping --------------------------------------------------------------------------------
+
+    def _maybe_advance(self) -> None:
+        if self.finished or not self.started:
+            return
+        for i in range(self.n):
+            if self.world.alive[i] and not self.answers[i].complete():
+                return
+        v = np.array([a.cmd[0] if a.cmd else 0.0 for a in self.answers])
+        w = np.array([a.cmd[1] if a.cmd else 0.0 for a in self.answers])
+        self._advance(v, w)
+
+    def _check_lost(self) -> None:
+        if self.finished or not self.started:
+            return
+        now = time.monotonic()
+        for i in range(self.n):
+            if self.world.alive[i] and not self.answers[i].complete() \
+                    and now - self.last_heard[i] > self.lost_timeout:
+                self.world.mark_lost(i)
+                self.get_logger().warning(f'robot_{i} did not answer step {self.world.step} '
+                                          f'within {self.lost_timeout} s: marked lost')
+        self._maybe_advance()
+
+    def _realtime_tick(self) -> None:
+        if self.finished:
+            return
+        self._advance(self.latest_cmd[:, 0].copy(), self.latest_cmd[:, 1].copy())
+
+    def _advance(self, v: np.ndarray, w: np.ndarray) -> None:
+        self.inbox = list(self.outbox)
+        self.outbox = []
+        self.world.apply(v, w)
+        for robot, at in self.kills.items():
+            if at <= self.world.step and self.world.alive[robot]:
+                self.world.mark_lost(robot)
+                self.get_logger().warning(f'robot_{robot} killed at step {self.world.step}')
+        self.answers = [_Answers() for _ in range(self.n)]
+        now = time.monotonic()
+        self.last_heard = np.maximum(self.last_heard, now)
+        self._publish_step()
+
+    def _publish_step(self) -> None:
+        w, k = self.world, self.world.step
+        stamp = time_msg(k * self.dt)
+        self.pub_clock.publish(ClockMsg(clock=stamp))
+        obs = w.observe()
+        senders = np.array([b.robot_id for b in self.inbox], dtype=np.int64)
+        origins = np.array([self.sent_from.get(int(b.robot_id), (np.nan, np.nan))
+                            for b in self.inbox], dtype=np.float64).reshape(-1, 2)
+        heard = w.deliver(senders, origins)
+        for i in range(self.n):
+            if not w.alive[i]:
+                continue
+            ns = f'robot_{i}'
+            self.pubs[i]['ground_truth'].publish(
+                self._odom(stamp, 'map', f'{ns}/base_link', w.truth[i], v=None))
+            arr = BeaconArray(step=k, beacons=[b for b, h in zip(self.inbox, heard[i],
+                                                                  strict=True) if h])
+            arr.header.stamp, arr.header.frame_id = stamp, 'map'
+            self.pubs[i]['neighbours'].publish(arr)
+            if obs.readings is not None:
+                # A dropped-out sensor still reports the period, with NaN: no reading.
+                r = obs.readings[i] if obs.reading_ok[i] else np.full(3, np.nan)
+                sig = SignalReadings(robot_id=i, sample_period=self.scenario.signals.sample_period,
+                                     gas_concentration=float(r[0]), rf_rssi=float(r[1]),
+                                     sound_energy=float(r[2]))
+                sig.header.stamp, sig.header.frame_id = stamp, f'{ns}/base_link'
+                self.pubs[i]['signals'].publish(sig)
+            scan = LaserScan(angle_min=-7 * math.pi / 8, angle_max=math.pi,
+                             angle_increment=math.pi / 8, time_increment=0.0,
+                             scan_time=self.dt, range_min=0.0,
+                             range_max=float(self.scenario.robots.sensor_range),
+                             ranges=[float(r) for r in obs.ranges[i]])
+            scan.header.stamp, scan.header.frame_id = stamp, f'{ns}/base_link'
+            self.pubs[i]['scan'].publish(scan)
+            # odom last: a robot's nodes treat it as the step's trigger.
+            self.pubs[i]['odom'].publish(
+                self._odom(stamp, f'{ns}/odom', f'{ns}/base_link', obs.odometry[i],
+                           v=self.latest_cmd[i]))
+        self.status_msg = self._status(stamp)
+        self.pub_status.publish(self.status_msg)
+        if self.markers_every and k % self.markers_every == 0:
+            self.pub_markers.publish(self._markers(stamp))
+        if w.done:
+            self._finish()
+
+    def _finish(self) -> None:
+        self.finished = True
+        w = self.world
+        if w.found:
+            self.get_logger().info(f'target found by robot_{w.finder} at step {w.step}')
+        else:
+            self.get_logger().info(f'run ended at step {w.step} without finding the target')
+        self.write_summary()
+
+    def write_summary(self) -> None:
+        """Write the summary file (if one was asked for) with the run as it stands."""
+        if self.summary_file:
+            Path(self.summary_file).parent.mkdir(parents=True, exist_ok=True)
+            Path(self.summary_file).write_text(json.dumps(self.summary(), indent=2) + '\n')
+
+    def summary(self) -> dict[str, Any]:
+        """The run's outcome."""
+        w = self.world
+        return {
+            'scenario': self.scenario.name, 'seed': w.seed, 'mode': self.mode,
+            'robots': self.n, 'found': w.found, 'finder': w.finder, 'steps': w.step,
+            'sim_time_s': round(w.sim_time, 6), 'total_distance_m': float(w.distance.sum()),
+            'contacts': w.wall_contacts + w.robot_contacts, 'wall_contacts': w.wall_contacts,
+            'robot_contacts': w.robot_contacts,
+            'robots_lost': [int(i) for i in np.flatnonzero(~w.alive)],
+            'cmd_vel_rejected': self.counters.cmd_rejected,
+            'wall_time_s': round(time.monotonic() - self.t_start, 3),
+        }
+
+    # --- messages --------------------------------------------------------------------------------
+
+    def _odom(self, stamp: Any, frame: str, child: str, pose: np.ndarray,
+              v: np.ndarray | None) -> Odometry:
+        o = Odometry()
+        o.header.stamp, o.header.frame_id, o.child_frame_id = stamp, frame, child
+        o.pose.pose.position.x, o.pose.pose.position.y = float(pose[0]), float(pose[1])
+        o.pose.pose.orientation.z, o.pose.pose.orientation.w = quaternion_of(float(pose[2]))
+        if v is not None:
+            o.twist.twist.linear.x, o.twist.twist.angular.z = float(v[0]), float(v[1])
+        return o
+
+    def _status(self, stamp: Any) -> SearchStatus:
+        w = self.world
+        s = SearchStatus(step=w.step, sim_time=w.sim_time, robots=self.n, found=w.found,
+                         finder_id=w.finder, robots_lost=[int(i) for i in
+                                                          np.flatnonzero(~w.alive)],
+                         collisions=w.wall_contacts + w.robot_contacts,
+                         wall_contacts=w.wall_contacts, robot_contacts=w.robot_contacts,
+                         total_distance=float(w.distance.sum()))
+        s.header.stamp, s.header.frame_id = stamp, 'map'
+        return s
+
+    def _map_msg(self) -> OccupancyGrid:
+        g = self.scenario.grid
+        m = OccupancyGrid()
+        m.header.frame_id = 'map'
+        m.info.resolution = float(g.resolution)
+        m.info.height, m.info.width = g.shape
+        m.info.origin.position.x, m.info.origin.position.y = g.origin
+        m.info.origin.orientation.w = 1.0
+        m.data = g.values.astype(np.int8).ravel().tolist()
+        return m
+
+    def _markers(self, stamp: Any) -> MarkerArray:
+        out = MarkerArray()
+        s, w = self.scenario, self.world
+
+        def marker(ns: str, mid: int, kind: int, colour: tuple[float, float, float, float]
+                   ) -> Marker:
+            mk = Marker(ns=ns, id=mid, type=kind, action=Marker.ADD)
+            mk.header.stamp, mk.header.frame_id = stamp, 'map'
+            mk.color = ColorRGBA(r=colour[0], g=colour[1], b=colour[2], a=colour[3])
+            mk.pose.orientation.w = 1.0
+            return mk
+
+        for i in range(self.n):
+            r = float(s.radii[i])
+            mk = marker('robots', i, Marker.CYLINDER,
+                        (0.1, 0.4, 0.9, 1.0) if w.alive[i] else (0.5, 0.5, 0.5, 1.0))
+            mk.pose.position = Point(x=float(w.truth[i, 0]), y=float(w.truth[i, 1]), z=0.1)
+            mk.scale.x = mk.scale.y = 2 * r
+            mk.scale.z = 0.2
+            out.markers.append(mk)
+        tgt = marker('target', 0, Marker.SPHERE, (0.9, 0.1, 0.1, 1.0))
+        tgt.pose.position = Point(x=s.target.position[0], y=s.target.position[1], z=0.3)
+        tgt.scale.x = tgt.scale.y = tgt.scale.z = 0.6
+        out.markers.append(tgt)
+        for mid, (radius, colour) in enumerate(((s.target.capture_radius, (0.9, 0.1, 0.1, 0.8)),
+                                                (s.signals.rf.detection_range,
+                                                 (0.2, 0.7, 0.2, 0.5)),
+                                                (s.signals.call.detection_range,
+                                                 (0.9, 0.6, 0.1, 0.5)))):
+            ring = marker('ranges', mid, Marker.LINE_STRIP, colour)
+            ring.scale.x = 0.1
+            for a in np.linspace(0, 2 * np.pi, 73):
+                ring.points.append(Point(x=s.target.position[0] + radius * math.cos(a),
+                                         y=s.target.position[1] + radius * math.sin(a)))
+            out.markers.append(ring)
+        exp = marker('expected_positions', 0, Marker.SPHERE_LIST, (0.1, 0.8, 0.9, 0.9))
+        best = marker('personal_bests', 0, Marker.SPHERE_LIST, (0.9, 0.8, 0.1, 0.9))
+        nbest = marker('neighbourhood_bests', 0, Marker.SPHERE_LIST, (0.9, 0.2, 0.8, 0.9))
+        for mk in (exp, best, nbest):
+            mk.scale.x = mk.scale.y = mk.scale.z = 0.3
+        for i in range(self.n):
+            if np.isfinite(self.expected[i]).all():
+                exp.points.append(Point(x=float(self.expected[i, 0]),
+                                        y=float(self.expected[i, 1])))
+            f = self.bests[i]
+            if f is not None:
+                best.points.append(Point(x=f.personal_best.x, y=f.personal_best.y))
+                nbest.points.append(Point(x=f.neighbourhood_best.x, y=f.neighbourhood_best.y))
+        out.markers.extend([exp, best, nbest])
+        return out
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of the ``world`` executable: runs until the search ends."""
+    import sys
+
+    import rclpy
+    from rclpy.exceptions import ParameterException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    try:
+        node = WorldNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not node.finished:
+            executor.spin_once(timeout_sec=0.1)
+        for _ in range(5):  # let the last messages go out
+            executor.spin_once(timeout_sec=0.02)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, ParameterException) as err:
+        print(f'world: error: {err}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
