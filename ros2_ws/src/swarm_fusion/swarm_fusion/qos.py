@@ -1,8 +1,10 @@
 """The QoS profiles of the swarm's topics, named once (nav2's convention), for every package.
 
 * ``STEP``: the per-step streams of the lockstep graph (odom, scan, signals, neighbours,
-  fusion, beacons, cmd_vel): reliable, so that no step loses a message; a reliable publisher
-  also serves best-effort subscribers (RViz, Foxglove, a fleet's tools).
+  fusion, beacons, cmd_vel): reliable and keep-all, so that no message is lost even for a
+  subscriber that falls behind (the recorder, on two busy cores): the writer keeps what is
+  not yet acknowledged instead of overwriting it. A reliable publisher also serves
+  best-effort subscribers (RViz, Foxglove, a fleet's tools).
 * ``SENSOR_BEST_EFFORT``: what a node subscribes with when its ``sensor_qos`` parameter is
   ``best_effort``, to take sensor streams from a real robot's best-effort drivers.
 * ``LATCHED``: static data (the map, the run manifest): reliable, transient local, depth 1.
@@ -20,8 +22,8 @@ from rclpy.qos import (
 
 __all__ = ['LATCHED', 'SENSOR_BEST_EFFORT', 'STEP', 'sensor_qos']
 
-STEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
-                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+STEP = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                  durability=DurabilityPolicy.VOLATILE)
 SENSOR_BEST_EFFORT = qos_profile_sensor_data
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,

@@ -59,23 +59,23 @@ def read_bag(path: Path, fusion: bool = False) -> BagRun:
                       '/swarm/status', '/swarm/manifest', '/map')
                   or (fusion and c.topic.endswith('/fusion'))]
         for conn, _, raw in reader.messages(connections=wanted):
-            msg = reader.deserialize(raw, conn.msgtype)
+            message: Any = reader.deserialize(raw, conn.msgtype)
             if conn.topic.endswith('/ground_truth'):
                 robot = int(conn.topic.split('/')[1].split('_')[1])
-                q = msg.pose.pose.orientation
+                q = message.pose.pose.orientation
                 yaw = float(np.arctan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y**2 + q.z**2)))
-                t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                t = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
                 truth.setdefault(robot, []).append(
-                    (t, msg.pose.pose.position.x, msg.pose.pose.position.y, yaw))
+                    (t, message.pose.pose.position.x, message.pose.pose.position.y, yaw))
             elif conn.topic == '/swarm/status':
-                run.status.append(msg)
+                run.status.append(message)
             elif conn.topic == '/swarm/manifest':
-                run.manifest = json.loads(msg.data)
+                run.manifest = json.loads(message.data)
             elif conn.topic == '/map':
-                run.grid = msg
+                run.grid = message
             else:
                 robot = int(conn.topic.split('/')[1].split('_')[1])
-                run.fusion.setdefault(robot, []).append(msg)
+                run.fusion.setdefault(robot, []).append(message)
     for robot, rows in truth.items():
         arr = np.asarray(sorted(rows))
         run.truth[robot] = arr

@@ -51,6 +51,13 @@ class RunOptions:
     quiet: bool = False
 
 
+class _NoAliases(yaml.SafeDumper):
+    """rcl's parameter-file parser does not support YAML aliases: never write them."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
 def _plain(value: Any) -> Any:
     if isinstance(value, tuple):
         return [_plain(v) for v in value]
@@ -109,8 +116,9 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     run_dir.mkdir(parents=True, exist_ok=True)
     opts = dataclasses.replace(opts, record=run_dir)
     params = node_parameters(s, opts, run_dir)
-    (run_dir / 'params.yaml').write_text(yaml.safe_dump(
-        {name: {'ros__parameters': p} for name, p in params.items()}, sort_keys=False))
+    (run_dir / 'params.yaml').write_text(yaml.dump(
+        {name: {'ros__parameters': p} for name, p in params.items()}, Dumper=_NoAliases,
+        sort_keys=False))
     if not opts.quiet:
         print(f'swarm run: {s.name}, {s.robots.count} robots, seed {s.seed}, {opts.mode}, '
               f'{"processes" if opts.processes else "composed"}, ROS_DOMAIN_ID='
@@ -173,9 +181,10 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
                 executor.spin_once(timeout_sec=0.05)
                 bar.update(world.world.step - bar.n)
         interrupted = stop['flag']
-        if interrupted:
-            world.write_summary()  # the run as far as it went
+        world.finished = True  # no more steps; the run as far as it went is summarised
         _drain(executor, recorder)
+        if interrupted:
+            world.write_summary()
     except (KeyboardInterrupt, ExternalShutdownException):
         interrupted = True
     finally:
@@ -233,8 +242,8 @@ def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path) -> bool:
 
     old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        recorder = start('recorder', [_executable('swarm_sim', 'recorder'), '--ros-args',
-                                      '--params-file', params_file])
+        start('recorder', [_executable('swarm_sim', 'recorder'), '--ros-args',
+                           '--params-file', params_file])
         for i in range(s.robots.count):
             start(f'robot_{i}', [_executable('swarm_pso_apf', 'robot'), '--ros-args',
                                  '-r', f'__ns:={robot_ns(i)}', '--params-file', params_file])
@@ -246,8 +255,16 @@ def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path) -> bool:
             while world.poll() is None and not stop['flag']:
                 time.sleep(0.1)
                 bar.update(0)
-                if recorder.poll() is not None and not stop['flag']:
-                    stop['flag'] = True  # without a recorder nothing is kept: stop
+                failed = [(name, p) for name, p in children
+                          if p.poll() not in (None, 0) and name != 'world']
+                if failed:
+                    name, p = failed[0]
+                    msg = (f'{name} exited with code {p.returncode} (see '
+                           f'{logs / (name + ".log")})')
+                    raise SimError(msg)
+        if world.returncode not in (None, 0):
+            msg = f'world exited with code {world.returncode} (see {logs / "world.log"})'
+            raise SimError(msg)
         interrupted = stop['flag'] and not summary.exists()
         if world.poll() is None:
             world.send_signal(signal.SIGINT)

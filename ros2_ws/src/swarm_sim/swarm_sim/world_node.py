@@ -154,20 +154,28 @@ class WorldNode(Node):
         self.t_start = time.monotonic()
         self.create_timer(0.05, self._wait_for_graph, clock=self.wall)
         self.step_timer = None
+        self.ready_since: float | None = None
 
     # --- start-up: wait until every robot (and the recorder) is there ---------------------------
 
     def missing(self) -> list[str]:
-        """What the world still waits for before step 0."""
+        """What the world still waits for before step 0 (in realtime: only the recorder)."""
         out = []
-        for i in range(self.n):
+        for i in range(self.n if self.mode == 'lockstep' else 0):
             ns = robot_ns(i)
             if (self.count_publishers(f'{ns}/cmd_vel') < 1
                     or self.count_publishers(f'{ns}/fusion') < 1
                     or self.count_subscribers(f'{ns}/odom') < 1):
                 out.append(f'robot_{i}')
-        if self.wait_recorder and self.count_subscribers('/swarm/status') < 1:
-            out.append('recorder')
+        if self.wait_recorder:
+            # The recorder must be matched to everything, or the first steps go unrecorded.
+            mine = [self.pub_clock, self.pub_status, self.pub_markers,
+                    *(p for pubs in self.pubs for p in pubs.values())]
+            theirs = [f'{robot_ns(i)}/{t}' for i in range(self.n)
+                      for t in ('cmd_vel', 'fusion', 'expected_position')]
+            if any(p.get_subscription_count() < 1 for p in mine) or any(
+                    self.count_subscribers(t) < 2 for t in theirs):
+                out.append('recorder')
         return out
 
     def _wait_for_graph(self) -> None:
@@ -175,6 +183,12 @@ class WorldNode(Node):
             return
         missing = self.missing()
         waited = time.monotonic() - self.t_start
+        if not missing and self.ready_since is None:
+            self.ready_since = time.monotonic()  # let discovery settle before step 0
+        if missing:
+            self.ready_since = None
+        elif time.monotonic() - self.ready_since < 0.5:
+            return
         if missing and waited < self.start_timeout:
             if int(waited * 20) % 100 == 99:
                 self.get_logger().info(f'waiting for {", ".join(missing)}')
@@ -467,6 +481,9 @@ def main(args: list[str] | None = None) -> int:
         return 2
     finally:
         if node is not None:
+            if not node.finished:
+                node.finished = True
+                node.write_summary()  # interrupted: the run as far as it went
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -1,0 +1,29 @@
+"""Helpers for the tests that start the ROS graph: run `swarm`, find leftover processes."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+from swarm_sim.analysis import read_bag
+
+
+def swarm(*args: str, timeout: float = 240.0) -> subprocess.CompletedProcess[str]:
+    """Run the swarm command in this test run's ROS domain."""
+    return subprocess.run(['swarm', *args], capture_output=True, text=True, timeout=timeout,
+                          env=dict(os.environ))
+
+
+def our_processes(marker: str) -> list[str]:
+    """Command lines of live processes whose arguments mention ``marker``."""
+    out = subprocess.run(['pgrep', '-af', marker], capture_output=True, text=True)
+    return [line for line in out.stdout.splitlines() if 'pgrep' not in line]
+
+
+def trajectories(bag: Path) -> np.ndarray:
+    """(K, N, 3) ground-truth x, y, yaw of every robot from a bag."""
+    run = read_bag(bag)
+    k = min(len(t) for t in run.truth.values())
+    return np.stack([run.truth[i][:k, 1:4] for i in sorted(run.truth)], axis=1)

@@ -1,0 +1,181 @@
+"""The node graph end to end: world, radio, robots, recorder, in lockstep and real time."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import Twist
+from graph_helpers import our_processes, swarm, trajectories
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import LaserScan
+from swarm_sim.analysis import read_bag
+
+
+def _check_recorded_run(run_dir: Path, robots: int) -> dict:
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    assert summary['found'] is True, summary
+    steps = summary['steps']
+    bag = run_dir / 'bag'
+    # rosbags: counts per topic agree with the steps run (steps 0..K are published).
+    run = read_bag(bag)
+    for i in range(robots):
+        assert run.topics[f'/robot_{i}/odom'] == steps + 1
+        assert run.topics[f'/robot_{i}/ground_truth'] == steps + 1
+        assert run.topics[f'/robot_{i}/scan'] == steps + 1
+        # One answer per step; the answer to the final step may come after the world stopped.
+        assert run.topics[f'/robot_{i}/cmd_vel'] in (steps, steps + 1)
+        assert run.topics[f'/robot_{i}/fusion'] in (steps, steps + 1)
+        assert run.topics[f'/robot_{i}/signals'] == steps // 4 + 1  # every 0.4 s
+    assert run.topics['/clock'] == steps + 1
+    assert run.topics['/map'] == 1 and run.topics['/swarm/manifest'] == 1
+    assert run.status[-1].found and run.status[-1].step == steps
+    assert run.manifest['robots'] == robots and 'scenario' in run.manifest
+    # The mcap reader decodes the swarm_msgs types from the schemas stored in the file.
+    (mcap_file,) = bag.glob('*.mcap')
+    with mcap_file.open('rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        seen = {}
+        for _, channel, _, msg in reader.iter_decoded_messages(
+                topics=['/robot_0/fusion', '/swarm/status', '/robot_0/signals']):
+            seen[channel.topic] = msg
+    assert seen['/swarm/status'].robots == robots
+    assert len(seen['/robot_0/fusion'].weights) == 3
+    assert seen['/robot_0/signals'].sample_period == pytest.approx(0.4)
+    return summary
+
+
+def test_composed_graph_finds_the_target_and_records_it(tmp_path: Path) -> None:
+    out = swarm('run', 'open_field', '--robots', '3', '--record', str(tmp_path / 'run'))
+    assert out.returncode == 0, out.stderr
+    assert 'found:          yes' in out.stdout
+    _check_recorded_run(tmp_path / 'run', 3)
+    assert (tmp_path / 'run' / 'trajectories.png').stat().st_size > 10_000
+
+
+def test_processes_graph_finds_the_target_and_records_it(tmp_path: Path) -> None:
+    out = swarm('run', 'open_field', '--robots', '3', '--processes', '--record',
+                str(tmp_path / 'run'))
+    assert out.returncode == 0, out.stderr
+    summary = _check_recorded_run(tmp_path / 'run', 3)
+    assert sorted(p.name for p in (tmp_path / 'run' / 'logs').iterdir()) == [
+        'recorder.log', 'robot_0.log', 'robot_1.log', 'robot_2.log', 'world.log']
+    assert not our_processes(str(tmp_path))
+    assert summary['robots_lost'] == []
+
+
+def test_lockstep_runs_are_deterministic(tmp_path: Path) -> None:
+    for name in ('a', 'b'):
+        out = swarm('run', 'fig10_mine', '--robots', '4', '--seed', '7', '--max-steps', '250',
+                    '--record', str(tmp_path / name), '--no-plot')
+        assert out.returncode == 0, out.stderr
+    a, b = trajectories(tmp_path / 'a' / 'bag'), trajectories(tmp_path / 'b' / 'bag')
+    assert a.shape == b.shape == (251, 4, 3)
+    assert np.array_equal(a, b)
+    assert np.ptp(a[:, :, :2], axis=0).max() > 1.0  # the robots really moved
+
+
+@pytest.mark.parametrize('processes', [False, True], ids=['composed', 'processes'])
+def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path: Path,
+                                                             processes: bool) -> None:
+    run_dir = tmp_path / 'run'
+    argv = ['swarm', 'run', 'fig10_mine', '--record', str(run_dir), '--no-plot']
+    if processes:
+        argv.append('--processes')
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ))
+    # Wait until the run is under way (its status reports steps), then interrupt it.
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        time.sleep(0.5)
+        if (run_dir / 'bag').exists() and proc.poll() is None and _steps_so_far(run_dir) > 30:
+            break
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert 'interrupted' in out
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    steps = summary['steps']
+    assert steps > 0 and summary['interrupted'] is True
+    run = read_bag(run_dir / 'bag')
+    counts = [run.topics[f'/robot_{i}/ground_truth'] for i in range(5)]
+    # Everything up to the signal: every step the world finished is in the bag.
+    assert min(counts) >= steps and max(counts) <= steps + 1
+    assert not our_processes(str(run_dir))
+
+
+def _steps_so_far(run_dir: Path) -> int:
+    logs = run_dir / 'logs' / 'world.log'
+    mcap = list((run_dir / 'bag').glob('*.mcap'))
+    if logs.exists() or mcap:
+        size = sum(p.stat().st_size for p in mcap)
+        return size // 2000  # a rough step count: the bag grows by kilobytes per step
+    return 0
+
+
+def test_a_plain_rclpy_client_drives_a_robot_in_realtime(tmp_path: Path) -> None:
+    """How an existing fleet would use the world: standard messages only, no swarm nodes."""
+    world = subprocess.Popen(
+        [_world_exe(), '--ros-args', '-p', 'scenario:=open_field', '-p', 'robots:=1',
+         '-p', 'mode:=realtime', '-p', 'max_steps:=100000'],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=dict(os.environ))
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('fleet_client', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    odoms: list[Odometry] = []
+    scans: list[LaserScan] = []
+    try:
+        node.create_subscription(Odometry, '/robot_0/odom', odoms.append, qos_profile_sensor_data)
+        node.create_subscription(LaserScan, '/robot_0/scan', scans.append,
+                                 qos_profile_sensor_data)
+        pub = node.create_publisher(Twist, '/robot_0/cmd_vel', 10)
+        deadline = time.monotonic() + 30
+        while len(odoms) < 5 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert odoms and scans, 'no odom or scan from the world'
+        x0 = odoms[-1].pose.pose.position.x
+        cmd = Twist()
+        cmd.linear.x = 0.5
+        end = time.monotonic() + 3.0
+        while time.monotonic() < end:
+            pub.publish(cmd)
+            executor.spin_once(timeout_sec=0.05)
+        moved = math.hypot(odoms[-1].pose.pose.position.x - x0,
+                           odoms[-1].pose.pose.position.y)
+        assert moved > 0.3  # 0.5 m/s for about 3 s of wall time, stepped in real time
+        scan = scans[-1]
+        assert len(scan.ranges) == 16
+        assert scan.angle_min == pytest.approx(-7 * math.pi / 8)
+        assert scan.angle_increment == pytest.approx(math.pi / 8)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        world.send_signal(signal.SIGINT)
+        try:
+            world.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            world.kill()
+            world.wait()
+
+
+def _world_exe() -> str:
+    for prefix in os.environ['AMENT_PREFIX_PATH'].split(':'):
+        exe = Path(prefix) / 'lib' / 'swarm_sim' / 'world'
+        if exe.exists():
+            return str(exe)
+    raise AssertionError('world executable not installed')
