@@ -263,4 +263,4 @@ class FusionNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``fusion`` executable."""
-    return run_nodes([FusionNode], args)
+    return run_nodes([FusionNode], args, name='fusion: error')

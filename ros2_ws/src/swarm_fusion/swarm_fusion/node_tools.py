@@ -48,8 +48,14 @@ def time_msg(seconds: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None) -> int:
-    """init, create the nodes, spin until Ctrl-C or shutdown, then clean up (ros2/examples)."""
+def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None,
+              done: Callable[[list[Node]], bool] | None = None,
+              on_exit: Callable[[list[Node]], None] | None = None, name: str = 'error') -> int:
+    """init, create the nodes, spin until Ctrl-C, shutdown or ``done``, then clean up.
+
+    The ros2/examples pattern. ``on_exit`` runs before the nodes are destroyed, however the
+    spin ended (to close a bag, write a summary). A bad parameter gives one line and exit 2.
+    """
     rclpy.init(args=list(args) if args is not None else sys.argv)
     nodes: list[Node] = []
     try:
@@ -57,13 +63,21 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         executor = SingleThreadedExecutor()
         for n in nodes:
             executor.add_node(n)
-        executor.spin()
+        if done is None:
+            executor.spin()
+        else:
+            while rclpy.ok() and not done(nodes):
+                executor.spin_once(timeout_sec=0.1)
+            for _ in range(5):  # let the last messages go out
+                executor.spin_once(timeout_sec=0.02)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as err:  # a bad parameter value
-        print(f'error: {err}', file=sys.stderr)
+        print(f'{name}: {err}', file=sys.stderr)
         return 2
     finally:
+        if on_exit is not None and nodes:
+            on_exit(nodes)
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown()

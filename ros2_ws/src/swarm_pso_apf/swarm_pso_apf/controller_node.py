@@ -182,4 +182,4 @@ class ControllerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``controller`` executable."""
-    return run_nodes([ControllerNode], args)
+    return run_nodes([ControllerNode], args, name='controller: error')

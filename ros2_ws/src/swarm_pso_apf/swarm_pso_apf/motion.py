@@ -60,6 +60,8 @@ class MotionParams:
             it touches what a ray sees (the actuator-side filtering of section 2.1.2).
         spiral_spacing: distance between the spiral's turns (m).
         use_apf: False disables the potential field (the no-apf baseline).
+        search: 'pso' (the paper's), or 'random_walk': each iteration's target is a random
+            point max_step away, whatever the signals say (the random-walk baseline).
     """
 
     dt: float = 0.1
@@ -80,6 +82,7 @@ class MotionParams:
     margin: float = 0.05
     spiral_spacing: float = 2.0
     use_apf: bool = True
+    search: str = 'pso'
 
     def __post_init__(self) -> None:
         for name in ('dt', 'v_max', 'omega_max', 'sensor_range', 'follow_distance',
@@ -94,6 +97,9 @@ class MotionParams:
             if not (math.isfinite(value) and value >= 0):
                 msg = f'motion.{name} must be >= 0, got {value}'
                 raise MotionError(msg)
+        if self.search not in ('pso', 'random_walk'):
+            msg = f"motion.search must be 'pso' or 'random_walk', got {self.search!r}"
+            raise MotionError(msg)
         if self.escape not in ('wall_follow', 'random_walk'):
             msg = f"motion.escape must be 'wall_follow' or 'random_walk', got {self.escape!r}"
             raise MotionError(msg)
@@ -226,15 +232,28 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     #    a point of the spiral (blind robots), or a fixed goal. A new PSO iteration starts when
     #    the target is reached, the neighbourhood best changed, or iteration_steps have passed.
     if goal is None:
+        if m.search == 'random_walk':  # the baseline ignores the signals altogether
+            blind = np.zeros(n, dtype=bool)
         spiral, s = _spiral_target(state, x, blind, m)
         reached = np.hypot(*(state.target - x).T) < pso.reach
         changed = np.any(np.abs(neighbourhood_best - state.last_best) > 1e-9, axis=1) | \
             np.isnan(state.last_best).any(axis=1)
         iterate = ~blind & (state.mode != ESCAPE) & (
             reached | changed | (state.since >= pso.iteration_steps))
-        r = uniform(seed, robot_ids, step, Stream.PSO, 2)
+        r = uniform(seed, robot_ids, step, Stream.PSO, 3)
         v_new, t_new = pso_step(state.velocity, x, personal_best, neighbourhood_best,
-                                state.inertia, r, pso, 1.0, pso.max_step)
+                                state.inertia, r[:, :2], pso, 1.0, pso.max_step)
+        # A swarm gathered at its best has nothing left to move it (Eq. 7 gives v -> 0): an
+        # iteration shorter than min_step goes min_step in a random direction instead.
+        short = np.hypot(v_new[:, 0], v_new[:, 1]) < pso.min_step
+        kick = 2.0 * np.pi * r[:, 2]
+        kicked = pso.min_step * np.stack([np.cos(kick), np.sin(kick)], axis=-1)
+        v_new = np.where(short[:, None], kicked, v_new)
+        t_new = np.where(short[:, None], x + kicked, t_new)
+        if m.search == 'random_walk':
+            heading_r = 2.0 * np.pi * r[:, 0]
+            v_new = pso.max_step * np.stack([np.cos(heading_r), np.sin(heading_r)], axis=-1)
+            t_new = x + v_new
         velocity = np.where(iterate[:, None], v_new, state.velocity)
         velocity = np.where(blind[:, None], 0.0, velocity)
         target = np.where(iterate[:, None], t_new, state.target)
@@ -313,7 +332,8 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     # 4. Eq. 3, 4, 8, 9: (v, omega) along the desired direction, within the limits, and no
     #    faster than the robot can stop before what its rays see ahead.
     v, omega = steer(desired, heading, m.v_max, m.omega_max, m.dt)
-    v = np.minimum(v, free_ahead(ranges, m.radius, m.margin) / m.brake_time)
+    if m.use_apf:  # the governor belongs to the collision avoidance: no-apf drives blind
+        v = np.minimum(v, free_ahead(ranges, m.radius, m.margin) / m.brake_time)
     new = replace(s, velocity=velocity, inertia=inertia, mode=mode, escape_left=left,
                   escape_side=side, escape_heading=walk, hit_distance=hit,
                   window_start=window_start, window_count=count)

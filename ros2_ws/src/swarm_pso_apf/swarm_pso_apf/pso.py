@@ -34,6 +34,8 @@ class PsoParams:
         max_step: longest displacement of one iteration (m).
         iteration_steps: most control steps one iteration may take (-).
         reach: an expected position closer than this counts as reached (m).
+        min_step: an iteration shorter than this goes this far in a random direction instead,
+            so that a swarm gathered at its best keeps sampling around it (m); 0: never.
     """
 
     inertia: float = 0.8
@@ -45,6 +47,7 @@ class PsoParams:
     max_step: float = 6.0
     iteration_steps: int = 40
     reach: float = 0.5
+    min_step: float = 1.0
 
     def __post_init__(self) -> None:
         checks = {
@@ -57,6 +60,7 @@ class PsoParams:
             'max_step': self.max_step > 0,
             'iteration_steps': self.iteration_steps >= 1,
             'reach': self.reach > 0,
+            'min_step': 0 <= self.min_step <= self.max_step,
         }
         for name, ok in checks.items():
             value = getattr(self, name)

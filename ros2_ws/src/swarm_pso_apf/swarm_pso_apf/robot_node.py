@@ -16,4 +16,4 @@ __all__ = ['main']
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``robot`` executable."""
-    return run_nodes([FusionNode, ControllerNode], args)
+    return run_nodes([FusionNode, ControllerNode], args, name='robot: error')

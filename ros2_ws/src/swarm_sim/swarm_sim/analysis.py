@@ -17,8 +17,11 @@ from numpy.typing import NDArray
 from rosbags.highlevel import AnyReader
 
 from swarm_sim.errors import SimError
+from swarm_sim.maps import OccupancyMap
+from swarm_sim.robots import wall_distance
 
-__all__ = ['BagRun', 'plot_trajectories', 'read_bag']
+__all__ = ['BagRun', 'animate', 'metrics', 'occupancy_of', 'plot_fusion', 'plot_trajectories',
+           'read_bag']
 
 
 @dataclass
@@ -31,6 +34,7 @@ class BagRun:
     manifest: dict[str, Any] = field(default_factory=dict)
     grid: Any = None  # the /map message
     fusion: dict[int, list[Any]] = field(default_factory=dict)
+    delivered: int = 0  # beacons delivered, summed over the neighbours messages
 
     @property
     def target(self) -> tuple[float, float] | None:
@@ -44,7 +48,8 @@ class BagRun:
 
 
 def read_bag(path: Path, fusion: bool = False) -> BagRun:
-    """Read a run's bag (ground truth, status, map, manifest; fusion states if asked)."""
+    """Read a run's bag (ground truth, status, map, manifest; if ``fusion``, also the fusion
+    states and the beacons delivered)."""
     if not (path / 'metadata.yaml').exists():
         msg = f'{path}: not a rosbag2 directory (no metadata.yaml)'
         raise SimError(msg)
@@ -57,7 +62,8 @@ def read_bag(path: Path, fusion: bool = False) -> BagRun:
         wanted = [c for c in reader.connections
                   if c.topic.endswith('/ground_truth') or c.topic in (
                       '/swarm/status', '/swarm/manifest', '/map')
-                  or (fusion and c.topic.endswith('/fusion'))]
+                  or (fusion and (c.topic.endswith('/fusion')
+                                  or c.topic.endswith('/neighbours')))]
         for conn, _, raw in reader.messages(connections=wanted):
             message: Any = reader.deserialize(raw, conn.msgtype)
             if conn.topic.endswith('/ground_truth'):
@@ -73,6 +79,8 @@ def read_bag(path: Path, fusion: bool = False) -> BagRun:
                 run.manifest = json.loads(message.data)
             elif conn.topic == '/map':
                 run.grid = message
+            elif conn.topic.endswith('/neighbours'):
+                run.delivered += len(message.beacons)
             else:
                 robot = int(conn.topic.split('/')[1].split('_')[1])
                 run.fusion.setdefault(robot, []).append(message)
@@ -123,4 +131,144 @@ def plot_trajectories(bag: Path, out: Path) -> None:
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
+def occupancy_of(grid_msg: Any) -> OccupancyMap:
+    """The OccupancyMap of a nav_msgs/OccupancyGrid."""
+    values = np.asarray(grid_msg.data, dtype=np.int8).reshape(grid_msg.info.height,
+                                                              grid_msg.info.width)
+    return OccupancyMap(values, float(grid_msg.info.resolution),
+                        (float(grid_msg.info.origin.position.x),
+                         float(grid_msg.info.origin.position.y)))
+
+
+def _radii(run: BagRun, n: int) -> NDArray[np.float64]:
+    try:
+        data = yaml.safe_load(run.manifest.get('scenario', '')) or {}
+        radius = data.get('robots', {}).get('radius', [0.3])
+        radius = radius if isinstance(radius, list) else [radius]
+    except (yaml.YAMLError, AttributeError):
+        radius = [0.3]
+    return np.array([float(radius[i % len(radius)]) for i in range(n)])
+
+
+def metrics(run: BagRun) -> dict[str, Any]:
+    """Every metric of a run that its bag gives (see ``swarm analyze``)."""
+    robots = sorted(run.truth)
+    n = len(robots)
+    last = run.status[-1] if run.status else None
+    k = min(len(run.truth[i]) for i in robots) if robots else 0
+    pos = np.stack([run.truth[i][:k, 1:3] for i in robots], axis=1) if k else np.zeros((0, 0, 2))
+    per_robot = {int(i): float(np.sum(np.hypot(*np.diff(run.truth[i][:, 1:3], axis=0).T)))
+                 for i in robots}
+    radii = _radii(run, n)
+    wall_clear = robot_gap = float('inf')
+    if run.grid is not None and k:
+        grid = occupancy_of(run.grid)
+        d = wall_distance(grid, pos.reshape(-1, 2), 5.0).reshape(k, n) - radii[None, :]
+        wall_clear = float(d.min())
+    if n > 1 and k:
+        diff = pos[:, :, None, :] - pos[:, None, :, :]
+        gap = np.hypot(diff[..., 0], diff[..., 1]) - radii[None, :, None] - radii[None, None, :]
+        gap[:, np.arange(n), np.arange(n)] = np.inf
+        robot_gap = float(gap.min())
+    first = -1
+    pairs: list[tuple[float, float]] = []
+    target = run.target
+    for states in run.fusion.values():
+        for st in states:
+            if st.event_code and (first < 0 or st.step < first):
+                first = int(st.step)
+            if target is not None and st.fusion > 0:
+                pairs.append((float(np.hypot(st.position.x - target[0],
+                                             st.position.y - target[1])), float(st.fusion)))
+    corr = None
+    if len(pairs) > 2:
+        arr = np.asarray(pairs)
+        ranks = np.argsort(np.argsort(arr, axis=0), axis=0).astype(float)
+        corr = float(np.corrcoef(ranks[:, 0], ranks[:, 1])[0, 1])
+    return {
+        'found': bool(last.found) if last else False,
+        'finder': int(last.finder_id) if last else -1,
+        'steps': int(last.step) if last else 0,
+        'sim_time_s': round(float(last.sim_time), 6) if last else 0.0,
+        'first_detection_step': first,
+        'distance_per_robot_m': {str(i): round(v, 3) for i, v in per_robot.items()},
+        'total_distance_m': round(sum(per_robot.values()), 3),
+        # None: nothing within 5 m of any robot (walls) or a single robot.
+        'min_wall_clearance_m': round(wall_clear, 4) if np.isfinite(wall_clear) else None,
+        'min_robot_gap_m': round(robot_gap, 4) if np.isfinite(robot_gap) else None,
+        'contacts': int(last.collisions) if last else 0,
+        'wall_contacts': int(last.wall_contacts) if last else 0,
+        'robot_contacts': int(last.robot_contacts) if last else 0,
+        'beacons_sent': run.topics.get('/swarm/neighbourhood', 0),
+        'beacons_delivered': run.delivered,
+        'fusion_distance_rank_correlation': None if corr is None else round(corr, 4),
+        'robots_lost': [int(i) for i in last.robots_lost] if last else [],
+        'topics': run.topics,
+    }
+
+
+def plot_fusion(run: BagRun, out: Path) -> None:
+    """Fusion over time per robot, and fusion against the true distance to the target."""
+    from swarm_sim.paper.figures import pyplot
+
+    plt = pyplot()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.4))
+    target = run.target
+    for robot, states in sorted(run.fusion.items()):
+        t = [s.step for s in states]
+        a1.plot(t, [s.fusion for s in states], lw=0.8, label=f'robot {robot}')
+        if target is not None:
+            d = [float(np.hypot(s.position.x - target[0], s.position.y - target[1]))
+                 for s in states if s.fusion > 0]
+            a2.scatter(d, [s.fusion for s in states if s.fusion > 0], s=6, alpha=0.5)
+    a1.set_xlabel('step')
+    a1.set_ylabel('fusion')
+    a1.legend(fontsize=8)
+    a2.set_xlabel('true distance to the target (m)')
+    a2.set_ylabel('fusion (readings with a detection)')
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
+def animate(run: BagRun, out: Path, frames: int = 120) -> None:
+    """The run as a GIF: map, robots, target (and bests, from the fusion states)."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    from swarm_sim.paper.figures import draw_map, pyplot
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 6))
+    if run.grid is not None:
+        draw_map(ax, occupancy_of(run.grid))
+    robots = sorted(run.truth)
+    k = min(len(run.truth[i]) for i in robots)
+    idx = np.unique(np.linspace(0, k - 1, min(frames, k)).astype(int))
+    if run.target is not None:
+        ax.plot(*run.target, '*', ms=16, color='red')
+    dots = ax.scatter([], [], s=40, c='tab:blue', zorder=3)
+    bests = ax.scatter([], [], s=25, c='gold', marker='D', zorder=2)
+    trails = [ax.plot([], [], lw=0.8)[0] for _ in robots]
+    title = ax.set_title('')
+    best_at = {r: {s.step: (s.neighbourhood_best.x, s.neighbourhood_best.y)
+                   for s in run.fusion.get(r, [])} for r in robots}
+
+    def frame(j: int) -> list[Any]:
+        step = int(idx[j])
+        xy = np.array([run.truth[r][step, 1:3] for r in robots])
+        dots.set_offsets(xy)
+        b = [best_at[r][step] for r in robots if step in best_at[r]]
+        bests.set_offsets(np.array(b) if b else np.zeros((0, 2)))
+        for line, r in zip(trails, robots, strict=True):
+            line.set_data(run.truth[r][:step + 1, 1], run.truth[r][:step + 1, 2])
+        title.set_text(f'step {step}')
+        return [dots, bests, title, *trails]
+
+    anim = FuncAnimation(fig, frame, frames=len(idx), blit=False)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    anim.save(out, writer=PillowWriter(fps=10))
     plt.close(fig)

@@ -42,12 +42,47 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument('--occlusion', action='store_true', help='walls block beacons')
     run.add_argument('--sensor-dropout', type=float, default=0.0,
                      help='probability that a signal reading is missing (default 0)')
-    run.add_argument('--kill', type=lambda v: tuple(int(x) for x in v.split(',')), default=(),
+    run.add_argument('--kill', type=_int_list, default=(),
                      metavar='IDS', help='robots that die (stop answering), e.g. 1,3')
     run.add_argument('--kill-at-step', type=int, default=100, help='when they die (default 100)')
+    run.add_argument('--strategy', default='fusion-pso',
+                     help='fusion-pso (default), gas-only-pso, rf-only-pso, no-apf, random-walk')
     run.add_argument('--plot', action=argparse.BooleanOptionalAction, default=True,
                      help='draw DIR/trajectories.png from the bag (default: yes)')
     run.set_defaults(handler=_run)
+
+    batch = sub.add_parser(
+        'batch', help='many headless runs (no ROS), in parallel, with statistics',
+        description='Run the batch engine over swarm sizes, seeds and strategies; write '
+        'DIR/runs.csv, DIR/summary.csv and DIR/fig14.png.')
+    batch.add_argument('scenario', metavar='SCENARIO', help='shipped scenario name or YAML file')
+    batch.add_argument('--robots', type=_int_list, help='swarm sizes, e.g. 3,5,8,10 '
+                       "(default: the scenario's)")
+    batch.add_argument('--repeats', type=int, default=10, help='runs per size (default 10)')
+    batch.add_argument('--seed', type=int, default=1, help='seed of the first run (default 1)')
+    batch.add_argument('--strategy', type=lambda v: v.split(','), default=['fusion-pso'],
+                       help='strategies, e.g. fusion-pso,gas-only-pso (default fusion-pso)')
+    batch.add_argument('--jobs', type=int, default=1, help='parallel processes (default 1)')
+    batch.add_argument('--out', type=Path, required=True, metavar='DIR', help='output folder')
+    batch.add_argument('--max-steps', type=int, help="step limit (default: the scenario's)")
+    batch.add_argument('--beacon-loss', type=float, default=0.0, help='beacon loss probability')
+    batch.add_argument('--occlusion', action='store_true', help='walls block beacons')
+    batch.add_argument('--sensor-dropout', type=float, default=0.0,
+                       help='probability that a signal reading is missing')
+    batch.add_argument('--kill', type=_int_list, default=(), metavar='IDS',
+                       help='robots that die, e.g. 1,3')
+    batch.add_argument('--kill-at-step', type=int, default=100, help='when (default 100)')
+    batch.set_defaults(handler=_batch)
+
+    analyze = sub.add_parser(
+        'analyze', help='metrics and plots of a run from its bag alone',
+        description='Read a recorded run (rosbag2 directory) and report what happened.')
+    analyze.add_argument('bag', type=Path, metavar='BAG', help='the rosbag2 directory')
+    analyze.add_argument('--json', action='store_true', help='print the metrics as JSON')
+    analyze.add_argument('--plot', type=Path, metavar='DIR',
+                         help='write trajectories.png and fusion.png into DIR')
+    analyze.add_argument('--animate', type=Path, metavar='FILE.gif', help='render the run')
+    analyze.set_defaults(handler=_analyze)
 
     paper = sub.add_parser(
         'paper', help="reproduce the paper's tables and figures",
@@ -56,6 +91,78 @@ def _build_parser() -> argparse.ArgumentParser:
     from swarm_sim.paper import register as register_paper
     register_paper(figures)
     return parser
+
+
+def _int_list(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(v) for v in text.split(','))
+    except ValueError:
+        msg = f'expected integers separated by commas, got {text!r}'
+        raise argparse.ArgumentTypeError(msg) from None
+
+
+def _batch(args: argparse.Namespace) -> int:
+    from swarm_sim.batch import (
+        RUN_COLUMNS,
+        SUMMARY_COLUMNS,
+        Job,
+        plot_fig14,
+        run_batch,
+        summarise,
+        write_csv,
+    )
+    from swarm_sim.scenario import load_scenario
+    from swarm_sim.strategies import apply_strategy
+    from swarm_sim.world import Faults
+
+    s = load_scenario(args.scenario)
+    sizes = args.robots or (s.robots.count,)
+    if args.repeats < 1 or args.jobs < 1 or any(n < 1 for n in sizes):
+        raise SimError('--repeats, --jobs and --robots must be at least 1')
+    for st in args.strategy:
+        apply_strategy(s, st)  # unknown names fail here, before any run
+    for n in sizes:
+        s.with_overrides(robots=n, max_steps=args.max_steps)  # and impossible sizes
+    faults = Faults(args.beacon_loss, args.occlusion, args.sensor_dropout)
+    jobs = [Job(str(s.path), st, n, args.seed + r, faults, tuple(args.kill), args.kill_at_step,
+                args.max_steps)
+            for st in args.strategy for n in sizes for r in range(args.repeats)]
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = run_batch(jobs, args.jobs)
+    summary = summarise(rows)
+    write_csv(args.out / 'runs.csv', rows, RUN_COLUMNS)
+    write_csv(args.out / 'summary.csv', summary, SUMMARY_COLUMNS)
+    plot_fig14(summary, args.out / 'fig14.png',
+               f'{s.name}: {args.repeats} runs per swarm size (found runs)')
+    for row in summary:
+        print(row)
+    print(f'wrote {args.out}/runs.csv, summary.csv, fig14.png')
+    return 0
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    import json
+
+    from swarm_sim.analysis import animate, metrics, plot_fusion, plot_trajectories, read_bag
+
+    run = read_bag(args.bag, fusion=True)
+    m = metrics(run)
+    if args.json:
+        print(json.dumps(m, indent=2))
+    else:
+        for key, value in m.items():
+            if key != 'topics':
+                print(f'{key + ":":34} {value}')
+        if m['contacts']:
+            print(f'CONTACTS: {m["wall_contacts"]} with walls, {m["robot_contacts"]} between '
+                  'robots')
+    if args.plot:
+        args.plot.mkdir(parents=True, exist_ok=True)
+        plot_trajectories(args.bag, args.plot / 'trajectories.png')
+        plot_fusion(run, args.plot / 'fusion.png')
+    if args.animate:
+        animate(run, args.animate)
+    return 0
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -70,8 +177,11 @@ def _run(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if not 0.0 <= value <= 1.0:
             raise SimError(f'--{name.replace("_", "-")} must be in [0, 1], got {value}')
+    from swarm_sim.strategies import apply_strategy
+
     s = load_scenario(args.scenario).with_overrides(robots=args.robots, seed=args.seed,
                                                     max_steps=args.max_steps)
+    s = apply_strategy(s, args.strategy)
     bad = [k for k in args.kill if not 0 <= k < s.robots.count]
     if bad:
         raise SimError(f'--kill: no robot {bad[0]} (robots are 0..{s.robots.count - 1})')

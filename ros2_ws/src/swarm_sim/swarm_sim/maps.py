@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
+from swarm_sim.config import read_yaml_mapping
 from swarm_sim.errors import SimError
 
 __all__ = ['FIG10_GRID', 'OccupancyMap', 'grid_from_rows', 'load_map_yaml', 'occupancy_values']
@@ -162,19 +162,7 @@ def load_map_yaml(path: Path) -> OccupancyMap:
     """Load a map_server map (YAML + PGM/PNG), interpreted exactly as map_server does."""
     from PIL import Image, UnidentifiedImageError
 
-    try:
-        text = path.read_text()
-    except OSError as err:
-        msg = f'{path}: cannot read map file ({err.strerror})'
-        raise SimError(msg) from err
-    try:
-        data: Any = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        msg = f'{path}: invalid YAML ({str(err).splitlines()[0]})'
-        raise SimError(msg) from err
-    if not isinstance(data, dict):
-        msg = f'{path}: a map file must be a YAML mapping'
-        raise SimError(msg)
+    data = read_yaml_mapping(path, 'map')
     unknown = sorted(set(data) - _MAP_KEYS)
     if unknown:
         msg = f'{path}: unknown key {unknown[0]!r} (expected {", ".join(sorted(_MAP_KEYS))})'

@@ -9,14 +9,13 @@ arrives; on Ctrl-C or SIGTERM the bag is closed properly, so everything received
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from rclpy.node import Node
 from rosbags.rosbag2 import StoragePlugin, Writer
-from swarm_fusion.node_tools import declare
+from swarm_fusion.node_tools import declare, run_nodes
 from swarm_fusion.qos import LATCHED, STEP
 
 from swarm_sim.bagtypes import swarm_typestore
@@ -68,25 +67,5 @@ class RecorderNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``recorder`` executable: records until Ctrl-C or SIGTERM."""
-    import rclpy
-    from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
-    try:
-        node = RecorderNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, ParameterException) as err:
-        print(f'recorder: error: {err}', file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_nodes([RecorderNode], args, on_exit=lambda nodes: nodes[0].close(),
+                     name='recorder: error')

@@ -15,14 +15,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 from swarm_fusion.fusion import FusionParams
 from swarm_pso_apf.keyed_random import Stream, uniform
 from swarm_pso_apf.motion import MotionParams
 from swarm_pso_apf.pso import PsoParams
 
-from swarm_sim.config import from_mapping
+from swarm_sim.config import from_mapping, read_yaml_mapping
 from swarm_sim.errors import SimError
 from swarm_sim.maps import FIG10_GRID, OccupancyMap, grid_from_rows, load_map_yaml
 from swarm_sim.robots import disc_hits_wall
@@ -202,20 +201,7 @@ def find_scenario(name_or_path: str) -> Path:
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load and validate a scenario (a shipped name or a YAML path)."""
     path = find_scenario(str(name_or_path))
-    try:
-        text = path.read_text()
-    except OSError as err:
-        msg = f'{path}: cannot read scenario file ({err.strerror})'
-        raise SimError(msg) from err
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        first = str(err).replace('\n', ' ')
-        msg = f'{path}: invalid YAML ({first})'
-        raise SimError(msg) from err
-    if not isinstance(data, dict):
-        msg = f'{path}: a scenario must be a YAML mapping of sections'
-        raise SimError(msg)
+    data = read_yaml_mapping(path, 'scenario')
     return _build(data, path)
 
 

@@ -29,7 +29,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import ColorRGBA, String
-from swarm_fusion.node_tools import declare, time_msg
+from swarm_fusion.node_tools import declare, run_nodes, time_msg
 from swarm_fusion.qos import LATCHED, STEP
 from swarm_msgs.msg import Beacon, BeaconArray, FusionState, SearchStatus, SignalReadings
 from swarm_pso_apf.control import quaternion_of
@@ -458,32 +458,11 @@ class WorldNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``world`` executable: runs until the search ends."""
-    import sys
+    def finish(nodes: list[Any]) -> None:
+        world = nodes[0]
+        if not world.finished:  # interrupted: the run as far as it went
+            world.finished = True
+            world.write_summary()
 
-    import rclpy
-    from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
-    try:
-        node = WorldNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and not node.finished:
-            executor.spin_once(timeout_sec=0.1)
-        for _ in range(5):  # let the last messages go out
-            executor.spin_once(timeout_sec=0.02)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, ParameterException) as err:
-        print(f'world: error: {err}', file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            if not node.finished:
-                node.finished = True
-                node.write_summary()  # interrupted: the run as far as it went
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_nodes([WorldNode], args, done=lambda nodes: nodes[0].finished,
+                     on_exit=finish, name='world: error')

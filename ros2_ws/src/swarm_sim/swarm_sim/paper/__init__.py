@@ -10,9 +10,9 @@ __all__ = ['register']
 
 def register(figures: Any) -> None:
     """Add one ``swarm paper`` subcommand per reproduced table or figure."""
-    from swarm_sim.paper import fig11, fig12, fig13, table2
+    from swarm_sim.paper import fig11, fig12, fig13, table2, table4
 
-    for module in (table2, fig11, fig12, fig13):
+    for module in (table2, fig11, fig12, fig13, table4):
         parser: argparse.ArgumentParser = figures.add_parser(
             module.NAME, help=module.HELP, description=module.__doc__)
         parser.add_argument('--out', required=True, metavar='DIR',

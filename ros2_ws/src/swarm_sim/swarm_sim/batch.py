@@ -1,0 +1,134 @@
+"""``swarm batch``: many headless runs (the batch engine), in parallel, with their statistics.
+
+Run r of a configuration uses seed ``seed + r``; every (strategy, robots, seed) run is
+independent and deterministic, so ``--jobs 1`` and ``--jobs J`` write the same runs.csv.
+"""
+
+from __future__ import annotations
+
+import csv
+import multiprocessing
+import statistics
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from swarm_sim.engine import simulate
+from swarm_sim.progress import progress
+from swarm_sim.scenario import load_scenario
+from swarm_sim.strategies import apply_strategy
+from swarm_sim.world import Faults
+
+__all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'plot_fig14', 'run_batch', 'summarise']
+
+RUN_COLUMNS = ['strategy', 'robots', 'seed', 'found', 'steps', 'sim_time_s', 'total_distance_m',
+               'contacts', 'first_detection_step']
+SUMMARY_COLUMNS = ['strategy', 'robots', 'runs', 'success_rate', 'mean_steps', 'median_steps',
+                   'mean_total_distance_m']
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of the batch."""
+
+    scenario: str
+    strategy: str
+    robots: int
+    seed: int
+    faults: Faults
+    kill: tuple[int, ...] = ()
+    kill_at_step: int = 0
+    max_steps: int | None = None
+
+
+def _one(job: Job) -> dict[str, Any]:
+    s = load_scenario(job.scenario).with_overrides(robots=job.robots, seed=job.seed,
+                                                   max_steps=job.max_steps)
+    s = apply_strategy(s, job.strategy)
+    r = simulate(s, job.seed, job.faults, kill={k: job.kill_at_step for k in job.kill})
+    return {'strategy': job.strategy, 'robots': job.robots, 'seed': job.seed,
+            'found': r.found, 'steps': r.steps, 'sim_time_s': r.sim_time_s,
+            'total_distance_m': round(r.total_distance_m, 3), 'contacts': r.contacts,
+            'first_detection_step': r.first_detection_step,
+            'wall_contacts': r.wall_contacts, 'robot_contacts': r.robot_contacts}
+
+
+def run_batch(jobs: Sequence[Job], workers: int = 1, desc: str = 'runs') -> list[dict[str, Any]]:
+    """Every job's result, in the order of ``jobs``."""
+    results: list[dict[str, Any] | None] = [None] * len(jobs)
+    with progress(total=len(jobs), desc=desc, unit='run') as bar:
+        if workers <= 1:
+            for i, job in enumerate(jobs):
+                results[i] = _one(job)
+                bar.update(1)
+        else:
+            ctx = multiprocessing.get_context('spawn')
+            with ctx.Pool(workers) as pool:
+                for i, res in enumerate(pool.imap(_one, jobs)):
+                    results[i] = res
+                    bar.update(1)
+    return [r for r in results if r is not None]
+
+
+def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One summary row per (strategy, robots): success rate, steps, distance of found runs."""
+    groups: dict[tuple[str, int], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r['strategy'], int(r['robots'])), []).append(r)
+    out = []
+    for (strategy, robots), rs in groups.items():
+        found = [r for r in rs if r['found'] in (True, 'True')]
+        steps = [int(r['steps']) for r in found]
+        dist = [float(r['total_distance_m']) for r in found]
+        out.append({
+            'strategy': strategy, 'robots': robots, 'runs': len(rs),
+            'success_rate': round(len(found) / len(rs), 4),
+            'mean_steps': round(statistics.mean(steps), 1) if steps else '',
+            'median_steps': round(statistics.median(steps), 1) if steps else '',
+            'mean_total_distance_m': round(statistics.mean(dist), 1) if dist else '',
+        })
+    return out
+
+
+def write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> None:
+    """Rows as CSV with the given columns (extra keys left out)."""
+    with path.open('w', newline='') as f:
+        writer = csv.DictWriter(f, fieldnames=list(columns), extrasaction='ignore')
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def plot_fig14(summary: Sequence[dict[str, Any]], path: Path, title: str,
+               paper: dict[int, tuple[float, float]] | None = None) -> None:
+    """Time (steps) and total distance against swarm size, one line per strategy (Fig. 14)."""
+    from swarm_sim.paper.figures import pyplot
+
+    plt = pyplot()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for strategy in sorted({r['strategy'] for r in summary}):
+        rows = sorted((r for r in summary if r['strategy'] == strategy and r['mean_steps'] != ''),
+                      key=lambda r: r['robots'])
+        n = [r['robots'] for r in rows]
+        a1.plot(n, [r['mean_steps'] for r in rows], 'o-', label=strategy)
+        a2.plot(n, [r['mean_total_distance_m'] for r in rows], 'o-', label=strategy)
+    if paper:
+        n = sorted(paper)
+        a1.plot(n, [paper[k][0] for k in n], 's--', color='grey', label='paper (Table 4)')
+        a2.plot(n, [paper[k][1] for k in n], 's--', color='grey', label='paper (Table 4)')
+    a1.set_xlabel('swarm size N')
+    a1.set_ylabel('mean steps to find (found runs)')
+    a2.set_xlabel('swarm size N')
+    a2.set_ylabel('mean total distance (m, found runs)')
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def as_dict(job: Job) -> dict[str, Any]:
+    """A job as plain data (for manifests)."""
+    return asdict(job)

@@ -1,0 +1,40 @@
+"""Search strategies to compare on the same scenarios and seeds: the paper's and baselines.
+
+Each strategy is the paper's system with one thing changed, as parameters of the same models
+(so the ROS graph and the batch engine run every strategy the same way):
+
+* ``fusion-pso``: the paper's: fused fitness, extended PSO, sensor-based APF.
+* ``gas-only-pso`` / ``rf-only-pso``: the fitness is one signal only (earlier PSO search work).
+* ``no-apf``: PSO without the potential field, nor the speed governor that goes with it: the
+  robots drive into walls and each other (the motion stops at contact, and counts it).
+* ``random-walk``: each iteration heads to a random point, whatever the signals say; APF on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from swarm_sim.errors import SimError
+from swarm_sim.scenario import Scenario
+
+__all__ = ['STRATEGIES', 'apply_strategy']
+
+STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-walk')
+
+
+def apply_strategy(s: Scenario, name: str) -> Scenario:
+    """The scenario with the strategy's parameters."""
+    if name == 'fusion-pso':
+        return s
+    if name == 'gas-only-pso':
+        return dataclasses.replace(s, fusion=dataclasses.replace(
+            s.fusion, signals_used=(True, False, False)))
+    if name == 'rf-only-pso':
+        return dataclasses.replace(s, fusion=dataclasses.replace(
+            s.fusion, signals_used=(False, True, False)))
+    if name == 'no-apf':
+        return dataclasses.replace(s, motion=dataclasses.replace(s.motion, use_apf=False))
+    if name == 'random-walk':
+        return dataclasses.replace(s, motion=dataclasses.replace(s.motion, search='random_walk'))
+    msg = f'unknown strategy {name!r} (known: {", ".join(STRATEGIES)})'
+    raise SimError(msg)

@@ -1,0 +1,88 @@
+"""The headless batch engine: it is the lockstep graph's run, in parallel or not; strategies;
+`swarm analyze` gets the run's metrics back from the bag alone."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from graph_helpers import swarm, trajectories
+from swarm_sim.engine import simulate
+from swarm_sim.scenario import load_scenario
+from swarm_sim.strategies import STRATEGIES, apply_strategy
+
+
+def test_batch_engine_and_recorded_graph_give_the_same_run(tmp_path: Path) -> None:
+    out = swarm('run', 'fig10_mine', '--robots', '3', '--seed', '4', '--max-steps', '400',
+                '--record', str(tmp_path / 'run'), '--no-plot')
+    assert out.returncode == 0, out.stderr
+    s = load_scenario('fig10_mine').with_overrides(robots=3, seed=4, max_steps=400)
+    batch = simulate(s, keep_trajectory=True)
+    graph = trajectories(tmp_path / 'run' / 'bag')
+    assert batch.trajectory is not None
+    assert graph.shape == batch.trajectory.shape == (batch.steps + 1, 3, 3)
+    assert np.abs(graph[:, :, :2] - batch.trajectory[:, :, :2]).max() < 1e-6
+    assert batch.steps >= 300  # the comparison covers at least 300 steps
+    summary = json.loads((tmp_path / 'run' / 'summary.json').read_text())
+    assert (summary['found'], summary['steps']) == (batch.found, batch.steps)
+
+    # swarm analyze, from the bag alone, gives the batch run's metrics.
+    out = swarm('analyze', str(tmp_path / 'run' / 'bag'), '--json')
+    assert out.returncode == 0, out.stderr
+    m = json.loads(out.stdout)
+    assert m['found'] == batch.found and m['steps'] == batch.steps
+    assert m['total_distance_m'] == pytest.approx(batch.total_distance_m, abs=1e-3)
+    assert m['contacts'] == batch.contacts
+    assert m['first_detection_step'] == batch.first_detection_step
+    assert m['beacons_delivered'] == batch.beacons_delivered
+    # The robots also answer the last published step, which the engine does not step.
+    assert batch.beacons_sent <= m['beacons_sent'] <= batch.beacons_sent + 3
+    assert m['robots_lost'] == batch.robots_lost == []
+    assert m['min_wall_clearance_m'] > 0
+
+
+def test_batch_jobs_1_and_2_write_identical_runs(tmp_path: Path) -> None:
+    args = ['batch', 'open_field', '--robots', '2,3', '--repeats', '2', '--strategy',
+            'fusion-pso,gas-only-pso']
+    for jobs in ('1', '2'):
+        out = swarm(*args, '--jobs', jobs, '--out', str(tmp_path / jobs))
+        assert out.returncode == 0, out.stderr
+    one = (tmp_path / '1' / 'runs.csv').read_text()
+    assert one == (tmp_path / '2' / 'runs.csv').read_text()
+    lines = one.splitlines()
+    assert lines[0] == ('strategy,robots,seed,found,steps,sim_time_s,total_distance_m,contacts,'
+                        'first_detection_step')
+    assert len(lines) == 1 + 2 * 2 * 2
+    summary = (tmp_path / '1' / 'summary.csv').read_text().splitlines()
+    assert summary[0] == ('strategy,robots,runs,success_rate,mean_steps,median_steps,'
+                          'mean_total_distance_m')
+    assert len(summary) == 1 + 4
+    assert (tmp_path / '1' / 'fig14.png').stat().st_size > 10_000
+
+
+NEAR_OPEN = """
+name: near_open
+map:
+  grid: ['0000000000', '0000000000', '0000000000', '0000000000', '0000000000', '0000000000']
+  resolution: 5.0
+  origin: [-25.0, -15.0]
+target: {position: [0.0, 0.0], capture_radius: 2.0}
+signals: {wind_direction: 0.0}
+robots: {count: 3, radius: [0.3], sensor_range: 2.0, start_region: [2.5, -1.5, 4.5, 1.5]}
+comm_range: 20.0
+run: {max_steps: 3000}
+"""
+
+
+@pytest.mark.parametrize('strategy', STRATEGIES)
+def test_each_strategy_finds_the_target_in_the_open(tmp_path: Path, strategy: str) -> None:
+    # An open field with three robots starting 2.5-4.5 m downwind of the miner. (On the
+    # shipped open_field, 4-7 m away, no-apf jams: its robots push against each other at the
+    # best position found; the README reports that comparison.)
+    path = tmp_path / 'near_open.yaml'
+    path.write_text(NEAR_OPEN)
+    r = simulate(apply_strategy(load_scenario(path), strategy), 1)
+    assert r.found, (strategy, r.steps)
+    assert r.steps > 0
