@@ -40,6 +40,7 @@ def test_batch_engine_and_recorded_graph_give_the_same_run(tmp_path: Path) -> No
     # The robots also answer the last published step, which the engine does not step.
     assert batch.beacons_sent <= m['beacons_sent'] <= batch.beacons_sent + 3
     assert m['robots_lost'] == batch.robots_lost == []
+    assert m['beacons_rejected'] == 0  # honest beacons all pass the plausibility checks
     assert m['min_wall_clearance_m'] > 0
 
 

@@ -171,8 +171,13 @@ def code_string(code: int) -> str:
 
 # 3.2.5: f = V . W.
 def fusion(v: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Fusion (N,) of normalised readings V (N, 3) with weights W (3,)."""
-    return np.asarray(v @ w)
+    """Fusion (N,) of normalised readings V (N, 3) with weights W (3,).
+
+    Written out term by term rather than as ``v @ w``: BLAS rounds a one-row product and an
+    N-row product differently, and a node (one robot) must fuse bit for bit as the batch
+    engine (all robots) does.
+    """
+    return np.asarray(v[..., 0] * w[0] + v[..., 1] * w[1] + v[..., 2] * w[2])
 
 
 def fuse(readings: NDArray[np.float64], p: FusionParams

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -37,14 +35,19 @@ def steer(desired: NDArray[np.float64], headings: NDArray[np.float64],
     return np.where(moving, v, 0.0), np.where(moving, omega, 0.0)
 
 
+# numpy's atan2 rounds differently from math.atan2 in a few per cent of cases (its own SIMD
+# kernel), but the same for one value or many: the node's conversions and the batch engine's
+# must both use numpy, the same expressions, for their robots to agree bit for bit.
 def quaternion_of(yaw: float) -> tuple[float, float]:
     """(z, w) of the rotation by ``yaw`` about z (x = y = 0), as in nav_msgs/Odometry."""
-    return math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+    half = np.float64(yaw) / 2.0
+    return float(np.sin(half)), float(np.cos(half))
 
 
 def yaw_of(x: float, y: float, z: float, w: float) -> float:
     """Heading (rad) of a quaternion (rotation about z)."""
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    fx, fy, fz, fw = (np.float64(v) for v in (x, y, z, w))
+    return float(np.arctan2(2.0 * (fw * fz + fx * fy), 1.0 - 2.0 * (fy * fy + fz * fz)))
 
 
 def through_quaternion(yaw: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -52,6 +55,7 @@ def through_quaternion(yaw: NDArray[np.float64]) -> NDArray[np.float64]:
 
     The batch engine applies it so that its robots see the headings the nodes see.
     """
-    z, w = np.sin(yaw / 2.0), np.cos(yaw / 2.0)
+    half = yaw / 2.0
+    z, w = np.sin(half), np.cos(half)
     zero = np.zeros_like(yaw)
     return np.asarray(np.arctan2(2.0 * (w * z + zero * zero), 1.0 - 2.0 * (zero * zero + z * z)))

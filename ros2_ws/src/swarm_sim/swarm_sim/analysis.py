@@ -204,6 +204,8 @@ def metrics(run: BagRun) -> dict[str, Any]:
         'robot_contacts': int(last.robot_contacts) if last else 0,
         'beacons_sent': run.topics.get('/swarm/neighbourhood', 0),
         'beacons_delivered': run.delivered,
+        'beacons_rejected': sum(int(states[-1].beacons_rejected)
+                                for states in run.fusion.values() if states),
         'fusion_distance_rank_correlation': None if corr is None else round(corr, 4),
         'robots_lost': [int(i) for i in last.robots_lost] if last else [],
         'topics': run.topics,

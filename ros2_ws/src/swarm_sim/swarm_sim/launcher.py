@@ -81,6 +81,11 @@ def node_parameters(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, d
         '/recorder': {'output': str(run_dir / 'bag'), 'robots': n},
     }
     fusion = {k: _plain(v) for k, v in dataclasses.asdict(s.fusion).items()}
+    # Beacons from outside the map are rejected, with room for honest odometry drift (a
+    # robot's estimate wanders off the map's edge long before a spoofed position would).
+    x0, y0, x1, y1 = s.grid.bounds
+    slack = max(5.0, 0.25 * max(x1 - x0, y1 - y0))
+    bounds = [x0 - slack, y0 - slack, x1 + slack, y1 + slack]
     pso = {k: _plain(v) for k, v in dataclasses.asdict(s.pso).items()}
     radii = s.radii
     for i in range(n):
@@ -89,7 +94,7 @@ def node_parameters(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, d
         common = {'robot_id': i, 'lockstep': lockstep, 'use_sim_time': True}
         out[f'{robot_ns(i)}/fusion'] = {
             **common, **fusion, 'dt': s.run.dt, 'frame_id': 'map',
-            'known_robot_ids': list(range(n)), 'map_bounds': list(s.grid.bounds),
+            'known_robot_ids': list(range(n)), 'map_bounds': bounds,
             'max_speed': s.robots.v_max}
         out[f'{robot_ns(i)}/controller'] = {**common, **motion, **pso, 'seed': s.seed}
     return out

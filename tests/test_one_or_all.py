@@ -1,0 +1,75 @@
+"""A node computes for one robot, the batch engine for all: both must agree bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+from swarm_fusion.fusion import FusionParams, fuse, hear, initial_memory, sense
+from swarm_pso_apf.motion import MotionParams, initial_state, motion_step
+from swarm_pso_apf.pso import PsoParams
+
+
+def _rows(arr: np.ndarray, i: int) -> np.ndarray:
+    return arr[i:i + 1]
+
+
+def test_fusion_of_all_robots_equals_fusion_robot_by_robot() -> None:
+    rng = np.random.default_rng(3)
+    n = 200
+    readings = np.column_stack([rng.uniform(0, 0.05, n), rng.uniform(-100, -50, n),
+                                rng.uniform(0, 0.01, n)])
+    p = FusionParams()
+    codes, v, f = fuse(readings, p)
+    for i in range(n):
+        c1, v1, f1 = fuse(_rows(readings, i), p)
+        assert c1[0] == codes[i] and np.array_equal(v1[0], v[i]) and f1[0] == f[i]
+    pos = rng.uniform(0, 30, (n, 2))
+    mem, b = sense(initial_memory(pos), readings, pos, np.ones(n, dtype=bool), p)
+    m = 4
+    best = rng.uniform(0, 30, (n, m, 2))
+    fit = np.where(rng.uniform(size=(n, m)) < 0.5, rng.uniform(0, 2, (n, m)), -np.inf)
+    ids = np.tile(np.arange(m), (n, 1))
+    heard = hear(mem, np.arange(n), best, fit, ids)
+    for i in range(n):
+        one, b1 = sense(initial_memory(_rows(pos, i)), _rows(readings, i), _rows(pos, i),
+                        np.ones(1, dtype=bool), p)
+        assert b1[0] == b[i] and one.personal_best_fusion[0] == mem.personal_best_fusion[i]
+        h1 = hear(one, np.array([i]), best[i:i + 1], fit[i:i + 1], ids[i:i + 1])
+        assert np.array_equal(h1.neighbourhood.position[0], heard.neighbourhood.position[i])
+        assert h1.neighbourhood.robot_id[0] == heard.neighbourhood.robot_id[i]
+
+
+def test_motion_of_all_robots_equals_motion_robot_by_robot() -> None:
+    rng = np.random.default_rng(4)
+    n = 60
+    pose = np.column_stack([rng.uniform(0, 30, n), rng.uniform(0, 30, n),
+                            rng.uniform(-np.pi, np.pi, n)])
+    ranges = np.where(rng.uniform(size=(n, 16)) < 0.3, rng.uniform(0.2, 1.5, (n, 16)), np.inf)
+    pb, nb = rng.uniform(0, 30, (n, 2)), rng.uniform(0, 30, (n, 2))
+    blind = rng.uniform(size=n) < 0.2
+    ids = np.arange(n, dtype=np.int64)
+    pso, m = PsoParams(), MotionParams()
+    state_all = initial_state(pose, pso)
+    states = [initial_state(_rows(pose, i), pso) for i in range(n)]
+    for step in range(40):
+        out = motion_step(state_all, pose, ranges, pb, nb, blind, pso, m, 9, ids, step)
+        state_all = out.state
+        for i in range(n):
+            one = motion_step(states[i], _rows(pose, i), _rows(ranges, i), _rows(pb, i),
+                              _rows(nb, i), blind[i:i + 1], pso, m, 9, ids[i:i + 1], step)
+            states[i] = one.state
+            assert one.v[0] == out.v[i] and one.omega[0] == out.omega[i], (step, i)
+            assert np.array_equal(one.expected[0], out.expected[i])
+        pose = pose.copy()
+        pose[:, :2] += 0.1 * np.column_stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])]) * \
+            out.v[:, None]
+        pose[:, 2] += 0.1 * out.omega
+
+
+def test_headings_through_a_quaternion_agree_for_one_or_all() -> None:
+    from swarm_pso_apf.control import quaternion_of, through_quaternion, yaw_of
+
+    yaw = np.random.default_rng(5).uniform(-np.pi, np.pi, 20_000)
+    batch = through_quaternion(yaw)
+    node = np.array([yaw_of(0.0, 0.0, *quaternion_of(float(y))) for y in yaw])
+    assert np.array_equal(batch, node)
+    assert np.allclose(batch, yaw, atol=1e-12)
