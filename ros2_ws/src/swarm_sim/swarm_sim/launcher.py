@@ -203,6 +203,37 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
     return interrupted
 
 
+class _StatusWatcher:
+    """Follows /swarm/status from the launcher's process, for the progress bar."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from swarm_fusion.qos import STEP
+        from swarm_msgs.msg import SearchStatus
+
+        self.step = 0
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=int(os.environ['ROS_DOMAIN_ID']),
+                   signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self.node = rclpy.create_node('swarm_run_progress', context=self.context)
+        self.node.create_subscription(SearchStatus, '/swarm/status', self._on_status, STEP)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _on_status(self, msg: Any) -> None:
+        self.step = int(msg.step)
+
+    def spin(self, seconds: float) -> None:
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def close(self) -> None:
+        import rclpy
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
 def _drain(executor: Any, recorder: Any, quiet_for: float = 0.3, limit: float = 5.0) -> None:
     """Spin until the recorder has received nothing new for ``quiet_for`` seconds."""
     end = time.monotonic() + limit
@@ -246,6 +277,7 @@ def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path) -> bool:
         stop['flag'] = True
 
     old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    watcher: _StatusWatcher | None = None
     try:
         start('recorder', [_executable('swarm_sim', 'recorder'), '--ros-args',
                            '--params-file', params_file])
@@ -255,11 +287,12 @@ def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path) -> bool:
         world = start('world', [_executable('swarm_sim', 'world'), '--ros-args',
                                 '--params-file', params_file])
         summary = run_dir / 'summary.json'
-        with progress(total=None, desc='running', unit='s',
+        watcher = _StatusWatcher()
+        with progress(total=s.run.max_steps, desc='steps', unit='step',
                       disable=opts.quiet or not sys.stderr.isatty()) as bar:
             while world.poll() is None and not stop['flag']:
-                time.sleep(0.1)
-                bar.update(0)
+                watcher.spin(0.1)
+                bar.update(max(0, watcher.step - bar.n))
                 failed = [(name, p) for name, p in children
                           if p.poll() not in (None, 0) and name != 'world']
                 if failed:
@@ -287,4 +320,37 @@ def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path) -> bool:
                 proc.wait()
         for sig, handler in old.items():
             signal.signal(sig, handler)
+        if watcher is not None:
+            watcher.close()
     return interrupted
+
+
+class _StatusWatcher:
+    """Follows /swarm/status from the launcher's process, for the progress bar."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from swarm_fusion.qos import STEP
+        from swarm_msgs.msg import SearchStatus
+
+        self.step = 0
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=int(os.environ['ROS_DOMAIN_ID']),
+                   signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self.node = rclpy.create_node('swarm_run_progress', context=self.context)
+        self.node.create_subscription(SearchStatus, '/swarm/status', self._on_status, STEP)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _on_status(self, msg: Any) -> None:
+        self.step = int(msg.step)
+
+    def spin(self, seconds: float) -> None:
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def close(self) -> None:
+        import rclpy
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
