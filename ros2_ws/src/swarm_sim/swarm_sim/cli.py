@@ -51,6 +51,14 @@ def _build_parser() -> argparse.ArgumentParser:
                      help='draw DIR/trajectories.png from the bag (default: yes)')
     run.set_defaults(handler=_run)
 
+    check = sub.add_parser(
+        'check', help='validate a scenario (and its map) without running it',
+        description='Load and validate a scenario: exit 0 and a short description when it is '
+        'valid, one line naming the file and the field and exit 2 when not.')
+    check.add_argument('scenario', metavar='SCENARIO', help='shipped scenario name or YAML file')
+    check.add_argument('--robots', type=int, help='check with this robot count')
+    check.set_defaults(handler=_check)
+
     batch = sub.add_parser(
         'batch', help='many headless runs (no ROS), in parallel, with statistics',
         description='Run the batch engine over swarm sizes, seeds and strategies; write '
@@ -99,6 +107,21 @@ def _int_list(text: str) -> tuple[int, ...]:
     except ValueError:
         msg = f'expected integers separated by commas, got {text!r}'
         raise argparse.ArgumentTypeError(msg) from None
+
+
+def _check(args: argparse.Namespace) -> int:
+    from swarm_sim.scenario import load_scenario
+
+    if args.robots is not None and args.robots < 1:
+        raise SimError(f'--robots must be at least 1, got {args.robots}')
+    s = load_scenario(args.scenario).with_overrides(robots=args.robots)
+    x0, y0, x1, y1 = s.grid.bounds
+    print(f'{s.path}: ok: {s.name}, map {x1 - x0:g} m x {y1 - y0:g} m '
+          f'({s.grid.shape[1]} x {s.grid.shape[0]} cells of {s.grid.resolution:g} m), '
+          f'{s.robots.count} robots, target {list(s.target.position)}, '
+          f'RF range {s.signals.rf.detection_range:.1f} m, call range '
+          f'{s.signals.call.detection_range:.1f} m, {s.run.max_steps} steps of {s.run.dt:g} s')
+    return 0
 
 
 def _batch(args: argparse.Namespace) -> int:
