@@ -288,18 +288,24 @@ def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path) -> bool:
                                 '--params-file', params_file])
         summary = run_dir / 'summary.json'
         watcher = _StatusWatcher()
+        dead: set[str] = set()
         with progress(total=s.run.max_steps, desc='steps', unit='step',
                       disable=opts.quiet or not sys.stderr.isatty()) as bar:
             while world.poll() is None and not stop['flag']:
                 watcher.spin(0.1)
                 bar.update(max(0, watcher.step - bar.n))
-                failed = [(name, p) for name, p in children
-                          if p.poll() not in (None, 0) and name != 'world']
-                if failed:
-                    name, p = failed[0]
-                    msg = (f'{name} exited with code {p.returncode} (see '
-                           f'{logs / (name + ".log")})')
-                    raise SimError(msg)
+                for name, p in children:
+                    code = p.poll()
+                    if code in (None, 0) or name in dead:
+                        continue
+                    if name == 'recorder':  # without a recorder nothing is kept: stop
+                        msg = f'recorder exited with code {code} (see {logs / "recorder.log"})'
+                        raise SimError(msg)
+                    if name.startswith('robot_'):  # the world marks it lost; the run goes on
+                        dead.add(name)
+                        if not opts.quiet:
+                            print(f'swarm run: {name} exited with code {code}; the world will '
+                                  'mark it lost', flush=True)
         if world.returncode not in (None, 0):
             msg = f'world exited with code {world.returncode} (see {logs / "world.log"})'
             raise SimError(msg)

@@ -1,0 +1,113 @@
+"""Faults: a robot process killed with SIGKILL, and a rogue node spoofing beacons."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import rclpy
+from graph_helpers import our_processes
+from rclpy.executors import SingleThreadedExecutor
+from swarm_fusion.node_tools import time_msg
+from swarm_fusion.qos import STEP
+from swarm_msgs.msg import Beacon, SearchStatus
+from swarm_sim.analysis import read_bag
+
+
+def _robot_pid(run_dir: Path, robot: int) -> int | None:
+    for line in our_processes(str(run_dir)):
+        if f'__ns:=/robot_{robot} ' in line + ' ':
+            return int(line.split()[0])
+    return None
+
+
+def test_a_killed_robot_process_is_marked_lost_and_the_run_goes_on(tmp_path: Path) -> None:
+    run_dir = tmp_path / 'run'
+    proc = subprocess.Popen(['swarm', 'run', 'fig10_mine', '--robots', '5', '--processes',
+                             '--max-steps', '300', '--record', str(run_dir), '--no-plot'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ))
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (run_dir / 'bag').exists():
+            time.sleep(0.2)
+        time.sleep(4.0)  # well into the run
+        pid = _robot_pid(run_dir, 2)
+        assert pid is not None, 'robot_2 process not found'
+        os.kill(pid, signal.SIGKILL)
+        out, err = proc.communicate(timeout=240)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert 'robot_2 exited' in out
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    assert summary['robots_lost'] == [2]
+    assert summary['steps'] == 300  # the others went on to the step limit
+    run = read_bag(run_dir / 'bag')
+    assert list(run.status[-1].robots_lost) == [2]
+    assert run.topics['/robot_0/ground_truth'] == 301
+    assert run.topics['/robot_2/ground_truth'] < 301  # nothing was sent to it once lost
+    assert not our_processes(str(run_dir))
+
+
+def test_spoofed_beacons_never_become_a_neighbourhood_best(tmp_path: Path) -> None:
+    run_dir = tmp_path / 'run'
+    proc = subprocess.Popen(['swarm', 'run', 'fig10_mine', '--robots', '3', '--max-steps', '250',
+                             '--record', str(run_dir), '--no-plot'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ))
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    rogue = rclpy.create_node('rogue', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(rogue)
+    pub = rogue.create_publisher(Beacon, '/swarm/neighbourhood', STEP)
+    sent = 0
+    spoofs = [  # (claimed sender, position, fusion): each implausible in one way
+        (1, (29.0, 29.0), 50.0),  # fusion beyond the largest possible
+        (1, (500.0, -400.0), 1.9),  # far outside the map
+        (7, (20.0, 20.0), 1.9),  # a robot id that is not in the run
+    ]
+    # Not here: a spoof with a plausible fusion and position in the map, claiming a real
+    # robot's id before that robot's first genuine beacon. The speed check has nothing to
+    # compare it with then, and it gets in (a known gap, see the README).
+
+    def on_status(msg: SearchStatus) -> None:
+        nonlocal sent
+        for robot, (x, y), f in spoofs:
+            b = Beacon(robot_id=robot, step=msg.step, fusion=f, personal_best_fusion=f,
+                       event_code=6)
+            b.header.stamp, b.header.frame_id = time_msg(msg.step * 0.1), 'map'
+            b.position.x, b.position.y = x, y
+            b.personal_best.x, b.personal_best.y = x, y
+            pub.publish(b)
+            sent += 1
+
+    rogue.create_subscription(SearchStatus, '/swarm/status', on_status, STEP)
+    try:
+        while proc.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+        _out, err = proc.communicate(timeout=60)
+    finally:
+        executor.shutdown()
+        rogue.destroy_node()
+        rclpy.try_shutdown(context=context)
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert sent > 100
+    run = read_bag(run_dir / 'bag', fusion=True)
+    spoofed = {(x, y) for _, (x, y), _ in spoofs}
+    rejected = 0
+    for states in run.fusion.values():
+        for s in states:
+            assert (s.neighbourhood_best.x, s.neighbourhood_best.y) not in spoofed
+            assert s.neighbourhood_best_fusion <= 1.0 + 0.002 + 1.0
+            assert s.neighbourhood_best_id in (-1, 0, 1, 2)
+        rejected += states[-1].beacons_rejected
+    assert rejected > 0  # the fusion nodes saw the spoofs and threw them out
