@@ -111,3 +111,36 @@ def test_spoofed_beacons_never_become_a_neighbourhood_best(tmp_path: Path) -> No
             assert s.neighbourhood_best_id in (-1, 0, 1, 2)
         rejected += states[-1].beacons_rejected
     assert rejected > 0  # the fusion nodes saw the spoofs and threw them out
+
+
+def test_two_runs_at_once_never_see_each_other(tmp_path: Path) -> None:
+    base = int(os.environ['ROS_DOMAIN_ID'])
+    domains = (base, base % 100 + 1)  # two private domains of this test run
+    procs = []
+    for name, domain, robots in (('a', domains[0], 3), ('b', domains[1], 2)):
+        env = {**os.environ, 'ROS_DOMAIN_ID': str(domain)}
+        procs.append(subprocess.Popen(
+            ['swarm', 'run', 'fig10_mine', '--robots', str(robots), '--max-steps', '150',
+             '--record', str(tmp_path / name), '--no-plot'],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env))
+    for p in procs:
+        _, err = p.communicate(timeout=240)
+        assert p.returncode == 0, err
+    a, b = read_bag(tmp_path / 'a' / 'bag'), read_bag(tmp_path / 'b' / 'bag')
+    assert sorted(a.truth) == [0, 1, 2] and sorted(b.truth) == [0, 1]
+    for run in (a, b):
+        # Had the runs seen each other, robot_0's topics would carry both runs' messages.
+        assert run.topics['/clock'] == 151 and run.topics['/robot_0/odom'] == 151
+        assert run.topics['/robot_0/cmd_vel'] in (150, 151)
+        assert all(s.robots == len(run.truth) for s in run.status)
+    # And each is exactly the run it would have been alone (the batch engine's).
+    from graph_helpers import trajectories
+    from swarm_sim.engine import simulate
+    from swarm_sim.scenario import load_scenario
+
+    for name, robots in (('a', 3), ('b', 2)):
+        alone = simulate(load_scenario('fig10_mine').with_overrides(robots=robots, max_steps=150),
+                         keep_trajectory=True)
+        assert alone.trajectory is not None
+        assert (trajectories(tmp_path / name / 'bag')[:, :, :2]
+                == alone.trajectory[:, :, :2]).all()
