@@ -329,34 +329,3 @@ def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path) -> bool:
         if watcher is not None:
             watcher.close()
     return interrupted
-
-
-class _StatusWatcher:
-    """Follows /swarm/status from the launcher's process, for the progress bar."""
-
-    def __init__(self) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from swarm_fusion.qos import STEP
-        from swarm_msgs.msg import SearchStatus
-
-        self.step = 0
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=int(os.environ['ROS_DOMAIN_ID']),
-                   signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('swarm_run_progress', context=self.context)
-        self.node.create_subscription(SearchStatus, '/swarm/status', self._on_status, STEP)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def _on_status(self, msg: Any) -> None:
-        self.step = int(msg.step)
-
-    def spin(self, seconds: float) -> None:
-        self.executor.spin_once(timeout_sec=seconds)
-
-    def close(self) -> None:
-        import rclpy
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
