@@ -35,7 +35,14 @@ from swarm_fusion.fusion import (
     sense,
     weights,
 )
-from swarm_fusion.node_tools import declare, declare_from, run_nodes, step_of, time_msg
+from swarm_fusion.node_tools import (
+    StepSlots,
+    declare,
+    declare_from,
+    run_nodes,
+    step_of,
+    time_msg,
+)
 from swarm_fusion.qos import STEP, sensor_qos
 
 __all__ = ['FusionNode', 'main']
@@ -96,8 +103,7 @@ class FusionNode(Node):
         self.w = weights(self.params)
 
         self.memory: FusionMemory | None = None
-        self.pending: dict[int, _Step] = {}
-        self.last_done = -1
+        self.steps: StepSlots[_Step] = StepSlots(_Step)
         self.latest_readings: tuple[float, float, float] | None = None
         self.range_buffer: list[Beacon] = []
         self.last_seen: dict[int, tuple[float, float, float]] = {}
@@ -115,18 +121,13 @@ class FusionNode(Node):
 
     # --- inputs: convert, check, store --------------------------------------------------------
 
-    def _slot(self, step: int) -> _Step | None:
-        if step <= self.last_done:
-            return None
-        return self.pending.setdefault(step, _Step())
-
     def _on_odom(self, msg: Odometry) -> None:
         x, y = msg.pose.pose.position.x, msg.pose.pose.position.y
         if not (math.isfinite(x) and math.isfinite(y)):
             self.get_logger().warning('odom with a non-finite position dropped')
             return
         step = step_of(msg.header.stamp, self.dt)
-        slot = self._slot(step)
+        slot = self.steps.slot(step)
         if slot is None:
             return
         slot.position = (x, y)
@@ -143,14 +144,14 @@ class FusionNode(Node):
         else:
             self.latest_readings = readings
         step = step_of(msg.header.stamp, self.dt)
-        slot = self._slot(step)
+        slot = self.steps.slot(step)
         if slot is not None:
             slot.readings = readings
             slot.missing = missing
             self._try(step)
 
     def _on_neighbours(self, msg: BeaconArray) -> None:
-        slot = self._slot(int(msg.step))
+        slot = self.steps.slot(int(msg.step))
         if slot is not None:
             slot.beacons = list(msg.beacons)
             self._try(int(msg.step))
@@ -186,7 +187,7 @@ class FusionNode(Node):
     # --- one step of Algorithm 1 ----------------------------------------------------------------
 
     def _try(self, step: int) -> None:
-        slot = self.pending.get(step)
+        slot = self.steps.get(step)
         if slot is None or slot.position is None:
             return
         sampling = step % self.samples_every == 0
@@ -196,9 +197,7 @@ class FusionNode(Node):
             self._process(step, slot, sampling)
         except Exception as err:  # a callback must never kill the spin loop
             self.get_logger().error(f'step {step} could not be fused: {err}')
-        self.last_done = step
-        for k in [k for k in self.pending if k <= step]:
-            del self.pending[k]
+        self.steps.finish(step)
 
     def _process(self, step: int, slot: _Step, sampling: bool) -> None:
         assert slot.position is not None

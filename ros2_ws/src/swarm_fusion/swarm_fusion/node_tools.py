@@ -8,7 +8,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any, TypeVar
+from typing import Any, Generic, TypeVar
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -17,9 +17,10 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-__all__ = ['declare', 'declare_from', 'run_nodes', 'step_of', 'time_msg']
+__all__ = ['StepSlots', 'declare', 'declare_from', 'run_nodes', 'step_of', 'time_msg']
 
 T = TypeVar('T')
+S = TypeVar('S')
 
 
 def declare(node: Node, name: str, default: Any, description: str,
@@ -104,3 +105,34 @@ def declare_from(node: Node, cls: type[T], descriptions: dict[str, str],
         return cls(**values)
     except error as err:
         raise ValueError(str(err)) from err
+
+
+class StepSlots(Generic[S]):
+    """A lockstep node's inbox: each step's inputs gathered in one slot, whatever the order.
+
+    ``slot(k)`` is step k's slot (made on first use) or None once k is done; ``finish(k)``
+    marks k done and drops every slot up to it.
+    """
+
+    def __init__(self, make: Callable[[], S]) -> None:
+        self._make = make
+        self._slots: dict[int, S] = {}
+        self.last_done = -1
+
+    def slot(self, step: int) -> S | None:
+        """Step ``step``'s slot, or None when that step is already done."""
+        if step <= self.last_done:
+            return None
+        if step not in self._slots:
+            self._slots[step] = self._make()
+        return self._slots[step]
+
+    def get(self, step: int) -> S | None:
+        """Step ``step``'s slot if it exists (does not make one)."""
+        return self._slots.get(step)
+
+    def finish(self, step: int) -> None:
+        """Step ``step`` is answered: forget it and every earlier step."""
+        self.last_done = step
+        for k in [k for k in self._slots if k <= step]:
+            del self._slots[k]

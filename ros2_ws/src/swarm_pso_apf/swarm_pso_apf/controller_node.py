@@ -22,7 +22,14 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from swarm_fusion.fusion import is_blind
-from swarm_fusion.node_tools import declare, declare_from, run_nodes, step_of, time_msg
+from swarm_fusion.node_tools import (
+    StepSlots,
+    declare,
+    declare_from,
+    run_nodes,
+    step_of,
+    time_msg,
+)
 from swarm_fusion.qos import STEP, sensor_qos
 from swarm_msgs.msg import FusionState
 
@@ -76,8 +83,7 @@ class ControllerNode(Node):
         }, error=MotionError)
 
         self.state: MotionState | None = None
-        self.pending: dict[int, _Step] = {}
-        self.last_done = -1
+        self.steps: StepSlots[_Step] = StepSlots(_Step)
         self.latest_ranges: np.ndarray | None = None
         self.latest_fusion: FusionState | None = None
         self.dropped = 0
@@ -86,11 +92,6 @@ class ControllerNode(Node):
         self.create_subscription(LaserScan, 'scan', self._on_scan, sensor_qos(qos_name))
         self.create_subscription(FusionState, 'fusion', self._on_fusion, STEP)
         self.create_subscription(Odometry, 'odom', self._on_odom, sensor_qos(qos_name))
-
-    def _slot(self, step: int) -> _Step | None:
-        if step <= self.last_done:
-            return None
-        return self.pending.setdefault(step, _Step())
 
     def _drop(self, what: str) -> None:
         self.dropped += 1
@@ -105,7 +106,7 @@ class ControllerNode(Node):
             self._drop('odom with a non-finite pose')
             return
         step = step_of(msg.header.stamp, self.motion.dt)
-        slot = self._slot(step)
+        slot = self.steps.slot(step)
         if slot is not None:
             slot.pose = pose
             self._try(step)
@@ -116,7 +117,7 @@ class ControllerNode(Node):
                                  msg.range_max)
         self.latest_ranges = ranges
         step = step_of(msg.header.stamp, self.motion.dt)
-        slot = self._slot(step)
+        slot = self.steps.slot(step)
         if slot is not None:
             slot.ranges = ranges
             self._try(step)
@@ -128,13 +129,13 @@ class ControllerNode(Node):
             self._drop('fusion state with a non-finite best')
             return
         self.latest_fusion = msg
-        slot = self._slot(int(msg.step))
+        slot = self.steps.slot(int(msg.step))
         if slot is not None:
             slot.fusion = msg
             self._try(int(msg.step))
 
     def _try(self, step: int) -> None:
-        slot = self.pending.get(step)
+        slot = self.steps.get(step)
         if slot is None or slot.pose is None:
             return
         if self.lockstep and (slot.ranges is None or slot.fusion is None):
@@ -146,9 +147,7 @@ class ControllerNode(Node):
         except Exception as err:  # never let a callback kill the spin loop
             self.get_logger().error(f'step {step}: no command computed: {err}')
             self.pub_cmd.publish(Twist())
-        self.last_done = step
-        for k in [k for k in self.pending if k <= step]:
-            del self.pending[k]
+        self.steps.finish(step)
 
     def _answer(self, step: int, pose: tuple[float, float, float], ranges: np.ndarray | None,
                 fusion: FusionState | None) -> None:

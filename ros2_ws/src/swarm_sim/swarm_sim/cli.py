@@ -15,6 +15,10 @@ __all__ = ['main']
 Handler = Callable[[argparse.Namespace], int]
 
 
+def _add_scenario(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('scenario', metavar='SCENARIO', help='shipped scenario name or YAML file')
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='swarm',
@@ -27,7 +31,7 @@ def _build_parser() -> argparse.ArgumentParser:
         'run', help='run the ROS 2 node graph of one search, recorded to MCAP',
         description="Run the world, the recorder and every robot's fusion and controller "
         'nodes; record the run to DIR/bag (rosbag2, MCAP) with DIR/summary.json.')
-    run.add_argument('scenario', metavar='SCENARIO', help='shipped scenario name or YAML file')
+    _add_scenario(run)
     run.add_argument('--robots', type=int, help="robot count (default: the scenario's)")
     run.add_argument('--seed', type=int, help="seed (default: the scenario's)")
     run.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
@@ -55,7 +59,7 @@ def _build_parser() -> argparse.ArgumentParser:
         'check', help='validate a scenario (and its map) without running it',
         description='Load and validate a scenario: exit 0 and a short description when it is '
         'valid, one line naming the file and the field and exit 2 when not.')
-    check.add_argument('scenario', metavar='SCENARIO', help='shipped scenario name or YAML file')
+    _add_scenario(check)
     check.add_argument('--robots', type=int, help='check with this robot count')
     check.set_defaults(handler=_check)
 
@@ -63,7 +67,7 @@ def _build_parser() -> argparse.ArgumentParser:
         'batch', help='many headless runs (no ROS), in parallel, with statistics',
         description='Run the batch engine over swarm sizes, seeds and strategies; write '
         'DIR/runs.csv, DIR/summary.csv and DIR/fig14.png.')
-    batch.add_argument('scenario', metavar='SCENARIO', help='shipped scenario name or YAML file')
+    _add_scenario(batch)
     batch.add_argument('--robots', type=_int_list, help='swarm sizes, e.g. 3,5,8,10 '
                        "(default: the scenario's)")
     batch.add_argument('--repeats', type=int, default=10, help='runs per size (default 10)')
