@@ -214,18 +214,19 @@ def test_rays_return_other_robots_discs() -> None:
     assert r[1, 15] == pytest.approx(1.5 - 0.3)  # robot 1 sees robot 0 behind
 
 
-def test_vectorised_rays_equal_the_per_ray_loop() -> None:
+def test_compiled_rays_equal_the_per_ray_loop() -> None:
     grid = grid_from_rows(FIG10_GRID, 3.0)
     rng = np.random.default_rng(0)
     n = 25
     poses = np.column_stack([rng.uniform(0, 30, n), rng.uniform(0, 30, n),
                              rng.uniform(-math.pi, math.pi, n)])
     radii = rng.uniform(0.2, 0.6, n)
-    fast = cast_rays(grid, poses, radii, 4.0)
-    slow = cast_rays_loop(grid, poses, radii, 4.0)
-    assert np.array_equal(np.isinf(fast), np.isinf(slow))
-    assert np.allclose(fast[np.isfinite(fast)], slow[np.isfinite(slow)])
+    fast = cast_rays(grid, poses, radii, 4.0)  # nearby discs only (spatial index)
+    slow = cast_rays_loop(grid, poses, radii, 4.0)  # every pair, interpreted
+    assert np.array_equal(fast, slow)  # the same arithmetic, bit for bit
     assert np.isfinite(fast).sum() > 50  # the comparison covered real returns
+    every = np.argwhere(~np.eye(n, dtype=bool))
+    assert np.array_equal(cast_rays(grid, poses, radii, 4.0, others=every), fast)
 
 
 # --- signals --------------------------------------------------------------------------------

@@ -18,6 +18,8 @@
   <exec_depend>swarm_fusion</exec_depend>
   <exec_depend>swarm_pso_apf</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
 

@@ -31,12 +31,14 @@ __all__ = [
     'FusionParams',
     'beacon_problem',
     'code_string',
+    'elect_from_pairs',
     'elect_neighbourhood_best',
     'entropies',
     'event_code',
     'fuse',
     'fusion',
     'hear',
+    'hear_pairs',
     'initial_memory',
     'is_blind',
     'normalise',
@@ -212,33 +214,50 @@ class Election:
 
 
 # Eq. 6 and Algorithm 1 lines 22-24: elect the best over the neighbourhood's personal bests.
+def elect_from_pairs(current: Election, receiver: NDArray[np.intp],
+                     candidate_position: NDArray[np.float64],
+                     candidate_fusion: NDArray[np.float64],
+                     candidate_id: NDArray[np.int64]) -> Election:
+    """Elect each robot's neighbourhood best from candidates given as a list (sparse form).
+
+    Args:
+        current: the neighbourhood bests so far (the historical best, section 2.2), (N, ...).
+        receiver: (P,) which robot (row of ``current``) each candidate is for.
+        candidate_position: (P, 2) personal bests heard this step, the robot's own included.
+        candidate_fusion: (P,) their fusions; -inf (or NaN) marks an empty slot.
+        candidate_id: (P,) the robot each candidate came from.
+
+    A candidate replaces the current best only with a strictly higher fusion; among candidates
+    of equal fusion the lowest robot id wins, then the earliest in the list. The result is
+    deterministic, and costs O(P log P) whatever the number of robots.
+    """
+    fit = np.where(np.isfinite(candidate_fusion), candidate_fusion, -np.inf)
+    if fit.size == 0:
+        return current
+    order = np.lexsort((np.arange(fit.size), candidate_id, -fit, receiver))
+    rec = receiver[order]
+    first = order[np.concatenate([[True], rec[1:] != rec[:-1]])]
+    rows = receiver[first]
+    top = fit[first]
+    better = np.isfinite(top) & (top > current.fusion[rows])
+    win, rows = first[better], rows[better]
+    position, fusion_, robot_id = (current.position.copy(), current.fusion.copy(),
+                                   current.robot_id.copy())
+    position[rows] = candidate_position[win]
+    fusion_[rows] = top[better]
+    robot_id[rows] = candidate_id[win]
+    return Election(position, fusion_, robot_id)
+
+
 def elect_neighbourhood_best(current: Election, candidate_position: NDArray[np.float64],
                              candidate_fusion: NDArray[np.float64],
                              candidate_id: NDArray[np.int64]) -> Election:
-    """Elect each robot's neighbourhood best from its candidates.
-
-    Args:
-        current: the neighbourhood bests so far (the historical best, section 2.2).
-        candidate_position: (N, M, 2) personal bests heard this step, the robot's own included.
-        candidate_fusion: (N, M) their fusions; -inf (or NaN) marks an empty slot.
-        candidate_id: (N, M) the robot each candidate came from.
-
-    A candidate replaces the current best only with a strictly higher fusion; among candidates
-    of equal fusion the lowest robot id wins. The result is deterministic.
-    """
-    fit = np.where(np.isfinite(candidate_fusion), candidate_fusion, -np.inf)
-    if fit.shape[1] == 0:
-        return current
-    top = fit.max(axis=1)
-    big = np.iinfo(np.int64).max
-    pick = np.where(fit == top[:, None], candidate_id, big).argmin(axis=1)
-    rows = np.arange(fit.shape[0])
-    better = np.isfinite(top) & (top > current.fusion)
-    return Election(
-        np.where(better[:, None], candidate_position[rows, pick], current.position),
-        np.where(better, top, current.fusion),
-        np.where(better, candidate_id[rows, pick], current.robot_id),
-    )
+    """:func:`elect_from_pairs` with the candidates as a table: (N, M, 2), (N, M), (N, M),
+    row i holding robot i's M candidates."""
+    n, m = candidate_fusion.shape
+    return elect_from_pairs(current, np.repeat(np.arange(n), m),
+                            candidate_position.reshape(n * m, 2), candidate_fusion.reshape(-1),
+                            candidate_id.reshape(-1))
 
 
 # --- Algorithm 1 as a state machine over all robots at once --------------------------------
@@ -302,19 +321,33 @@ def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArra
 def hear(memory: FusionMemory, robot_ids: NDArray[np.int64],
          beacon_best: NDArray[np.float64], beacon_fusion: NDArray[np.float64],
          beacon_id: NDArray[np.int64]) -> FusionMemory:
+    """:func:`hear_pairs` with the beacons as a table: (N, M, 2), (N, M) with -inf for empty
+    slots, (N, M), row i holding what robot i heard."""
+    n, m = beacon_fusion.shape
+    return hear_pairs(memory, robot_ids, np.repeat(np.arange(n), m),
+                      beacon_best.reshape(n * m, 2), beacon_fusion.reshape(-1),
+                      beacon_id.reshape(-1))
+
+
+def hear_pairs(memory: FusionMemory, robot_ids: NDArray[np.int64], receiver: NDArray[np.intp],
+               beacon_best: NDArray[np.float64], beacon_fusion: NDArray[np.float64],
+               beacon_id: NDArray[np.int64]) -> FusionMemory:
     """Algorithm 1 lines 21-24: elect the neighbourhood best from beacons and the own best.
 
     Args:
         robot_ids: (N,) each robot's own id.
-        beacon_best: (N, M, 2) personal bests in the beacons each robot heard.
-        beacon_fusion: (N, M) their fusions, -inf for empty slots.
-        beacon_id: (N, M) their senders.
+        receiver: (P,) the robot (row) that heard each beacon.
+        beacon_best: (P, 2) the personal bests in the beacons.
+        beacon_fusion: (P,) their fusions.
+        beacon_id: (P,) their senders.
     """
+    n = len(robot_ids)
     own_f = np.where(memory.personal_best_fusion > 0, memory.personal_best_fusion, -np.inf)
-    cand_pos = np.concatenate([memory.personal_best[:, None, :], beacon_best], axis=1)
-    cand_f = np.concatenate([own_f[:, None], beacon_fusion], axis=1)
-    cand_id = np.concatenate([robot_ids[:, None], beacon_id], axis=1)
-    nb = elect_neighbourhood_best(memory.neighbourhood, cand_pos, cand_f, cand_id)
+    nb = elect_from_pairs(
+        memory.neighbourhood, np.concatenate([np.arange(n), receiver]),
+        np.concatenate([memory.personal_best, np.asarray(beacon_best).reshape(-1, 2)]),
+        np.concatenate([own_f, beacon_fusion]),
+        np.concatenate([robot_ids, beacon_id]))
     return FusionMemory(memory.code, memory.normalised, memory.fusion, memory.position,
                         memory.personal_best, memory.personal_best_fusion, nb)
 

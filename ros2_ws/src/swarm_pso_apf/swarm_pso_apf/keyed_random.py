@@ -16,7 +16,7 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ['SOURCE', 'Stream', 'normal', 'uniform']
+__all__ = ['SOURCE', 'Stream', 'normal', 'uniform', 'uniform_at']
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -59,15 +59,19 @@ def _as_u64(value: ArrayLike) -> NDArray[np.uint64]:
     return np.atleast_1d(arr.astype(np.int64).astype(np.uint64))
 
 
-def _hash(seed: int, robot: ArrayLike, step: ArrayLike, stream: int, n: int) -> NDArray[np.uint64]:
+def _key(seed: int, robot: ArrayLike, step: ArrayLike, stream: int) -> NDArray[np.uint64]:
     with np.errstate(over='ignore'):
         h = _mix(_as_u64(seed) * _GOLDEN + np.uint64(1))
         r, s = np.broadcast_arrays(_as_u64(robot), _as_u64(step))
         h = _mix(h ^ _mix(r + _GOLDEN))
         h = _mix(h ^ _mix(s * _GOLDEN + np.uint64(2)))
-        h = _mix(h ^ _mix(_as_u64(stream) + np.uint64(3) * _GOLDEN))
-        index = np.arange(n, dtype=np.uint64)
-        return _mix(h[..., None] ^ _mix(index * _GOLDEN + np.uint64(4)))
+        return _mix(h ^ _mix(_as_u64(stream) + np.uint64(3) * _GOLDEN))
+
+
+def _draw(key: NDArray[np.uint64], index: NDArray[np.uint64]) -> NDArray[np.float64]:
+    with np.errstate(over='ignore'):
+        h = _mix(key ^ _mix(index * _GOLDEN + np.uint64(4)))
+    return ((h >> np.uint64(11)).astype(np.float64) + 0.5) * _TWO_POW_MINUS_53
 
 
 def uniform(seed: int, robot: ArrayLike, step: ArrayLike, stream: int, n: int = 1
@@ -76,8 +80,18 @@ def uniform(seed: int, robot: ArrayLike, step: ArrayLike, stream: int, n: int = 
 
     Robot and step are at least 1-D in the result (a scalar robot gives a leading axis of 1).
     """
-    h = _hash(seed, robot, step, stream, n)
-    return ((h >> np.uint64(11)).astype(np.float64) + 0.5) * _TWO_POW_MINUS_53
+    key = _key(seed, robot, step, stream)
+    return _draw(key[..., None], np.arange(n, dtype=np.uint64))
+
+
+def uniform_at(seed: int, robot: ArrayLike, step: ArrayLike, stream: int, index: ArrayLike
+               ) -> NDArray[np.float64]:
+    """Single draws picked by index, element-wise: ``uniform_at(s, r, k, S, j)`` equals
+    ``uniform(s, r, k, S, n)[..., j]`` for any n > j, without drawing the other n - 1 (robot,
+    step and index broadcast together)."""
+    key = _key(seed, robot, step, stream)
+    key, idx = np.broadcast_arrays(key, _as_u64(index))
+    return _draw(key, idx)
 
 
 def normal(seed: int, robot: ArrayLike, step: ArrayLike, stream: int, n: int = 1

@@ -96,6 +96,16 @@ def _build_parser() -> argparse.ArgumentParser:
     analyze.add_argument('--animate', type=Path, metavar='FILE.gif', help='render the run')
     analyze.set_defaults(handler=_analyze)
 
+    bench = sub.add_parser(
+        'bench', help='benchmark the batch engine and the ROS graph',
+        description='Measure the batch engine (N = 10 ... 10,000), the ray kernel, the lockstep '
+        'graph (composed and --processes), realtime deadlines and the recorder; write '
+        'OUT/results.json and print a markdown table. No figure is asserted.')
+    bench.add_argument('--quick', action='store_true', help='a small subset (under a minute)')
+    bench.add_argument('--out', type=Path, default=Path('bench'), metavar='DIR',
+                       help='output folder (default bench)')
+    bench.set_defaults(handler=_bench)
+
     paper = sub.add_parser(
         'paper', help="reproduce the paper's tables and figures",
         description="Reproduce the paper's tables and figures into a folder.")
@@ -165,6 +175,18 @@ def _batch(args: argparse.Namespace) -> int:
         print(row)
     print(f'wrote {args.out}/runs.csv, summary.csv, fig14.png')
     return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from swarm_sim.benchmark import format_table, run_benchmarks
+
+    results = run_benchmarks(args.quick, args.out,
+                             say=lambda text: print(text, file=sys.stderr, flush=True))
+    print(format_table(results))
+    print(f'wrote {args.out}/results.json')
+    failed = [g for key in ('graph_composed', 'graph_processes', 'realtime')
+              for g in results[key] if 'error' in g]
+    return 1 if failed else 0
 
 
 def _analyze(args: argparse.Namespace) -> int:

@@ -15,11 +15,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from swarm_fusion.fusion import hear, initial_memory, is_blind, sense
+from swarm_fusion.fusion import hear_pairs, initial_memory, is_blind, sense
 from swarm_pso_apf.control import through_quaternion
 from swarm_pso_apf.motion import initial_state, motion_step
 
 from swarm_sim.scenario import Scenario
+from swarm_sim.timing import Phases
 from swarm_sim.world import Faults, Observation, World
 
 __all__ = ['RunResult', 'as_transported', 'simulate']
@@ -55,7 +56,8 @@ def as_transported(obs: Observation) -> Observation:
 
 def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None = None,
              keep_trajectory: bool = False, kill: dict[int, int] | None = None,
-             on_step: Callable[[World], None] | None = None) -> RunResult:
+             on_step: Callable[[World], None] | None = None,
+             phases: Phases | None = None) -> RunResult:
     """Run one search to the end (found, all lost, or the step limit).
 
     Args:
@@ -63,9 +65,12 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
         faults: beacon loss, occlusion, sensor dropout.
         kill: {robot: step} robots that die (stop answering) at a step.
         on_step: called with the world after every step (progress bars).
+        phases: an enabled :class:`Phases` collects the wall time of each part of a step
+            (rays, signals, radio, fusion, pso_apf, kinematics).
     """
     seed = scenario.seed if seed is None else seed
-    world = World(scenario, seed, faults or Faults())
+    phases = phases or Phases()
+    world = World(scenario, seed, faults or Faults(), phases=phases)
     n = world.n
     ids = world.ids
     memory = initial_memory(world.odometry)
@@ -83,27 +88,30 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
             if at == world.step:
                 world.mark_lost(robot)
         obs = as_transported(world.observe())
-        heard = world.deliver(senders, sent_from)
-        beacons_delivered += int(heard.sum())
-        fresh = world.alive & obs.reading_ok & (obs.readings is not None)
-        readings = obs.readings if obs.readings is not None else np.zeros((n, 3))
-        memory, broadcast = sense(memory, readings, obs.odometry, fresh, scenario.fusion)
-        broadcast &= world.alive
+        with phases('radio'):
+            heard = world.deliver(senders, sent_from)
+        beacons_delivered += len(heard)
+        with phases('fusion'):
+            fresh = world.alive & obs.reading_ok & (obs.readings is not None)
+            readings = obs.readings if obs.readings is not None else np.zeros((n, 3))
+            memory, broadcast = sense(memory, readings, obs.odometry, fresh, scenario.fusion)
+            broadcast &= world.alive
         if first_detection < 0 and broadcast.any():
             first_detection = world.step
-        m = len(senders)
-        memory = hear(memory, ids, np.broadcast_to(sent_best[None], (n, m, 2)),
-                      np.where(heard, sent_fusion[None, :], -np.inf),
-                      np.broadcast_to(senders[None], (n, m)))
-        senders = ids[broadcast]
-        sent_from = world.truth[broadcast, :2].copy()
-        sent_best = memory.personal_best[broadcast].copy()
-        sent_fusion = memory.personal_best_fusion[broadcast].copy()
+        with phases('radio'):
+            receiver, beacon = heard[:, 0], heard[:, 1]
+            memory = hear_pairs(memory, ids, receiver, sent_best[beacon], sent_fusion[beacon],
+                                senders[beacon])
+            senders = ids[broadcast]
+            sent_from = world.truth[broadcast, :2].copy()
+            sent_best = memory.personal_best[broadcast].copy()
+            sent_fusion = memory.personal_best_fusion[broadcast].copy()
         beacons_sent += len(senders)
-        blind = is_blind(memory.personal_best_fusion, memory.neighbourhood.robot_id)
-        out = motion_step(state, obs.odometry, obs.ranges, memory.personal_best,
-                          memory.neighbourhood.position, blind, scenario.pso, scenario.motion,
-                          seed, ids, world.step)
+        with phases('pso_apf'):
+            blind = is_blind(memory.personal_best_fusion, memory.neighbourhood.robot_id)
+            out = motion_step(state, obs.odometry, obs.ranges, memory.personal_best,
+                              memory.neighbourhood.position, blind, scenario.pso,
+                              scenario.motion, seed, ids, world.step)
         state = out.state
         world.apply(out.v, out.omega)
         if keep_trajectory:

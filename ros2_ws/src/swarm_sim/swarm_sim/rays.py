@@ -6,8 +6,9 @@ the robot's centre to the first wall cell or other robot's disc within the maxim
 and +inf when nothing is in range (REP 117). Walls are exact grid traversals (Amanatides-Woo);
 discs are exact ray-circle intersections.
 
-:func:`cast_rays` is vectorised over robots and rays; :func:`cast_rays_loop` is the plain
-per-ray reference it is tested against.
+:func:`cast_rays` runs a compiled kernel over the rays and the nearby discs only;
+:func:`cast_rays_loop` is the plain per-ray reference (pure Python, every pair) it is tested
+against.
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_pso_apf.apf import SENSOR_ANGLES
 
+from swarm_sim.kernels import cast_rays_kernel
 from swarm_sim.maps import OccupancyMap
+from swarm_sim.spatial import near_pairs
 
 __all__ = ['SENSOR_ANGLES', 'add_range_noise', 'cast_rays', 'cast_rays_loop', 'sensor_angles']
 
@@ -31,70 +34,6 @@ def sensor_angles(headings: NDArray[np.float64]) -> NDArray[np.float64]:
     return headings[:, None] + SENSOR_ANGLES[None, :]
 
 
-def _wall_distance(grid: OccupancyMap, origins: NDArray[np.float64], dirs: NDArray[np.float64],
-                   max_range: float) -> NDArray[np.float64]:
-    """Distance along each ray (M,) to the first blocked cell, inf beyond ``max_range``.
-
-    Args:
-        origins: (M, 2) ray starts (m). A start inside a blocked cell gives 0.
-        dirs: (M, 2) unit directions.
-    """
-    res = grid.resolution
-    rows, cols = grid.shape
-    local = (origins - np.asarray(grid.origin)) / res  # in cells
-    cell = np.floor(local).astype(np.intp)
-    step = np.where(dirs >= 0, 1, -1).astype(np.intp)
-    with np.errstate(divide='ignore'):
-        inv = np.where(np.abs(dirs) > _EPS, 1.0 / np.abs(dirs), np.inf)
-    frac = np.where(step > 0, cell + 1 - local, local - cell)
-    with np.errstate(invalid='ignore'):
-        # distance to the next x / y cell boundary (m); never for a ray parallel to that axis
-        t_max = np.where(np.isinf(inv), np.inf, frac * inv * res)
-    t_delta = inv * res
-    out = np.full(len(origins), np.inf)
-    active = np.ones(len(origins), dtype=bool)
-    t_now = np.zeros(len(origins))
-    # Each iteration moves every active ray into its next cell.
-    limit = 2 * (math.ceil(max_range / res) + 2)
-    for _ in range(limit + 1):
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
-            break
-        c = cell[idx]
-        inside = (c[:, 0] >= 0) & (c[:, 0] < cols) & (c[:, 1] >= 0) & (c[:, 1] < rows)
-        blocked = np.ones(idx.size, dtype=bool)
-        blocked[inside] = grid.occupied[c[inside, 1], c[inside, 0]]
-        hit = blocked & (t_now[idx] <= max_range)
-        out[idx[hit]] = t_now[idx[hit]]
-        done = blocked | (t_now[idx] > max_range)
-        active[idx[done]] = False
-        idx = idx[~done]
-        tm = t_max[idx]
-        along_x = tm[:, 0] < tm[:, 1]
-        axis = np.where(along_x, 0, 1)
-        t_now[idx] = tm[np.arange(idx.size), axis]
-        cell[idx, axis] += step[idx, axis]
-        t_max[idx, axis] += t_delta[idx, axis]
-    return out
-
-
-def _disc_distance(origins: NDArray[np.float64], dirs: NDArray[np.float64],
-                   centres: NDArray[np.float64], radii: NDArray[np.float64]
-                   ) -> NDArray[np.float64]:
-    """Distance along rays (..., 2) to discs (..., 2) broadcast together; inf on a miss.
-
-    A ray starting inside a disc gets 0 (contact).
-    """
-    rel = centres - origins
-    proj = np.sum(rel * dirs, axis=-1)
-    dist2 = np.sum(rel * rel, axis=-1)
-    disc = proj * proj - (dist2 - radii * radii)
-    with np.errstate(invalid='ignore'):
-        t = proj - np.sqrt(np.maximum(disc, 0.0))
-    t = np.where(dist2 <= radii * radii, 0.0, t)
-    return np.where((disc >= 0) & (proj >= 0) | (dist2 <= radii * radii), t, np.inf)
-
-
 def cast_rays(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[np.float64],
               max_range: float, others: NDArray[np.intp] | None = None) -> NDArray[np.float64]:
     """Noise-free ranges of every robot's 16 sensors, (N, 16) (m), +inf for no return.
@@ -105,25 +44,25 @@ def cast_rays(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[np.
         radii: (N,) robot radii (m); other robots are seen as discs of these radii.
         max_range: S_R, the sensors' maximum range (m), measured from the robot's centre.
         others: optional (P, 2) pairs (i, j): robot i's rays test robot j's disc. ``None``
-            tests every pair (O(N^2)); a spatial index passes only nearby pairs.
+            takes the pairs a spatial index finds within ``max_range`` plus the largest
+            radius; no disc farther away can return a range, so the result is the same as
+            testing every pair.
+
+    Compiled (:func:`swarm_sim.kernels.cast_rays_kernel`): per ray, an exact grid traversal
+    and an exact ray-circle test against the nearby discs.
     """
+    poses = np.ascontiguousarray(poses, dtype=np.float64)
     n = len(poses)
-    angles = sensor_angles(poses[:, 2])
-    dirs = np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # (N, 16, 2)
-    starts = np.broadcast_to(poses[:, None, :2], (n, 16, 2))
-    walls = _wall_distance(grid, starts.reshape(-1, 2), dirs.reshape(-1, 2), max_range)
-    ranges = walls.reshape(n, 16)
-    if n > 1:
-        if others is None:
-            i, j = np.nonzero(~np.eye(n, dtype=bool))
-        else:
-            i, j = others[:, 0], others[:, 1]
-        if i.size:
-            t = _disc_distance(poses[i, None, :2], dirs[i], poses[j, None, :2], radii[j, None])
-            best = np.full((n, 16), np.inf)
-            np.minimum.at(best, i, t)
-            ranges = np.minimum(ranges, best)
-    return np.where(ranges <= max_range, ranges, np.inf)
+    if others is None:
+        others = near_pairs(poses[:, :2], max_range + float(np.max(radii, initial=0.0)) + 1e-9)
+    else:
+        others = np.asarray(others, dtype=np.intp).reshape(-1, 2)
+        others = others[np.lexsort((others[:, 1], others[:, 0]))]
+    first = np.searchsorted(others[:, 0], np.arange(n + 1)).astype(np.intp)
+    return cast_rays_kernel(grid.occupied, float(grid.origin[0]), float(grid.origin[1]),
+                            float(grid.resolution), poses, np.asarray(radii, dtype=np.float64),
+                            float(max_range), SENSOR_ANGLES, first,
+                            np.ascontiguousarray(others[:, 1]))
 
 
 def cast_rays_loop(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[np.float64],

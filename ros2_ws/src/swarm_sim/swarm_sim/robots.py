@@ -11,8 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from swarm_pso_apf.control import wrap_angle
 
+from swarm_sim.kernels import integrate_kernel, move_kernel, wall_distance_kernel
 from swarm_sim.maps import OccupancyMap
+from swarm_sim.spatial import near_pairs
 
 __all__ = [
     'MotionResult',
@@ -56,46 +59,25 @@ def body_speeds(omega_right: NDArray[np.float64], omega_left: NDArray[np.float64
 
 # Eq. 1, integrated exactly for constant (v, omega) over a time tau (an arc, or a line).
 def integrate_unicycle(poses: NDArray[np.float64], v: NDArray[np.float64],
-                       omega: NDArray[np.float64], tau: NDArray[np.float64] | float
-                       ) -> NDArray[np.float64]:
+                       omega: NDArray[np.float64], tau: float) -> NDArray[np.float64]:
     """Poses (N, 3) after driving (v, omega) for tau seconds: x' = v cos, y' = v sin, th' = w."""
-    x, y, th = poses[:, 0], poses[:, 1], poses[:, 2]
-    dth = omega * tau
-    straight = np.abs(dth) < 1e-9
-    safe_w = np.where(straight, 1.0, omega)
-    arc_x = (np.sin(th + dth) - np.sin(th)) * v / safe_w
-    arc_y = (np.cos(th) - np.cos(th + dth)) * v / safe_w
-    dx = np.where(straight, v * tau * np.cos(th + 0.5 * dth), arc_x)
-    dy = np.where(straight, v * tau * np.sin(th + 0.5 * dth), arc_y)
-    return np.stack([x + dx, y + dy, _wrap(th + dth)], axis=-1)
+    n = len(poses)
+    return integrate_kernel(np.ascontiguousarray(poses, dtype=np.float64),
+                            np.broadcast_to(np.asarray(v, dtype=np.float64), (n,)).copy(),
+                            np.broadcast_to(np.asarray(omega, dtype=np.float64), (n,)).copy(),
+                            float(tau))
 
 
-def _wrap(angle: NDArray[np.float64]) -> NDArray[np.float64]:
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+def _map_args(grid: OccupancyMap) -> tuple[NDArray[np.bool_], float, float, float]:
+    return grid.occupied, float(grid.origin[0]), float(grid.origin[1]), float(grid.resolution)
 
 
 def wall_distance(grid: OccupancyMap, centres: NDArray[np.float64], reach: float
                   ) -> NDArray[np.float64]:
     """Distance (N,) from each centre to the nearest non-free cell (a square) or the map's edge,
     exact within ``reach`` metres and +inf beyond it."""
-    res = grid.resolution
-    rows, cols = grid.shape
-    cells = int(np.ceil(reach / res)) + 1
-    offs = np.arange(-cells, cells + 1)
-    row0, col0 = grid.cell_of(centres)
-    r, c = np.broadcast_arrays(row0[:, None, None] + offs[None, :, None],
-                               col0[:, None, None] + offs[None, None, :])
-    inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
-    blocked = np.ones(r.shape, dtype=bool)
-    blocked[inside] = grid.occupied[r[inside], c[inside]]
-    x0 = grid.origin[0] + c * res
-    y0 = grid.origin[1] + r * res
-    px = centres[:, 0, None, None]
-    py = centres[:, 1, None, None]
-    dx = np.maximum(np.maximum(x0 - px, 0.0), px - (x0 + res))
-    dy = np.maximum(np.maximum(y0 - py, 0.0), py - (y0 + res))
-    dist = np.where(blocked, np.hypot(dx, dy), np.inf).min(axis=(1, 2))
-    return np.asarray(np.where(dist <= reach, dist, np.inf))
+    pts = np.ascontiguousarray(np.asarray(centres, dtype=np.float64).reshape(-1, 2))
+    return wall_distance_kernel(*_map_args(grid), pts, float(reach))
 
 
 def disc_hits_wall(grid: OccupancyMap, centres: NDArray[np.float64],
@@ -105,15 +87,9 @@ def disc_hits_wall(grid: OccupancyMap, centres: NDArray[np.float64],
     return np.asarray(wall_distance(grid, centres, reach) < radii)
 
 
-def _robot_overlaps(centres: NDArray[np.float64], radii: NDArray[np.float64]
-                    ) -> NDArray[np.bool_]:
-    """(N, N) True where discs i and j (i != j) overlap."""
-    diff = centres[:, None, :] - centres[None, :, :]
-    d2 = np.sum(diff * diff, axis=-1)
-    reach = radii[:, None] + radii[None, :]
-    hit = d2 < reach * reach
-    np.fill_diagonal(hit, False)
-    return np.asarray(hit)
+# Slack on the bounds that decide which robots and pairs the substeps test (m); far above any
+# rounding, far below any distance that matters.
+_MARGIN = 1e-6
 
 
 @dataclass(frozen=True)
@@ -143,43 +119,33 @@ def move_robots(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[n
     where it is for the rest of the period, so no disc ever enters a wall or another disc and
     a stopped robot is within ``tolerance`` of the contact. Robots not ``alive`` do not move but
     still block others.
+
+    No centre moves more than ``|v| dt`` in the period, so only robots whose clearance at the
+    start is less than their radius plus that can touch a wall, and only pairs closer than the
+    sum of their radii and travels can touch each other: the substeps test just those (a
+    spatial index finds the pairs), which gives the same result as testing everything.
     """
     n = len(poses)
     alive = np.ones(n, dtype=bool) if alive is None else alive
-    v = np.where(alive, v, 0.0)
-    omega = np.where(alive, omega, 0.0)
+    v = np.where(alive, v, 0.0).astype(np.float64)
+    omega = np.where(alive, omega, 0.0).astype(np.float64)
     travel = float(np.max(np.abs(v) * dt + np.abs(omega) * dt * radii, initial=0.0))
     substeps = max(1, int(np.ceil(travel / tolerance)))
-    tau = dt / substeps
-    current = poses.copy()
     moving = alive & ((v != 0) | (omega != 0))
-    done = np.zeros(n)
-    wall = np.zeros(n, dtype=bool)
-    robot = np.zeros(n, dtype=bool)
-    for _ in range(substeps):
-        if not moving.any():
-            break
-        candidate = current.copy()
-        candidate[moving] = integrate_unicycle(current[moving], v[moving], omega[moving], tau)
-        hits_wall = np.zeros(n, dtype=bool)
-        hits_wall[moving] = disc_hits_wall(grid, candidate[moving, :2], radii[moving])
-        stop = hits_wall.copy()
-        hits_robot = np.zeros(n, dtype=bool)
-        # A stopped robot keeps its pose, which may now block a robot that was free: repeat.
-        while True:
-            trial = np.where(stop[:, None], current, candidate)
-            overlaps = _robot_overlaps(trial[:, :2], radii)
-            blame = moving & ~stop & overlaps.any(axis=1)
-            if not blame.any():
-                break
-            hits_robot |= blame
-            stop |= blame
-        current = np.where(stop[:, None] | ~moving[:, None], current, candidate)
-        done += np.where(moving & ~stop, 1.0, 0.0)
-        wall |= hits_wall & moving
-        robot |= hits_robot & moving & ~hits_wall
-        moving = moving & ~stop
-    return MotionResult(current, done / substeps, wall, robot)
+    reach = np.abs(v) * dt + _MARGIN
+    near_wall = moving & (wall_distance(grid, poses[:, :2], float(np.max(radii + reach)))
+                          < radii + reach)
+    pairs = near_pairs(poses[:, :2], 2.0 * float(np.max(radii + reach)))
+    if len(pairs):
+        i, j = pairs[:, 0], pairs[:, 1]
+        gap = np.hypot(*(poses[i, :2] - poses[j, :2]).T)
+        pairs = pairs[(gap < radii[i] + radii[j] + reach[i] + reach[j]) & moving[i]]
+    first = np.searchsorted(pairs[:, 0], np.arange(n + 1)).astype(np.intp)
+    current, fraction, wall, robot = move_kernel(
+        *_map_args(grid), np.ascontiguousarray(poses, dtype=np.float64),
+        np.asarray(radii, dtype=np.float64), v, omega, float(dt), substeps, moving, near_wall,
+        first, np.ascontiguousarray(pairs[:, 1]))
+    return MotionResult(current, fraction, wall, robot)
 
 
 # Eq. 5: dead reckoning from encoder increments, with proportional noise on each wheel.
@@ -205,5 +171,5 @@ def odometry_update(estimate: NDArray[np.float64], distance: NDArray[np.float64]
     return np.stack([
         estimate[:, 0] + ds * np.cos(th + 0.5 * dth),
         estimate[:, 1] + ds * np.sin(th + 0.5 * dth),
-        _wrap(th + dth),
+        wrap_angle(th + dth),
     ], axis=-1)

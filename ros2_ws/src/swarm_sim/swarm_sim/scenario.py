@@ -26,8 +26,10 @@ from swarm_sim.errors import SimError
 from swarm_sim.maps import FIG10_GRID, OccupancyMap, grid_from_rows, load_map_yaml
 from swarm_sim.robots import disc_hits_wall
 from swarm_sim.signals import SignalParams
+from swarm_sim.spatial import near_pairs
 
-__all__ = ['RobotParams', 'Scenario', 'find_scenario', 'load_scenario', 'scenario_names']
+__all__ = ['RobotParams', 'Scenario', 'find_scenario', 'load_scenario', 'scenario_from_mapping',
+           'scenario_names']
 
 SCENARIO_DIR = Path(__file__).parent / 'scenarios'
 _TOP_KEYS = ('name', 'description', 'seed', 'map', 'target', 'signals', 'robots', 'comm_range',
@@ -205,6 +207,12 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return _build(data, path)
 
 
+def scenario_from_mapping(data: dict[str, Any], path: Path) -> Scenario:
+    """Validate a scenario given as a mapping (as read from YAML); ``path`` names it in errors
+    and anchors relative map files."""
+    return _build(data, path)
+
+
 def _build(data: dict[str, Any], path: Path) -> Scenario:
     try:
         return _build_unchecked(data, path)
@@ -306,29 +314,43 @@ def _start_poses(robots: RobotParams, grid: OccupancyMap, radii: NDArray[np.floa
             i = int(np.flatnonzero(walls)[0])
             msg = f'robots.start_poses[{i}]: robot {i} starts inside a wall'
             raise SimError(msg)
-        for i in range(n):
-            for j in range(i):
-                if math.dist(poses[i, :2], poses[j, :2]) < radii[i] + radii[j]:
-                    msg = f'robots.start_poses[{i}]: robot {i} overlaps robot {j}'
-                    raise SimError(msg)
+        pairs = near_pairs(poses[:, :2], 2.0 * float(radii.max()))
+        if len(pairs):
+            a, b = pairs[:, 0], pairs[:, 1]
+            clash = (a > b) & (np.hypot(*(poses[a, :2] - poses[b, :2]).T) < radii[a] + radii[b])
+            if clash.any():
+                k = int(np.flatnonzero(clash)[0])
+                msg = f'robots.start_poses[{a[k]}]: robot {a[k]} overlaps robot {b[k]}'
+                raise SimError(msg)
         return poses
     assert robots.start_region is not None
     x0, y0, x1, y1 = robots.start_region
-    placed: list[NDArray[np.float64]] = []
+    placed = np.zeros((n, 3))
+    # Robots placed so far, bucketed by cell of side 2 r_max + gap: a candidate can only clash
+    # with robots in its own and the 8 surrounding buckets.
+    gap = 0.05
+    side = 2.0 * float(radii.max()) + gap
+    buckets: dict[tuple[int, int], list[int]] = {}
     attempts = 200
     for i in range(n):
         u = uniform(seed, i, np.arange(attempts), Stream.START_POSE, 3)
         cand = np.stack([x0 + (x1 - x0) * u[:, 0], y0 + (y1 - y0) * u[:, 1],
                          -np.pi + 2 * np.pi * u[:, 2]], axis=-1)
         ok = ~disc_hits_wall(grid, cand[:, :2], np.full(attempts, radii[i]))
-        for j, other in enumerate(placed):
-            ok &= np.hypot(*(cand[:, :2] - other[:2]).T) >= radii[i] + radii[j] + 0.05
+        cells = np.floor(cand[:, :2] / side).astype(np.int64)
+        near = sorted({j for cx, cy in {(int(a), int(b)) for a, b in cells[ok]}
+                       for dx in (-1, 0, 1) for dy in (-1, 0, 1)
+                       for j in buckets.get((cx + dx, cy + dy), ())})
+        for j in near:
+            ok &= np.hypot(*(cand[:, :2] - placed[j, :2]).T) >= radii[i] + radii[j] + gap
         if not ok.any():
             msg = (f'robots.start_region: no free place for robot {i} of {n} in '
                    f'{list(robots.start_region)} (too small, walled, or crowded)')
             raise SimError(msg)
-        placed.append(cand[int(np.argmax(ok))])
-    return np.asarray(placed)
+        placed[i] = cand[int(np.argmax(ok))]
+        key = (int(np.floor(placed[i, 0] / side)), int(np.floor(placed[i, 1] / side)))
+        buckets.setdefault(key, []).append(i)
+    return placed
 
 
 def replace_signals(s: Scenario, **changes: Any) -> Scenario:

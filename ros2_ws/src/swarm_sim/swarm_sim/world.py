@@ -17,12 +17,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from swarm_pso_apf.keyed_random import Stream, normal, uniform
+from swarm_pso_apf.keyed_random import Stream, normal, uniform, uniform_at
 
 from swarm_sim.rays import add_range_noise, cast_rays
 from swarm_sim.robots import clip_commands, move_robots, odometry_update
 from swarm_sim.scenario import Scenario
 from swarm_sim.signals import sample_signals, walls_crossed
+from swarm_sim.spatial import pairs_between
+from swarm_sim.timing import Phases
 
 __all__ = ['Faults', 'Observation', 'World']
 
@@ -63,6 +65,7 @@ class World:
     robot_contacts: int = 0
     found: bool = False
     finder: int = -1
+    phases: Phases = field(default_factory=Phases)  # enable to time rays and signals
     _in_wall: NDArray[np.bool_] = field(init=False)
     _in_robot: NDArray[np.bool_] = field(init=False)
 
@@ -98,12 +101,18 @@ class World:
         """The sensors of every robot at the current step."""
         s, k = self.scenario, self.step
         rob = s.robots
-        clean = cast_rays(s.grid, self.truth, s.radii, rob.sensor_range)
-        noise = normal(self.seed, self.ids, k, Stream.RAY_NOISE, 16)
-        ranges = add_range_noise(clean, noise, rob.ray_noise_std, rob.sensor_range)
-        readings = None
-        ok = np.ones(self.n, dtype=bool)
+        with self.phases('rays'):
+            clean = cast_rays(s.grid, self.truth, s.radii, rob.sensor_range)
+            noise = normal(self.seed, self.ids, k, Stream.RAY_NOISE, 16)
+            ranges = add_range_noise(clean, noise, rob.ray_noise_std, rob.sensor_range)
         if self.is_sampling_step():
+            return Observation(k, self.odometry.copy(), ranges, *self._sample(k))
+        return Observation(k, self.odometry.copy(), ranges, None, np.ones(self.n, dtype=bool))
+
+    def _sample(self, k: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        s = self.scenario
+        ok = np.ones(self.n, dtype=bool)
+        with self.phases('signals'):
             period = k // self.samples_every
             walls = None
             if s.signals.rf.wall_loss > 0 or s.signals.call.wall_factor < 1:
@@ -114,35 +123,38 @@ class World:
             if self.faults.sensor_dropout > 0:
                 u = uniform(self.seed, self.ids, k, Stream.SENSOR_DROPOUT)[:, 0]
                 ok = u >= self.faults.sensor_dropout
-        return Observation(k, self.odometry.copy(), ranges, readings, ok)
+        return readings, ok
 
     def deliver(self, senders: NDArray[np.int64], sent_from: NDArray[np.float64]
-                ) -> NDArray[np.bool_]:
-        """Which robot hears which beacon: (N, M) for M beacons sent at the previous step.
+                ) -> NDArray[np.intp]:
+        """Who hears which beacon: pairs (P, 2) (receiver, beacon) for the M beacons sent at
+        the previous step, sorted by receiver, then beacon.
 
         Args:
             senders: (M,) sender ids.
             sent_from: (M, 2) the senders' true positions when they sent (m).
         """
-        m = len(senders)
-        if m == 0:
-            return np.zeros((self.n, 0), dtype=bool)
-        d = np.hypot(*(self.truth[:, None, :2] - sent_from[None, :, :]).transpose(2, 0, 1))
-        heard = (d <= self.scenario.comm_range) & (self.ids[:, None] != senders[None, :])
-        heard &= self.alive[:, None]
+        comm = self.scenario.comm_range
+        pairs = pairs_between(self.truth[:, :2], sent_from, comm * (1 + 1e-9))
+        r, b = pairs[:, 0], pairs[:, 1]
+        d = np.hypot(*(self.truth[r, :2] - sent_from[b]).T)
+        heard = (d <= comm) & (self.ids[r] != senders[b]) & self.alive[r]
         if self.faults.beacon_loss > 0:
-            u = uniform(self.seed, self.ids, self.step, Stream.CHANNEL_LOSS, self.n)
-            heard &= u[:, senders] >= self.faults.beacon_loss
+            u = uniform_at(self.seed, self.ids[r], self.step, Stream.CHANNEL_LOSS, senders[b])
+            heard &= u >= self.faults.beacon_loss
         if self.faults.occlusion and heard.any():
-            i, j = np.nonzero(heard)
-            blocked = np.array([walls_crossed(self.scenario.grid, self.truth[a:a + 1, :2],
-                                              (float(sent_from[b, 0]), float(sent_from[b, 1])))[0]
-                                > 0 for a, b in zip(i, j, strict=True)])
-            heard[i[blocked], j[blocked]] = False
-        return np.asarray(heard)
+            for k in np.flatnonzero(heard):
+                a, j = r[k], b[k]
+                heard[k] = walls_crossed(self.scenario.grid, self.truth[a:a + 1, :2],
+                                         (float(sent_from[j, 0]), float(sent_from[j, 1])))[0] == 0
+        return np.asarray(pairs[heard])
 
     def apply(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
         """Move every live robot by its command for dt and advance to the next step."""
+        with self.phases('kinematics'):
+            self._apply(v, omega)
+
+    def _apply(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
         s = self.scenario
         rob = s.robots
         v, omega = clip_commands(v, omega, rob.v_max, rob.omega_max)

@@ -62,6 +62,11 @@ class _Counters:
     beacons_late: int = 0
     beacons_unknown: int = 0
     extra: dict[str, int] = field(default_factory=dict)
+    # realtime mode: steps whose 100 ms (dt) deadline was missed
+    ticks: int = 0
+    ticks_late: int = 0  # the world itself fell behind: a tick came more than dt / 2 late
+    stale_commands: int = 0  # a live robot's command for the step had not arrived at the tick
+    steps_missed: int = 0  # steps with a late tick or at least one stale command
 
 
 class WorldNode(Node):
@@ -117,6 +122,8 @@ class WorldNode(Node):
         self.inbox: list[Beacon] = []
         self.sent_from: dict[int, tuple[float, float]] = {}
         self.latest_cmd = np.zeros((self.n, 2))
+        self.fresh_cmd = np.zeros(self.n, dtype=bool)
+        self.last_tick = 0.0
         self.expected = np.full((self.n, 2), np.nan)
         self.bests: list[FusionState | None] = [None] * self.n
         self.status_msg: SearchStatus | None = None
@@ -203,6 +210,7 @@ class WorldNode(Node):
         self.t_start = time.monotonic()
         if self.mode == 'realtime':
             self.step_timer = self.create_timer(self.dt, self._realtime_tick, clock=self.wall)
+            self.last_tick = time.monotonic()
             self._publish_step()
         else:
             self.create_timer(0.1, self._check_lost, clock=self.wall)
@@ -219,6 +227,7 @@ class WorldNode(Node):
                                       throttle_duration_sec=5.0)
             v, w = 0.0, 0.0
         self.latest_cmd[i] = (v, w)
+        self.fresh_cmd[i] = True
         self.last_heard[i] = time.monotonic()
         if self.mode == 'lockstep' and self.answers[i].cmd is None:
             self.answers[i].cmd = (v, w)
@@ -281,6 +290,15 @@ class WorldNode(Node):
     def _realtime_tick(self) -> None:
         if self.finished:
             return
+        now, c = time.monotonic(), self.counters
+        late = now - self.last_tick > 1.5 * self.dt
+        stale = int(np.sum(self.world.alive & ~self.fresh_cmd))
+        c.ticks += 1
+        c.ticks_late += int(late)
+        c.stale_commands += stale
+        c.steps_missed += int(late or stale > 0)
+        self.last_tick = now
+        self.fresh_cmd[:] = False
         self._advance(self.latest_cmd[:, 0].copy(), self.latest_cmd[:, 1].copy())
 
     def _advance(self, v: np.ndarray, w: np.ndarray) -> None:
@@ -305,14 +323,16 @@ class WorldNode(Node):
         origins = np.array([self.sent_from.get(int(b.robot_id), (np.nan, np.nan))
                             for b in self.inbox], dtype=np.float64).reshape(-1, 2)
         heard = w.deliver(senders, origins)
+        # heard is sorted by receiver: robot i's beacons are one slice of it.
+        cut = np.searchsorted(heard[:, 0], np.arange(self.n + 1))
         for i in range(self.n):
             if not w.alive[i]:
                 continue
             ns = f'robot_{i}'
             self.pubs[i]['ground_truth'].publish(
                 self._odom(stamp, 'map', f'{ns}/base_link', w.truth[i], v=None))
-            arr = BeaconArray(step=k, beacons=[b for b, h in zip(self.inbox, heard[i],
-                                                                  strict=True) if h])
+            arr = BeaconArray(step=k, beacons=[self.inbox[j]
+                                               for j in heard[cut[i]:cut[i + 1], 1]])
             arr.header.stamp, arr.header.frame_id = stamp, 'map'
             self.pubs[i]['neighbours'].publish(arr)
             if obs.readings is not None:
@@ -368,6 +388,13 @@ class WorldNode(Node):
             'robots_lost': [int(i) for i in np.flatnonzero(~w.alive)],
             'cmd_vel_rejected': self.counters.cmd_rejected,
             'wall_time_s': round(time.monotonic() - self.t_start, 3),
+            **({'deadline': {
+                'steps': self.counters.ticks, 'steps_missed': self.counters.steps_missed,
+                'ticks_late': self.counters.ticks_late,
+                'stale_commands': self.counters.stale_commands,
+                'missed_fraction': round(self.counters.steps_missed
+                                         / max(1, self.counters.ticks), 4),
+            }} if self.mode == 'realtime' else {}),
         }
 
     # --- messages --------------------------------------------------------------------------------

@@ -24,6 +24,9 @@ SIZE = (16.0, 10.0)  # m
 START = np.array([[2.0, 5.0, 0.0]])
 GOAL = np.array([[14.0, 5.0]])
 RADIUS = np.array([0.3])
+# The random-walk escape needs thousands of steps to leave the U-trap by chance (5823 in the
+# shipped set-up); wall following needs a few hundred.
+MAX_STEPS = 8000
 
 # Obstacles as rectangles (x0, y0, x1, y1) in metres.
 CASES: dict[str, list[tuple[float, float, float, float]]] = {
@@ -54,7 +57,8 @@ def simulate(escape: str = 'wall_follow') -> dict[str, tuple[OccupancyMap, Drive
     out = {}
     for name, rects in CASES.items():
         grid = case_map(rects)
-        out[name] = (grid, drive_to_goals(grid, START.copy(), RADIUS, GOAL, m, max_steps=2500))
+        out[name] = (grid, drive_to_goals(grid, START.copy(), RADIUS, GOAL, m,
+                                          max_steps=MAX_STEPS))
     return out
 
 

@@ -1,0 +1,384 @@
+"""``swarm bench``: how fast the batch engine and the ROS graph run, and how cost grows with N.
+
+Every figure is measured on the machine it runs on and written to ``bench/results.json`` with
+that machine's description; a markdown table is printed. Nothing here is a test: no duration
+is asserted anywhere.
+
+The scenario grows with the swarm at constant robot density: the paper's Fig. 10 mine section
+(30 m x 30 m of 3 m roadways, ``fig10_mine``) tiled into a square of ``ceil(N / 5)`` sections,
+five robots per section as in the demo, all 16 rays, the three signals, fusion, PSO and APF at
+dt = 0.1 s. The miner is in the middle section with a 1 cm capture radius, so that no run ends
+early and every run steps the same count.
+
+Parts (``--quick`` runs a small subset of each, for CI):
+
+* engine: steps per second and real-time factor (steps/s x dt) of :func:`simulate`, N = 10,
+  100, 1,000, 10,000, and where the time of a step goes;
+* rays: rays per second of the vectorised kernel and of the plain per-ray loop, same poses;
+* graph: ``swarm run`` lockstep composed (N = 3, 10, 30, 50) and ``--processes`` (N = 3, 10):
+  real-time factor between the first and the last step (from the bag's receive times), CPU
+  seconds per simulated second and peak resident memory of the whole process tree;
+* realtime: ``--mode realtime`` N = 10, 30: the fraction of steps that missed their dt deadline;
+* recorder: in every composed run, messages published (every ``publish`` call in the process is
+  counted) against messages in the bag, per topic.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import random
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from swarm_sim.maps import FIG10_GRID
+from swarm_sim.scenario import Scenario, scenario_from_mapping
+
+__all__ = ['Plan', 'format_table', 'machine', 'plan', 'run_benchmarks', 'tiled_mine',
+           'tiled_mine_mapping']
+
+ROBOTS_PER_SECTION = 5
+SECTION = 30.0  # m, fig10 at 3 m a cell
+
+
+def tiled_mine_mapping(n: int, steps: int) -> dict[str, Any]:
+    """The scenario (as YAML data) of ``n`` robots in ``ceil(n / 5)`` tiled Fig. 10 sections."""
+    sections = math.ceil(n / ROBOTS_PER_SECTION)
+    cols = math.ceil(math.sqrt(sections))
+    rows = math.ceil(sections / cols)
+    grid = [line * cols for _ in range(rows) for line in FIG10_GRID]
+    width, height = SECTION * cols, SECTION * rows
+    target = [(cols // 2) * SECTION + 25.5, (rows - 1 - rows // 2) * SECTION + 22.5]
+    return {
+        'name': f'tiled_mine_{n}',
+        'description': f'{rows} x {cols} Fig. 10 sections, {n} robots (benchmark)',
+        'seed': 1,
+        'map': {'grid': grid, 'resolution': 3.0, 'origin': [0.0, 0.0]},
+        'target': {'position': target, 'capture_radius': 0.01},
+        'signals': {'wind_direction': -2.236, 'sample_period': 0.4},
+        'robots': {'count': n, 'radius': [0.3], 'v_max': 1.0, 'omega_max': 2.0,
+                   'sensor_range': 1.5, 'start_region': [0.5, 0.5, width - 0.5, height - 0.5]},
+        'comm_range': 15.0,
+        'run': {'dt': 0.1, 'max_steps': steps},
+    }
+
+
+def tiled_mine(n: int, steps: int) -> Scenario:
+    """:func:`tiled_mine_mapping` validated."""
+    return scenario_from_mapping(tiled_mine_mapping(n, steps), Path(f'tiled_mine_{n}.yaml'))
+
+
+# --- what to run ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Sizes and step counts of one benchmark run."""
+
+    engine: tuple[tuple[int, int], ...]  # (N, steps)
+    ray_robots: int
+    composed: tuple[tuple[int, int], ...]
+    processes: tuple[tuple[int, int], ...]
+    realtime: tuple[tuple[int, int], ...]
+
+
+def plan(quick: bool) -> Plan:
+    """The full plan, or the quick one (under a minute, for CI)."""
+    if quick:
+        return Plan(engine=((10, 100), (100, 50)), ray_robots=20, composed=((3, 60),),
+                    processes=(), realtime=((3, 30),))
+    return Plan(engine=((10, 500), (100, 300), (1000, 150), (10000, 40)), ray_robots=100,
+                composed=((3, 400), (10, 300), (30, 150), (50, 100)),
+                processes=((3, 300), (10, 200)), realtime=((10, 200), (30, 200)))
+
+
+def machine() -> dict[str, Any]:
+    """What the figures were measured on."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path('/proc/cpuinfo').read_text().splitlines():
+            if line.startswith('model name'):
+                cpu = line.split(':', 1)[1].strip()
+                break
+    except OSError:
+        pass
+    mem = 0.0
+    try:
+        kb = next(int(line.split()[1]) for line in Path('/proc/meminfo').read_text().splitlines()
+                  if line.startswith('MemTotal'))
+        mem = kb / 2**20
+    except (OSError, StopIteration):
+        pass
+    return {'cpu': cpu, 'cores': os.cpu_count(), 'memory_gib': round(mem, 1),
+            'python': platform.python_version(), 'numpy': np.__version__,
+            'kernel': platform.release(), 'date': time.strftime('%Y-%m-%d %H:%M:%S')}
+
+
+# --- engine and rays ---------------------------------------------------------------------------
+
+
+def bench_engine(n: int, steps: int) -> dict[str, Any]:
+    """One engine run of ``steps`` steps with ``n`` robots, timed per phase."""
+    from swarm_sim.engine import simulate
+    from swarm_sim.timing import Phases
+
+    t0 = time.perf_counter()
+    s = tiled_mine(n, steps)
+    build = time.perf_counter() - t0
+    phases = Phases(enabled=True)
+    t0 = time.perf_counter()
+    result = simulate(s, phases=phases)
+    wall = time.perf_counter() - t0
+    per_step = {k: round(1e3 * v / result.steps, 3) for k, v in phases.seconds.items()}
+    per_step['other'] = round(1e3 * wall / result.steps - sum(per_step.values()), 3)
+    rate = result.steps / wall
+    return {'robots': n, 'steps': result.steps, 'map_m': list(s.grid.bounds[2:]),
+            'build_s': round(build, 3), 'wall_s': round(wall, 3),
+            'steps_per_s': round(rate, 2), 'rtf': round(rate * s.run.dt, 3),
+            'robot_steps_per_s': round(rate * n), 'ms_per_step': per_step,
+            'contacts': result.contacts}
+
+
+def bench_rays(n: int, repeats: int = 20) -> dict[str, Any]:
+    """Rays per second of :func:`cast_rays` and :func:`cast_rays_loop` on the same poses."""
+    from swarm_sim.rays import cast_rays, cast_rays_loop
+
+    s = tiled_mine(n, 1)
+    poses, radii, reach = s.start_poses, s.radii, s.robots.sensor_range
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        fast = cast_rays(s.grid, poses, radii, reach)
+    vec = (time.perf_counter() - t0) / repeats
+    t0 = time.perf_counter()
+    slow = cast_rays_loop(s.grid, poses, radii, reach)
+    loop = time.perf_counter() - t0
+    rays = poses.shape[0] * 16
+    same = (fast == slow) | (np.isinf(fast) & np.isinf(slow))
+    diff = np.where(same, 0.0, np.abs(fast - slow))
+    return {'robots': n, 'rays': rays, 'vectorised_rays_per_s': round(rays / vec),
+            'loop_rays_per_s': round(rays / loop), 'speedup': round(loop / vec, 1),
+            'max_difference_m': float(np.nan_to_num(diff, nan=np.inf).max())}
+
+
+# --- the ROS graph -------------------------------------------------------------------------------
+
+
+class _TreeSampler(threading.Thread):
+    """Samples CPU time and resident memory of a process and all its descendants."""
+
+    def __init__(self, pid: int, every: float = 0.2) -> None:
+        super().__init__(daemon=True)
+        self.pid, self.every = pid, every
+        self.samples: list[tuple[int, float, float]] = []  # (time ns, cpu s, rss MiB)
+        self.stopped = threading.Event()
+        self.tick = os.sysconf('SC_CLK_TCK')
+
+    def _tree(self) -> list[int]:
+        parent: dict[int, int] = {}
+        for entry in os.scandir('/proc'):
+            if entry.name.isdigit():
+                try:
+                    stat = Path(entry.path, 'stat').read_text()
+                except OSError:
+                    continue
+                parent[int(entry.name)] = int(stat.rsplit(')', 1)[1].split()[1])
+        tree, frontier = [self.pid], [self.pid]
+        while frontier:
+            frontier = [p for p, pp in parent.items() if pp in frontier]
+            tree += frontier
+        return tree
+
+    def run(self) -> None:
+        while not self.stopped.is_set():
+            cpu = rss = 0.0
+            for pid in self._tree():
+                try:
+                    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+                    cpu += (int(fields[11]) + int(fields[12])) / self.tick
+                    rss += int(fields[21]) * os.sysconf('SC_PAGE_SIZE') / 2**20
+                except (OSError, IndexError, ValueError):
+                    continue
+            self.samples.append((time.time_ns(), cpu, rss))
+            self.stopped.wait(self.every)
+
+
+def _bag_times(bag: Path) -> tuple[list[int], dict[str, int]]:
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as reader:
+        clock = [c for c in reader.connections if c.topic == '/clock']
+        times = [t for _, t, _ in reader.messages(connections=clock)]
+        counts: dict[str, int] = {}
+        for c in reader.connections:
+            counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
+    return times, counts
+
+
+def bench_graph(n: int, steps: int, work: Path, processes: bool = False,
+                mode: str = 'lockstep') -> dict[str, Any]:
+    """One ``swarm run`` of the tiled mine in its own domain, measured from outside."""
+    label = f'{mode}-{"processes" if processes else "composed"}-{n}'
+    run_dir = work / label
+    scenario = work / f'tiled_mine_{n}_{steps}.yaml'
+    scenario.write_text(yaml.safe_dump(tiled_mine_mapping(n, steps), sort_keys=False))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(random.SystemRandom().randint(101, 200)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    argv = [sys.executable, '-m', 'swarm_sim.benchmark', '_graph', str(scenario), str(run_dir),
+            mode, 'processes' if processes else 'composed']
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    sampler = _TreeSampler(proc.pid)
+    sampler.start()
+    _, err = proc.communicate()
+    sampler.stopped.set()
+    sampler.join()
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        lines = err.decode(errors='replace').strip().splitlines()
+        return {'robots': n, 'error': lines[-1] if lines else f'exit {proc.returncode}'}
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    times, counts = _bag_times(run_dir / 'bag')
+    dt = 0.1
+    sim = (len(times) - 1) * dt
+    span = (times[-1] - times[0]) / 1e9 if len(times) > 1 else math.nan
+    t, cpu, rss = (np.array(v, dtype=float) for v in zip(*sampler.samples, strict=True))
+    cpu_span = float(np.interp(times[-1], t, cpu) - np.interp(times[0], t, cpu))
+    out: dict[str, Any] = {
+        'robots': n, 'steps': summary.get('steps'), 'wall_s': round(wall, 2),
+        'stepping_s': round(span, 3), 'rtf': round(sim / span, 3),
+        'cpu_s_per_sim_s': round(cpu_span / sim, 3), 'peak_rss_mib': round(float(rss.max()), 1),
+        'bag_messages': sum(counts.values()),
+        'messages_per_s': round(sum(counts.values()) / span, 1),
+    }
+    if 'deadline' in summary:
+        out['deadline'] = summary['deadline']
+    published_file = run_dir / 'published.json'
+    if published_file.exists() and not processes:
+        from swarm_sim.topics import run_topics
+
+        recorded_topics = run_topics(n)
+        published = {k: v for k, v in json.loads(published_file.read_text()).items()
+                     if k in recorded_topics}
+        missing = {k: (v, counts.get(k, 0)) for k, v in published.items()
+                   if counts.get(k, 0) != v}
+        out['published'] = sum(published.values())
+        out['recorded'] = sum(counts.get(k, 0) for k in published)
+        out['recorder_equal'] = not missing and set(counts) <= set(published)
+        if missing:
+            out['recorder_differences'] = dict(list(missing.items())[:5])
+    return out
+
+
+def _graph_child(scenario: str, run_dir: str, mode: str, how: str) -> int:
+    """The measured process: ``swarm run`` with every ``publish`` call counted per topic."""
+    from rclpy.publisher import Publisher
+
+    from swarm_sim.launcher import RunOptions, run
+    from swarm_sim.scenario import load_scenario
+
+    published: dict[str, int] = {}
+    plain = Publisher.publish
+
+    def counted(self: Publisher, msg: Any) -> None:
+        plain(self, msg)
+        published[self.topic_name] = published.get(self.topic_name, 0) + 1
+
+    Publisher.publish = counted  # type: ignore[method-assign]
+    run(load_scenario(scenario), RunOptions(mode=mode, processes=how == 'processes',
+                                           record=Path(run_dir), quiet=True))
+    Path(run_dir, 'published.json').write_text(json.dumps(published, indent=1))
+    return 0
+
+
+# --- all of it -----------------------------------------------------------------------------------
+
+
+def run_benchmarks(quick: bool, out: Path, say: Any = print) -> dict[str, Any]:
+    """Run the plan, write ``out/results.json``; returns the results."""
+    import shutil
+
+    p = plan(quick)
+    work = out / 'work'
+    shutil.rmtree(work, ignore_errors=True)
+    work.mkdir(parents=True)
+    results: dict[str, Any] = {'quick': quick, 'machine': machine(), 'engine': [],
+                               'graph_composed': [], 'graph_processes': [], 'realtime': []}
+    for n, steps in p.engine:
+        say(f'bench: engine, {n} robots, {steps} steps')
+        results['engine'].append(bench_engine(n, steps))
+    say(f'bench: rays, {p.ray_robots} robots')
+    results['rays'] = bench_rays(p.ray_robots)
+    for key, sizes, processes, mode in (('graph_composed', p.composed, False, 'lockstep'),
+                                        ('graph_processes', p.processes, True, 'lockstep'),
+                                        ('realtime', p.realtime, False, 'realtime')):
+        for n, steps in sizes:
+            say(f'bench: graph {mode} {"processes" if processes else "composed"}, {n} robots, '
+                f'{steps} steps')
+            results[key].append(bench_graph(n, steps, work, processes, mode))
+    composed = [r for r in results['graph_composed'] if 'messages_per_s' in r]
+    if composed:
+        top = max(composed, key=lambda r: r['messages_per_s'])
+        results['recorder'] = {k: top.get(k) for k in
+                               ('robots', 'messages_per_s', 'published', 'recorded',
+                                'recorder_equal')}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'results.json').write_text(json.dumps(results, indent=2) + '\n')
+    shutil.rmtree(work, ignore_errors=True)
+    return results
+
+
+def format_table(r: dict[str, Any]) -> str:
+    """The results as markdown."""
+    m = r['machine']
+    lines = [f"Machine: {m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB, Python "
+             f"{m['python']}, numpy {m['numpy']}; {m['date']}{' (quick)' if r['quick'] else ''}",
+             '', '| engine, N | steps | steps/s | real-time factor | ms/step: rays | signals '
+             '| radio | fusion | PSO/APF | kinematics | other |',
+             '|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|']
+    for e in r['engine']:
+        ph = e['ms_per_step']
+        lines.append(f"| {e['robots']:,} | {e['steps']} | {e['steps_per_s']:,} | "
+                     f"{e['rtf']:g}x | " + ' | '.join(
+                         f'{ph.get(k, 0.0):.2f}' for k in
+                         ('rays', 'signals', 'radio', 'fusion', 'pso_apf', 'kinematics',
+                          'other')) + ' |')
+    ray = r['rays']
+    lines += ['', f"Rays ({ray['rays']} rays, {ray['robots']} robots): vectorised "
+              f"{ray['vectorised_rays_per_s']:,} rays/s, per-ray loop {ray['loop_rays_per_s']:,}"
+              f" rays/s ({ray['speedup']}x); largest difference {ray['max_difference_m']:.2g} m",
+              '', '| graph (lockstep) | N | real-time factor | CPU s per sim s | peak RSS (MiB) '
+              '| messages/s | published = recorded |', '|---|---:|---:|---:|---:|---:|---|']
+    for key, label in (('graph_composed', 'composed'), ('graph_processes', 'processes')):
+        for g in r[key]:
+            if 'error' in g:
+                lines.append(f"| {label} | {g['robots']} | failed: {g['error']} | | | | |")
+                continue
+            rec = ('yes' if g['recorder_equal'] else 'NO') + \
+                f" ({g['published']:,} / {g['recorded']:,})" if 'published' in g else 'n/a'
+            lines.append(f"| {label} | {g['robots']} | {g['rtf']:g}x | {g['cpu_s_per_sim_s']:g} "
+                         f"| {g['peak_rss_mib']:g} | {g['messages_per_s']:,} | {rec} |")
+    lines += ['', '| realtime, N | steps | steps missing the dt deadline | late ticks '
+              '| stale commands |', '|---:|---:|---:|---:|---:|']
+    for g in r['realtime']:
+        d = g.get('deadline')
+        if d is None:
+            lines.append(f"| {g['robots']} | failed: {g.get('error', 'no deadline figures')} "
+                         '| | | |')
+            continue
+        lines.append(f"| {g['robots']} | {d['steps']} | {100 * d['missed_fraction']:.1f} % "
+                     f"({d['steps_missed']}) | {d['ticks_late']} | {d['stale_commands']} |")
+    return '\n'.join(lines)
+
+
+if __name__ == '__main__' and len(sys.argv) == 6 and sys.argv[1] == '_graph':
+    sys.exit(_graph_child(*sys.argv[2:6]))

@@ -1,0 +1,218 @@
+"""The world's inner loops, compiled with numba: wall clearance, ray casts, motion with contacts.
+
+These are the simulator's hot paths (per robot, per ray, per 1 cm substep). Written as plain
+loops and compiled (``numba.njit``, no fastmath: IEEE arithmetic as in Python), they run at
+C speed without the temporary arrays a numpy formulation needs. :mod:`swarm_sim.rays` and
+:mod:`swarm_sim.robots` wrap them with the public, documented functions; nothing else calls
+them. Compiled code is cached beside this file (``__pycache__``), so a process pays the
+compile (a few seconds) only the first time after an install.
+
+Map arguments: ``occ`` (rows, cols) bool, True for a non-free cell, row 0 at the lowest y;
+``ox, oy`` the lower-left corner and ``res`` the cell size (m). Outside the map is blocked.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+__all__ = ['cast_rays_kernel', 'integrate_kernel', 'move_kernel', 'wall_distance_kernel']
+
+_EPS = 1e-12
+
+
+@njit(cache=True)
+def _blocked(occ: NDArray[np.bool_], row: int, col: int) -> bool:
+    rows, cols = occ.shape
+    return not (0 <= row < rows and 0 <= col < cols) or occ[row, col]
+
+
+@njit(cache=True)
+def _clearance(occ: NDArray[np.bool_], ox: float, oy: float, res: float, px: float, py: float,
+               reach: float) -> float:
+    """Distance from (px, py) to the nearest blocked cell (a square), inf beyond ``reach``."""
+    cells = math.ceil(reach / res) + 1
+    row0 = math.floor((py - oy) / res)
+    col0 = math.floor((px - ox) / res)
+    best = math.inf
+    for row in range(row0 - cells, row0 + cells + 1):
+        for col in range(col0 - cells, col0 + cells + 1):
+            if not _blocked(occ, row, col):
+                continue
+            x0 = ox + col * res
+            y0 = oy + row * res
+            dx = max(max(x0 - px, 0.0), px - (x0 + res))
+            dy = max(max(y0 - py, 0.0), py - (y0 + res))
+            d = math.hypot(dx, dy)
+            if d < best:
+                best = d
+    return best if best <= reach else math.inf
+
+
+@njit(cache=True)
+def wall_distance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                         centres: NDArray[np.float64], reach: float) -> NDArray[np.float64]:
+    """(N,) clearance of each centre (N, 2) within ``reach``, inf beyond."""
+    out = np.empty(centres.shape[0])
+    for i in range(centres.shape[0]):
+        out[i] = _clearance(occ, ox, oy, res, centres[i, 0], centres[i, 1], reach)
+    return out
+
+
+@njit(cache=True)
+def _ray_wall(occ: NDArray[np.bool_], ox: float, oy: float, res: float, x0: float, y0: float,
+              dx: float, dy: float, max_range: float) -> float:
+    """Distance along a ray to the first blocked cell (Amanatides-Woo), inf beyond range."""
+    gx, gy = (x0 - ox) / res, (y0 - oy) / res
+    cx, cy = math.floor(gx), math.floor(gy)
+    sx = 1 if dx >= 0 else -1
+    sy = 1 if dy >= 0 else -1
+    tdx = res / abs(dx) if abs(dx) > _EPS else math.inf
+    tdy = res / abs(dy) if abs(dy) > _EPS else math.inf
+    tx = ((cx + 1 - gx) if sx > 0 else (gx - cx)) * tdx if tdx < math.inf else math.inf
+    ty = ((cy + 1 - gy) if sy > 0 else (gy - cy)) * tdy if tdy < math.inf else math.inf
+    t = 0.0
+    while t <= max_range:
+        if _blocked(occ, cy, cx):
+            return t
+        if tx < ty:
+            t = tx
+            cx += sx
+            tx += tdx
+        else:
+            t = ty
+            cy += sy
+            ty += tdy
+    return math.inf
+
+
+@njit(cache=True)
+def cast_rays_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                     poses: NDArray[np.float64], radii: NDArray[np.float64], max_range: float,
+                     angles: NDArray[np.float64], first: NDArray[np.intp],
+                     others: NDArray[np.intp]) -> NDArray[np.float64]:
+    """(N, 16) ranges: walls and the discs of the robots ``others[first[i]:first[i + 1]]``."""
+    n, k = poses.shape[0], angles.shape[0]
+    out = np.empty((n, k))
+    for r in range(n):
+        x0, y0, theta = poses[r, 0], poses[r, 1], poses[r, 2]
+        for s in range(k):
+            a = theta + angles[s]
+            dx, dy = math.cos(a), math.sin(a)
+            best = _ray_wall(occ, ox, oy, res, x0, y0, dx, dy, max_range)
+            for p in range(first[r], first[r + 1]):
+                o = others[p]
+                qx, qy = poses[o, 0] - x0, poses[o, 1] - y0
+                rad = radii[o]
+                d2 = qx * qx + qy * qy
+                if d2 <= rad * rad:
+                    best = 0.0
+                    continue
+                proj = qx * dx + qy * dy
+                disc = proj * proj - (d2 - rad * rad)
+                if disc >= 0.0 and proj >= 0.0:
+                    best = min(best, proj - math.sqrt(disc))
+            out[r, s] = best if best <= max_range else math.inf
+    return out
+
+
+@njit(cache=True)
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def _arc(x: float, y: float, th: float, v: float, w: float, tau: float
+         ) -> tuple[float, float, float]:
+    """Eq. 1 integrated exactly for constant (v, w) over tau: an arc, or a line."""
+    dth = w * tau
+    if abs(dth) < 1e-9:
+        mid = th + 0.5 * dth
+        return x + v * tau * math.cos(mid), y + v * tau * math.sin(mid), _wrap(th + dth)
+    return (x + (math.sin(th + dth) - math.sin(th)) * v / w,
+            y + (math.cos(th) - math.cos(th + dth)) * v / w, _wrap(th + dth))
+
+
+@njit(cache=True)
+def integrate_kernel(poses: NDArray[np.float64], v: NDArray[np.float64],
+                     omega: NDArray[np.float64], tau: float) -> NDArray[np.float64]:
+    """(N, 3) poses after driving (v, omega) for tau seconds."""
+    out = np.empty_like(poses)
+    for i in range(poses.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = _arc(poses[i, 0], poses[i, 1], poses[i, 2], v[i],
+                                               omega[i], tau)
+    return out
+
+
+@njit(cache=True)
+def move_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                poses: NDArray[np.float64], radii: NDArray[np.float64], v: NDArray[np.float64],
+                omega: NDArray[np.float64], dt: float, substeps: int, moving: NDArray[np.bool_],
+                near_wall: NDArray[np.bool_], first: NDArray[np.intp], others: NDArray[np.intp]
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_],
+                           NDArray[np.bool_]]:
+    """The substep loop of :func:`swarm_sim.robots.move_robots` (see there).
+
+    ``near_wall``: robots that can reach a wall this period (only they are tested);
+    ``others[first[i]:first[i + 1]]``: the robots that robot i can touch this period.
+    Returns (poses, fraction done, stopped by a wall, stopped by a robot).
+    """
+    n = poses.shape[0]
+    tau = dt / substeps
+    current = poses.copy()
+    candidate = poses.copy()
+    moving = moving.copy()
+    done = np.zeros(n)
+    wall = np.zeros(n, dtype=np.bool_)
+    robot = np.zeros(n, dtype=np.bool_)
+    stop = np.zeros(n, dtype=np.bool_)
+    blame = np.zeros(n, dtype=np.bool_)
+    for _ in range(substeps):
+        any_moving = False
+        for i in range(n):
+            stop[i] = False
+            if moving[i]:
+                any_moving = True
+                candidate[i, 0], candidate[i, 1], candidate[i, 2] = _arc(
+                    current[i, 0], current[i, 1], current[i, 2], v[i], omega[i], tau)
+                if near_wall[i] and _clearance(occ, ox, oy, res, candidate[i, 0],
+                                               candidate[i, 1], radii[i]) < radii[i]:
+                    stop[i] = True
+                    wall[i] = True
+        if not any_moving:
+            break
+        # A stopped robot keeps its pose, which may now block a robot that was free: repeat,
+        # each round judged against the poses of the round before (every robot at once).
+        changed = True
+        while changed:
+            changed = False
+            for i in range(n):
+                blame[i] = False
+                if not moving[i] or stop[i]:
+                    continue
+                for p in range(first[i], first[i + 1]):
+                    j = others[p]
+                    keep = stop[j] or not moving[j]
+                    qx = candidate[i, 0] - (current[j, 0] if keep else candidate[j, 0])
+                    qy = candidate[i, 1] - (current[j, 1] if keep else candidate[j, 1])
+                    reach = radii[i] + radii[j]
+                    if qx * qx + qy * qy < reach * reach:
+                        blame[i] = True
+                        break
+            for i in range(n):
+                if blame[i]:
+                    stop[i] = True
+                    robot[i] = True
+                    changed = True
+        for i in range(n):
+            if moving[i]:
+                if stop[i]:
+                    moving[i] = False
+                else:
+                    current[i, 0], current[i, 1], current[i, 2] = (
+                        candidate[i, 0], candidate[i, 1], candidate[i, 2])
+                    done[i] += 1.0
+    return current, done / substeps, wall, robot

@@ -1,0 +1,75 @@
+"""The spatial index and the sparse forms that replace O(N^2) checks give the same answers as
+checking every pair."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from swarm_fusion.fusion import Election, elect_from_pairs
+from swarm_sim.maps import grid_from_rows
+from swarm_sim.robots import move_robots
+from swarm_sim.spatial import near_pairs, pairs_between
+
+
+def test_near_pairs_by_hand() -> None:
+    pts = np.array([[0.0, 0.0], [1.0, 0.0], [3.0, 0.0], [np.nan, 0.0], [0.0, 1.0]])
+    # 0-1 at 1, 0-4 at 1, 1-4 at sqrt 2, 1-2 at 2; NaN pairs with nothing
+    assert near_pairs(pts, 1.0).tolist() == [[0, 1], [0, 4], [1, 0], [4, 0]]
+    assert near_pairs(pts, 1.5).tolist() == [[0, 1], [0, 4], [1, 0], [1, 4], [4, 0], [4, 1]]
+    assert len(near_pairs(pts[:1], 5.0)) == 0
+
+
+def test_pairs_between_by_hand() -> None:
+    a = np.array([[0.0, 0.0], [10.0, 0.0]])
+    b = np.array([[0.0, 0.0], [0.0, 2.0], [9.0, 0.0], [np.inf, 0.0]])
+    assert pairs_between(a, b, 2.0).tolist() == [[0, 0], [0, 1], [1, 2]]  # distance 0 counts
+
+
+def test_near_pairs_equal_brute_force() -> None:
+    rng = np.random.default_rng(2)
+    pts = rng.uniform(0, 20, (300, 2))
+    d = np.hypot(*(pts[:, None] - pts[None]).transpose(2, 0, 1))
+    brute = np.argwhere((d <= 1.5) & ~np.eye(len(pts), dtype=bool))
+    assert np.array_equal(near_pairs(pts, 1.5), brute)
+
+
+def test_sparse_election_equals_the_rule_by_hand_for_any_order() -> None:
+    rng = np.random.default_rng(5)
+    n, p = 30, 400
+    receiver = rng.integers(0, n, p)
+    fit = np.where(rng.uniform(size=p) < 0.2, -np.inf, rng.integers(0, 4, p) / 4.0)
+    ids = rng.integers(0, 50, p)
+    pos = rng.uniform(0, 9, (p, 2))
+    current = Election(np.zeros((n, 2)), np.full(n, 0.3), np.full(n, -1))
+    got = elect_from_pairs(current, receiver, pos, fit, ids)
+    for r in range(n):
+        mine = [k for k in range(p) if receiver[k] == r and math.isfinite(fit[k])]
+        if not mine or max(fit[k] for k in mine) <= 0.3:
+            assert got.robot_id[r] == -1 and got.fusion[r] == 0.3
+            continue
+        top = max(fit[k] for k in mine)
+        win = min((k for k in mine if fit[k] == top), key=lambda k: (ids[k], k))
+        assert got.fusion[r] == top and got.robot_id[r] == ids[win]
+        assert got.position[r].tolist() == pos[win].tolist()
+
+
+def test_crowd_of_robots_never_overlaps_and_stops_at_contact() -> None:
+    # 200 robots driving at full speed through each other in an open 20 m x 20 m room: the
+    # pairs the index leaves out are too far apart to touch, so no disc ever enters another.
+    grid = grid_from_rows(['0' * 20] * 20, 1.0)
+    rng = np.random.default_rng(8)
+    side = np.linspace(1.0, 19.0, 15)
+    gx, gy = np.meshgrid(side, side)
+    poses = np.column_stack([gx.ravel(), gy.ravel(), rng.uniform(-np.pi, np.pi, gx.size)])
+    radii = np.full(len(poses), 0.3)
+    contacts = 0
+    for _ in range(60):
+        out = move_robots(grid, poses, radii, np.ones(len(poses)), rng.uniform(-2, 2, len(poses)),
+                          0.1)
+        d = np.hypot(*(out.poses[:, None, :2] - out.poses[None, :, :2]).transpose(2, 0, 1))
+        np.fill_diagonal(d, np.inf)
+        assert d.min() >= 0.6 - 1e-12
+        contacts += int(out.robot_contact.sum())
+        poses = out.poses
+    assert contacts > 0  # the crowd did push against itself
