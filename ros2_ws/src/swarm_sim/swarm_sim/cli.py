@@ -102,8 +102,8 @@ def _build_parser() -> argparse.ArgumentParser:
         'graph (composed and --processes), realtime deadlines and the recorder; write '
         'OUT/results.json and print a markdown table. No figure is asserted.')
     bench.add_argument('--quick', action='store_true', help='a small subset (under a minute)')
-    bench.add_argument('--out', type=Path, default=Path('bench'), metavar='DIR',
-                       help='output folder (default bench)')
+    bench.add_argument('--out', type=Path, metavar='DIR',
+                       help='output folder (default bench, or bench/quick with --quick)')
     bench.set_defaults(handler=_bench)
 
     paper = sub.add_parser(
@@ -180,6 +180,8 @@ def _batch(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from swarm_sim.benchmark import format_table, run_benchmarks
 
+    if args.out is None:
+        args.out = Path('bench/quick') if args.quick else Path('bench')
     results = run_benchmarks(args.quick, args.out,
                              say=lambda text: print(text, file=sys.stderr, flush=True))
     print(format_table(results))

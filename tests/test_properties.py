@@ -1,0 +1,142 @@
+"""Property tests (hypothesis): for any finite or non-finite input, the message handlers and the
+core functions raise nothing and keep their limits."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import Point, Twist
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from rclpy.parameter import Parameter
+from swarm_fusion.fusion import REASONS, FusionParams, beacon_problem, fuse
+from swarm_fusion.fusion_node import FusionNode
+from swarm_msgs.msg import Beacon
+from swarm_pso_apf.apf import scan_to_sensors
+from swarm_sim.robots import disc_hits_wall
+from swarm_sim.scenario import load_scenario
+from swarm_sim.world import World
+from swarm_sim.world_node import WorldNode
+
+anything = st.floats(allow_nan=True, allow_infinity=True, width=64)
+SCENARIO = load_scenario('fig10_mine')
+MAX_FUSION = FusionParams().max_fusion
+
+
+@pytest.fixture(scope='module')
+def context():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture(scope='module')
+def world_node(context):
+    node = WorldNode(scenario=SCENARIO, context=context,
+                     parameter_overrides=[Parameter('robots', value=5)])
+    yield node
+    node.destroy_node()
+
+
+@pytest.fixture(scope='module')
+def fusion_node(context):
+    node = FusionNode(context=context, namespace='robot_1',
+                      parameter_overrides=[Parameter('robot_id', value=1),
+                                           Parameter('robots', value=5)])
+    yield node
+    node.destroy_node()
+
+
+@settings(max_examples=300, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(anything, anything)
+def test_world_cmd_vel_handler_never_lets_a_bad_command_in(world_node, v, w) -> None:
+    before = world_node.counters.cmd_rejected
+    world_node._on_cmd(2, Twist(linear=_vec(v), angular=_vec(0.0, w)))
+    kept_v, kept_w = world_node.latest_cmd[2]
+    assert math.isfinite(kept_v) and math.isfinite(kept_w)
+    bad = not (math.isfinite(v) and math.isfinite(w)) or abs(v) > 1e3 or abs(w) > 1e3
+    assert world_node.counters.cmd_rejected == before + bad  # every bad command is counted
+    if bad:
+        assert (kept_v, kept_w) == (0.0, 0.0)
+
+
+def _vec(x: float, z: float = 0.0):
+    from geometry_msgs.msg import Vector3
+    return Vector3(x=x, y=0.0, z=z)
+
+
+@settings(max_examples=300, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.integers(-2**31, 2**31 - 1), st.sampled_from(['map', '', 'odom', 'map\x00']),
+       anything, anything, anything, anything, anything, anything)
+def test_fusion_node_beacon_handler_accepts_only_plausible_beacons(
+        fusion_node, robot, frame, x, y, f, bx, by, bf) -> None:
+    b = Beacon()
+    b.header.frame_id, b.robot_id = frame, robot
+    b.position, b.personal_best = Point(x=x, y=y), Point(x=bx, y=by)
+    b.fusion, b.personal_best_fusion = f, bf
+    fusion_node.last_seen.clear()
+    accepted = fusion_node._accept(b)
+    if accepted:
+        assert all(math.isfinite(v) for v in (x, y, f, bx, by, bf))
+        assert 0 <= f <= MAX_FUSION + 1e-9 and 0 <= bf <= MAX_FUSION + 1e-9
+        assert 0 <= robot < 5 and robot != 1 and frame == 'map'
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.integers(-5, 10), anything, anything, anything, anything, anything, anything,
+       st.none() | st.tuples(anything, anything, anything), anything)
+def test_beacon_problem_is_a_reason_or_none_for_anything(robot, x, y, f, bx, by, bf, last,
+                                                          t) -> None:
+    p = FusionParams()
+    problem = beacon_problem(robot, 'map', x, y, f, bx, by, bf, p, 'map', own_id=0,
+                             known_ids=frozenset(range(5)), bounds=(0.0, 0.0, 30.0, 30.0),
+                             last=last, time=t, max_speed=1.0)
+    assert problem is None or problem in REASONS
+    if problem is None:
+        assert all(math.isfinite(v) for v in (x, y, f, bx, by, bf))
+        assert 0 <= f <= p.max_fusion + 1e-9 and 0 <= bf <= p.max_fusion + 1e-9
+        assert robot in range(1, 5)
+
+
+@settings(max_examples=300, deadline=None)
+@given(arrays(np.float64, (4, 3), elements=anything))
+def test_fusion_of_any_readings_stays_in_range(readings) -> None:
+    code, v, f = fuse(readings, FusionParams())
+    assert np.all(code <= 7)
+    assert np.all(np.isfinite(v)) and np.all((v >= 0) & (v <= 1))
+    assert np.all(np.isfinite(f)) and np.all((f >= 0) & (f <= MAX_FUSION + 1e-12))
+
+
+@settings(max_examples=300, deadline=None)
+@given(anything, anything, st.lists(anything, max_size=40), anything, anything)
+def test_scan_to_sensors_of_any_scan(angle_min, increment, ranges, rmin, rmax) -> None:
+    with np.errstate(all='ignore'):
+        out = scan_to_sensors(angle_min, increment, np.array(ranges, dtype=np.float64), rmin,
+                              rmax)
+    assert out.shape == (16,)
+    finite = out[np.isfinite(out)]
+    assert not np.isnan(out).any()
+    if finite.size:
+        assert np.all((finite >= rmin) & (finite <= rmax))
+
+
+@settings(max_examples=60, deadline=None)
+@given(arrays(np.float64, (20, 5, 2), elements=anything))
+def test_world_keeps_every_robot_out_of_walls_and_each_other(commands) -> None:
+    world = World(SCENARIO, 3)
+    for v_w in commands:  # straight into the world: it clips and drops non-finite commands
+        world.apply(v_w[:, 0], v_w[:, 1])
+        assert np.all(np.isfinite(world.truth)) and np.all(np.isfinite(world.odometry))
+        assert not disc_hits_wall(SCENARIO.grid, world.truth[:, :2], SCENARIO.radii).any()
+        d = np.hypot(*(world.truth[:, None, :2] - world.truth[None, :, :2]).transpose(2, 0, 1))
+        np.fill_diagonal(d, np.inf)
+        assert d.min() >= 2 * SCENARIO.radii.max() - 1e-12
+    assert world.wall_contacts >= 0 and world.robot_contacts >= 0
