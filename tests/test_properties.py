@@ -48,7 +48,9 @@ def world_node(context):
 def fusion_node(context):
     node = FusionNode(context=context, namespace='robot_1',
                       parameter_overrides=[Parameter('robot_id', value=1),
-                                           Parameter('robots', value=5)])
+                                           Parameter('known_robot_ids', value=[0, 1, 2, 3, 4]),
+                                           Parameter('map_bounds', value=[0.0, 0.0, 30.0, 30.0]),
+                                           Parameter('max_speed', value=1.0)])
     yield node
     node.destroy_node()
 
@@ -88,6 +90,7 @@ def test_fusion_node_beacon_handler_accepts_only_plausible_beacons(
         assert all(math.isfinite(v) for v in (x, y, f, bx, by, bf))
         assert 0 <= f <= MAX_FUSION + 1e-9 and 0 <= bf <= MAX_FUSION + 1e-9
         assert 0 <= robot < 5 and robot != 1 and frame == 'map'
+        assert 0 <= x <= 30 and 0 <= y <= 30 and 0 <= bx <= 30 and 0 <= by <= 30
 
 
 @settings(max_examples=500, deadline=None)

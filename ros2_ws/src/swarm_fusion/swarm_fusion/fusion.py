@@ -392,7 +392,7 @@ def beacon_problem(robot_id: int, frame_id: str, x: float, y: float, fusion_valu
         return REASONS[2]
     if own_id is not None and robot_id == own_id:
         return REASONS[6]
-    if known_ids is not None and robot_id not in known_ids:
+    if robot_id < 0 or (known_ids is not None and robot_id not in known_ids):
         return REASONS[3]
     if bounds is not None:
         x0, y0, x1, y1 = bounds

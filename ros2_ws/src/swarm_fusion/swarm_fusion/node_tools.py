@@ -6,6 +6,7 @@ Node layer (rclpy); the pure modules never import this.
 from __future__ import annotations
 
 import dataclasses
+import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any, Generic, TypeVar
@@ -16,6 +17,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.task import Future
 
 __all__ = ['StepSlots', 'declare', 'declare_from', 'run_nodes', 'step_of', 'time_msg']
 
@@ -49,6 +51,21 @@ def time_msg(seconds: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+def make_executor(context: Any = None) -> Any:
+    """The executor every process of the project spins: rclpy's EventsExecutor (its C++
+    event loop; the SingleThreadedExecutor rebuilds a wait set over every entity of every node
+    for each batch of callbacks, which grows with the robots in a process), or the
+    SingleThreadedExecutor when ``SWARM_EXECUTOR=single`` or the events executor is missing."""
+    if os.environ.get('SWARM_EXECUTOR', 'events') != 'single':
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None,
               done: Callable[[list[Node]], bool] | None = None,
               on_exit: Callable[[list[Node]], None] | None = None, name: str = 'error') -> int:
@@ -61,16 +78,16 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     nodes: list[Node] = []
     try:
         nodes = [make() for make in factories]
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         for n in nodes:
             executor.add_node(n)
-        if done is None:
-            executor.spin()
-        else:
-            while rclpy.ok() and not done(nodes):
-                executor.spin_once(timeout_sec=0.1)
-            for _ in range(5):  # let the last messages go out
-                executor.spin_once(timeout_sec=0.02)
+        # The executor's own loop, a tenth of a second at a time (the events executor's
+        # spin() without a timeout delivers nothing in this rclpy; the loop also checks done).
+        never: Future = Future()
+        while rclpy.ok() and not (done is not None and done(nodes)):
+            executor.spin_until_future_complete(never, timeout_sec=0.1)
+        for _ in range(5):  # let the last messages go out
+            executor.spin_once(timeout_sec=0.02)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as err:  # a bad parameter value

@@ -164,7 +164,8 @@ def bench_rays(n: int, repeats: int = 20) -> dict[str, Any]:
     loop = time.perf_counter() - t0
     rays = poses.shape[0] * 16
     same = (fast == slow) | (np.isinf(fast) & np.isinf(slow))
-    diff = np.where(same, 0.0, np.abs(fast - slow))
+    with np.errstate(invalid='ignore'):
+        diff = np.where(same, 0.0, np.abs(fast - slow))
     return {'robots': n, 'rays': rays, 'vectorised_rays_per_s': round(rays / vec),
             'loop_rays_per_s': round(rays / loop), 'speedup': round(loop / vec, 1),
             'max_difference_m': float(np.nan_to_num(diff, nan=np.inf).max())}

@@ -216,3 +216,18 @@ def move_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                         candidate[i, 0], candidate[i, 1], candidate[i, 2])
                     done[i] += 1.0
     return current, done / substeps, wall, robot
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel once; ``scripts/setup`` calls this after
+    a build, so that no run pays the compile."""
+    occ = np.zeros((2, 2), dtype=np.bool_)
+    poses = np.array([[0.5, 0.5, 0.0], [1.5, 1.5, 1.0]])
+    radii = np.array([0.2, 0.2])
+    idx = np.zeros(0, dtype=np.intp)
+    first = np.zeros(3, dtype=np.intp)
+    wall_distance_kernel(occ, 0.0, 0.0, 1.0, poses[:, :2].copy(), 0.5)
+    cast_rays_kernel(occ, 0.0, 0.0, 1.0, poses, radii, 1.0, np.zeros(16), first, idx)
+    integrate_kernel(poses, np.ones(2), np.ones(2), 0.1)
+    move_kernel(occ, 0.0, 0.0, 1.0, poses, radii, np.ones(2), np.ones(2), 0.1, 2,
+                np.ones(2, dtype=np.bool_), np.ones(2, dtype=np.bool_), first, idx)

@@ -144,8 +144,10 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
 
 def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any]]) -> bool:
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.task import Future
     from swarm_fusion.fusion_node import FusionNode
+    from swarm_fusion.node_tools import make_executor
     from swarm_pso_apf.controller_node import ControllerNode
 
     from swarm_sim.recorder_node import RecorderNode
@@ -177,14 +179,24 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
         world = WorldNode(scenario=s, context=context,
                           parameter_overrides=_overrides(params['/world']))
         nodes.append(world)
-        executor = SingleThreadedExecutor(context=context)
+        executor = make_executor(context)
         for n in nodes:
             executor.add_node(n)
         with progress(total=s.run.max_steps, desc='steps', unit='step',
                       disable=opts.quiet or not sys.stderr.isatty()) as bar:
-            while not world.finished and not stop['flag']:
-                executor.spin_once(timeout_sec=0.05)
+            # The executor's own loop runs until the world is finished or a signal came; a
+            # wall-clock timer looks at both and moves the progress bar.
+            over = Future()
+
+            def watch() -> None:
                 bar.update(world.world.step - bar.n)
+                if (world.finished or stop['flag']) and not over.done():
+                    over.set_result(True)
+
+            watcher = world.create_timer(0.05, watch, clock=world.wall)
+            while not over.done():
+                executor.spin_until_future_complete(over, timeout_sec=0.5)
+            world.destroy_timer(watcher)
         interrupted = stop['flag']
         world.finished = True  # no more steps; the run as far as it went is summarised
         _drain(executor, recorder)
