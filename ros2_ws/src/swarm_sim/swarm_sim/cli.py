@@ -96,6 +96,21 @@ def _build_parser() -> argparse.ArgumentParser:
     analyze.add_argument('--animate', type=Path, metavar='FILE.gif', help='render the run')
     analyze.set_defaults(handler=_analyze)
 
+    faults = sub.add_parser(
+        'faults', help='success of the search under beacon loss and dead robots',
+        description='Run the same seeds with no fault, 30 %% and 60 %% beacon loss, and 1 and 3 '
+        'robots killed mid-run (batch engine); write DIR/runs.csv, faults.md, faults.png.')
+    faults.add_argument('scenario', nargs='?', default='fig10_mine', metavar='SCENARIO',
+                        help='shipped scenario name or YAML file (default fig10_mine)')
+    faults.add_argument('--robots', type=int, default=8, help='swarm size (default 8)')
+    faults.add_argument('--repeats', type=int, default=20, help='seeds per condition (default 20)')
+    faults.add_argument('--seed', type=int, default=1, help='first seed (default 1)')
+    faults.add_argument('--kill-at-step', type=int, default=1000,
+                        help='when the killed robots die (default 1000)')
+    faults.add_argument('--jobs', type=int, default=1, help='parallel processes (default 1)')
+    faults.add_argument('--out', type=Path, required=True, metavar='DIR', help='output folder')
+    faults.set_defaults(handler=_faults)
+
     bench = sub.add_parser(
         'bench', help='benchmark the batch engine and the ROS graph',
         description='Measure the batch engine (N = 10 ... 10,000), the ray kernel, the lockstep '
@@ -174,6 +189,21 @@ def _batch(args: argparse.Namespace) -> int:
     for row in summary:
         print(row)
     print(f'wrote {args.out}/runs.csv, summary.csv, fig14.png')
+    return 0
+
+
+def _faults(args: argparse.Namespace) -> int:
+    from swarm_sim.fault_report import report
+    from swarm_sim.scenario import load_scenario
+
+    if args.robots < 4 or args.repeats < 1 or args.jobs < 1 or args.kill_at_step < 0:
+        raise SimError('--robots must be at least 4 (3 are killed), --repeats and --jobs at '
+                       'least 1, --kill-at-step at least 0')
+    s = load_scenario(args.scenario).with_overrides(robots=args.robots)
+    report(str(s.path), args.robots, args.repeats, args.seed, args.kill_at_step, args.jobs,
+           args.out)
+    print((args.out / 'faults.md').read_text(), end='')
+    print(f'wrote {args.out}/runs.csv, faults.md, faults.png')
     return 0
 
 
