@@ -31,29 +31,33 @@ def _build_parser() -> argparse.ArgumentParser:
         'run', help='run the ROS 2 node graph of one search, recorded to MCAP',
         description="Run the world, the recorder and every robot's fusion and controller "
         'nodes; record the run to DIR/bag (rosbag2, MCAP) with DIR/summary.json.')
-    _add_scenario(run)
-    run.add_argument('--robots', type=int, help="robot count (default: the scenario's)")
-    run.add_argument('--seed', type=int, help="seed (default: the scenario's)")
-    run.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
-                     help='lockstep (default, reproducible) or realtime (wall clock)')
+    _add_run_options(run, 'all')
     run.add_argument('--processes', action='store_true',
                      help='one process per robot, as installed executables')
-    run.add_argument('--record', type=Path, metavar='DIR',
-                     help='run folder (default: runs/<scenario>-<time>)')
-    run.add_argument('--max-steps', type=int, help="step limit (default: the scenario's)")
-    run.add_argument('--beacon-loss', type=float, default=0.0,
-                     help='probability that a beacon misses a receiver (default 0)')
-    run.add_argument('--occlusion', action='store_true', help='walls block beacons')
-    run.add_argument('--sensor-dropout', type=float, default=0.0,
-                     help='probability that a signal reading is missing (default 0)')
-    run.add_argument('--kill', type=_int_list, default=(),
-                     metavar='IDS', help='robots that die (stop answering), e.g. 1,3')
-    run.add_argument('--kill-at-step', type=int, default=100, help='when they die (default 100)')
-    run.add_argument('--strategy', default='fusion-pso',
-                     help='fusion-pso (default), gas-only-pso, rf-only-pso, no-apf, random-walk')
     run.add_argument('--plot', action=argparse.BooleanOptionalAction, default=True,
                      help='draw DIR/trajectories.png from the bag (default: yes)')
-    run.set_defaults(handler=_run)
+    run.set_defaults(handler=_run, part='all', processes=False)
+
+    world = sub.add_parser(
+        'world', help='the world and the recorder only; robots join with swarm robot',
+        description='Run the world node (simulator and radio) and the recorder of one search '
+        'in this process; the robots run elsewhere (`swarm robot SCENARIO --id N`, on this or '
+        'other machines in the same ROS domain). In lockstep the world waits --start-timeout '
+        'seconds for every robot of the scenario and names the missing ones.')
+    _add_run_options(world, 'world')
+    world.add_argument('--plot', action=argparse.BooleanOptionalAction, default=True,
+                       help='draw DIR/trajectories.png from the bag (default: yes)')
+    world.set_defaults(handler=_run, part='world', processes=False)
+
+    robot = sub.add_parser(
+        'robot', help="one robot's fusion and controller, joining a world",
+        description="Run robot N's fusion and controller nodes until the run is over (or the "
+        'robot is marked lost, or Ctrl-C). Give the scenario and the options the world was '
+        'given (--robots, --seed, --mode, --strategy), so that the robot is configured alike.')
+    _add_run_options(robot, 'robot')
+    robot.add_argument('--id', type=int, required=True, dest='robot_id', metavar='N',
+                       help='which robot (0 .. robots - 1)')
+    robot.set_defaults(handler=_run, part='robot', processes=False, plot=False)
 
     check = sub.add_parser(
         'check', help='validate a scenario (and its map) without running it',
@@ -128,6 +132,35 @@ def _build_parser() -> argparse.ArgumentParser:
     from swarm_sim.paper import register as register_paper
     register_paper(figures)
     return parser
+
+
+def _add_run_options(p: argparse.ArgumentParser, part: str) -> None:
+    _add_scenario(p)
+    p.add_argument('--robots', type=int, help="robot count (default: the scenario's)")
+    p.add_argument('--seed', type=int, help="seed (default: the scenario's)")
+    p.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
+                   help='lockstep (default, reproducible) or realtime (wall clock)')
+    p.add_argument('--max-steps', type=int, help="step limit (default: the scenario's)")
+    p.add_argument('--strategy', default='fusion-pso',
+                   help='fusion-pso (default), gas-only-pso, rf-only-pso, no-apf, random-walk')
+    if part == 'robot':
+        p.set_defaults(record=None, beacon_loss=0.0, occlusion=False, sensor_dropout=0.0,
+                       kill=(), kill_at_step=0, lost_timeout=5.0, start_timeout=60.0)
+        return
+    p.add_argument('--record', type=Path, metavar='DIR',
+                   help='run folder (default: runs/<scenario>-<time>)')
+    p.add_argument('--beacon-loss', type=float, default=0.0,
+                   help='probability that a beacon misses a receiver (default 0)')
+    p.add_argument('--occlusion', action='store_true', help='walls block beacons')
+    p.add_argument('--sensor-dropout', type=float, default=0.0,
+                   help='probability that a signal reading is missing (default 0)')
+    p.add_argument('--kill', type=_int_list, default=(),
+                   metavar='IDS', help='robots that die (stop answering), e.g. 1,3')
+    p.add_argument('--kill-at-step', type=int, default=100, help='when they die (default 100)')
+    p.add_argument('--lost-timeout', type=float, default=5.0,
+                   help='a robot silent this long (s) is marked lost (default 5)')
+    p.add_argument('--start-timeout', type=float, default=60.0,
+                   help='how long to wait for every robot to appear (s, default 60)')
 
 
 def _int_list(text: str) -> tuple[int, ...]:
@@ -266,11 +299,21 @@ def _run(args: argparse.Namespace) -> int:
     bad = [k for k in args.kill if not 0 <= k < s.robots.count]
     if bad:
         raise SimError(f'--kill: no robot {bad[0]} (robots are 0..{s.robots.count - 1})')
+    for name in ('lost_timeout', 'start_timeout'):
+        if not getattr(args, name) > 0:
+            raise SimError(f'--{name.replace("_", "-")} must be positive')
     opts = RunOptions(mode=args.mode, processes=args.processes, record=args.record,
                       beacon_loss=args.beacon_loss, occlusion=args.occlusion,
                       sensor_dropout=args.sensor_dropout, kill=args.kill,
-                      kill_at_step=args.kill_at_step)
+                      kill_at_step=args.kill_at_step, lost_timeout=args.lost_timeout,
+                      start_timeout=args.start_timeout, part=args.part,
+                      robot_id=getattr(args, 'robot_id', 0))
     summary = run(s, opts)
+    if args.part == 'robot':
+        state = ('interrupted' if summary['interrupted'] else 'marked lost' if summary['lost']
+                 else 'found' if summary['found'] else 'step limit reached')
+        print(f"swarm robot: robot_{summary['robot']} done at step {summary['steps']} ({state})")
+        return 130 if summary['interrupted'] else 0
     if args.plot and Path(summary['bag']).exists():
         from swarm_sim.analysis import plot_trajectories
         plot_trajectories(Path(summary['bag']), Path(summary['bag']).parent / 'trajectories.png')

@@ -49,6 +49,9 @@ class RunOptions:
     kill_at_step: int = 0
     lost_timeout: float = 5.0
     quiet: bool = False
+    part: str = 'all'  # 'all'; 'world' (world and recorder only); 'robot' (robot_id only)
+    robot_id: int = 0
+    start_timeout: float = 60.0  # how long the world waits for the robots to appear (s)
 
 
 class _NoAliases(yaml.SafeDumper):
@@ -77,6 +80,7 @@ def node_parameters(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, d
             'beacon_loss': opts.beacon_loss, 'occlusion': opts.occlusion,
             'sensor_dropout': opts.sensor_dropout,
             'kill': list(opts.kill) or [-1], 'kill_at_step': opts.kill_at_step,
+            'start_timeout': opts.start_timeout,
         },
         '/recorder': {'output': str(run_dir / 'bag'), 'robots': n},
     }
@@ -112,8 +116,19 @@ def _overrides(params: dict[str, Any]) -> list[Any]:
 
 
 def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
-    """Run the graph to the end; returns the summary (also in ``<run>/summary.json``)."""
-    _pick_domain()
+    """Run the graph to the end; returns the summary (also in ``<run>/summary.json``).
+
+    ``opts.part`` 'world' runs the world and the recorder only (the robots run elsewhere:
+    ``swarm robot``); 'robot' runs one robot's fusion and controller and returns when the run
+    is over. Both take the domain and discovery settings from the environment, as any ROS
+    process does, instead of picking a private domain.
+    """
+    if opts.part == 'robot':
+        return _run_robot(s, opts)
+    if opts.part == 'all':
+        _pick_domain()
+    else:
+        os.environ.setdefault('ROS_DOMAIN_ID', '0')
     run_dir = opts.record or Path('runs') / f'{s.name}-{time.strftime("%Y%m%d-%H%M%S")}'
     if (run_dir / 'bag').exists():
         msg = f'{run_dir / "bag"} already exists: choose another --record folder'
@@ -126,7 +141,7 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
         sort_keys=False))
     if not opts.quiet:
         print(f'swarm run: {s.name}, {s.robots.count} robots, seed {s.seed}, {opts.mode}, '
-              f'{"processes" if opts.processes else "composed"}, ROS_DOMAIN_ID='
+              f'{"processes" if opts.processes else "world only (robots join with swarm robot)" if opts.part == "world" else "composed"}, ROS_DOMAIN_ID='
               f'{os.environ["ROS_DOMAIN_ID"]}, recording to {run_dir / "bag"}', flush=True)
     if opts.processes:
         interrupted = _run_processes(s, opts, run_dir)
@@ -169,7 +184,7 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
         recorder = RecorderNode(context=context, parameter_overrides=_overrides(
             params['/recorder']))
         nodes.append(recorder)
-        for i in range(s.robots.count):
+        for i in range(s.robots.count if opts.part == 'all' else 0):
             ns = robot_ns(i).lstrip('/')
             nodes.append(FusionNode(context=context, namespace=ns, parameter_overrides=_overrides(
                 params[f'/{ns}/fusion'])))
@@ -213,6 +228,68 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
         for sig, handler in old.items():
             signal.signal(sig, handler)
     return interrupted
+
+
+def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
+    """One robot's fusion and controller nodes, until the run is over, the robot is marked
+    lost, or Ctrl-C / SIGTERM."""
+    import rclpy
+    from rclpy.task import Future
+    from swarm_fusion.fusion_node import FusionNode
+    from swarm_fusion.node_tools import make_executor
+    from swarm_fusion.qos import STEP
+    from swarm_msgs.msg import SearchStatus
+    from swarm_pso_apf.controller_node import ControllerNode
+
+    i = opts.robot_id
+    if not 0 <= i < s.robots.count:
+        msg = f'--id: no robot {i} in {s.name} (robots are 0..{s.robots.count - 1})'
+        raise SimError(msg)
+    params = node_parameters(s, opts, Path('.'))
+    ns = robot_ns(i).lstrip('/')
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')),
+               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    over: Future = Future()
+    result: dict[str, Any] = {'robot': i, 'steps': 0, 'found': False, 'lost': False,
+                              'interrupted': False}
+
+    def on_status(msg: Any) -> None:
+        result['steps'], result['found'] = int(msg.step), bool(msg.found)
+        result['lost'] = i in list(msg.robots_lost)
+        if (msg.found or msg.step >= s.run.max_steps or result['lost']) and not over.done():
+            over.set_result(True)
+
+    def on_signal(signum: int, frame: Any) -> None:
+        result['interrupted'] = True
+        if not over.done():
+            over.set_result(True)
+
+    old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    nodes: list[Any] = []
+    try:
+        nodes = [FusionNode(context=context, namespace=ns,
+                            parameter_overrides=_overrides(params[f'/{ns}/fusion'])),
+                 ControllerNode(context=context, namespace=ns,
+                                parameter_overrides=_overrides(params[f'/{ns}/controller']))]
+        nodes[0].create_subscription(SearchStatus, '/swarm/status', on_status, STEP)
+        executor = make_executor(context)
+        for n in nodes:
+            executor.add_node(n)
+        if not opts.quiet:
+            print(f'swarm robot: robot_{i} of {s.name}, ROS_DOMAIN_ID='
+                  f'{os.environ.get("ROS_DOMAIN_ID", "0")}, waiting for the world', flush=True)
+        while not over.done():
+            executor.spin_until_future_complete(over, timeout_sec=0.5)
+        for _ in range(5):  # the last answers go out
+            executor.spin_once(timeout_sec=0.02)
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=context)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+    return result
 
 
 class _StatusWatcher:
