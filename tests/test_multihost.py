@@ -9,6 +9,7 @@ removed afterwards, also when a test fails. Needs root (CAP_NET_ADMIN); skipped 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import random
@@ -98,10 +99,8 @@ def hosts() -> Iterator[Hosts]:
         for ns in names.values():
             pids = subprocess.run(['ip', 'netns', 'pids', ns], capture_output=True, text=True)
             for pid in pids.stdout.split():
-                try:
+                with contextlib.suppress(ProcessLookupError):
                     os.kill(int(pid), signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
             subprocess.run(['ip', 'netns', 'del', ns], capture_output=True)
         subprocess.run(['ip', 'link', 'del', bridge], capture_output=True)
         left = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True).stdout
@@ -130,7 +129,8 @@ def test_world_and_robots_on_three_hosts_equal_the_one_process_run(hosts: Hosts,
     run_dir = tmp_path / 'run'
     common = ('open_field', '--robots', '3', '--seed', '1')
     procs = {'world': hosts.start('world', 'swarm', 'world', *common, '--record', str(run_dir),
-                                  '--no-plot', '--start-timeout', '60', log=tmp_path / 'world.log')}
+                                  '--no-plot', '--start-timeout', '60',
+                                  log=tmp_path / 'world.log')}
     for robot, host in ((0, 'a'), (1, 'a'), (2, 'b')):
         procs[f'robot_{robot}'] = hosts.start(host, 'swarm', 'robot', *common, '--id', str(robot),
                                               log=tmp_path / f'robot_{robot}.log')

@@ -47,7 +47,7 @@ def report(scenario: str, robots: int, repeats: int, seed: int, kill_at_step: in
         row['condition'] = conds[i // repeats].label
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / 'runs.csv', rows, ['condition', *RUN_COLUMNS])
-    summary = []
+    summary: list[dict[str, Any]] = []
     for c in conds:
         mine = [r for r in rows if r['condition'] == c.label]
         found = [r for r in mine if r['found']]
@@ -63,9 +63,10 @@ def report(scenario: str, robots: int, repeats: int, seed: int, kill_at_step: in
              '| condition | found | success | mean steps | mean total distance (m) | contacts |',
              '|---|---:|---:|---:|---:|---:|']
     for s in summary:
-        lines.append(f"| {s['condition']} | {s['found']} / {s['runs']} | "
-                     f"{100 * s['success_rate']:.0f} % | {s['mean_steps'] or '-'} | "
-                     f"{s['mean_distance_m'] or '-'} | {s['contacts']} |")
+        rate = float(s['success_rate'])
+        lines.append(f"| {s['condition']} | {s['found']} / {s['runs']} | {100 * rate:.0f} % | "
+                     f"{s['mean_steps'] or '-'} | {s['mean_distance_m'] or '-'} | "
+                     f"{s['contacts']} |")
     (out / 'faults.md').write_text('\n'.join(lines) + '\n')
     _plot(summary, out / 'faults.png', lines[0])
     return summary

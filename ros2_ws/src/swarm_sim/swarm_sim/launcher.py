@@ -140,9 +140,12 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
         {name: {'ros__parameters': p} for name, p in params.items()}, Dumper=_NoAliases,
         sort_keys=False))
     if not opts.quiet:
+        how = 'processes' if opts.processes else 'composed'
+        if opts.part == 'world':
+            how = 'world only (robots join with swarm robot)'
         print(f'swarm run: {s.name}, {s.robots.count} robots, seed {s.seed}, {opts.mode}, '
-              f'{"processes" if opts.processes else "world only (robots join with swarm robot)" if opts.part == "world" else "composed"}, ROS_DOMAIN_ID='
-              f'{os.environ["ROS_DOMAIN_ID"]}, recording to {run_dir / "bag"}', flush=True)
+              f'{how}, ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, recording to '
+              f'{run_dir / "bag"}', flush=True)
     if opts.processes:
         interrupted = _run_processes(s, opts, run_dir)
     else:
