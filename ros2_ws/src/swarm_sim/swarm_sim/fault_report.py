@@ -58,8 +58,9 @@ def report(scenario: str, robots: int, repeats: int, seed: int, kill_at_step: in
             'mean_distance_m': round(statistics.mean(r['total_distance_m'] for r in found))
             if found else None,
             'contacts': sum(int(r['contacts']) for r in mine)})
-    lines = [f'{scenario}, {robots} robots, seeds {seed}..{seed + repeats - 1}, robots killed '
-             f'at step {kill_at_step}; steps and distance over the runs that found the miner', '',
+    name = Path(scenario).stem
+    lines = [f'{name}, {robots} robots, seeds {seed}..{seed + repeats - 1}, robots killed at step '
+             f'{kill_at_step}; steps and distance over the runs that found the miner', '',
              '| condition | found | success | mean steps | mean total distance (m) | contacts |',
              '|---|---:|---:|---:|---:|---:|']
     for s in summary:
@@ -79,7 +80,8 @@ def _plot(summary: list[dict[str, Any]], path: Path, title: str) -> None:
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
     names = [s['condition'] for s in summary]
-    a.bar(names, [100 * s['success_rate'] for s in summary], color='tab:blue')
+    bars = a.bar(names, [100 * s['success_rate'] for s in summary], color='tab:blue')
+    a.bar_label(bars, labels=[f"{s['found']}/{s['runs']}" for s in summary], fontsize=8)
     a.set_ylabel('runs that found the miner (%)')
     a.set_ylim(0, 100)
     b.bar(names, [s['mean_steps'] or 0 for s in summary], color='tab:orange')
@@ -88,7 +90,7 @@ def _plot(summary: list[dict[str, Any]], path: Path, title: str) -> None:
         ax.tick_params(axis='x', rotation=25)
         for label in ax.get_xticklabels():
             label.set_ha('right')
-    fig.suptitle(title, fontsize=9)
+    fig.suptitle(title.replace('; ', '\n'), fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
