@@ -34,8 +34,6 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_run_options(run, 'all')
     run.add_argument('--processes', action='store_true',
                      help='one process per robot, as installed executables')
-    run.add_argument('--plot', action=argparse.BooleanOptionalAction, default=True,
-                     help='draw DIR/trajectories.png from the bag (default: yes)')
     run.set_defaults(handler=_run, part='all', processes=False)
 
     world = sub.add_parser(
@@ -45,8 +43,6 @@ def _build_parser() -> argparse.ArgumentParser:
         'other machines in the same ROS domain). In lockstep the world waits --start-timeout '
         'seconds for every robot of the scenario and names the missing ones.')
     _add_run_options(world, 'world')
-    world.add_argument('--plot', action=argparse.BooleanOptionalAction, default=True,
-                       help='draw DIR/trajectories.png from the bag (default: yes)')
     world.set_defaults(handler=_run, part='world', processes=False)
 
     robot = sub.add_parser(
@@ -161,6 +157,8 @@ def _add_run_options(p: argparse.ArgumentParser, part: str) -> None:
                    help='a robot silent this long (s) is marked lost (default 5)')
     p.add_argument('--start-timeout', type=float, default=60.0,
                    help='how long to wait for every robot to appear (s, default 60)')
+    p.add_argument('--plot', action=argparse.BooleanOptionalAction, default=True,
+                   help='draw DIR/trajectories.png from the bag (default: yes)')
 
 
 def _int_list(text: str) -> tuple[int, ...]:

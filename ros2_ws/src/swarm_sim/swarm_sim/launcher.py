@@ -225,12 +225,19 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
     finally:
         if recorder is not None:
             recorder.close()
-        for n in nodes:
-            n.destroy_node()
-        rclpy.try_shutdown(context=context)
-        for sig, handler in old.items():
-            signal.signal(sig, handler)
+        _tear_down(nodes, context, old)
     return interrupted
+
+
+def _tear_down(nodes: list[Any], context: Any, handlers: dict[int, Any]) -> None:
+    """Destroy the nodes, shut the context down, give the signals their old handlers."""
+    import rclpy
+
+    for n in nodes:
+        n.destroy_node()
+    rclpy.try_shutdown(context=context)
+    for sig, handler in handlers.items():
+        signal.signal(sig, handler)
 
 
 def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
@@ -287,11 +294,7 @@ def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
         for _ in range(5):  # the last answers go out
             executor.spin_once(timeout_sec=0.02)
     finally:
-        for n in nodes:
-            n.destroy_node()
-        rclpy.try_shutdown(context=context)
-        for sig, handler in old.items():
-            signal.signal(sig, handler)
+        _tear_down(nodes, context, old)
     return result
 
 
