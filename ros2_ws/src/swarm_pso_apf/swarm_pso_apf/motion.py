@@ -207,6 +207,28 @@ def free_ahead(ranges: NDArray[np.float64], radius: float, margin: float
     return np.asarray(np.maximum(gap.min(axis=1), 0.0))
 
 
+def _pso_iteration(state: MotionState, x: NDArray[np.float64],
+                   personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
+                   pso: PsoParams, m: MotionParams, seed: int, robot_ids: NDArray[np.int64],
+                   step: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Eq. 7 for every robot: (displacement, new expected position), (N, 2) each."""
+    r = uniform(seed, robot_ids, step, Stream.PSO, 3)
+    v_new, t_new = pso_step(state.velocity, x, personal_best, neighbourhood_best,
+                            state.inertia, r[:, :2], pso, 1.0, pso.max_step)
+    # A swarm gathered at its best has nothing left to move it (Eq. 7 gives v -> 0): an
+    # iteration shorter than min_step goes min_step in a random direction instead.
+    short = np.hypot(v_new[:, 0], v_new[:, 1]) < pso.min_step
+    kick = 2.0 * np.pi * r[:, 2]
+    kicked = pso.min_step * np.stack([np.cos(kick), np.sin(kick)], axis=-1)
+    v_new = np.where(short[:, None], kicked, v_new)
+    t_new = np.where(short[:, None], x + kicked, t_new)
+    if m.search == 'random_walk':
+        heading_r = 2.0 * np.pi * r[:, 0]
+        v_new = pso.max_step * np.stack([np.cos(heading_r), np.sin(heading_r)], axis=-1)
+        t_new = x + v_new
+    return v_new, t_new
+
+
 def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[np.float64],
                 personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
                 blind: NDArray[np.bool_], pso: PsoParams, m: MotionParams, seed: int,
@@ -240,20 +262,13 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
             np.isnan(state.last_best).any(axis=1)
         iterate = ~blind & (state.mode != ESCAPE) & (
             reached | changed | (state.since >= pso.iteration_steps))
-        r = uniform(seed, robot_ids, step, Stream.PSO, 3)
-        v_new, t_new = pso_step(state.velocity, x, personal_best, neighbourhood_best,
-                                state.inertia, r[:, :2], pso, 1.0, pso.max_step)
-        # A swarm gathered at its best has nothing left to move it (Eq. 7 gives v -> 0): an
-        # iteration shorter than min_step goes min_step in a random direction instead.
-        short = np.hypot(v_new[:, 0], v_new[:, 1]) < pso.min_step
-        kick = 2.0 * np.pi * r[:, 2]
-        kicked = pso.min_step * np.stack([np.cos(kick), np.sin(kick)], axis=-1)
-        v_new = np.where(short[:, None], kicked, v_new)
-        t_new = np.where(short[:, None], x + kicked, t_new)
-        if m.search == 'random_walk':
-            heading_r = 2.0 * np.pi * r[:, 0]
-            v_new = pso.max_step * np.stack([np.cos(heading_r), np.sin(heading_r)], axis=-1)
-            t_new = x + v_new
+        # Only iterating robots use a new PSO step: when none does, it is not computed (the
+        # draws are keyed, so skipping them changes no other draw).
+        if iterate.any():
+            v_new, t_new = _pso_iteration(state, x, personal_best, neighbourhood_best, pso, m,
+                                          seed, robot_ids, step)
+        else:
+            v_new, t_new = state.velocity, state.target
         velocity = np.where(iterate[:, None], v_new, state.velocity)
         velocity = np.where(blind[:, None], 0.0, velocity)
         target = np.where(iterate[:, None], t_new, state.target)
@@ -298,7 +313,7 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     tangent_left = _rotate(rep_dir, np.full(n, np.pi / 2))
     side = np.where(stuck, np.where(np.sum(tangent_left * wants, axis=1) >= 0, 1.0, -1.0),
                     s.escape_side)
-    u = uniform(seed, robot_ids, step, Stream.ESCAPE, 1)[:, 0]
+    u = uniform(seed, robot_ids, step, Stream.ESCAPE, 1)[:, 0] if stuck.any() else 0.5
     walk = np.where(stuck, -np.pi + 2 * np.pi * u, s.escape_heading)
 
     escaping = mode == ESCAPE
