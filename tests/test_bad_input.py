@@ -106,6 +106,9 @@ def test_bad_command_line_values_exit_2(tmp_path: Path) -> None:
     out = subprocess.run(['swarm', 'run', 'fig10_mine', '--robots', '0'], capture_output=True,
                          text=True)
     _fails_naming(out, '--robots')
+    out = subprocess.run(['swarm', 'robot', 'fig10_mine', '--id', '9'], capture_output=True,
+                         text=True)
+    _fails_naming(out, '--id', 'no robot 9')
     out = subprocess.run(['swarm', 'batch', 'fig10_mine', '--strategy', 'nope', '--out',
                           str(tmp_path)], capture_output=True, text=True)
     _fails_naming(out, 'unknown strategy')

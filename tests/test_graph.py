@@ -76,6 +76,37 @@ def test_processes_graph_finds_the_target_and_records_it(tmp_path: Path) -> None
     assert summary['robots_lost'] == []
 
 
+def test_world_and_robots_started_apart_run_as_one_graph(tmp_path: Path) -> None:
+    # swarm world and one swarm robot per robot, as on separate machines (same domain).
+    world = subprocess.Popen(['swarm', 'world', 'open_field', '--record', str(tmp_path / 'run'),
+                              '--no-plot'], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True, env=dict(os.environ))
+    robots = [subprocess.Popen(['swarm', 'robot', 'open_field', '--id', str(i)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env=dict(os.environ)) for i in range(3)]
+    try:
+        _, err = world.communicate(timeout=180)
+        answers = [r.communicate(timeout=30) for r in robots]
+    finally:
+        for p in (world, *robots):
+            if p.poll() is None:
+                p.kill()
+    assert world.returncode == 0, err
+    assert all(r.returncode == 0 for r in robots), answers
+    assert all('done at step' in a[0] for a in answers)
+    summary = _check_recorded_run(tmp_path / 'run', 3)
+    assert summary['robots_lost'] == []
+
+
+def test_a_world_without_robots_names_who_is_missing(tmp_path: Path) -> None:
+    out = swarm('world', 'open_field', '--start-timeout', '2', '--max-steps', '5', '--record',
+                str(tmp_path / 'run'), '--no-plot', timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert 'still missing: robot_0, robot_1, robot_2' in out.stderr
+    summary = json.loads((tmp_path / 'run' / 'summary.json').read_text())
+    assert summary['robots_lost'] == [0, 1, 2]
+
+
 def test_lockstep_runs_are_deterministic(tmp_path: Path) -> None:
     for name in ('a', 'b'):
         out = swarm('run', 'fig10_mine', '--robots', '4', '--seed', '7', '--max-steps', '250',
