@@ -183,6 +183,7 @@ class _TreeSampler(threading.Thread):
         self.samples: list[tuple[int, float, float]] = []  # (time ns, cpu s, rss MiB)
         self.stopped = threading.Event()
         self.tick = os.sysconf('SC_CLK_TCK')
+        self.page_mib = os.sysconf('SC_PAGE_SIZE') / 2**20
 
     def _tree(self) -> list[int]:
         parent: dict[int, int] = {}
@@ -206,7 +207,7 @@ class _TreeSampler(threading.Thread):
                 try:
                     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
                     cpu += (int(fields[11]) + int(fields[12])) / self.tick
-                    rss += int(fields[21]) * os.sysconf('SC_PAGE_SIZE') / 2**20
+                    rss += int(fields[21]) * self.page_mib
                 except (OSError, IndexError, ValueError):
                     continue
             self.samples.append((time.time_ns(), cpu, rss))

@@ -21,17 +21,12 @@ from swarm_pso_apf.apf import SENSOR_ANGLES
 
 from swarm_sim.kernels import cast_rays_kernel
 from swarm_sim.maps import OccupancyMap
-from swarm_sim.spatial import near_pairs
+from swarm_sim.spatial import near_pairs, row_starts
 
-__all__ = ['SENSOR_ANGLES', 'add_range_noise', 'cast_rays', 'cast_rays_loop', 'sensor_angles']
+__all__ = ['SENSOR_ANGLES', 'add_range_noise', 'cast_rays', 'cast_rays_loop']
 
 
 _EPS = 1e-12
-
-
-def sensor_angles(headings: NDArray[np.float64]) -> NDArray[np.float64]:
-    """World-frame direction of each sensor, (N, 16) from headings (N,) (rad)."""
-    return headings[:, None] + SENSOR_ANGLES[None, :]
 
 
 def cast_rays(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[np.float64],
@@ -58,7 +53,7 @@ def cast_rays(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[np.
     else:
         others = np.asarray(others, dtype=np.intp).reshape(-1, 2)
         others = others[np.lexsort((others[:, 1], others[:, 0]))]
-    first = np.searchsorted(others[:, 0], np.arange(n + 1)).astype(np.intp)
+    first = row_starts(others[:, 0], n)
     return cast_rays_kernel(grid.occupied, float(grid.origin[0]), float(grid.origin[1]),
                             float(grid.resolution), poses, np.asarray(radii, dtype=np.float64),
                             float(max_range), SENSOR_ANGLES, first,

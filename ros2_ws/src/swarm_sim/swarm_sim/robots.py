@@ -15,7 +15,7 @@ from swarm_pso_apf.control import wrap_angle
 
 from swarm_sim.kernels import integrate_kernel, move_kernel, wall_distance_kernel
 from swarm_sim.maps import OccupancyMap
-from swarm_sim.spatial import near_pairs
+from swarm_sim.spatial import near_pairs, row_starts
 
 __all__ = [
     'MotionResult',
@@ -140,7 +140,7 @@ def move_robots(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[n
         i, j = pairs[:, 0], pairs[:, 1]
         gap = np.hypot(*(poses[i, :2] - poses[j, :2]).T)
         pairs = pairs[(gap < radii[i] + radii[j] + reach[i] + reach[j]) & moving[i]]
-    first = np.searchsorted(pairs[:, 0], np.arange(n + 1)).astype(np.intp)
+    first = row_starts(pairs[:, 0], n)
     current, fraction, wall, robot = move_kernel(
         *_map_args(grid), np.ascontiguousarray(poses, dtype=np.float64),
         np.asarray(radii, dtype=np.float64), v, omega, float(dt), substeps, moving, near_wall,

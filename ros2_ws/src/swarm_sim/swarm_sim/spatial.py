@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ['near_pairs', 'pairs_between']
+__all__ = ['near_pairs', 'pairs_between', 'row_starts']
 
 _NO_PAIRS = np.zeros((0, 2), dtype=np.intp)
 
@@ -52,3 +52,9 @@ def _finite(points: NDArray[np.float64]) -> NDArray[np.intp]:
     if len(points) == 0:
         return np.zeros(0, np.intp)
     return np.flatnonzero(np.isfinite(points).all(axis=-1))
+
+
+def row_starts(rows: NDArray[np.intp], n: int) -> NDArray[np.intp]:
+    """(n + 1,) where each row's entries begin in ``rows`` sorted ascending (the first column
+    of sorted pairs): row i owns ``[starts[i], starts[i + 1])``."""
+    return np.searchsorted(rows, np.arange(n + 1)).astype(np.intp)

@@ -38,6 +38,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from swarm_sim.errors import SimError
 from swarm_sim.manifest import manifest
 from swarm_sim.scenario import Scenario, load_scenario
+from swarm_sim.spatial import row_starts
 from swarm_sim.topics import robot_ns
 from swarm_sim.world import Faults, World
 
@@ -324,7 +325,7 @@ class WorldNode(Node):
                             for b in self.inbox], dtype=np.float64).reshape(-1, 2)
         heard = w.deliver(senders, origins)
         # heard is sorted by receiver: robot i's beacons are one slice of it.
-        cut = np.searchsorted(heard[:, 0], np.arange(self.n + 1))
+        cut = row_starts(heard[:, 0], self.n)
         for i in range(self.n):
             if not w.alive[i]:
                 continue
