@@ -27,3 +27,32 @@ def trajectories(bag: Path) -> np.ndarray:
     run = read_bag(bag)
     k = min(len(t) for t in run.truth.values())
     return np.stack([run.truth[i][:k, 1:4] for i in sorted(run.truth)], axis=1)
+
+
+def wait_for_step(step: int, timeout: float = 120.0) -> None:
+    """Block until this test run's world publishes a status at ``step`` or later."""
+    import time
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from swarm_fusion.qos import STEP
+    from swarm_msgs.msg import SearchStatus
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('test_status_watch', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    seen = [-1]
+    node.create_subscription(SearchStatus, '/swarm/status',
+                             lambda m: seen.__setitem__(0, max(seen[0], int(m.step))), STEP)
+    deadline = time.monotonic() + timeout
+    try:
+        while seen[0] < step:
+            if time.monotonic() > deadline:
+                raise AssertionError(f'no status at step {step} within {timeout} s')
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import rclpy
-from graph_helpers import our_processes
+from graph_helpers import our_processes, wait_for_step
 from rclpy.executors import SingleThreadedExecutor
 from swarm_fusion.node_tools import time_msg
 from swarm_fusion.qos import STEP
@@ -32,10 +32,7 @@ def test_a_killed_robot_process_is_marked_lost_and_the_run_goes_on(tmp_path: Pat
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=dict(os.environ))
     try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not (run_dir / 'bag').exists():
-            time.sleep(0.2)
-        time.sleep(4.0)  # well into the run
+        wait_for_step(50)  # well into the run
         pid = _robot_pid(run_dir, 2)
         assert pid is not None, 'robot_2 process not found'
         os.kill(pid, signal.SIGKILL)
@@ -56,11 +53,16 @@ def test_a_killed_robot_process_is_marked_lost_and_the_run_goes_on(tmp_path: Pat
 
 
 def test_spoofed_beacons_never_become_a_neighbourhood_best(tmp_path: Path) -> None:
+    # The world first, then the rogue, then the robots: the world steps only once every robot
+    # is there, and the rogue has found the world by then, so it hears the run from step 0
+    # whatever the machine's speed (a composed run could be over before the rogue found it).
     run_dir = tmp_path / 'run'
-    proc = subprocess.Popen(['swarm', 'run', 'fig10_mine', '--robots', '3', '--max-steps', '250',
-                             '--record', str(run_dir), '--no-plot'],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ))
+    common = ['fig10_mine', '--robots', '3']
+    world = subprocess.Popen(['swarm', 'world', *common, '--max-steps', '250',
+                              '--record', str(run_dir), '--no-plot'],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             env=dict(os.environ))
+    robots: list[subprocess.Popen[str]] = []
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
     rogue = rclpy.create_node('rogue', context=context)
@@ -90,16 +92,29 @@ def test_spoofed_beacons_never_become_a_neighbourhood_best(tmp_path: Path) -> No
 
     rogue.create_subscription(SearchStatus, '/swarm/status', on_status, STEP)
     try:
-        while proc.poll() is None:
+        deadline = time.monotonic() + 60
+        while (rogue.count_publishers('/swarm/status') == 0
+               or rogue.count_subscribers('/swarm/neighbourhood') == 0):
+            assert time.monotonic() < deadline and world.poll() is None, 'world not found'
             executor.spin_once(timeout_sec=0.05)
-        _out, err = proc.communicate(timeout=60)
+        robots = [subprocess.Popen(['swarm', 'robot', *common, '--id', str(i)],
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                   env=dict(os.environ)) for i in range(3)]
+        while world.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+        _out, err = world.communicate(timeout=60)
+        answers = [r.communicate(timeout=30) for r in robots]
     finally:
         executor.shutdown()
         rogue.destroy_node()
         rclpy.try_shutdown(context=context)
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, err
+        for p in (world, *robots):
+            if p.poll() is None:
+                p.kill()
+    assert world.returncode == 0, err
+    assert all(r.returncode == 0 for r in robots), answers
+    # The robots were given no step limit: they stopped when the world said the run was over.
+    assert all('done at step 250 (step limit reached)' in a[0] for a in answers), answers
     assert sent > 100
     run = read_bag(run_dir / 'bag', fusion=True)
     spoofed = {(x, y) for _, (x, y), _ in spoofs}

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import rclpy
 from geometry_msgs.msg import Twist
-from graph_helpers import our_processes, swarm, trajectories
+from graph_helpers import our_processes, swarm, trajectories, wait_for_step
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from nav_msgs.msg import Odometry
@@ -98,6 +98,29 @@ def test_world_and_robots_started_apart_run_as_one_graph(tmp_path: Path) -> None
     assert summary['robots_lost'] == []
 
 
+def test_a_robot_leaves_when_the_world_goes_away(tmp_path: Path) -> None:
+    world = subprocess.Popen(['swarm', 'world', 'open_field', '--robots', '1', '--record',
+                              str(tmp_path / 'run'), '--no-plot', '--mode', 'realtime'],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             env=dict(os.environ))
+    robot = subprocess.Popen(['swarm', 'robot', 'open_field', '--robots', '1', '--id', '0',
+                              '--mode', 'realtime'],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             env=dict(os.environ))
+    try:
+        wait_for_step(10)
+        world.send_signal(signal.SIGINT)  # long before the run's end (realtime: 300 s of it)
+        world.communicate(timeout=60)
+        out, err = robot.communicate(timeout=60)
+    finally:
+        for p in (world, robot):
+            if p.poll() is None:
+                p.kill()
+    assert world.returncode == 130
+    assert robot.returncode == 0, err
+    assert 'robot_0 done at step' in out and '(the world is gone)' in out
+
+
 def test_a_world_without_robots_names_who_is_missing(tmp_path: Path) -> None:
     out = swarm('world', 'open_field', '--start-timeout', '2', '--max-steps', '5', '--record',
                 str(tmp_path / 'run'), '--no-plot', timeout=60)
@@ -127,12 +150,8 @@ def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path: Path,
         argv.append('--processes')
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=dict(os.environ))
-    # Wait until the run is under way (its status reports steps), then interrupt it.
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        time.sleep(0.5)
-        if (run_dir / 'bag').exists() and proc.poll() is None and _steps_so_far(run_dir) > 30:
-            break
+    wait_for_step(30)  # the run is under way: interrupt it
+    assert proc.poll() is None
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
@@ -145,15 +164,6 @@ def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path: Path,
     # Everything up to the signal: every step the world finished is in the bag.
     assert min(counts) >= steps and max(counts) <= steps + 1
     assert not our_processes(str(run_dir))
-
-
-def _steps_so_far(run_dir: Path) -> int:
-    logs = run_dir / 'logs' / 'world.log'
-    mcap = list((run_dir / 'bag').glob('*.mcap'))
-    if logs.exists() or mcap:
-        size = sum(p.stat().st_size for p in mcap)
-        return size // 2000  # a rough step count: the bag grows by kilobytes per step
-    return 0
 
 
 def test_a_plain_rclpy_client_drives_a_robot_in_realtime(tmp_path: Path) -> None:

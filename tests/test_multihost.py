@@ -157,11 +157,13 @@ def test_a_host_whose_link_goes_down_loses_its_robot_and_the_rest_finish(
     for robot, host in ((0, 'a'), (1, 'a'), (2, 'b')):
         procs[f'robot_{robot}'] = hosts.start(host, 'swarm', 'robot', *common, '--id', str(robot),
                                               log=tmp_path / f'robot_{robot}.log')
-    # Wait until the run is well under way (the world writes the bag as it goes), then cut b.
+    # Wait until robot 2 has heard the world step (the run is under way), then cut b.
     deadline = time.monotonic() + 90
-    while time.monotonic() < deadline and not list(run_dir.glob('bag/*.mcap')):
-        time.sleep(0.2)
-    time.sleep(1.5)
+    log_2 = tmp_path / 'robot_2.log'
+    while 'the world is at step' not in (log_2.read_text() if log_2.exists() else ''):
+        assert time.monotonic() < deadline, _logs(tmp_path)
+        time.sleep(0.1)
+    time.sleep(0.3)
     hosts.link_down('b')
     cut_at = time.monotonic()
     procs_b = procs.pop('robot_2')

@@ -11,3 +11,4 @@ uint32 collisions                    # contacts so far, robot-wall plus robot-ro
 uint32 wall_contacts                 # robot-wall contacts so far (-)
 uint32 robot_contacts                # robot-robot contacts so far (-)
 float64 total_distance               # distance travelled, summed over robots, ground truth (m)
+bool finished                        # true in the run's last status (found or step limit): robots may exit

@@ -309,7 +309,8 @@ def _run(args: argparse.Namespace) -> int:
     summary = run(s, opts)
     if args.part == 'robot':
         state = ('interrupted' if summary['interrupted'] else 'marked lost' if summary['lost']
-                 else 'found' if summary['found'] else 'step limit reached')
+                 else 'found' if summary['found'] else 'the world is gone'
+                 if summary['world_gone'] else 'step limit reached')
         print(f"swarm robot: robot_{summary['robot']} done at step {summary['steps']} ({state})")
         return 130 if summary['interrupted'] else 0
     if args.plot and Path(summary['bag']).exists():

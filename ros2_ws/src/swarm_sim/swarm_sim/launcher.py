@@ -262,12 +262,16 @@ def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
                signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     over: Future = Future()
     result: dict[str, Any] = {'robot': i, 'steps': 0, 'found': False, 'lost': False,
-                              'interrupted': False}
+                              'interrupted': False, 'world_gone': False, 'heard': False}
 
     def on_status(msg: Any) -> None:
+        # The world says when the run is over: its step limit, not this process's, counts.
         result['steps'], result['found'] = int(msg.step), bool(msg.found)
         result['lost'] = i in list(msg.robots_lost)
-        if (msg.found or msg.step >= s.run.max_steps or result['lost']) and not over.done():
+        if not result['heard'] and not opts.quiet:
+            print(f'swarm robot: robot_{i}: the world is at step {msg.step}', flush=True)
+        result['heard'] = True
+        if (msg.finished or msg.found or result['lost']) and not over.done():
             over.set_result(True)
 
     def on_signal(signum: int, frame: Any) -> None:
@@ -291,6 +295,9 @@ def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
                   f'{os.environ.get("ROS_DOMAIN_ID", "0")}, waiting for the world', flush=True)
         while not over.done():
             executor.spin_until_future_complete(over, timeout_sec=0.5)
+            if result['heard'] and nodes[0].count_publishers('/swarm/status') == 0:
+                result['world_gone'] = True  # stopped, or its host is unreachable
+                break
         for _ in range(5):  # the last answers go out
             executor.spin_once(timeout_sec=0.02)
     finally:

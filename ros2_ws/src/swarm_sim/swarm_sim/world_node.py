@@ -417,7 +417,7 @@ class WorldNode(Node):
                                                           np.flatnonzero(~w.alive)],
                          collisions=w.wall_contacts + w.robot_contacts,
                          wall_contacts=w.wall_contacts, robot_contacts=w.robot_contacts,
-                         total_distance=float(w.distance.sum()))
+                         total_distance=float(w.distance.sum()), finished=bool(w.done))
         s.header.stamp, s.header.frame_id = stamp, 'map'
         return s
 
