@@ -73,3 +73,27 @@ def test_headings_through_a_quaternion_agree_for_one_or_all() -> None:
     node = np.array([yaw_of(0.0, 0.0, *quaternion_of(float(y))) for y in yaw])
     assert np.array_equal(batch, node)
     assert np.allclose(batch, yaw, atol=1e-12)
+
+
+def test_repulsion_of_all_robots_equals_repulsion_robot_by_robot() -> None:
+    from swarm_pso_apf.apf import SENSOR_ANGLES, repulsion
+
+    rng = np.random.default_rng(6)
+    for n in (1, 2, 3, 17, 500):
+        ranges = np.where(rng.uniform(size=(n, 16)) < 0.5, rng.uniform(0.0, 2.0, (n, 16)),
+                          np.inf)
+        headings = rng.uniform(-np.pi, np.pi, n)
+        batch = repulsion(ranges, headings, 1.5, 0.7)
+        for i in range(n):
+            one = repulsion(_rows(ranges, i), headings[i:i + 1], 1.5, 0.7)
+            assert np.array_equal(one[0], batch[i])
+            # Eq. 19 by hand: sensor by sensor, in Table 1's order, each (S_R - S_ij) away.
+            fx = fy = 0.0
+            for j in range(16):
+                if np.isfinite(ranges[i, j]):
+                    inc = 1.5 - min(ranges[i, j], 1.5)
+                    a = headings[i] + SENSOR_ANGLES[j]
+                    fx, fy = fx + inc * -np.cos(a), fy + inc * -np.sin(a)
+                else:
+                    fx, fy = fx + 0.0, fy + 0.0
+            assert np.allclose(batch[i], (0.7 * fx, 0.7 * fy), rtol=1e-12, atol=1e-12)

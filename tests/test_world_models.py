@@ -294,6 +294,22 @@ def test_keyed_randomness_is_the_same_for_one_robot_or_all() -> None:
     assert u.min() > 0 and u.max() < 1 and abs(u.mean() - 0.5) < 0.01
 
 
+def test_the_mixing_hash_is_splitmix64() -> None:
+    from swarm_pso_apf.keyed_random import _GOLDEN, _mix
+
+    # The published SplitMix64 outputs (Vigna's splitmix64.c) for seeds 0 and 1234567: the
+    # state advances by the golden gamma, the output is the finaliser of the state.
+    state = np.array([0, 1234567], dtype=np.uint64)
+    expected = [(0xE220A8397B1DCDAF, 6457827717110365317),
+                (0x6E789E6AA1B965F4, 3203168211198807973),
+                (0x06C45D188009454F, 9817491932198370423)]
+    for want in expected:
+        state = state + _GOLDEN
+        before = state.copy()
+        assert [int(v) for v in _mix(state)] == list(want)
+        assert np.array_equal(state, before)  # the argument is left as it was
+
+
 # --- sub-areas and Table 2 ------------------------------------------------------------------
 
 

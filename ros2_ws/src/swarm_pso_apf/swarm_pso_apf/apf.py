@@ -33,8 +33,13 @@ def repulsion(ranges: NDArray[np.float64], headings: NDArray[np.float64], sensor
     increment = np.where(seen, sensor_range - np.clip(np.where(seen, ranges, 0.0), 0.0,
                                                       sensor_range), 0.0)
     angles = headings[:, None] + SENSOR_ANGLES[None, :]
-    away = -np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # (N, 16, 2)
-    return np.asarray(gain * np.sum(increment[..., None] * away, axis=1))
+    # Laid out (16, 2, N), so that the sum over the sensors runs over the outer axis: sensor by
+    # sensor in order, for one robot as for many (the nodes and the batch engine agree bit for
+    # bit), and without the strided (N, 16, 2) reduction's cost.
+    away = np.empty((ranges.shape[1], 2, len(headings)))
+    away[:, 0] = (increment * -np.cos(angles)).T
+    away[:, 1] = (increment * -np.sin(angles)).T
+    return np.asarray(gain * np.add.reduce(away, axis=0).T)
 
 
 def resultant(expected: NDArray[np.float64], position: NDArray[np.float64],

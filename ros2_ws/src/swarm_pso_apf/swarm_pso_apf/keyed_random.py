@@ -45,10 +45,19 @@ class Stream(IntEnum):
 
 
 def _mix(z: NDArray[np.uint64]) -> NDArray[np.uint64]:
-    """SplitMix64 finaliser: a bijective 64-bit avalanche hash (wrapping arithmetic)."""
-    z = (z ^ (z >> np.uint64(30))) * _M1
-    z = (z ^ (z >> np.uint64(27))) * _M2
-    return z ^ (z >> np.uint64(31))
+    """SplitMix64 finaliser: a bijective 64-bit avalanche hash (wrapping arithmetic).
+
+    ``z`` is left as it is; the work is done in place on one new array (the draws of a large
+    swarm are tens of thousands a step, and every temporary costs).
+    """
+    z = z ^ (z >> np.uint64(30))
+    z *= _M1
+    t = z >> np.uint64(27)
+    z ^= t
+    z *= _M2
+    np.right_shift(z, np.uint64(31), out=t)
+    z ^= t
+    return z
 
 
 def _as_u64(value: ArrayLike) -> NDArray[np.uint64]:
@@ -71,7 +80,11 @@ def _key(seed: int, robot: ArrayLike, step: ArrayLike, stream: int) -> NDArray[n
 def _draw(key: NDArray[np.uint64], index: NDArray[np.uint64]) -> NDArray[np.float64]:
     with np.errstate(over='ignore'):
         h = _mix(key ^ _mix(index * _GOLDEN + np.uint64(4)))
-    return ((h >> np.uint64(11)).astype(np.float64) + 0.5) * _TWO_POW_MINUS_53
+    h >>= np.uint64(11)
+    out = h.astype(np.float64)
+    out += 0.5
+    out *= _TWO_POW_MINUS_53
+    return out
 
 
 def uniform(seed: int, robot: ArrayLike, step: ArrayLike, stream: int, n: int = 1

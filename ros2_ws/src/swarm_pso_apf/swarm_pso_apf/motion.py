@@ -190,6 +190,10 @@ def _ray_clear(ranges: NDArray[np.float64], headings: NDArray[np.float64],
     return np.asarray(np.all(seen > np.minimum(distance, 1e9)[:, None], axis=1))
 
 
+_SIN, _COS = np.sin(SENSOR_ANGLES), np.cos(SENSOR_ANGLES)
+_FORWARD = _COS > 0
+
+
 def free_ahead(ranges: NDArray[np.float64], radius: float, margin: float
                ) -> NDArray[np.float64]:
     """(N,) how far each disc can drive straight ahead before touching a ray's return (m).
@@ -197,12 +201,11 @@ def free_ahead(ranges: NDArray[np.float64], radius: float, margin: float
     A return at range d on a sensor at angle a lies in the disc's path when |d sin a| is below
     radius + margin; the disc then touches it after d cos a - radius, less the margin.
     """
-    a = SENSOR_ANGLES[None, :]
     d = np.where(np.isfinite(ranges), ranges, np.inf)
     with np.errstate(invalid='ignore'):
-        lateral = np.abs(d * np.sin(a))
-        ahead = d * np.cos(a)
-    in_path = np.isfinite(d) & (np.cos(a) > 0) & (lateral < radius + margin)
+        lateral = np.abs(d * _SIN[None, :])
+        ahead = d * _COS[None, :]
+    in_path = np.isfinite(d) & _FORWARD[None, :] & (lateral < radius + margin)
     gap = np.where(in_path, ahead - radius - margin, np.inf)
     return np.asarray(np.maximum(gap.min(axis=1), 0.0))
 
@@ -313,8 +316,10 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     tangent_left = _rotate(rep_dir, np.full(n, np.pi / 2))
     side = np.where(stuck, np.where(np.sum(tangent_left * wants, axis=1) >= 0, 1.0, -1.0),
                     s.escape_side)
-    u = uniform(seed, robot_ids, step, Stream.ESCAPE, 1)[:, 0] if stuck.any() else 0.5
-    walk = np.where(stuck, -np.pi + 2 * np.pi * u, s.escape_heading)
+    walk = np.array(s.escape_heading, dtype=np.float64)
+    if stuck.any():  # keyed draws: drawing for the stuck robots alone gives them the same
+        walk[stuck] = -np.pi + 2 * np.pi * uniform(seed, robot_ids[stuck], step, Stream.ESCAPE,
+                                                   1)[:, 0]
 
     escaping = mode == ESCAPE
     if escaping.any():
@@ -332,7 +337,9 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
             desired = np.where(escaping[:, None], walk_dir + repel, force)
         left = np.where(escaping, left - 1, left)
         bearing = np.arctan2(attractor[:, 1] - x[:, 1], attractor[:, 0] - x[:, 0])
-        clear = _ray_clear(ranges, heading, bearing, to_attr)
+        clear = np.zeros(n, dtype=bool)  # only the escaping robots need to know
+        clear[escaping] = _ray_clear(ranges[escaping], heading[escaping], bearing[escaping],
+                                     to_attr[escaping])
         # Leave the escape: out of time, nothing in sight any more, nearer the attractor than
         # where the escape began with the way clear (Bug2), or led astray (another robot
         # followed as if it were a wall): farther than that by more than escape_detour.

@@ -111,7 +111,8 @@ class MotionResult:
 
 def move_robots(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[np.float64],
                 v: NDArray[np.float64], omega: NDArray[np.float64], dt: float,
-                tolerance: float = 0.01, alive: NDArray[np.bool_] | None = None) -> MotionResult:
+                tolerance: float = 0.01, alive: NDArray[np.bool_] | None = None,
+                near: tuple[float, NDArray[np.intp]] | None = None) -> MotionResult:
     """Drive every robot (v, omega) for dt; motion that would overlap stops at contact.
 
     The period is cut into substeps of at most ``tolerance`` metres of travel. In each substep a
@@ -124,6 +125,9 @@ def move_robots(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[n
     start is less than their radius plus that can touch a wall, and only pairs closer than the
     sum of their radii and travels can touch each other: the substeps test just those (a
     spatial index finds the pairs), which gives the same result as testing everything.
+
+    ``near``: (reach, pairs) the caller already has for these poses (``near_pairs(poses,
+    reach)``, e.g. the ones the rays used): taken instead of a new query when reach is enough.
     """
     n = len(poses)
     alive = np.ones(n, dtype=bool) if alive is None else alive
@@ -135,7 +139,8 @@ def move_robots(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[n
     reach = np.abs(v) * dt + _MARGIN
     near_wall = moving & (wall_distance(grid, poses[:, :2], float(np.max(radii + reach)))
                           < radii + reach)
-    pairs = near_pairs(poses[:, :2], 2.0 * float(np.max(radii + reach)))
+    need = 2.0 * float(np.max(radii + reach, initial=0.0))
+    pairs = near[1] if near is not None and near[0] >= need else near_pairs(poses[:, :2], need)
     if len(pairs):
         i, j = pairs[:, 0], pairs[:, 1]
         gap = np.hypot(*(poses[i, :2] - poses[j, :2]).T)

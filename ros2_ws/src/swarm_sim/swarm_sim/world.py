@@ -23,7 +23,7 @@ from swarm_sim.rays import add_range_noise, cast_rays
 from swarm_sim.robots import clip_commands, move_robots, odometry_update
 from swarm_sim.scenario import Scenario
 from swarm_sim.signals import sample_signals, walls_crossed
-from swarm_sim.spatial import pairs_between
+from swarm_sim.spatial import near_pairs, pairs_between
 from swarm_sim.timing import Phases
 
 __all__ = ['Faults', 'Observation', 'World']
@@ -68,6 +68,7 @@ class World:
     phases: Phases = field(default_factory=Phases)  # enable to time rays and signals
     _in_wall: NDArray[np.bool_] = field(init=False)
     _in_robot: NDArray[np.bool_] = field(init=False)
+    _near: tuple[int, float, NDArray[np.intp]] | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
         poses = self.scenario.start_poses
@@ -102,7 +103,11 @@ class World:
         s, k = self.scenario, self.step
         rob = s.robots
         with self.phases('rays'):
-            clean = cast_rays(s.grid, self.truth, s.radii, rob.sensor_range)
+            # The pairs that the rays test serve the contacts of this step's motion too.
+            reach = rob.sensor_range + float(np.max(s.radii, initial=0.0)) + 1e-9
+            self._near = (self.step, reach, near_pairs(self.truth[:, :2], reach))
+            clean = cast_rays(s.grid, self.truth, s.radii, rob.sensor_range,
+                              others=self._near[2])
             noise = normal(self.seed, self.ids, k, Stream.RAY_NOISE, 16)
             ranges = add_range_noise(clean, noise, rob.ray_noise_std, rob.sensor_range)
         if self.is_sampling_step():
@@ -160,7 +165,9 @@ class World:
         v, omega = clip_commands(v, omega, rob.v_max, rob.omega_max)
         v = np.where(self.alive, v, 0.0)
         omega = np.where(self.alive, omega, 0.0)
-        moved = move_robots(s.grid, self.truth, s.radii, v, omega, s.run.dt, alive=self.alive)
+        near = self._near[1:] if self._near is not None and self._near[0] == self.step else None
+        moved = move_robots(s.grid, self.truth, s.radii, v, omega, s.run.dt, alive=self.alive,
+                            near=near)
         travelled = moved.fraction * v * s.run.dt
         turned = moved.fraction * omega * s.run.dt
         noise = normal(self.seed, self.ids, self.step, Stream.ODOMETRY, 2)
