@@ -47,9 +47,10 @@ def _build_parser() -> argparse.ArgumentParser:
 
     robot = sub.add_parser(
         'robot', help="one robot's fusion and controller, joining a world",
-        description="Run robot N's fusion and controller nodes until the run is over (or the "
-        'robot is marked lost, or Ctrl-C). Give the scenario and the options the world was '
-        'given (--robots, --seed, --mode, --strategy), so that the robot is configured alike.')
+        description="Run robot N's fusion and controller nodes until the world says the run "
+        'is over (found or its step limit), the robot is marked lost, the world leaves the '
+        'graph, or Ctrl-C. Give the scenario and the options the world was given (--robots, '
+        '--seed, --mode, --strategy), so that the robot is configured alike.')
     _add_run_options(robot, 'robot')
     robot.add_argument('--id', type=int, required=True, dest='robot_id', metavar='N',
                        help='which robot (0 .. robots - 1)')

@@ -241,8 +241,8 @@ def _tear_down(nodes: list[Any], context: Any, handlers: dict[int, Any]) -> None
 
 
 def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
-    """One robot's fusion and controller nodes, until the run is over, the robot is marked
-    lost, or Ctrl-C / SIGTERM."""
+    """One robot's fusion and controller nodes, until the world's status says the run is over,
+    the robot is marked lost, the world has left the graph, or Ctrl-C / SIGTERM."""
     import rclpy
     from rclpy.task import Future
     from swarm_fusion.fusion_node import FusionNode
