@@ -294,6 +294,55 @@ def test_keyed_randomness_is_the_same_for_one_robot_or_all() -> None:
     assert u.min() > 0 and u.max() < 1 and abs(u.mean() - 0.5) < 0.01
 
 
+def test_walls_crossed_counts_each_wall_on_the_segment_exactly() -> None:
+    from swarm_sim.signals import walls_crossed
+
+    # 10 x 6 cells of 1 m; walls: column 3 (x 3..4) full height, column 6 (x 6..7) rows 0-2.
+    values = np.zeros((6, 10), dtype=np.int8)
+    values[:, 3] = 100
+    values[0:3, 6] = 100
+    grid = OccupancyMap(values, 1.0)
+    pts = np.array([[0.5, 1.5],   # -> (9.5, 1.5): through both walls
+                    [0.5, 4.5],   # -> (9.5, 4.5): column 6 stops at row 2: one wall
+                    [3.5, 1.5],   # starts inside column 3: that wall, then column 6
+                    [4.5, 0.5],   # between the walls, to (5.5, 5.5): none
+                    [9.5, 1.5]])  # zero length, in a free cell: none
+    ends = np.array([[9.5, 1.5], [9.5, 4.5], [9.5, 1.5], [5.5, 5.5], [9.5, 1.5]])
+    assert walls_crossed(grid, pts, ends).tolist() == [2.0, 1.0, 2.0, 0.0, 0.0]
+    # A diagonal through (6, 3), the corner of the wall cell x 6..7, y 2..3, touches that cell
+    # at a point only: no wall.
+    assert walls_crossed(grid, np.array([[5.0, 2.0]]), (7.0, 4.0)).tolist() == [0.0]
+    # Leaving the map counts as a wall (outside is blocked), and one target for all works.
+    assert walls_crossed(grid, np.array([[0.5, 1.5], [4.5, 1.5]]), (12.0, 1.5)).tolist() == \
+        [3.0, 2.0]
+    # Each point's count is its own, whatever else is in the call.
+    for i in range(len(pts)):
+        assert walls_crossed(grid, pts[i:i + 1], ends[i:i + 1])[0] == \
+            walls_crossed(grid, pts, ends)[i]
+
+
+def test_occlusion_stops_beacons_through_walls_only() -> None:
+    from swarm_sim.signals import walls_crossed
+    from swarm_sim.world import Faults, World
+
+    s = load_scenario('fig10_mine').with_overrides(robots=3)
+    grid = s.grid
+    # Free cells 5-14 m apart (comm range 15 m): one pair with a wall between, one without.
+    free = grid.cell_centres()[~grid.occupied]
+    a = free[len(free) // 2]
+    d = np.hypot(*(free - a).T)
+    near = free[(d > 5.0) & (d < 14.0)]
+    walls = walls_crossed(grid, np.broadcast_to(a, near.shape), near)
+    blocked, clear = near[walls > 0][0], near[walls == 0][0]
+    for occlusion in (False, True):
+        world = World(s, 1, Faults(occlusion=occlusion))
+        world.truth[:, :2] = [a, blocked, clear]
+        # Robots 1 and 2 each sent a beacon (beacons 0 and 1) from where they are.
+        pairs = world.deliver(np.array([1, 2]), world.truth[1:3, :2].copy())
+        heard_by_0 = {int(b) for r, b in pairs if r == 0}
+        assert heard_by_0 == ({1} if occlusion else {0, 1})
+
+
 def test_the_mixing_hash_is_splitmix64() -> None:
     from swarm_pso_apf.keyed_random import _GOLDEN, _mix
 

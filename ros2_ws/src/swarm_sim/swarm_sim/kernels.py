@@ -19,7 +19,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ['cast_rays_kernel', 'integrate_kernel', 'move_kernel', 'wall_distance_kernel']
+__all__ = ['cast_rays_kernel', 'integrate_kernel', 'move_kernel', 'wall_distance_kernel',
+           'walls_crossed_kernel']
 
 _EPS = 1e-12
 
@@ -63,9 +64,11 @@ def wall_distance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: floa
 
 
 @njit(cache=True)
-def _ray_wall(occ: NDArray[np.bool_], ox: float, oy: float, res: float, x0: float, y0: float,
-              dx: float, dy: float, max_range: float) -> float:
-    """Distance along a ray to the first blocked cell (Amanatides-Woo), inf beyond range."""
+def _traversal(ox: float, oy: float, res: float, x0: float, y0: float, dx: float, dy: float
+               ) -> tuple[int, int, int, int, float, float, float, float]:
+    """Start of an exact grid traversal (Amanatides-Woo) from (x0, y0) along the unit (dx, dy):
+    the cell (col, row), the steps (+-1), the distance between x and y cell borders, and the
+    distance to the first x and y border."""
     gx, gy = (x0 - ox) / res, (y0 - oy) / res
     cx, cy = math.floor(gx), math.floor(gy)
     sx = 1 if dx >= 0 else -1
@@ -74,6 +77,14 @@ def _ray_wall(occ: NDArray[np.bool_], ox: float, oy: float, res: float, x0: floa
     tdy = res / abs(dy) if abs(dy) > _EPS else math.inf
     tx = ((cx + 1 - gx) if sx > 0 else (gx - cx)) * tdx if tdx < math.inf else math.inf
     ty = ((cy + 1 - gy) if sy > 0 else (gy - cy)) * tdy if tdy < math.inf else math.inf
+    return cx, cy, sx, sy, tdx, tdy, tx, ty
+
+
+@njit(cache=True)
+def _ray_wall(occ: NDArray[np.bool_], ox: float, oy: float, res: float, x0: float, y0: float,
+              dx: float, dy: float, max_range: float) -> float:
+    """Distance along a ray to the first blocked cell (Amanatides-Woo), inf beyond range."""
+    cx, cy, sx, sy, tdx, tdy, tx, ty = _traversal(ox, oy, res, x0, y0, dx, dy)
     t = 0.0
     while t <= max_range:
         if _blocked(occ, cy, cx):
@@ -87,6 +98,36 @@ def _ray_wall(occ: NDArray[np.bool_], ox: float, oy: float, res: float, x0: floa
             cy += sy
             ty += tdy
     return math.inf
+
+
+@njit(cache=True)
+def walls_crossed_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                         start: NDArray[np.float64], end: NDArray[np.float64]) -> NDArray[np.intp]:
+    """(P,) walls on each segment start[p] -> end[p] (P, 2): the runs of blocked cells that the
+    segment passes through (every cell it touches, exactly), counted when it enters one; a
+    segment that starts in a blocked cell counts that run too."""
+    out = np.zeros(start.shape[0], dtype=np.intp)
+    for p in range(start.shape[0]):
+        x0, y0 = start[p, 0], start[p, 1]
+        length = math.hypot(end[p, 0] - x0, end[p, 1] - y0)
+        dx = (end[p, 0] - x0) / length if length > 0 else 1.0
+        dy = (end[p, 1] - y0) / length if length > 0 else 0.0
+        cx, cy, sx, sy, tdx, tdy, tx, ty = _traversal(ox, oy, res, x0, y0, dx, dy)
+        inside = _blocked(occ, cy, cx)
+        count = 1 if inside else 0
+        while min(tx, ty) <= length:
+            if tx < ty:
+                cx += sx
+                tx += tdx
+            else:
+                cy += sy
+                ty += tdy
+            now = _blocked(occ, cy, cx)
+            if now and not inside:
+                count += 1
+            inside = now
+        out[p] = count
+    return out
 
 
 @njit(cache=True)
@@ -229,5 +270,6 @@ def warm_up() -> None:
     wall_distance_kernel(occ, 0.0, 0.0, 1.0, poses[:, :2].copy(), 0.5)
     cast_rays_kernel(occ, 0.0, 0.0, 1.0, poses, radii, 1.0, np.zeros(16), first, idx)
     integrate_kernel(poses, np.ones(2), np.ones(2), 0.1)
+    walls_crossed_kernel(occ, 0.0, 0.0, 1.0, poses[:, :2].copy(), poses[::-1, :2].copy())
     move_kernel(occ, 0.0, 0.0, 1.0, poses, radii, np.ones(2), np.ones(2), 0.1, 2,
                 np.ones(2, dtype=np.bool_), np.ones(2, dtype=np.bool_), first, idx)

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from swarm_pso_apf.keyed_random import SOURCE, Stream, normal, uniform
 
 from swarm_sim.errors import SimError
+from swarm_sim.kernels import walls_crossed_kernel
 from swarm_sim.maps import OccupancyMap
 
 __all__ = [
@@ -203,20 +204,20 @@ def emissions(seed: int, period: int | NDArray[np.int64], p: SignalParams
 
 
 def walls_crossed(grid: OccupancyMap, points: NDArray[np.float64],
-                  target: tuple[float, float]) -> NDArray[np.float64]:
-    """Number of walls (runs of blocked cells) on the segment from each point (N, 2) to target.
+                  target: tuple[float, float] | NDArray[np.float64]) -> NDArray[np.float64]:
+    """Number of walls (runs of blocked cells) on the segment from each point (N, 2) to the
+    target: one point for all, or (N, 2), one per point.
 
-    The segment is sampled every quarter cell; each entry into a blocked run counts once.
+    Exact: the segment's cells are walked one by one (compiled), each entry into a blocked run
+    counts once, and a point inside a wall counts that wall. Outside the map is blocked. A
+    point's count does not depend on the other points.
     """
-    tgt = np.asarray(target, dtype=np.float64)
-    length = np.hypot(*(points - tgt).T)
-    samples = max(2, math.ceil(float(np.max(length, initial=0.0)) / (0.25 * grid.resolution))
-                  + 1)
-    s = np.linspace(0.0, 1.0, samples)
-    along = points[:, None, :] + (tgt - points)[:, None, :] * s[None, :, None]
-    blocked = grid.is_blocked(along)
-    entries = blocked[:, 1:] & ~blocked[:, :-1]
-    return np.asarray(entries.sum(axis=1) + blocked[:, 0], dtype=np.float64)
+    start = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+    end = np.ascontiguousarray(np.broadcast_to(np.asarray(target, dtype=np.float64),
+                                               start.shape))
+    occ, ox, oy, res = grid.occupied, float(grid.origin[0]), float(grid.origin[1]), \
+        float(grid.resolution)
+    return walls_crossed_kernel(occ, ox, oy, res, start, end).astype(np.float64)
 
 
 @dataclass(frozen=True)

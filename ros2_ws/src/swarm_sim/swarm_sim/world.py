@@ -148,10 +148,9 @@ class World:
             u = uniform_at(self.seed, self.ids[r], self.step, Stream.CHANNEL_LOSS, senders[b])
             heard &= u >= self.faults.beacon_loss
         if self.faults.occlusion and heard.any():
-            for k in np.flatnonzero(heard):
-                a, j = r[k], b[k]
-                heard[k] = walls_crossed(self.scenario.grid, self.truth[a:a + 1, :2],
-                                         (float(sent_from[j, 0]), float(sent_from[j, 1])))[0] == 0
+            k = np.flatnonzero(heard)
+            heard[k] = walls_crossed(self.scenario.grid, self.truth[r[k], :2],
+                                     sent_from[b[k]]) == 0
         return np.asarray(pairs[heard])
 
     def apply(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
