@@ -55,12 +55,16 @@ def test_controller_answers_each_step_and_never_sends_non_finite(graph) -> None:
     probe, executor = graph
     cmds: list[Twist] = []
     expected: list[PointStamped] = []
-    probe.create_subscription(Twist, '/robot_2/cmd_vel', cmds.append, STEP)
-    probe.create_subscription(PointStamped, '/robot_2/expected_position', expected.append, STEP)
+    subs = [probe.create_subscription(Twist, '/robot_2/cmd_vel', cmds.append, STEP),
+            probe.create_subscription(PointStamped, '/robot_2/expected_position',
+                                      expected.append, STEP)]
     pubs = [probe.create_publisher(t, f'/robot_2/{n}', STEP)
             for t, n in ((Odometry, 'odom'), (LaserScan, 'scan'), (FusionState, 'fusion'))]
     deadline = time.monotonic() + 10
-    while any(p.get_subscription_count() == 0 for p in pubs) and time.monotonic() < deadline:
+    # Both ways matched before the first message (a reliable, volatile message sent before
+    # its reader is matched is gone).
+    while (any(p.get_subscription_count() == 0 for p in pubs)
+           or any(s.get_publisher_count() == 0 for s in subs)) and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
 
     bad_odom, scan, fusion = _inputs(0, math.nan, [math.nan] * 16)

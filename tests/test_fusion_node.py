@@ -50,14 +50,15 @@ def test_fusion_node_publishes_state_and_beacon(graph) -> None:
     _node, probe, executor = graph
     states: list[FusionState] = []
     beacons: list[Beacon] = []
-    probe.create_subscription(FusionState, '/robot_3/fusion', states.append, STEP)
-    probe.create_subscription(Beacon, '/swarm/neighbourhood', beacons.append, STEP)
+    subs = [probe.create_subscription(FusionState, '/robot_3/fusion', states.append, STEP),
+            probe.create_subscription(Beacon, '/swarm/neighbourhood', beacons.append, STEP)]
     pub_sig = probe.create_publisher(SignalReadings, '/robot_3/signals', STEP)
     pub_odom = probe.create_publisher(Odometry, '/robot_3/odom', STEP)
     pub_nb = probe.create_publisher(BeaconArray, '/robot_3/neighbours', STEP)
     deadline = time.monotonic() + 10
     while (pub_nb.get_subscription_count() == 0 or pub_odom.get_subscription_count() == 0
-           or len(probe.get_publishers_info_by_topic('/robot_3/fusion')) == 0) \
+           or pub_sig.get_subscription_count() == 0
+           or any(s.get_publisher_count() == 0 for s in subs)) \
             and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
 
