@@ -72,6 +72,12 @@ class OccupancyMap:
         return int(rows), int(cols)
 
     @property
+    def kernel_args(self) -> tuple[NDArray[np.bool_], float, float, float]:
+        """(occupied, origin x, origin y, resolution): the map as the compiled kernels take it
+        (:mod:`swarm_sim.kernels`)."""
+        return self.occupied, float(self.origin[0]), float(self.origin[1]), float(self.resolution)
+
+    @property
     def size(self) -> tuple[float, float]:
         """(width, height) of the map (m)."""
         rows, cols = self.shape

@@ -23,10 +23,18 @@ from swarm_sim.kernels import cast_rays_kernel
 from swarm_sim.maps import OccupancyMap
 from swarm_sim.spatial import near_pairs, row_starts
 
-__all__ = ['SENSOR_ANGLES', 'add_range_noise', 'cast_rays', 'cast_rays_loop']
+__all__ = ['SENSOR_ANGLES', 'add_range_noise', 'cast_rays', 'cast_rays_loop', 'ray_pairs']
 
 
 _EPS = 1e-12
+
+
+def ray_pairs(poses: NDArray[np.float64], radii: NDArray[np.float64], max_range: float
+              ) -> tuple[float, NDArray[np.intp]]:
+    """(reach, pairs): every pair of robots (both directions, sorted) whose centres are within
+    ``max_range`` plus the largest radius, the only discs a robot's rays can return."""
+    reach = max_range + float(np.max(radii, initial=0.0)) + 1e-9
+    return reach, near_pairs(np.asarray(poses)[:, :2], reach)
 
 
 def cast_rays(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[np.float64],
@@ -49,13 +57,12 @@ def cast_rays(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[np.
     poses = np.ascontiguousarray(poses, dtype=np.float64)
     n = len(poses)
     if others is None:
-        others = near_pairs(poses[:, :2], max_range + float(np.max(radii, initial=0.0)) + 1e-9)
+        others = ray_pairs(poses, radii, max_range)[1]
     else:
         others = np.asarray(others, dtype=np.intp).reshape(-1, 2)
         others = others[np.lexsort((others[:, 1], others[:, 0]))]
     first = row_starts(others[:, 0], n)
-    return cast_rays_kernel(grid.occupied, float(grid.origin[0]), float(grid.origin[1]),
-                            float(grid.resolution), poses, np.asarray(radii, dtype=np.float64),
+    return cast_rays_kernel(*grid.kernel_args, poses, np.asarray(radii, dtype=np.float64),
                             float(max_range), SENSOR_ANGLES, first,
                             np.ascontiguousarray(others[:, 1]))
 

@@ -68,16 +68,12 @@ def integrate_unicycle(poses: NDArray[np.float64], v: NDArray[np.float64],
                             float(tau))
 
 
-def _map_args(grid: OccupancyMap) -> tuple[NDArray[np.bool_], float, float, float]:
-    return grid.occupied, float(grid.origin[0]), float(grid.origin[1]), float(grid.resolution)
-
-
 def wall_distance(grid: OccupancyMap, centres: NDArray[np.float64], reach: float
                   ) -> NDArray[np.float64]:
     """Distance (N,) from each centre to the nearest non-free cell (a square) or the map's edge,
     exact within ``reach`` metres and +inf beyond it."""
     pts = np.ascontiguousarray(np.asarray(centres, dtype=np.float64).reshape(-1, 2))
-    return wall_distance_kernel(*_map_args(grid), pts, float(reach))
+    return wall_distance_kernel(*grid.kernel_args, pts, float(reach))
 
 
 def disc_hits_wall(grid: OccupancyMap, centres: NDArray[np.float64],
@@ -147,7 +143,7 @@ def move_robots(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[n
         pairs = pairs[(gap < radii[i] + radii[j] + reach[i] + reach[j]) & moving[i]]
     first = row_starts(pairs[:, 0], n)
     current, fraction, wall, robot = move_kernel(
-        *_map_args(grid), np.ascontiguousarray(poses, dtype=np.float64),
+        *grid.kernel_args, np.ascontiguousarray(poses, dtype=np.float64),
         np.asarray(radii, dtype=np.float64), v, omega, float(dt), substeps, moving, near_wall,
         first, np.ascontiguousarray(pairs[:, 1]))
     return MotionResult(current, fraction, wall, robot)

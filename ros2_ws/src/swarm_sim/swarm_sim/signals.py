@@ -215,9 +215,7 @@ def walls_crossed(grid: OccupancyMap, points: NDArray[np.float64],
     start = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
     end = np.ascontiguousarray(np.broadcast_to(np.asarray(target, dtype=np.float64),
                                                start.shape))
-    occ, ox, oy, res = grid.occupied, float(grid.origin[0]), float(grid.origin[1]), \
-        float(grid.resolution)
-    return walls_crossed_kernel(occ, ox, oy, res, start, end).astype(np.float64)
+    return walls_crossed_kernel(*grid.kernel_args, start, end).astype(np.float64)
 
 
 @dataclass(frozen=True)

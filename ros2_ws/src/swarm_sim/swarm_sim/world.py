@@ -19,11 +19,11 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_pso_apf.keyed_random import Stream, normal, uniform, uniform_at
 
-from swarm_sim.rays import add_range_noise, cast_rays
+from swarm_sim.rays import add_range_noise, cast_rays, ray_pairs
 from swarm_sim.robots import clip_commands, move_robots, odometry_update
 from swarm_sim.scenario import Scenario
 from swarm_sim.signals import sample_signals, walls_crossed
-from swarm_sim.spatial import near_pairs, pairs_between
+from swarm_sim.spatial import pairs_between
 from swarm_sim.timing import Phases
 
 __all__ = ['Faults', 'Observation', 'World']
@@ -104,8 +104,7 @@ class World:
         rob = s.robots
         with self.phases('rays'):
             # The pairs that the rays test serve the contacts of this step's motion too.
-            reach = rob.sensor_range + float(np.max(s.radii, initial=0.0)) + 1e-9
-            self._near = (self.step, reach, near_pairs(self.truth[:, :2], reach))
+            self._near = (self.step, *ray_pairs(self.truth, s.radii, rob.sensor_range))
             clean = cast_rays(s.grid, self.truth, s.radii, rob.sensor_range,
                               others=self._near[2])
             noise = normal(self.seed, self.ids, k, Stream.RAY_NOISE, 16)
