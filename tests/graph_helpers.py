@@ -7,7 +7,7 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-from swarm_sim.analysis import read_bag
+from swarm_sim.analysis.bag import read_bag
 
 
 def swarm(*args: str, timeout: float = 240.0) -> subprocess.CompletedProcess[str]:
@@ -35,7 +35,7 @@ def wait_for_step(step: int, timeout: float = 120.0) -> None:
 
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from swarm_fusion.qos import STEP
+    from swarm_fusion.ros.qos import STEP
     from swarm_msgs.msg import SearchStatus
 
     context = rclpy.Context()

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from graph_helpers import swarm, trajectories
-from swarm_sim.engine import simulate
-from swarm_sim.scenario import load_scenario
-from swarm_sim.strategies import STRATEGIES, apply_strategy
+from swarm_sim.batch.engine import simulate
+from swarm_sim.scenario.scenario import load_scenario
+from swarm_sim.scenario.strategies import STRATEGIES, apply_strategy
 
 
 def test_batch_engine_and_recorded_graph_give_the_same_run(tmp_path: Path) -> None:

@@ -13,10 +13,10 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import LaserScan
-from swarm_fusion.node_tools import time_msg
-from swarm_fusion.qos import STEP
+from swarm_fusion.ros.node_tools import time_msg
+from swarm_fusion.ros.qos import STEP
 from swarm_msgs.msg import FusionState
-from swarm_pso_apf.controller_node import ControllerNode
+from swarm_pso_apf.ros.controller_node import ControllerNode
 
 
 @pytest.fixture

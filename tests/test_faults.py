@@ -12,10 +12,10 @@ from pathlib import Path
 import rclpy
 from graph_helpers import our_processes, wait_for_step
 from rclpy.executors import SingleThreadedExecutor
-from swarm_fusion.node_tools import time_msg
-from swarm_fusion.qos import STEP
+from swarm_fusion.ros.node_tools import time_msg
+from swarm_fusion.ros.qos import STEP
 from swarm_msgs.msg import Beacon, SearchStatus
-from swarm_sim.analysis import read_bag
+from swarm_sim.analysis.bag import read_bag
 
 
 def _robot_pid(run_dir: Path, robot: int) -> int | None:
@@ -150,8 +150,8 @@ def test_two_runs_at_once_never_see_each_other(tmp_path: Path) -> None:
         assert all(s.robots == len(run.truth) for s in run.status)
     # And each is exactly the run it would have been alone (the batch engine's).
     from graph_helpers import trajectories
-    from swarm_sim.engine import simulate
-    from swarm_sim.scenario import load_scenario
+    from swarm_sim.batch.engine import simulate
+    from swarm_sim.scenario.scenario import load_scenario
 
     for name, robots in (('a', 3), ('b', 2)):
         alone = simulate(load_scenario('fig10_mine').with_overrides(robots=robots, max_steps=150),

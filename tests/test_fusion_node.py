@@ -14,9 +14,9 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from swarm_fusion.fusion import FusionParams, weights
-from swarm_fusion.fusion_node import FusionNode
-from swarm_fusion.node_tools import time_msg
-from swarm_fusion.qos import STEP
+from swarm_fusion.ros.fusion_node import FusionNode
+from swarm_fusion.ros.node_tools import time_msg
+from swarm_fusion.ros.qos import STEP
 from swarm_msgs.msg import Beacon, BeaconArray, FusionState, SignalReadings
 
 

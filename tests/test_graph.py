@@ -21,7 +21,7 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
-from swarm_sim.analysis import read_bag
+from swarm_sim.analysis.bag import read_bag
 
 
 def _check_recorded_run(run_dir: Path, robots: int) -> dict:

@@ -141,7 +141,7 @@ def test_u_trap_is_a_real_local_minimum_for_the_plain_field() -> None:
     # Without the escape (a stuck window longer than the run) the robot stays in the trap:
     # the escape is what reaches the goal, not the field alone.
     grid = fig13.case_map(fig13.CASES['u_trap'])
-    from swarm_sim.drive import drive_to_goals
+    from swarm_sim.batch.drive import drive_to_goals
     m = MotionParams(sensor_range=1.5, stuck_window=10_000, min_force=0.0)
     r = drive_to_goals(grid, fig13.START.copy(), fig13.RADIUS, fig13.GOAL, m, max_steps=800)
     assert not r.reached[0]

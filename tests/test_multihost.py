@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from graph_helpers import trajectories
-from swarm_sim.analysis import read_bag
-from swarm_sim.engine import simulate
-from swarm_sim.scenario import load_scenario
+from swarm_sim.analysis.bag import read_bag
+from swarm_sim.batch.engine import simulate
+from swarm_sim.scenario.scenario import load_scenario
 
 
 def _can_make_namespaces() -> str | None:

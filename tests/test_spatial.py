@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 from swarm_fusion.fusion import Election, elect_from_pairs
-from swarm_sim.maps import grid_from_rows
-from swarm_sim.robots import move_robots
-from swarm_sim.spatial import near_pairs, pairs_between
+from swarm_sim.world.maps import grid_from_rows
+from swarm_sim.world.robots import move_robots
+from swarm_sim.world.spatial import near_pairs, pairs_between
 
 
 def test_near_pairs_by_hand() -> None:

@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 from PIL import Image
 from swarm_pso_apf.keyed_random import Stream, normal, uniform
-from swarm_sim.areas import sub_area
 from swarm_sim.errors import SimError
-from swarm_sim.maps import FIG10_GRID, OccupancyMap, grid_from_rows, load_map_yaml
-from swarm_sim.rays import SENSOR_ANGLES, cast_rays, cast_rays_loop
-from swarm_sim.robots import (
+from swarm_sim.scenario.scenario import load_scenario
+from swarm_sim.world.areas import sub_area
+from swarm_sim.world.maps import FIG10_GRID, OccupancyMap, grid_from_rows, load_map_yaml
+from swarm_sim.world.rays import SENSOR_ANGLES, cast_rays, cast_rays_loop
+from swarm_sim.world.robots import (
     body_speeds,
     clip_commands,
     disc_hits_wall,
@@ -24,8 +25,7 @@ from swarm_sim.robots import (
     odometry_update,
     wheel_speeds,
 )
-from swarm_sim.scenario import load_scenario
-from swarm_sim.signals import (
+from swarm_sim.world.signals import (
     SignalParams,
     emissions,
     gas_expected,
@@ -295,7 +295,7 @@ def test_keyed_randomness_is_the_same_for_one_robot_or_all() -> None:
 
 
 def test_walls_crossed_counts_each_wall_on_the_segment_exactly() -> None:
-    from swarm_sim.signals import walls_crossed
+    from swarm_sim.world.signals import walls_crossed
 
     # 10 x 6 cells of 1 m; walls: column 3 (x 3..4) full height, column 6 (x 6..7) rows 0-2.
     values = np.zeros((6, 10), dtype=np.int8)
@@ -322,8 +322,8 @@ def test_walls_crossed_counts_each_wall_on_the_segment_exactly() -> None:
 
 
 def test_occlusion_stops_beacons_through_walls_only() -> None:
-    from swarm_sim.signals import walls_crossed
-    from swarm_sim.world import Faults, World
+    from swarm_sim.world.signals import walls_crossed
+    from swarm_sim.world.world import Faults, World
 
     s = load_scenario('fig10_mine').with_overrides(robots=3)
     grid = s.grid

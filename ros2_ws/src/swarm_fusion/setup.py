@@ -17,6 +17,6 @@ setup(
     description='Signal fusion and election for PSO-type swarm search (Algorithm 1).',
     license='Apache-2.0',
     entry_points={'console_scripts': [
-        'fusion = swarm_fusion.fusion_node:main',
+        'fusion = swarm_fusion.ros.fusion_node:main',
     ]},
 )

@@ -17,7 +17,7 @@ setup(
     description='Extended PSO, sensor-based APF and kinematic control (Algorithm 2).',
     license='Apache-2.0',
     entry_points={'console_scripts': [
-        'controller = swarm_pso_apf.controller_node:main',
-        'robot = swarm_pso_apf.robot_node:main',
+        'controller = swarm_pso_apf.ros.controller_node:main',
+        'robot = swarm_pso_apf.ros.robot_node:main',
     ]},
 )

@@ -38,8 +38,8 @@ setup(
     entry_points={
         'console_scripts': [
             'swarm = swarm_sim.cli:main',
-            'world = swarm_sim.world_node:main',
-            'recorder = swarm_sim.recorder_node:main',
+            'world = swarm_sim.ros.world_node:main',
+            'recorder = swarm_sim.ros.recorder_node:main',
         ],
     },
 )

@@ -16,8 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_fusion.fusion import BIT, CALL, GAS, RF, code_string, fuse
 
-from swarm_sim.scenario import load_scenario
-from swarm_sim.signals import SignalParams, gas_expected, rf_expected, sound_expected
+from swarm_sim.scenario.scenario import load_scenario
+from swarm_sim.world.signals import SignalParams, gas_expected, rf_expected, sound_expected
 
 NAME = 'fig11'
 HELP = 'fusion at the six measuring points for the eight source codes (Fig. 11)'

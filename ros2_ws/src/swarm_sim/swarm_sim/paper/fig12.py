@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 from swarm_pso_apf.motion import MotionParams
 
-from swarm_sim.drive import DriveResult, drive_to_goals
-from swarm_sim.maps import OccupancyMap
+from swarm_sim.batch.drive import DriveResult, drive_to_goals
 from swarm_sim.paper.figures import draw_map, pyplot
+from swarm_sim.world.maps import OccupancyMap
 
 NAME = 'fig12'
 HELP = 'two unequal robots avoiding each other head-on (Fig. 12)'

@@ -12,9 +12,9 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_pso_apf.motion import MotionParams
 
-from swarm_sim.drive import DriveResult, drive_to_goals
-from swarm_sim.maps import OccupancyMap
+from swarm_sim.batch.drive import DriveResult, drive_to_goals
 from swarm_sim.paper.figures import draw_map, pyplot
+from swarm_sim.world.maps import OccupancyMap
 
 NAME = 'fig13'
 HELP = 'one robot past a wall, a U-trap and a narrow gap (Fig. 13)'

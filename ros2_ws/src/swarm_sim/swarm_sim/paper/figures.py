@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from swarm_sim.maps import OccupancyMap
+from swarm_sim.world.maps import OccupancyMap
 
 __all__ = ['draw_map', 'pyplot']
 

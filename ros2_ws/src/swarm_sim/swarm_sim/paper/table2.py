@@ -19,10 +19,16 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_fusion.fusion import code_string, fuse
 
-from swarm_sim.areas import POSSIBLE_CODES, sub_area
 from swarm_sim.progress import progress
-from swarm_sim.scenario import Scenario, load_scenario
-from swarm_sim.signals import emissions, gas_expected, rf_expected, sample_signals, sound_expected
+from swarm_sim.scenario.scenario import Scenario, load_scenario
+from swarm_sim.world.areas import POSSIBLE_CODES, sub_area
+from swarm_sim.world.signals import (
+    emissions,
+    gas_expected,
+    rf_expected,
+    sample_signals,
+    sound_expected,
+)
 
 NAME = 'table2'
 HELP = 'joint event codes received in each sub-area (Table 2), by simulation'

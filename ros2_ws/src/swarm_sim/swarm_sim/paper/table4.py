@@ -7,7 +7,7 @@ import argparse
 import os
 from pathlib import Path
 
-from swarm_sim.batch import (
+from swarm_sim.batch.batch import (
     RUN_COLUMNS,
     SUMMARY_COLUMNS,
     Job,
@@ -16,8 +16,8 @@ from swarm_sim.batch import (
     summarise,
     write_csv,
 )
-from swarm_sim.scenario import load_scenario
-from swarm_sim.world import Faults
+from swarm_sim.scenario.scenario import load_scenario
+from swarm_sim.world.world import Faults
 
 NAME = 'table4'
 HELP = 'ten runs at N = 3, 5, 8, 10 on fig10_mine (Table 4, Fig. 14)'

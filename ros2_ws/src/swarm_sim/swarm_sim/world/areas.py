@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarm_sim.errors import SimError
-from swarm_sim.signals import SignalParams, gas_expected, rf_expected, sound_expected
+from swarm_sim.world.signals import SignalParams, gas_expected, rf_expected, sound_expected
 
 __all__ = ['POSSIBLE_CODES', 'sub_area']
 

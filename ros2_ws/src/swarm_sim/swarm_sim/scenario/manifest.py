@@ -23,7 +23,9 @@ def _version(name: str) -> str:
 
 
 def _git_commit() -> str:
-    root = os.environ.get('SWARM_ROOT') or str(Path(__file__).resolve().parents[5])
+    here = Path(__file__).resolve()
+    root = os.environ.get('SWARM_ROOT') or next(
+        (str(p) for p in here.parents if (p / '.git').exists()), str(here.parent))
     try:
         out = subprocess.run(['git', '-C', root, 'rev-parse', 'HEAD'], capture_output=True,
                              text=True, timeout=5, check=False)

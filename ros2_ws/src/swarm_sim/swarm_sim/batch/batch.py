@@ -14,11 +14,11 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from swarm_sim.engine import simulate
+from swarm_sim.batch.engine import simulate
 from swarm_sim.progress import progress
-from swarm_sim.scenario import load_scenario
-from swarm_sim.strategies import apply_strategy
-from swarm_sim.world import Faults
+from swarm_sim.scenario.scenario import load_scenario
+from swarm_sim.scenario.strategies import apply_strategy
+from swarm_sim.world.world import Faults
 
 __all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'plot_fig14', 'run_batch', 'summarise']
 

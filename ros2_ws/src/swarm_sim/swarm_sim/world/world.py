@@ -19,12 +19,12 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_pso_apf.keyed_random import Stream, normal, uniform, uniform_at
 
-from swarm_sim.rays import add_range_noise, cast_rays, ray_pairs
-from swarm_sim.robots import clip_commands, move_robots, odometry_update
-from swarm_sim.scenario import Scenario
-from swarm_sim.signals import sample_signals, walls_crossed
-from swarm_sim.spatial import pairs_between
-from swarm_sim.timing import Phases
+from swarm_sim.scenario.scenario import Scenario
+from swarm_sim.world.rays import add_range_noise, cast_rays, ray_pairs
+from swarm_sim.world.robots import clip_commands, move_robots, odometry_update
+from swarm_sim.world.signals import sample_signals, walls_crossed
+from swarm_sim.world.spatial import pairs_between
+from swarm_sim.world.timing import Phases
 
 __all__ = ['Faults', 'Observation', 'World']
 

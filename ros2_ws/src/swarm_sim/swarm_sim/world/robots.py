@@ -13,9 +13,9 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_pso_apf.control import wrap_angle
 
-from swarm_sim.kernels import integrate_kernel, move_kernel, wall_distance_kernel
-from swarm_sim.maps import OccupancyMap
-from swarm_sim.spatial import near_pairs, row_starts
+from swarm_sim.world.kernels import integrate_kernel, move_kernel, wall_distance_kernel
+from swarm_sim.world.maps import OccupancyMap
+from swarm_sim.world.spatial import near_pairs, row_starts
 
 __all__ = [
     'MotionResult',

@@ -22,7 +22,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from swarm_fusion.fusion import is_blind
-from swarm_fusion.node_tools import (
+from swarm_fusion.ros.node_tools import (
     StepSlots,
     declare,
     declare_from,
@@ -30,7 +30,7 @@ from swarm_fusion.node_tools import (
     step_of,
     time_msg,
 )
-from swarm_fusion.qos import STEP, sensor_qos
+from swarm_fusion.ros.qos import STEP, sensor_qos
 from swarm_msgs.msg import FusionState
 
 from swarm_pso_apf.apf import scan_to_sensors

@@ -16,8 +16,8 @@ from numpy.typing import NDArray
 from swarm_pso_apf.keyed_random import SOURCE, Stream, normal, uniform
 
 from swarm_sim.errors import SimError
-from swarm_sim.kernels import walls_crossed_kernel
-from swarm_sim.maps import OccupancyMap
+from swarm_sim.world.kernels import walls_crossed_kernel
+from swarm_sim.world.maps import OccupancyMap
 
 __all__ = [
     'CallParams',

@@ -41,8 +41,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from swarm_sim.maps import FIG10_GRID
-from swarm_sim.scenario import Scenario, scenario_from_mapping
+from swarm_sim.scenario.scenario import Scenario, scenario_from_mapping
+from swarm_sim.world.maps import FIG10_GRID
 
 __all__ = ['Plan', 'format_table', 'machine', 'plan', 'run_benchmarks', 'tiled_mine',
            'tiled_mine_mapping']
@@ -129,8 +129,8 @@ def machine() -> dict[str, Any]:
 
 def bench_engine(n: int, steps: int) -> dict[str, Any]:
     """One engine run of ``steps`` steps with ``n`` robots, timed per phase."""
-    from swarm_sim.engine import simulate
-    from swarm_sim.timing import Phases
+    from swarm_sim.batch.engine import simulate
+    from swarm_sim.world.timing import Phases
 
     t0 = time.perf_counter()
     s = tiled_mine(n, steps)
@@ -151,7 +151,7 @@ def bench_engine(n: int, steps: int) -> dict[str, Any]:
 
 def bench_rays(n: int, repeats: int = 20) -> dict[str, Any]:
     """Rays per second of :func:`cast_rays` and :func:`cast_rays_loop` on the same poses."""
-    from swarm_sim.rays import cast_rays, cast_rays_loop
+    from swarm_sim.world.rays import cast_rays, cast_rays_loop
 
     s = tiled_mine(n, 1)
     poses, radii, reach = s.start_poses, s.radii, s.robots.sensor_range
@@ -235,7 +235,7 @@ def bench_graph(n: int, steps: int, work: Path, processes: bool = False,
     scenario.write_text(yaml.safe_dump(tiled_mine_mapping(n, steps), sort_keys=False))
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.SystemRandom().randint(101, 200)),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    argv = [sys.executable, '-m', 'swarm_sim.benchmark', '_graph', str(scenario), str(run_dir),
+    argv = [sys.executable, '-m', 'swarm_sim.batch.bench', '_graph', str(scenario), str(run_dir),
             mode, 'processes' if processes else 'composed']
     t0 = time.perf_counter()
     proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -266,7 +266,7 @@ def bench_graph(n: int, steps: int, work: Path, processes: bool = False,
         out['deadline'] = summary['deadline']
     published_file = run_dir / 'published.json'
     if published_file.exists() and not processes:
-        from swarm_sim.topics import run_topics
+        from swarm_sim.ros.topics import run_topics
 
         recorded_topics = run_topics(n)
         published = {k: v for k, v in json.loads(published_file.read_text()).items()
@@ -285,8 +285,8 @@ def _graph_child(scenario: str, run_dir: str, mode: str, how: str) -> int:
     """The measured process: ``swarm run`` with every ``publish`` call counted per topic."""
     from rclpy.publisher import Publisher
 
-    from swarm_sim.launcher import RunOptions, run
-    from swarm_sim.scenario import load_scenario
+    from swarm_sim.ros.launcher import RunOptions, run
+    from swarm_sim.scenario.scenario import load_scenario
 
     published: dict[str, int] = {}
     plain = Publisher.publish

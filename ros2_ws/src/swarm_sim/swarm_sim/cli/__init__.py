@@ -171,7 +171,7 @@ def _int_list(text: str) -> tuple[int, ...]:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from swarm_sim.scenario import load_scenario
+    from swarm_sim.scenario.scenario import load_scenario
 
     if args.robots is not None and args.robots < 1:
         raise SimError(f'--robots must be at least 1, got {args.robots}')
@@ -186,7 +186,7 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _batch(args: argparse.Namespace) -> int:
-    from swarm_sim.batch import (
+    from swarm_sim.batch.batch import (
         RUN_COLUMNS,
         SUMMARY_COLUMNS,
         Job,
@@ -195,9 +195,9 @@ def _batch(args: argparse.Namespace) -> int:
         summarise,
         write_csv,
     )
-    from swarm_sim.scenario import load_scenario
-    from swarm_sim.strategies import apply_strategy
-    from swarm_sim.world import Faults
+    from swarm_sim.scenario.scenario import load_scenario
+    from swarm_sim.scenario.strategies import apply_strategy
+    from swarm_sim.world.world import Faults
 
     s = load_scenario(args.scenario)
     sizes = args.robots or (s.robots.count,)
@@ -225,8 +225,8 @@ def _batch(args: argparse.Namespace) -> int:
 
 
 def _faults(args: argparse.Namespace) -> int:
-    from swarm_sim.fault_report import report
-    from swarm_sim.scenario import load_scenario
+    from swarm_sim.batch.faults import report
+    from swarm_sim.scenario.scenario import load_scenario
 
     if args.robots < 4 or args.repeats < 1 or args.jobs < 1 or args.kill_at_step < 0:
         raise SimError('--robots must be at least 4 (3 are killed), --repeats and --jobs at '
@@ -240,7 +240,7 @@ def _faults(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from swarm_sim.benchmark import format_table, run_benchmarks
+    from swarm_sim.batch.bench import format_table, run_benchmarks
 
     if args.out is None:
         args.out = Path('bench/quick') if args.quick else Path('bench')
@@ -256,7 +256,7 @@ def _bench(args: argparse.Namespace) -> int:
 def _analyze(args: argparse.Namespace) -> int:
     import json
 
-    from swarm_sim.analysis import animate, metrics, plot_fusion, plot_trajectories, read_bag
+    from swarm_sim.analysis.bag import animate, metrics, plot_fusion, plot_trajectories, read_bag
 
     run = read_bag(args.bag, fusion=True)
     m = metrics(run)
@@ -279,8 +279,8 @@ def _analyze(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from swarm_sim.launcher import RunOptions, run
-    from swarm_sim.scenario import load_scenario
+    from swarm_sim.ros.launcher import RunOptions, run
+    from swarm_sim.scenario.scenario import load_scenario
 
     for name in ('robots', 'max_steps'):
         value = getattr(args, name)
@@ -290,7 +290,7 @@ def _run(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if not 0.0 <= value <= 1.0:
             raise SimError(f'--{name.replace("_", "-")} must be in [0, 1], got {value}')
-    from swarm_sim.strategies import apply_strategy
+    from swarm_sim.scenario.strategies import apply_strategy
 
     s = load_scenario(args.scenario).with_overrides(robots=args.robots, seed=args.seed,
                                                     max_steps=args.max_steps)
@@ -315,7 +315,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"swarm robot: robot_{summary['robot']} done at step {summary['steps']} ({state})")
         return 130 if summary['interrupted'] else 0
     if args.plot and Path(summary['bag']).exists():
-        from swarm_sim.analysis import plot_trajectories
+        from swarm_sim.analysis.bag import plot_trajectories
         plot_trajectories(Path(summary['bag']), Path(summary['bag']).parent / 'trajectories.png')
     print_summary(summary)
     return 130 if summary.get('interrupted') else 0

@@ -35,7 +35,7 @@ from swarm_fusion.fusion import (
     sense,
     weights,
 )
-from swarm_fusion.node_tools import (
+from swarm_fusion.ros.node_tools import (
     StepSlots,
     declare,
     declare_from,
@@ -43,7 +43,7 @@ from swarm_fusion.node_tools import (
     step_of,
     time_msg,
 )
-from swarm_fusion.qos import STEP, sensor_qos
+from swarm_fusion.ros.qos import STEP, sensor_qos
 
 __all__ = ['FusionNode', 'main']
 

@@ -1,4 +1,4 @@
-"""The ``world`` node: physics, sensors and the radio of one run (swarm_sim.world.World).
+"""The ``world`` node: physics, sensors and the radio of one run (swarm_sim.world.world.World).
 
 Publishes ``/clock``, ``/map`` (transient local), ``/swarm/status``, ``/swarm/markers``,
 ``/swarm/manifest`` (transient local) and, per robot ``/robot_<id>/``: ``odom`` (its own
@@ -29,18 +29,18 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import ColorRGBA, String
-from swarm_fusion.node_tools import declare, run_nodes, time_msg
-from swarm_fusion.qos import LATCHED, STEP
+from swarm_fusion.ros.node_tools import declare, run_nodes, time_msg
+from swarm_fusion.ros.qos import LATCHED, STEP
 from swarm_msgs.msg import Beacon, BeaconArray, FusionState, SearchStatus, SignalReadings
 from swarm_pso_apf.control import quaternion_of
 from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_sim.errors import SimError
-from swarm_sim.manifest import manifest
-from swarm_sim.scenario import Scenario, load_scenario
-from swarm_sim.spatial import row_starts
-from swarm_sim.topics import robot_ns
-from swarm_sim.world import Faults, World
+from swarm_sim.ros.topics import robot_ns
+from swarm_sim.scenario.manifest import manifest
+from swarm_sim.scenario.scenario import Scenario, load_scenario
+from swarm_sim.world.spatial import row_starts
+from swarm_sim.world.world import Faults, World
 
 __all__ = ['WorldNode', 'main']
 

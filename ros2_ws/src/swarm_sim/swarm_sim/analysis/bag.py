@@ -17,8 +17,8 @@ from numpy.typing import NDArray
 from rosbags.highlevel import AnyReader
 
 from swarm_sim.errors import SimError
-from swarm_sim.maps import OccupancyMap
-from swarm_sim.robots import wall_distance
+from swarm_sim.world.maps import OccupancyMap
+from swarm_sim.world.robots import wall_distance
 
 __all__ = ['BagRun', 'animate', 'metrics', 'occupancy_of', 'plot_fusion', 'plot_trajectories',
            'read_bag']
@@ -53,7 +53,7 @@ def read_bag(path: Path, fusion: bool = False) -> BagRun:
     if not (path / 'metadata.yaml').exists():
         msg = f'{path}: not a rosbag2 directory (no metadata.yaml)'
         raise SimError(msg)
-    from swarm_sim.bagtypes import swarm_typestore
+    from swarm_sim.ros.bagtypes import swarm_typestore
     truth: dict[int, list[tuple[float, float, float, float]]] = {}
     run = BagRun(topics={}, truth={})
     with AnyReader([path], default_typestore=swarm_typestore()) as reader:

@@ -1,6 +1,6 @@
 """The headless batch engine: one run of the whole swarm, stepped without ROS.
 
-Every model is the one the nodes call: :class:`swarm_sim.world.World` for the world side (what
+Every model is the one the nodes call: :class:`swarm_sim.world.world.World` for the world side (what
 the ``world`` node runs), :mod:`swarm_fusion.fusion` for each robot's fusion (what the
 ``fusion`` node runs) and :func:`swarm_pso_apf.motion.motion_step` for its controller (what
 the ``controller`` node runs), called for all robots at once. The order within a step is the
@@ -19,9 +19,9 @@ from swarm_fusion.fusion import hear_pairs, initial_memory, is_blind, sense
 from swarm_pso_apf.control import through_quaternion
 from swarm_pso_apf.motion import initial_state, motion_step
 
-from swarm_sim.scenario import Scenario
-from swarm_sim.timing import Phases
-from swarm_sim.world import Faults, Observation, World
+from swarm_sim.scenario.scenario import Scenario
+from swarm_sim.world.timing import Phases
+from swarm_sim.world.world import Faults, Observation, World
 
 __all__ = ['RunResult', 'as_transported', 'simulate']
 

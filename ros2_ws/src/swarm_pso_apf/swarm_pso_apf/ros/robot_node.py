@@ -6,10 +6,10 @@ What a real robot of the swarm runs (``ros2 run swarm_pso_apf robot --ros-args
 
 from __future__ import annotations
 
-from swarm_fusion.fusion_node import FusionNode
-from swarm_fusion.node_tools import run_nodes
+from swarm_fusion.ros.fusion_node import FusionNode
+from swarm_fusion.ros.node_tools import run_nodes
 
-from swarm_pso_apf.controller_node import ControllerNode
+from swarm_pso_apf.ros.controller_node import ControllerNode
 
 __all__ = ['main']
 

@@ -21,17 +21,17 @@ from swarm_pso_apf.keyed_random import Stream, uniform
 from swarm_pso_apf.motion import MotionParams
 from swarm_pso_apf.pso import PsoParams
 
-from swarm_sim.config import from_mapping, read_yaml_mapping
 from swarm_sim.errors import SimError
-from swarm_sim.maps import FIG10_GRID, OccupancyMap, grid_from_rows, load_map_yaml
-from swarm_sim.robots import disc_hits_wall
-from swarm_sim.signals import SignalParams
-from swarm_sim.spatial import near_pairs
+from swarm_sim.scenario.config import from_mapping, read_yaml_mapping
+from swarm_sim.world.maps import FIG10_GRID, OccupancyMap, grid_from_rows, load_map_yaml
+from swarm_sim.world.robots import disc_hits_wall
+from swarm_sim.world.signals import SignalParams
+from swarm_sim.world.spatial import near_pairs
 
 __all__ = ['RobotParams', 'Scenario', 'find_scenario', 'load_scenario', 'scenario_from_mapping',
            'scenario_names']
 
-SCENARIO_DIR = Path(__file__).parent / 'scenarios'
+SCENARIO_DIR = Path(__file__).resolve().parents[1] / 'scenarios'
 _TOP_KEYS = ('name', 'description', 'seed', 'map', 'target', 'signals', 'robots', 'comm_range',
              'fusion', 'pso', 'motion', 'run')
 

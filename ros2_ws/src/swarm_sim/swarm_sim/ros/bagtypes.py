@@ -16,7 +16,7 @@ def _msg_dir() -> Path:
         from ament_index_python.packages import get_package_share_directory
         return Path(get_package_share_directory('swarm_msgs')) / 'msg'
     except Exception:  # no ament index: the source tree next to this package
-        return Path(__file__).resolve().parents[2] / 'swarm_msgs' / 'msg'
+        return Path(__file__).resolve().parents[3] / 'swarm_msgs' / 'msg'
 
 
 @lru_cache(maxsize=1)

@@ -14,9 +14,9 @@ from numpy.typing import NDArray
 from swarm_pso_apf.motion import MotionParams, initial_state, motion_step
 from swarm_pso_apf.pso import PsoParams
 
-from swarm_sim.maps import OccupancyMap
-from swarm_sim.rays import cast_rays
-from swarm_sim.robots import move_robots, wall_distance
+from swarm_sim.world.maps import OccupancyMap
+from swarm_sim.world.rays import cast_rays
+from swarm_sim.world.robots import move_robots, wall_distance
 
 __all__ = ['DriveResult', 'drive_to_goals']
 

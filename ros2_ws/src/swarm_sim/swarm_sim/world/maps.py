@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from swarm_sim.config import read_yaml_mapping
 from swarm_sim.errors import SimError
+from swarm_sim.scenario.config import read_yaml_mapping
 
 __all__ = ['FIG10_GRID', 'OccupancyMap', 'grid_from_rows', 'load_map_yaml', 'occupancy_values']
 
@@ -74,7 +74,7 @@ class OccupancyMap:
     @property
     def kernel_args(self) -> tuple[NDArray[np.bool_], float, float, float]:
         """(occupied, origin x, origin y, resolution): the map as the compiled kernels take it
-        (:mod:`swarm_sim.kernels`)."""
+        (:mod:`swarm_sim.world.kernels`)."""
         return self.occupied, float(self.origin[0]), float(self.origin[1]), float(self.resolution)
 
     @property

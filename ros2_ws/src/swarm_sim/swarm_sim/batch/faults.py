@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from swarm_sim.batch import RUN_COLUMNS, Job, run_batch, write_csv
-from swarm_sim.world import Faults
+from swarm_sim.batch.batch import RUN_COLUMNS, Job, run_batch, write_csv
+from swarm_sim.world.world import Faults
 
 __all__ = ['Condition', 'conditions', 'report']
 

@@ -2,8 +2,8 @@
 
 These are the simulator's hot paths (per robot, per ray, per 1 cm substep). Written as plain
 loops and compiled (``numba.njit``, no fastmath: IEEE arithmetic as in Python), they run at
-C speed without the temporary arrays a numpy formulation needs. :mod:`swarm_sim.rays` and
-:mod:`swarm_sim.robots` wrap them with the public, documented functions; nothing else calls
+C speed without the temporary arrays a numpy formulation needs. :mod:`swarm_sim.world.rays` and
+:mod:`swarm_sim.world.robots` wrap them with the public, documented functions; nothing else calls
 them. Compiled code is cached beside this file (``__pycache__``), so a process pays the
 compile (a few seconds) only the first time after an install.
 
@@ -195,7 +195,7 @@ def move_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                 near_wall: NDArray[np.bool_], first: NDArray[np.intp], others: NDArray[np.intp]
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_],
                            NDArray[np.bool_]]:
-    """The substep loop of :func:`swarm_sim.robots.move_robots` (see there).
+    """The substep loop of :func:`swarm_sim.world.robots.move_robots` (see there).
 
     ``near_wall``: robots that can reach a wall this period (only they are tested);
     ``others[first[i]:first[i + 1]]``: the robots that robot i can touch this period.

@@ -15,11 +15,11 @@ from typing import Any
 
 from rclpy.node import Node
 from rosbags.rosbag2 import StoragePlugin, Writer
-from swarm_fusion.node_tools import declare, run_nodes
-from swarm_fusion.qos import LATCHED, STEP
+from swarm_fusion.ros.node_tools import declare, run_nodes
+from swarm_fusion.ros.qos import LATCHED, STEP
 
-from swarm_sim.bagtypes import swarm_typestore
-from swarm_sim.topics import LATCHED_TOPICS, message_class, run_topics
+from swarm_sim.ros.bagtypes import swarm_typestore
+from swarm_sim.ros.topics import LATCHED_TOPICS, message_class, run_topics
 
 __all__ = ['RecorderNode', 'main']
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 
 from swarm_sim.errors import SimError
-from swarm_sim.scenario import Scenario
+from swarm_sim.scenario.scenario import Scenario
 
 __all__ = ['STRATEGIES', 'apply_strategy']
 

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
+from swarm_fusion.errors import SwarmError
 
 from swarm_sim.errors import SimError
 
@@ -96,12 +97,10 @@ def from_mapping(cls: type[T], data: Any, where: str, **fixed: Any) -> T:
         return cls(**kwargs)
     except SimError:
         raise
-    except Exception as err:
+    except SwarmError as err:
         # The checks of swarm_fusion / swarm_pso_apf raise their package errors, whose messages
         # name the field in full (e.g. 'fusion.a must be in (0, 1]').
-        if type(err).__module__.endswith('.errors'):
-            raise SimError(str(err)) from err
-        raise
+        raise SimError(str(err)) from err
 
 
 def read_yaml_mapping(path: Path, what: str) -> dict[str, Any]:

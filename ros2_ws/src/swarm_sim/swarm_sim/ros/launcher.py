@@ -27,12 +27,10 @@ import yaml
 
 from swarm_sim.errors import SimError
 from swarm_sim.progress import progress
-from swarm_sim.scenario import Scenario
-from swarm_sim.topics import robot_ns
+from swarm_sim.ros.topics import robot_ns
+from swarm_sim.scenario.scenario import Scenario
 
 __all__ = ['RunOptions', 'node_parameters', 'run']
-
-_INSTALL = Path(__file__).resolve()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,12 +162,12 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.task import Future
-    from swarm_fusion.fusion_node import FusionNode
-    from swarm_fusion.node_tools import make_executor
-    from swarm_pso_apf.controller_node import ControllerNode
+    from swarm_fusion.ros.fusion_node import FusionNode
+    from swarm_fusion.ros.node_tools import make_executor
+    from swarm_pso_apf.ros.controller_node import ControllerNode
 
-    from swarm_sim.recorder_node import RecorderNode
-    from swarm_sim.world_node import WorldNode
+    from swarm_sim.ros.recorder_node import RecorderNode
+    from swarm_sim.ros.world_node import WorldNode
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']),
@@ -245,11 +243,11 @@ def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     the robot is marked lost, the world has left the graph, or Ctrl-C / SIGTERM."""
     import rclpy
     from rclpy.task import Future
-    from swarm_fusion.fusion_node import FusionNode
-    from swarm_fusion.node_tools import make_executor
-    from swarm_fusion.qos import STEP
+    from swarm_fusion.ros.fusion_node import FusionNode
+    from swarm_fusion.ros.node_tools import make_executor
+    from swarm_fusion.ros.qos import STEP
     from swarm_msgs.msg import SearchStatus
-    from swarm_pso_apf.controller_node import ControllerNode
+    from swarm_pso_apf.ros.controller_node import ControllerNode
 
     i = opts.robot_id
     if not 0 <= i < s.robots.count:
@@ -311,7 +309,7 @@ class _StatusWatcher:
     def __init__(self) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
-        from swarm_fusion.qos import STEP
+        from swarm_fusion.ros.qos import STEP
         from swarm_msgs.msg import SearchStatus
 
         self.step = 0

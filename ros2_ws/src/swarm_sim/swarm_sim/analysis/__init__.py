@@ -1,0 +1,1 @@
+"""What a run folder and its bag say: metrics, plots, ground_truth.csv."""
