@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from swarm_sim.analysis.bag import read_bag
@@ -20,6 +21,16 @@ def our_processes(marker: str) -> list[str]:
     """Command lines of live processes whose arguments mention ``marker``."""
     out = subprocess.run(['pgrep', '-af', marker], capture_output=True, text=True)
     return [line for line in out.stdout.splitlines() if 'pgrep' not in line]
+
+
+def engine_ground_truth(s: Any, faults: Any = None) -> str:
+    """The ground_truth.csv text of scenario ``s`` run through the batch engine."""
+    from swarm_sim.analysis.ground_truth import GroundTruthLog, ground_truth_text
+    from swarm_sim.batch.engine import simulate
+
+    log = GroundTruthLog()
+    simulate(s, faults=faults, on_step=log)
+    return ground_truth_text(log.rows)
 
 
 def trajectories(bag: Path) -> np.ndarray:

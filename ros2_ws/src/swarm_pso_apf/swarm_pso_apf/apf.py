@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['SENSOR_ANGLES', 'attraction', 'repulsion', 'resultant', 'scan_to_sensors']
+from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap
 
-#: Table 1: sensor j (1-based) at -7pi/8 + (j - 1) pi/8 relative to the heading (rad).
-SENSOR_ANGLES: NDArray[np.float64] = (-7.0 + np.arange(16, dtype=np.float64)) * (np.pi / 8.0)
+__all__ = ['attraction', 'repulsion', 'scan_to_sensors']
 
 
 # Eq. 19: F'_iG = x'_i - x_i (here divided by dt, so that forces are velocities, m/s).
@@ -42,14 +41,6 @@ def repulsion(ranges: NDArray[np.float64], headings: NDArray[np.float64], sensor
     return np.asarray(gain * np.add.reduce(away, axis=0).T)
 
 
-def resultant(expected: NDArray[np.float64], position: NDArray[np.float64],
-              ranges: NDArray[np.float64], headings: NDArray[np.float64], sensor_range: float,
-              attraction_gain: float, repulsion_gain: float, dt: float) -> NDArray[np.float64]:
-    """F'_i = F'_iG + F'_iO of Eq. 19, (N, 2) (m/s)."""
-    return attraction(expected, position, attraction_gain, dt) + repulsion(
-        ranges, headings, sensor_range, repulsion_gain)
-
-
 def scan_to_sensors(angle_min: float, angle_increment: float, ranges: NDArray[np.float64],
                     range_min: float, range_max: float) -> NDArray[np.float64]:
     """The 16 Table-1 sensor readings (16,) from any planar scan (m), +inf for no return.
@@ -67,6 +58,6 @@ def scan_to_sensors(angle_min: float, angle_increment: float, ranges: NDArray[np
     if len(r) == 0 or not np.isfinite(angle_increment) or angle_increment == 0:
         return np.full(16, np.inf)
     angles = angle_min + angle_increment * np.arange(len(r))
-    rel = (angles[None, :] - SENSOR_ANGLES[:, None] + np.pi) % (2 * np.pi) - np.pi
+    rel = wrap(angles[None, :] - SENSOR_ANGLES[:, None])
     near = np.abs(rel) <= np.pi / 16 + 1e-9
     return np.asarray(np.where(near, r[None, :], np.inf).min(axis=1))

@@ -24,13 +24,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from swarm_pso_apf.apf import SENSOR_ANGLES, attraction, repulsion
-from swarm_pso_apf.control import steer, wrap_angle
+from swarm_pso_apf.apf import attraction, repulsion
+from swarm_pso_apf.control import steer
 from swarm_pso_apf.errors import MotionError
+from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_angle
 from swarm_pso_apf.keyed_random import Stream, uniform
 from swarm_pso_apf.pso import PsoParams, decay_inertia, pso_step
 
-__all__ = ['ESCAPE', 'PSO', 'MotionParams', 'MotionState', 'StepResult', 'free_ahead',
+__all__ = ['ESCAPE', 'PSO', 'Body', 'MotionParams', 'MotionState', 'StepResult', 'free_ahead',
            'initial_state', 'motion_step']
 
 PSO, ESCAPE = 0, 1
@@ -42,7 +43,6 @@ class MotionParams:
 
     Attributes:
         dt: control period (s).
-        v_max, omega_max: limits of Eq. 2 (m/s, rad/s).
         sensor_range: S_R of the proximity sensors (m).
         attraction_gain: multiplies (x' - x) / dt in Eq. 19 (-).
         repulsion_gain: multiplies the sum of reading increments (1/s).
@@ -54,7 +54,6 @@ class MotionParams:
         follow_distance: distance to keep from the wall while following it (m).
         escape_detour: an escape that leads this much farther from the attractor than where
             it began is abandoned (m).
-        radius: the robot's own radius (m): ranges are measured from its centre.
         brake_time, margin: the speed governor: v <= (free distance ahead - margin) /
             brake_time, where the free distance is how far the disc can go straight on before
             it touches what a ray sees (the actuator-side filtering of section 2.1.2).
@@ -65,8 +64,6 @@ class MotionParams:
     """
 
     dt: float = 0.1
-    v_max: float = 1.0
-    omega_max: float = 2.0
     sensor_range: float = 1.5
     attraction_gain: float = 1.0
     repulsion_gain: float = 0.6
@@ -77,7 +74,6 @@ class MotionParams:
     escape_steps: int = 300
     follow_distance: float = 0.6
     escape_detour: float = 6.0
-    radius: float = 0.3
     brake_time: float = 0.4
     margin: float = 0.05
     spiral_spacing: float = 2.0
@@ -85,8 +81,8 @@ class MotionParams:
     search: str = 'pso'
 
     def __post_init__(self) -> None:
-        for name in ('dt', 'v_max', 'omega_max', 'sensor_range', 'follow_distance',
-                     'spiral_spacing', 'escape_detour', 'radius', 'brake_time'):
+        for name in ('dt', 'sensor_range', 'follow_distance', 'spiral_spacing',
+                     'escape_detour', 'brake_time'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 msg = f'motion.{name} must be positive, got {value}'
@@ -106,6 +102,35 @@ class MotionParams:
         if self.stuck_window < 2 or self.escape_steps < 1:
             msg = 'motion.stuck_window must be >= 2 and motion.escape_steps >= 1'
             raise MotionError(msg)
+
+
+@dataclass(frozen=True)
+class Body:
+    """What each robot is, (N,) each: its size and the limits of Eq. 2.
+
+    One per robot, so that a swarm of unequal robots (Fig. 12) is one call; a node builds it
+    for its one robot (:meth:`one`).
+    """
+
+    radius: NDArray[np.float64]  # (N,) ranges are measured from the centre of the disc (m)
+    v_max: NDArray[np.float64]  # (N,) (m/s), Eq. 2
+    omega_max: NDArray[np.float64]  # (N,) (rad/s), Eq. 2
+
+    def __post_init__(self) -> None:
+        for name in ('radius', 'v_max', 'omega_max'):
+            value = np.asarray(getattr(self, name), dtype=np.float64)
+            if value.ndim != 1 or not (np.all(np.isfinite(value)) and np.all(value > 0)):
+                msg = f'{name} must be positive, one per robot, got {value.tolist()}'
+                raise MotionError(msg)
+            object.__setattr__(self, name, value)
+        if not len(self.radius) == len(self.v_max) == len(self.omega_max):
+            msg = 'radius, v_max and omega_max must have one value per robot each'
+            raise MotionError(msg)
+
+    @classmethod
+    def one(cls, radius: float, v_max: float, omega_max: float) -> Body:
+        """The body of a single robot (what a node calls the pure functions with)."""
+        return cls(np.array([radius]), np.array([v_max]), np.array([omega_max]))
 
 
 @dataclass(frozen=True)
@@ -164,7 +189,8 @@ def _rotate(v: NDArray[np.float64], angle: NDArray[np.float64]) -> NDArray[np.fl
 
 
 def _spiral_target(s: MotionState, position: NDArray[np.float64], blind: NDArray[np.bool_],
-                   m: MotionParams) -> tuple[NDArray[np.float64], MotionState]:
+                   m: MotionParams, v_max: NDArray[np.float64]
+                   ) -> tuple[NDArray[np.float64], MotionState]:
     """Expected positions on each blind robot's expanding spiral (r = spacing angle / 2 pi)."""
     start = blind & ~s.was_blind
     centre = np.where(start[:, None], position, s.spiral_centre)
@@ -173,7 +199,7 @@ def _spiral_target(s: MotionState, position: NDArray[np.float64], blind: NDArray
     point = centre + radius[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
     # Advance along the spiral at about v_max, but wait for a robot the walls hold back.
     lag = np.hypot(*(point - position).T)
-    step = m.v_max * m.dt / np.maximum(radius, 0.5 * m.spiral_spacing)
+    step = v_max * m.dt / np.maximum(radius, 0.5 * m.spiral_spacing)
     angle = np.where(blind & (lag < 1.0), angle + step, angle)
     radius = m.spiral_spacing * angle / (2.0 * np.pi)
     point = centre + radius[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
@@ -194,7 +220,7 @@ _SIN, _COS = np.sin(SENSOR_ANGLES), np.cos(SENSOR_ANGLES)
 _FORWARD = _COS > 0
 
 
-def free_ahead(ranges: NDArray[np.float64], radius: float, margin: float
+def free_ahead(ranges: NDArray[np.float64], radius: NDArray[np.float64], margin: float
                ) -> NDArray[np.float64]:
     """(N,) how far each disc can drive straight ahead before touching a ray's return (m).
 
@@ -205,8 +231,9 @@ def free_ahead(ranges: NDArray[np.float64], radius: float, margin: float
     with np.errstate(invalid='ignore'):
         lateral = np.abs(d * _SIN[None, :])
         ahead = d * _COS[None, :]
-    in_path = np.isfinite(d) & _FORWARD[None, :] & (lateral < radius + margin)
-    gap = np.where(in_path, ahead - radius - margin, np.inf)
+    r = np.asarray(radius, dtype=np.float64)[:, None]
+    in_path = np.isfinite(d) & _FORWARD[None, :] & (lateral < r + margin)
+    gap = np.where(in_path, ahead - r - margin, np.inf)
     return np.asarray(np.maximum(gap.min(axis=1), 0.0))
 
 
@@ -234,8 +261,8 @@ def _pso_iteration(state: MotionState, x: NDArray[np.float64],
 
 def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[np.float64],
                 personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
-                blind: NDArray[np.bool_], pso: PsoParams, m: MotionParams, seed: int,
-                robot_ids: NDArray[np.int64], step: int,
+                blind: NDArray[np.bool_], pso: PsoParams, m: MotionParams, body: Body,
+                seed: int, robot_ids: NDArray[np.int64], step: int,
                 goal: NDArray[np.float64] | None = None) -> StepResult:
     """One control step of Algorithm 2 for every robot.
 
@@ -245,6 +272,7 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
         ranges: (N, 16) proximity readings (m), +inf for no return.
         personal_best, neighbourhood_best: (N, 2) from the fusion (m).
         blind: (N,) nothing sensed and no beacon heard (spiral search).
+        body: (N,) each robot's radius and limits.
         seed, robot_ids, step: the key of the PSO's and the random walk's draws.
         goal: (N, 2) fixed goals instead of PSO (Figs. 12, 13), or None.
     """
@@ -259,7 +287,7 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     if goal is None:
         if m.search == 'random_walk':  # the baseline ignores the signals altogether
             blind = np.zeros(n, dtype=bool)
-        spiral, s = _spiral_target(state, x, blind, m)
+        spiral, s = _spiral_target(state, x, blind, m, body.v_max)
         reached = np.hypot(*(state.target - x).T) < pso.reach
         changed = np.any(np.abs(neighbourhood_best - state.last_best) > 1e-9, axis=1) | \
             np.isnan(state.last_best).any(axis=1)
@@ -286,7 +314,7 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     attractor = target
     # This control step's expected position: one step of at most v_max dt towards x'.
     to_target = target - x
-    reach_now = np.minimum(np.hypot(to_target[:, 0], to_target[:, 1]), m.v_max * m.dt)
+    reach_now = np.minimum(np.hypot(to_target[:, 0], to_target[:, 1]), body.v_max * m.dt)
     expected = x + _unit(to_target) * reach_now[:, None]
 
     # 2. Eq. 19: attraction to the expected position plus the rays' repulsion.
@@ -330,10 +358,10 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
             keep = np.where(has_wall, (m.follow_distance - near) * 2.0, 0.0)
             along = tangent + keep[:, None] * rep_dir
             lost = _rotate(np.stack([np.cos(heading), np.sin(heading)], -1), side * np.pi / 3)
-            follow = np.where(has_wall[:, None], _unit(along), lost) * m.v_max + repel
+            follow = np.where(has_wall[:, None], _unit(along), lost) * body.v_max[:, None] + repel
             desired = np.where(escaping[:, None], follow, force)
         else:
-            walk_dir = np.stack([np.cos(walk), np.sin(walk)], -1) * m.v_max
+            walk_dir = np.stack([np.cos(walk), np.sin(walk)], -1) * body.v_max[:, None]
             desired = np.where(escaping[:, None], walk_dir + repel, force)
         left = np.where(escaping, left - 1, left)
         bearing = np.arctan2(attractor[:, 1] - x[:, 1], attractor[:, 0] - x[:, 0])
@@ -353,9 +381,9 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
 
     # 4. Eq. 3, 4, 8, 9: (v, omega) along the desired direction, within the limits, and no
     #    faster than the robot can stop before what its rays see ahead.
-    v, omega = steer(desired, heading, m.v_max, m.omega_max, m.dt)
+    v, omega = steer(desired, heading, body.v_max, body.omega_max, m.dt)
     if m.use_apf:  # the governor belongs to the collision avoidance: no-apf drives blind
-        v = np.minimum(v, free_ahead(ranges, m.radius, m.margin) / m.brake_time)
+        v = np.minimum(v, free_ahead(ranges, body.radius, m.margin) / m.brake_time)
     new = replace(s, velocity=velocity, inertia=inertia, mode=mode, escape_left=left,
                   escape_side=side, escape_heading=walk, hit_distance=hit,
                   window_start=window_start, window_count=count)

@@ -34,9 +34,9 @@ from swarm_fusion.ros.qos import STEP, sensor_qos
 from swarm_msgs.msg import FusionState
 
 from swarm_pso_apf.apf import scan_to_sensors
-from swarm_pso_apf.control import yaw_of
 from swarm_pso_apf.errors import MotionError
-from swarm_pso_apf.motion import MotionParams, MotionState, initial_state, motion_step
+from swarm_pso_apf.geometry import yaw_of
+from swarm_pso_apf.motion import Body, MotionParams, MotionState, initial_state, motion_step
 from swarm_pso_apf.pso import PsoParams
 
 __all__ = ['ControllerNode', 'main']
@@ -64,15 +64,20 @@ class ControllerNode(Node):
                                'QoS of the odom and scan subscriptions: reliable|best_effort'))
         self.motion = declare_from(self, MotionParams, {
             'dt': 'control period (s)',
-            'v_max': 'speed limit (m/s), Eq. 2',
-            'omega_max': 'turn-rate limit (rad/s), Eq. 2',
             'sensor_range': 'S_R of the proximity sensors (m)',
             'attraction_gain': "gain of (x' - x) / dt in Eq. 19",
             'repulsion_gain': "gain of the rays' increments in Eq. 19 (1/s)",
             'escape': 'local-minimum escape: wall_follow or random_walk',
             'use_apf': 'use the potential field (false: the no-apf baseline)',
-            'radius': "this robot's radius (m)",
         }, error=MotionError)
+        try:
+            self.body = Body.one(
+                float(declare(self, 'radius', 0.3, "this robot's radius (m)", 1e-3, 100.0)),
+                float(declare(self, 'v_max', 1.0, 'speed limit (m/s), Eq. 2', 1e-3, 100.0)),
+                float(declare(self, 'omega_max', 2.0, 'turn-rate limit (rad/s), Eq. 2',
+                              1e-3, 100.0)))
+        except MotionError as err:
+            raise ValueError(str(err)) from err
         self.pso = declare_from(self, PsoParams, {
             'inertia': 'zeta_0 of Eq. 7', 'inertia_decay': 'c3 of Algorithm 2 line 27',
             'inertia_floor': 'lowest zeta', 'c1': 'cognitive constant', 'c2': 'social constant',
@@ -163,14 +168,15 @@ class ControllerNode(Node):
             nb = np.array([[fusion.neighbourhood_best.x, fusion.neighbourhood_best.y]])
             blind = is_blind(np.array([fusion.personal_best_fusion]),
                              np.array([fusion.neighbourhood_best_id]))
-        out = motion_step(self.state, p, r, pb, nb, blind, self.pso, self.motion, self.seed,
-                          np.array([self.robot_id], dtype=np.int64), step)
+        out = motion_step(self.state, p, r, pb, nb, blind, self.pso, self.motion, self.body,
+                          self.seed, np.array([self.robot_id], dtype=np.int64), step)
         self.state = out.state
         v, w = float(out.v[0]), float(out.omega[0])
         cmd = Twist()
         if math.isfinite(v) and math.isfinite(w):
-            cmd.linear.x = min(max(v, 0.0), self.motion.v_max)
-            cmd.angular.z = min(max(w, -self.motion.omega_max), self.motion.omega_max)
+            v_max, omega_max = float(self.body.v_max[0]), float(self.body.omega_max[0])
+            cmd.linear.x = min(max(v, 0.0), v_max)
+            cmd.angular.z = min(max(w, -omega_max), omega_max)
         expected = PointStamped()
         expected.header.stamp, expected.header.frame_id = time_msg(step * self.motion.dt), \
             self.frame_id

@@ -15,13 +15,13 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 from rosbags.highlevel import AnyReader
+from swarm_pso_apf.geometry import yaw_of
 
 from swarm_sim.errors import SimError
 from swarm_sim.world.maps import OccupancyMap
 from swarm_sim.world.robots import wall_distance
 
-__all__ = ['BagRun', 'animate', 'metrics', 'occupancy_of', 'plot_fusion', 'plot_trajectories',
-           'read_bag']
+__all__ = ['BagRun', 'metrics', 'occupancy_of', 'read_bag']
 
 
 @dataclass
@@ -69,7 +69,7 @@ def read_bag(path: Path, fusion: bool = False) -> BagRun:
             if conn.topic.endswith('/ground_truth'):
                 robot = int(conn.topic.split('/')[1].split('_')[1])
                 q = message.pose.pose.orientation
-                yaw = float(np.arctan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y**2 + q.z**2)))
+                yaw = yaw_of(q.x, q.y, q.z, q.w)
                 t = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
                 truth.setdefault(robot, []).append(
                     (t, message.pose.pose.position.x, message.pose.pose.position.y, yaw))
@@ -89,49 +89,6 @@ def read_bag(path: Path, fusion: bool = False) -> BagRun:
         run.truth[robot] = arr
     run.status.sort(key=lambda s: s.step)
     return run
-
-
-def plot_trajectories(bag: Path, out: Path) -> None:
-    """Map, every robot's path, the target, and where it was found, as a PNG."""
-    from swarm_sim.paper.figures import pyplot
-
-    run = read_bag(bag)
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(8, 7))
-    if run.grid is not None:
-        g = run.grid
-        values = np.asarray(g.data, dtype=np.int16).reshape(g.info.height, g.info.width)
-        x0, y0 = g.info.origin.position.x, g.info.origin.position.y
-        x1, y1 = x0 + g.info.width * g.info.resolution, y0 + g.info.height * g.info.resolution
-        shade = np.where(values == 0, 1.0, np.where(values < 0, 0.8, 0.25))
-        ax.imshow(shade, origin='lower', extent=(x0, x1, y0, y1), cmap='gray', vmin=0, vmax=1,
-                  interpolation='nearest')
-    cmap = plt.get_cmap('tab10')
-    for robot, t in sorted(run.truth.items()):
-        ax.plot(t[:, 1], t[:, 2], lw=1.2, color=cmap(robot % 10), label=f'robot {robot}')
-        ax.plot(t[0, 1], t[0, 2], 'o', ms=5, color=cmap(robot % 10))
-    target = run.target
-    last = run.status[-1] if run.status else None
-    if target is not None:
-        ax.plot(*target, '*', ms=18, color='red', label='target (miner)')
-    if last is not None and last.found and last.finder_id in run.truth:
-        t = run.truth[last.finder_id]
-        ax.plot(t[-1, 1], t[-1, 2], 'X', ms=12, color='black',
-                label=f'found by robot {last.finder_id}')
-    title = run.manifest.get('scenario_file', str(bag))
-    if last is not None:
-        title = (f'{Path(title).stem}: {"found" if last.found else "not found"} at step '
-                 f'{last.step} ({last.sim_time:.1f} s), {last.total_distance:.0f} m driven, '
-                 f'{last.collisions} contacts')
-    ax.set_title(title, fontsize=10)
-    ax.set_xlabel('x (m)')
-    ax.set_ylabel('y (m)')
-    ax.set_aspect('equal')
-    ax.legend(loc='best', fontsize=8)
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
 
 
 def occupancy_of(grid_msg: Any) -> OccupancyMap:
@@ -210,67 +167,3 @@ def metrics(run: BagRun) -> dict[str, Any]:
         'robots_lost': [int(i) for i in last.robots_lost] if last else [],
         'topics': run.topics,
     }
-
-
-def plot_fusion(run: BagRun, out: Path) -> None:
-    """Fusion over time per robot, and fusion against the true distance to the target."""
-    from swarm_sim.paper.figures import pyplot
-
-    plt = pyplot()
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.4))
-    target = run.target
-    for robot, states in sorted(run.fusion.items()):
-        t = [s.step for s in states]
-        a1.plot(t, [s.fusion for s in states], lw=0.8, label=f'robot {robot}')
-        if target is not None:
-            d = [float(np.hypot(s.position.x - target[0], s.position.y - target[1]))
-                 for s in states if s.fusion > 0]
-            a2.scatter(d, [s.fusion for s in states if s.fusion > 0], s=6, alpha=0.5)
-    a1.set_xlabel('step')
-    a1.set_ylabel('fusion')
-    a1.legend(fontsize=8)
-    a2.set_xlabel('true distance to the target (m)')
-    a2.set_ylabel('fusion (readings with a detection)')
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-
-
-def animate(run: BagRun, out: Path, frames: int = 120) -> None:
-    """The run as a GIF: map, robots, target (and bests, from the fusion states)."""
-    from matplotlib.animation import FuncAnimation, PillowWriter
-
-    from swarm_sim.paper.figures import draw_map, pyplot
-
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6, 6))
-    if run.grid is not None:
-        draw_map(ax, occupancy_of(run.grid))
-    robots = sorted(run.truth)
-    k = min(len(run.truth[i]) for i in robots)
-    idx = np.unique(np.linspace(0, k - 1, min(frames, k)).astype(int))
-    if run.target is not None:
-        ax.plot(*run.target, '*', ms=16, color='red')
-    dots = ax.scatter([], [], s=40, c='tab:blue', zorder=3)
-    bests = ax.scatter([], [], s=25, c='gold', marker='D', zorder=2)
-    trails = [ax.plot([], [], lw=0.8)[0] for _ in robots]
-    title = ax.set_title('')
-    best_at = {r: {s.step: (s.neighbourhood_best.x, s.neighbourhood_best.y)
-                   for s in run.fusion.get(r, [])} for r in robots}
-
-    def frame(j: int) -> list[Any]:
-        step = int(idx[j])
-        xy = np.array([run.truth[r][step, 1:3] for r in robots])
-        dots.set_offsets(xy)
-        b = [best_at[r][step] for r in robots if step in best_at[r]]
-        bests.set_offsets(np.array(b) if b else np.zeros((0, 2)))
-        for line, r in zip(trails, robots, strict=True):
-            line.set_data(run.truth[r][:step + 1, 1], run.truth[r][:step + 1, 2])
-        title.set_text(f'step {step}')
-        return [dots, bests, title, *trails]
-
-    anim = FuncAnimation(fig, frame, frames=len(idx), blit=False)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(out, writer=PillowWriter(fps=10))
-    plt.close(fig)

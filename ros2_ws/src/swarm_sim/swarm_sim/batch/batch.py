@@ -10,20 +10,21 @@ import csv
 import multiprocessing
 import statistics
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 from swarm_sim.batch.engine import simulate
 from swarm_sim.progress import progress
-from swarm_sim.scenario.scenario import load_scenario
+from swarm_sim.scenario.scenario import Scenario, load_scenario
 from swarm_sim.scenario.strategies import apply_strategy
-from swarm_sim.world.world import Faults
+from swarm_sim.world.world import Faults, RunResult
 
-__all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'plot_fig14', 'run_batch', 'summarise']
+__all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'job_scenario', 'plot_fig14', 'result_row',
+           'run_batch', 'summarise', 'table', 'write_csv']
 
-RUN_COLUMNS = ['strategy', 'robots', 'seed', 'found', 'steps', 'sim_time_s', 'total_distance_m',
-               'contacts', 'first_detection_step']
+#: runs.csv: one row per run, the fields of :class:`RunResult` (robots_lost as "1 3").
+RUN_COLUMNS = [f.name for f in fields(RunResult)]
 SUMMARY_COLUMNS = ['strategy', 'robots', 'runs', 'success_rate', 'mean_steps', 'median_steps',
                    'mean_total_distance_m']
 
@@ -36,22 +37,26 @@ class Job:
     strategy: str
     robots: int
     seed: int
-    faults: Faults
-    kill: tuple[int, ...] = ()
-    kill_at_step: int = 0
+    faults: Faults = field(default_factory=Faults)
     max_steps: int | None = None
 
 
-def _one(job: Job) -> dict[str, Any]:
+def job_scenario(job: Job) -> Scenario:
+    """The scenario a job runs: the file with its robot count, seed, step limit and strategy."""
     s = load_scenario(job.scenario).with_overrides(robots=job.robots, seed=job.seed,
                                                    max_steps=job.max_steps)
-    s = apply_strategy(s, job.strategy)
-    r = simulate(s, job.seed, job.faults, kill={k: job.kill_at_step for k in job.kill})
-    return {'strategy': job.strategy, 'robots': job.robots, 'seed': job.seed,
-            'found': r.found, 'steps': r.steps, 'sim_time_s': r.sim_time_s,
-            'total_distance_m': round(r.total_distance_m, 3), 'contacts': r.contacts,
-            'first_detection_step': r.first_detection_step,
-            'wall_contacts': r.wall_contacts, 'robot_contacts': r.robot_contacts}
+    return apply_strategy(s, job.strategy)
+
+
+def result_row(r: RunResult) -> dict[str, Any]:
+    """A run's outcome as a runs.csv row."""
+    row = r.as_dict()
+    row['robots_lost'] = ' '.join(str(i) for i in r.robots_lost)
+    return row
+
+
+def _one(job: Job) -> dict[str, Any]:
+    return result_row(simulate(job_scenario(job), job.seed, job.faults))
 
 
 def run_batch(jobs: Sequence[Job], workers: int = 1, desc: str = 'runs') -> list[dict[str, Any]]:
@@ -91,6 +96,28 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def table(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
+    """Rows as an aligned text table with a header (numbers right-aligned)."""
+    cells = [[str(c) for c in columns]]
+    cells += [['' if r.get(c) is None else str(r.get(c)) for c in columns] for r in rows]
+    width = [max(len(row[i]) for row in cells) for i in range(len(columns))]
+
+    def numeric(text: str) -> bool:
+        try:
+            float(text)
+        except ValueError:
+            return False
+        return True
+
+    lines = []
+    for k, row in enumerate(cells):
+        parts = [v.rjust(w) if k and numeric(v) else v.ljust(w)
+                 for v, w in zip(row, width, strict=True)]
+        lines.append('  '.join(parts).rstrip())
+    lines.insert(1, '  '.join('-' * w for w in width))
+    return '\n'.join(lines)
+
+
 def write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> None:
     """Rows as CSV with the given columns (extra keys left out)."""
     with path.open('w', newline='') as f:
@@ -102,7 +129,7 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]
 def plot_fig14(summary: Sequence[dict[str, Any]], path: Path, title: str,
                paper: dict[int, tuple[float, float]] | None = None) -> None:
     """Time (steps) and total distance against swarm size, one line per strategy (Fig. 14)."""
-    from swarm_sim.paper.figures import pyplot
+    from swarm_sim.analysis.plots import pyplot
 
     plt = pyplot()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
@@ -127,8 +154,3 @@ def plot_fig14(summary: Sequence[dict[str, Any]], path: Path, title: str,
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def as_dict(job: Job) -> dict[str, Any]:
-    """A job as plain data (for manifests)."""
-    return asdict(job)

@@ -11,12 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from swarm_pso_apf.motion import MotionParams, initial_state, motion_step
+from swarm_pso_apf.motion import Body, MotionParams, initial_state, motion_step
 from swarm_pso_apf.pso import PsoParams
 
 from swarm_sim.world.maps import OccupancyMap
 from swarm_sim.world.rays import cast_rays
-from swarm_sim.world.robots import move_robots, wall_distance
+from swarm_sim.world.robots import Contacts, move_robots, wall_distance
 
 __all__ = ['DriveResult', 'drive_to_goals']
 
@@ -35,33 +35,31 @@ class DriveResult:
     robot_contacts: int
 
 
-def drive_to_goals(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[np.float64],
+def drive_to_goals(grid: OccupancyMap, poses: NDArray[np.float64], body: Body,
                    goals: NDArray[np.float64], m: MotionParams, max_steps: int = 1500,
                    tolerance: float = 0.3, seed: int = 1) -> DriveResult:
     """Drive every robot to its goal; a robot that arrives (within ``tolerance``) stops."""
     n = len(poses)
+    radii = body.radius
     state = initial_state(poses, PsoParams())
     ids = np.arange(n, dtype=np.int64)
     traj = [poses.copy()]
     reached = np.zeros(n, dtype=bool)
     steps = np.full(n, max_steps, dtype=np.int64)
-    wall_contacts = robot_contacts = 0
-    in_wall = np.zeros(n, dtype=bool)
-    in_robot = np.zeros(n, dtype=bool)
+    contacts = Contacts(n)
     clearance = wall_distance(grid, poses[:, :2], m.sensor_range) - radii
     gap = np.inf
     for k in range(max_steps):
         ranges = cast_rays(grid, poses, radii, m.sensor_range)
         out = motion_step(state, poses, ranges, poses[:, :2], poses[:, :2],
-                          np.zeros(n, dtype=bool), PsoParams(), m, seed, ids, k, goal=goals)
+                          np.zeros(n, dtype=bool), PsoParams(), m, body, seed, ids, k,
+                          goal=goals)
         state = out.state
         v = np.where(reached, 0.0, out.v)
         omega = np.where(reached, 0.0, out.omega)
         moved = move_robots(grid, poses, radii, v, omega, m.dt)
         poses = moved.poses
-        wall_contacts += int(np.sum(moved.wall_contact & ~in_wall))
-        robot_contacts += int(np.sum(moved.robot_contact & ~in_robot))
-        in_wall, in_robot = moved.wall_contact, moved.robot_contact
+        contacts.count(moved)
         traj.append(poses.copy())
         clearance = np.minimum(clearance,
                                wall_distance(grid, poses[:, :2], m.sensor_range) - radii)
@@ -77,4 +75,4 @@ def drive_to_goals(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArra
             break
     t = np.asarray(traj)
     length = np.sum(np.hypot(*np.diff(t[:, :, :2], axis=0).transpose(2, 0, 1)), axis=0)
-    return DriveResult(t, reached, steps, length, clearance, gap, wall_contacts, robot_contacts)
+    return DriveResult(t, reached, steps, length, clearance, gap, contacts.wall, contacts.robot)

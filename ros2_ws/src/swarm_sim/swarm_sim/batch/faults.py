@@ -40,8 +40,9 @@ def report(scenario: str, robots: int, repeats: int, seed: int, kill_at_step: in
            out: Path) -> list[dict[str, Any]]:
     """Run every condition; returns one summary row per condition."""
     conds = conditions(robots)
-    batch = [Job(scenario, 'fusion-pso', robots, seed + r, Faults(beacon_loss=c.beacon_loss),
-                 c.kill, kill_at_step) for c in conds for r in range(repeats)]
+    batch = [Job(scenario, 'fusion-pso', robots, seed + r,
+                 Faults(beacon_loss=c.beacon_loss, kill=c.kill, kill_at_step=kill_at_step))
+             for c in conds for r in range(repeats)]
     rows = run_batch(batch, jobs, desc='fault runs')
     for i, row in enumerate(rows):
         row['condition'] = conds[i // repeats].label

@@ -8,10 +8,10 @@ import json
 from pathlib import Path
 
 import numpy as np
-from swarm_pso_apf.motion import MotionParams
+from swarm_pso_apf.motion import Body, MotionParams
 
+from swarm_sim.analysis.plots import draw_map, pyplot
 from swarm_sim.batch.drive import DriveResult, drive_to_goals
-from swarm_sim.paper.figures import draw_map, pyplot
 from swarm_sim.world.maps import OccupancyMap
 
 NAME = 'fig12'
@@ -29,8 +29,9 @@ def simulate() -> tuple[OccupancyMap, DriveResult, np.ndarray]:
     """The Fig. 12 drive: a 16 m x 10 m open hall at 0.1 m a cell."""
     grid = OccupancyMap(np.zeros((100, 160), dtype=np.int8), 0.1)
     goals = STARTS[::-1, :2].copy()
-    m = MotionParams(sensor_range=2.0, radius=float(RADII.max()))
-    return grid, drive_to_goals(grid, STARTS.copy(), RADII, goals, m), goals
+    m = MotionParams(sensor_range=2.0)
+    body = Body(RADII, np.full(len(RADII), 1.0), np.full(len(RADII), 2.0))
+    return grid, drive_to_goals(grid, STARTS.copy(), body, goals, m), goals
 
 
 def run(args: argparse.Namespace) -> int:

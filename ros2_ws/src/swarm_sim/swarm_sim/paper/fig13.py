@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from swarm_pso_apf.motion import MotionParams
+from swarm_pso_apf.motion import Body, MotionParams
 
+from swarm_sim.analysis.plots import draw_map, pyplot
 from swarm_sim.batch.drive import DriveResult, drive_to_goals
-from swarm_sim.paper.figures import draw_map, pyplot
 from swarm_sim.world.maps import OccupancyMap
 
 NAME = 'fig13'
@@ -23,7 +23,7 @@ RES = 0.1  # m per cell
 SIZE = (16.0, 10.0)  # m
 START = np.array([[2.0, 5.0, 0.0]])
 GOAL = np.array([[14.0, 5.0]])
-RADIUS = np.array([0.3])
+BODY = Body.one(radius=0.3, v_max=1.0, omega_max=2.0)
 # The random-walk escape needs thousands of steps to leave the U-trap by chance (5823 in the
 # shipped set-up); wall following needs a few hundred.
 MAX_STEPS = 8000
@@ -57,7 +57,7 @@ def simulate(escape: str = 'wall_follow') -> dict[str, tuple[OccupancyMap, Drive
     out = {}
     for name, rects in CASES.items():
         grid = case_map(rects)
-        out[name] = (grid, drive_to_goals(grid, START.copy(), RADIUS, GOAL, m,
+        out[name] = (grid, drive_to_goals(grid, START.copy(), BODY, GOAL, m,
                                           max_steps=MAX_STEPS))
     return out
 

@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
             for n in PAPER for r in range(args.repeats)]
     rows = run_batch(jobs, args.jobs, desc='table4')
     summary = summarise(rows)
-    write_csv(out / 'runs.csv', rows, [*RUN_COLUMNS, 'wall_contacts', 'robot_contacts'])
+    write_csv(out / 'runs.csv', rows, RUN_COLUMNS)
     write_csv(out / 'summary.csv', summary, SUMMARY_COLUMNS)
     plot_fig14(summary, out / 'fig14.png', f'Fig. 14 on {s.name}: {args.repeats} runs per '
                'swarm size (found runs)', PAPER)
@@ -71,8 +71,8 @@ def run(args: argparse.Namespace) -> int:
         'What the paper leaves unspecified and this scenario assumes: the scale of Fig. 10 (here '
         f'{s.grid.resolution} m a cell, a {s.grid.size[0]:.0f} m x {s.grid.size[1]:.0f} m mine '
         f'section), robot size and speed ({s.robots.radius[0]} m radius, v_max '
-        f'{s.robots.v_max} m/s, omega_max {s.robots.omega_max} rad/s), start positions (random '
-        f'in {list(s.robots.start_region or [])}), the target '
+        f'{s.robots.v_max[0]} m/s, omega_max {s.robots.omega_max[0]} rad/s), start positions '
+        f'(random in {list(s.robots.start_region or [])}), the target '
         f'({list(s.target.position)}) and the capture radius ({s.target.capture_radius} m), '
         'the plume, path-loss and sound constants (README), noise levels, the PSO and APF '
         f'constants and the comm range ({s.comm_range} m), and the step limit '

@@ -25,31 +25,50 @@ from typing import Any
 
 import yaml
 
+from swarm_sim.analysis.ground_truth import (
+    FILE as GROUND_TRUTH,
+)
+from swarm_sim.analysis.ground_truth import (
+    GroundTruthLog,
+    ground_truth_of_bag,
+    write_ground_truth,
+)
 from swarm_sim.errors import SimError
 from swarm_sim.progress import progress
 from swarm_sim.ros.topics import robot_ns
-from swarm_sim.scenario.scenario import Scenario
+from swarm_sim.scenario.scenario import Scenario, robot_node_parameters
+from swarm_sim.world.world import Faults, World
 
 __all__ = ['RunOptions', 'node_parameters', 'run']
 
 
 @dataclasses.dataclass(frozen=True)
 class RunOptions:
-    """What ``swarm run`` was asked for."""
+    """What ``swarm run`` (``world``, ``robot``) was asked for, beyond the scenario."""
 
     mode: str = 'lockstep'
     processes: bool = False
+    engine: bool = False  # the batch engine instead of the graph, into the same run folder
     record: Path | None = None
-    beacon_loss: float = 0.0
-    occlusion: bool = False
-    sensor_dropout: float = 0.0
-    kill: tuple[int, ...] = ()
-    kill_at_step: int = 0
+    faults: Faults = dataclasses.field(default_factory=Faults)
     lost_timeout: float = 5.0
     quiet: bool = False
     part: str = 'all'  # 'all'; 'world' (world and recorder only); 'robot' (robot_id only)
     robot_id: int = 0
     start_timeout: float = 60.0  # how long the world waits for the robots to appear (s)
+    plot: bool = True  # draw <run>/trajectories.png
+
+    def __post_init__(self) -> None:
+        if self.mode not in ('lockstep', 'realtime'):
+            msg = f"mode must be 'lockstep' or 'realtime', got {self.mode!r}"
+            raise SimError(msg)
+        if self.engine and (self.processes or self.mode != 'lockstep' or self.part != 'all'):
+            msg = '--engine runs the lockstep run headless: not with --processes or realtime'
+            raise SimError(msg)
+        for name in ('lost_timeout', 'start_timeout'):
+            if not getattr(self, name) > 0:
+                msg = f'{name} must be positive, got {getattr(self, name)}'
+                raise SimError(msg)
 
 
 class _NoAliases(yaml.SafeDumper):
@@ -59,46 +78,26 @@ class _NoAliases(yaml.SafeDumper):
         return True
 
 
-def _plain(value: Any) -> Any:
-    if isinstance(value, tuple):
-        return [_plain(v) for v in value]
-    return value
-
-
 def node_parameters(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, dict[str, Any]]:
     """Parameters of every node of the run, by fully qualified node name."""
-    lockstep = opts.mode == 'lockstep'
     n = s.robots.count
+    f = opts.faults
     out: dict[str, dict[str, Any]] = {
         '/world': {
-            'scenario': str(s.path), 'robots': n, 'seed': s.seed, 'mode': opts.mode,
-            'max_steps': s.run.max_steps, 'lost_timeout': opts.lost_timeout,
+            'scenario': str(s.path), 'robots': n, 'seed': s.seed, 'strategy': s.strategy,
+            'mode': opts.mode, 'max_steps': s.run.max_steps, 'lost_timeout': opts.lost_timeout,
             'wait_for_recorder': opts.record is not None,
             'summary_file': str(run_dir / 'summary.json'),
-            'beacon_loss': opts.beacon_loss, 'occlusion': opts.occlusion,
-            'sensor_dropout': opts.sensor_dropout,
-            'kill': list(opts.kill) or [-1], 'kill_at_step': opts.kill_at_step,
+            'beacon_loss': f.beacon_loss, 'occlusion': f.occlusion,
+            'sensor_dropout': f.sensor_dropout,
+            'kill': list(f.kill) or [-1], 'kill_at_step': f.kill_at_step,
             'start_timeout': opts.start_timeout,
         },
         '/recorder': {'output': str(run_dir / 'bag'), 'robots': n},
     }
-    fusion = {k: _plain(v) for k, v in dataclasses.asdict(s.fusion).items()}
-    # Beacons from outside the map are rejected, with room for honest odometry drift (a
-    # robot's estimate wanders off the map's edge long before a spoofed position would).
-    x0, y0, x1, y1 = s.grid.bounds
-    slack = max(5.0, 0.25 * max(x1 - x0, y1 - y0))
-    bounds = [x0 - slack, y0 - slack, x1 + slack, y1 + slack]
-    pso = {k: _plain(v) for k, v in dataclasses.asdict(s.pso).items()}
-    radii = s.radii
     for i in range(n):
-        motion = {k: _plain(v) for k, v in dataclasses.asdict(s.motion).items()}
-        motion['radius'] = float(radii[i])
-        common = {'robot_id': i, 'lockstep': lockstep, 'use_sim_time': True}
-        out[f'{robot_ns(i)}/fusion'] = {
-            **common, **fusion, 'dt': s.run.dt, 'frame_id': 'map',
-            'known_robot_ids': list(range(n)), 'map_bounds': bounds,
-            'max_speed': s.robots.v_max}
-        out[f'{robot_ns(i)}/controller'] = {**common, **motion, **pso, 'seed': s.seed}
+        for node, params in robot_node_parameters(s, i, opts.mode == 'lockstep').items():
+            out[f'{robot_ns(i)}/{node}'] = params
     return out
 
 
@@ -114,29 +113,34 @@ def _overrides(params: dict[str, Any]) -> list[Any]:
 
 
 def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
-    """Run the graph to the end; returns the summary (also in ``<run>/summary.json``).
+    """Run the graph (or with ``opts.engine`` the batch engine) to the end; returns the
+    summary, also in ``<run>/summary.json``, beside ``ground_truth.csv`` and ``params.yaml``.
 
     ``opts.part`` 'world' runs the world and the recorder only (the robots run elsewhere:
     ``swarm robot``); 'robot' runs one robot's fusion and controller and returns when the run
     is over. Both take the domain and discovery settings from the environment, as any ROS
     process does, instead of picking a private domain.
     """
+    opts.faults.check(s.robots.count)
     if opts.part == 'robot':
         return _run_robot(s, opts)
-    if opts.part == 'all':
-        _pick_domain()
-    else:
-        os.environ.setdefault('ROS_DOMAIN_ID', '0')
     run_dir = opts.record or Path('runs') / f'{s.name}-{time.strftime("%Y%m%d-%H%M%S")}'
-    if (run_dir / 'bag').exists():
-        msg = f'{run_dir / "bag"} already exists: choose another --record folder'
-        raise SimError(msg)
+    for name in ('bag', GROUND_TRUTH):
+        if (run_dir / name).exists():
+            msg = f'{run_dir / name} already exists: choose another --record folder'
+            raise SimError(msg)
     run_dir.mkdir(parents=True, exist_ok=True)
     opts = dataclasses.replace(opts, record=run_dir)
     params = node_parameters(s, opts, run_dir)
     (run_dir / 'params.yaml').write_text(yaml.dump(
         {name: {'ros__parameters': p} for name, p in params.items()}, Dumper=_NoAliases,
         sort_keys=False))
+    if opts.engine:
+        return _run_engine(s, opts, run_dir)
+    if opts.part == 'all':
+        _pick_domain()
+    else:
+        os.environ.setdefault('ROS_DOMAIN_ID', '0')
     if not opts.quiet:
         how = 'processes' if opts.processes else 'composed'
         if opts.part == 'world':
@@ -150,11 +154,55 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
         interrupted = _run_composed(s, opts, params)
     summary_path = run_dir / 'summary.json'
     summary: dict[str, Any] = json.loads(summary_path.read_text()) if summary_path.exists() \
-        else {'scenario': s.name, 'seed': s.seed, 'found': False, 'steps': None}
+        else {'scenario': s.name, 'seed': s.seed, 'robots': s.robots.count,
+              'summary_missing': 'the world process wrote no summary (killed?)'}
+    summary['driver'] = 'processes' if opts.processes else 'composed'
     summary['interrupted'] = interrupted
     summary['bag'] = str(run_dir / 'bag')
     summary['domain_id'] = int(os.environ['ROS_DOMAIN_ID'])
     summary_path.write_text(json.dumps(summary, indent=2) + '\n')
+    bag = run_dir / 'bag'
+    if (bag / 'metadata.yaml').exists():
+        write_ground_truth(run_dir / GROUND_TRUTH, ground_truth_of_bag(bag, s.run.dt))
+        if opts.plot:
+            from swarm_sim.analysis.plots import plot_bag
+            plot_bag(bag, run_dir / 'trajectories.png')
+    return summary
+
+
+def _run_engine(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, Any]:
+    """The same run through the batch engine (no ROS), into the same run-folder layout."""
+    from swarm_sim.batch.engine import simulate
+
+    if not opts.quiet:
+        print(f'swarm run: {s.name}, {s.robots.count} robots, seed {s.seed}, lockstep, '
+              f'engine (no ROS), writing to {run_dir}', flush=True)
+    log = GroundTruthLog()
+    last: list[World] = []
+    interrupted = False
+    with progress(total=s.run.max_steps, desc='steps', unit='step',
+                  disable=opts.quiet or not sys.stderr.isatty()) as bar:
+        def on_step(world: World) -> None:
+            log(world)
+            last[:] = [world]
+            bar.update(world.step - bar.n)
+
+        try:
+            result = simulate(s, s.seed, opts.faults, on_step=on_step)
+        except KeyboardInterrupt:  # what ran so far is kept
+            interrupted = True
+            result = last[0].result()
+    write_ground_truth(run_dir / GROUND_TRUTH, log.rows)
+    summary = {**result.as_dict(), 'mode': 'lockstep', 'driver': 'engine',
+               'interrupted': interrupted}
+    (run_dir / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    if opts.plot:
+        from swarm_sim.analysis.plots import plot_trajectories, run_title
+
+        plot_trajectories(run_dir / 'trajectories.png', s.grid, log.trajectories(),
+                          s.target.position, run_title(
+                              s.name, result.found, result.steps, result.sim_time_s,
+                              result.total_distance_m, result.contacts), result.finder)
     return summary
 
 

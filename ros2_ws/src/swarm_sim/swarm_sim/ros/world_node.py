@@ -32,13 +32,14 @@ from std_msgs.msg import ColorRGBA, String
 from swarm_fusion.ros.node_tools import declare, run_nodes, time_msg
 from swarm_fusion.ros.qos import LATCHED, STEP
 from swarm_msgs.msg import Beacon, BeaconArray, FusionState, SearchStatus, SignalReadings
-from swarm_pso_apf.control import quaternion_of
+from swarm_pso_apf.geometry import quaternion_of
 from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_sim.errors import SimError
 from swarm_sim.ros.topics import robot_ns
 from swarm_sim.scenario.manifest import manifest
 from swarm_sim.scenario.scenario import Scenario, load_scenario
+from swarm_sim.scenario.strategies import apply_strategy
 from swarm_sim.world.spatial import row_starts
 from swarm_sim.world.world import Faults, World
 
@@ -80,6 +81,8 @@ class WorldNode(Node):
         seed = int(declare(self, 'seed', -1, "seed (-1: the scenario's)", -1, 2**62))
         max_steps = int(declare(self, 'max_steps', 0, "step limit (0: the scenario's)",
                                 0, 10**9))
+        strategy = str(declare(self, 'strategy', 'fusion-pso', "the robots' strategy (named in "
+                               'the summary)'))
         self.mode = str(declare(self, 'mode', 'lockstep', 'lockstep or realtime'))
         if self.mode not in ('lockstep', 'realtime'):
             msg = f"mode must be 'lockstep' or 'realtime', got {self.mode!r}"
@@ -94,24 +97,25 @@ class WorldNode(Node):
                                          'steps (0: never)', 0, 10**6))
         self.summary_file = str(declare(self, 'summary_file', '', 'write the run summary here '
                                         '(JSON) when the run ends'))
-        faults = Faults(
-            beacon_loss=float(declare(self, 'beacon_loss', 0.0, 'probability a beacon misses '
-                                      'a receiver', 0.0, 1.0)),
-            occlusion=bool(declare(self, 'occlusion', False, 'walls block beacons')),
-            sensor_dropout=float(declare(self, 'sensor_dropout', 0.0, 'probability a signal '
-                                         'reading is missing', 0.0, 1.0)))
         kills = declare(self, 'kill', [-1], 'robot ids to stop answering ([-1]: none)')
-        kill_at = int(declare(self, 'kill_at_step', 0, 'step at which those robots die',
-                              0, 10**9))
         try:
+            faults = Faults(
+                beacon_loss=float(declare(self, 'beacon_loss', 0.0, 'probability a beacon '
+                                          'misses a receiver', 0.0, 1.0)),
+                occlusion=bool(declare(self, 'occlusion', False, 'walls block beacons')),
+                sensor_dropout=float(declare(self, 'sensor_dropout', 0.0, 'probability a '
+                                             'signal reading is missing', 0.0, 1.0)),
+                kill=tuple(int(k) for k in kills if int(k) != -1),
+                kill_at_step=int(declare(self, 'kill_at_step', 0, 'first step the killed '
+                                         'robots do not take part in', 0, 10**9)))
             s = scenario if scenario is not None else load_scenario(path)
-            s = s.with_overrides(robots=robots or None, seed=None if seed < 0 else seed,
-                                 max_steps=max_steps or None)
+            s = apply_strategy(s, strategy).with_overrides(
+                robots=robots or None, seed=None if seed < 0 else seed,
+                max_steps=max_steps or None)
+            self.world = World(s, s.seed, faults)
         except SimError as err:
             raise ValueError(str(err)) from err
         self.scenario = s
-        self.world = World(s, s.seed, faults)
-        self.kills = {int(k): kill_at for k in kills if int(k) >= 0}
         self.dt = s.run.dt
         self.n = self.world.n
         self.counters = _Counters()
@@ -120,8 +124,6 @@ class WorldNode(Node):
         self.answers: list[_Answers] = [_Answers() for _ in range(self.n)]
         self.last_heard = np.full(self.n, time.monotonic())
         self.outbox: list[Beacon] = []  # beacons of the current step, delivered at the next
-        self.inbox: list[Beacon] = []
-        self.sent_from: dict[int, tuple[float, float]] = {}
         self.latest_cmd = np.zeros((self.n, 2))
         self.fresh_cmd = np.zeros(self.n, dtype=bool)
         self.last_tick = 0.0
@@ -156,7 +158,8 @@ class WorldNode(Node):
         self.manifest_text = manifest(
             s.path, s.seed, self.mode, self.n, s.run.max_steps,
             {'beacon_loss': faults.beacon_loss, 'occlusion': faults.occlusion,
-             'sensor_dropout': faults.sensor_dropout, 'kill': sorted(self.kills)})
+             'sensor_dropout': faults.sensor_dropout, 'kill': list(faults.kill),
+             'kill_at_step': faults.kill_at_step})
         self.pub_manifest.publish(String(data=self.manifest_text))
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.t_start = time.monotonic()
@@ -256,13 +259,9 @@ class WorldNode(Node):
                 return
             self.answers[sender].beacon = msg
             self.outbox.append(msg)
-            self.sent_from[sender] = (float(self.world.truth[sender, 0]),
-                                      float(self.world.truth[sender, 1]))
             self._maybe_advance()
         else:
             self.outbox.append(msg)
-            self.sent_from[sender] = (float(self.world.truth[sender, 0]),
-                                      float(self.world.truth[sender, 1]))
 
     # --- stepping --------------------------------------------------------------------------------
 
@@ -303,13 +302,14 @@ class WorldNode(Node):
         self._advance(self.latest_cmd[:, 0].copy(), self.latest_cmd[:, 1].copy())
 
     def _advance(self, v: np.ndarray, w: np.ndarray) -> None:
-        self.inbox = list(self.outbox)
+        # The step's beacons, in sender order (the order they arrived in is the network's).
+        outbox = sorted(self.outbox, key=lambda b: int(b.robot_id))
         self.outbox = []
-        self.world.apply(v, w)
-        for robot, at in self.kills.items():
-            if at <= self.world.step and self.world.alive[robot]:
-                self.world.mark_lost(robot)
-                self.get_logger().warning(f'robot_{robot} killed at step {self.world.step}')
+        self.world.transmit(np.array([b.robot_id for b in outbox], dtype=np.int64), outbox)
+        alive = self.world.alive.copy()
+        self.world.advance(v, w)
+        for robot in np.flatnonzero(alive & ~self.world.alive):
+            self.get_logger().warning(f'robot_{robot} killed at step {self.world.step}')
         self.answers = [_Answers() for _ in range(self.n)]
         now = time.monotonic()
         self.last_heard = np.maximum(self.last_heard, now)
@@ -320,10 +320,7 @@ class WorldNode(Node):
         stamp = time_msg(k * self.dt)
         self.pub_clock.publish(ClockMsg(clock=stamp))
         obs = w.observe()
-        senders = np.array([b.robot_id for b in self.inbox], dtype=np.int64)
-        origins = np.array([self.sent_from.get(int(b.robot_id), (np.nan, np.nan))
-                            for b in self.inbox], dtype=np.float64).reshape(-1, 2)
-        heard = w.deliver(senders, origins)
+        heard, inbox = obs.heard, obs.inbox or []
         # heard is sorted by receiver: robot i's beacons are one slice of it.
         cut = row_starts(heard[:, 0], self.n)
         for i in range(self.n):
@@ -332,8 +329,7 @@ class WorldNode(Node):
             ns = f'robot_{i}'
             self.pubs[i]['ground_truth'].publish(
                 self._odom(stamp, 'map', f'{ns}/base_link', w.truth[i], v=None))
-            arr = BeaconArray(step=k, beacons=[self.inbox[j]
-                                               for j in heard[cut[i]:cut[i + 1], 1]])
+            arr = BeaconArray(step=k, beacons=[inbox[j] for j in heard[cut[i]:cut[i + 1], 1]])
             arr.header.stamp, arr.header.frame_id = stamp, 'map'
             self.pubs[i]['neighbours'].publish(arr)
             if obs.readings is not None:
@@ -378,23 +374,17 @@ class WorldNode(Node):
             Path(self.summary_file).write_text(json.dumps(self.summary(), indent=2) + '\n')
 
     def summary(self) -> dict[str, Any]:
-        """The run's outcome."""
-        w = self.world
+        """The run's outcome (:class:`RunResult`) and what only the graph knows."""
+        c = self.counters
         return {
-            'scenario': self.scenario.name, 'seed': w.seed, 'mode': self.mode,
-            'robots': self.n, 'found': w.found, 'finder': w.finder, 'steps': w.step,
-            'sim_time_s': round(w.sim_time, 6), 'total_distance_m': float(w.distance.sum()),
-            'contacts': w.wall_contacts + w.robot_contacts, 'wall_contacts': w.wall_contacts,
-            'robot_contacts': w.robot_contacts,
-            'robots_lost': [int(i) for i in np.flatnonzero(~w.alive)],
-            'cmd_vel_rejected': self.counters.cmd_rejected,
+            **self.world.result().as_dict(), 'mode': self.mode,
+            'cmd_vel_rejected': c.cmd_rejected, 'beacons_late': c.beacons_late,
+            'beacons_unknown_sender': c.beacons_unknown,
             'wall_time_s': round(time.monotonic() - self.t_start, 3),
             **({'deadline': {
-                'steps': self.counters.ticks, 'steps_missed': self.counters.steps_missed,
-                'ticks_late': self.counters.ticks_late,
-                'stale_commands': self.counters.stale_commands,
-                'missed_fraction': round(self.counters.steps_missed
-                                         / max(1, self.counters.ticks), 4),
+                'steps': c.ticks, 'steps_missed': c.steps_missed, 'ticks_late': c.ticks_late,
+                'stale_commands': c.stale_commands,
+                'missed_fraction': round(c.steps_missed / max(1, c.ticks), 4),
             }} if self.mode == 'realtime' else {}),
         }
 
@@ -415,8 +405,8 @@ class WorldNode(Node):
         s = SearchStatus(step=w.step, sim_time=w.sim_time, robots=self.n, found=w.found,
                          finder_id=w.finder, robots_lost=[int(i) for i in
                                                           np.flatnonzero(~w.alive)],
-                         collisions=w.wall_contacts + w.robot_contacts,
-                         wall_contacts=w.wall_contacts, robot_contacts=w.robot_contacts,
+                         collisions=w.contacts.total, wall_contacts=w.contacts.wall,
+                         robot_contacts=w.contacts.robot,
                          total_distance=float(w.distance.sum()), finished=bool(w.done))
         s.header.stamp, s.header.frame_id = stamp, 'map'
         return s

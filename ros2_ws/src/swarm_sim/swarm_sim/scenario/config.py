@@ -63,12 +63,14 @@ def _convert(value: Any, kind: Any, where: str) -> Any:
         args = tuple(a for a in typing.get_args(kind) if a is not type(None))
         if value is None and len(args) < len(typing.get_args(kind)):
             return None
+        first: SimError | None = None
         for a in args:
             try:
                 return _convert(value, a, where)
-            except SimError:
-                continue
-        _fail(where, f'has the wrong type: {value!r}')
+            except SimError as err:
+                first = first or err
+        assert first is not None
+        raise first  # the first alternative's complaint (e.g. 'must be a number')
     if dataclasses.is_dataclass(kind) and isinstance(kind, type):
         return from_mapping(kind, value, where)
     _fail(where, f'unsupported field type {kind!r}')

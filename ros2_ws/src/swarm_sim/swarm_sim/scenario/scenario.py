@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_fusion.fusion import FusionParams
 from swarm_pso_apf.keyed_random import Stream, uniform
-from swarm_pso_apf.motion import MotionParams
+from swarm_pso_apf.motion import Body, MotionParams
 from swarm_pso_apf.pso import PsoParams
 
 from swarm_sim.errors import SimError
@@ -28,28 +28,32 @@ from swarm_sim.world.robots import disc_hits_wall
 from swarm_sim.world.signals import SignalParams
 from swarm_sim.world.spatial import near_pairs
 
-__all__ = ['RobotParams', 'Scenario', 'find_scenario', 'load_scenario', 'scenario_from_mapping',
-           'scenario_names']
+__all__ = ['PER_ROBOT', 'RobotParams', 'Scenario', 'find_scenario', 'load_scenario',
+           'robot_node_parameters', 'scenario_from_mapping', 'scenario_names']
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / 'scenarios'
 _TOP_KEYS = ('name', 'description', 'seed', 'map', 'target', 'signals', 'robots', 'comm_range',
              'fusion', 'pso', 'motion', 'run')
 
 
+#: The per-robot fields of ``robots``: one value for the whole swarm, or one per robot.
+PER_ROBOT = ('radius', 'v_max', 'omega_max')
+
+
 @dataclass(frozen=True)
 class RobotParams:
     """The swarm: how many robots, their size, limits, sensors and where they start.
 
-    ``radius`` is one radius for all, or one per robot (unequal sizes, Fig. 12).
-    ``start_poses`` ([x, y, theta] each) places the robots explicitly; otherwise they are put
-    at random (keyed by the seed) inside ``start_region`` [xmin, ymin, xmax, ymax].
+    ``radius``, ``v_max`` and ``omega_max`` are one value for all, or a list of one per robot
+    (unequal robots, Fig. 12); they are kept as tuples. ``start_poses`` ([x, y, theta] each)
+    places the robots explicitly; otherwise they are put at random (keyed by the seed) inside
+    ``start_region`` [xmin, ymin, xmax, ymax].
     """
 
     count: int = 5
-    radius: tuple[float, ...] = (0.3,)  # (m)
-    v_max: float = 1.0  # (m/s), Eq. 2
-    omega_max: float = 2.0  # (rad/s), Eq. 2
-    wheel_radius: float = 0.05  # (m)
+    radius: float | tuple[float, ...] = (0.3,)  # (m)
+    v_max: float | tuple[float, ...] = (1.0,)  # (m/s), Eq. 2
+    omega_max: float | tuple[float, ...] = (2.0,)  # (rad/s), Eq. 2
     axle_length: float = 0.4  # distance between the wheels (m)
     sensor_range: float = 2.0  # S_R of the 16 proximity sensors (m)
     ray_noise_std: float = 0.01  # std of the range noise (m)
@@ -61,7 +65,18 @@ class RobotParams:
         if self.count < 1:
             msg = f'robots.count must be at least 1, got {self.count}'
             raise SimError(msg)
-        for name in ('v_max', 'omega_max', 'wheel_radius', 'axle_length', 'sensor_range'):
+        for name in PER_ROBOT:
+            value = getattr(self, name)
+            values = tuple(value) if isinstance(value, tuple | list) else (float(value),)
+            object.__setattr__(self, name, values)
+            if not values or any(not (math.isfinite(v) and v > 0) for v in values):
+                msg = f'robots.{name} must be positive, got {list(values)}'
+                raise SimError(msg)
+            if len(values) not in (1, self.count):
+                msg = (f'robots.{name} must be one value or {self.count} (one per robot), '
+                       f'got {len(values)}')
+                raise SimError(msg)
+        for name in ('axle_length', 'sensor_range'):
             if getattr(self, name) <= 0:
                 msg = f'robots.{name} must be positive, got {getattr(self, name)}'
                 raise SimError(msg)
@@ -69,13 +84,6 @@ class RobotParams:
             if getattr(self, name) < 0:
                 msg = f'robots.{name} must be >= 0, got {getattr(self, name)}'
                 raise SimError(msg)
-        if not self.radius or any(r <= 0 for r in self.radius):
-            msg = f'robots.radius must be positive, got {list(self.radius)}'
-            raise SimError(msg)
-        if len(self.radius) not in (1, self.count):
-            msg = (f'robots.radius must be one value or {self.count} (one per robot), '
-                   f'got {len(self.radius)}')
-            raise SimError(msg)
         if (self.start_region is None) == (self.start_poses is None):
             msg = 'robots: give exactly one of start_region and start_poses'
             raise SimError(msg)
@@ -90,10 +98,15 @@ class RobotParams:
                        f'got {list(self.start_region)}')
                 raise SimError(msg)
 
+    def per_robot(self, name: str) -> NDArray[np.float64]:
+        """(N,) the per-robot field ``name`` (radius, v_max or omega_max) for every robot."""
+        return np.broadcast_to(np.asarray(getattr(self, name), dtype=np.float64),
+                               (self.count,)).copy()
+
     @property
-    def radii(self) -> NDArray[np.float64]:
-        """(N,) radius of every robot (m)."""
-        return np.broadcast_to(np.asarray(self.radius, dtype=np.float64), (self.count,)).copy()
+    def body(self) -> Body:
+        """(N,) every robot's radius and limits, as the controller and the world take them."""
+        return Body(*(self.per_robot(name) for name in PER_ROBOT))
 
 
 @dataclass(frozen=True)
@@ -153,12 +166,14 @@ class Scenario:
     motion: MotionParams
     run: RunParams
     start_poses: NDArray[np.float64] = field(repr=False)
+    body: Body = field(repr=False)
     source: dict[str, Any] = field(repr=False, default_factory=dict)
+    strategy: str = 'fusion-pso'  # set by swarm_sim.scenario.strategies.apply_strategy
 
     @property
     def radii(self) -> NDArray[np.float64]:
         """(N,) robot radii (m)."""
-        return self.robots.radii
+        return self.body.radius
 
     def with_overrides(self, robots: int | None = None, seed: int | None = None,
                        max_steps: int | None = None) -> Scenario:
@@ -167,9 +182,10 @@ class Scenario:
         if robots is not None:
             rob = dict(data.get('robots') or {})
             rob['count'] = robots
-            radius = rob.get('radius')
-            if isinstance(radius, list) and len(radius) not in (1, robots):
-                rob['radius'] = [radius[i % len(radius)] for i in range(robots)]
+            for name in PER_ROBOT:  # a list of one per robot is cycled to the new count
+                values = rob.get(name)
+                if isinstance(values, list) and len(values) not in (1, robots):
+                    rob[name] = [values[i % len(values)] for i in range(robots)]
             if rob.get('start_poses') is not None and len(rob['start_poses']) != robots:
                 msg = (f'{self.path}: robots.start_poses lists {len(rob["start_poses"])} poses; '
                        f'--robots {robots} needs a scenario with a start_region')
@@ -179,7 +195,9 @@ class Scenario:
             data['seed'] = seed
         if max_steps is not None:
             data['run'] = {**(data.get('run') or {}), 'max_steps': max_steps}
-        return _build(data, self.path)
+        from swarm_sim.scenario.strategies import apply_strategy  # it imports this module
+
+        return apply_strategy(_build(data, self.path), self.strategy)
 
 
 def scenario_names() -> list[str]:
@@ -256,15 +274,14 @@ def _build_unchecked(data: dict[str, Any], path: Path) -> Scenario:
 
     pso = from_mapping(PsoParams, data.get('pso'), 'pso')
     motion = from_mapping(MotionParams, data.get('motion'), 'motion', dt=run.dt,
-                          v_max=robots.v_max, omega_max=robots.omega_max,
-                          sensor_range=robots.sensor_range, radius=float(robots.radii.max()))
+                          sensor_range=robots.sensor_range)
     if grid.is_blocked(np.asarray([target.position]))[0]:
         msg = f'target.position: {list(target.position)} is inside a wall or outside the map'
         raise SimError(msg)
-    radii = robots.radii
-    starts = _start_poses(robots, grid, radii, seed)
+    body = robots.body
+    starts = _start_poses(robots, grid, body.radius, seed)
     return Scenario(name, path, description, seed, grid, target, signals, robots, float(comm),
-                    fusion, pso, motion, run, starts, dict(data))
+                    fusion, pso, motion, run, starts, body, dict(data))
 
 
 def _load_map(m: MapParams, path: Path) -> OccupancyMap:
@@ -353,6 +370,40 @@ def _start_poses(robots: RobotParams, grid: OccupancyMap, radii: NDArray[np.floa
     return placed
 
 
-def replace_signals(s: Scenario, **changes: Any) -> Scenario:
-    """A copy of ``s`` with fields of its SignalParams replaced (for figure set-ups)."""
-    return dataclasses.replace(s, signals=dataclasses.replace(s.signals, **changes))
+def _plain(value: Any) -> Any:
+    """A parameter value as a ROS parameter file holds it (tuples as lists)."""
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def beacon_bounds(s: Scenario) -> list[float]:
+    """[xmin, ymin, xmax, ymax] beacon positions must lie in: the map, with room for honest
+    odometry drift (a robot's estimate wanders off the map's edge long before a spoofed
+    position would)."""
+    x0, y0, x1, y1 = s.grid.bounds
+    slack = max(5.0, 0.25 * max(x1 - x0, y1 - y0))
+    return [x0 - slack, y0 - slack, x1 + slack, y1 + slack]
+
+
+def robot_node_parameters(s: Scenario, robot: int, lockstep: bool = True
+                          ) -> dict[str, dict[str, Any]]:
+    """The parameters of robot ``robot``'s nodes, ``{'fusion': {...}, 'controller': {...}}``.
+
+    Built from the very fields the batch engine runs every robot with (``s.fusion``,
+    ``s.pso``, ``s.motion``, the seed) and robot ``robot``'s row of ``s.body`` (its radius and
+    limits), so that the graph's robots are configured as the engine's are: the launcher
+    writes these into params.yaml, ``swarm robot`` passes them to its nodes.
+    """
+    body = s.body
+    common = {'robot_id': robot, 'lockstep': lockstep, 'use_sim_time': True}
+    fusion = {k: _plain(v) for k, v in dataclasses.asdict(s.fusion).items()}
+    controller = {k: _plain(v) for k, v in dataclasses.asdict(s.motion).items()}
+    controller.update({k: _plain(v) for k, v in dataclasses.asdict(s.pso).items()})
+    controller.update({name: float(getattr(body, name)[robot]) for name in PER_ROBOT})
+    return {
+        'fusion': {**common, **fusion, 'dt': s.run.dt, 'frame_id': 'map',
+                   'known_robot_ids': list(range(s.robots.count)),
+                   'map_bounds': beacon_bounds(s), 'max_speed': float(body.v_max.max())},
+        'controller': {**common, **controller, 'seed': s.seed},
+    }

@@ -23,18 +23,18 @@ STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-wal
 
 
 def apply_strategy(s: Scenario, name: str) -> Scenario:
-    """The scenario with the strategy's parameters."""
-    if name == 'fusion-pso':
-        return s
+    """The scenario with the strategy's parameters (and its name in ``strategy``)."""
+    if name not in STRATEGIES:
+        msg = f'unknown strategy {name!r} (known: {", ".join(STRATEGIES)})'
+        raise SimError(msg)
     if name == 'gas-only-pso':
-        return dataclasses.replace(s, fusion=dataclasses.replace(
+        s = dataclasses.replace(s, fusion=dataclasses.replace(
             s.fusion, signals_used=(True, False, False)))
-    if name == 'rf-only-pso':
-        return dataclasses.replace(s, fusion=dataclasses.replace(
+    elif name == 'rf-only-pso':
+        s = dataclasses.replace(s, fusion=dataclasses.replace(
             s.fusion, signals_used=(False, True, False)))
-    if name == 'no-apf':
-        return dataclasses.replace(s, motion=dataclasses.replace(s.motion, use_apf=False))
-    if name == 'random-walk':
-        return dataclasses.replace(s, motion=dataclasses.replace(s.motion, search='random_walk'))
-    msg = f'unknown strategy {name!r} (known: {", ".join(STRATEGIES)})'
-    raise SimError(msg)
+    elif name == 'no-apf':
+        s = dataclasses.replace(s, motion=dataclasses.replace(s.motion, use_apf=False))
+    elif name == 'random-walk':
+        s = dataclasses.replace(s, motion=dataclasses.replace(s.motion, search='random_walk'))
+    return dataclasses.replace(s, strategy=name)

@@ -14,10 +14,13 @@ Map arguments: ``occ`` (rows, cols) bool, True for a non-free cell, row 0 at the
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import cast
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_pso_apf.geometry import wrap
 
 __all__ = ['cast_rays_kernel', 'integrate_kernel', 'move_kernel', 'wall_distance_kernel',
            'walls_crossed_kernel']
@@ -160,9 +163,7 @@ def cast_rays_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
     return out
 
 
-@njit(cache=True)
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+_wrap = cast(Callable[[float], float], njit(cache=True)(wrap))  # the one wrap, compiled
 
 
 @njit(cache=True)

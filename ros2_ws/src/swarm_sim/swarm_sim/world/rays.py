@@ -17,13 +17,13 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from swarm_pso_apf.apf import SENSOR_ANGLES
+from swarm_pso_apf.geometry import SENSOR_ANGLES
 
 from swarm_sim.world.kernels import cast_rays_kernel
 from swarm_sim.world.maps import OccupancyMap
 from swarm_sim.world.spatial import near_pairs, row_starts
 
-__all__ = ['SENSOR_ANGLES', 'add_range_noise', 'cast_rays', 'cast_rays_loop', 'ray_pairs']
+__all__ = ['add_range_noise', 'cast_rays', 'cast_rays_loop', 'ray_pairs']
 
 
 _EPS = 1e-12

@@ -11,13 +11,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from swarm_pso_apf.control import wrap_angle
+from swarm_pso_apf.geometry import wrap_angle
 
 from swarm_sim.world.kernels import integrate_kernel, move_kernel, wall_distance_kernel
 from swarm_sim.world.maps import OccupancyMap
 from swarm_sim.world.spatial import near_pairs, row_starts
 
 __all__ = [
+    'Contacts',
     'MotionResult',
     'body_speeds',
     'clip_commands',
@@ -103,6 +104,28 @@ class MotionResult:
     fraction: NDArray[np.float64]
     wall_contact: NDArray[np.bool_]
     robot_contact: NDArray[np.bool_]
+
+
+class Contacts:
+    """Contacts counted as onsets: a robot that touches a wall (or another robot) and stays
+    against it is one contact, until it has been free again."""
+
+    def __init__(self, n: int) -> None:
+        self.wall = 0
+        self.robot = 0
+        self._in_wall = np.zeros(n, dtype=bool)
+        self._in_robot = np.zeros(n, dtype=bool)
+
+    @property
+    def total(self) -> int:
+        """Wall and robot contacts together."""
+        return self.wall + self.robot
+
+    def count(self, moved: MotionResult) -> None:
+        """Add the contacts that began in this period of motion."""
+        self.wall += int(np.sum(moved.wall_contact & ~self._in_wall))
+        self.robot += int(np.sum(moved.robot_contact & ~self._in_robot))
+        self._in_wall, self._in_robot = moved.wall_contact, moved.robot_contact
 
 
 def move_robots(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[np.float64],

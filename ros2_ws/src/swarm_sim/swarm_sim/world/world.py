@@ -1,52 +1,143 @@
-"""The world of one run: ground truth, sensors, the radio channel and motion, stepped in time.
+"""The world of one run: ground truth, sensors, the radio, faults, contacts and the outcome.
 
-This is the simulator's single model of a run. The ``world`` node publishes what
-:meth:`World.observe` returns and applies the commands it receives with :meth:`World.apply`;
-the headless batch engine calls the same methods with the robots' answers computed in-process.
+One object owns a whole step, and the batch engine and the ``world`` node are two thin drivers
+of it (``../shared/DESIGN.md``, One step, two drivers)::
 
-Step k: :meth:`observe` gives every robot its odometry, 16 rays and (every sampling period)
-its signal readings at the step's ground truth, and :meth:`deliver` hands each robot the
-beacons sent at step k - 1 by senders within ``comm_range`` (and not lost, nor occluded when
-occlusion is on). The robots answer; :meth:`apply` moves them for dt (stopping at contact),
-integrates their odometry and checks whether one is within the capture radius of the target.
+    obs = world.observe()              # step k: every robot's odometry, 16 rays, (every
+                                       # sampling period) signal readings, and the beacons of
+                                       # step k - 1 each robot hears: obs.heard into obs.inbox
+    ...                                # the robots answer: fusion, beacons, commands
+    world.transmit(senders, payload)   # the beacons sent at step k (delivered at k + 1)
+    world.advance(v, omega)            # dt of motion, contacts, found, faults: step k + 1
+
+The engine calls it with every robot's answers computed in-process; the node converts
+messages to arrays, calls the same methods, and converts back. What a beacon carries is the
+driver's business (arrays for the engine, the messages themselves for the node): the world
+keeps it as it was given and says who hears which one. :meth:`World.result` is the run's
+outcome, the one :class:`RunResult` that ``summary.json``, ``runs.csv`` and every summary print.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from swarm_pso_apf.keyed_random import Stream, normal, uniform, uniform_at
 
+from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.world.rays import add_range_noise, cast_rays, ray_pairs
-from swarm_sim.world.robots import clip_commands, move_robots, odometry_update
+from swarm_sim.world.robots import Contacts, clip_commands, move_robots, odometry_update
 from swarm_sim.world.signals import sample_signals, walls_crossed
 from swarm_sim.world.spatial import pairs_between
 from swarm_sim.world.timing import Phases
 
-__all__ = ['Faults', 'Observation', 'World']
+__all__ = ['Faults', 'Observation', 'RunResult', 'World']
 
 
 @dataclass(frozen=True)
 class Faults:
-    """Injected faults: beacon loss, occlusion, dropped-out sensors."""
+    """Injected faults: beacon loss, occlusion, dropped-out sensors, robots that die.
 
-    beacon_loss: float = 0.0  # probability that one beacon misses one receiver (-)
-    occlusion: bool = False  # walls between sender and receiver block beacons
-    sensor_dropout: float = 0.0  # probability that a robot's signal reading is missing (-)
+    Attributes:
+        beacon_loss: probability that one beacon misses one receiver (-).
+        occlusion: walls between sender and receiver block beacons.
+        sensor_dropout: probability that a robot's signal reading is missing (-).
+        kill: robots that die (stop, hear and send nothing) at ``kill_at_step``.
+        kill_at_step: the first step the killed robots do not take part in (0: never start).
+    """
+
+    beacon_loss: float = 0.0
+    occlusion: bool = False
+    sensor_dropout: float = 0.0
+    kill: tuple[int, ...] = ()
+    kill_at_step: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ('beacon_loss', 'sensor_dropout'):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and 0.0 <= value <= 1.0):
+                msg = f'{name} must be in [0, 1], got {value}'
+                raise SimError(msg)
+        object.__setattr__(self, 'kill', tuple(int(k) for k in self.kill))
+        if any(k < 0 for k in self.kill):
+            msg = f'kill: robot ids are >= 0, got {list(self.kill)}'
+            raise SimError(msg)
+        if self.kill_at_step < 0:
+            msg = f'kill_at_step must be >= 0, got {self.kill_at_step}'
+            raise SimError(msg)
+
+    def check(self, robots: int) -> None:
+        """Raise SimError unless every robot to kill is one of ``robots`` robots."""
+        bad = [k for k in self.kill if k >= robots]
+        if bad:
+            msg = f'kill: no robot {bad[0]} in a swarm of {robots} (ids 0..{robots - 1})'
+            raise SimError(msg)
 
 
 @dataclass(frozen=True)
 class Observation:
-    """What every robot senses at one step, (N, ...) each."""
+    """What every robot senses at one step, (N, ...) each, and the beacons it hears.
+
+    Attributes:
+        heard: (P, 2) pairs (receiver, beacon): beacon ``b`` of ``inbox`` (sent at the step
+            before) reaches robot ``receiver``; sorted by receiver, then beacon.
+        sender: (M,) the sender of each beacon in ``inbox``.
+        inbox: the beacons sent at the step before, as the driver gave them to
+            :meth:`World.transmit` (None when none were sent).
+    """
 
     step: int
     odometry: NDArray[np.float64]  # (N, 3) each robot's own pose estimate
     ranges: NDArray[np.float64]  # (N, 16) proximity readings (m), +inf for no return
     readings: NDArray[np.float64] | None  # (N, 3) gas, RSSI, sound; None off sampling steps
     reading_ok: NDArray[np.bool_]  # (N,) the robot's reading arrived (sensor dropout)
+    heard: NDArray[np.intp]
+    sender: NDArray[np.int64]
+    inbox: Any
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """The outcome of one run, whichever driver ran it (``summary.json``, ``runs.csv``)."""
+
+    scenario: str
+    strategy: str
+    seed: int
+    robots: int
+    found: bool
+    finder: int  # -1 if not found
+    steps: int
+    sim_time_s: float
+    total_distance_m: float
+    contacts: int
+    wall_contacts: int
+    robot_contacts: int
+    first_detection_step: int  # -1 if no robot ever sent a beacon (sensed anything)
+    beacons_sent: int
+    beacons_delivered: int
+    robots_lost: tuple[int, ...]
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain data (JSON): tuples as lists."""
+        out = asdict(self)
+        out['robots_lost'] = list(self.robots_lost)
+        return out
+
+
+@dataclass
+class _InFlight:
+    """Beacons sent at one step, delivered at the next."""
+
+    sender: NDArray[np.int64]  # (M,)
+    origin: NDArray[np.float64]  # (M, 2) the senders' true positions when they sent (m)
+    payload: Any = None
+
+
+def _nothing_in_flight() -> _InFlight:
+    return _InFlight(np.zeros(0, dtype=np.int64), np.zeros((0, 2)))
 
 
 @dataclass
@@ -56,33 +147,35 @@ class World:
     scenario: Scenario
     seed: int
     faults: Faults = field(default_factory=Faults)
-    step: int = 0
+    phases: Phases = field(default_factory=Phases)  # enable to time the parts of a step
+    step: int = field(init=False, default=0)
     truth: NDArray[np.float64] = field(init=False)
     odometry: NDArray[np.float64] = field(init=False)
     alive: NDArray[np.bool_] = field(init=False)
     distance: NDArray[np.float64] = field(init=False)
-    wall_contacts: int = 0
-    robot_contacts: int = 0
-    found: bool = False
-    finder: int = -1
-    phases: Phases = field(default_factory=Phases)  # enable to time rays and signals
-    _in_wall: NDArray[np.bool_] = field(init=False)
-    _in_robot: NDArray[np.bool_] = field(init=False)
+    contacts: Contacts = field(init=False)
+    found: bool = field(init=False, default=False)
+    finder: int = field(init=False, default=-1)
+    first_detection_step: int = field(init=False, default=-1)
+    beacons_sent: int = field(init=False, default=0)
+    beacons_delivered: int = field(init=False, default=0)
+    _air: _InFlight = field(init=False, default_factory=_nothing_in_flight)
     _near: tuple[int, float, NDArray[np.intp]] | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
-        poses = self.scenario.start_poses
+        s = self.scenario
+        self.faults.check(s.robots.count)
+        poses = s.start_poses
         self.truth = poses.copy()
         self.odometry = poses.copy()  # odom starts aligned with map at deployment (REP 105)
         n = len(poses)
+        self.ids = np.arange(n, dtype=np.int64)
         self.alive = np.ones(n, dtype=bool)
         self.distance = np.zeros(n)
-        self._in_wall = np.zeros(n, dtype=bool)
-        self._in_robot = np.zeros(n, dtype=bool)
-        self.ids = np.arange(n, dtype=np.int64)
-        self.samples_every = max(1, round(self.scenario.signals.sample_period
-                                          / self.scenario.run.dt))
+        self.contacts = Contacts(n)
+        self.samples_every = max(1, round(s.signals.sample_period / s.run.dt))
         self._check_found()
+        self._apply_kills()
 
     @property
     def n(self) -> int:
@@ -98,20 +191,78 @@ class World:
         """True when the step starts a sampling period (every sample_period / dt steps)."""
         return (self.step if step is None else step) % self.samples_every == 0
 
+    # --- the step ---------------------------------------------------------------------------
+
     def observe(self) -> Observation:
-        """The sensors of every robot at the current step."""
+        """Step k's sensors, and the beacons of step k - 1 each robot hears."""
         s, k = self.scenario, self.step
         rob = s.robots
         with self.phases('rays'):
             # The pairs that the rays test serve the contacts of this step's motion too.
-            self._near = (self.step, *ray_pairs(self.truth, s.radii, rob.sensor_range))
+            self._near = (k, *ray_pairs(self.truth, s.radii, rob.sensor_range))
             clean = cast_rays(s.grid, self.truth, s.radii, rob.sensor_range,
                               others=self._near[2])
             noise = normal(self.seed, self.ids, k, Stream.RAY_NOISE, 16)
             ranges = add_range_noise(clean, noise, rob.ray_noise_std, rob.sensor_range)
-        if self.is_sampling_step():
-            return Observation(k, self.odometry.copy(), ranges, *self._sample(k))
-        return Observation(k, self.odometry.copy(), ranges, None, np.ones(self.n, dtype=bool))
+        readings, ok = self._sample(k) if self.is_sampling_step() else (
+            None, np.ones(self.n, dtype=bool))
+        air, self._air = self._air, _nothing_in_flight()  # delivered once
+        with self.phases('radio'):
+            heard = self._deliver(air.sender, air.origin)
+        self.beacons_delivered += len(heard)
+        return Observation(k, self.odometry.copy(), ranges, readings, ok, heard, air.sender,
+                           air.payload)
+
+    def transmit(self, senders: NDArray[np.int64], payload: Any = None) -> None:
+        """The beacons robots ``senders`` (M,) sent at this step, to be heard at the next.
+
+        ``payload`` is whatever the driver's beacons are (indexable by beacon, in the order of
+        ``senders``); :meth:`observe` hands it back as ``inbox`` with who hears which. A beacon
+        from a robot that is not alive is not sent.
+        """
+        senders = np.asarray(senders, dtype=np.int64).reshape(-1)
+        if len(senders) and not np.all((senders >= 0) & (senders < self.n)):
+            msg = f'transmit: sender ids must be robots of the run (0..{self.n - 1})'
+            raise SimError(msg)
+        sent = senders[self.alive[senders]] if len(senders) else senders
+        if len(sent) and self.first_detection_step < 0:
+            self.first_detection_step = self.step
+        self.beacons_sent += len(sent)
+        origin = self.truth[senders, :2].copy()
+        # Beacons of dead senders stay in the payload's numbering but reach nobody.
+        origin[~self.alive[senders]] = np.nan
+        self._air = _InFlight(senders, origin, payload)
+
+    def advance(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
+        """Move every live robot by its command for dt; step k + 1 begins (found, kills)."""
+        with self.phases('kinematics'):
+            self._move(v, omega)
+        self.step += 1
+        self._check_found()
+        self._apply_kills()
+
+    def mark_lost(self, robot: int) -> None:
+        """A robot that stopped answering: it stops, and hears and moves no more."""
+        self.alive[robot] = False
+
+    @property
+    def done(self) -> bool:
+        """The run is over: found, every robot lost, or the step limit reached."""
+        return self.found or not self.alive.any() or self.step >= self.scenario.run.max_steps
+
+    def result(self) -> RunResult:
+        """The run's outcome as it stands (at the end: the run's)."""
+        s = self.scenario
+        return RunResult(
+            scenario=s.name, strategy=s.strategy, seed=self.seed, robots=self.n,
+            found=self.found, finder=self.finder, steps=self.step,
+            sim_time_s=round(self.sim_time, 6), total_distance_m=float(self.distance.sum()),
+            contacts=self.contacts.total, wall_contacts=self.contacts.wall,
+            robot_contacts=self.contacts.robot, first_detection_step=self.first_detection_step,
+            beacons_sent=self.beacons_sent, beacons_delivered=self.beacons_delivered,
+            robots_lost=tuple(int(i) for i in np.flatnonzero(~self.alive)))
+
+    # --- parts of the step ------------------------------------------------------------------
 
     def _sample(self, k: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         s = self.scenario
@@ -129,19 +280,17 @@ class World:
                 ok = u >= self.faults.sensor_dropout
         return readings, ok
 
-    def deliver(self, senders: NDArray[np.int64], sent_from: NDArray[np.float64]
-                ) -> NDArray[np.intp]:
-        """Who hears which beacon: pairs (P, 2) (receiver, beacon) for the M beacons sent at
-        the previous step, sorted by receiver, then beacon.
-
-        Args:
-            senders: (M,) sender ids.
-            sent_from: (M, 2) the senders' true positions when they sent (m).
-        """
+    def _deliver(self, senders: NDArray[np.int64], origin: NDArray[np.float64]
+                 ) -> NDArray[np.intp]:
+        """(P, 2) (receiver, beacon) pairs: live receivers within comm range of where the
+        beacon was sent, not its sender, not lost, not occluded (when occlusion is on)."""
+        if len(senders) == 0:
+            return np.zeros((0, 2), dtype=np.intp)
         comm = self.scenario.comm_range
-        pairs = pairs_between(self.truth[:, :2], sent_from, comm * (1 + 1e-9))
+        # A beacon whose origin is NaN (its sender was not alive) is near nobody.
+        pairs = pairs_between(self.truth[:, :2], origin, comm * (1 + 1e-9))
         r, b = pairs[:, 0], pairs[:, 1]
-        d = np.hypot(*(self.truth[r, :2] - sent_from[b]).T)
+        d = np.hypot(*(self.truth[r, :2] - origin[b]).T)
         heard = (d <= comm) & (self.ids[r] != senders[b]) & self.alive[r]
         if self.faults.beacon_loss > 0:
             u = uniform_at(self.seed, self.ids[r], self.step, Stream.CHANNEL_LOSS, senders[b])
@@ -149,35 +298,26 @@ class World:
         if self.faults.occlusion and heard.any():
             k = np.flatnonzero(heard)
             heard[k] = walls_crossed(self.scenario.grid, self.truth[r[k], :2],
-                                     sent_from[b[k]]) == 0
+                                     origin[b[k]]) == 0
         return np.asarray(pairs[heard])
 
-    def apply(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
-        """Move every live robot by its command for dt and advance to the next step."""
-        with self.phases('kinematics'):
-            self._apply(v, omega)
-
-    def _apply(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
+    def _move(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
         s = self.scenario
-        rob = s.robots
-        v, omega = clip_commands(v, omega, rob.v_max, rob.omega_max)
+        body = s.body
+        v, omega = clip_commands(v, omega, body.v_max, body.omega_max)
         v = np.where(self.alive, v, 0.0)
         omega = np.where(self.alive, omega, 0.0)
         near = self._near[1:] if self._near is not None and self._near[0] == self.step else None
-        moved = move_robots(s.grid, self.truth, s.radii, v, omega, s.run.dt, alive=self.alive,
-                            near=near)
+        moved = move_robots(s.grid, self.truth, body.radius, v, omega, s.run.dt,
+                            alive=self.alive, near=near)
         travelled = moved.fraction * v * s.run.dt
         turned = moved.fraction * omega * s.run.dt
         noise = normal(self.seed, self.ids, self.step, Stream.ODOMETRY, 2)
-        self.odometry = odometry_update(self.odometry, travelled, turned, rob.axle_length,
-                                        noise, rob.odometry_noise)
+        self.odometry = odometry_update(self.odometry, travelled, turned,
+                                        s.robots.axle_length, noise, s.robots.odometry_noise)
         self.distance += np.hypot(*(moved.poses[:, :2] - self.truth[:, :2]).T)
         self.truth = moved.poses
-        self.wall_contacts += int(np.sum(moved.wall_contact & ~self._in_wall))
-        self.robot_contacts += int(np.sum(moved.robot_contact & ~self._in_robot))
-        self._in_wall, self._in_robot = moved.wall_contact, moved.robot_contact
-        self.step += 1
-        self._check_found()
+        self.contacts.count(moved)
 
     def _check_found(self) -> None:
         if self.found:
@@ -188,11 +328,7 @@ class World:
             self.found = True
             self.finder = int(np.flatnonzero(inside)[0])
 
-    def mark_lost(self, robot: int) -> None:
-        """A robot that stopped answering: it stops, and hears and moves no more."""
-        self.alive[robot] = False
-
-    @property
-    def done(self) -> bool:
-        """The run is over: found, every robot lost, or the step limit reached."""
-        return self.found or not self.alive.any() or self.step >= self.scenario.run.max_steps
+    def _apply_kills(self) -> None:
+        f = self.faults
+        if f.kill and self.step >= f.kill_at_step:
+            self.alive[list(f.kill)] = False

@@ -149,13 +149,10 @@ def test_two_runs_at_once_never_see_each_other(tmp_path: Path) -> None:
         assert run.topics['/robot_0/cmd_vel'] in (150, 151)
         assert all(s.robots == len(run.truth) for s in run.status)
     # And each is exactly the run it would have been alone (the batch engine's).
-    from graph_helpers import trajectories
-    from swarm_sim.batch.engine import simulate
+    from graph_helpers import engine_ground_truth
     from swarm_sim.scenario.scenario import load_scenario
 
     for name, robots in (('a', 3), ('b', 2)):
-        alone = simulate(load_scenario('fig10_mine').with_overrides(robots=robots, max_steps=150),
-                         keep_trajectory=True)
-        assert alone.trajectory is not None
-        assert (trajectories(tmp_path / name / 'bag')[:, :, :2]
-                == alone.trajectory[:, :, :2]).all()
+        alone = engine_ground_truth(load_scenario('fig10_mine').with_overrides(
+            robots=robots, max_steps=150))
+        assert (tmp_path / name / 'ground_truth.csv').read_text() == alone

@@ -6,40 +6,43 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
-from graph_helpers import swarm, trajectories
+from graph_helpers import swarm
 from swarm_sim.batch.engine import simulate
 from swarm_sim.scenario.scenario import load_scenario
 from swarm_sim.scenario.strategies import STRATEGIES, apply_strategy
 
 
 def test_batch_engine_and_recorded_graph_give_the_same_run(tmp_path: Path) -> None:
-    out = swarm('run', 'fig10_mine', '--robots', '3', '--seed', '4', '--max-steps', '400',
-                '--record', str(tmp_path / 'run'), '--no-plot')
+    common = ['fig10_mine', '--robots', '3', '--seed', '4', '--max-steps', '400', '--no-plot']
+    out = swarm('run', *common, '--record', str(tmp_path / 'graph'))
     assert out.returncode == 0, out.stderr
-    s = load_scenario('fig10_mine').with_overrides(robots=3, seed=4, max_steps=400)
-    batch = simulate(s, keep_trajectory=True)
-    graph = trajectories(tmp_path / 'run' / 'bag')
-    assert batch.trajectory is not None
-    assert graph.shape == batch.trajectory.shape == (batch.steps + 1, 3, 3)
-    assert np.abs(graph[:, :, :2] - batch.trajectory[:, :, :2]).max() < 1e-6
-    assert batch.steps >= 300  # the comparison covers at least 300 steps
-    summary = json.loads((tmp_path / 'run' / 'summary.json').read_text())
-    assert (summary['found'], summary['steps']) == (batch.found, batch.steps)
+    out = swarm('run', *common, '--engine', '--record', str(tmp_path / 'engine'))
+    assert out.returncode == 0, out.stderr
+    assert 'engine (no ROS)' in out.stdout
+    graph = (tmp_path / 'graph' / 'ground_truth.csv').read_bytes()
+    assert graph == (tmp_path / 'engine' / 'ground_truth.csv').read_bytes()
+    assert len(graph.splitlines()) > 3 * 300  # the comparison covers at least 300 steps
+    batch = json.loads((tmp_path / 'engine' / 'summary.json').read_text())
+    summary = json.loads((tmp_path / 'graph' / 'summary.json').read_text())
+    same = ('found', 'finder', 'steps', 'total_distance_m', 'contacts', 'first_detection_step',
+            'beacons_sent', 'beacons_delivered', 'robots_lost', 'strategy', 'seed', 'robots')
+    assert {k: summary[k] for k in same} == {k: batch[k] for k in same}
+    assert (summary['driver'], batch['driver']) == ('composed', 'engine')
+    assert not (tmp_path / 'engine' / 'bag').exists()
 
-    # swarm analyze, from the bag alone, gives the batch run's metrics.
-    out = swarm('analyze', str(tmp_path / 'run' / 'bag'), '--json')
+    # swarm analyze, from the bag alone, gives the engine run's metrics.
+    out = swarm('analyze', str(tmp_path / 'graph' / 'bag'), '--json')
     assert out.returncode == 0, out.stderr
     m = json.loads(out.stdout)
-    assert m['found'] == batch.found and m['steps'] == batch.steps
-    assert m['total_distance_m'] == pytest.approx(batch.total_distance_m, abs=1e-3)
-    assert m['contacts'] == batch.contacts
-    assert m['first_detection_step'] == batch.first_detection_step
-    assert m['beacons_delivered'] == batch.beacons_delivered
+    assert m['found'] == batch['found'] and m['steps'] == batch['steps']
+    assert m['total_distance_m'] == pytest.approx(batch['total_distance_m'], abs=1e-3)
+    assert m['contacts'] == batch['contacts']
+    assert m['first_detection_step'] == batch['first_detection_step']
+    assert m['beacons_delivered'] == batch['beacons_delivered']
     # The robots also answer the last published step, which the engine does not step.
-    assert batch.beacons_sent <= m['beacons_sent'] <= batch.beacons_sent + 3
-    assert m['robots_lost'] == batch.robots_lost == []
+    assert batch['beacons_sent'] <= m['beacons_sent'] <= batch['beacons_sent'] + 3
+    assert m['robots_lost'] == batch['robots_lost'] == []
     assert m['beacons_rejected'] == 0  # honest beacons all pass the plausibility checks
     assert m['min_wall_clearance_m'] > 0
 
@@ -53,8 +56,9 @@ def test_batch_jobs_1_and_2_write_identical_runs(tmp_path: Path) -> None:
     one = (tmp_path / '1' / 'runs.csv').read_text()
     assert one == (tmp_path / '2' / 'runs.csv').read_text()
     lines = one.splitlines()
-    assert lines[0] == ('strategy,robots,seed,found,steps,sim_time_s,total_distance_m,contacts,'
-                        'first_detection_step')
+    assert lines[0] == ('scenario,strategy,seed,robots,found,finder,steps,sim_time_s,'
+                        'total_distance_m,contacts,wall_contacts,robot_contacts,'
+                        'first_detection_step,beacons_sent,beacons_delivered,robots_lost')
     assert len(lines) == 1 + 2 * 2 * 2
     summary = (tmp_path / '1' / 'summary.csv').read_text().splitlines()
     assert summary[0] == ('strategy,robots,runs,success_rate,mean_steps,median_steps,'

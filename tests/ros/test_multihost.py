@@ -21,9 +21,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pytest
-from graph_helpers import trajectories
+from graph_helpers import engine_ground_truth
 from swarm_sim.analysis.bag import read_bag
 from swarm_sim.batch.engine import simulate
 from swarm_sim.scenario.scenario import load_scenario
@@ -139,12 +138,10 @@ def test_world_and_robots_on_three_hosts_equal_the_one_process_run(hosts: Hosts,
     summary = json.loads((run_dir / 'summary.json').read_text())
     assert summary['found'] and summary['robots_lost'] == [], summary
     s = load_scenario('open_field').with_overrides(robots=3, seed=1)
-    batch = simulate(s, keep_trajectory=True)
-    graph = trajectories(run_dir / 'bag')
-    assert batch.trajectory is not None
+    batch = simulate(s)
     assert (summary['steps'], summary['finder']) == (batch.steps, batch.finder)
-    assert graph.shape == batch.trajectory.shape
-    assert np.array_equal(graph[:, :, :2], batch.trajectory[:, :, :2])  # step for step
+    # step for step, bit for bit
+    assert (run_dir / 'ground_truth.csv').read_text() == engine_ground_truth(s)
     assert 'done at step' in (tmp_path / 'robot_2.log').read_text()
 
 
@@ -213,6 +210,4 @@ def test_delay_and_loss_on_a_link_slow_lockstep_but_do_not_break_it(hosts: Hosts
     codes = _finish(procs, 400)
     assert all(c == 0 for c in codes.values()), (codes, _logs(tmp_path))
     s = load_scenario('open_field').with_overrides(robots=3, seed=1)
-    batch = simulate(s, keep_trajectory=True)
-    assert batch.trajectory is not None
-    assert np.array_equal(trajectories(run_dir / 'bag')[:, :, :2], batch.trajectory[:, :, :2])
+    assert (run_dir / 'ground_truth.csv').read_text() == engine_ground_truth(s)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from swarm_fusion.fusion import FusionParams, fuse, hear, initial_memory, sense
-from swarm_pso_apf.motion import MotionParams, initial_state, motion_step
+from swarm_pso_apf.motion import Body, MotionParams, initial_state, motion_step
 from swarm_pso_apf.pso import PsoParams
 
 
@@ -48,14 +48,17 @@ def test_motion_of_all_robots_equals_motion_robot_by_robot() -> None:
     blind = rng.uniform(size=n) < 0.2
     ids = np.arange(n, dtype=np.int64)
     pso, m = PsoParams(), MotionParams()
+    # Unequal robots: every per-robot quantity is a row of the body.
+    body = Body(rng.uniform(0.15, 0.5, n), rng.uniform(0.5, 1.5, n), rng.uniform(1.0, 3.0, n))
     state_all = initial_state(pose, pso)
     states = [initial_state(_rows(pose, i), pso) for i in range(n)]
     for step in range(40):
-        out = motion_step(state_all, pose, ranges, pb, nb, blind, pso, m, 9, ids, step)
+        out = motion_step(state_all, pose, ranges, pb, nb, blind, pso, m, body, 9, ids, step)
         state_all = out.state
         for i in range(n):
+            mine = Body.one(body.radius[i], body.v_max[i], body.omega_max[i])
             one = motion_step(states[i], _rows(pose, i), _rows(ranges, i), _rows(pb, i),
-                              _rows(nb, i), blind[i:i + 1], pso, m, 9, ids[i:i + 1], step)
+                              _rows(nb, i), blind[i:i + 1], pso, m, mine, 9, ids[i:i + 1], step)
             states[i] = one.state
             assert one.v[0] == out.v[i] and one.omega[0] == out.omega[i], (step, i)
             assert np.array_equal(one.expected[0], out.expected[i])
@@ -66,7 +69,7 @@ def test_motion_of_all_robots_equals_motion_robot_by_robot() -> None:
 
 
 def test_headings_through_a_quaternion_agree_for_one_or_all() -> None:
-    from swarm_pso_apf.control import quaternion_of, through_quaternion, yaw_of
+    from swarm_pso_apf.geometry import quaternion_of, through_quaternion, yaw_of
 
     yaw = np.random.default_rng(5).uniform(-np.pi, np.pi, 20_000)
     batch = through_quaternion(yaw)
@@ -76,7 +79,8 @@ def test_headings_through_a_quaternion_agree_for_one_or_all() -> None:
 
 
 def test_repulsion_of_all_robots_equals_repulsion_robot_by_robot() -> None:
-    from swarm_pso_apf.apf import SENSOR_ANGLES, repulsion
+    from swarm_pso_apf.apf import repulsion
+    from swarm_pso_apf.geometry import SENSOR_ANGLES
 
     rng = np.random.default_rng(6)
     for n in (1, 2, 3, 17, 500):

@@ -112,3 +112,22 @@ def test_bad_command_line_values_exit_2(tmp_path: Path) -> None:
     out = subprocess.run(['swarm', 'batch', 'fig10_mine', '--strategy', 'nope', '--out',
                           str(tmp_path)], capture_output=True, text=True)
     _fails_naming(out, 'unknown strategy')
+
+
+@pytest.mark.parametrize('command', ['run', 'batch', 'world'])
+@pytest.mark.parametrize(('options', 'words'), [
+    (['--beacon-loss', '2.5'], ('beacon_loss', 'in [0, 1]', '2.5')),
+    (['--sensor-dropout', '-0.1'], ('sensor_dropout', 'in [0, 1]')),
+    (['--robots', '3', '--kill', '7', '--kill-at-step', '0'], ('kill', 'no robot 7', '0..2')),
+    (['--kill', '1', '--kill-at-step', '-3'], ('kill_at_step', '>= 0')),
+    (['--max-steps', '0'], ('--max-steps', 'at least 1')),
+], ids=lambda v: str(v)[:30])
+def test_every_command_rejects_the_same_bad_values_alike(tmp_path: Path, command: str,
+                                                          options: list[str],
+                                                          words: tuple[str, ...]) -> None:
+    out_dir = ['--out', str(tmp_path / 'out')] if command == 'batch' else [
+        '--record', str(tmp_path / 'run')]
+    out = subprocess.run(['swarm', command, 'fig10_mine', *options, *out_dir],
+                         capture_output=True, text=True, timeout=60)
+    _fails_naming(out, *words)
+    assert not (tmp_path / 'out').exists() and not (tmp_path / 'run').exists()

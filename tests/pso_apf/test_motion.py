@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from swarm_pso_apf.apf import attraction, repulsion, resultant, scan_to_sensors
+from swarm_pso_apf.apf import attraction, repulsion, scan_to_sensors
 from swarm_pso_apf.control import steer
-from swarm_pso_apf.motion import MotionParams, initial_state, motion_step
+from swarm_pso_apf.motion import Body, MotionParams, initial_state, motion_step
 from swarm_pso_apf.pso import PsoParams, decay_inertia, pso_step
 from swarm_sim.paper import fig12, fig13
 
@@ -73,12 +73,13 @@ def test_control_limits_hold_for_any_input(rows, v_max, omega_max) -> None:
 @settings(max_examples=150, deadline=None)
 @given(st.lists(floats, min_size=16, max_size=16), floats, floats, floats, floats, floats)
 def test_motion_step_never_outputs_non_finite_or_out_of_limit(rays, x, y, th, bx, by) -> None:
-    m = MotionParams(v_max=0.8, omega_max=1.5)
+    m = MotionParams()
+    body = Body.one(radius=0.3, v_max=0.8, omega_max=1.5)
     pose = np.array([[x, y, th]])
     with np.errstate(all='ignore'):
         out = motion_step(initial_state(np.zeros((1, 3)), PsoParams()), pose, np.array([rays]),
                           np.array([[bx, by]]), np.array([[by, bx]]), np.array([False]),
-                          PsoParams(), m, 1, np.array([0]), 3)
+                          PsoParams(), m, body, 1, np.array([0]), 3)
     assert np.isfinite(out.v[0]) and np.isfinite(out.omega[0])
     assert 0 <= out.v[0] <= 0.8 and abs(out.omega[0]) <= 1.5
 
@@ -96,7 +97,7 @@ def test_a_wall_on_the_left_pushes_right() -> None:
 def test_without_obstacles_the_force_is_the_attraction_alone() -> None:
     expected, pos = np.array([[1.1, 2.0]]), np.array([[1.0, 2.0]])
     none = np.full((1, 16), np.inf)
-    f = resultant(expected, pos, none, np.array([0.3]), 1.5, 1.0, 0.6, 0.1)
+    f = attraction(expected, pos, 1.0, 0.1) + repulsion(none, np.array([0.3]), 1.5, 0.6)
     assert f.tolist() == attraction(expected, pos, 1.0, 0.1).tolist()
     assert f[0].tolist() == pytest.approx([1.0, 0.0])  # (x' - x) / dt
 
@@ -119,7 +120,8 @@ def test_blind_robot_spirals_outwards() -> None:
     radii = []
     for k in range(300):
         out = motion_step(state, pose, np.full((1, 16), np.inf), pose[:, :2], pose[:, :2],
-                          np.array([True]), PsoParams(), m, 1, np.array([0]), k)
+                          np.array([True]), PsoParams(), m, Body.one(0.3, 1.0, 2.0), 1,
+                          np.array([0]), k)
         state = out.state
         pose = pose.copy()
         pose[0, :2] = out.expected[0]  # an ideal robot that reaches its expected position
@@ -143,7 +145,7 @@ def test_u_trap_is_a_real_local_minimum_for_the_plain_field() -> None:
     grid = fig13.case_map(fig13.CASES['u_trap'])
     from swarm_sim.batch.drive import drive_to_goals
     m = MotionParams(sensor_range=1.5, stuck_window=10_000, min_force=0.0)
-    r = drive_to_goals(grid, fig13.START.copy(), fig13.RADIUS, fig13.GOAL, m, max_steps=800)
+    r = drive_to_goals(grid, fig13.START.copy(), fig13.BODY, fig13.GOAL, m, max_steps=800)
     assert not r.reached[0]
 
 

@@ -136,10 +136,10 @@ def test_scan_to_sensors_of_any_scan(angle_min, increment, ranges, rmin, rmax) -
 def test_world_keeps_every_robot_out_of_walls_and_each_other(commands) -> None:
     world = World(SCENARIO, 3)
     for v_w in commands:  # straight into the world: it clips and drops non-finite commands
-        world.apply(v_w[:, 0], v_w[:, 1])
+        world.advance(v_w[:, 0], v_w[:, 1])
         assert np.all(np.isfinite(world.truth)) and np.all(np.isfinite(world.odometry))
         assert not disc_hits_wall(SCENARIO.grid, world.truth[:, :2], SCENARIO.radii).any()
         d = np.hypot(*(world.truth[:, None, :2] - world.truth[None, :, :2]).transpose(2, 0, 1))
         np.fill_diagonal(d, np.inf)
         assert d.min() >= 2 * SCENARIO.radii.max() - 1e-12
-    assert world.wall_contacts >= 0 and world.robot_contacts >= 0
+    assert world.contacts.wall >= 0 and world.contacts.robot >= 0

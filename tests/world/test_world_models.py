@@ -10,12 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
+from swarm_pso_apf.geometry import SENSOR_ANGLES
 from swarm_pso_apf.keyed_random import Stream, normal, uniform
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import load_scenario
 from swarm_sim.world.areas import sub_area
 from swarm_sim.world.maps import FIG10_GRID, OccupancyMap, grid_from_rows, load_map_yaml
-from swarm_sim.world.rays import SENSOR_ANGLES, cast_rays, cast_rays_loop
+from swarm_sim.world.rays import cast_rays, cast_rays_loop
 from swarm_sim.world.robots import (
     body_speeds,
     clip_commands,
@@ -337,8 +338,9 @@ def test_occlusion_stops_beacons_through_walls_only() -> None:
     for occlusion in (False, True):
         world = World(s, 1, Faults(occlusion=occlusion))
         world.truth[:, :2] = [a, blocked, clear]
-        # Robots 1 and 2 each sent a beacon (beacons 0 and 1) from where they are.
-        pairs = world.deliver(np.array([1, 2]), world.truth[1:3, :2].copy())
+        # Robots 1 and 2 each send a beacon (beacons 0 and 1) from where they are.
+        world.transmit(np.array([1, 2]))
+        pairs = world.observe().heard
         heard_by_0 = {int(b) for r, b in pairs if r == 0}
         assert heard_by_0 == ({1} if occlusion else {0, 1})
 

@@ -1,0 +1,61 @@
+"""Planar geometry every package of the swarm shares: the Table 1 sensor angles, angle
+wrapping and the quaternions of nav_msgs/Odometry.
+
+Written once here, the lowest package that needs them (the controller); the simulator's rays
+and kernels import them from here.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ['SENSOR_ANGLES', 'quaternion_of', 'through_quaternion', 'wrap', 'wrap_angle',
+           'yaw_of']
+
+#: Table 1: sensor j (1-based) at -7pi/8 + (j - 1) pi/8 relative to the heading (rad); sensor 8
+#: looks straight ahead.
+SENSOR_ANGLES: NDArray[np.float64] = (-7.0 + np.arange(16, dtype=np.float64)) * (np.pi / 8.0)
+
+A = TypeVar('A', float, NDArray[np.float64])
+
+
+def wrap(angle: A) -> A:
+    """An angle (a float or an array) wrapped into [-pi, pi); plain arithmetic, so that the
+    compiled kernels compile this very function (``numba.njit(wrap)``)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Angles (an array) wrapped into [-pi, pi)."""
+    return np.asarray(wrap(np.asarray(angle, dtype=np.float64)))
+
+
+# numpy's atan2 rounds differently from math.atan2 in a few per cent of cases (its own SIMD
+# kernel), but the same for one value or many: the node's conversions and the batch engine's
+# must both use numpy, the same expressions, for their robots to agree bit for bit.
+def quaternion_of(yaw: float) -> tuple[float, float]:
+    """(z, w) of the rotation by ``yaw`` about z (x = y = 0), as in nav_msgs/Odometry."""
+    half = np.float64(yaw) / 2.0
+    return float(np.sin(half)), float(np.cos(half))
+
+
+def yaw_of(x: float, y: float, z: float, w: float) -> float:
+    """Heading (rad) of a quaternion (rotation about z)."""
+    fx, fy, fz, fw = (np.float64(v) for v in (x, y, z, w))
+    return float(np.arctan2(2.0 * (fw * fz + fx * fy), 1.0 - 2.0 * (fy * fy + fz * fz)))
+
+
+def through_quaternion(yaw: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Headings (N,) after quaternion_of then yaw_of, bit for bit as a message carries them.
+
+    The batch engine applies it so that its robots see (and its ground_truth.csv holds) the
+    headings the nodes see.
+    """
+    half = yaw / 2.0
+    z, w = np.sin(half), np.cos(half)
+    zero = np.zeros_like(yaw)
+    return np.asarray(np.arctan2(2.0 * (w * z + zero * zero), 1.0 - 2.0 * (zero * zero + z * z)))

@@ -1,0 +1,109 @@
+"""``ground_truth.csv``: every live robot's true pose at every step, in every run folder.
+
+One row per (step, robot) for the robots alive at that step, sorted by step then robot, with
+columns ``step,robot,x,y,theta`` (m, m, rad; map frame). Floats are written as the shortest
+text that reads back to the same double, so two runs with the same trajectories give
+byte-identical files, whichever driver ran them: the graph's file is written from its bag
+(the ``/robot_<id>/ground_truth`` messages), the engine's from its world; the heading goes
+through the Odometry quaternion on both sides (the graph's messages carry one).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from swarm_pso_apf.geometry import through_quaternion, yaw_of
+
+from swarm_sim.errors import SimError
+from swarm_sim.world.world import World
+
+__all__ = ['COLUMNS', 'FILE', 'GroundTruthLog', 'by_robot', 'ground_truth_of_bag',
+           'ground_truth_text', 'read_ground_truth', 'write_ground_truth']
+
+FILE = 'ground_truth.csv'
+COLUMNS = ('step', 'robot', 'x', 'y', 'theta')
+
+Row = tuple[int, int, float, float, float]
+
+
+class GroundTruthLog:
+    """The engine's side: called with the world at every step (``simulate(on_step=...)``)."""
+
+    def __init__(self) -> None:
+        self.rows: list[Row] = []
+
+    def __call__(self, world: World) -> None:
+        alive = np.flatnonzero(world.alive)
+        pose = world.truth[alive]
+        theta = through_quaternion(pose[:, 2])
+        k = world.step
+        self.rows.extend((k, int(i), float(x), float(y), float(t))
+                         for i, x, y, t in zip(alive, pose[:, 0], pose[:, 1], theta, strict=True))
+
+    def trajectories(self) -> dict[int, NDArray[np.float64]]:
+        """robot -> (K, 4) step, x, y, theta."""
+        return by_robot(self.rows)
+
+
+def by_robot(rows: Iterable[Row]) -> dict[int, NDArray[np.float64]]:
+    """robot -> (K, 4) step, x, y, theta, from ground-truth rows."""
+    out: dict[int, list[tuple[float, float, float, float]]] = {}
+    for k, i, x, y, t in rows:
+        out.setdefault(i, []).append((k, x, y, t))
+    return {i: np.asarray(v, dtype=np.float64) for i, v in sorted(out.items())}
+
+
+def ground_truth_of_bag(bag: Path, dt: float) -> list[Row]:
+    """The rows of a recorded run: its ``/robot_<id>/ground_truth`` messages (steps from their
+    sim-time stamps, ``dt`` apart)."""
+    from rosbags.highlevel import AnyReader
+
+    from swarm_sim.ros.bagtypes import swarm_typestore
+
+    if not (bag / 'metadata.yaml').exists():
+        msg = f'{bag}: not a rosbag2 directory (no metadata.yaml)'
+        raise SimError(msg)
+    rows: list[Row] = []
+    with AnyReader([bag], default_typestore=swarm_typestore()) as reader:
+        wanted = [c for c in reader.connections if c.topic.endswith('/ground_truth')]
+        for conn, _, raw in reader.messages(connections=wanted):
+            m: Any = reader.deserialize(raw, conn.msgtype)
+            robot = int(conn.topic.split('/')[1].split('_')[1])
+            stamp = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+            p, q = m.pose.pose.position, m.pose.pose.orientation
+            rows.append((round(stamp / dt), robot, float(p.x), float(p.y),
+                         yaw_of(q.x, q.y, q.z, q.w)))
+    return sorted(rows)
+
+
+def ground_truth_text(rows: Iterable[Row]) -> str:
+    """The text of ground_truth.csv for ``rows`` (sorted by step, then robot)."""
+    lines = [','.join(COLUMNS)]
+    lines += [f'{k},{i},{x!r},{y!r},{t!r}' for k, i, x, y, t in sorted(rows)]
+    return '\n'.join(lines) + '\n'
+
+
+def write_ground_truth(path: Path, rows: Iterable[Row]) -> None:
+    """Write ``rows`` as ground_truth.csv."""
+    path.write_text(ground_truth_text(rows))
+
+
+def read_ground_truth(path: Path) -> list[Row]:
+    """The rows of a ground_truth.csv."""
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as err:
+        msg = f'{path}: cannot read ({err.strerror})'
+        raise SimError(msg) from err
+    if not lines or lines[0] != ','.join(COLUMNS):
+        msg = f'{path}: not a ground_truth.csv (header {",".join(COLUMNS)})'
+        raise SimError(msg)
+    out: list[Row] = []
+    for line in lines[1:]:
+        k, i, x, y, t = line.split(',')
+        out.append((int(k), int(i), float(x), float(y), float(t)))
+    return out

@@ -1,0 +1,127 @@
+"""``swarm run``, ``swarm world`` and ``swarm robot``: one search through the ROS graph (or the
+batch engine, ``swarm run --engine``), whole, or split over processes and machines."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from swarm_sim.cli.options import (
+    Command,
+    add_fault_options,
+    add_scenario,
+    add_swarm_options,
+    faults_of,
+    scenario_of,
+)
+
+__all__ = ['COMMANDS', 'print_summary']
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    add_scenario(p)
+    add_swarm_options(p)
+    p.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
+                   help='lockstep (default, reproducible) or realtime (wall clock)')
+
+
+def _recorded(p: argparse.ArgumentParser) -> None:
+    _common(p)
+    p.add_argument('--record', type=Path, metavar='DIR',
+                   help='run folder (default: runs/<scenario>-<time>)')
+    add_fault_options(p)
+    p.add_argument('--lost-timeout', type=float, default=5.0, metavar='S',
+                   help='a robot silent this long (s) is marked lost (default 5)')
+    p.add_argument('--start-timeout', type=float, default=60.0, metavar='S',
+                   help='how long to wait for every robot to appear (s, default 60)')
+    p.add_argument('--plot', action=argparse.BooleanOptionalAction, default=True,
+                   help='draw DIR/trajectories.png (default: yes)')
+
+
+def _run_arguments(p: argparse.ArgumentParser) -> None:
+    _recorded(p)
+    how = p.add_mutually_exclusive_group()
+    how.add_argument('--processes', action='store_true',
+                     help='one process per robot, as installed executables')
+    how.add_argument('--engine', action='store_true',
+                     help='the same run headless, through the batch engine (no ROS): the '
+                     'same run folder, without a bag')
+
+
+def _robot_arguments(p: argparse.ArgumentParser) -> None:
+    _common(p)
+    p.add_argument('--id', type=int, required=True, dest='robot_id', metavar='N',
+                   help='which robot (0 .. robots - 1)')
+
+
+def _options(args: argparse.Namespace, part: str) -> Any:
+    from swarm_sim.ros.launcher import RunOptions
+
+    if part == 'robot':
+        return RunOptions(mode=args.mode, part='robot', robot_id=args.robot_id)
+    return RunOptions(mode=args.mode, processes=getattr(args, 'processes', False),
+                      engine=getattr(args, 'engine', False), record=args.record,
+                      faults=faults_of(args), lost_timeout=args.lost_timeout,
+                      start_timeout=args.start_timeout, part=part, plot=args.plot)
+
+
+def _launch(args: argparse.Namespace, part: str) -> int:
+    from swarm_sim.ros.launcher import run
+
+    opts = _options(args, part)  # every value is checked before anything starts
+    s = scenario_of(args)
+    summary = run(s, opts)
+    if part == 'robot':
+        state = ('interrupted' if summary['interrupted'] else 'marked lost' if summary['lost']
+                 else 'found' if summary['found'] else 'the world is gone'
+                 if summary['world_gone'] else 'step limit reached')
+        print(f"swarm robot: robot_{summary['robot']} done at step {summary['steps']} ({state})")
+        return 130 if summary['interrupted'] else 0
+    print_summary(summary)
+    return 130 if summary.get('interrupted') else 0
+
+
+def print_summary(summary: dict[str, Any]) -> None:
+    """The end-of-run summary on the terminal."""
+    if 'steps' not in summary:
+        print(f"no outcome: {summary.get('summary_missing', 'no summary')}")
+        return
+    found = summary['found']
+    lines = [
+        f"found:          {'yes, by robot ' + str(summary['finder']) if found else 'no'}",
+        f"steps:          {summary['steps']}",
+        f"sim time:       {summary['sim_time_s']} s",
+        f"total distance: {summary['total_distance_m']:.1f} m",
+        f"contacts:       {summary['contacts']} (wall {summary['wall_contacts']}, "
+        f"robot {summary['robot_contacts']})",
+        f"robots lost:    {summary['robots_lost'] or 'none'}",
+    ]
+    if 'bag' in summary:
+        lines.append(f"bag:            {summary['bag']}")
+    if summary.get('interrupted'):
+        lines.insert(0, 'interrupted: the run folder holds the run up to the signal')
+    print('\n'.join(lines))
+
+
+COMMANDS = (
+    Command('run', 'run the ROS 2 node graph of one search, recorded to MCAP',
+            "Run the world, the recorder and every robot's fusion and controller nodes; "
+            'record the run to DIR/bag (rosbag2, MCAP), with DIR/summary.json, '
+            'DIR/ground_truth.csv, DIR/params.yaml and DIR/trajectories.png. With --engine the '
+            'same run goes through the batch engine instead (no ROS, no bag): the same '
+            'ground_truth.csv when the two agree.',
+            _run_arguments, lambda args: _launch(args, 'all')),
+    Command('world', 'the world and the recorder only; robots join with swarm robot',
+            'Run the world node (simulator and radio) and the recorder of one search in this '
+            'process; the robots run elsewhere (`swarm robot SCENARIO --id N`, on this or other '
+            'machines in the same ROS domain). In lockstep the world waits --start-timeout '
+            'seconds for every robot of the scenario and names the missing ones.',
+            _recorded, lambda args: _launch(args, 'world')),
+    Command('robot', "one robot's fusion and controller, joining a world",
+            "Run robot N's fusion and controller nodes until the world says the run is over "
+            '(found or its step limit), the robot is marked lost, the world leaves the graph, '
+            'or Ctrl-C. Give the scenario and the options the world was given (--robots, '
+            '--seed, --mode, --strategy), so that the robot is configured alike.',
+            _robot_arguments, lambda args: _launch(args, 'robot')),
+)

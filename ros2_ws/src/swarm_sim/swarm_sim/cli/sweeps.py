@@ -1,0 +1,99 @@
+"""``swarm batch`` and ``swarm faults``: many headless runs (the batch engine, no ROS)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from swarm_sim.cli.options import (
+    Command,
+    add_fault_options,
+    add_scenario,
+    add_swarm_options,
+    at_least,
+    faults_of,
+    scenario_of,
+)
+
+__all__ = ['COMMANDS']
+
+
+def _jobs_and_out(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--repeats', type=at_least(1), default=10, help='runs per size (default 10)')
+    p.add_argument('--jobs', type=at_least(1), default=1, help='parallel processes (default 1)')
+    p.add_argument('--out', type=Path, required=True, metavar='DIR', help='output folder')
+
+
+def _batch_arguments(p: argparse.ArgumentParser) -> None:
+    add_scenario(p)
+    add_swarm_options(p, robots_list=True)
+    p.set_defaults(seed=1)
+    _jobs_and_out(p)
+    add_fault_options(p)
+
+
+def _batch(args: argparse.Namespace) -> int:
+    from swarm_sim.batch.batch import (
+        RUN_COLUMNS,
+        SUMMARY_COLUMNS,
+        Job,
+        plot_fig14,
+        run_batch,
+        summarise,
+        table,
+        write_csv,
+    )
+
+    faults = faults_of(args)
+    first = scenario_of(args, strategy='fusion-pso')
+    sizes = args.robots or (first.robots.count,)
+    for st in args.strategy:  # every value is checked before any run
+        for n in sizes:
+            faults.check(scenario_of(args, robots=n, strategy=st).robots.count)
+    jobs = [Job(str(first.path), st, n, args.seed + r, faults, args.max_steps)
+            for st in args.strategy for n in sizes for r in range(args.repeats)]
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = run_batch(jobs, args.jobs)
+    summary = summarise(rows)
+    write_csv(args.out / 'runs.csv', rows, RUN_COLUMNS)
+    write_csv(args.out / 'summary.csv', summary, SUMMARY_COLUMNS)
+    plot_fig14(summary, args.out / 'fig14.png',
+               f'{first.name}: {args.repeats} runs per swarm size (found runs)')
+    print(table(summary, SUMMARY_COLUMNS))
+    print(f'wrote {args.out}/runs.csv, summary.csv, fig14.png')
+    return 0
+
+
+def _faults_arguments(p: argparse.ArgumentParser) -> None:
+    add_scenario(p, default='fig10_mine')
+    p.add_argument('--robots', type=at_least(4), default=8,
+                   help='swarm size (default 8; 3 of them are killed in one condition)')
+    p.add_argument('--seed', type=at_least(0), default=1, help='first seed (default 1)')
+    p.add_argument('--kill-at-step', type=at_least(0), default=1000,
+                   help='when the killed robots die (default 1000)')
+    p.set_defaults(repeats=20)
+    _jobs_and_out(p)
+    p.set_defaults(repeats=20, strategy='fusion-pso', max_steps=None)
+
+
+def _faults(args: argparse.Namespace) -> int:
+    from swarm_sim.batch.faults import report
+
+    s = scenario_of(args)
+    report(str(s.path), args.robots, args.repeats, args.seed, args.kill_at_step, args.jobs,
+           args.out)
+    print((args.out / 'faults.md').read_text(), end='')
+    print(f'wrote {args.out}/runs.csv, faults.md, faults.png')
+    return 0
+
+
+COMMANDS = (
+    Command('batch', 'many headless runs (no ROS), in parallel, with statistics',
+            'Run the batch engine over swarm sizes, seeds and strategies (run r of a size '
+            'uses seed --seed + r); write DIR/runs.csv (one row per run), DIR/summary.csv and '
+            'DIR/fig14.png.', _batch_arguments, _batch),
+    Command('faults', 'success of the search under beacon loss and dead robots',
+            'Run the same seeds with no fault, 30 %% and 60 %% beacon loss, and 1 and 3 robots '
+            'killed mid-run (batch engine); write DIR/runs.csv, faults.md, faults.png.',
+            _faults_arguments, _faults),
+)

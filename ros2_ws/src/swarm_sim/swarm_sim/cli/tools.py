@@ -1,0 +1,97 @@
+"""``swarm check``, ``swarm analyze`` and ``swarm bench``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from swarm_sim.cli.options import Command, add_scenario, at_least, scenario_of
+
+__all__ = ['COMMANDS']
+
+
+def _check_arguments(p: argparse.ArgumentParser) -> None:
+    add_scenario(p)
+    p.add_argument('--robots', type=at_least(1), help='check with this robot count')
+    p.set_defaults(strategy='fusion-pso')
+
+
+def _check(args: argparse.Namespace) -> int:
+    s = scenario_of(args)
+    x0, y0, x1, y1 = s.grid.bounds
+    print(f'{s.path}: ok: {s.name}, map {x1 - x0:g} m x {y1 - y0:g} m '
+          f'({s.grid.shape[1]} x {s.grid.shape[0]} cells of {s.grid.resolution:g} m), '
+          f'{s.robots.count} robots, target {list(s.target.position)}, '
+          f'RF range {s.signals.rf.detection_range:.1f} m, call range '
+          f'{s.signals.call.detection_range:.1f} m, {s.run.max_steps} steps of {s.run.dt:g} s')
+    return 0
+
+
+def _analyze_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('bag', type=Path, metavar='BAG', help='the rosbag2 directory')
+    p.add_argument('--json', action='store_true', help='print the metrics as JSON')
+    p.add_argument('--plot', type=Path, metavar='DIR',
+                   help='write trajectories.png and fusion.png into DIR')
+    p.add_argument('--animate', type=Path, metavar='FILE.gif', help='render the run')
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    from swarm_sim.analysis.bag import metrics, read_bag
+    from swarm_sim.analysis.plots import animate, plot_bag, plot_fusion
+
+    run = read_bag(args.bag, fusion=True)
+    m = metrics(run)
+    if args.json:
+        print(json.dumps(m, indent=2))
+    else:
+        for key, value in m.items():
+            if key != 'topics':
+                print(f'{key + ":":34} {value}')
+        if m['contacts']:
+            print(f'CONTACTS: {m["wall_contacts"]} with walls, {m["robot_contacts"]} between '
+                  'robots')
+    if args.plot:
+        args.plot.mkdir(parents=True, exist_ok=True)
+        plot_bag(args.bag, args.plot / 'trajectories.png')
+        plot_fusion(run, args.plot / 'fusion.png')
+    if args.animate:
+        animate(run, args.animate)
+    return 0
+
+
+def _bench_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--quick', action='store_true', help='a small subset (under a minute)')
+    p.add_argument('--out', type=Path, metavar='DIR',
+                   help='output folder (default bench, or bench/quick with --quick)')
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from swarm_sim.batch.bench import format_table, run_benchmarks
+
+    if args.out is None:
+        args.out = Path('bench/quick') if args.quick else Path('bench')
+    results = run_benchmarks(args.quick, args.out,
+                             say=lambda text: print(text, file=sys.stderr, flush=True))
+    print(format_table(results))
+    print(f'wrote {args.out}/results.json')
+    failed = [g for key in ('graph_composed', 'graph_processes', 'realtime')
+              for g in results[key] if 'error' in g]
+    return 1 if failed else 0
+
+
+COMMANDS = (
+    Command('check', 'validate a scenario (and its map) without running it',
+            'Load and validate a scenario: exit 0 and a short description when it is valid, '
+            'one line naming the file and the field and exit 2 when not.',
+            _check_arguments, _check),
+    Command('analyze', 'metrics and plots of a run from its bag alone',
+            'Read a recorded run (rosbag2 directory) and report what happened.',
+            _analyze_arguments, _analyze),
+    Command('bench', 'benchmark the batch engine and the ROS graph',
+            'Measure the batch engine (N = 10 ... 10,000), the ray kernel, the lockstep graph '
+            '(composed and --processes), realtime deadlines and the recorder; write '
+            'OUT/results.json and print a markdown table. No figure is asserted.',
+            _bench_arguments, _bench),
+)

@@ -1,0 +1,63 @@
+"""One world step, two drivers: `swarm run` (the ROS graph, recorded) and `swarm run --engine`
+(the batch engine) write byte-identical ground_truth.csv for the same run, in the cases a user
+configures: unequal robots, a robot killed at step 0, beacon loss with sensor dropout, another
+scenario, and one process per robot."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+from graph_helpers import swarm
+from swarm_sim.scenario.scenario import find_scenario
+
+STEPS = '300'
+
+
+def _unequal_robots(tmp_path: Path) -> str:
+    data = yaml.safe_load(find_scenario('fig10_mine').read_text())
+    data['robots'].update(count=3, radius=[0.2, 0.45, 0.3])
+    path = tmp_path / 'unequal.yaml'
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+CASES = {
+    'unequal radii': (None, ['--robots', '3', '--seed', '4']),
+    'killed at step 0': ('fig10_mine', ['--robots', '5', '--seed', '1', '--kill', '1',
+                                        '--kill-at-step', '0']),
+    'loss and dropout': ('fig10_mine', ['--robots', '5', '--seed', '2', '--beacon-loss', '0.3',
+                                        '--sensor-dropout', '0.1']),
+    'open field': ('open_field', ['--robots', '3', '--seed', '7']),
+    'unequal radii, processes': (None, ['--robots', '3', '--seed', '4', '--processes']),
+}
+
+
+@pytest.mark.parametrize('case', CASES)
+def test_graph_and_engine_write_the_same_ground_truth(tmp_path: Path, case: str) -> None:
+    scenario, options = CASES[case]
+    scenario = scenario or _unequal_robots(tmp_path)
+    common = [scenario, *[o for o in options if o != '--processes'], '--max-steps', STEPS,
+              '--no-plot']
+    graph = swarm('run', *common, *(['--processes'] if '--processes' in options else []),
+                  '--record', str(tmp_path / 'graph'))
+    assert graph.returncode == 0, graph.stderr
+    engine = swarm('run', *common, '--engine', '--record', str(tmp_path / 'engine'))
+    assert engine.returncode == 0, engine.stderr
+    a = (tmp_path / 'graph' / 'ground_truth.csv').read_bytes()
+    b = (tmp_path / 'engine' / 'ground_truth.csv').read_bytes()
+    assert a.startswith(b'step,robot,x,y,theta\n')
+    assert a == b, case
+    summary = json.loads((tmp_path / 'graph' / 'summary.json').read_text())
+    rows = a.decode().splitlines()[1:]
+    assert len(rows) >= (summary['steps'] + 1) * (summary['robots'] - 1)
+    if case == 'killed at step 0':
+        assert summary['robots_lost'] == [1]
+        assert not [r for r in rows if r.split(',')[1] == '1']  # it never took part
+        assert {r.split(',')[1] for r in rows} == {'0', '2', '3', '4'}
+    if case.startswith('unequal'):
+        params = yaml.safe_load((tmp_path / 'graph' / 'params.yaml').read_text())
+        radii = [params[f'/robot_{i}/controller']['ros__parameters']['radius'] for i in range(3)]
+        assert radii == [0.2, 0.45, 0.3]
