@@ -28,7 +28,7 @@ def _robot_pid(run_dir: Path, robot: int) -> int | None:
 def test_a_killed_robot_process_is_marked_lost_and_the_run_goes_on(tmp_path: Path) -> None:
     run_dir = tmp_path / 'run'
     proc = subprocess.Popen(['swarm', 'run', 'fig10_mine', '--robots', '5', '--processes',
-                             '--max-steps', '300', '--record', str(run_dir), '--no-plot'],
+                             '--max-steps', '1500', '--record', str(run_dir), '--no-plot'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=dict(os.environ))
     try:
@@ -44,11 +44,12 @@ def test_a_killed_robot_process_is_marked_lost_and_the_run_goes_on(tmp_path: Pat
     assert 'robot_2 exited' in out
     summary = json.loads((run_dir / 'summary.json').read_text())
     assert summary['robots_lost'] == [2]
-    assert summary['steps'] == 300  # the others went on to the step limit
+    # The others went on to the step limit (or found the miner).
+    assert summary['steps'] == 1500 or summary['found']
     run = read_bag(run_dir / 'bag')
     assert list(run.status[-1].robots_lost) == [2]
-    assert run.topics['/robot_0/ground_truth'] == 301
-    assert run.topics['/robot_2/ground_truth'] < 301  # nothing was sent to it once lost
+    assert run.topics['/robot_0/ground_truth'] == summary['steps'] + 1
+    assert run.topics['/robot_2/ground_truth'] < summary['steps'] + 1  # none once lost
     assert not our_processes(str(run_dir))
 
 

@@ -1,5 +1,9 @@
 """World simulator and tools for PSO-type swarm search in a mine roadway.
 
-Pure model modules (numpy only): :mod:`maps`, :mod:`robots`, :mod:`rays`, :mod:`signals`,
-:mod:`areas`, :mod:`scenario`. Commands: :mod:`swarm_sim.cli` (the ``swarm`` command).
+In layers, one folder each: :mod:`swarm_sim.world` (the pure models and the one
+:class:`~swarm_sim.world.world.World` that owns a step), :mod:`swarm_sim.scenario` (scenarios,
+strategies), :mod:`swarm_sim.batch` (the headless drivers: engine, sweeps, faults, benchmarks),
+:mod:`swarm_sim.ros` (the world and recorder nodes, the launcher), :mod:`swarm_sim.analysis`
+(bags, run folders, plots), :mod:`swarm_sim.paper` (the paper's tables and figures) and
+:mod:`swarm_sim.cli` (the ``swarm`` command).
 """

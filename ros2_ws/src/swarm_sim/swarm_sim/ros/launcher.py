@@ -263,6 +263,7 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
             world.destroy_timer(watcher)
         interrupted = stop['flag']
         world.finished = True  # no more steps; the run as far as it went is summarised
+        world.flush()  # robots elsewhere hear the last status before the world leaves
         _drain(executor, recorder)
         if interrupted:
             world.write_summary()

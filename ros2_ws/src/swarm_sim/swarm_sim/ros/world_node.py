@@ -367,6 +367,13 @@ class WorldNode(Node):
             self.get_logger().info(f'run ended at step {w.step} without finding the target')
         self.write_summary()
 
+    def flush(self, timeout: float = 2.0) -> None:
+        """Wait (up to ``timeout`` s) until every subscriber has acknowledged the last status:
+        robots in other processes learn that the run is over before the world leaves."""
+        from rclpy.duration import Duration
+
+        self.pub_status.wait_for_all_acked(Duration(seconds=timeout))
+
     def write_summary(self) -> None:
         """Write the summary file (if one was asked for) with the run as it stands."""
         if self.summary_file:
@@ -481,6 +488,7 @@ def main(args: list[str] | None = None) -> int:
         if not world.finished:  # interrupted: the run as far as it went
             world.finished = True
             world.write_summary()
+        world.flush()
 
     return run_nodes([WorldNode], args, done=lambda nodes: nodes[0].finished,
                      on_exit=finish, name='world: error')
