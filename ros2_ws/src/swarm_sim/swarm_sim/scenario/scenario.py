@@ -23,6 +23,7 @@ from swarm_pso_apf.pso import PsoParams
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.config import from_mapping, read_yaml_mapping
+from swarm_sim.world.fields import SignalFields, signal_fields
 from swarm_sim.world.maps import FIG10_GRID, OccupancyMap, grid_from_rows, load_map_yaml
 from swarm_sim.world.robots import disc_hits_wall
 from swarm_sim.world.signals import SignalParams
@@ -169,6 +170,7 @@ class Scenario:
     body: Body = field(repr=False)
     source: dict[str, Any] = field(repr=False, default_factory=dict)
     strategy: str = 'fusion-pso'  # set by swarm_sim.scenario.strategies.apply_strategy
+    fields: SignalFields | None = field(repr=False, default=None)  # the roadway signal fields
 
     @property
     def radii(self) -> NDArray[np.float64]:
@@ -280,8 +282,9 @@ def _build_unchecked(data: dict[str, Any], path: Path) -> Scenario:
         raise SimError(msg)
     body = robots.body
     starts = _start_poses(robots, grid, body.radius, seed)
+    fields = signal_fields(grid, signals)  # solved once, cached (roadway models only)
     return Scenario(name, path, description, seed, grid, target, signals, robots, float(comm),
-                    fusion, pso, motion, run, starts, body, dict(data))
+                    fusion, pso, motion, run, starts, body, dict(data), fields=fields)
 
 
 def _load_map(m: MapParams, path: Path) -> OccupancyMap:

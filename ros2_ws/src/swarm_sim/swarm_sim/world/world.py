@@ -273,7 +273,7 @@ class World:
             if s.signals.rf.wall_loss > 0 or s.signals.call.wall_factor < 1:
                 walls = walls_crossed(s.grid, self.truth[:, :2], s.signals.target)
             sample = sample_signals(self.truth[:, :2], self.ids, period, self.seed, s.signals,
-                                    walls)
+                                    walls, s.fields)
             readings = np.stack([sample.gas, sample.rf_rssi, sample.sound], axis=-1)
             if self.faults.sensor_dropout > 0:
                 u = uniform(self.seed, self.ids, k, Stream.SENSOR_DROPOUT)[:, 0]

@@ -1,0 +1,190 @@
+"""The roadway signal fields of a scenario, solved once and cached by the scenario's content.
+
+:func:`signal_fields` returns the steady gas concentration and the roadway distance from the
+miner on the grid (:mod:`swarm_sim.world.roadway`) for a scenario whose gas or call model is
+``roadway``, and None when both are the open-space models. The World calls it, so the batch
+engine and the world node sample the very same arrays. Solutions are kept in this process and
+on disk (``$SWARM_CACHE``, default ``~/.cache/swarm-search/fields``), named by a hash of
+everything they depend on: the grid, the miner's position, the ventilation, the gas constants.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from swarm_sim.world.maps import OccupancyMap
+from swarm_sim.world.roadway import Flow, gas_transport, roadway_distance, ventilation
+from swarm_sim.world.signals import SignalParams
+
+__all__ = ['SignalFields', 'cache_dir', 'signal_fields']
+
+_MEMORY: dict[str, SignalFields] = {}
+
+
+@dataclass(frozen=True)
+class SignalFields:
+    """Per-cell fields of one scenario, (H, W) each, row 0 at the map origin.
+
+    Attributes:
+        gas: steady concentration (kg/m^3), or None for the plume model.
+        distance: roadway distance from the miner (m, inf where no path), or None.
+        flow_x, flow_y: air velocity at the cell centres (m/s), or None.
+        flow_rate: air through the section (m^3/s).
+        cells: free cells solved for.
+        solve_s: wall time of the solve (s); 0 when read from a cache.
+        cached: where the fields came from: 'solved', 'memory' or 'disk'.
+    """
+
+    grid: OccupancyMap
+    gas: NDArray[np.float64] | None
+    distance: NDArray[np.float64] | None
+    flow_x: NDArray[np.float64] | None
+    flow_y: NDArray[np.float64] | None
+    flow_rate: float
+    cells: int
+    solve_s: float
+    cached: str
+
+    def gas_at(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Concentration at points (N, 2): bilinear between the centres of the free cells
+        around each point (solid cells take no part), 0 in a wall."""
+        assert self.gas is not None
+        return _bilinear(self.grid, self.gas, points)
+
+    def distance_at(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Roadway distance from the miner to points (N, 2) (m): the shortest over the free
+        cells around the point of (their distance + the straight step to the point)."""
+        assert self.distance is not None
+        g = self.grid
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        col = np.floor((pts[:, 0] - g.origin[0]) / g.resolution).astype(np.int64)
+        row = np.floor((pts[:, 1] - g.origin[1]) / g.resolution).astype(np.int64)
+        h, w = g.shape
+        best = np.full(len(pts), np.inf)
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                r, c = row + dr, col + dc
+                ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+                rr, cc = np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)
+                cx = g.origin[0] + (cc + 0.5) * g.resolution
+                cy = g.origin[1] + (rr + 0.5) * g.resolution
+                d = self.distance[rr, cc] + np.hypot(pts[:, 0] - cx, pts[:, 1] - cy)
+                best = np.where(ok, np.minimum(best, d), best)
+        return best
+
+
+def _bilinear(grid: OccupancyMap, field: NDArray[np.float64], points: NDArray[np.float64]
+              ) -> NDArray[np.float64]:
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    fx = (pts[:, 0] - grid.origin[0]) / grid.resolution - 0.5
+    fy = (pts[:, 1] - grid.origin[1]) / grid.resolution - 0.5
+    c0, r0 = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
+    tx, ty = fx - c0, fy - r0
+    h, w = grid.shape
+    free = ~grid.occupied
+    total = np.zeros(len(pts))
+    weight = np.zeros(len(pts))
+    for dr, wr in ((0, 1.0 - ty), (1, ty)):
+        for dc, wc in ((0, 1.0 - tx), (1, tx)):
+            r, c = r0 + dr, c0 + dc
+            ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+            rr, cc = np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)
+            ok &= free[rr, cc]
+            wgt = np.where(ok, wr * wc, 0.0)
+            total += wgt * np.where(ok, field[rr, cc], 0.0)
+            weight += wgt
+    # A point whose four neighbouring centres are all solid (it is inside a wall) reads 0.
+    return np.where(weight > 0, total / np.maximum(weight, 1e-300), 0.0)
+
+
+def cache_dir() -> Path:
+    """Where solved fields are kept: $SWARM_CACHE, or ~/.cache/swarm-search/fields."""
+    root = os.environ.get('SWARM_CACHE')
+    if root:
+        return Path(root)
+    base = Path(os.environ.get('XDG_CACHE_HOME') or Path.home() / '.cache')
+    return base / 'swarm-search' / 'fields'
+
+
+def _key(grid: OccupancyMap, p: SignalParams) -> str:
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(grid.occupied).tobytes())
+    h.update(json.dumps({
+        'shape': grid.shape, 'resolution': grid.resolution, 'origin': list(grid.origin),
+        'target': list(p.target), 'gas': [p.gas.model, p.gas.release_rate, p.gas.diffusivity],
+        'call': p.call.model,
+        'ventilation': None if p.ventilation is None else asdict(p.ventilation),
+        'version': 1,
+    }, sort_keys=True, default=list).encode())
+    return h.hexdigest()[:24]
+
+
+def signal_fields(grid: OccupancyMap, p: SignalParams) -> SignalFields | None:
+    """The roadway fields of a scenario (its grid and signals), or None if it needs none."""
+    if p.gas.model != 'roadway' and p.call.model != 'roadway':
+        return None
+    key = _key(grid, p)
+    if key in _MEMORY:
+        f = _MEMORY[key]
+        return SignalFields(grid, f.gas, f.distance, f.flow_x, f.flow_y, f.flow_rate, f.cells,
+                            0.0, 'memory')
+    path = cache_dir() / f'{key}.npz'
+    f = _read(path, grid)
+    if f is None:
+        f = _solve(grid, p)
+        _write(path, f)
+    _MEMORY[key] = f
+    return f
+
+
+def _solve(grid: OccupancyMap, p: SignalParams) -> SignalFields:
+    t0 = time.perf_counter()
+    gas = flow_x = flow_y = None
+    rate = 0.0
+    flow: Flow | None = None
+    if p.gas.model == 'roadway':
+        v = p.ventilation
+        assert v is not None  # SignalParams insists on one for the roadway gas
+        flow = ventilation(grid, v.intakes, v.returns, v.air_speed, v.height)
+        gas = gas_transport(grid, flow, p.target, p.gas.release_rate, p.gas.diffusivity)
+        flow_x, flow_y = flow.cell_velocity()
+        rate = flow.flow_rate
+    distance = roadway_distance(grid, p.target) if p.call.model == 'roadway' else None
+    cells = int((~grid.occupied).sum())
+    return SignalFields(grid, gas, distance, flow_x, flow_y, rate, cells,
+                        time.perf_counter() - t0, 'solved')
+
+
+def _write(path: Path, f: SignalFields) -> None:
+    arrays = {k: getattr(f, k) for k in ('gas', 'distance', 'flow_x', 'flow_y')
+              if getattr(f, k) is not None}
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f'.{os.getpid()}.tmp.npz')
+        np.savez(tmp, flow_rate=np.array(f.flow_rate), cells=np.array(f.cells), **arrays)
+        tmp.replace(path)  # atomic: parallel workers never read half a file
+    except OSError:
+        pass  # no cache then: the next process solves again
+
+
+def _read(path: Path, grid: OccupancyMap) -> SignalFields | None:
+    try:
+        with np.load(path) as z:
+            arrays = {k: (np.array(z[k]) if k in z else None)
+                      for k in ('gas', 'distance', 'flow_x', 'flow_y')}
+            rate, cells = float(z['flow_rate']), int(z['cells'])
+    except (OSError, ValueError, KeyError):
+        return None
+    if any(a is not None and a.shape != grid.shape for a in arrays.values()):
+        return None
+    return SignalFields(grid, arrays['gas'], arrays['distance'], arrays['flow_x'],
+                        arrays['flow_y'], rate, cells, 0.0, 'disk')
+
