@@ -1,7 +1,8 @@
 """One world step, two drivers: `swarm run` (the ROS graph, recorded) and `swarm run --engine`
 (the batch engine) write byte-identical ground_truth.csv for the same run, in the cases a user
 configures: unequal robots, a robot killed at step 0, beacon loss with sensor dropout, another
-scenario, and one process per robot."""
+scenario, the roadway signals (ventilated gas, calls along the roadways, RF wall loss), and one
+process per robot."""
 
 from __future__ import annotations
 
@@ -31,6 +32,7 @@ CASES = {
     'loss and dropout': ('fig10_mine', ['--robots', '5', '--seed', '2', '--beacon-loss', '0.3',
                                         '--sensor-dropout', '0.1']),
     'open field': ('open_field', ['--robots', '3', '--seed', '7']),
+    'roadway signals': ('mine_roadway', ['--robots', '3', '--seed', '2']),
     'unequal radii, processes': (None, ['--robots', '3', '--seed', '4', '--processes']),
 }
 

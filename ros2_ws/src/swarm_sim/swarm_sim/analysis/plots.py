@@ -15,7 +15,8 @@ from numpy.typing import NDArray
 from swarm_sim.analysis.bag import BagRun, occupancy_of, read_bag
 from swarm_sim.world.maps import OccupancyMap
 
-__all__ = ['animate', 'draw_map', 'plot_bag', 'plot_fusion', 'plot_trajectories', 'pyplot']
+__all__ = ['animate', 'draw_map', 'plot_bag', 'plot_fields', 'plot_fusion', 'plot_trajectories',
+           'pyplot']
 
 
 def pyplot() -> Any:
@@ -151,4 +152,61 @@ def animate(run: BagRun, out: Path, frames: int = 120) -> None:
     anim = FuncAnimation(fig, frame, frames=len(idx), blit=False)
     out.parent.mkdir(parents=True, exist_ok=True)
     anim.save(out, writer=PillowWriter(fps=10))
+    plt.close(fig)
+
+
+def plot_fields(out: Path, grid: OccupancyMap, fields: dict[str, NDArray[np.float64]],
+                target: tuple[float, float], title: str,
+                thresholds: tuple[float, float, float]) -> None:
+    """What the robots will sense, before any run: gas, call and RF over the map (log colour
+    scales; the detection threshold drawn as a contour), and the airflow as streamlines."""
+    from matplotlib.colors import LogNorm
+
+    plt = pyplot()
+    x0, y0, x1, y1 = grid.bounds
+    extent = (x0, x1, y0, y1)
+    solid = grid.occupied
+    fig, axes = plt.subplots(2, 2, figsize=(13, 7.5))
+    centres = grid.cell_centres()
+    xs, ys = centres[0, :, 0], centres[:, 0, 1]
+    speed = np.hypot(fields['flow_x'], fields['flow_y'])
+    # Streamlines where the air moves (dead ends hold still air: no loops drawn in it).
+    moving = speed > 1e-3 * max(float(speed.max()), 1e-12)
+    ux, uy = np.where(moving, fields['flow_x'], 0.0), np.where(moving, fields['flow_y'], 0.0)
+    panels = (('gas', 'gas (kg/m$^3$)', thresholds[0], True),
+              ('call', 'call energy (sensor units)', thresholds[2], True),
+              ('rf', 'RF burst RSSI (dBm)', thresholds[1], False),
+              ('speed', 'air speed (m/s) and streamlines', None, False))
+    for ax, (key, label, threshold, log) in zip(axes.ravel(), panels, strict=True):
+        value = speed if key == 'speed' else fields[key]
+        shown = np.ma.masked_where(solid | ~np.isfinite(value) | ((value <= 0) & log), value)
+        norm: Any = None
+        if log and shown.count():
+            top = float(shown.max())
+            norm = LogNorm(vmin=max(float(shown.min()), top * 1e-6), vmax=top)
+        elif key == 'rf' and shown.count():  # dB already: from 40 dB below the threshold
+            from matplotlib.colors import Normalize
+            norm = Normalize(vmin=threshold - 40.0 if threshold is not None else None,
+                             vmax=float(shown.max()))
+        ax.imshow(np.where(solid, 0.25, 1.0), origin='lower', extent=extent, cmap='gray',
+                  vmin=0, vmax=1, interpolation='nearest')
+        im = ax.imshow(shown, origin='lower', extent=extent, norm=norm, cmap='viridis',
+                       interpolation='nearest')
+        fig.colorbar(im, ax=ax, shrink=0.85, label=label)
+        if threshold is not None and np.isfinite(value).any():
+            ax.contour(xs, ys, np.where(solid, np.nan, value), levels=[threshold],
+                       colors='red', linewidths=0.8)
+        if key in ('gas', 'speed') and speed.max() > 0:
+            ax.streamplot(xs, ys, ux, uy, color='white', density=1.6, linewidth=0.5,
+                          arrowsize=0.6)
+        ax.plot(*target, '*', ms=12, color='red')
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        ax.set_aspect('equal')
+        ax.set_title(label + ('; red: detection threshold' if threshold is not None else ''),
+                     fontsize=9)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
     plt.close(fig)

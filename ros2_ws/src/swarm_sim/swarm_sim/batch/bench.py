@@ -302,6 +302,47 @@ def _graph_child(scenario: str, run_dir: str, mode: str, how: str) -> int:
     return 0
 
 
+# --- the roadway fields ------------------------------------------------------------------------
+
+
+def bench_fields(name: str = 'mine_roadway') -> dict[str, Any]:
+    """Setting up a scenario's roadway signal fields: solved from nothing (both caches empty),
+    then again from the disk cache (as a new process, or the next run, has them)."""
+    import tempfile
+
+    from swarm_sim.scenario.scenario import load_scenario
+    from swarm_sim.world import fields
+
+    saved, env = dict(fields._MEMORY), os.environ.get('SWARM_CACHE')
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ['SWARM_CACHE'] = cache
+        try:
+            fields._MEMORY.clear()
+            s = load_scenario(name)  # warms imports, the map and the kernels
+            fields._MEMORY.clear()
+            for path in Path(cache).glob('*.npz'):
+                path.unlink()
+            t0 = time.perf_counter()
+            first = fields.signal_fields(s.grid, s.signals)
+            solve = time.perf_counter() - t0
+            fields._MEMORY.clear()
+            t0 = time.perf_counter()
+            again = fields.signal_fields(s.grid, s.signals)
+            cached = time.perf_counter() - t0
+        finally:
+            fields._MEMORY.clear()
+            fields._MEMORY.update(saved)
+            if env is None:
+                os.environ.pop('SWARM_CACHE', None)
+            else:
+                os.environ['SWARM_CACHE'] = env
+    assert first is not None and again is not None
+    h, w = s.grid.shape
+    return {'scenario': name, 'grid': f'{w} x {h} cells of {s.grid.resolution} m',
+            'free_cells': first.cells, 'setup_s': round(solve, 4),
+            'cached_s': round(cached, 4), 'from': again.cached}
+
+
 # --- all of it -----------------------------------------------------------------------------------
 
 
@@ -320,6 +361,8 @@ def run_benchmarks(quick: bool, out: Path, say: Any = print) -> dict[str, Any]:
         results['engine'].append(bench_engine(n, steps))
     say(f'bench: rays, {p.ray_robots} robots')
     results['rays'] = bench_rays(p.ray_robots)
+    say('bench: roadway fields of mine_roadway')
+    results['fields'] = bench_fields()
     for key, sizes, processes, mode in (('graph_composed', p.composed, False, 'lockstep'),
                                         ('graph_processes', p.processes, True, 'lockstep'),
                                         ('realtime', p.realtime, False, 'realtime')):
@@ -358,6 +401,10 @@ def format_table(r: dict[str, Any]) -> str:
     lines += ['', f"Rays ({ray['rays']} rays, {ray['robots']} robots): vectorised "
               f"{ray['vectorised_rays_per_s']:,} rays/s, per-ray loop {ray['loop_rays_per_s']:,}"
               f" rays/s ({ray['speedup']}x); largest difference {ray['max_difference_m']:.2g} m",
+              '', f"Roadway fields ({r['fields']['scenario']}, {r['fields']['grid']}, "
+              f"{r['fields']['free_cells']:,} free): set up from nothing in "
+              f"{r['fields']['setup_s']:.3f} s, from the cache in {r['fields']['cached_s']:.3f} s"
+              if 'fields' in r else '',
               '', '| graph (lockstep) | N | real-time factor | CPU s per sim s | peak RSS (MiB) '
               '| messages/s | published = recorded |', '|---|---:|---:|---:|---:|---:|---|']
     for key, label in (('graph_composed', 'composed'), ('graph_processes', 'processes')):

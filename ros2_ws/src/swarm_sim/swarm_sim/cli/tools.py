@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from swarm_sim.cli.options import Command, add_scenario, at_least, scenario_of
 
@@ -26,7 +27,48 @@ def _check(args: argparse.Namespace) -> int:
           f'{s.robots.count} robots, target {list(s.target.position)}, '
           f'RF range {s.signals.rf.detection_range:.1f} m, call range '
           f'{s.signals.call.detection_range:.1f} m, {s.run.max_steps} steps of {s.run.dt:g} s')
+    print(_fields_line(s))
     return 0
+
+
+def _field_arguments(p: argparse.ArgumentParser) -> None:
+    add_scenario(p)
+    p.add_argument('--out', type=Path, required=True, metavar='DIR', help='output folder')
+    p.set_defaults(strategy='fusion-pso')
+
+
+def _field(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from swarm_sim.analysis.plots import plot_fields
+    from swarm_sim.world.fields import expected_fields
+
+    s = scenario_of(args)
+    sig = s.signals
+    arrays = expected_fields(s.grid, sig, s.fields)
+    args.out.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(args.out / 'fields.npz', **arrays)
+    title = (f'{s.name}: gas {sig.gas.model}, call {sig.call.model}, RF wall loss '
+             f'{sig.rf.wall_loss:g} dB per wall' + (
+                 f'; ventilation {sig.ventilation.air_speed:g} m/s mean, '
+                 f'{s.fields.flow_rate:.1f} m^3/s' if s.fields is not None
+                 and sig.ventilation is not None else ''))
+    plot_fields(args.out / 'fields.png', s.grid, arrays, s.target.position, title,
+                (sig.gas.threshold, sig.rf.threshold, sig.call.threshold))
+    print(_fields_line(s))
+    print(f'wrote {args.out}/fields.npz (gas, call, rf, flow_x, flow_y; {s.grid.shape[0]} x '
+          f'{s.grid.shape[1]}, row 0 at the map origin) and {args.out}/fields.png')
+    return 0
+
+
+def _fields_line(s: Any) -> str:
+    f = s.fields
+    sig = s.signals
+    if f is None:
+        return f'signals: gas {sig.gas.model} (Eq. 12), call {sig.call.model} (Eq. 10), open space'
+    how = f'solved in {f.solve_s:.2f} s' if f.cached == 'solved' else f'from the {f.cached} cache'
+    return (f'signals: gas {sig.gas.model}, call {sig.call.model}: fields over {f.cells:,} free '
+            f'cells {how}; ventilation {f.flow_rate:.2f} m^3/s')
 
 
 def _analyze_arguments(p: argparse.ArgumentParser) -> None:
@@ -86,6 +128,11 @@ COMMANDS = (
             'Load and validate a scenario: exit 0 and a short description when it is valid, '
             'one line naming the file and the field and exit 2 when not.',
             _check_arguments, _check),
+    Command('field', 'what the robots will sense: the signal fields over the map',
+            'Compute the noise-free gas, call and RF fields of a scenario on its grid, and the '
+            'airflow of its ventilation; write DIR/fields.npz (arrays gas, call, rf, flow_x, '
+            'flow_y shaped like the grid, row 0 at the map origin) and DIR/fields.png.',
+            _field_arguments, _field),
     Command('analyze', 'metrics and plots of a run from its bag alone',
             'Read a recorded run (rosbag2 directory) and report what happened.',
             _analyze_arguments, _analyze),

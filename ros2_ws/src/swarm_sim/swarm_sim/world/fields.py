@@ -24,7 +24,7 @@ from swarm_sim.world.maps import OccupancyMap
 from swarm_sim.world.roadway import Flow, gas_transport, roadway_distance, ventilation
 from swarm_sim.world.signals import SignalParams
 
-__all__ = ['SignalFields', 'cache_dir', 'signal_fields']
+__all__ = ['SignalFields', 'cache_dir', 'expected_fields', 'signal_fields']
 
 _MEMORY: dict[str, SignalFields] = {}
 
@@ -39,8 +39,8 @@ class SignalFields:
         flow_x, flow_y: air velocity at the cell centres (m/s), or None.
         flow_rate: air through the section (m^3/s).
         cells: free cells solved for.
-        solve_s: wall time of the solve (s); 0 when read from a cache.
-        cached: where the fields came from: 'solved', 'memory' or 'disk'.
+        solve_s: wall time of the solve (s); 0 when read from the disk cache.
+        cached: where this process had the fields from: 'solved' or 'disk'.
     """
 
     grid: OccupancyMap
@@ -132,10 +132,8 @@ def signal_fields(grid: OccupancyMap, p: SignalParams) -> SignalFields | None:
     if p.gas.model != 'roadway' and p.call.model != 'roadway':
         return None
     key = _key(grid, p)
-    if key in _MEMORY:
-        f = _MEMORY[key]
-        return SignalFields(grid, f.gas, f.distance, f.flow_x, f.flow_y, f.flow_rate, f.cells,
-                            0.0, 'memory')
+    if key in _MEMORY:  # as this process first had it (solved, or from the disk)
+        return _MEMORY[key]
     path = cache_dir() / f'{key}.npz'
     f = _read(path, grid)
     if f is None:
@@ -188,3 +186,28 @@ def _read(path: Path, grid: OccupancyMap) -> SignalFields | None:
     return SignalFields(grid, arrays['gas'], arrays['distance'], arrays['flow_x'],
                         arrays['flow_y'], rate, cells, 0.0, 'disk')
 
+
+def expected_fields(grid: OccupancyMap, p: SignalParams, fields: SignalFields | None
+                    ) -> dict[str, NDArray[np.float64]]:
+    """The noise-free value of every signal at every cell centre, (H, W) each, row 0 at the
+    map origin: ``gas`` (kg/m^3, 0 in solid cells), ``call`` (sensor units, a call in
+    progress), ``rf`` (dBm, a burst in progress, walls included), ``flow_x`` and ``flow_y``
+    (m/s, 0 where no air moves)."""
+    from swarm_sim.world.signals import gas_expected, rf_expected, sound_expected, walls_crossed
+
+    centres = grid.cell_centres().reshape(-1, 2)
+    shape = grid.shape
+    walls = None
+    if p.rf.wall_loss > 0 or p.call.wall_factor < 1:
+        walls = walls_crossed(grid, centres, p.target)
+    gas = np.where(grid.occupied, 0.0, gas_expected(centres, p, fields).reshape(shape))
+    zero = np.zeros(shape)
+    fx = fields.flow_x if fields is not None else None
+    fy = fields.flow_y if fields is not None else None
+    return {
+        'gas': gas,
+        'call': sound_expected(centres, p, walls, fields).reshape(shape),
+        'rf': rf_expected(centres, p, walls).reshape(shape),
+        'flow_x': fx if fx is not None else zero,
+        'flow_y': fy if fy is not None else zero,
+    }

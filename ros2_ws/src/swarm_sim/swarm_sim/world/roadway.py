@@ -13,8 +13,9 @@ distance a call travels along the roadway network. Pure numpy and scipy, on the 
   1-D duct, upwind at high cell Peclet numbers, and an M-matrix, so that c >= 0. Intakes bring
   fresh air (c = 0); at a return the air leaves with the gas it carries; walls take no flux.
 * **Roadway distance**: the shortest path through free cells from the miner (Dijkstra on the
-  16-neighbour grid, within about 3 % of the Euclidean length of a path; a move between two
-  cell centres is allowed when the segment crosses free cells only).
+  16-neighbour grid of cell centres; a move is allowed when its segment crosses free cells
+  only). A path through cell centres in 16 directions is up to about 5 % longer than the true
+  shortest path (it cannot hug a corner closer than half a cell).
 
 Grid convention as :class:`swarm_sim.world.maps.OccupancyMap`: ``[row, col]``, row 0 at the
 lowest y, cell centre ``(ox + (col + 0.5) res, oy + (row + 0.5) res)``.
@@ -105,10 +106,10 @@ def cells_of(grid: OccupancyMap, openings: tuple[Opening, ...], where: str) -> N
                 msg = f'{where}[{k}]: {o!r} is not a map edge ({", ".join(EDGES)}) or a point'
                 raise SimError(msg)
             edge = np.zeros(grid.shape, dtype=bool)
-            {'west': lambda: edge.__setitem__((slice(None), 0), True),
-             'east': lambda: edge.__setitem__((slice(None), -1), True),
-             'south': lambda: edge.__setitem__((0, slice(None)), True),
-             'north': lambda: edge.__setitem__((-1, slice(None)), True)}[o]()
+            if o in ('west', 'east'):
+                edge[:, 0 if o == 'west' else -1] = True
+            else:
+                edge[0 if o == 'south' else -1, :] = True
             cells = edge & free
             if not cells.any():
                 msg = f'{where}[{k}]: the {o} edge of the map has no free cell'
@@ -289,15 +290,17 @@ def roadway_distance(grid: OccupancyMap, source: tuple[float, float]) -> NDArray
     h, w = grid.shape
     res = grid.resolution
     idx = np.arange(h * w).reshape(h, w)
-    rows, cols, lengths = [], [], []
+    rows: list[NDArray[np.int64]] = []
+    cols: list[NDArray[np.int64]] = []
+    lengths: list[NDArray[np.float64]] = []
     for dr, dc, via in _MOVES:
         box = (max(0, -dr, *(-r for r, _ in via)), h - max(0, dr, *(r for r, _ in via)),
                max(0, -dc, *(-c for _, c in via)), w - max(0, dc, *(c for _, c in via)))
         ok = _shifted(free, 0, 0, box) & _shifted(free, dr, dc, box)
         for r, c in via:
             ok &= _shifted(free, r, c, box)
-        src = _shifted(idx, 0, 0, box)[ok]  # type: ignore[arg-type]
-        dst = _shifted(idx, dr, dc, box)[ok]  # type: ignore[arg-type]
+        src = idx[box[0]:box[1], box[2]:box[3]][ok]
+        dst = idx[box[0] + dr:box[1] + dr, box[2] + dc:box[3] + dc][ok]
         step = res * math.hypot(dr, dc)
         rows += [src, dst]
         cols += [dst, src]

@@ -32,10 +32,10 @@ if TYPE_CHECKING:
 __all__ = [
     'CallParams',
     'GasParams',
-    'VentilationParams',
     'RfParams',
     'SignalParams',
     'SignalSample',
+    'VentilationParams',
     'emissions',
     'gas_expected',
     'plume_expected',
@@ -216,7 +216,7 @@ def gas_expected(points: NDArray[np.float64], p: SignalParams,
     """Noise-free gas concentration (kg/m^3) at points (N, 2), by the scenario's gas model."""
     if p.gas.model == 'roadway':
         if fields is None or fields.gas is None:
-            msg = 'the roadway gas model needs the scenario\'s solved fields'
+            msg = "the roadway gas model needs the scenario's solved fields"
             raise SimError(msg)
         return fields.gas_at(points)
     return plume_expected(points, p)
@@ -271,7 +271,7 @@ def sound_expected(points: NDArray[np.float64], p: SignalParams,
         energy = energy * p.call.wall_factor**walls
     if p.call.model == 'roadway':
         if fields is None or fields.distance is None:
-            msg = 'the roadway call model needs the scenario\'s solved fields'
+            msg = "the roadway call model needs the scenario's solved fields"
             raise SimError(msg)
         road = fields.distance_at(points)
         along = road <= straight + p.call.detour_limit
