@@ -1,0 +1,142 @@
+"""Path planning on the known map (section 4.5 models the working space from an image): a
+distance field to a goal through the free cells, and the way down it.
+
+The controller reaches an expected position along a planned path instead of by line of sight
+and wall following: :func:`distance_field` gives every free cell its shortest-path length to
+the goal (Dijkstra over the 8-connected grid of cell centres, no cutting of a wall's corner),
+and :func:`waypoint` the point a robot should head for: the farthest cell centre along the
+path's steepest descent that it sees in a straight, free line, at most ``lookahead`` away. The
+potential field still avoids other robots and whatever the map does not show.
+
+Pure numpy and scipy. The grid is given as ``free`` (H, W) bool with row 0 at the lowest y,
+its lower-left corner ``origin`` (m) and cell size ``resolution`` (m), as nav_msgs/OccupancyGrid
+(and :class:`swarm_sim.world.maps.OccupancyMap`) lay it out.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import sparse
+from scipy.sparse import csgraph
+
+__all__ = ['FreeGrid', 'distance_field', 'waypoint']
+
+# 8-connected moves, one of each opposite pair, and the cells a diagonal must not cut.
+_MOVES = ((0, 1, ()), (1, 0, ()), (1, 1, ((1, 0), (0, 1))), (1, -1, ((1, 0), (0, -1))))
+
+
+@dataclass(frozen=True)
+class FreeGrid:
+    """Where a robot may drive: free cells, optionally shrunk by the robot's radius."""
+
+    free: NDArray[np.bool_]  # (H, W)
+    origin: tuple[float, float]  # (m)
+    resolution: float  # (m)
+
+    def cell(self, xy: NDArray[np.float64]) -> tuple[int, int]:
+        """(row, col) of a point (clipped to the grid)."""
+        h, w = self.free.shape
+        col = int(np.clip(math.floor((xy[0] - self.origin[0]) / self.resolution), 0, w - 1))
+        row = int(np.clip(math.floor((xy[1] - self.origin[1]) / self.resolution), 0, h - 1))
+        return row, col
+
+    def centre(self, row: int, col: int) -> NDArray[np.float64]:
+        """The centre of a cell (m)."""
+        return np.array([self.origin[0] + (col + 0.5) * self.resolution,
+                         self.origin[1] + (row + 0.5) * self.resolution])
+
+
+def _graph(free: NDArray[np.bool_], res: float) -> sparse.csr_matrix:
+    h, w = free.shape
+    idx = np.arange(h * w).reshape(h, w)
+    rows, cols, lengths = [], [], []
+    for dr, dc, via in _MOVES:
+        r0, r1 = 0, h - dr
+        c0, c1 = max(0, -dc), w - max(0, dc)
+        ok = free[r0:r1, c0:c1] & free[r0 + dr:r1 + dr, c0 + dc:c1 + dc]
+        for vr, vc in via:
+            ok &= free[r0 + vr:r1 + vr, c0 + vc:c1 + vc]
+        a, b = idx[r0:r1, c0:c1][ok], idx[r0 + dr:r1 + dr, c0 + dc:c1 + dc][ok]
+        step = res * math.hypot(dr, dc)
+        rows += [a, b]
+        cols += [b, a]
+        lengths += [np.full(len(a), step)] * 2
+    return sparse.csr_matrix((np.concatenate(lengths), (np.concatenate(rows),
+                                                        np.concatenate(cols))),
+                             shape=(h * w, h * w))
+
+
+def distance_field(grid: FreeGrid, goal: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(H, W) shortest-path length from every free cell centre to ``goal`` (m), inf where the
+    goal cannot be reached (and in blocked cells). A goal in a blocked cell is moved to the
+    nearest free cell centre."""
+    free = grid.free
+    h, w = free.shape
+    row, col = grid.cell(goal)
+    if not free[row, col]:
+        rr, cc = np.nonzero(free)
+        if len(rr) == 0:
+            return np.full((h, w), np.inf)
+        k = int(np.argmin((rr - row) ** 2 + (cc - col) ** 2))
+        row, col = int(rr[k]), int(cc[k])
+    dist = csgraph.dijkstra(_graph(free, grid.resolution), directed=False,
+                            indices=row * w + col)
+    out = np.asarray(dist).reshape(h, w)
+    # The goal's own cell: the straight step from its centre to the goal itself.
+    out = out + float(np.hypot(*(grid.centre(row, col) - goal))) * np.isfinite(out)
+    return np.where(free, out, np.inf)
+
+
+def _line_free(grid: FreeGrid, a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
+    """True when the segment a-b crosses free cells only (sampled every quarter cell)."""
+    n = max(2, int(math.ceil(float(np.hypot(*(b - a))) / (0.25 * grid.resolution))) + 1)
+    for t in np.linspace(0.0, 1.0, n):
+        r, c = grid.cell(a + t * (b - a))
+        if not grid.free[r, c]:
+            return False
+    return True
+
+
+def waypoint(grid: FreeGrid, field: NDArray[np.float64], position: NDArray[np.float64],
+             goal: NDArray[np.float64], lookahead: float) -> NDArray[np.float64]:
+    """Where a robot at ``position`` should head for along the field's path to ``goal``.
+
+    Walks the steepest descent of ``field`` from the robot's cell, cell by cell, and returns
+    the last cell centre of the walk (or the goal itself) that is within ``lookahead`` and in a
+    straight free line from the robot. Where the field gives no way (the robot's cell cannot
+    reach the goal), the goal itself.
+    """
+    h, w = field.shape
+    r, c = grid.cell(position)
+    if not np.isfinite(field[r, c]):
+        return np.asarray(goal, dtype=np.float64)
+    best = np.asarray(goal, dtype=np.float64) if (
+        np.hypot(*(goal - position)) <= lookahead and _line_free(grid, position, goal)
+    ) else None
+    if best is not None:
+        return best
+    out = grid.centre(r, c)
+    free = grid.free
+    for _ in range(int(2 * lookahead / grid.resolution) + 2):
+        # The lowest neighbour the grid's own moves reach (no cutting of a wall's corner).
+        nr, nc = r, c
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                rr, cc = r + dr, c + dc
+                if not (0 <= rr < h and 0 <= cc < w) or not free[rr, cc]:
+                    continue
+                if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
+                    continue
+                if field[rr, cc] < field[nr, nc]:
+                    nr, nc = rr, cc
+        if (nr, nc) == (r, c):
+            break  # the goal's cell: nowhere lower
+        p = grid.centre(nr, nc)
+        if np.hypot(*(p - position)) > lookahead or not _line_free(grid, position, p):
+            break
+        out, r, c = p, nr, nc
+    return out
