@@ -93,7 +93,7 @@ def distance_field(grid: FreeGrid, goal: NDArray[np.float64]) -> NDArray[np.floa
 
 def _line_free(grid: FreeGrid, a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
     """True when the segment a-b crosses free cells only (sampled every quarter cell)."""
-    n = max(2, int(math.ceil(float(np.hypot(*(b - a))) / (0.25 * grid.resolution))) + 1)
+    n = max(2, math.ceil(float(np.hypot(*(b - a))) / (0.25 * grid.resolution)) + 1)
     for t in np.linspace(0.0, 1.0, n):
         r, c = grid.cell(a + t * (b - a))
         if not grid.free[r, c]:
