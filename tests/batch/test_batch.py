@@ -26,7 +26,8 @@ def test_batch_engine_and_recorded_graph_give_the_same_run(tmp_path: Path) -> No
     batch = json.loads((tmp_path / 'engine' / 'summary.json').read_text())
     summary = json.loads((tmp_path / 'graph' / 'summary.json').read_text())
     same = ('found', 'finder', 'steps', 'total_distance_m', 'contacts', 'first_detection_step',
-            'beacons_sent', 'beacons_delivered', 'robots_lost', 'strategy', 'seed', 'robots')
+            'beacons_sent', 'beacons_delivered', 'robots_lost', 'strategy', 'seed', 'robots',
+            'generations')
     assert {k: summary[k] for k in same} == {k: batch[k] for k in same}
     assert (summary['driver'], batch['driver']) == ('composed', 'engine')
     assert not (tmp_path / 'engine' / 'bag').exists()
@@ -58,11 +59,12 @@ def test_batch_jobs_1_and_2_write_identical_runs(tmp_path: Path) -> None:
     lines = one.splitlines()
     assert lines[0] == ('scenario,strategy,seed,robots,found,finder,steps,sim_time_s,'
                         'total_distance_m,contacts,wall_contacts,robot_contacts,'
-                        'first_detection_step,beacons_sent,beacons_delivered,robots_lost')
+                        'first_detection_step,beacons_sent,beacons_delivered,robots_lost,'
+                        'generations')
     assert len(lines) == 1 + 2 * 2 * 2
     summary = (tmp_path / '1' / 'summary.csv').read_text().splitlines()
     assert summary[0] == ('strategy,robots,runs,success_rate,mean_steps,median_steps,'
-                          'mean_total_distance_m')
+                          'mean_generations,mean_total_distance_m')
     assert len(summary) == 1 + 4
     assert (tmp_path / '1' / 'fig14.png').stat().st_size > 10_000
 

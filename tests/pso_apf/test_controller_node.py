@@ -8,14 +8,14 @@ import time
 
 import pytest
 import rclpy
-from geometry_msgs.msg import PointStamped, Twist
+from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import LaserScan
 from swarm_fusion.ros.node_tools import time_msg
 from swarm_fusion.ros.qos import STEP
-from swarm_msgs.msg import FusionState
+from swarm_msgs.msg import ControllerState, FusionState
 from swarm_pso_apf.ros.controller_node import ControllerNode
 
 
@@ -54,9 +54,9 @@ def _inputs(step: int, x: float, ranges: list[float]):
 def test_controller_answers_each_step_and_never_sends_non_finite(graph) -> None:
     probe, executor = graph
     cmds: list[Twist] = []
-    expected: list[PointStamped] = []
+    expected: list[ControllerState] = []
     subs = [probe.create_subscription(Twist, '/robot_2/cmd_vel', cmds.append, STEP),
-            probe.create_subscription(PointStamped, '/robot_2/expected_position',
+            probe.create_subscription(ControllerState, '/robot_2/controller_state',
                                       expected.append, STEP)]
     pubs = [probe.create_publisher(t, f'/robot_2/{n}', STEP)
             for t, n in ((Odometry, 'odom'), (LaserScan, 'scan'), (FusionState, 'fusion'))]
@@ -79,7 +79,7 @@ def test_controller_answers_each_step_and_never_sends_non_finite(graph) -> None:
         for pub, msg in zip(pubs, msgs, strict=True):
             pub.publish(msg)
         deadline = time.monotonic() + 10
-        while len(cmds) < step and time.monotonic() < deadline:
+        while (len(cmds) < step or len(expected) < step) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
     assert len(cmds) == 3
     for c in cmds:
@@ -87,3 +87,6 @@ def test_controller_answers_each_step_and_never_sends_non_finite(graph) -> None:
         assert 0.0 <= c.linear.x <= 0.5 and abs(c.angular.z) <= 2.0
     assert cmds[-1].linear.x > 0  # heading +x towards the best at x = 10: drives forward
     assert expected and expected[-1].header.frame_id == 'map'
+    # Step 1 starts the first PSO iteration (the best is known): one generation by step 3.
+    assert [s.step for s in expected] == [1, 2, 3] and expected[-1].generations >= 1
+    assert expected[-1].robot_id == 2 and not expected[-1].blind

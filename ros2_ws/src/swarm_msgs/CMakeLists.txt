@@ -31,6 +31,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SignalReadings.msg"
   "msg/FusionState.msg"
   "msg/SearchStatus.msg"
+  "msg/ControllerState.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -152,6 +152,7 @@ class MotionState:
     spiral_centre: NDArray[np.float64]  # (N, 2)
     spiral_angle: NDArray[np.float64]  # (N,) (rad)
     was_blind: NDArray[np.bool_]  # (N,)
+    generations: NDArray[np.int64]  # (N,) PSO iterations (Eq. 7) run so far
 
 
 def initial_state(positions: NDArray[np.float64], pso: PsoParams) -> MotionState:
@@ -165,7 +166,8 @@ def initial_state(positions: NDArray[np.float64], pso: PsoParams) -> MotionState
         escape_side=np.ones(n), escape_heading=np.zeros(n), hit_distance=np.full(n, np.inf),
         window_start=np.full(n, np.inf), window_count=np.zeros(n, dtype=np.int64),
         spiral_centre=np.asarray(positions, dtype=np.float64)[:, :2].copy(),
-        spiral_angle=np.zeros(n), was_blind=np.zeros(n, dtype=bool))
+        spiral_angle=np.zeros(n), was_blind=np.zeros(n, dtype=bool),
+        generations=np.zeros(n, dtype=np.int64))
 
 
 @dataclass(frozen=True)
@@ -307,7 +309,8 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
         inertia = np.where(iterate, decay_inertia(state.inertia, pso), state.inertia)
         since = np.where(iterate | blind, 0, state.since + 1)
         last_best = np.where(iterate[:, None], neighbourhood_best, state.last_best)
-        s = replace(s, target=target, since=since, last_best=last_best)
+        s = replace(s, target=target, since=since, last_best=last_best,
+                    generations=state.generations + iterate)
     else:
         target = goal
         velocity, inertia, s = state.velocity, state.inertia, state

@@ -3,7 +3,8 @@
 Subscribes ``odom`` (nav_msgs/Odometry, the robot's own estimate), ``scan``
 (sensor_msgs/LaserScan: the 16 proximity rays of Table 1, or any planar scan, resampled) and
 ``fusion`` (swarm_msgs/FusionState: personal and neighbourhood bests); publishes ``cmd_vel``
-(geometry_msgs/Twist) and ``expected_position`` (geometry_msgs/PointStamped).
+(geometry_msgs/Twist) and ``controller_state`` (swarm_msgs/ControllerState: the expected
+position, the mode and the PSO iterations run).
 
 In lockstep step k is computed once its odom, scan and fusion state have all arrived; otherwise
 every odom triggers a step with the latest scan and fusion. Non-finite inputs never reach
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import PointStamped, Twist
+from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
@@ -31,7 +32,7 @@ from swarm_fusion.ros.node_tools import (
     time_msg,
 )
 from swarm_fusion.ros.qos import STEP, sensor_qos
-from swarm_msgs.msg import FusionState
+from swarm_msgs.msg import ControllerState, FusionState
 
 from swarm_pso_apf.apf import scan_to_sensors
 from swarm_pso_apf.errors import MotionError
@@ -59,7 +60,7 @@ class ControllerNode(Node):
                                 'random walk)', 0, 2**62))
         self.lockstep = bool(declare(self, 'lockstep', True,
                                      "wait for all of a step's inputs before answering it"))
-        self.frame_id = str(declare(self, 'frame_id', 'map', 'frame of expected_position'))
+        self.frame_id = str(declare(self, 'frame_id', 'map', 'frame of the expected position'))
         qos_name = str(declare(self, 'sensor_qos', 'reliable',
                                'QoS of the odom and scan subscriptions: reliable|best_effort'))
         self.motion = declare_from(self, MotionParams, {
@@ -93,7 +94,7 @@ class ControllerNode(Node):
         self.latest_fusion: FusionState | None = None
         self.dropped = 0
         self.pub_cmd = self.create_publisher(Twist, 'cmd_vel', STEP)
-        self.pub_expected = self.create_publisher(PointStamped, 'expected_position', STEP)
+        self.pub_state = self.create_publisher(ControllerState, 'controller_state', STEP)
         self.create_subscription(LaserScan, 'scan', self._on_scan, sensor_qos(qos_name))
         self.create_subscription(FusionState, 'fusion', self._on_fusion, STEP)
         self.create_subscription(Odometry, 'odom', self._on_odom, sensor_qos(qos_name))
@@ -177,11 +178,14 @@ class ControllerNode(Node):
             v_max, omega_max = float(self.body.v_max[0]), float(self.body.omega_max[0])
             cmd.linear.x = min(max(v, 0.0), v_max)
             cmd.angular.z = min(max(w, -omega_max), omega_max)
-        expected = PointStamped()
-        expected.header.stamp, expected.header.frame_id = time_msg(step * self.motion.dt), \
+        state = ControllerState(robot_id=self.robot_id, step=step, mode=int(out.state.mode[0]),
+                                blind=bool(blind[0]),
+                                generations=int(out.state.generations[0]))
+        state.header.stamp, state.header.frame_id = time_msg(step * self.motion.dt), \
             self.frame_id
-        expected.point.x, expected.point.y = float(out.expected[0, 0]), float(out.expected[0, 1])
-        self.pub_expected.publish(expected)
+        state.expected_position.x = float(out.expected[0, 0])
+        state.expected_position.y = float(out.expected[0, 1])
+        self.pub_state.publish(state)
         self.pub_cmd.publish(cmd)
 
 

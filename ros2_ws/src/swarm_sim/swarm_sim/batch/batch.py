@@ -26,7 +26,7 @@ __all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'job_scenario', 'plot_fig14'
 #: runs.csv: one row per run, the fields of :class:`RunResult` (robots_lost as "1 3").
 RUN_COLUMNS = [f.name for f in fields(RunResult)]
 SUMMARY_COLUMNS = ['strategy', 'robots', 'runs', 'success_rate', 'mean_steps', 'median_steps',
-                   'mean_total_distance_m']
+                   'mean_generations', 'mean_total_distance_m']
 
 
 @dataclass(frozen=True)
@@ -86,11 +86,13 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
         found = [r for r in rs if r['found'] in (True, 'True')]
         steps = [int(r['steps']) for r in found]
         dist = [float(r['total_distance_m']) for r in found]
+        gens = [float(r['generations']) for r in found]
         out.append({
             'strategy': strategy, 'robots': robots, 'runs': len(rs),
             'success_rate': round(len(found) / len(rs), 4),
             'mean_steps': round(statistics.mean(steps), 1) if steps else '',
             'median_steps': round(statistics.median(steps), 1) if steps else '',
+            'mean_generations': round(statistics.mean(gens), 1) if gens else '',
             'mean_total_distance_m': round(statistics.mean(dist), 1) if dist else '',
         })
     return out

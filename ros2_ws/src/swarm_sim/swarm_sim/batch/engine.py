@@ -77,6 +77,7 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
                               memory.neighbourhood.position, blind, scenario.pso,
                               scenario.motion, body, seed, ids, world.step)
         state = out.state
+        world.generations = state.generations  # the robots' count, as the graph's report it
         world.advance(out.v, out.omega)
         if on_step is not None:
             on_step(world)

@@ -54,19 +54,22 @@ def run(args: argparse.Namespace) -> int:
         f'# Table 4 on `{s.name}`: {args.repeats} runs per swarm size, seeds {args.seed}..'
         f'{args.seed + args.repeats - 1}',
         '',
-        '| N | success | mean steps (ours) | paper time | mean total distance m (ours) | '
-        'paper distance | contacts |',
-        '|---|---|---|---|---|---|---|',
+        '| N | success | mean steps (ours) | mean generations (ours) | paper time | '
+        'mean total distance m (ours) | paper distance | contacts |',
+        '|---|---|---|---|---|---|---|---|',
     ]
     for n, (t, d) in PAPER.items():
         r = by_n[n]
-        lines.append(f'| {n} | {r["success_rate"]:.0%} | {r["mean_steps"] or "-"} | {t:.0f} | '
+        lines.append(f'| {n} | {r["success_rate"]:.0%} | {r["mean_steps"] or "-"} | '
+                     f'{r["mean_generations"] or "-"} | {t:.0f} | '
                      f'{r["mean_total_distance_m"] or "-"} | {d:.0f} | {contacts[n]} |')
     lines += [
         '',
         'Means are over the runs that found the target; time is in control steps of '
-        f'{s.run.dt} s (Algorithm 2 counts iterations k; the paper gives no unit), total distance '
-        'is summed over the robots.',
+        f"{s.run.dt} s and in generations: the PSO iterations (Eq. 7) per robot, the paper's "
+        '"iterative generations" (Algorithm 2 counts iterations k; one iteration here is one '
+        'expected position, driven to over several control steps, README); total distance is '
+        'summed over the robots.',
         '',
         'What the paper leaves unspecified and this scenario assumes: the scale of Fig. 10 (here '
         f'{s.grid.resolution} m a cell, a {s.grid.size[0]:.0f} m x {s.grid.size[1]:.0f} m mine '

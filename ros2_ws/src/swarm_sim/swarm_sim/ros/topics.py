@@ -27,7 +27,7 @@ ROBOT_TOPICS: dict[str, str] = {
     'neighbours': 'swarm_msgs/msg/BeaconArray',
     'fusion': 'swarm_msgs/msg/FusionState',
     'cmd_vel': 'geometry_msgs/msg/Twist',
-    'expected_position': 'geometry_msgs/msg/PointStamped',
+    'controller_state': 'swarm_msgs/msg/ControllerState',
 }
 
 #: Topics published once and kept for late joiners (transient local).

@@ -4,7 +4,7 @@ Publishes ``/clock``, ``/map`` (transient local), ``/swarm/status``, ``/swarm/ma
 ``/swarm/manifest`` (transient local) and, per robot ``/robot_<id>/``: ``odom`` (its own
 drifting estimate, Eq. 5), ``ground_truth``, ``scan`` (16 rays, REP 117), ``signals`` (every
 sampling period) and ``neighbours`` (the beacons heard). Subscribes per robot ``cmd_vel``,
-``fusion`` and ``expected_position``, and ``/swarm/neighbourhood``.
+``fusion`` and ``controller_state``, and ``/swarm/neighbourhood``.
 
 ``mode: lockstep``: step k + 1 is published when every live robot has answered step k (its
 cmd_vel, its fusion state and, if that state says so, its beacon); a robot silent for
@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import Point, PointStamped, Twist
+from geometry_msgs.msg import Point, Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -31,7 +31,14 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import ColorRGBA, String
 from swarm_fusion.ros.node_tools import declare, run_nodes, time_msg
 from swarm_fusion.ros.qos import LATCHED, STEP
-from swarm_msgs.msg import Beacon, BeaconArray, FusionState, SearchStatus, SignalReadings
+from swarm_msgs.msg import (
+    Beacon,
+    BeaconArray,
+    ControllerState,
+    FusionState,
+    SearchStatus,
+    SignalReadings,
+)
 from swarm_pso_apf.geometry import quaternion_of
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -150,8 +157,8 @@ class WorldNode(Node):
                                      lambda m, i=i: self._on_cmd(i, m), STEP)
             self.create_subscription(FusionState, f'{ns}/fusion',
                                      lambda m, i=i: self._on_fusion(i, m), STEP)
-            self.create_subscription(PointStamped, f'{ns}/expected_position',
-                                     lambda m, i=i: self._on_expected(i, m), STEP)
+            self.create_subscription(ControllerState, f'{ns}/controller_state',
+                                     lambda m, i=i: self._on_controller(i, m), STEP)
         self.create_subscription(Beacon, '/swarm/neighbourhood', self._on_beacon, STEP)
 
         self.pub_map.publish(self._map_msg())
@@ -183,7 +190,7 @@ class WorldNode(Node):
             mine = [self.pub_clock, self.pub_status, self.pub_markers,
                     *(p for pubs in self.pubs for p in pubs.values())]
             theirs = [f'{robot_ns(i)}/{t}' for i in range(self.n)
-                      for t in ('cmd_vel', 'fusion', 'expected_position')]
+                      for t in ('cmd_vel', 'fusion', 'controller_state')]
             if any(p.get_subscription_count() < 1 for p in mine) or any(
                     self.count_subscribers(t) < 2 for t in theirs):
                 out.append('recorder')
@@ -244,9 +251,11 @@ class WorldNode(Node):
             self.answers[i].fusion = msg
             self._maybe_advance()
 
-    def _on_expected(self, i: int, msg: PointStamped) -> None:
-        if math.isfinite(msg.point.x) and math.isfinite(msg.point.y):
-            self.expected[i] = (msg.point.x, msg.point.y)
+    def _on_controller(self, i: int, msg: ControllerState) -> None:
+        p = msg.expected_position
+        if math.isfinite(p.x) and math.isfinite(p.y):
+            self.expected[i] = (p.x, p.y)
+        self.world.generations[i] = max(int(self.world.generations[i]), int(msg.generations))
 
     def _on_beacon(self, msg: Beacon) -> None:
         sender = int(msg.robot_id)

@@ -119,6 +119,7 @@ class RunResult:
     beacons_sent: int
     beacons_delivered: int
     robots_lost: tuple[int, ...]
+    generations: float  # PSO iterations (the paper's "iterative generations") per robot, mean
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data (JSON): tuples as lists."""
@@ -159,6 +160,7 @@ class World:
     first_detection_step: int = field(init=False, default=-1)
     beacons_sent: int = field(init=False, default=0)
     beacons_delivered: int = field(init=False, default=0)
+    generations: NDArray[np.int64] = field(init=False)  # (N,) PSO iterations, as reported
     _air: _InFlight = field(init=False, default_factory=_nothing_in_flight)
     _near: tuple[int, float, NDArray[np.intp]] | None = field(init=False, default=None)
 
@@ -172,6 +174,7 @@ class World:
         self.ids = np.arange(n, dtype=np.int64)
         self.alive = np.ones(n, dtype=bool)
         self.distance = np.zeros(n)
+        self.generations = np.zeros(n, dtype=np.int64)
         self.contacts = Contacts(n)
         self.samples_every = max(1, round(s.signals.sample_period / s.run.dt))
         self._check_found()
@@ -260,7 +263,8 @@ class World:
             contacts=self.contacts.total, wall_contacts=self.contacts.wall,
             robot_contacts=self.contacts.robot, first_detection_step=self.first_detection_step,
             beacons_sent=self.beacons_sent, beacons_delivered=self.beacons_delivered,
-            robots_lost=tuple(int(i) for i in np.flatnonzero(~self.alive)))
+            robots_lost=tuple(int(i) for i in np.flatnonzero(~self.alive)),
+            generations=round(float(self.generations.mean()), 3))
 
     # --- parts of the step ------------------------------------------------------------------
 
