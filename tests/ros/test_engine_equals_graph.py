@@ -33,6 +33,8 @@ CASES = {
                                         '--sensor-dropout', '0.1']),
     'open field': ('open_field', ['--robots', '3', '--seed', '7']),
     'roadway signals': ('mine_roadway', ['--robots', '3', '--seed', '2']),
+    'robust-fusion': ('fig10_mine', ['--robots', '5', '--seed', '3', '--strategy',
+                                     'robust-fusion']),
     'unequal radii, processes': (None, ['--robots', '3', '--seed', '4', '--processes']),
 }
 

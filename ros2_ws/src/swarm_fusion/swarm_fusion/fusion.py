@@ -70,6 +70,9 @@ class FusionParams:
             (1: the paper's plain maximum; see the README).
         signals_used: which signals count in the fitness (GAS, RF, CALL); the single-signal
             baselines keep one. A signal not used has weight 0.
+        broadcast_always: send a beacon every sampling period, also with nothing sensed
+            (code 000, fusion 0), so that the swarm knows where everyone is (the robust-fusion
+            strategy's coordination); False: only when the code is not 000 (the paper's).
     """
 
     thresholds: tuple[float, float, float] = (0.0016, -90.0, 1e-3)
@@ -83,6 +86,7 @@ class FusionParams:
     tau: tuple[float, float, float] = (200.0, 2.0, 15.0)
     best_decay: float = 1.0
     signals_used: tuple[bool, bool, bool] = (True, True, True)
+    broadcast_always: bool = False
 
     def __post_init__(self) -> None:
         for name in ('rf_intensity', 'call_intensity', 'sample_period'):
@@ -314,7 +318,7 @@ def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArra
                                       pos, np.where(fresh, f, -np.inf), code)
     nb = memory.neighbourhood
     nb = Election(nb.position, nb.fusion * decay, nb.robot_id)
-    broadcast = fresh & (code != 0)
+    broadcast = fresh & ((code != 0) | p.broadcast_always)
     return FusionMemory(code, v, f, pos, pb, pbf, nb), broadcast
 
 

@@ -59,8 +59,15 @@ class MotionParams:
             it touches what a ray sees (the actuator-side filtering of section 2.1.2).
         spiral_spacing: distance between the spiral's turns (m).
         use_apf: False disables the potential field (the no-apf baseline).
-        search: 'pso' (the paper's), or 'random_walk': each iteration's target is a random
-            point max_step away, whatever the signals say (the random-walk baseline).
+        search: 'pso' (the paper's), 'random_walk': each iteration's target is a random
+            point max_step away, whatever the signals say (the random-walk baseline), or
+            'explore': coordinated coverage of the known map towards the evidence, along
+            planned paths (the robust-fusion strategy, :mod:`swarm_pso_apf.explore`).
+        explore_cell, cover_radius, evidence_weight, goal_steps, lookahead, goal_reach,
+            goal_distance: the exploration's coverage cell (m), the radius that covers a cell
+            (m), the pull of the evidence on goals (-), the most steps a goal may take (-), how
+            far ahead on the planned path the expected position lies (m), when a goal counts as
+            reached (m), and how far along the roadways a new goal is at least (m).
     """
 
     dt: float = 0.1
@@ -79,10 +86,18 @@ class MotionParams:
     spiral_spacing: float = 2.0
     use_apf: bool = True
     search: str = 'pso'
+    explore_cell: float = 1.0
+    cover_radius: float = 1.8
+    evidence_weight: float = 2.0
+    goal_steps: int = 400
+    lookahead: float = 2.0
+    goal_reach: float = 0.6
+    goal_distance: float = 6.0
 
     def __post_init__(self) -> None:
         for name in ('dt', 'sensor_range', 'follow_distance', 'spiral_spacing',
-                     'escape_detour', 'brake_time'):
+                     'escape_detour', 'brake_time', 'explore_cell', 'cover_radius', 'lookahead',
+                     'goal_reach', 'goal_distance'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 msg = f'motion.{name} must be positive, got {value}'
@@ -93,11 +108,15 @@ class MotionParams:
             if not (math.isfinite(value) and value >= 0):
                 msg = f'motion.{name} must be >= 0, got {value}'
                 raise MotionError(msg)
-        if self.search not in ('pso', 'random_walk'):
-            msg = f"motion.search must be 'pso' or 'random_walk', got {self.search!r}"
+        if self.search not in ('pso', 'random_walk', 'explore'):
+            msg = f"motion.search must be 'pso', 'random_walk' or 'explore', got {self.search!r}"
             raise MotionError(msg)
         if self.escape not in ('wall_follow', 'random_walk'):
             msg = f"motion.escape must be 'wall_follow' or 'random_walk', got {self.escape!r}"
+            raise MotionError(msg)
+        if not (math.isfinite(self.evidence_weight) and self.evidence_weight >= 0) \
+                or self.goal_steps < 1:
+            msg = 'motion.evidence_weight must be >= 0 and motion.goal_steps >= 1'
             raise MotionError(msg)
         if self.stuck_window < 2 or self.escape_steps < 1:
             msg = 'motion.stuck_window must be >= 2 and motion.escape_steps >= 1'

@@ -92,34 +92,56 @@ def distance_field(grid: FreeGrid, goal: NDArray[np.float64]) -> NDArray[np.floa
 
 
 def _line_free(grid: FreeGrid, a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
-    """True when the segment a-b crosses free cells only (sampled every quarter cell)."""
+    """True when the segment a-b crosses free cells only (sampled every quarter cell); the
+    cell ``a`` lies in does not count (a robot may stand closer to a wall than the grid's
+    free cells reach)."""
+    start = grid.cell(a)
     n = max(2, math.ceil(float(np.hypot(*(b - a))) / (0.25 * grid.resolution)) + 1)
     for t in np.linspace(0.0, 1.0, n):
         r, c = grid.cell(a + t * (b - a))
-        if not grid.free[r, c]:
+        if (r, c) != start and not grid.free[r, c]:
             return False
     return True
+
+
+def _start_cell(grid: FreeGrid, field: NDArray[np.float64], position: NDArray[np.float64]
+                ) -> tuple[int, int] | None:
+    """The robot's cell, or where it stands off the grid's free cells (against a wall), the
+    nearest cell within two that has a way to the goal."""
+    h, w = field.shape
+    r, c = grid.cell(position)
+    if np.isfinite(field[r, c]):
+        return r, c
+    best, where = math.inf, None
+    for rr in range(max(r - 2, 0), min(r + 3, h)):
+        for cc in range(max(c - 2, 0), min(c + 3, w)):
+            if np.isfinite(field[rr, cc]):
+                d = float(np.hypot(*(grid.centre(rr, cc) - position)))
+                if d < best:
+                    best, where = d, (rr, cc)
+    return where
 
 
 def waypoint(grid: FreeGrid, field: NDArray[np.float64], position: NDArray[np.float64],
              goal: NDArray[np.float64], lookahead: float) -> NDArray[np.float64]:
     """Where a robot at ``position`` should head for along the field's path to ``goal``.
 
-    Walks the steepest descent of ``field`` from the robot's cell, cell by cell, and returns
-    the last cell centre of the walk (or the goal itself) that is within ``lookahead`` and in a
-    straight free line from the robot. Where the field gives no way (the robot's cell cannot
-    reach the goal), the goal itself.
+    Walks the steepest descent of ``field`` from the robot's cell, cell by cell along the
+    grid's own moves, and returns the last cell centre of the walk that is within
+    ``lookahead`` and in a straight free line from the robot (at least the first one), or the
+    goal itself when that is near and in sight. Where no cell near the robot has a way to the
+    goal, the goal itself.
     """
+    goal = np.asarray(goal, dtype=np.float64)
+    if np.hypot(*(goal - position)) <= lookahead and _line_free(grid, position, goal):
+        return goal
+    start = _start_cell(grid, field, position)
+    if start is None:
+        return goal
     h, w = field.shape
-    r, c = grid.cell(position)
-    if not np.isfinite(field[r, c]):
-        return np.asarray(goal, dtype=np.float64)
-    best = np.asarray(goal, dtype=np.float64) if (
-        np.hypot(*(goal - position)) <= lookahead and _line_free(grid, position, goal)
-    ) else None
-    if best is not None:
-        return best
+    r, c = start
     out = grid.centre(r, c)
+    moved = start != grid.cell(position)
     free = grid.free
     for _ in range(int(2 * lookahead / grid.resolution) + 2):
         # The lowest neighbour the grid's own moves reach (no cutting of a wall's corner).
@@ -136,7 +158,8 @@ def waypoint(grid: FreeGrid, field: NDArray[np.float64], position: NDArray[np.fl
         if (nr, nc) == (r, c):
             break  # the goal's cell: nowhere lower
         p = grid.centre(nr, nc)
-        if np.hypot(*(p - position)) > lookahead or not _line_free(grid, position, p):
+        if moved and (np.hypot(*(p - position)) > lookahead
+                      or not _line_free(grid, position, p)):
             break
-        out, r, c = p, nr, nc
+        out, r, c, moved = p, nr, nc, True
     return out

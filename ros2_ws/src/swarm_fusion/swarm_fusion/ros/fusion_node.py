@@ -85,6 +85,8 @@ class FusionNode(Node):
             'best_decay': 'remembered best fusions are multiplied by this every sampling '
                           'period, (0, 1]',
             'signals_used': 'signals in the fitness [gas, RF, call] (baselines use one)',
+            'broadcast_always': 'send a beacon every sampling period, also with nothing '
+                                'sensed (robust-fusion)',
         }, error=FusionError)
         self.comm_range = float(declare(
             self, 'comm_range', 0.0, 'take beacons from /swarm/neighbourhood within this range '

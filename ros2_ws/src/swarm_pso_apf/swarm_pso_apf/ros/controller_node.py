@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Twist
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from swarm_fusion.fusion import is_blind
@@ -31,13 +31,21 @@ from swarm_fusion.ros.node_tools import (
     step_of,
     time_msg,
 )
-from swarm_fusion.ros.qos import STEP, sensor_qos
-from swarm_msgs.msg import ControllerState, FusionState
+from swarm_fusion.ros.qos import LATCHED, STEP, sensor_qos
+from swarm_msgs.msg import Beacon, BeaconArray, ControllerState, FusionState
 
 from swarm_pso_apf.apf import scan_to_sensors
 from swarm_pso_apf.errors import MotionError
+from swarm_pso_apf.explore import (
+    Coverage,
+    ExploreState,
+    explore_step,
+    initial_explore,
+    planning_grid,
+)
 from swarm_pso_apf.geometry import yaw_of
 from swarm_pso_apf.motion import Body, MotionParams, MotionState, initial_state, motion_step
+from swarm_pso_apf.planner import FreeGrid
 from swarm_pso_apf.pso import PsoParams
 
 __all__ = ['ControllerNode', 'main']
@@ -48,6 +56,7 @@ class _Step:
     pose: tuple[float, float, float] | None = None
     ranges: np.ndarray | None = None
     fusion: FusionState | None = None
+    beacons: list[Beacon] | None = None  # explore mode: the beacons this robot heard
 
 
 class ControllerNode(Node):
@@ -70,6 +79,15 @@ class ControllerNode(Node):
             'repulsion_gain': "gain of the rays' increments in Eq. 19 (1/s)",
             'escape': 'local-minimum escape: wall_follow or random_walk',
             'use_apf': 'use the potential field (false: the no-apf baseline)',
+            'search': 'pso (the paper), random_walk, or explore (robust-fusion: coverage of '
+                      'the known map, needs /map and neighbours)',
+            'explore_cell': 'explore: side of a coverage cell (m)',
+            'cover_radius': 'explore: a robot this near a cell centre covers it (m)',
+            'evidence_weight': 'explore: pull of the neighbourhood best on goals (-)',
+            'goal_steps': 'explore: the most control steps one goal may take',
+            'lookahead': 'explore: distance along the planned path to the expected position (m)',
+            'goal_reach': 'explore: a goal this near counts as reached (m)',
+            'goal_distance': 'explore: how far along the roadways a new goal is at least (m)',
         }, error=MotionError)
         try:
             self.body = Body.one(
@@ -88,7 +106,13 @@ class ControllerNode(Node):
             'reach': 'an expected position this near counts as reached (m)',
         }, error=MotionError)
 
+        self.swarm_size = int(declare(self, 'swarm_size', 64, 'explore: how many robot ids the '
+                                      'swarm has (beacons from higher ids are ignored)',
+                                      1, 100000))
         self.state: MotionState | None = None
+        self.explore: ExploreState | None = None
+        self.grids: list[FreeGrid] | None = None
+        self.coverage: Coverage | None = None
         self.steps: StepSlots[_Step] = StepSlots(_Step)
         self.latest_ranges: np.ndarray | None = None
         self.latest_fusion: FusionState | None = None
@@ -97,6 +121,9 @@ class ControllerNode(Node):
         self.pub_state = self.create_publisher(ControllerState, 'controller_state', STEP)
         self.create_subscription(LaserScan, 'scan', self._on_scan, sensor_qos(qos_name))
         self.create_subscription(FusionState, 'fusion', self._on_fusion, STEP)
+        if self.motion.search == 'explore':
+            self.create_subscription(OccupancyGrid, '/map', self._on_map, LATCHED)
+            self.create_subscription(BeaconArray, 'neighbours', self._on_neighbours, STEP)
         self.create_subscription(Odometry, 'odom', self._on_odom, sensor_qos(qos_name))
 
     def _drop(self, what: str) -> None:
@@ -140,23 +167,44 @@ class ControllerNode(Node):
             slot.fusion = msg
             self._try(int(msg.step))
 
+    def _on_map(self, msg: OccupancyGrid) -> None:
+        try:
+            free = np.asarray(msg.data, dtype=np.int16).reshape(msg.info.height,
+                                                                msg.info.width) == 0
+            origin = (float(msg.info.origin.position.x), float(msg.info.origin.position.y))
+            res = float(msg.info.resolution)
+            self.grids = [planning_grid(free, origin, res, float(self.body.radius[0]))]
+            self.coverage = Coverage.of(FreeGrid(free, origin, res), self.motion.explore_cell)
+            self.explore = initial_explore(self.coverage, 1, self.swarm_size)
+        except (ValueError, MotionError) as err:
+            self.get_logger().error(f'map not usable for planning: {err}')
+
+    def _on_neighbours(self, msg: BeaconArray) -> None:
+        slot = self.steps.slot(int(msg.step))
+        if slot is not None:
+            slot.beacons = list(msg.beacons)
+            self._try(int(msg.step))
+
     def _try(self, step: int) -> None:
         slot = self.steps.get(step)
         if slot is None or slot.pose is None:
             return
         if self.lockstep and (slot.ranges is None or slot.fusion is None):
             return
+        if self.motion.search == 'explore' and (self.explore is None or (
+                self.lockstep and slot.beacons is None)):
+            return  # no map yet, or this step's beacons still to come
         ranges = slot.ranges if slot.ranges is not None else self.latest_ranges
         fusion = slot.fusion if slot.fusion is not None else self.latest_fusion
         try:
-            self._answer(step, slot.pose, ranges, fusion)
+            self._answer(step, slot.pose, ranges, fusion, slot.beacons or [])
         except Exception as err:  # never let a callback kill the spin loop
             self.get_logger().error(f'step {step}: no command computed: {err}')
             self.pub_cmd.publish(Twist())
         self.steps.finish(step)
 
     def _answer(self, step: int, pose: tuple[float, float, float], ranges: np.ndarray | None,
-                fusion: FusionState | None) -> None:
+                fusion: FusionState | None, beacons: list[Beacon]) -> None:
         p = np.array([pose])
         if self.state is None:
             self.state = initial_state(p, self.pso)
@@ -169,8 +217,20 @@ class ControllerNode(Node):
             nb = np.array([[fusion.neighbourhood_best.x, fusion.neighbourhood_best.y]])
             blind = is_blind(np.array([fusion.personal_best_fusion]),
                              np.array([fusion.neighbourhood_best_id]))
+        ids = np.array([self.robot_id], dtype=np.int64)
+        goal = None
+        if self.explore is not None and self.grids is not None and self.coverage is not None:
+            m = len(beacons)
+            evidence = np.array([fusion.neighbourhood_best_fusion > 0]) if fusion is not None \
+                else np.array([False])
+            goal, self.explore = explore_step(
+                self.explore, self.grids, self.coverage, p[:, :2], ids,
+                np.zeros(m, dtype=np.intp), np.array([b.robot_id for b in beacons],
+                                                     dtype=np.int64),
+                np.array([(b.position.x, b.position.y) for b in beacons]).reshape(m, 2),
+                nb, evidence, self.motion)
         out = motion_step(self.state, p, r, pb, nb, blind, self.pso, self.motion, self.body,
-                          self.seed, np.array([self.robot_id], dtype=np.int64), step)
+                          self.seed, ids, step, goal=goal)
         self.state = out.state
         v, w = float(out.v[0]), float(out.omega[0])
         cmd = Twist()
@@ -180,7 +240,8 @@ class ControllerNode(Node):
             cmd.angular.z = min(max(w, -omega_max), omega_max)
         state = ControllerState(robot_id=self.robot_id, step=step, mode=int(out.state.mode[0]),
                                 blind=bool(blind[0]),
-                                generations=int(out.state.generations[0]))
+                                generations=int(out.state.generations[0] if self.explore is None
+                                                else self.explore.goals_chosen[0]))
         state.header.stamp, state.header.frame_id = time_msg(step * self.motion.dt), \
             self.frame_id
         state.expected_position.x = float(out.expected[0, 0])

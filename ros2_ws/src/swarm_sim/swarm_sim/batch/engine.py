@@ -12,9 +12,12 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import NDArray
 from swarm_fusion.fusion import hear_pairs, initial_memory, is_blind, sense
+from swarm_pso_apf.explore import Coverage, explore_step, initial_explore, planning_grid
 from swarm_pso_apf.geometry import through_quaternion
 from swarm_pso_apf.motion import initial_state, motion_step
+from swarm_pso_apf.planner import FreeGrid
 
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.world.timing import Phases
@@ -31,6 +34,36 @@ def as_transported(obs: Observation) -> Observation:
     ranges = obs.ranges.astype(np.float32).astype(np.float64)
     return Observation(obs.step, odom, ranges, obs.readings, obs.reading_ok, obs.heard,
                        obs.sender, obs.inbox)
+
+
+class _Explorer:
+    """The robust-fusion strategy's exploration (:mod:`swarm_pso_apf.explore`) for all robots,
+    on the scenario's map as the controller nodes have it (from /map)."""
+
+    def __init__(self, s: Scenario) -> None:
+        free = ~s.grid.occupied
+        # Each robot plans for its own size, as its controller node does.
+        by_size = {r: planning_grid(free, s.grid.origin, s.grid.resolution, r)
+                   for r in sorted({float(r) for r in s.body.radius})}
+        self.grids = [by_size[float(r)] for r in s.body.radius]
+        self.coverage = Coverage.of(FreeGrid(free, s.grid.origin, s.grid.resolution),
+                                    s.motion.explore_cell)
+        self.motion = s.motion
+        self.state = initial_explore(self.coverage, s.robots.count, s.robots.count)
+
+    @property
+    def generations(self) -> NDArray[np.int64]:
+        """(N,) goals chosen so far: the strategy's iterations."""
+        return self.state.goals_chosen
+
+    def step(self, position: NDArray[np.float64], ids: NDArray[np.int64],
+             receiver: NDArray[np.intp], sender: NDArray[np.int64],
+             sent_at: NDArray[np.float64], evidence: NDArray[np.float64],
+             has_evidence: NDArray[np.bool_]) -> NDArray[np.float64]:
+        out, self.state = explore_step(self.state, self.grids, self.coverage, position, ids,
+                                       receiver, sender, sent_at, evidence, has_evidence,
+                                       self.motion)
+        return out
 
 
 def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None = None,
@@ -53,7 +86,8 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
     memory = initial_memory(world.odometry)
     state = initial_state(world.odometry, scenario.pso)
     no_reading = np.zeros((n, 3))
-    nothing_heard = (np.zeros((0, 2)), np.zeros(0))
+    nothing_heard = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)))
+    explore = _Explorer(scenario) if scenario.motion.search == 'explore' else None
     if on_step is not None:
         on_step(world)
     while not world.done:
@@ -65,19 +99,26 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
             broadcast &= world.alive
         with phases('radio'):
             # Every robot elects, whether it heard a beacon or not (its own best counts).
-            best, fusion = obs.inbox if obs.inbox is not None else nothing_heard
+            best, fusion, sent_at = obs.inbox if obs.inbox is not None else nothing_heard
             receiver, beacon = obs.heard[:, 0], obs.heard[:, 1]
             memory = hear_pairs(memory, ids, receiver, best[beacon], fusion[beacon],
                                 obs.sender[beacon])
             world.transmit(ids[broadcast], (memory.personal_best[broadcast].copy(),
-                                            memory.personal_best_fusion[broadcast].copy()))
+                                            memory.personal_best_fusion[broadcast].copy(),
+                                            memory.position[broadcast].copy()))
         with phases('pso_apf'):
             blind = is_blind(memory.personal_best_fusion, memory.neighbourhood.robot_id)
+            goal = None
+            if explore is not None:
+                goal = explore.step(obs.odometry[:, :2], ids, receiver, obs.sender[beacon],
+                                    sent_at[beacon], memory.neighbourhood.position,
+                                    memory.neighbourhood.fusion > 0)
             out = motion_step(state, obs.odometry, obs.ranges, memory.personal_best,
                               memory.neighbourhood.position, blind, scenario.pso,
-                              scenario.motion, body, seed, ids, world.step)
+                              scenario.motion, body, seed, ids, world.step, goal=goal)
         state = out.state
-        world.generations = state.generations  # the robots' count, as the graph's report it
+        # The robots' count of iterations, as the graph's controllers report it.
+        world.generations = state.generations if explore is None else explore.generations
         world.advance(out.v, out.omega)
         if on_step is not None:
             on_step(world)

@@ -408,5 +408,5 @@ def robot_node_parameters(s: Scenario, robot: int, lockstep: bool = True
         'fusion': {**common, **fusion, 'dt': s.run.dt, 'frame_id': 'map',
                    'known_robot_ids': list(range(s.robots.count)),
                    'map_bounds': beacon_bounds(s), 'max_speed': float(body.v_max.max())},
-        'controller': {**common, **controller, 'seed': s.seed},
+        'controller': {**common, **controller, 'seed': s.seed, 'swarm_size': s.robots.count},
     }

@@ -8,6 +8,9 @@ Each strategy is the paper's system with one thing changed, as parameters of the
 * ``no-apf``: PSO without the potential field, nor the speed governor that goes with it: the
   robots drive into walls and each other (the motion stops at contact, and counts it).
 * ``random-walk``: each iteration heads to a random point, whatever the signals say; APF on.
+* ``robust-fusion``: the project's own: the paper's fusion and election, beacons every
+  sampling period, and coordinated coverage of the known map drawn to the evidence, along
+  planned paths, with the APF (:mod:`swarm_pso_apf.explore`).
 """
 
 from __future__ import annotations
@@ -19,7 +22,8 @@ from swarm_sim.scenario.scenario import Scenario
 
 __all__ = ['STRATEGIES', 'apply_strategy']
 
-STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-walk')
+STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-walk',
+              'robust-fusion')
 
 
 def apply_strategy(s: Scenario, name: str) -> Scenario:
@@ -37,4 +41,8 @@ def apply_strategy(s: Scenario, name: str) -> Scenario:
         s = dataclasses.replace(s, motion=dataclasses.replace(s.motion, use_apf=False))
     elif name == 'random-walk':
         s = dataclasses.replace(s, motion=dataclasses.replace(s.motion, search='random_walk'))
+    elif name == 'robust-fusion':
+        s = dataclasses.replace(
+            s, motion=dataclasses.replace(s.motion, search='explore'),
+            fusion=dataclasses.replace(s.fusion, broadcast_always=True))
     return dataclasses.replace(s, strategy=name)

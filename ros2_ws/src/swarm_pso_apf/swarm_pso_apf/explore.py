@@ -1,0 +1,187 @@
+"""Coordinated exploration of the known map, guided by the swarm's evidence (the project's
+``robust-fusion`` strategy; the paper's method is :mod:`swarm_pso_apf.motion` alone).
+
+Each robot keeps a coverage grid of the map (cells of ``explore_cell`` metres): a cell is covered
+once any robot it knows of (itself, every step; the others, by the positions in the beacons it
+hears) has been within ``cover_radius`` of its centre. When it needs a goal (it reached the
+last one within ``goal_reach``, the goal got covered, or ``goal_steps`` passed) it takes the
+uncovered cell that minimises
+
+    roadway distance from the robot to the cell + ``evidence_weight`` x distance of the cell
+    from the evidence (the neighbourhood best of the fusion), when there is any,
+
+among the uncovered cells nearer to it than to any other robot it knows of (a Voronoi split of
+the work; all uncovered cells when its own part is done). So the swarm sweeps the roadways
+outward from the best reading it has, and covers the whole reachable map when it has none;
+every cell it can reach is eventually covered, whatever the signals say. The way to the goal is
+planned on the map (:mod:`swarm_pso_apf.planner`); the potential field does the rest.
+
+Pure numpy and scipy, with a robot axis on every array; the per-robot searches run one robot at
+a time (a Dijkstra each), so a node calls it with one robot and the batch engine with all.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from swarm_pso_apf.motion import MotionParams
+from swarm_pso_apf.planner import FreeGrid, distance_field, waypoint
+
+__all__ = ['Coverage', 'ExploreState', 'explore_step', 'initial_explore', 'planning_grid']
+
+
+def planning_grid(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
+                  radius: float, finest: float = 0.5) -> FreeGrid:
+    """The cells a robot of ``radius`` can drive through, at most ``finest`` metres a side (a
+    coarse map, such as Fig. 10's 3 m cells, is split): the free cells at least ``radius``
+    from the nearest blocked one (centre to centre), or all free cells when that shrinking
+    would leave nothing."""
+    from scipy import ndimage
+
+    k = max(1, math.ceil(resolution / finest - 1e-9))
+    fine = np.repeat(np.repeat(free, k, axis=0), k, axis=1)
+    res = resolution / k
+    clear = ndimage.distance_transform_edt(fine) * res
+    shrunk = fine & (clear > radius)
+    return FreeGrid(shrunk if shrunk.any() else fine, origin, res)
+
+
+@dataclass(frozen=True)
+class Coverage:
+    """The coverage cells of a map: their centres and which are reachable free space."""
+
+    centres: NDArray[np.float64]  # (C, 2) (m), the cells with free space under their centre
+    shape: tuple[int, int]  # (rows, cols) of the coverage grid
+    index: NDArray[np.int64]  # (C,) row * cols + col of each cell
+
+    @classmethod
+    def of(cls, grid: FreeGrid, cell: float) -> Coverage:
+        """The coverage cells of ``grid``: those whose centre lies in a free map cell."""
+        h, w = grid.free.shape
+        width, height = w * grid.resolution, h * grid.resolution
+        cols, rows = max(1, math.ceil(width / cell)), max(1, math.ceil(height / cell))
+        cx = grid.origin[0] + (np.arange(cols) + 0.5) * cell
+        cy = grid.origin[1] + (np.arange(rows) + 0.5) * cell
+        gx, gy = np.meshgrid(cx, cy)
+        pts = np.stack([gx.ravel(), gy.ravel()], axis=-1)
+        mc = np.clip(np.floor((pts[:, 0] - grid.origin[0]) / grid.resolution).astype(np.int64),
+                     0, w - 1)
+        mr = np.clip(np.floor((pts[:, 1] - grid.origin[1]) / grid.resolution).astype(np.int64),
+                     0, h - 1)
+        ok = grid.free[mr, mc]
+        return cls(pts[ok], (rows, cols), np.flatnonzero(ok).astype(np.int64))
+
+    def near(self, points: NDArray[np.float64], radius: float) -> NDArray[np.bool_]:
+        """(C,) cells whose centre is within ``radius`` of any of ``points`` (P, 2)."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        out = np.zeros(len(self.centres), dtype=bool)
+        for p in pts[np.all(np.isfinite(pts), axis=1)]:
+            out |= np.hypot(*(self.centres - p).T) <= radius
+        return out
+
+
+@dataclass(frozen=True)
+class ExploreState:
+    """Each robot's exploration memory, (N, ...) each."""
+
+    covered: NDArray[np.bool_]  # (N, C) the cells each robot knows to be covered
+    goal: NDArray[np.float64]  # (N, 2) its current goal (m); NaN: none yet
+    since: NDArray[np.int64]  # (N,) control steps since the goal was chosen
+    others: NDArray[np.float64]  # (N, N_ids, 2) last known position of every other robot
+    fields: tuple[NDArray[np.float64] | None, ...]  # per robot, the distance field to its goal
+    goals_chosen: NDArray[np.int64]  # (N,) goals chosen so far
+
+
+def initial_explore(coverage: Coverage, n: int, ids: int) -> ExploreState:
+    """Nothing covered, no goal; ``ids``: how many robot ids can be heard of."""
+    return ExploreState(np.zeros((n, len(coverage.centres)), dtype=bool), np.full((n, 2), np.nan),
+                        np.zeros(n, dtype=np.int64), np.full((n, ids, 2), np.nan),
+                        tuple(None for _ in range(n)), np.zeros(n, dtype=np.int64))
+
+
+def _choose(grid: FreeGrid, coverage: Coverage, covered: NDArray[np.bool_],
+            position: NDArray[np.float64], others: NDArray[np.float64],
+            evidence: NDArray[np.float64] | None, p: MotionParams) -> NDArray[np.float64]:
+    """The next goal of one robot (see the module docstring)."""
+    open_ = ~covered
+    if not open_.any():
+        return position.copy()
+    mine = open_.copy()
+    known = others[np.all(np.isfinite(others), axis=1)]
+    if len(known):
+        d_me = np.hypot(*(coverage.centres - position).T)
+        d_other = np.min(np.hypot(coverage.centres[:, None, 0] - known[None, :, 0],
+                                  coverage.centres[:, None, 1] - known[None, :, 1]), axis=1)
+        mine &= d_me <= d_other
+        if not mine.any():
+            mine = open_
+    road = distance_field(grid, position)
+    h, w = grid.free.shape
+    mc = np.clip(np.floor((coverage.centres[:, 0] - grid.origin[0]) / grid.resolution)
+                 .astype(np.int64), 0, w - 1)
+    mr = np.clip(np.floor((coverage.centres[:, 1] - grid.origin[1]) / grid.resolution)
+                 .astype(np.int64), 0, h - 1)
+    cost = road[mr, mc]
+    # Goals a stretch away: the robot covers what lies on the way instead of hopping from one
+    # neighbouring cell to the next (unless only near cells are left).
+    far = cost >= p.goal_distance
+    if (mine & far & np.isfinite(cost)).any():
+        mine &= far
+    if evidence is not None:
+        cost = cost + p.evidence_weight * np.hypot(*(coverage.centres - evidence).T)
+    cost = np.where(mine & np.isfinite(cost), cost, np.inf)
+    if not np.isfinite(cost).any():
+        cost = np.where(open_, np.hypot(*(coverage.centres - position).T), np.inf)
+    return np.asarray(coverage.centres[int(np.argmin(cost))], dtype=np.float64).copy()
+
+
+def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Coverage,
+                 position: NDArray[np.float64], robot_ids: NDArray[np.int64],
+                 heard_robot: NDArray[np.intp], heard_id: NDArray[np.int64],
+                 heard_position: NDArray[np.float64], evidence: NDArray[np.float64],
+                 has_evidence: NDArray[np.bool_], p: MotionParams
+                 ) -> tuple[NDArray[np.float64], ExploreState]:
+    """One control step of every robot's exploration: (expected positions (N, 2), new state).
+
+    Args:
+        grids: (N,) where each robot can drive (:func:`planning_grid` for its radius).
+        position: (N, 2) each robot's own position estimate (m).
+        robot_ids: (N,) their ids (rows of ``others``).
+        heard_robot, heard_id, heard_position: (P,) the beacons heard this step: which robot
+            (row) heard it, the sender's id, and the position in it (m).
+        evidence: (N, 2) the neighbourhood best of each robot's fusion (m).
+        has_evidence: (N,) whether that best stands on a reading (fusion > 0).
+    """
+    n = len(position)
+    covered = state.covered.copy()
+    others = state.others.copy()
+    ok = (heard_id >= 0) & (heard_id < others.shape[1])
+    others[heard_robot[ok], heard_id[ok]] = heard_position[ok]
+    goal, since = state.goal.copy(), state.since + 1
+    fields = list(state.fields)
+    chosen = state.goals_chosen.copy()
+    out = np.empty((n, 2))
+    for i in range(n):
+        seen = np.concatenate([position[i:i + 1], heard_position[heard_robot == i]])
+        covered[i] |= coverage.near(seen, p.cover_radius)
+        g = goal[i]
+        cell = np.argmin(np.hypot(*(coverage.centres - g).T)) if np.isfinite(g).all() else -1
+        if (cell < 0 or covered[i, cell] or since[i] >= p.goal_steps
+                or np.hypot(*(g - position[i])) < p.goal_reach):
+            mates = np.delete(others[i], int(robot_ids[i]), axis=0) \
+                if 0 <= robot_ids[i] < others.shape[1] else others[i]
+            goal[i] = _choose(grids[i], coverage, covered[i], position[i], mates,
+                              evidence[i] if has_evidence[i] else None, p)
+            fields[i] = distance_field(grids[i], goal[i])
+            since[i] = 0
+            chosen[i] += 1
+        field = fields[i]
+        assert field is not None
+        out[i] = waypoint(grids[i], field, position[i], goal[i], p.lookahead)
+    return out, replace(state, covered=covered, goal=goal, since=since, others=others,
+                        fields=tuple(fields), goals_chosen=chosen)

@@ -1,0 +1,55 @@
+"""Coordinated coverage (robust-fusion): the bookkeeping and the choice of goals, by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+from swarm_pso_apf.explore import Coverage, explore_step, initial_explore, planning_grid
+from swarm_pso_apf.motion import MotionParams
+from swarm_pso_apf.planner import FreeGrid
+
+# A corridor 20 m long and 1 m wide, 1 m cells: coverage cells at x = 0.5 ... 19.5.
+FREE = np.ones((1, 20), dtype=bool)
+GRID = FreeGrid(FREE, (0.0, 0.0), 1.0)
+P = MotionParams(explore_cell=1.0, cover_radius=1.5, goal_distance=3.0, lookahead=2.0)
+
+
+def test_coverage_cells_are_the_free_ones_and_a_robot_covers_its_radius() -> None:
+    walled = FreeGrid(np.array([[True, False, True]]), (0.0, 0.0), 1.0)
+    c = Coverage.of(walled, 1.0)
+    assert c.centres.tolist() == [[0.5, 0.5], [2.5, 0.5]]  # not the wall's cell
+    cov = Coverage.of(GRID, 1.0)
+    near = cov.near(np.array([[4.0, 0.5]]), 1.5)
+    # Centres within 1.5 m of x = 4: 2.5 ... 5.5 (|x - 4| <= 1.5).
+    assert cov.centres[near][:, 0].tolist() == [2.5, 3.5, 4.5, 5.5]
+
+
+def test_a_robot_explores_its_own_side_and_counts_what_others_covered() -> None:
+    cov = Coverage.of(GRID, 1.0)
+    state = initial_explore(cov, 1, 2)
+    grids = [planning_grid(FREE, (0.0, 0.0), 1.0, 0.0)]
+    # Robot 0 at x = 8 hears robot 1 at x = 12: the cells nearer robot 1 are its to cover.
+    out, state = explore_step(state, grids, cov, np.array([[8.0, 0.5]]), np.array([0]),
+                              np.array([0]), np.array([1]), np.array([[12.0, 0.5]]),
+                              np.array([[0.0, 0.0]]), np.array([False]), P)
+    covered = cov.centres[state.covered[0]][:, 0].tolist()
+    assert covered == [6.5, 7.5, 8.5, 9.5, 10.5, 11.5, 12.5, 13.5]  # its own and robot 1's
+    # Its goal: the nearest uncovered cell on its own side at least 3 m away along the
+    # corridor: x = 5.5 (2.5 m away) is too near, 4.5 is the one.
+    assert state.goal[0].tolist() == [4.5, 0.5]
+    assert state.goals_chosen.tolist() == [1]
+    # The way is planned on 0.5 m cells (planning_grid splits coarser maps): the last cell
+    # centre down the way within the 2 m lookahead, on the row the robot stands in.
+    assert out[0].tolist() == [6.25, 0.75]
+
+
+def test_evidence_draws_the_goal_to_its_side() -> None:
+    cov = Coverage.of(GRID, 1.0)
+    state = initial_explore(cov, 1, 1)
+    grids = [planning_grid(FREE, (0.0, 0.0), 1.0, 0.0)]
+    # Alone at x = 10, with evidence at x = 18: the uncovered cell minimising
+    # corridor distance + 2 x distance to the evidence is at the far end towards it.
+    _, state = explore_step(state, grids, cov, np.array([[10.0, 0.5]]), np.array([0]),
+                            np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64),
+                            np.zeros((0, 2)), np.array([[18.0, 0.5]]), np.array([True]), P)
+    # x = 17.5: 7.5 + 2 x 0.5 = 8.5; x = 18.5: 8.5 + 1 = 9.5; x = 16.5: 6.5 + 3 = 9.5.
+    assert state.goal[0].tolist() == [17.5, 0.5]
