@@ -5,13 +5,15 @@ Each robot keeps a coverage grid of the map (cells of ``explore_cell`` metres): 
 once any robot it knows of (itself, every step; the others, by the positions in the beacons it
 hears) has been within ``cover_radius`` of its centre. When it needs a goal (it reached the
 last one within ``goal_reach``, the goal got covered, or ``goal_steps`` passed) it takes the
-uncovered cell that minimises
+uncovered cell that minimises (a goal it makes no way towards along its path for three
+``stuck_window`` is given up, and so is one that takes ``goal_steps``)
 
     roadway distance from the robot to the cell + ``evidence_weight`` x distance of the cell
     from the evidence (the neighbourhood best of the fusion), when there is any,
 
-among the uncovered cells nearer to it than to any other robot it knows of (a Voronoi split of
-the work; all uncovered cells when its own part is done). So the swarm sweeps the roadways
+among the uncovered cells nearer to it, along the roadways, than to the last known place of any
+other robot it has heard of (a Voronoi split of the work; all uncovered cells when its own part
+is done), and at least ``goal_distance`` away when there are such cells. So the swarm sweeps the roadways
 outward from the best reading it has, and covers the whole reachable map when it has none;
 every cell it can reach is eventually covered, whatever the signals say. The way to the goal is
 planned on the map (:mod:`swarm_pso_apf.planner`); the potential field does the rest.
@@ -38,16 +40,16 @@ __all__ = ['Coverage', 'ExploreState', 'explore_step', 'initial_explore', 'plann
 def planning_grid(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
                   radius: float, finest: float = 0.5) -> FreeGrid:
     """The cells a robot of ``radius`` can drive through, at most ``finest`` metres a side (a
-    coarse map, such as Fig. 10's 3 m cells, is split): the free cells at least ``radius``
-    from the nearest blocked one (centre to centre), or all free cells when that shrinking
-    would leave nothing."""
+    coarse map, such as Fig. 10's 3 m cells, is split): the free cells whose centre is more
+    than ``radius`` (and a tenth of a cell) from the nearest blocked cell's edge, or all free
+    cells when that shrinking would leave nothing."""
     from scipy import ndimage
 
     k = max(1, math.ceil(resolution / finest - 1e-9))
     fine = np.repeat(np.repeat(free, k, axis=0), k, axis=1)
     res = resolution / k
-    clear = ndimage.distance_transform_edt(fine) * res
-    shrunk = fine & (clear > radius)
+    clear = (ndimage.distance_transform_edt(fine) - 0.5) * res  # to the blocked cell's edge
+    shrunk = fine & (clear > radius + 0.1 * res)
     return FreeGrid(shrunk if shrunk.any() else fine, origin, res)
 
 
@@ -95,13 +97,16 @@ class ExploreState:
     others: NDArray[np.float64]  # (N, N_ids, 2) last known position of every other robot
     fields: tuple[NDArray[np.float64] | None, ...]  # per robot, the distance field to its goal
     goals_chosen: NDArray[np.int64]  # (N,) goals chosen so far
+    closest: NDArray[np.float64]  # (N,) the least distance to the goal along its path so far
+    stalled: NDArray[np.int64]  # (N,) control steps since that distance last shrank
 
 
 def initial_explore(coverage: Coverage, n: int, ids: int) -> ExploreState:
     """Nothing covered, no goal; ``ids``: how many robot ids can be heard of."""
     return ExploreState(np.zeros((n, len(coverage.centres)), dtype=bool), np.full((n, 2), np.nan),
                         np.zeros(n, dtype=np.int64), np.full((n, ids, 2), np.nan),
-                        tuple(None for _ in range(n)), np.zeros(n, dtype=np.int64))
+                        tuple(None for _ in range(n)), np.zeros(n, dtype=np.int64),
+                        np.full(n, np.inf), np.zeros(n, dtype=np.int64))
 
 
 def _choose(grid: FreeGrid, coverage: Coverage, covered: NDArray[np.bool_],
@@ -111,21 +116,22 @@ def _choose(grid: FreeGrid, coverage: Coverage, covered: NDArray[np.bool_],
     open_ = ~covered
     if not open_.any():
         return position.copy()
-    mine = open_.copy()
-    known = others[np.all(np.isfinite(others), axis=1)]
-    if len(known):
-        d_me = np.hypot(*(coverage.centres - position).T)
-        d_other = np.min(np.hypot(coverage.centres[:, None, 0] - known[None, :, 0],
-                                  coverage.centres[:, None, 1] - known[None, :, 1]), axis=1)
-        mine &= d_me <= d_other
-        if not mine.any():
-            mine = open_
     road = distance_field(grid, position)
     h, w = grid.free.shape
     mc = np.clip(np.floor((coverage.centres[:, 0] - grid.origin[0]) / grid.resolution)
                  .astype(np.int64), 0, w - 1)
     mr = np.clip(np.floor((coverage.centres[:, 1] - grid.origin[1]) / grid.resolution)
                  .astype(np.int64), 0, h - 1)
+    mine = open_.copy()
+    known = others[np.all(np.isfinite(others), axis=1)]
+    if len(known):
+        # The work split by roadway distance: the cells nearer (along the roadways) to this
+        # robot than to the last known place of every other robot it has heard of.
+        d_me = road[mr, mc]
+        d_other = np.min([distance_field(grid, q)[mr, mc] for q in known], axis=0)
+        mine &= d_me <= d_other
+        if not mine.any():
+            mine = open_
     cost = road[mr, mc]
     # Goals a stretch away: the robot covers what lies on the way instead of hopping from one
     # neighbouring cell to the next (unless only near cells are left).
@@ -165,13 +171,22 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
     goal, since = state.goal.copy(), state.since + 1
     fields = list(state.fields)
     chosen = state.goals_chosen.copy()
+    closest, stalled = state.closest.copy(), state.stalled + 1
     out = np.empty((n, 2))
     for i in range(n):
         seen = np.concatenate([position[i:i + 1], heard_position[heard_robot == i]])
         covered[i] |= coverage.near(seen, p.cover_radius)
         g = goal[i]
         cell = np.argmin(np.hypot(*(coverage.centres - g).T)) if np.isfinite(g).all() else -1
-        if (cell < 0 or covered[i, cell] or since[i] >= p.goal_steps
+        field = fields[i]
+        if field is not None:  # progress along the planned path (held back by others, walls)
+            r, c = grids[i].cell(position[i])
+            if field[r, c] < closest[i] - 0.2:
+                closest[i], stalled[i] = field[r, c], 0
+        given_up = since[i] >= p.goal_steps or stalled[i] >= p.stuck_window * 3
+        if cell >= 0 and given_up:
+            covered[i, cell] = True  # out of time, or no way on: not chosen again
+        if (cell < 0 or covered[i, cell] or given_up
                 or np.hypot(*(g - position[i])) < p.goal_reach):
             mates = np.delete(others[i], int(robot_ids[i]), axis=0) \
                 if 0 <= robot_ids[i] < others.shape[1] else others[i]
@@ -179,9 +194,11 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
                               evidence[i] if has_evidence[i] else None, p)
             fields[i] = distance_field(grids[i], goal[i])
             since[i] = 0
+            closest[i], stalled[i] = np.inf, 0
             chosen[i] += 1
         field = fields[i]
         assert field is not None
         out[i] = waypoint(grids[i], field, position[i], goal[i], p.lookahead)
     return out, replace(state, covered=covered, goal=goal, since=since, others=others,
-                        fields=tuple(fields), goals_chosen=chosen)
+                        fields=tuple(fields), goals_chosen=chosen, closest=closest,
+                        stalled=stalled)

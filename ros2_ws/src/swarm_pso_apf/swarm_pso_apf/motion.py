@@ -355,7 +355,11 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     vanishing = attracted & (np.hypot(force[:, 0], force[:, 1]) < m.min_force)
     # A local minimum of the field needs an obstacle in sight: in the open nothing is stuck.
     obstacle = np.isfinite(ranges).any(axis=1)
-    stuck = (s.mode != ESCAPE) & m.use_apf & obstacle & (no_progress | vanishing)
+    # Exploring along planned paths there is no local minimum to escape: the path goes round
+    # the walls (and the expected position moves on with the robot, so "no progress towards
+    # it" would mean nothing).
+    planned = m.search == 'explore' and goal is not None
+    stuck = (s.mode != ESCAPE) & m.use_apf & obstacle & (no_progress | vanishing) & (not planned)
     count = np.where(window_over, 0, count)
 
     mode = np.where(stuck, ESCAPE, s.mode)
