@@ -4,19 +4,19 @@
 Each robot keeps a coverage grid of the map (cells of ``explore_cell`` metres): a cell is covered
 once any robot it knows of (itself, every step; the others, by the positions in the beacons it
 hears) has been within ``cover_radius`` of its centre. When it needs a goal (it reached the
-last one within ``goal_reach``, the goal got covered, or ``goal_steps`` passed) it takes the
-uncovered cell that minimises (a goal it makes no way towards along its path for three
-``stuck_window`` is given up, and so is one that takes ``goal_steps``)
+last one within ``goal_reach``, the goal got covered, or it gave the goal up: no way made
+towards it along its path for three ``stuck_window``, or ``goal_steps`` passed) it takes the
+uncovered cell that minimises
 
     roadway distance from the robot to the cell + ``evidence_weight`` x distance of the cell
     from the evidence (the neighbourhood best of the fusion), when there is any,
 
 among the uncovered cells nearer to it, along the roadways, than to the last known place of any
 other robot it has heard of (a Voronoi split of the work; all uncovered cells when its own part
-is done), and at least ``goal_distance`` away when there are such cells. So the swarm sweeps the roadways
-outward from the best reading it has, and covers the whole reachable map when it has none;
-every cell it can reach is eventually covered, whatever the signals say. The way to the goal is
-planned on the map (:mod:`swarm_pso_apf.planner`); the potential field does the rest.
+is done), and at least ``goal_distance`` away when there are such cells. So the swarm sweeps
+the roadways outward from the best reading it has, and covers the whole reachable map when it
+has none: every cell it can reach is eventually covered, whatever the signals say. The way to
+the goal is planned on the map (:mod:`swarm_pso_apf.planner`); the potential field does the rest.
 
 Pure numpy and scipy, with a robot axis on every array; the per-robot searches run one robot at
 a time (a Dijkstra each), so a node calls it with one robot and the batch engine with all.
