@@ -87,6 +87,35 @@ def _faults(args: argparse.Namespace) -> int:
     return 0
 
 
+def _suite_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--strategy', type=lambda v: v.split(','), metavar='NAME[,NAME...]',
+                   default=['robust-fusion', 'fusion-pso', 'gas-only-pso', 'rf-only-pso',
+                            'random-walk', 'no-apf'],
+                   help='strategies (default: all of them)')
+    p.add_argument('--robots', type=at_least(1), default=5, help='swarm size (default 5)')
+    p.add_argument('--seed', type=at_least(0), default=1, help='first seed (default 1)')
+    p.add_argument('--max-steps', type=at_least(1),
+                   help="step limit (default: each scenario's)")
+    _jobs_and_out(p)
+
+
+def _suite(args: argparse.Namespace) -> int:
+    from swarm_sim.batch.batch import table
+    from swarm_sim.batch.suite import SUITE_COLUMNS, run_suite
+    from swarm_sim.scenario.strategies import STRATEGIES
+
+    bad = [s for s in args.strategy if s not in STRATEGIES]
+    if bad:
+        from swarm_sim.errors import SimError
+        msg = f'unknown strategy {bad[0]!r} (known: {", ".join(STRATEGIES)})'
+        raise SimError(msg)
+    rows = run_suite(args.strategy, args.repeats, args.robots, args.seed, args.jobs, args.out,
+                     args.max_steps)
+    print(table(rows, SUITE_COLUMNS))
+    print(f'wrote {args.out}/runs.csv, suite.csv, suite.md, suite.png, scenarios/')
+    return 0
+
+
 COMMANDS = (
     Command('batch', 'many headless runs (no ROS), in parallel, with statistics',
             'Run the batch engine over swarm sizes, seeds and strategies (run r of a size '
@@ -96,4 +125,10 @@ COMMANDS = (
             'Run the same seeds with no fault, 30 %% and 60 %% beacon loss, and 1 and 3 robots '
             'killed mid-run (batch engine); write DIR/runs.csv, faults.md, faults.png.',
             _faults_arguments, _faults),
+    Command('suite', 'every strategy on the fixed scenario suite (v1: 8 scenarios)',
+            "Run the strategies on the versioned suite of scenarios (the paper's map and three "
+            'harder variants, the open field from afar, two mine layouts with roadway signals '
+            'and one with open-space signals), run r with seed --seed + r; write DIR/runs.csv, '
+            'DIR/suite.csv, DIR/suite.md, DIR/suite.png and the scenarios in DIR/scenarios/.',
+            _suite_arguments, _suite),
 )

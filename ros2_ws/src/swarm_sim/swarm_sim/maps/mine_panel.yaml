@@ -1,0 +1,7 @@
+image: mine_panel.pgm
+mode: trinary
+resolution: 0.5
+origin: [-30.0, -20.0, 0.0]
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.25

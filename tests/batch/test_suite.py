@@ -1,0 +1,43 @@
+"""`swarm suite`: the versioned scenarios, and the files of a (tiny) run of them."""
+
+from __future__ import annotations
+
+import csv
+import math
+import subprocess
+from pathlib import Path
+
+from swarm_sim.scenario.scenario import load_scenario
+
+
+def test_the_suite_writes_its_scenarios_table_and_picture(tmp_path: Path) -> None:
+    out = subprocess.run(['swarm', 'suite', '--repeats', '1', '--strategy', 'random-walk',
+                          '--max-steps', '20', '--out', str(tmp_path)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    rows = list(csv.DictReader((tmp_path / 'suite.csv').open()))
+    assert list(rows[0]) == ['scenario', 'strategy', 'robots', 'runs', 'success_rate',
+                             'median_steps', 'mean_generations', 'mean_total_distance_m',
+                             'contacts']
+    names = [r['scenario'] for r in rows]
+    assert len(names) == len(set(names)) == 8
+    assert all(int(r['runs']) == 1 and r['robots'] == '5' for r in rows)
+    assert (tmp_path / 'suite.png').stat().st_size > 20_000
+    assert '| mine_panel |' in (tmp_path / 'suite.md').read_text()
+    # The variants are what they say, and every one loads on its own.
+    s = {n: load_scenario(tmp_path / 'scenarios' / f'{n}.yaml') for n in names}
+    base = load_scenario('fig10_mine')
+    assert math.isclose(s['fig10_mine_wind_away'].signals.wind_direction,
+                        base.signals.wind_direction + math.pi, abs_tol=1e-3)
+    assert s['fig10_mine_shadowing_4db'].signals.rf.shadowing_std == 4.0
+    far = s['open_field_far']
+    d = math.dist(far.start_poses[0, :2], far.target.position)
+    assert 55.0 < d < 60.0
+    assert s['mine_panel'].grid.origin == (-30.0, -20.0)
+    assert s['mine_panel'].signals.gas.model == 'roadway'
+    assert s['mine_roadway'].signals.gas.model == 'roadway'
+    open_ = s['mine_roadway_open_signals'].signals
+    assert (open_.gas.model, open_.call.model, open_.rf.wall_loss) == ('plume', 'open', 0.0)
+    runs = list(csv.DictReader((tmp_path / 'runs.csv').open()))
+    beacon_loss = [r for r in runs if r['scenario'] == 'fig10_mine_beacon_loss_30']
+    assert len(runs) == 8 and len(beacon_loss) == 1
