@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from swarm_sim.scenario.config import apply_changes
 
 BASE = {
     'name': 'tiny',
@@ -22,16 +23,7 @@ def _check(path: Path | str) -> subprocess.CompletedProcess[str]:
 
 
 def _write(tmp_path: Path, change: dict, name: str = 'bad.yaml') -> Path:
-    data = yaml.safe_load(yaml.safe_dump(BASE))
-    for dotted, value in change.items():
-        node = data
-        *parents, last = dotted.split('.')
-        for key in parents:
-            node = node.setdefault(key, {})
-        if value is None:
-            node.pop(last, None)
-        else:
-            node[last] = value
+    data = apply_changes(BASE, change)
     path = tmp_path / name
     path.write_text(yaml.safe_dump(data))
     return path

@@ -14,7 +14,6 @@ robots, runs, success_rate, median_steps, mean_generations, mean_total_distance_
 
 from __future__ import annotations
 
-import copy
 import statistics
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -24,6 +23,7 @@ from typing import Any
 import yaml
 
 from swarm_sim.batch.batch import RUN_COLUMNS, Job, run_batch, write_csv
+from swarm_sim.scenario.config import apply_changes
 from swarm_sim.scenario.scenario import find_scenario
 from swarm_sim.world.world import Faults
 
@@ -65,27 +65,13 @@ SUITE: tuple[Entry, ...] = (
 )
 
 
-def _apply(data: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
-    out = copy.deepcopy(data)
-    for dotted, value in changes.items():
-        node = out
-        *parents, last = dotted.split('.')
-        for key in parents:
-            node = node.setdefault(key, {})
-        if value is None:
-            node.pop(last, None)
-        else:
-            node[last] = value
-    return out
-
-
 def write_scenarios(folder: Path, entries: Sequence[Entry] = SUITE) -> dict[str, Path]:
     """Each entry's scenario as a YAML file in ``folder`` (map files made absolute)."""
     folder.mkdir(parents=True, exist_ok=True)
     out = {}
     for e in entries:
         base = find_scenario(e.base)
-        data = _apply(yaml.safe_load(base.read_text()), e.changes)
+        data = apply_changes(yaml.safe_load(base.read_text()), e.changes)
         data['name'] = e.name
         m = data.get('map') or {}
         if 'file' in m and not Path(m['file']).is_absolute():

@@ -20,7 +20,7 @@ from swarm_fusion.errors import SwarmError
 
 from swarm_sim.errors import SimError
 
-__all__ = ['from_mapping', 'read_yaml_mapping']
+__all__ = ['apply_changes', 'from_mapping', 'read_yaml_mapping']
 
 T = TypeVar('T')
 
@@ -125,3 +125,21 @@ def read_yaml_mapping(path: Path, what: str) -> dict[str, Any]:
         msg = f'{path}: a {what} file must be a YAML mapping'
         raise SimError(msg)
     return data
+
+
+def apply_changes(data: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
+    """A deep copy of a scenario mapping with ``changes`` applied: ``{'robots.count': 3}`` sets
+    a value (making the sections on the way), a value of None removes the key."""
+    import copy
+
+    out = copy.deepcopy(data)
+    for dotted, value in changes.items():
+        node = out
+        *parents, last = dotted.split('.')
+        for key in parents:
+            node = node.setdefault(key, {})
+        if value is None:
+            node.pop(last, None)
+        else:
+            node[last] = value
+    return out
