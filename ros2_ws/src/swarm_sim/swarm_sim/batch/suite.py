@@ -158,11 +158,15 @@ def _plot(table: list[dict[str, Any]], strategies: Sequence[str], path: Path,
                                        (axes[1], steps, 'median steps (found runs)', '{:.0f}',
                                         'viridis_r')):
         im = ax.imshow(data, aspect='auto', cmap=cmap)
+        finite = data[np.isfinite(data)]
+        middle = float(np.mean([finite.min(), finite.max()])) if finite.size else 0.0
         ax.set_xticks(range(len(names)), names, rotation=35, ha='right', fontsize=8)
         ax.set_yticks(range(len(strategies)), list(strategies), fontsize=8)
         for (i, j), v in np.ndenumerate(data):
+            # White on the dark end of the median-steps scale, black elsewhere.
+            dark = cmap == 'viridis_r' and np.isfinite(v) and v > middle
             ax.text(j, i, '-' if np.isnan(v) else fmt.format(v), ha='center', va='center',
-                    fontsize=7)
+                    fontsize=7, color='white' if dark else 'black')
         fig.colorbar(im, ax=ax, label=label, shrink=0.8)
         ax.set_title(label, fontsize=9)
     fig.suptitle(title, fontsize=10)

@@ -190,6 +190,8 @@ def _run_engine(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, Any]:
         try:
             result = simulate(s, s.seed, opts.faults, on_step=on_step)
         except KeyboardInterrupt:  # what ran so far is kept
+            if not last:  # interrupted before the first step: nothing to keep
+                raise
             interrupted = True
             result = last[0].result()
     write_ground_truth(run_dir / GROUND_TRUTH, log.rows)
