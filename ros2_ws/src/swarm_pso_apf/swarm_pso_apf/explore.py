@@ -34,7 +34,8 @@ from numpy.typing import NDArray
 from swarm_pso_apf.motion import MotionParams
 from swarm_pso_apf.planner import FreeGrid, distance_field, waypoint
 
-__all__ = ['Coverage', 'ExploreState', 'explore_step', 'initial_explore', 'planning_grid']
+__all__ = ['Coverage', 'ExploreState', 'explore_on_map', 'explore_step', 'initial_explore',
+           'planning_grid']
 
 
 def planning_grid(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
@@ -107,6 +108,20 @@ def initial_explore(coverage: Coverage, n: int, ids: int) -> ExploreState:
                         np.zeros(n, dtype=np.int64), np.full((n, ids, 2), np.nan),
                         tuple(None for _ in range(n)), np.zeros(n, dtype=np.int64),
                         np.full(n, np.inf), np.zeros(n, dtype=np.int64))
+
+
+def explore_on_map(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
+                   radii: NDArray[np.float64], cell: float, ids: int
+                   ) -> tuple[list[FreeGrid], Coverage, ExploreState]:
+    """Everything the exploration needs from the map, for robots of ``radii`` (N,): where each
+    can drive (its own radius), the coverage cells, and the initial state. The batch engine
+    calls it with the scenario's grid for all robots, a controller node with /map for its own;
+    ``ids``: how many robot ids beacons can come from."""
+    by_size = {float(r): planning_grid(free, origin, resolution, float(r))
+               for r in sorted({float(r) for r in radii})}
+    coverage = Coverage.of(FreeGrid(free, origin, resolution), cell)
+    return ([by_size[float(r)] for r in radii], coverage,
+            initial_explore(coverage, len(radii), ids))
 
 
 def _choose(grid: FreeGrid, coverage: Coverage, covered: NDArray[np.bool_],

@@ -153,9 +153,7 @@ class FusionNode(Node):
             self._try(step)
 
     def _on_neighbours(self, msg: BeaconArray) -> None:
-        slot = self.steps.slot(int(msg.step))
-        if slot is not None:
-            slot.beacons = list(msg.beacons)
+        if self.steps.fill(int(msg.step), beacons=list(msg.beacons)):
             self._try(int(msg.step))
 
     def _on_beacon(self, msg: Beacon) -> None:

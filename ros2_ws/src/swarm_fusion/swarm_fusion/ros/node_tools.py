@@ -144,6 +144,16 @@ class StepSlots(Generic[S]):
             self._slots[step] = self._make()
         return self._slots[step]
 
+    def fill(self, step: int, **inputs: Any) -> bool:
+        """Put ``inputs`` (attribute = value) into step ``step``'s slot; False (and nothing
+        stored) when that step is already done."""
+        slot = self.slot(step)
+        if slot is None:
+            return False
+        for name, value in inputs.items():
+            setattr(slot, name, value)
+        return True
+
     def get(self, step: int) -> S | None:
         """Step ``step``'s slot if it exists (does not make one)."""
         return self._slots.get(step)

@@ -39,9 +39,8 @@ from swarm_pso_apf.errors import MotionError
 from swarm_pso_apf.explore import (
     Coverage,
     ExploreState,
+    explore_on_map,
     explore_step,
-    initial_explore,
-    planning_grid,
 )
 from swarm_pso_apf.geometry import yaw_of
 from swarm_pso_apf.motion import Body, MotionParams, MotionState, initial_state, motion_step
@@ -172,17 +171,14 @@ class ControllerNode(Node):
             free = np.asarray(msg.data, dtype=np.int16).reshape(msg.info.height,
                                                                 msg.info.width) == 0
             origin = (float(msg.info.origin.position.x), float(msg.info.origin.position.y))
-            res = float(msg.info.resolution)
-            self.grids = [planning_grid(free, origin, res, float(self.body.radius[0]))]
-            self.coverage = Coverage.of(FreeGrid(free, origin, res), self.motion.explore_cell)
-            self.explore = initial_explore(self.coverage, 1, self.swarm_size)
+            self.grids, self.coverage, self.explore = explore_on_map(
+                free, origin, float(msg.info.resolution), self.body.radius,
+                self.motion.explore_cell, self.swarm_size)
         except (ValueError, MotionError) as err:
             self.get_logger().error(f'map not usable for planning: {err}')
 
     def _on_neighbours(self, msg: BeaconArray) -> None:
-        slot = self.steps.slot(int(msg.step))
-        if slot is not None:
-            slot.beacons = list(msg.beacons)
+        if self.steps.fill(int(msg.step), beacons=list(msg.beacons)):
             self._try(int(msg.step))
 
     def _try(self, step: int) -> None:

@@ -14,10 +14,9 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 from swarm_fusion.fusion import hear_pairs, initial_memory, is_blind, sense
-from swarm_pso_apf.explore import Coverage, explore_step, initial_explore, planning_grid
+from swarm_pso_apf.explore import explore_on_map, explore_step
 from swarm_pso_apf.geometry import through_quaternion
 from swarm_pso_apf.motion import initial_state, motion_step
-from swarm_pso_apf.planner import FreeGrid
 
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.world.timing import Phases
@@ -41,15 +40,10 @@ class _Explorer:
     on the scenario's map as the controller nodes have it (from /map)."""
 
     def __init__(self, s: Scenario) -> None:
-        free = ~s.grid.occupied
-        # Each robot plans for its own size, as its controller node does.
-        by_size = {r: planning_grid(free, s.grid.origin, s.grid.resolution, r)
-                   for r in sorted({float(r) for r in s.body.radius})}
-        self.grids = [by_size[float(r)] for r in s.body.radius]
-        self.coverage = Coverage.of(FreeGrid(free, s.grid.origin, s.grid.resolution),
-                                    s.motion.explore_cell)
+        self.grids, self.coverage, self.state = explore_on_map(
+            ~s.grid.occupied, s.grid.origin, s.grid.resolution, s.body.radius,
+            s.motion.explore_cell, s.robots.count)
         self.motion = s.motion
-        self.state = initial_explore(self.coverage, s.robots.count, s.robots.count)
 
     @property
     def generations(self) -> NDArray[np.int64]:
