@@ -15,11 +15,12 @@ from typing import Any
 
 from rclpy.node import Node
 from rosbags.rosbag2 import StoragePlugin, Writer
+from std_msgs.msg import Empty
 from swarm_fusion.ros.node_tools import declare, run_nodes
 from swarm_fusion.ros.qos import LATCHED, STEP
 
 from swarm_sim.ros.bagtypes import swarm_typestore
-from swarm_sim.ros.topics import LATCHED_TOPICS, message_class, run_topics
+from swarm_sim.ros.topics import LATCHED_TOPICS, READY_TOPIC, message_class, run_topics
 
 __all__ = ['RecorderNode', 'main']
 
@@ -42,12 +43,23 @@ class RecorderNode(Node):
         store = swarm_typestore()
         self.counts: dict[str, int] = {}
         self.connections: dict[str, Any] = {}
+        self.subscriptions_: list[Any] = []
         for topic, kind in run_topics(robots).items():
             self.connections[topic] = self.writer.add_connection(topic, kind, typestore=store)
             self.counts[topic] = 0
-            self.create_subscription(message_class(kind), topic,
-                                     lambda data, t=topic: self._on_message(t, data),
-                                     LATCHED if topic in LATCHED_TOPICS else STEP, raw=True)
+            self.subscriptions_.append(self.create_subscription(
+                message_class(kind), topic, lambda data, t=topic: self._on_message(t, data),
+                LATCHED if topic in LATCHED_TOPICS else STEP, raw=True))
+        # Ready once every one of its subscriptions has matched a publisher of the run (seen
+        # from the recorder's own side: the world's view of the graph is a third process's).
+        self.pub_ready = self.create_publisher(Empty, READY_TOPIC, LATCHED)
+        self.ready = False
+        self.create_timer(0.05, self._check_ready)
+
+    def _check_ready(self) -> None:
+        if not self.ready and all(s.get_publisher_count() > 0 for s in self.subscriptions_):
+            self.ready = True
+            self.pub_ready.publish(Empty())
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if self.closed:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__all__ = ['GLOBAL_TOPICS', 'LATCHED_TOPICS', 'ROBOT_TOPICS', 'message_class', 'robot_ns',
-           'run_topics']
+__all__ = ['GLOBAL_TOPICS', 'LATCHED_TOPICS', 'READY_TOPIC', 'ROBOT_TOPICS', 'message_class',
+           'robot_ns', 'run_topics']
 
 #: Topics of the whole run and their types.
 GLOBAL_TOPICS: dict[str, str] = {
@@ -29,6 +29,10 @@ ROBOT_TOPICS: dict[str, str] = {
     'cmd_vel': 'geometry_msgs/msg/Twist',
     'controller_state': 'swarm_msgs/msg/ControllerState',
 }
+
+#: The recorder says here (latched, std_msgs/Empty) that it has matched every publisher of the
+#: run; a world that waits for its recorder starts only then. Not recorded.
+READY_TOPIC = '/swarm/recorder_ready'
 
 #: Topics published once and kept for late joiners (transient local).
 LATCHED_TOPICS = frozenset({'/map', '/swarm/manifest'})

@@ -28,7 +28,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
-from std_msgs.msg import ColorRGBA, String
+from std_msgs.msg import ColorRGBA, Empty, String
 from swarm_fusion.ros.node_tools import declare, run_nodes, time_msg
 from swarm_fusion.ros.qos import LATCHED, STEP
 from swarm_msgs.msg import (
@@ -43,7 +43,7 @@ from swarm_pso_apf.geometry import quaternion_of
 from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_sim.errors import SimError
-from swarm_sim.ros.topics import robot_ns
+from swarm_sim.ros.topics import READY_TOPIC, robot_ns
 from swarm_sim.scenario.manifest import manifest
 from swarm_sim.scenario.scenario import Scenario, load_scenario
 from swarm_sim.scenario.strategies import apply_strategy
@@ -160,6 +160,8 @@ class WorldNode(Node):
             self.create_subscription(ControllerState, f'{ns}/controller_state',
                                      lambda m, i=i: self._on_controller(i, m), STEP)
         self.create_subscription(Beacon, '/swarm/neighbourhood', self._on_beacon, STEP)
+        self.recorder_ready = False
+        self.create_subscription(Empty, READY_TOPIC, self._on_recorder_ready, LATCHED)
 
         self.pub_map.publish(self._map_msg())
         self.manifest_text = manifest(
@@ -186,15 +188,20 @@ class WorldNode(Node):
                     or self.count_subscribers(f'{ns}/odom') < 1):
                 out.append(f'robot_{i}')
         if self.wait_recorder:
-            # The recorder must be matched to everything, or the first steps go unrecorded.
+            # The recorder must be matched to everything, or the first steps go unrecorded:
+            # it says when it has matched every publisher (recorder_ready), and the world
+            # sees it among the subscribers of its own and the robots' topics.
             mine = [self.pub_clock, self.pub_status, self.pub_markers,
                     *(p for pubs in self.pubs for p in pubs.values())]
             theirs = [f'{robot_ns(i)}/{t}' for i in range(self.n)
                       for t in ('cmd_vel', 'fusion', 'controller_state')]
-            if any(p.get_subscription_count() < 1 for p in mine) or any(
-                    self.count_subscribers(t) < 2 for t in theirs):
+            if not self.recorder_ready or any(p.get_subscription_count() < 1 for p in mine) \
+                    or any(self.count_subscribers(t) < 2 for t in theirs):
                 out.append('recorder')
         return out
+
+    def _on_recorder_ready(self, msg: Empty) -> None:
+        self.recorder_ready = True
 
     def _wait_for_graph(self) -> None:
         if self.started:
