@@ -41,3 +41,31 @@ def test_the_suite_writes_its_scenarios_table_and_picture(tmp_path: Path) -> Non
     runs = list(csv.DictReader((tmp_path / 'runs.csv').open()))
     beacon_loss = [r for r in runs if r['scenario'] == 'fig10_mine_beacon_loss_30']
     assert len(runs) == 8 and len(beacon_loss) == 1
+
+
+def test_a_resumed_suite_keeps_the_runs_it_has_and_runs_only_the_others(tmp_path: Path) -> None:
+    def suite(*extra: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(['swarm', 'suite', '--repeats', '1', '--max-steps', '10',
+                               '--out', str(tmp_path), *extra],
+                              capture_output=True, text=True, timeout=300)
+
+    assert suite('--strategy', 'random-walk').returncode == 0
+    runs = tmp_path / 'runs.csv'
+    # A kept run is not run again: mark one so that a re-run would show.
+    rows = list(csv.DictReader(runs.open()))
+    rows[0]['total_distance_m'] = '12345.0'
+    with runs.open('w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    out = suite('--strategy', 'random-walk,gas-only-pso', '--resume')
+    assert out.returncode == 0, out.stderr
+    after = list(csv.DictReader(runs.open()))
+    assert len(after) == 16
+    assert sum(r['strategy'] == 'gas-only-pso' for r in after) == 8
+    assert [r['total_distance_m'] for r in after if r['scenario'] == rows[0]['scenario']
+            and r['strategy'] == 'random-walk'] == ['12345.0']
+    # Runs of another step limit are not mixed in.
+    bad = suite('--strategy', 'random-walk', '--resume', '--max-steps', '11')
+    assert bad.returncode == 2
+    assert bad.stderr.count('\n') == 1 and 'cannot resume' in bad.stderr

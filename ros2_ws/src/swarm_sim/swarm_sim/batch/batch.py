@@ -9,7 +9,7 @@ from __future__ import annotations
 import csv
 import multiprocessing
 import statistics
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -21,7 +21,7 @@ from swarm_sim.scenario.strategies import apply_strategy
 from swarm_sim.world.world import Faults, RunResult
 
 __all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'job_scenario', 'plot_fig14', 'result_row',
-           'run_batch', 'summarise', 'table', 'write_csv']
+           'read_runs', 'run_batch', 'summarise', 'table', 'write_csv']
 
 #: runs.csv: one row per run, the fields of :class:`RunResult` (robots_lost as "1 3").
 RUN_COLUMNS = [f.name for f in fields(RunResult)]
@@ -59,21 +59,53 @@ def _one(job: Job) -> dict[str, Any]:
     return result_row(simulate(job_scenario(job), job.seed, job.faults))
 
 
-def run_batch(jobs: Sequence[Job], workers: int = 1, desc: str = 'runs') -> list[dict[str, Any]]:
-    """Every job's result, in the order of ``jobs``."""
+def _indexed(item: tuple[int, Job]) -> tuple[int, dict[str, Any]]:
+    return item[0], _one(item[1])
+
+
+def run_batch(jobs: Sequence[Job], workers: int = 1, desc: str = 'runs',
+              on_result: Callable[[int, dict[str, Any]], None] | None = None
+              ) -> list[dict[str, Any]]:
+    """Every job's result, in the order of ``jobs``; ``on_result(index, row)`` is called as
+    each run ends (in the order they end), e.g. to keep what is done when interrupted."""
     results: list[dict[str, Any] | None] = [None] * len(jobs)
     with progress(total=len(jobs), desc=desc, unit='run') as bar:
+        def done(i: int, row: dict[str, Any]) -> None:
+            results[i] = row
+            if on_result is not None:
+                on_result(i, row)
+            bar.update(1)
+
         if workers <= 1:
             for i, job in enumerate(jobs):
-                results[i] = _one(job)
-                bar.update(1)
+                done(i, _one(job))
         else:
             ctx = multiprocessing.get_context('spawn')
             with ctx.Pool(workers) as pool:
-                for i, res in enumerate(pool.imap(_one, jobs)):
-                    results[i] = res
-                    bar.update(1)
+                for i, row in pool.imap_unordered(_indexed, list(enumerate(jobs))):
+                    done(i, row)
     return [r for r in results if r is not None]
+
+
+def read_runs(path: Path) -> list[dict[str, Any]]:
+    """The rows of a runs.csv with the types of :class:`RunResult` (robots_lost as text)."""
+    kinds = {f.name: f.type for f in fields(RunResult)}
+    out = []
+    with path.open(newline='') as f:
+        for raw in csv.DictReader(f):
+            row: dict[str, Any] = dict(raw)
+            for name, kind in kinds.items():
+                text = raw.get(name)
+                if text is None or name == 'robots_lost':
+                    continue
+                if kind in ('bool', bool):
+                    row[name] = text == 'True'
+                elif kind in ('int', int):
+                    row[name] = int(text)
+                elif kind in ('float', float):
+                    row[name] = float(text)
+            out.append(row)
+    return out
 
 
 def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -14,6 +14,8 @@ robots, runs, success_rate, median_steps, mean_generations, mean_total_distance_
 
 from __future__ import annotations
 
+import csv
+import json
 import statistics
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -22,7 +24,8 @@ from typing import Any
 
 import yaml
 
-from swarm_sim.batch.batch import RUN_COLUMNS, Job, run_batch, write_csv
+from swarm_sim.batch.batch import RUN_COLUMNS, Job, read_runs, run_batch, write_csv
+from swarm_sim.errors import SimError
 from swarm_sim.scenario.config import apply_changes
 from swarm_sim.scenario.scenario import find_scenario
 from swarm_sim.world.world import Faults
@@ -84,24 +87,53 @@ def write_scenarios(folder: Path, entries: Sequence[Entry] = SUITE) -> dict[str,
 
 
 def run_suite(strategies: Sequence[str], repeats: int, robots: int, seed: int, jobs: int,
-              out: Path, max_steps: int | None = None) -> list[dict[str, Any]]:
-    """Run every strategy on every entry; write the files; return suite.csv's rows."""
+              out: Path, max_steps: int | None = None, resume: bool = False
+              ) -> list[dict[str, Any]]:
+    """Run every strategy on every entry; write the files; return suite.csv's rows.
+
+    Each run's row is added to ``DIR/runs.csv`` as soon as it ends, so an interrupted suite
+    keeps what it ran; with ``resume`` the runs already in ``DIR/runs.csv`` (same suite version,
+    robots and step limit, recorded in ``DIR/suite.json``) are kept and only the others run.
+    """
     from swarm_sim.scenario.scenario import load_scenario
 
+    out.mkdir(parents=True, exist_ok=True)
+    settings = {'version': VERSION, 'robots': robots, 'max_steps': max_steps}
+    kept: dict[tuple[str, str, int], dict[str, Any]] = {}
+    runs_csv, settings_file = out / 'runs.csv', out / 'suite.json'
+    if resume and runs_csv.exists():
+        before = json.loads(settings_file.read_text()) if settings_file.exists() else None
+        if before != settings:
+            msg = (f'{out} holds runs of other settings ({before}, now {settings}): '
+                   'cannot resume them; use another --out')
+            raise SimError(msg)
+        kept = {(r['scenario'], r['strategy'], r['seed']): r for r in read_runs(runs_csv)}
     paths = write_scenarios(out / 'scenarios')
     for path in paths.values():
         load_scenario(path).with_overrides(robots=robots)  # every entry is valid: fail early
-    batch: list[Job] = []
-    labels: list[str] = []
-    for e in SUITE:
-        for st in strategies:
-            for r in range(repeats):
-                batch.append(Job(str(paths[e.name]), st, robots, seed + r, e.faults, max_steps))
-                labels.append(e.name)
-    rows = run_batch(batch, jobs, desc='suite runs')
-    for label, row in zip(labels, rows, strict=True):
-        row['scenario'] = label
-    write_csv(out / 'runs.csv', rows, RUN_COLUMNS)
+    keys = [(e.name, st, seed + r) for e in SUITE for st in strategies for r in range(repeats)]
+    entry = {e.name: e for e in SUITE}
+    todo = [k for k in keys if k not in kept]
+    batch = [Job(str(paths[name]), st, robots, sd, entry[name].faults, max_steps)
+             for name, st, sd in todo]
+    settings_file.write_text(json.dumps(settings) + '\n')
+    with runs_csv.open('w', newline='') as f:  # what is kept, then every run as it ends
+        writer = csv.DictWriter(f, fieldnames=RUN_COLUMNS, extrasaction='ignore')
+        writer.writeheader()
+        writer.writerows(kept.values())
+        f.flush()
+
+        def add(i: int, row: dict[str, Any]) -> None:
+            row['scenario'] = todo[i][0]
+            writer.writerow(row)
+            f.flush()
+
+        fresh = run_batch(batch, jobs, desc='suite runs', on_result=add)
+    for key, row in zip(todo, fresh, strict=True):
+        kept[key] = row
+    rows = [kept[k] for k in keys]
+    wanted = set(keys)  # runs of strategies not asked for this time stay in runs.csv
+    write_csv(runs_csv, rows + [r for k, r in kept.items() if k not in wanted], RUN_COLUMNS)
     table: list[dict[str, Any]] = []
     for e in SUITE:
         for st in strategies:

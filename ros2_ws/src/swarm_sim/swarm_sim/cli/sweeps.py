@@ -96,6 +96,9 @@ def _suite_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--seed', type=at_least(0), default=1, help='first seed (default 1)')
     p.add_argument('--max-steps', type=at_least(1),
                    help="step limit (default: each scenario's)")
+    p.add_argument('--resume', action='store_true',
+                   help='keep the runs already in DIR/runs.csv (an interrupted suite, or other '
+                        'strategies of the same settings) and run only the others')
     _jobs_and_out(p)
 
 
@@ -110,7 +113,7 @@ def _suite(args: argparse.Namespace) -> int:
         msg = f'unknown strategy {bad[0]!r} (known: {", ".join(STRATEGIES)})'
         raise SimError(msg)
     rows = run_suite(args.strategy, args.repeats, args.robots, args.seed, args.jobs, args.out,
-                     args.max_steps)
+                     args.max_steps, resume=args.resume)
     print(table(rows, SUITE_COLUMNS))
     print(f'wrote {args.out}/runs.csv, suite.csv, suite.md, suite.png, scenarios/')
     return 0
