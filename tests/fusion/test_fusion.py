@@ -21,6 +21,7 @@ from swarm_fusion.fusion import (
     is_blind,
     normalise,
     poisson_entropy,
+    range_bound,
     sense,
     weights,
 )
@@ -173,3 +174,25 @@ def test_fig11_command_writes_48_rows_and_a_picture(tmp_path: Path) -> None:
     assert lines[0] == 'point,x,y,distance_m,source_code,fusion'
     assert len(lines) == 49
     assert (tmp_path / 'fig11.png').stat().st_size > 10_000
+
+
+def test_range_bounds_by_hand_and_never_below_the_true_distance() -> None:
+    p = FusionParams()
+    # RF -70 dBm: 10^((-56.9357 + 70 + 8) / 20) = 10^1.053215 = 11.304 m. A call of 0.01:
+    # sqrt(0.9 / (0.01 - 1.5e-4)) = 9.559 m. Both: the tighter. Nothing detected (RF below
+    # the -90 dBm threshold, call below 1e-3, or no burst): no bound.
+    r = np.array([[0.0, -70.0, 0.0], [0.0, -math.inf, 0.01], [0.0, -70.0, 0.01],
+                  [0.0, -95.0, 5e-4], [0.01, -math.inf, 0.0]])
+    b = range_bound(r, p)
+    assert b[:3] == pytest.approx([11.304, 9.559, 9.559], abs=1e-3)
+    assert np.isinf(b[3:]).all()
+    # At the true distance 20 m with no shadowing the tag reads -56.9357 - 20 log10(20) =
+    # -82.956 dBm, and the bound is 20 x 10^(8 / 20) = 50.24 m; a wall's loss only widens it.
+    at_20 = -56.9357 - 20 * math.log10(20.0)
+    b = range_bound(np.array([[0.0, at_20, 0.0], [0.0, at_20 - 6.0, 0.0]]), p)
+    assert b[0] == pytest.approx(50.238, abs=1e-3)
+    assert b[1] > b[0] > 20.0
+    # sense keeps this step's bound where the reading is fresh, +inf elsewhere.
+    mem, _ = sense(initial_memory(np.zeros((2, 2))), np.array([[0.0, -70.0, 0.0]] * 2),
+                   np.zeros((2, 2)), np.array([True, False]), p)
+    assert mem.bound[0] == pytest.approx(11.304, abs=1e-3) and np.isinf(mem.bound[1])

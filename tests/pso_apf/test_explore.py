@@ -53,3 +53,44 @@ def test_evidence_draws_the_goal_to_its_side() -> None:
                             np.zeros((0, 2)), np.array([[18.0, 0.5]]), np.array([True]), P)
     # x = 17.5: 7.5 + 2 x 0.5 = 8.5; x = 18.5: 8.5 + 1 = 9.5; x = 16.5: 6.5 + 3 = 9.5.
     assert state.goal[0].tolist() == [17.5, 0.5]
+
+
+def test_bounds_are_counted_per_cell_with_their_slack() -> None:
+    from swarm_pso_apf.explore import rule_out
+
+    cov = Coverage.of(FreeGrid(np.ones((1, 4), dtype=bool), (0.0, 0.0), 1.0), 1.0)
+    counts = np.zeros(4, dtype=np.int64)
+    # Bound 1 m at x = 0.5, slack 0.5: centres 0.5, 1.5 (<= 1.5 m away) stay, 2.5, 3.5 out.
+    counts = rule_out(counts, cov, np.array([[0.5, 0.5]]), np.array([1.0]), 0.5)
+    assert counts.tolist() == [0, 0, 1, 1]
+    # Bound 0.5 m at x = 3.5: 0.5 and 1.5 are more than 1 m away. No bound (inf) counts nothing.
+    counts = rule_out(counts, cov, np.array([[3.5, 0.5], [0.5, 0.5]]), np.array([0.5, np.inf]),
+                      0.5)
+    assert counts.tolist() == [1, 1, 1, 1]
+
+
+def test_a_range_bound_sends_the_goal_where_the_miner_can_be_and_beats_the_evidence() -> None:
+    cov = Coverage.of(GRID, 1.0)
+    state = initial_explore(cov, 1, 2)
+    grids = [planning_grid(FREE, (0.0, 0.0), 1.0, 0.0)]
+    # Alone at x = 10 with evidence at x = 18; robot 1, heard at x = 3, heard the miner
+    # within 1 m (slack 1.5): only cells 0.5 ... 5.5 are consistent with it (|x - 3| <= 2.5).
+    # The evidence would pull to the far end; the bound wins. Robot 1 at x = 3 covered 1.5 ...
+    # 4.5, so 0.5 and 5.5 are left, both nearer robot 1 than robot 0 (no cell of its own
+    # there: all count), and the cost picks 5.5: 4.5 + 2 x 12.5 = 29.5 against 9.5 + 2 x 17.5.
+    p = MotionParams(explore_cell=1.0, cover_radius=1.5, goal_distance=3.0, lookahead=2.0,
+                     bound_slack=1.5)
+    _, state = explore_step(state, grids, cov, np.array([[10.0, 0.5]]), np.array([0]),
+                            np.array([0]), np.array([1]), np.array([[3.0, 0.5]]),
+                            np.array([[18.0, 0.5]]), np.array([True]), p,
+                            np.array([[10.0, 0.5]]), np.array([np.inf]), np.array([1.0]))
+    assert state.ruled_out[0].tolist() == [0] * 6 + [1] * 14
+    assert state.goal[0].tolist() == [5.5, 0.5]
+    # Without bounds the evidence decides (as in test_evidence_draws_the_goal_to_its_side).
+    off = MotionParams(explore_cell=1.0, cover_radius=1.5, goal_distance=3.0, lookahead=2.0,
+                       use_bounds=False)
+    _, free = explore_step(initial_explore(cov, 1, 2), grids, cov, np.array([[10.0, 0.5]]),
+                           np.array([0]), np.array([0]), np.array([1]), np.array([[3.0, 0.5]]),
+                           np.array([[18.0, 0.5]]), np.array([True]), off,
+                           np.array([[10.0, 0.5]]), np.array([np.inf]), np.array([1.0]))
+    assert free.goal[0].tolist() == [17.5, 0.5]

@@ -13,7 +13,7 @@ and is strictly increasing: the nearer the source, the higher Nm.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,6 +43,7 @@ __all__ = [
     'is_blind',
     'normalise',
     'poisson_entropy',
+    'range_bound',
     'sense',
     'update_personal_best',
     'weights',
@@ -73,6 +74,12 @@ class FusionParams:
         broadcast_always: send a beacon every sampling period, also with nothing sensed
             (code 000, fusion 0), so that the swarm knows where everyone is (the robust-fusion
             strategy's coordination); False: only when the code is not 000 (the paper's).
+        tag_power_d0, tag_loss_rate, rf_margin, call_energy, call_decay, call_margin: what a
+            robot knows of the miner's emitters, for :func:`range_bound`: the tag's RSSI at
+            1 m (dBm) and its path-loss exponent (free space: 2), the shadowing it allows for
+            (dB, 4 standard deviations at the 2 dB of Table 3), the call's source energy g s
+            (sensor units m^alpha) and decay exponent, and the sound sensor's noise allowance
+            (sensor units, 3 standard deviations). The paper's fitness does not use them.
     """
 
     thresholds: tuple[float, float, float] = (0.0016, -90.0, 1e-3)
@@ -87,9 +94,16 @@ class FusionParams:
     best_decay: float = 1.0
     signals_used: tuple[bool, bool, bool] = (True, True, True)
     broadcast_always: bool = False
+    tag_power_d0: float = -56.9357
+    tag_loss_rate: float = 2.0
+    rf_margin: float = 8.0
+    call_energy: float = 0.9
+    call_decay: float = 2.0
+    call_margin: float = 1.5e-4
 
     def __post_init__(self) -> None:
-        for name in ('rf_intensity', 'call_intensity', 'sample_period'):
+        for name in ('rf_intensity', 'call_intensity', 'sample_period', 'tag_loss_rate',
+                     'call_energy', 'call_decay'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 msg = f'fusion.{name} must be positive, got {value}'
@@ -101,6 +115,10 @@ class FusionParams:
                 raise FusionError(msg)
         if len(self.tau) != 3 or not all(math.isfinite(t) and t > 0 for t in self.tau):
             msg = f'fusion.tau must be three positive accuracies (m), got {self.tau}'
+            raise FusionError(msg)
+        if not all(math.isfinite(v) and v >= 0 for v in (self.rf_margin, self.call_margin)) \
+                or not math.isfinite(self.tag_power_d0):
+            msg = 'fusion.rf_margin and fusion.call_margin must be >= 0, tag_power_d0 finite'
             raise FusionError(msg)
         if not (math.isfinite(self.best_decay) and 0 < self.best_decay <= 1):
             msg = f'fusion.best_decay must be in (0, 1], got {self.best_decay}'
@@ -162,6 +180,27 @@ def normalise(readings: NDArray[np.float64], p: FusionParams
         linear_ratio[..., CALL] = th[CALL] / r[..., CALL]
         v = np.where(detected, 1.0 - linear_ratio, 0.0)
     return detected, v
+
+
+def range_bound(readings: NDArray[np.float64], p: FusionParams) -> NDArray[np.float64]:
+    """(N,) how far the miner can be at most from where readings (N, 3) were taken (m); +inf
+    where neither an RF burst nor a call was detected.
+
+    Walls, pillars and a detour along the roadways only ever weaken a signal, so a detected
+    level puts an upper bound on the straight-line distance to its source: the tag's
+    log-distance law (Eq. 11) inverted with the shadowing allowance added,
+    d <= 10^((P(1 m) - P + rf_margin) / (10 alpha)), and the call's (Eq. 10) with the noise
+    allowance taken off, d <= (g s / (y - call_margin))^(1 / alpha). The tighter of the two.
+    """
+    r = np.asarray(readings, dtype=np.float64)
+    detected, _ = normalise(r, p)
+    with np.errstate(invalid='ignore', divide='ignore', over='ignore'):
+        rf = 10.0 ** ((p.tag_power_d0 - r[:, RF] + p.rf_margin) / (10.0 * p.tag_loss_rate))
+        excess = r[:, CALL] - p.call_margin
+        call = (p.call_energy / excess) ** (1.0 / p.call_decay)
+    rf = np.where(detected[:, RF], rf, np.inf)
+    call = np.where(detected[:, CALL] & (excess > 0), call, np.inf)
+    return np.asarray(np.minimum(rf, call))
 
 
 def event_code(detected: NDArray[np.bool_]) -> NDArray[np.uint8]:
@@ -278,6 +317,8 @@ class FusionMemory:
         position: (N, 2) where the latest reading was taken (m).
         personal_best: (N, 2) p_i* (m); personal_best_fusion: (N,) I(p_i*).
         neighbourhood: the elected neighbourhood bests p_(i)* (Eq. 6).
+        bound: (N,) the :func:`range_bound` of this step's reading, taken at ``position``
+            (m); +inf when there is none (no fresh reading, or nothing it bounds).
     """
 
     code: NDArray[np.uint8]
@@ -287,6 +328,7 @@ class FusionMemory:
     personal_best: NDArray[np.float64]
     personal_best_fusion: NDArray[np.float64]
     neighbourhood: Election
+    bound: NDArray[np.float64]
 
 
 def initial_memory(positions: NDArray[np.float64]) -> FusionMemory:
@@ -296,7 +338,8 @@ def initial_memory(positions: NDArray[np.float64]) -> FusionMemory:
     return FusionMemory(
         code=np.zeros(n, dtype=np.uint8), normalised=np.zeros((n, 3)), fusion=np.zeros(n),
         position=pos.copy(), personal_best=pos.copy(), personal_best_fusion=np.zeros(n),
-        neighbourhood=Election(pos.copy(), np.zeros(n), np.full(n, -1, dtype=np.int64)))
+        neighbourhood=Election(pos.copy(), np.zeros(n), np.full(n, -1, dtype=np.int64)),
+        bound=np.full(n, np.inf))
 
 
 def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArray[np.float64],
@@ -319,7 +362,8 @@ def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArra
     nb = memory.neighbourhood
     nb = Election(nb.position, nb.fusion * decay, nb.robot_id)
     broadcast = fresh & ((code != 0) | p.broadcast_always)
-    return FusionMemory(code, v, f, pos, pb, pbf, nb), broadcast
+    bound = np.where(fresh, range_bound(readings, p), np.inf)
+    return FusionMemory(code, v, f, pos, pb, pbf, nb, bound), broadcast
 
 
 def hear(memory: FusionMemory, robot_ids: NDArray[np.int64],
@@ -352,8 +396,7 @@ def hear_pairs(memory: FusionMemory, robot_ids: NDArray[np.int64], receiver: NDA
         np.concatenate([memory.personal_best, np.asarray(beacon_best).reshape(-1, 2)]),
         np.concatenate([own_f, beacon_fusion]),
         np.concatenate([robot_ids, beacon_id]))
-    return FusionMemory(memory.code, memory.normalised, memory.fusion, memory.position,
-                        memory.personal_best, memory.personal_best_fusion, nb)
+    return replace(memory, neighbourhood=nb)
 
 
 # 3.2.1: robots in the blind area (Area 1) search on their own, by a spiral.

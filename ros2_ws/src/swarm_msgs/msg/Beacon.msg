@@ -1,7 +1,8 @@
 # The paper's communication protocol "ID"+"Position"+"fusion" (section 3.2.6), broadcast on
 # /swarm/neighbourhood by a robot whose joint sensing event is not 000 (Algorithm 1). It carries
 # the sender's personal best as well, since Eq. 6 elects the neighbourhood best over personal
-# bests.
+# bests, and the range bound of the reading it was formed with (the robust-fusion strategy's
+# exploration combines them across robots; the paper's method ignores it).
 
 # Constants for event_code: the joint event (A_GAS, A_RF, A_CALL) as 3 bits, GAS most significant.
 uint8 EVENT_GAS = 4
@@ -16,3 +17,4 @@ float64 fusion                       # the sender's fusion f = V . W at this ste
 uint8 event_code                     # the sender's joint sensing event, 3 bits (-), see EVENT_* above
 geometry_msgs/Point personal_best    # the sender's best-found position p_i* (m); z is 0
 float64 personal_best_fusion         # the fusion at personal_best (dimensionless, 0 <= f <= 3)
+float64 range_bound                  # the miner is at most this far from position, by this step's RF burst or call (m); +inf: no bound

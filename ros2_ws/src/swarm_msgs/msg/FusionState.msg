@@ -16,3 +16,4 @@ int32 neighbourhood_best_id          # ID of the robot whose personal best is ne
 bool broadcast                       # true when a Beacon was broadcast this step (event_code != 0)
 uint32 beacons_heard                 # beacons accepted this step (-)
 uint32 beacons_rejected              # beacons dropped as malformed or implausible since start (-)
+float64 range_bound                  # the miner is at most this far from position, by this step's RF burst or call (m); +inf: no bound

@@ -11,8 +11,12 @@ uncovered cell that minimises
     roadway distance from the robot to the cell + ``evidence_weight`` x distance of the cell
     from the evidence (the neighbourhood best of the fusion), when there is any,
 
-among the uncovered cells nearer to it, along the roadways, than to the last known place of any
-other robot it has heard of (a Voronoi split of the work; all uncovered cells when its own part
+among the uncovered cells that the fewest range bounds rule out (a bound: an RF burst or a call
+heard at p puts the miner within r of p, :func:`swarm_fusion.fusion.range_bound`; the robot's
+own and those in the beacons it hears; a cell is ruled out by it when its centre lies farther
+than r + ``bound_slack`` from p; counting, not excluding, so that one bound made too tight by
+lucky shadowing only ranks cells, it cannot hide the miner), and among those the cells nearer
+to it, along the roadways, than to the last known place of any other robot it has heard of (a Voronoi split of the work; all uncovered cells when its own part
 is done), and at least ``goal_distance`` away when there are such cells. So the swarm sweeps
 the roadways outward from the best reading it has, and covers the whole reachable map when it
 has none: every cell it can reach is eventually covered, whatever the signals say. The way to
@@ -35,7 +39,7 @@ from swarm_pso_apf.motion import MotionParams
 from swarm_pso_apf.planner import FreeGrid, distance_field, waypoint
 
 __all__ = ['Coverage', 'ExploreState', 'explore_on_map', 'explore_step', 'initial_explore',
-           'planning_grid']
+           'planning_grid', 'rule_out']
 
 
 def planning_grid(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
@@ -100,14 +104,28 @@ class ExploreState:
     goals_chosen: NDArray[np.int64]  # (N,) goals chosen so far
     closest: NDArray[np.float64]  # (N,) the least distance to the goal along its path so far
     stalled: NDArray[np.int64]  # (N,) control steps since that distance last shrank
+    ruled_out: NDArray[np.int64]  # (N, C) how many of the bounds it knows rule each cell out
 
 
 def initial_explore(coverage: Coverage, n: int, ids: int) -> ExploreState:
-    """Nothing covered, no goal; ``ids``: how many robot ids can be heard of."""
-    return ExploreState(np.zeros((n, len(coverage.centres)), dtype=bool), np.full((n, 2), np.nan),
+    """Nothing covered, no goal, no bound; ``ids``: how many robot ids can be heard of."""
+    c = len(coverage.centres)
+    return ExploreState(np.zeros((n, c), dtype=bool), np.full((n, 2), np.nan),
                         np.zeros(n, dtype=np.int64), np.full((n, ids, 2), np.nan),
                         tuple(None for _ in range(n)), np.zeros(n, dtype=np.int64),
-                        np.full(n, np.inf), np.zeros(n, dtype=np.int64))
+                        np.full(n, np.inf), np.zeros(n, dtype=np.int64),
+                        np.zeros((n, c), dtype=np.int64))
+
+
+def rule_out(ruled_out: NDArray[np.int64], coverage: Coverage, at: NDArray[np.float64],
+             bound: NDArray[np.float64], slack: float) -> NDArray[np.int64]:
+    """One robot's counts (C,) with the bounds ``bound`` (B,) taken at ``at`` (B, 2) added: a
+    cell counts one more for each bound its centre lies farther than bound + slack from."""
+    out = ruled_out.copy()
+    for p, r in zip(np.asarray(at).reshape(-1, 2), np.asarray(bound).reshape(-1), strict=True):
+        if np.isfinite(r) and r > 0 and np.all(np.isfinite(p)):
+            out += np.hypot(*(coverage.centres - p).T) > r + slack
+    return out
 
 
 def explore_on_map(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
@@ -125,12 +143,15 @@ def explore_on_map(free: NDArray[np.bool_], origin: tuple[float, float], resolut
 
 
 def _choose(grid: FreeGrid, coverage: Coverage, covered: NDArray[np.bool_],
-            position: NDArray[np.float64], others: NDArray[np.float64],
-            evidence: NDArray[np.float64] | None, p: MotionParams) -> NDArray[np.float64]:
+            ruled_out: NDArray[np.int64], position: NDArray[np.float64],
+            others: NDArray[np.float64], evidence: NDArray[np.float64] | None,
+            p: MotionParams) -> NDArray[np.float64]:
     """The next goal of one robot (see the module docstring)."""
     open_ = ~covered
     if not open_.any():
         return position.copy()
+    if p.use_bounds:  # the uncovered cells the fewest bounds rule out
+        open_ &= ruled_out == ruled_out[open_].min()
     road = distance_field(grid, position)
     h, w = grid.free.shape
     mc = np.clip(np.floor((coverage.centres[:, 0] - grid.origin[0]) / grid.resolution)
@@ -165,7 +186,10 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
                  position: NDArray[np.float64], robot_ids: NDArray[np.int64],
                  heard_robot: NDArray[np.intp], heard_id: NDArray[np.int64],
                  heard_position: NDArray[np.float64], evidence: NDArray[np.float64],
-                 has_evidence: NDArray[np.bool_], p: MotionParams
+                 has_evidence: NDArray[np.bool_], p: MotionParams,
+                 own_bound_at: NDArray[np.float64] | None = None,
+                 own_bound: NDArray[np.float64] | None = None,
+                 heard_bound: NDArray[np.float64] | None = None
                  ) -> tuple[NDArray[np.float64], ExploreState]:
     """One control step of every robot's exploration: (expected positions (N, 2), new state).
 
@@ -177,6 +201,9 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
             (row) heard it, the sender's id, and the position in it (m).
         evidence: (N, 2) the neighbourhood best of each robot's fusion (m).
         has_evidence: (N,) whether that best stands on a reading (fusion > 0).
+        own_bound_at, own_bound: (N, 2), (N,) each robot's range bound of this step and where
+            it was taken (+inf: none); heard_bound: (P,) the bounds in the heard beacons
+            (taken at ``heard_position``). None: no bounds.
     """
     n = len(position)
     covered = state.covered.copy()
@@ -187,10 +214,18 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
     fields = list(state.fields)
     chosen = state.goals_chosen.copy()
     closest, stalled = state.closest.copy(), state.stalled + 1
+    ruled_out = state.ruled_out.copy()
     out = np.empty((n, 2))
     for i in range(n):
         seen = np.concatenate([position[i:i + 1], heard_position[heard_robot == i]])
         covered[i] |= coverage.near(seen, p.cover_radius)
+        if own_bound is not None and own_bound_at is not None:
+            ruled_out[i] = rule_out(ruled_out[i], coverage, own_bound_at[i:i + 1],
+                                    own_bound[i:i + 1], p.bound_slack)
+        if heard_bound is not None:
+            mine = heard_robot == i
+            ruled_out[i] = rule_out(ruled_out[i], coverage, heard_position[mine],
+                                    heard_bound[mine], p.bound_slack)
         g = goal[i]
         cell = np.argmin(np.hypot(*(coverage.centres - g).T)) if np.isfinite(g).all() else -1
         field = fields[i]
@@ -201,11 +236,14 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
         given_up = since[i] >= p.goal_steps or stalled[i] >= p.stuck_window * 3
         if cell >= 0 and given_up:
             covered[i, cell] = True  # out of time, or no way on: not chosen again
-        if (cell < 0 or covered[i, cell] or given_up
+        # A bound heard since the goal was chosen may rule it out: choose again.
+        outdone = p.use_bounds and cell >= 0 and bool((~covered[i]).any()) and \
+            ruled_out[i, cell] > ruled_out[i][~covered[i]].min()
+        if (cell < 0 or covered[i, cell] or given_up or outdone
                 or np.hypot(*(g - position[i])) < p.goal_reach):
             mates = np.delete(others[i], int(robot_ids[i]), axis=0) \
                 if 0 <= robot_ids[i] < others.shape[1] else others[i]
-            goal[i] = _choose(grids[i], coverage, covered[i], position[i], mates,
+            goal[i] = _choose(grids[i], coverage, covered[i], ruled_out[i], position[i], mates,
                               evidence[i] if has_evidence[i] else None, p)
             fields[i] = distance_field(grids[i], goal[i])
             since[i] = 0
@@ -216,4 +254,4 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
         out[i] = waypoint(grids[i], field, position[i], goal[i], p.lookahead)
     return out, replace(state, covered=covered, goal=goal, since=since, others=others,
                         fields=tuple(fields), goals_chosen=chosen, closest=closest,
-                        stalled=stalled)
+                        stalled=stalled, ruled_out=ruled_out)

@@ -68,6 +68,10 @@ class MotionParams:
             (m), the pull of the evidence on goals (-), the most steps a goal may take (-), how
             far ahead on the planned path the expected position lies (m), when a goal counts as
             reached (m), and how far along the roadways a new goal is at least (m).
+        use_bounds, bound_slack: the exploration takes its goals among the cells that the
+            fewest range bounds (RF bursts and calls heard, the robot's own and its
+            neighbours') rule out; a cell is ruled out by a bound when its centre is farther
+            than the bound plus ``bound_slack`` (m: the cell's size and odometry drift).
     """
 
     dt: float = 0.1
@@ -93,11 +97,13 @@ class MotionParams:
     lookahead: float = 2.0
     goal_reach: float = 0.6
     goal_distance: float = 6.0
+    use_bounds: bool = True
+    bound_slack: float = 1.5
 
     def __post_init__(self) -> None:
         for name in ('dt', 'sensor_range', 'follow_distance', 'spiral_spacing',
                      'escape_detour', 'brake_time', 'explore_cell', 'cover_radius', 'lookahead',
-                     'goal_reach', 'goal_distance'):
+                     'goal_reach', 'goal_distance', 'bound_slack'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 msg = f'motion.{name} must be positive, got {value}'

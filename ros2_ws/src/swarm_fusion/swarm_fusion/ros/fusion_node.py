@@ -87,6 +87,12 @@ class FusionNode(Node):
             'signals_used': 'signals in the fitness [gas, RF, call] (baselines use one)',
             'broadcast_always': 'send a beacon every sampling period, also with nothing '
                                 'sensed (robust-fusion)',
+            'tag_power_d0': "range bounds: the miner's tag's RSSI at 1 m (dBm)",
+            'tag_loss_rate': "range bounds: the tag's path-loss exponent (free space: 2)",
+            'rf_margin': 'range bounds: shadowing allowed for (dB)',
+            'call_energy': "range bounds: the call's source energy g s (sensor units m^alpha)",
+            'call_decay': "range bounds: the call's decay exponent alpha",
+            'call_margin': "range bounds: the sound sensor's noise allowance (sensor units)",
         }, error=FusionError)
         self.comm_range = float(declare(
             self, 'comm_range', 0.0, 'take beacons from /swarm/neighbourhood within this range '
@@ -236,6 +242,7 @@ class FusionNode(Node):
         b.personal_best = Point(x=float(mem.personal_best[0, 0]),
                                 y=float(mem.personal_best[0, 1]))
         b.personal_best_fusion = float(mem.personal_best_fusion[0])
+        b.range_bound = float(mem.bound[0])
         return b
 
     def _state(self, step: int, stamp: Any, broadcast: bool, heard: int) -> FusionState:
@@ -257,6 +264,7 @@ class FusionNode(Node):
         s.neighbourhood_best_id = int(nb.robot_id[0])
         s.broadcast, s.beacons_heard = broadcast, heard
         s.beacons_rejected = self.counters.rejected
+        s.range_bound = float(mem.bound[0])
         return s
 
 

@@ -87,6 +87,8 @@ class ControllerNode(Node):
             'lookahead': 'explore: distance along the planned path to the expected position (m)',
             'goal_reach': 'explore: a goal this near counts as reached (m)',
             'goal_distance': 'explore: how far along the roadways a new goal is at least (m)',
+            'use_bounds': "explore: goals among the cells the fewest range bounds rule out",
+            'bound_slack': 'explore: a cell farther than a bound plus this is ruled out (m)',
         }, error=MotionError)
         try:
             self.body = Body.one(
@@ -216,6 +218,9 @@ class ControllerNode(Node):
         ids = np.array([self.robot_id], dtype=np.int64)
         goal = None
         if self.explore is not None and self.grids is not None and self.coverage is not None:
+            # Only beacons with a usable position and bound (the fusion node vets the bests).
+            beacons = [b for b in beacons if math.isfinite(b.position.x)
+                       and math.isfinite(b.position.y) and b.range_bound > 0]
             m = len(beacons)
             evidence = np.array([fusion.neighbourhood_best_fusion > 0]) if fusion is not None \
                 else np.array([False])
@@ -224,7 +229,13 @@ class ControllerNode(Node):
                 np.zeros(m, dtype=np.intp), np.array([b.robot_id for b in beacons],
                                                      dtype=np.int64),
                 np.array([(b.position.x, b.position.y) for b in beacons]).reshape(m, 2),
-                nb, evidence, self.motion)
+                nb, evidence, self.motion,
+                np.array([[fusion.position.x, fusion.position.y]]) if fusion is not None
+                else p[:, :2],
+                # this step's own bound only (a fusion state reused out of lockstep is not)
+                np.array([fusion.range_bound if fusion is not None and fusion.step == step
+                          else math.inf]),
+                np.array([b.range_bound for b in beacons], dtype=np.float64))
         out = motion_step(self.state, p, r, pb, nb, blind, self.pso, self.motion, self.body,
                           self.seed, ids, step, goal=goal)
         self.state = out.state

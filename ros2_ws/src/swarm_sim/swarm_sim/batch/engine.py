@@ -53,10 +53,12 @@ class _Explorer:
     def step(self, position: NDArray[np.float64], ids: NDArray[np.int64],
              receiver: NDArray[np.intp], sender: NDArray[np.int64],
              sent_at: NDArray[np.float64], evidence: NDArray[np.float64],
-             has_evidence: NDArray[np.bool_]) -> NDArray[np.float64]:
+             has_evidence: NDArray[np.bool_], bound_at: NDArray[np.float64],
+             bound: NDArray[np.float64], heard_bound: NDArray[np.float64]
+             ) -> NDArray[np.float64]:
         out, self.state = explore_step(self.state, self.grids, self.coverage, position, ids,
                                        receiver, sender, sent_at, evidence, has_evidence,
-                                       self.motion)
+                                       self.motion, bound_at, bound, heard_bound)
         return out
 
 
@@ -80,7 +82,7 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
     memory = initial_memory(world.odometry)
     state = initial_state(world.odometry, scenario.pso)
     no_reading = np.zeros((n, 3))
-    nothing_heard = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)))
+    nothing_heard = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0))
     explore = _Explorer(scenario) if scenario.motion.search == 'explore' else None
     if on_step is not None:
         on_step(world)
@@ -93,20 +95,22 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
             broadcast &= world.alive
         with phases('radio'):
             # Every robot elects, whether it heard a beacon or not (its own best counts).
-            best, fusion, sent_at = obs.inbox if obs.inbox is not None else nothing_heard
+            best, fusion, sent_at, bound = obs.inbox if obs.inbox is not None else nothing_heard
             receiver, beacon = obs.heard[:, 0], obs.heard[:, 1]
             memory = hear_pairs(memory, ids, receiver, best[beacon], fusion[beacon],
                                 obs.sender[beacon])
             world.transmit(ids[broadcast], (memory.personal_best[broadcast].copy(),
                                             memory.personal_best_fusion[broadcast].copy(),
-                                            memory.position[broadcast].copy()))
+                                            memory.position[broadcast].copy(),
+                                            memory.bound[broadcast].copy()))
         with phases('pso_apf'):
             blind = is_blind(memory.personal_best_fusion, memory.neighbourhood.robot_id)
             goal = None
             if explore is not None:
                 goal = explore.step(obs.odometry[:, :2], ids, receiver, obs.sender[beacon],
                                     sent_at[beacon], memory.neighbourhood.position,
-                                    memory.neighbourhood.fusion > 0)
+                                    memory.neighbourhood.fusion > 0, memory.position,
+                                    memory.bound, bound[beacon])
             out = motion_step(state, obs.odometry, obs.ranges, memory.personal_best,
                               memory.neighbourhood.position, blind, scenario.pso,
                               scenario.motion, body, seed, ids, world.step, goal=goal)
