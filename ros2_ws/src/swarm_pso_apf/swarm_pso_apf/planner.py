@@ -40,9 +40,17 @@ class FreeGrid:
     def cell(self, xy: NDArray[np.float64]) -> tuple[int, int]:
         """(row, col) of a point (clipped to the grid)."""
         h, w = self.free.shape
-        col = int(np.clip(math.floor((xy[0] - self.origin[0]) / self.resolution), 0, w - 1))
-        row = int(np.clip(math.floor((xy[1] - self.origin[1]) / self.resolution), 0, h - 1))
+        col = min(max(math.floor((float(xy[0]) - self.origin[0]) / self.resolution), 0), w - 1)
+        row = min(max(math.floor((float(xy[1]) - self.origin[1]) / self.resolution), 0), h - 1)
         return row, col
+
+    def graph(self) -> sparse.csr_matrix:
+        """The 8-connected graph of the free cells (built once per grid)."""
+        built = self.__dict__.get('_graph')
+        if built is None:
+            built = _graph(self.free, self.resolution)
+            object.__setattr__(self, '_graph', built)
+        return built
 
     def centre(self, row: int, col: int) -> NDArray[np.float64]:
         """The centre of a cell (m)."""
@@ -83,7 +91,7 @@ def distance_field(grid: FreeGrid, goal: NDArray[np.float64]) -> NDArray[np.floa
             return np.full((h, w), np.inf)
         k = int(np.argmin((rr - row) ** 2 + (cc - col) ** 2))
         row, col = int(rr[k]), int(cc[k])
-    dist = csgraph.dijkstra(_graph(free, grid.resolution), directed=False,
+    dist = csgraph.dijkstra(grid.graph(), directed=False,
                             indices=row * w + col)
     out = np.asarray(dist).reshape(h, w)
     # The goal's own cell: the straight step from its centre to the goal itself.
@@ -97,11 +105,13 @@ def _line_free(grid: FreeGrid, a: NDArray[np.float64], b: NDArray[np.float64]) -
     free cells reach)."""
     start = grid.cell(a)
     n = max(2, math.ceil(float(np.hypot(*(b - a))) / (0.25 * grid.resolution)) + 1)
-    for t in np.linspace(0.0, 1.0, n):
-        r, c = grid.cell(a + t * (b - a))
-        if (r, c) != start and not grid.free[r, c]:
-            return False
-    return True
+    pts = a[None, :] + np.linspace(0.0, 1.0, n)[:, None] * (b - a)[None, :]
+    h, w = grid.free.shape
+    cols = np.clip(np.floor((pts[:, 0] - grid.origin[0]) / grid.resolution), 0, w - 1)
+    rows = np.clip(np.floor((pts[:, 1] - grid.origin[1]) / grid.resolution), 0, h - 1)
+    rows_i, cols_i = rows.astype(np.int64), cols.astype(np.int64)
+    own = (rows_i == start[0]) & (cols_i == start[1])
+    return bool(np.all(own | grid.free[rows_i, cols_i]))
 
 
 def _start_cell(grid: FreeGrid, field: NDArray[np.float64], position: NDArray[np.float64]
