@@ -8,3 +8,5 @@ geometry_msgs/Point expected_position  # x': the temporary target of the current
 uint8 mode                           # 0 PSO (or the blind spiral), 1 escaping a local minimum (-)
 bool blind                           # nothing sensed and no beacon heard: on the spiral
 uint32 generations                   # PSO iterations (Eq. 7) this robot has run since the start (-)
+geometry_msgs/Point pose_position    # the pose the controller drives on: its odometry, or (localise) odometry corrected against the map (m); z is 0
+float64 pose_yaw                     # its heading (rad)

@@ -72,6 +72,9 @@ class MotionParams:
             fewest range bounds (RF bursts and calls heard, the robot's own and its
             neighbours') rule out; a cell is ruled out by a bound when its centre is farther
             than the bound plus ``bound_slack`` (m: the cell's size and odometry drift).
+        localise: the controller drives on its own pose estimate, odometry corrected against
+            the known map with the rays (:mod:`swarm_pso_apf.localise`), instead of on the
+            odometry itself (exploring only: it needs the map).
     """
 
     dt: float = 0.1
@@ -99,6 +102,7 @@ class MotionParams:
     goal_distance: float = 6.0
     use_bounds: bool = True
     bound_slack: float = 1.5
+    localise: bool = False
 
     def __post_init__(self) -> None:
         for name in ('dt', 'sensor_range', 'follow_distance', 'spiral_spacing',

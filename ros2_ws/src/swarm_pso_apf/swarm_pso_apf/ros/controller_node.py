@@ -43,6 +43,7 @@ from swarm_pso_apf.explore import (
     explore_step,
 )
 from swarm_pso_apf.geometry import yaw_of
+from swarm_pso_apf.localise import WallField, track
 from swarm_pso_apf.motion import Body, MotionParams, MotionState, initial_state, motion_step
 from swarm_pso_apf.planner import FreeGrid
 from swarm_pso_apf.pso import PsoParams
@@ -89,6 +90,7 @@ class ControllerNode(Node):
             'goal_distance': 'explore: how far along the roadways a new goal is at least (m)',
             'use_bounds': "explore: goals among the cells the fewest range bounds rule out",
             'bound_slack': 'explore: a cell farther than a bound plus this is ruled out (m)',
+            'localise': 'explore: drive on odometry corrected against /map with the rays',
         }, error=MotionError)
         try:
             self.body = Body.one(
@@ -114,6 +116,9 @@ class ControllerNode(Node):
         self.explore: ExploreState | None = None
         self.grids: list[FreeGrid] | None = None
         self.coverage: Coverage | None = None
+        self.walls: WallField | None = None
+        self.pose: np.ndarray | None = None  # localise: the corrected pose, and the odometry
+        self.last_odometry: np.ndarray | None = None  # it was corrected from
         self.steps: StepSlots[_Step] = StepSlots(_Step)
         self.latest_ranges: np.ndarray | None = None
         self.latest_fusion: FusionState | None = None
@@ -176,6 +181,8 @@ class ControllerNode(Node):
             self.grids, self.coverage, self.explore = explore_on_map(
                 free, origin, float(msg.info.resolution), self.body.radius,
                 self.motion.explore_cell, self.swarm_size)
+            if self.motion.localise:
+                self.walls = WallField.of(free, origin, float(msg.info.resolution))
         except (ValueError, MotionError) as err:
             self.get_logger().error(f'map not usable for planning: {err}')
 
@@ -204,6 +211,13 @@ class ControllerNode(Node):
     def _answer(self, step: int, pose: tuple[float, float, float], ranges: np.ndarray | None,
                 fusion: FusionState | None, beacons: list[Beacon]) -> None:
         p = np.array([pose])
+        if self.walls is not None:  # no scan yet: the odometry's increment alone
+            if self.pose is None or self.last_odometry is None:
+                self.pose, self.last_odometry = p.copy(), p.copy()
+            rays = ranges[None, :] if ranges is not None else np.full((1, 16), np.inf)
+            self.pose = track(self.pose, self.last_odometry, p, rays, self.walls)
+            self.last_odometry = p.copy()
+            p = self.pose.copy()
         if self.state is None:
             self.state = initial_state(p, self.pso)
         r = np.full((1, 16), np.inf) if ranges is None else ranges[None, :]
@@ -253,6 +267,8 @@ class ControllerNode(Node):
             self.frame_id
         state.expected_position.x = float(out.expected[0, 0])
         state.expected_position.y = float(out.expected[0, 1])
+        state.pose_position.x, state.pose_position.y = float(p[0, 0]), float(p[0, 1])
+        state.pose_yaw = float(p[0, 2])
         self.pub_state.publish(state)
         self.pub_cmd.publish(cmd)
 

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from swarm_fusion.fusion import hear_pairs, initial_memory, is_blind, sense
 from swarm_pso_apf.explore import explore_on_map, explore_step
 from swarm_pso_apf.geometry import through_quaternion
+from swarm_pso_apf.localise import WallField, track
 from swarm_pso_apf.motion import initial_state, motion_step
 
 from swarm_sim.scenario.scenario import Scenario
@@ -39,11 +40,24 @@ class _Explorer:
     """The robust-fusion strategy's exploration (:mod:`swarm_pso_apf.explore`) for all robots,
     on the scenario's map as the controller nodes have it (from /map)."""
 
-    def __init__(self, s: Scenario) -> None:
+    def __init__(self, s: Scenario, odometry: NDArray[np.float64]) -> None:
         self.grids, self.coverage, self.state = explore_on_map(
             ~s.grid.occupied, s.grid.origin, s.grid.resolution, s.body.radius,
             s.motion.explore_cell, s.robots.count)
         self.motion = s.motion
+        self.walls = WallField.of(~s.grid.occupied, s.grid.origin, s.grid.resolution) \
+            if s.motion.localise else None
+        self.pose, self.odometry = odometry.copy(), odometry.copy()
+
+    def localise(self, odometry: NDArray[np.float64], ranges: NDArray[np.float64]
+                 ) -> NDArray[np.float64]:
+        """Each robot's pose as its controller drives on it: the odometry, or with
+        ``localise`` the odometry corrected against the map (as the controller node does)."""
+        if self.walls is None:
+            return odometry
+        self.pose = track(self.pose, self.odometry, odometry, ranges, self.walls)
+        self.odometry = odometry.copy()
+        return self.pose
 
     @property
     def generations(self) -> NDArray[np.int64]:
@@ -83,7 +97,9 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
     state = initial_state(world.odometry, scenario.pso)
     no_reading = np.zeros((n, 3))
     nothing_heard = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0))
-    explore = _Explorer(scenario) if scenario.motion.search == 'explore' else None
+    start = world.odometry.copy()
+    start[:, 2] = through_quaternion(start[:, 2])  # as the first odom message has it
+    explore = _Explorer(scenario, start) if scenario.motion.search == 'explore' else None
     if on_step is not None:
         on_step(world)
     while not world.done:
@@ -105,13 +121,14 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
                                             memory.bound[broadcast].copy()))
         with phases('pso_apf'):
             blind = is_blind(memory.personal_best_fusion, memory.neighbourhood.robot_id)
-            goal = None
+            goal, pose = None, obs.odometry
             if explore is not None:
-                goal = explore.step(obs.odometry[:, :2], ids, receiver, obs.sender[beacon],
+                pose = explore.localise(obs.odometry, obs.ranges)
+                goal = explore.step(pose[:, :2], ids, receiver, obs.sender[beacon],
                                     sent_at[beacon], memory.neighbourhood.position,
                                     memory.neighbourhood.fusion > 0, memory.position,
                                     memory.bound, bound[beacon])
-            out = motion_step(state, obs.odometry, obs.ranges, memory.personal_best,
+            out = motion_step(state, pose, obs.ranges, memory.personal_best,
                               memory.neighbourhood.position, blind, scenario.pso,
                               scenario.motion, body, seed, ids, world.step, goal=goal)
         state = out.state

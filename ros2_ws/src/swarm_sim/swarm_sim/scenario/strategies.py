@@ -9,8 +9,10 @@ Each strategy is the paper's system with one thing changed, as parameters of the
   robots drive into walls and each other (the motion stops at contact, and counts it).
 * ``random-walk``: each iteration heads to a random point, whatever the signals say; APF on.
 * ``robust-fusion``: the project's own: the paper's fusion and election, beacons every
-  sampling period, and coordinated coverage of the known map drawn to the evidence, along
-  planned paths, with the APF (:mod:`swarm_pso_apf.explore`).
+  sampling period carrying range bounds, coordinated coverage of the known map drawn to the
+  evidence and confined by the bounds, along planned paths, with the APF
+  (:mod:`swarm_pso_apf.explore`), on odometry corrected against the map
+  (:mod:`swarm_pso_apf.localise`).
 """
 
 from __future__ import annotations
@@ -43,6 +45,6 @@ def apply_strategy(s: Scenario, name: str) -> Scenario:
         s = dataclasses.replace(s, motion=dataclasses.replace(s.motion, search='random_walk'))
     elif name == 'robust-fusion':
         s = dataclasses.replace(
-            s, motion=dataclasses.replace(s.motion, search='explore'),
+            s, motion=dataclasses.replace(s.motion, search='explore', localise=True),
             fusion=dataclasses.replace(s.fusion, broadcast_always=True))
     return dataclasses.replace(s, strategy=name)

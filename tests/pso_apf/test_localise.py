@@ -1,0 +1,68 @@
+"""Odometry corrected against the map (robust-fusion): the wall field, dead reckoning and the
+correction, on a room whose distances are known by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from swarm_pso_apf.geometry import SENSOR_ANGLES
+from swarm_pso_apf.localise import WallField, track
+
+# A 3 m x 3 m room (1 m cells), walls all round (the map's edge is a wall).
+ROOM = WallField.of(np.ones((3, 3), dtype=bool), (0.0, 0.0), 1.0)
+
+
+def _room_ranges(x: float, y: float, heading: float) -> np.ndarray:
+    """The 16 rays' exact ranges from (x, y) to the room's walls."""
+    out = []
+    for a in heading + SENSOR_ANGLES:
+        c, s = np.cos(a), np.sin(a)
+        tx = (3.0 - x) / c if c > 1e-12 else (-x / c if c < -1e-12 else np.inf)
+        ty = (3.0 - y) / s if s > 1e-12 else (-y / s if s < -1e-12 else np.inf)
+        out.append(min(tx, ty))
+    return np.array(out)
+
+
+def test_the_wall_field_is_the_signed_distance_to_the_nearest_wall() -> None:
+    d, gx, gy = ROOM.at(np.array([1.2, 0.5, 2.8, 1.5]), np.array([1.4, 1.5, 1.5, 2.9]))
+    # 1.2 m from the west wall (1.4 from the south); 0.5 m from the west wall; 0.2 m from the
+    # east; 0.1 from the north. (On the ridge between two walls, such as the centre, the
+    # sampled field is up to half a cell short: ray end points lie near walls, not there.)
+    assert d == pytest.approx([1.2, 0.5, 0.2, 0.1], abs=1e-9)
+    assert (gx[1], gy[1]) == pytest.approx((1.0, 0.0))  # away from the west wall
+    assert (gx[2], gy[3]) == pytest.approx((-1.0, -1.0))
+    # Inside a wall (the border drawn round the map) the distance is negative.
+    assert ROOM.at(np.array([-0.05]), np.array([1.5]))[0][0] == pytest.approx(-0.05, abs=1e-9)
+
+
+def test_dead_reckoning_moves_the_estimate_by_the_odometrys_increment_in_its_own_frame() -> None:
+    none = np.full((1, 16), np.inf)
+    # The odometry drove 1 m along its x axis; the estimate, heading north, moves 1 m north.
+    out = track(np.array([[0.0, 0.0, np.pi / 2]]), np.array([[5.0, 5.0, 0.0]]),
+                np.array([[6.0, 5.0, 0.1]]), none, ROOM)
+    assert out[0] == pytest.approx([0.0, 1.0, np.pi / 2 + 0.1], abs=1e-12)
+
+
+def test_a_drifted_estimate_is_pulled_back_onto_the_true_pose_by_the_rays() -> None:
+    true = (1.5, 1.2, 0.3)
+    rays = _room_ranges(*true)[None, :]
+    drifted = np.array([[1.8, 1.0, 0.33]])  # 0.36 m and 0.03 rad off; the robot stands still
+    est = drifted.copy()
+    for _ in range(60):
+        est = track(est, drifted, drifted, rays, ROOM)
+    assert np.hypot(est[0, 0] - true[0], est[0, 1] - true[1]) < 0.02
+    assert abs(est[0, 2] - true[2]) < 0.005
+    # At most 5 cm and 0.02 rad per step: after one step it has moved 5 cm, not the whole way.
+    one = track(drifted, drifted, drifted, rays, ROOM)
+    assert np.hypot(*(one[0, :2] - drifted[0, :2])) == pytest.approx(0.05, abs=1e-9)
+
+
+def test_one_robot_is_tracked_as_it_is_among_many() -> None:
+    poses = np.array([[1.5, 1.2, 0.3], [0.9, 2.1, -2.0], [2.2, 0.7, 1.4]])
+    rays = np.stack([_room_ranges(*p) for p in poses])
+    rays[1, 3] = np.inf  # one ray sees nothing
+    est = poses + np.array([[0.1, -0.05, 0.01], [-0.2, 0.1, 0.0], [0.0, 0.0, -0.02]])
+    many = track(est, est, est, rays, ROOM)
+    for i in range(3):
+        one = track(est[i:i + 1], est[i:i + 1], est[i:i + 1], rays[i:i + 1], ROOM)
+        assert one.tobytes() == many[i:i + 1].tobytes()
