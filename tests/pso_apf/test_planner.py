@@ -49,3 +49,15 @@ def test_an_unreachable_goal_gives_the_goal_itself() -> None:
     assert np.isinf(field[0, 0])
     assert waypoint(g, field, np.array([0.5, 0.5]), np.array([2.5, 0.5]), 3.0).tolist() == [
         2.5, 0.5]
+
+
+def test_the_nearest_of_several_points_along_the_free_cells() -> None:
+    from swarm_pso_apf.planner import nearest_field
+
+    # A 1 x 6 corridor of 1 m cells with the third cell blocked: points in cells 0 and 5.
+    free = np.array([[True, True, False, True, True, True]])
+    grid = FreeGrid(free, (0.0, 0.0), 1.0)
+    field = nearest_field(grid, np.array([[0.5, 0.5], [5.2, 0.5]]))
+    # Cells 0, 1 reach point 0's cell (0, 1 m); 3, 4, 5 point 1's (2, 1, 0 m); the wall: inf.
+    assert field[0].tolist() == [0.0, 1.0, np.inf, 2.0, 1.0, 0.0]
+    assert np.isinf(nearest_field(grid, np.zeros((0, 2)))).all()

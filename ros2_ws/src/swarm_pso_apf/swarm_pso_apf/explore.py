@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarm_pso_apf.motion import MotionParams
-from swarm_pso_apf.planner import FreeGrid, distance_field, waypoint
+from swarm_pso_apf.planner import FreeGrid, distance_field, nearest_field, waypoint
 
 __all__ = ['Coverage', 'ExploreState', 'explore_on_map', 'explore_step', 'initial_explore',
            'planning_grid', 'rule_out']
@@ -65,6 +65,8 @@ class Coverage:
     centres: NDArray[np.float64]  # (C, 2) (m), the cells with free space under their centre
     shape: tuple[int, int]  # (rows, cols) of the coverage grid
     index: NDArray[np.int64]  # (C,) row * cols + col of each cell
+    origin: tuple[float, float] = (0.0, 0.0)  # lower-left corner of the coverage grid (m)
+    cell: float = 1.0  # side of a cell (m)
 
     @classmethod
     def of(cls, grid: FreeGrid, cell: float) -> Coverage:
@@ -81,14 +83,30 @@ class Coverage:
         mr = np.clip(np.floor((pts[:, 1] - grid.origin[1]) / grid.resolution).astype(np.int64),
                      0, h - 1)
         ok = grid.free[mr, mc]
-        return cls(pts[ok], (rows, cols), np.flatnonzero(ok).astype(np.int64))
+        return cls(pts[ok], (rows, cols), np.flatnonzero(ok).astype(np.int64), grid.origin, cell)
 
     def near(self, points: NDArray[np.float64], radius: float) -> NDArray[np.bool_]:
         """(C,) cells whose centre is within ``radius`` of any of ``points`` (P, 2)."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         out = np.zeros(len(self.centres), dtype=bool)
+        lookup = self.__dict__.get('_lookup')
+        if lookup is None:  # grid position -> cell number (-1: no cell there)
+            lookup = np.full(self.shape[0] * self.shape[1], -1, dtype=np.int64)
+            lookup[self.index] = np.arange(len(self.index))
+            object.__setattr__(self, '_lookup', lookup)
+        rows, cols = self.shape
+        reach = math.ceil(radius / self.cell) + 1
         for p in pts[np.all(np.isfinite(pts), axis=1)]:
-            out |= np.hypot(*(self.centres - p).T) <= radius
+            # Only the cells of the square round p can be within the radius.
+            c = math.floor((p[0] - self.origin[0]) / self.cell)
+            r = math.floor((p[1] - self.origin[1]) / self.cell)
+            cc = np.arange(max(c - reach, 0), min(c + reach + 1, cols))
+            rr = np.arange(max(r - reach, 0), min(r + reach + 1, rows))
+            if not len(cc) or not len(rr):
+                continue
+            k = lookup[(rr[:, None] * cols + cc[None, :]).ravel()]
+            k = k[k >= 0]
+            out[k[np.hypot(*(self.centres[k] - p).T) <= radius]] = True
         return out
 
 
@@ -164,7 +182,7 @@ def _choose(grid: FreeGrid, coverage: Coverage, covered: NDArray[np.bool_],
         # The work split by roadway distance: the cells nearer (along the roadways) to this
         # robot than to the last known place of every other robot it has heard of.
         d_me = road[mr, mc]
-        d_other = np.min([distance_field(grid, q)[mr, mc] for q in known], axis=0)
+        d_other = nearest_field(grid, known)[mr, mc]
         mine &= d_me <= d_other
         if not mine.any():
             mine = open_

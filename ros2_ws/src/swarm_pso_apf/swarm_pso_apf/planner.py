@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from scipy import sparse
 from scipy.sparse import csgraph
 
-__all__ = ['FreeGrid', 'distance_field', 'waypoint']
+__all__ = ['FreeGrid', 'distance_field', 'nearest_field', 'waypoint']
 
 # 8-connected moves, one of each opposite pair, and the cells a diagonal must not cut.
 _MOVES = ((0, 1, ()), (1, 0, ()), (1, 1, ((1, 0), (0, 1))), (1, -1, ((1, 0), (0, -1))))
@@ -78,25 +78,50 @@ def _graph(free: NDArray[np.bool_], res: float) -> sparse.csr_matrix:
                              shape=(h * w, h * w))
 
 
+def _free_cell(grid: FreeGrid, point: NDArray[np.float64]) -> tuple[int, int] | None:
+    """The cell of ``point``, or the nearest free cell when that one is blocked; None when no
+    cell is free."""
+    free = grid.free
+    row, col = grid.cell(point)
+    if not free[row, col]:
+        rr, cc = np.nonzero(free)
+        if len(rr) == 0:
+            return None
+        k = int(np.argmin((rr - row) ** 2 + (cc - col) ** 2))
+        row, col = int(rr[k]), int(cc[k])
+    return row, col
+
+
 def distance_field(grid: FreeGrid, goal: NDArray[np.float64]) -> NDArray[np.float64]:
     """(H, W) shortest-path length from every free cell centre to ``goal`` (m), inf where the
     goal cannot be reached (and in blocked cells). A goal in a blocked cell is moved to the
     nearest free cell centre."""
     free = grid.free
     h, w = free.shape
-    row, col = grid.cell(goal)
-    if not free[row, col]:
-        rr, cc = np.nonzero(free)
-        if len(rr) == 0:
-            return np.full((h, w), np.inf)
-        k = int(np.argmin((rr - row) ** 2 + (cc - col) ** 2))
-        row, col = int(rr[k]), int(cc[k])
-    dist = csgraph.dijkstra(grid.graph(), directed=False,
-                            indices=row * w + col)
+    cell = _free_cell(grid, goal)
+    if cell is None:
+        return np.full((h, w), np.inf)
+    row, col = cell
+    dist = csgraph.dijkstra(grid.graph(), directed=False, indices=row * w + col)
     out = np.asarray(dist).reshape(h, w)
     # The goal's own cell: the straight step from its centre to the goal itself.
     out = out + float(np.hypot(*(grid.centre(row, col) - goal))) * np.isfinite(out)
     return np.where(free, out, np.inf)
+
+
+def nearest_field(grid: FreeGrid, points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(H, W) shortest-path length from every free cell centre to the nearest of the cells of
+    ``points`` (P, 2) (m; each point's cell as for :func:`distance_field`, from its centre):
+    one search from all of them at once."""
+    free = grid.free
+    h, w = free.shape
+    cells = [c for c in (_free_cell(grid, p) for p in np.asarray(points).reshape(-1, 2))
+             if c is not None]
+    if not cells:
+        return np.full((h, w), np.inf)
+    dist = csgraph.dijkstra(grid.graph(), directed=False,
+                            indices=[r * w + c for r, c in cells], min_only=True)
+    return np.where(free, np.asarray(dist).reshape(h, w), np.inf)
 
 
 def _line_free(grid: FreeGrid, a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:

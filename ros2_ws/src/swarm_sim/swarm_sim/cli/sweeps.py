@@ -105,12 +105,13 @@ def _suite_arguments(p: argparse.ArgumentParser) -> None:
 def _suite(args: argparse.Namespace) -> int:
     from swarm_sim.batch.batch import table
     from swarm_sim.batch.suite import SUITE_COLUMNS, run_suite
-    from swarm_sim.scenario.strategies import STRATEGIES
+    from swarm_sim.scenario.strategies import ABLATIONS, STRATEGIES
 
-    bad = [s for s in args.strategy if s not in STRATEGIES]
+    known = (*STRATEGIES, *ABLATIONS)
+    bad = [s for s in args.strategy if s not in known]
     if bad:
         from swarm_sim.errors import SimError
-        msg = f'unknown strategy {bad[0]!r} (known: {", ".join(STRATEGIES)})'
+        msg = f'unknown strategy {bad[0]!r} (known: {", ".join(known)})'
         raise SimError(msg)
     rows = run_suite(args.strategy, args.repeats, args.robots, args.seed, args.jobs, args.out,
                      args.max_steps, resume=args.resume)

@@ -13,6 +13,10 @@ Each strategy is the paper's system with one thing changed, as parameters of the
   evidence and confined by the bounds, along planned paths, with the APF
   (:mod:`swarm_pso_apf.explore`), on odometry corrected against the map
   (:mod:`swarm_pso_apf.localise`).
+
+And ``robust-fusion-no-bounds``, ``-no-localise``, ``-no-evidence`` (no pull towards the
+neighbourhood best) and ``-paper-beacons`` (beacons only on a detection, as the paper's): one
+part of robust-fusion taken out each, to measure what it contributes.
 """
 
 from __future__ import annotations
@@ -22,16 +26,29 @@ import dataclasses
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
 
-__all__ = ['STRATEGIES', 'apply_strategy']
+__all__ = ['ABLATIONS', 'STRATEGIES', 'apply_strategy']
 
 STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-walk',
               'robust-fusion')
+#: robust-fusion with one of its parts taken out (the README's ablation rows).
+ABLATIONS = {
+    'robust-fusion-no-bounds': {'motion': {'use_bounds': False}},
+    'robust-fusion-no-localise': {'motion': {'localise': False}},
+    'robust-fusion-no-evidence': {'motion': {'evidence_weight': 0.0}},
+    'robust-fusion-paper-beacons': {'fusion': {'broadcast_always': False}},
+}
 
 
 def apply_strategy(s: Scenario, name: str) -> Scenario:
     """The scenario with the strategy's parameters (and its name in ``strategy``)."""
+    if name in ABLATIONS:
+        s = apply_strategy(s, 'robust-fusion')
+        for part, values in ABLATIONS[name].items():
+            s = dataclasses.replace(s, **{part: dataclasses.replace(getattr(s, part), **values)})
+        return dataclasses.replace(s, strategy=name)
     if name not in STRATEGIES:
-        msg = f'unknown strategy {name!r} (known: {", ".join(STRATEGIES)})'
+        known = ', '.join((*STRATEGIES, *ABLATIONS))
+        msg = f'unknown strategy {name!r} (known: {known})'
         raise SimError(msg)
     if name == 'gas-only-pso':
         s = dataclasses.replace(s, fusion=dataclasses.replace(
