@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from swarm_pso_apf.explore import Coverage, explore_step, initial_explore, planning_grid
 from swarm_pso_apf.motion import MotionParams
 from swarm_pso_apf.planner import FreeGrid
@@ -94,3 +95,40 @@ def test_a_range_bound_sends_the_goal_where_the_miner_can_be_and_beats_the_evide
                            np.array([[18.0, 0.5]]), np.array([True]), off,
                            np.array([[10.0, 0.5]]), np.array([np.inf]), np.array([1.0]))
     assert free.goal[0].tolist() == [17.5, 0.5]
+
+
+def test_far_from_a_bound_a_robot_with_evidence_climbs_it_by_pso_and_covers_once_confined(
+) -> None:
+    from swarm_pso_apf.explore import Climb
+    from swarm_pso_apf.keyed_random import Stream, uniform
+    from swarm_pso_apf.pso import PsoParams
+
+    # An open 20 m x 20 m room of 1 m cells; robot 0 at (10, 10), its own best at (11, 10),
+    # the evidence (neighbourhood best) at (15, 12). 400 m^2 of uncovered cells: more than a
+    # climb_area of 100 m^2, so its goal is Eq. 7's expected position.
+    free = np.ones((20, 20), dtype=bool)
+    grids = [planning_grid(free, (0.0, 0.0), 1.0, 0.0)]
+    cov = Coverage.of(FreeGrid(free, (0.0, 0.0), 1.0), 1.0)
+    pso = PsoParams()
+    p = MotionParams(explore_cell=1.0, cover_radius=1.5, climb_area=100.0)
+    x, pb, nb = np.array([10.0, 10.0]), np.array([11.0, 10.0]), np.array([15.0, 12.0])
+    climb = Climb(pso, pb[None, :], seed=7, step=3)
+    none = np.zeros(0)
+    _, state = explore_step(initial_explore(cov, 1, 1), grids, cov, x[None, :], np.array([0]),
+                            np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64),
+                            np.zeros((0, 2)), nb[None, :], np.array([True]), p,
+                            x[None, :], np.array([np.inf]), none, climb)
+    r = uniform(7, np.array([0]), 3, Stream.PSO, 3)[0]
+    # Eq. 7 from rest: v = K (c1 r1 (pb - x) + c2 r2 (nb - x)), |v| <= max_step; goal x + v.
+    v = pso.gain * (pso.c1 * r[0] * (pb - x) + pso.c2 * r[1] * (nb - x))
+    v = v * min(1.0, pso.max_step / float(np.hypot(*v)))
+    assert state.climbing.tolist() == [True]
+    assert state.goal[0] == pytest.approx(x + v, abs=1e-12)
+    assert state.inertia[0] == pytest.approx(pso.inertia * pso.inertia_decay)
+    # A bound of 2 m at (15, 12) leaves about pi (2 + 1.5)^2 = 38 m^2: it covers those instead.
+    _, state = explore_step(state, grids, cov, x[None, :], np.array([0]),
+                            np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64),
+                            np.zeros((0, 2)), nb[None, :], np.array([True]), p,
+                            nb[None, :], np.array([2.0]), none, climb)
+    assert state.climbing.tolist() == [False]
+    assert np.hypot(*(state.goal[0] - nb)) <= 3.5

@@ -16,11 +16,20 @@ heard at p puts the miner within r of p, :func:`swarm_fusion.fusion.range_bound`
 own and those in the beacons it hears; a cell is ruled out by it when its centre lies farther
 than r + ``bound_slack`` from p; counting, not excluding, so that one bound made too tight by
 lucky shadowing only ranks cells, it cannot hide the miner), and among those the cells nearer
-to it, along the roadways, than to the last known place of any other robot it has heard of (a Voronoi split of the work; all uncovered cells when its own part
-is done), and at least ``goal_distance`` away when there are such cells. So the swarm sweeps
-the roadways outward from the best reading it has, and covers the whole reachable map when it
-has none: every cell it can reach is eventually covered, whatever the signals say. The way to
-the goal is planned on the map (:mod:`swarm_pso_apf.planner`); the potential field does the rest.
+to it, along the roadways, than to the last known place of any other robot it has heard of (a
+Voronoi split of the work; all uncovered cells when its own part is done), and at least
+``goal_distance`` away when there are such cells. So the swarm sweeps the roadways outward from
+the best reading it has, and covers the whole reachable map when it has none: every cell it can
+reach is eventually covered, whatever the signals say.
+
+Climbing: while a robot has evidence and the cells the bounds leave it cover more than
+``climb_area`` (the miner is far: a wide plume, no tight bound), coverage would sweep a large
+area round the best reading; there the robot climbs the evidence instead, by the paper's
+extended PSO (Eq. 7, :func:`swarm_pso_apf.pso.pso_iteration`): each iteration's expected
+position becomes its goal, reached along a planned path instead of by line of sight, and a new
+iteration starts when it is reached or after ``iteration_steps``. Once the bounds confine the
+miner to less than ``climb_area`` it covers what is left. The way to every goal is planned on
+the map (:mod:`swarm_pso_apf.planner`); the potential field does the rest.
 
 Pure numpy and scipy, with a robot axis on every array; the per-robot searches run one robot at
 a time (a Dijkstra each), so a node calls it with one robot and the batch engine with all.
@@ -35,11 +44,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from swarm_pso_apf.keyed_random import Stream, uniform
 from swarm_pso_apf.motion import MotionParams
 from swarm_pso_apf.planner import FreeGrid, distance_field, nearest_field, waypoint
+from swarm_pso_apf.pso import PsoParams, decay_inertia, pso_iteration
 
-__all__ = ['Coverage', 'ExploreState', 'explore_on_map', 'explore_step', 'initial_explore',
-           'planning_grid', 'rule_out']
+__all__ = ['Climb', 'Coverage', 'ExploreState', 'explore_on_map', 'explore_step',
+           'initial_explore', 'planning_grid', 'rule_out']
 
 
 def planning_grid(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
@@ -111,6 +122,17 @@ class Coverage:
 
 
 @dataclass(frozen=True)
+class Climb:
+    """What climbing by PSO needs at one step: its constants, each robot's personal best
+    (N, 2) (m), and the key of the draws (as :func:`swarm_pso_apf.motion.motion_step`'s)."""
+
+    pso: PsoParams
+    personal_best: NDArray[np.float64]
+    seed: int
+    step: int
+
+
+@dataclass(frozen=True)
 class ExploreState:
     """Each robot's exploration memory, (N, ...) each."""
 
@@ -123,16 +145,22 @@ class ExploreState:
     closest: NDArray[np.float64]  # (N,) the least distance to the goal along its path so far
     stalled: NDArray[np.int64]  # (N,) control steps since that distance last shrank
     ruled_out: NDArray[np.int64]  # (N, C) how many of the bounds it knows rule each cell out
+    climbing: NDArray[np.bool_]  # (N,) the goal is a PSO iteration's expected position
+    velocity: NDArray[np.float64]  # (N, 2) the PSO's displacement of the last iteration (m)
+    inertia: NDArray[np.float64]  # (N,) zeta_k of the PSO
 
 
-def initial_explore(coverage: Coverage, n: int, ids: int) -> ExploreState:
-    """Nothing covered, no goal, no bound; ``ids``: how many robot ids can be heard of."""
+def initial_explore(coverage: Coverage, n: int, ids: int, inertia: float = 0.8
+                    ) -> ExploreState:
+    """Nothing covered, no goal, no bound; ``ids``: how many robot ids can be heard of;
+    ``inertia``: the PSO's zeta_0."""
     c = len(coverage.centres)
     return ExploreState(np.zeros((n, c), dtype=bool), np.full((n, 2), np.nan),
                         np.zeros(n, dtype=np.int64), np.full((n, ids, 2), np.nan),
                         tuple(None for _ in range(n)), np.zeros(n, dtype=np.int64),
                         np.full(n, np.inf), np.zeros(n, dtype=np.int64),
-                        np.zeros((n, c), dtype=np.int64))
+                        np.zeros((n, c), dtype=np.int64), np.zeros(n, dtype=bool),
+                        np.zeros((n, 2)), np.full(n, inertia))
 
 
 def rule_out(ruled_out: NDArray[np.int64], coverage: Coverage, at: NDArray[np.float64],
@@ -147,17 +175,17 @@ def rule_out(ruled_out: NDArray[np.int64], coverage: Coverage, at: NDArray[np.fl
 
 
 def explore_on_map(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
-                   radii: NDArray[np.float64], cell: float, ids: int
+                   radii: NDArray[np.float64], cell: float, ids: int, inertia: float = 0.8
                    ) -> tuple[list[FreeGrid], Coverage, ExploreState]:
     """Everything the exploration needs from the map, for robots of ``radii`` (N,): where each
     can drive (its own radius), the coverage cells, and the initial state. The batch engine
     calls it with the scenario's grid for all robots, a controller node with /map for its own;
-    ``ids``: how many robot ids beacons can come from."""
+    ``ids``: how many robot ids beacons can come from; ``inertia``: the PSO's zeta_0."""
     by_size = {float(r): planning_grid(free, origin, resolution, float(r))
                for r in sorted({float(r) for r in radii})}
     coverage = Coverage.of(FreeGrid(free, origin, resolution), cell)
     return ([by_size[float(r)] for r in radii], coverage,
-            initial_explore(coverage, len(radii), ids))
+            initial_explore(coverage, len(radii), ids, inertia))
 
 
 def _choose(grid: FreeGrid, coverage: Coverage, covered: NDArray[np.bool_],
@@ -207,7 +235,8 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
                  has_evidence: NDArray[np.bool_], p: MotionParams,
                  own_bound_at: NDArray[np.float64] | None = None,
                  own_bound: NDArray[np.float64] | None = None,
-                 heard_bound: NDArray[np.float64] | None = None
+                 heard_bound: NDArray[np.float64] | None = None,
+                 climb: Climb | None = None
                  ) -> tuple[NDArray[np.float64], ExploreState]:
     """One control step of every robot's exploration: (expected positions (N, 2), new state).
 
@@ -222,6 +251,8 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
         own_bound_at, own_bound: (N, 2), (N,) each robot's range bound of this step and where
             it was taken (+inf: none); heard_bound: (P,) the bounds in the heard beacons
             (taken at ``heard_position``). None: no bounds.
+        climb: the PSO's constants, the robots' personal bests and the key of its draws;
+            None: no climbing.
     """
     n = len(position)
     covered = state.covered.copy()
@@ -233,6 +264,8 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
     chosen = state.goals_chosen.copy()
     closest, stalled = state.closest.copy(), state.stalled + 1
     ruled_out = state.ruled_out.copy()
+    climbing, velocity = state.climbing.copy(), state.velocity.copy()
+    inertia = state.inertia.copy()
     out = np.empty((n, 2))
     for i in range(n):
         seen = np.concatenate([position[i:i + 1], heard_position[heard_robot == i]])
@@ -254,15 +287,35 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
         given_up = since[i] >= p.goal_steps or stalled[i] >= p.stuck_window * 3
         if cell >= 0 and given_up:
             covered[i, cell] = True  # out of time, or no way on: not chosen again
-        # A bound heard since the goal was chosen may rule it out: choose again.
-        outdone = p.use_bounds and cell >= 0 and bool((~covered[i]).any()) and \
-            ruled_out[i, cell] > ruled_out[i][~covered[i]].min()
-        if (cell < 0 or covered[i, cell] or given_up or outdone
-                or np.hypot(*(g - position[i])) < p.goal_reach):
+        open_ = ~covered[i]
+        left = open_ & (ruled_out[i] == ruled_out[i][open_].min()) if p.use_bounds and \
+            open_.any() else open_
+        wide = climb is not None and bool(has_evidence[i]) and \
+            float(left.sum()) * coverage.cell ** 2 > p.climb_area
+        reached = bool(np.hypot(*(g - position[i])) < p.goal_reach)
+        if climbing[i]:  # a PSO goal: the next iteration when reached, or after its time
+            renew = reached or given_up or not wide or (
+                climb is not None and since[i] >= climb.pso.iteration_steps)
+        else:
+            # A bound heard since the goal was chosen may rule it out: choose again.
+            outdone = p.use_bounds and cell >= 0 and bool(open_.any()) and \
+                ruled_out[i, cell] > ruled_out[i][open_].min()
+            renew = cell < 0 or covered[i, cell] or given_up or outdone or reached or wide
+        if renew and wide and climb is not None:
+            r = uniform(climb.seed, robot_ids[i:i + 1], climb.step, Stream.PSO, 3)
+            v_new, t_new = pso_iteration(velocity[i:i + 1], position[i:i + 1],
+                                         climb.personal_best[i:i + 1], evidence[i:i + 1],
+                                         inertia[i:i + 1], r, climb.pso)
+            velocity[i], goal[i] = v_new[0], t_new[0]
+            inertia[i] = decay_inertia(inertia[i:i + 1], climb.pso)[0]
+            climbing[i] = True
+        elif renew:
             mates = np.delete(others[i], int(robot_ids[i]), axis=0) \
                 if 0 <= robot_ids[i] < others.shape[1] else others[i]
             goal[i] = _choose(grids[i], coverage, covered[i], ruled_out[i], position[i], mates,
                               evidence[i] if has_evidence[i] else None, p)
+            climbing[i] = False
+        if renew:
             fields[i] = distance_field(grids[i], goal[i])
             since[i] = 0
             closest[i], stalled[i] = np.inf, 0
@@ -272,4 +325,5 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
         out[i] = waypoint(grids[i], field, position[i], goal[i], p.lookahead)
     return out, replace(state, covered=covered, goal=goal, since=since, others=others,
                         fields=tuple(fields), goals_chosen=chosen, closest=closest,
-                        stalled=stalled, ruled_out=ruled_out)
+                        stalled=stalled, ruled_out=ruled_out, climbing=climbing,
+                        velocity=velocity, inertia=inertia)

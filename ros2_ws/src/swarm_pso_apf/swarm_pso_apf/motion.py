@@ -29,7 +29,7 @@ from swarm_pso_apf.control import steer
 from swarm_pso_apf.errors import MotionError
 from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_angle
 from swarm_pso_apf.keyed_random import Stream, uniform
-from swarm_pso_apf.pso import PsoParams, decay_inertia, pso_step
+from swarm_pso_apf.pso import PsoParams, decay_inertia, pso_iteration
 
 __all__ = ['ESCAPE', 'PSO', 'Body', 'MotionParams', 'MotionState', 'StepResult', 'free_ahead',
            'initial_state', 'motion_step']
@@ -72,6 +72,9 @@ class MotionParams:
             fewest range bounds (RF bursts and calls heard, the robot's own and its
             neighbours') rule out; a cell is ruled out by a bound when its centre is farther
             than the bound plus ``bound_slack`` (m: the cell's size and odometry drift).
+        climb_area: while the cells the bounds leave cover more than this (m^2), a robot with
+            evidence climbs it by PSO along planned paths instead of covering
+            (:mod:`swarm_pso_apf.explore`); inf: never.
         localise: the controller drives on its own pose estimate, odometry corrected against
             the known map with the rays (:mod:`swarm_pso_apf.localise`), instead of on the
             odometry itself (exploring only: it needs the map).
@@ -102,6 +105,7 @@ class MotionParams:
     goal_distance: float = 6.0
     use_bounds: bool = True
     bound_slack: float = 1.5
+    climb_area: float = 600.0
     localise: bool = False
 
     def __post_init__(self) -> None:
@@ -123,6 +127,9 @@ class MotionParams:
             raise MotionError(msg)
         if self.escape not in ('wall_follow', 'random_walk'):
             msg = f"motion.escape must be 'wall_follow' or 'random_walk', got {self.escape!r}"
+            raise MotionError(msg)
+        if not self.climb_area > 0:  # inf allowed: never climb
+            msg = f'motion.climb_area must be positive (inf: never climb), got {self.climb_area}'
             raise MotionError(msg)
         if not (math.isfinite(self.evidence_weight) and self.evidence_weight >= 0) \
                 or self.goal_steps < 1:
@@ -274,15 +281,8 @@ def _pso_iteration(state: MotionState, x: NDArray[np.float64],
                    step: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Eq. 7 for every robot: (displacement, new expected position), (N, 2) each."""
     r = uniform(seed, robot_ids, step, Stream.PSO, 3)
-    v_new, t_new = pso_step(state.velocity, x, personal_best, neighbourhood_best,
-                            state.inertia, r[:, :2], pso, 1.0, pso.max_step)
-    # A swarm gathered at its best has nothing left to move it (Eq. 7 gives v -> 0): an
-    # iteration shorter than min_step goes min_step in a random direction instead.
-    short = np.hypot(v_new[:, 0], v_new[:, 1]) < pso.min_step
-    kick = 2.0 * np.pi * r[:, 2]
-    kicked = pso.min_step * np.stack([np.cos(kick), np.sin(kick)], axis=-1)
-    v_new = np.where(short[:, None], kicked, v_new)
-    t_new = np.where(short[:, None], x + kicked, t_new)
+    v_new, t_new = pso_iteration(state.velocity, x, personal_best, neighbourhood_best,
+                                 state.inertia, r, pso)
     if m.search == 'random_walk':
         heading_r = 2.0 * np.pi * r[:, 0]
         v_new = pso.max_step * np.stack([np.cos(heading_r), np.sin(heading_r)], axis=-1)

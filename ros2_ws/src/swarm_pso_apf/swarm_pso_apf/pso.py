@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from swarm_pso_apf.errors import MotionError
 
-__all__ = ['PsoParams', 'decay_inertia', 'pso_step']
+__all__ = ['PsoParams', 'decay_inertia', 'pso_iteration', 'pso_step']
 
 
 @dataclass(frozen=True)
@@ -102,3 +102,22 @@ def pso_step(velocity: NDArray[np.float64], position: NDArray[np.float64],
 def decay_inertia(inertia: NDArray[np.float64], p: PsoParams) -> NDArray[np.float64]:
     """The inertia of the next step (N,)."""
     return np.maximum(inertia * p.inertia_decay, p.inertia_floor)
+
+
+def pso_iteration(velocity: NDArray[np.float64], position: NDArray[np.float64],
+                  personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
+                  inertia: NDArray[np.float64], r: NDArray[np.float64], p: PsoParams
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """One iteration of Eq. 7 as the controllers run it: (displacement, expected position),
+    (N, 2) each; ``r`` (N, 3): r1, r2 and the direction of the kick below.
+
+    A swarm gathered at its best has nothing left to move it (Eq. 7 gives v -> 0): an
+    iteration shorter than ``min_step`` goes ``min_step`` in a random direction instead.
+    """
+    v_new, t_new = pso_step(velocity, position, personal_best, neighbourhood_best, inertia,
+                            r[:, :2], p, 1.0, p.max_step)
+    short = np.hypot(v_new[:, 0], v_new[:, 1]) < p.min_step
+    kick = 2.0 * np.pi * r[:, 2]
+    kicked = p.min_step * np.stack([np.cos(kick), np.sin(kick)], axis=-1)
+    return (np.where(short[:, None], kicked, v_new),
+            np.where(short[:, None], position + kicked, t_new))

@@ -37,6 +37,7 @@ from swarm_msgs.msg import Beacon, BeaconArray, ControllerState, FusionState
 from swarm_pso_apf.apf import scan_to_sensors
 from swarm_pso_apf.errors import MotionError
 from swarm_pso_apf.explore import (
+    Climb,
     Coverage,
     ExploreState,
     explore_on_map,
@@ -88,8 +89,10 @@ class ControllerNode(Node):
             'lookahead': 'explore: distance along the planned path to the expected position (m)',
             'goal_reach': 'explore: a goal this near counts as reached (m)',
             'goal_distance': 'explore: how far along the roadways a new goal is at least (m)',
-            'use_bounds': "explore: goals among the cells the fewest range bounds rule out",
+            'use_bounds': 'explore: goals among the cells the fewest range bounds rule out',
             'bound_slack': 'explore: a cell farther than a bound plus this is ruled out (m)',
+            'climb_area': 'explore: climb the evidence by PSO while the cells the bounds leave '
+                          'cover more than this (m^2; .inf: never)',
             'localise': 'explore: drive on odometry corrected against /map with the rays',
         }, error=MotionError)
         try:
@@ -180,7 +183,7 @@ class ControllerNode(Node):
             origin = (float(msg.info.origin.position.x), float(msg.info.origin.position.y))
             self.grids, self.coverage, self.explore = explore_on_map(
                 free, origin, float(msg.info.resolution), self.body.radius,
-                self.motion.explore_cell, self.swarm_size)
+                self.motion.explore_cell, self.swarm_size, self.pso.inertia)
             if self.motion.localise:
                 self.walls = WallField.of(free, origin, float(msg.info.resolution))
         except (ValueError, MotionError) as err:
@@ -249,7 +252,8 @@ class ControllerNode(Node):
                 # this step's own bound only (a fusion state reused out of lockstep is not)
                 np.array([fusion.range_bound if fusion is not None and fusion.step == step
                           else math.inf]),
-                np.array([b.range_bound for b in beacons], dtype=np.float64))
+                np.array([b.range_bound for b in beacons], dtype=np.float64),
+                Climb(self.pso, pb, self.seed, step))
         out = motion_step(self.state, p, r, pb, nb, blind, self.pso, self.motion, self.body,
                           self.seed, ids, step, goal=goal)
         self.state = out.state

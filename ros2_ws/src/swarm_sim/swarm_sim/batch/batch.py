@@ -20,8 +20,8 @@ from swarm_sim.scenario.scenario import Scenario, load_scenario
 from swarm_sim.scenario.strategies import apply_strategy
 from swarm_sim.world.world import Faults, RunResult
 
-__all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'job_scenario', 'plot_fig14', 'result_row',
-           'read_runs', 'run_batch', 'summarise', 'table', 'write_csv']
+__all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'job_scenario', 'plot_fig14', 'read_runs',
+           'result_row', 'run_batch', 'summarise', 'table', 'write_csv']
 
 #: runs.csv: one row per run, the fields of :class:`RunResult` (robots_lost as "1 3").
 RUN_COLUMNS = [f.name for f in fields(RunResult)]

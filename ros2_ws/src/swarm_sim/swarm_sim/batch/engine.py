@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 from swarm_fusion.fusion import hear_pairs, initial_memory, is_blind, sense
-from swarm_pso_apf.explore import explore_on_map, explore_step
+from swarm_pso_apf.explore import Climb, explore_on_map, explore_step
 from swarm_pso_apf.geometry import through_quaternion
 from swarm_pso_apf.localise import WallField, track
 from swarm_pso_apf.motion import initial_state, motion_step
@@ -43,7 +43,7 @@ class _Explorer:
     def __init__(self, s: Scenario, odometry: NDArray[np.float64]) -> None:
         self.grids, self.coverage, self.state = explore_on_map(
             ~s.grid.occupied, s.grid.origin, s.grid.resolution, s.body.radius,
-            s.motion.explore_cell, s.robots.count)
+            s.motion.explore_cell, s.robots.count, s.pso.inertia)
         self.motion = s.motion
         self.walls = WallField.of(~s.grid.occupied, s.grid.origin, s.grid.resolution) \
             if s.motion.localise else None
@@ -68,11 +68,11 @@ class _Explorer:
              receiver: NDArray[np.intp], sender: NDArray[np.int64],
              sent_at: NDArray[np.float64], evidence: NDArray[np.float64],
              has_evidence: NDArray[np.bool_], bound_at: NDArray[np.float64],
-             bound: NDArray[np.float64], heard_bound: NDArray[np.float64]
+             bound: NDArray[np.float64], heard_bound: NDArray[np.float64], climb: Climb
              ) -> NDArray[np.float64]:
         out, self.state = explore_step(self.state, self.grids, self.coverage, position, ids,
                                        receiver, sender, sent_at, evidence, has_evidence,
-                                       self.motion, bound_at, bound, heard_bound)
+                                       self.motion, bound_at, bound, heard_bound, climb)
         return out
 
 
@@ -127,7 +127,8 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
                 goal = explore.step(pose[:, :2], ids, receiver, obs.sender[beacon],
                                     sent_at[beacon], memory.neighbourhood.position,
                                     memory.neighbourhood.fusion > 0, memory.position,
-                                    memory.bound, bound[beacon])
+                                    memory.bound, bound[beacon],
+                                    Climb(scenario.pso, memory.personal_best, seed, world.step))
             out = motion_step(state, pose, obs.ranges, memory.personal_best,
                               memory.neighbourhood.position, blind, scenario.pso,
                               scenario.motion, body, seed, ids, world.step, goal=goal)

@@ -87,16 +87,23 @@ def write_scenarios(folder: Path, entries: Sequence[Entry] = SUITE) -> dict[str,
 
 
 def run_suite(strategies: Sequence[str], repeats: int, robots: int, seed: int, jobs: int,
-              out: Path, max_steps: int | None = None, resume: bool = False
-              ) -> list[dict[str, Any]]:
+              out: Path, max_steps: int | None = None, resume: bool = False,
+              scenarios: Sequence[str] | None = None) -> list[dict[str, Any]]:
     """Run every strategy on every entry; write the files; return suite.csv's rows.
 
     Each run's row is added to ``DIR/runs.csv`` as soon as it ends, so an interrupted suite
     keeps what it ran; with ``resume`` the runs already in ``DIR/runs.csv`` (same suite version,
     robots and step limit, recorded in ``DIR/suite.json``) are kept and only the others run.
+    ``scenarios``: only these entries (default: all).
     """
     from swarm_sim.scenario.scenario import load_scenario
 
+    names = [e.name for e in SUITE]
+    unknown = [n for n in scenarios or () if n not in names]
+    if unknown:
+        msg = f'no suite scenario {unknown[0]!r} (suite {VERSION}: {", ".join(names)})'
+        raise SimError(msg)
+    entries = [e for e in SUITE if scenarios is None or e.name in scenarios]
     out.mkdir(parents=True, exist_ok=True)
     settings = {'version': VERSION, 'robots': robots, 'max_steps': max_steps}
     kept: dict[tuple[str, str, int], dict[str, Any]] = {}
@@ -111,7 +118,7 @@ def run_suite(strategies: Sequence[str], repeats: int, robots: int, seed: int, j
     paths = write_scenarios(out / 'scenarios')
     for path in paths.values():
         load_scenario(path).with_overrides(robots=robots)  # every entry is valid: fail early
-    keys = [(e.name, st, seed + r) for e in SUITE for st in strategies for r in range(repeats)]
+    keys = [(e.name, st, seed + r) for e in entries for st in strategies for r in range(repeats)]
     entry = {e.name: e for e in SUITE}
     todo = [k for k in keys if k not in kept]
     batch = [Job(str(paths[name]), st, robots, sd, entry[name].faults, max_steps)
@@ -135,7 +142,7 @@ def run_suite(strategies: Sequence[str], repeats: int, robots: int, seed: int, j
     wanted = set(keys)  # runs of strategies not asked for this time stay in runs.csv
     write_csv(runs_csv, rows + [r for k, r in kept.items() if k not in wanted], RUN_COLUMNS)
     table: list[dict[str, Any]] = []
-    for e in SUITE:
+    for e in entries:
         for st in strategies:
             mine = [r for r in rows if r['scenario'] == e.name and r['strategy'] == st]
             found = [r for r in mine if r['found']]
@@ -150,8 +157,9 @@ def run_suite(strategies: Sequence[str], repeats: int, robots: int, seed: int, j
                 'contacts': sum(int(r['contacts']) for r in mine)})
     write_csv(out / 'suite.csv', table, SUITE_COLUMNS)
     _markdown(table, out / 'suite.md', repeats, robots, seed)
-    _plot(table, strategies, out / 'suite.png', f'swarm suite {VERSION}: {robots} robots, '
-          f'{repeats} runs per scenario and strategy (seeds {seed}..{seed + repeats - 1})')
+    _plot(table, [e.name for e in entries], strategies, out / 'suite.png',
+          f'swarm suite {VERSION}: {robots} robots, {repeats} runs per scenario and strategy '
+          f'(seeds {seed}..{seed + repeats - 1})')
     return table
 
 
@@ -170,14 +178,13 @@ def _markdown(table: list[dict[str, Any]], path: Path, repeats: int, robots: int
     path.write_text('\n'.join(lines) + '\n')
 
 
-def _plot(table: list[dict[str, Any]], strategies: Sequence[str], path: Path,
-          title: str) -> None:
+def _plot(table: list[dict[str, Any]], names: Sequence[str], strategies: Sequence[str],
+          path: Path, title: str) -> None:
     import numpy as np
 
     from swarm_sim.analysis.plots import pyplot
 
     plt = pyplot()
-    names = [e.name for e in SUITE]
     success = np.array([[next(r['success_rate'] for r in table
                               if r['scenario'] == n and r['strategy'] == st) for n in names]
                         for st in strategies])

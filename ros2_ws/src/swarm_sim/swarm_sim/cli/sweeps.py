@@ -96,6 +96,8 @@ def _suite_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--seed', type=at_least(0), default=1, help='first seed (default 1)')
     p.add_argument('--max-steps', type=at_least(1),
                    help="step limit (default: each scenario's)")
+    p.add_argument('--scenarios', type=lambda v: v.split(','), metavar='NAME[,NAME...]',
+                   help='only these suite scenarios (default: all eight)')
     p.add_argument('--resume', action='store_true',
                    help='keep the runs already in DIR/runs.csv (an interrupted suite, or other '
                         'strategies of the same settings) and run only the others')
@@ -114,7 +116,7 @@ def _suite(args: argparse.Namespace) -> int:
         msg = f'unknown strategy {bad[0]!r} (known: {", ".join(known)})'
         raise SimError(msg)
     rows = run_suite(args.strategy, args.repeats, args.robots, args.seed, args.jobs, args.out,
-                     args.max_steps, resume=args.resume)
+                     args.max_steps, resume=args.resume, scenarios=args.scenarios)
     print(table(rows, SUITE_COLUMNS))
     print(f'wrote {args.out}/runs.csv, suite.csv, suite.md, suite.png, scenarios/')
     return 0
