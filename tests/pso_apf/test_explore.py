@@ -97,38 +97,47 @@ def test_a_range_bound_sends_the_goal_where_the_miner_can_be_and_beats_the_evide
     assert free.goal[0].tolist() == [17.5, 0.5]
 
 
-def test_far_from_a_bound_a_robot_with_evidence_climbs_it_by_pso_and_covers_once_confined(
-) -> None:
+def test_far_from_a_bound_a_robot_climbs_the_gas_slope_and_covers_once_confined() -> None:
     from swarm_pso_apf.explore import Climb
-    from swarm_pso_apf.keyed_random import Stream, uniform
-    from swarm_pso_apf.pso import PsoParams
 
-    # An open 20 m x 20 m room of 1 m cells; robot 0 at (10, 10), its own best at (11, 10),
-    # the evidence (neighbourhood best) at (15, 12). 400 m^2 of uncovered cells: more than a
-    # climb_area of 100 m^2, so its goal is Eq. 7's expected position.
+    # An open 20 m x 20 m room of 1 m cells; robot 0 at (10, 10) with evidence. Its readings
+    # (own, and heard from robot 1 at the points below) rise along +x: log c = 0.2 x. 400 m^2
+    # uncovered: more than a climb_area of 100 m^2, so its first goal is 4 m up the slope,
+    # (14, 10).
     free = np.ones((20, 20), dtype=bool)
     grids = [planning_grid(free, (0.0, 0.0), 1.0, 0.0)]
     cov = Coverage.of(FreeGrid(free, (0.0, 0.0), 1.0), 1.0)
-    pso = PsoParams()
-    p = MotionParams(explore_cell=1.0, cover_radius=1.5, climb_area=100.0)
-    x, pb, nb = np.array([10.0, 10.0]), np.array([11.0, 10.0]), np.array([15.0, 12.0])
-    climb = Climb(pso, pb[None, :], seed=7, step=3)
-    none = np.zeros(0)
-    _, state = explore_step(initial_explore(cov, 1, 1), grids, cov, x[None, :], np.array([0]),
-                            np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64),
-                            np.zeros((0, 2)), nb[None, :], np.array([True]), p,
-                            x[None, :], np.array([np.inf]), none, climb)
-    r = uniform(7, np.array([0]), 3, Stream.PSO, 3)[0]
-    # Eq. 7 from rest: v = K (c1 r1 (pb - x) + c2 r2 (nb - x)), |v| <= max_step; goal x + v.
-    v = pso.gain * (pso.c1 * r[0] * (pb - x) + pso.c2 * r[1] * (nb - x))
-    v = v * min(1.0, pso.max_step / float(np.hypot(*v)))
+    p = MotionParams(explore_cell=1.0, cover_radius=1.5, climb_area=100.0, climb_step=4.0)
+    x, nb = np.array([10.0, 10.0]), np.array([15.0, 12.0])
+    pts = np.array([[8.0, 9.0], [9.0, 11.0], [11.0, 9.5], [12.0, 10.5], [10.0, 8.0],
+                    [10.5, 12.0], [9.5, 10.0], [11.5, 11.0]])
+    state = initial_explore(cov, 1, 2)
+
+    def step(state, at, bound, k):  # type: ignore[no-untyped-def]
+        return explore_step(state, grids, cov, x[None, :], np.array([0]),
+                            np.zeros(len(pts), dtype=np.intp), np.ones(len(pts), dtype=np.int64),
+                            pts, nb[None, :], np.array([True]), p, at[None, :],
+                            np.array([bound]), np.full(len(pts), np.inf),
+                            Climb(k, np.array([np.exp(0.2 * x[0])]), np.exp(0.2 * pts[:, 0])))
+
+    _, state = step(state, x, np.inf, 0)
     assert state.climbing.tolist() == [True]
-    assert state.goal[0] == pytest.approx(x + v, abs=1e-12)
-    assert state.inertia[0] == pytest.approx(pso.inertia * pso.inertia_decay)
+    assert state.goal[0] == pytest.approx([14.0, 10.0], abs=1e-9)
     # A bound of 2 m at (15, 12) leaves about pi (2 + 1.5)^2 = 38 m^2: it covers those instead.
-    _, state = explore_step(state, grids, cov, x[None, :], np.array([0]),
-                            np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64),
-                            np.zeros((0, 2)), nb[None, :], np.array([True]), p,
-                            nb[None, :], np.array([2.0]), none, climb)
+    _, state = step(state, nb, 2.0, 2)
     assert state.climbing.tolist() == [False]
     assert np.hypot(*(state.goal[0] - nb)) <= 3.5
+
+
+def test_the_gas_slope_is_the_plane_through_log_concentration() -> None:
+    from swarm_pso_apf.explore import gas_slope
+
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-2.0, 2.0, size=(12, 2))
+    # log c = 1 + 0.3 x - 0.4 y rises along (0.3, -0.4) / 0.5 = (0.6, -0.8).
+    up = gas_slope(pts, 1.0 + 0.3 * pts[:, 0] - 0.4 * pts[:, 1])
+    assert up is not None and up.tolist() == pytest.approx([0.6, -0.8], abs=1e-9)
+    # Fewer than 8 readings, all at one spot, or noise with no slope: no direction.
+    assert gas_slope(pts[:7], pts[:7, 0]) is None
+    assert gas_slope(np.zeros((10, 2)), np.arange(10.0)) is None
+    assert gas_slope(pts, 0.05 * rng.standard_normal(12)) is None

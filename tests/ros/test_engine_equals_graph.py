@@ -1,8 +1,9 @@
 """One world step, two drivers: `swarm run` (the ROS graph, recorded) and `swarm run --engine`
 (the batch engine) write byte-identical ground_truth.csv for the same run, in the cases a user
 configures: unequal robots, a robot killed at step 0, beacon loss with sensor dropout, another
-scenario, the roadway signals (ventilated gas, calls along the roadways, RF wall loss), and one
-process per robot."""
+scenario, the roadway signals (ventilated gas, calls along the roadways, RF wall loss), the
+robust-fusion strategy (range bounds, gas slopes, localisation against the map) on the paper's
+map and on mine_panel, and one process per robot."""
 
 from __future__ import annotations
 
@@ -35,6 +36,8 @@ CASES = {
     'roadway signals': ('mine_roadway', ['--robots', '3', '--seed', '2']),
     'robust-fusion': ('fig10_mine', ['--robots', '5', '--seed', '3', '--strategy',
                                      'robust-fusion']),
+    'robust-fusion, mine_panel': ('mine_panel', ['--robots', '4', '--seed', '5', '--strategy',
+                                                 'robust-fusion']),
     'unequal radii, processes': (None, ['--robots', '3', '--seed', '4', '--processes']),
 }
 

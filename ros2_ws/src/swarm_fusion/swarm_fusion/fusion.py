@@ -319,6 +319,8 @@ class FusionMemory:
         neighbourhood: the elected neighbourhood bests p_(i)* (Eq. 6).
         bound: (N,) the :func:`range_bound` of this step's reading, taken at ``position``
             (m); +inf when there is none (no fresh reading, or nothing it bounds).
+        gas: (N,) this step's gas reading (kg/m^3), taken at ``position``; NaN when there is
+            no fresh reading.
     """
 
     code: NDArray[np.uint8]
@@ -329,6 +331,7 @@ class FusionMemory:
     personal_best_fusion: NDArray[np.float64]
     neighbourhood: Election
     bound: NDArray[np.float64]
+    gas: NDArray[np.float64]
 
 
 def initial_memory(positions: NDArray[np.float64]) -> FusionMemory:
@@ -339,7 +342,7 @@ def initial_memory(positions: NDArray[np.float64]) -> FusionMemory:
         code=np.zeros(n, dtype=np.uint8), normalised=np.zeros((n, 3)), fusion=np.zeros(n),
         position=pos.copy(), personal_best=pos.copy(), personal_best_fusion=np.zeros(n),
         neighbourhood=Election(pos.copy(), np.zeros(n), np.full(n, -1, dtype=np.int64)),
-        bound=np.full(n, np.inf))
+        bound=np.full(n, np.inf), gas=np.full(n, np.nan))
 
 
 def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArray[np.float64],
@@ -363,7 +366,8 @@ def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArra
     nb = Election(nb.position, nb.fusion * decay, nb.robot_id)
     broadcast = fresh & ((code != 0) | p.broadcast_always)
     bound = np.where(fresh, range_bound(readings, p), np.inf)
-    return FusionMemory(code, v, f, pos, pb, pbf, nb, bound), broadcast
+    gas = np.where(fresh, np.asarray(readings, dtype=np.float64)[:, GAS], np.nan)
+    return FusionMemory(code, v, f, pos, pb, pbf, nb, bound, gas), broadcast
 
 
 def hear(memory: FusionMemory, robot_ids: NDArray[np.int64],

@@ -18,3 +18,4 @@ uint8 event_code                     # the sender's joint sensing event, 3 bits 
 geometry_msgs/Point personal_best    # the sender's best-found position p_i* (m); z is 0
 float64 personal_best_fusion         # the fusion at personal_best (dimensionless, 0 <= f <= 3)
 float64 range_bound                  # the miner is at most this far from position, by this step's RF burst or call (m); +inf: no bound
+float64 gas_concentration            # this step's gas reading, taken at position (kg/m^3); NaN: no reading this step

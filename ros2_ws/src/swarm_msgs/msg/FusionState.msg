@@ -17,3 +17,4 @@ bool broadcast                       # true when a Beacon was broadcast this ste
 uint32 beacons_heard                 # beacons accepted this step (-)
 uint32 beacons_rejected              # beacons dropped as malformed or implausible since start (-)
 float64 range_bound                  # the miner is at most this far from position, by this step's RF burst or call (m); +inf: no bound
+float64 gas_concentration            # this step's gas reading, taken at position (kg/m^3); NaN: no reading this step

@@ -24,12 +24,14 @@ reach is eventually covered, whatever the signals say.
 
 Climbing: while a robot has evidence and the cells the bounds leave it cover more than
 ``climb_area`` (the miner is far: a wide plume, no tight bound), coverage would sweep a large
-area round the best reading; there the robot climbs the evidence instead, by the paper's
-extended PSO (Eq. 7, :func:`swarm_pso_apf.pso.pso_iteration`): each iteration's expected
-position becomes its goal, reached along a planned path instead of by line of sight, and a new
-iteration starts when it is reached or after ``iteration_steps``. Once the bounds confine the
-miner to less than ``climb_area`` it covers what is left. The way to every goal is planned on
-the map (:mod:`swarm_pso_apf.planner`); the potential field does the rest.
+area round the best reading; there the robot climbs the gas instead: its goal is ``climb_step``
+up the slope of the gas (:func:`gas_slope`: the plane through log concentration of the last
+``SAMPLE_AGE`` steps' readings, its own and those in the beacons, the swarm's spread giving the
+baseline), renewed when reached or after ``climb_steps``, as long as the roadways allow it (the
+goal free and at most 1.5 ``climb_step`` + 1 m away along them; a slope that points through a
+pillar is no way to go). Without a significant slope, or once the bounds confine the miner to
+less than ``climb_area``, it covers. The way to every goal is planned on the map
+(:mod:`swarm_pso_apf.planner`); the potential field does the rest.
 
 Pure numpy and scipy, with a robot axis on every array; the per-robot searches run one robot at
 a time (a Dijkstra each), so a node calls it with one robot and the batch engine with all.
@@ -44,13 +46,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from swarm_pso_apf.keyed_random import Stream, uniform
 from swarm_pso_apf.motion import MotionParams
 from swarm_pso_apf.planner import FreeGrid, distance_field, nearest_field, waypoint
-from swarm_pso_apf.pso import PsoParams, decay_inertia, pso_iteration
 
 __all__ = ['Climb', 'Coverage', 'ExploreState', 'explore_on_map', 'explore_step',
-           'initial_explore', 'planning_grid', 'rule_out']
+           'gas_slope', 'initial_explore', 'planning_grid', 'rule_out']
 
 
 def planning_grid(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
@@ -123,13 +123,43 @@ class Coverage:
 
 @dataclass(frozen=True)
 class Climb:
-    """What climbing by PSO needs at one step: its constants, each robot's personal best
-    (N, 2) (m), and the key of the draws (as :func:`swarm_pso_apf.motion.motion_step`'s)."""
+    """The gas readings of one step for the slope: each robot's own (N,) (kg/m^3, taken at
+    ``own_bound_at``, NaN: none) and those in the heard beacons (P,) (at ``heard_position``)."""
 
-    pso: PsoParams
-    personal_best: NDArray[np.float64]
-    seed: int
     step: int
+    gas: NDArray[np.float64]
+    heard_gas: NDArray[np.float64]
+
+
+#: Gas samples kept per robot for the slope, and for how long (control steps).
+SAMPLES, SAMPLE_AGE = 96, 100
+
+
+def gas_slope(points: NDArray[np.float64], log_gas: NDArray[np.float64]
+              ) -> NDArray[np.float64] | None:
+    """The direction (2,) in which the gas rises, from readings at ``points`` (M, 2): the
+    least-squares plane through log concentration, or None when the samples do not show one
+    (fewer than 8, spread over less than 0.5 m, or a slope under twice its standard error)."""
+    m = len(log_gas)
+    if m < 8:
+        return None
+    centred = points - points.mean(axis=0)
+    if float(np.sqrt(np.mean(np.sum(centred ** 2, axis=1)))) < 0.5:
+        return None
+    a = np.column_stack([np.ones(m), centred])
+    normal = a.T @ a
+    if abs(float(np.linalg.det(normal))) < 1e-12:
+        return None
+    coef = np.linalg.solve(normal, a.T @ log_gas)
+    resid = log_gas - a @ coef
+    var = float(resid @ resid) / max(m - 3, 1)
+    cov = np.linalg.inv(normal)[1:, 1:] * var
+    g = coef[1:]
+    size = float(np.hypot(g[0], g[1]))
+    spread = float(np.sqrt(max(g @ cov @ g, 0.0))) / max(size, 1e-12)
+    if size <= 0 or size < 2.0 * spread:
+        return None
+    return np.asarray(g / size, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -145,22 +175,20 @@ class ExploreState:
     closest: NDArray[np.float64]  # (N,) the least distance to the goal along its path so far
     stalled: NDArray[np.int64]  # (N,) control steps since that distance last shrank
     ruled_out: NDArray[np.int64]  # (N, C) how many of the bounds it knows rule each cell out
-    climbing: NDArray[np.bool_]  # (N,) the goal is a PSO iteration's expected position
-    velocity: NDArray[np.float64]  # (N, 2) the PSO's displacement of the last iteration (m)
-    inertia: NDArray[np.float64]  # (N,) zeta_k of the PSO
+    climbing: NDArray[np.bool_]  # (N,) the goal is a step up the gas's slope
+    samples: NDArray[np.float64]  # (N, SAMPLES, 4) recent gas readings: x, y, log c, step
+    sample_next: NDArray[np.int64]  # (N,) where the next one goes (a ring)
 
 
-def initial_explore(coverage: Coverage, n: int, ids: int, inertia: float = 0.8
-                    ) -> ExploreState:
-    """Nothing covered, no goal, no bound; ``ids``: how many robot ids can be heard of;
-    ``inertia``: the PSO's zeta_0."""
+def initial_explore(coverage: Coverage, n: int, ids: int) -> ExploreState:
+    """Nothing covered, no goal, no bound; ``ids``: how many robot ids can be heard of."""
     c = len(coverage.centres)
     return ExploreState(np.zeros((n, c), dtype=bool), np.full((n, 2), np.nan),
                         np.zeros(n, dtype=np.int64), np.full((n, ids, 2), np.nan),
                         tuple(None for _ in range(n)), np.zeros(n, dtype=np.int64),
                         np.full(n, np.inf), np.zeros(n, dtype=np.int64),
                         np.zeros((n, c), dtype=np.int64), np.zeros(n, dtype=bool),
-                        np.zeros((n, 2)), np.full(n, inertia))
+                        np.full((n, SAMPLES, 4), np.nan), np.zeros(n, dtype=np.int64))
 
 
 def rule_out(ruled_out: NDArray[np.int64], coverage: Coverage, at: NDArray[np.float64],
@@ -175,17 +203,17 @@ def rule_out(ruled_out: NDArray[np.int64], coverage: Coverage, at: NDArray[np.fl
 
 
 def explore_on_map(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
-                   radii: NDArray[np.float64], cell: float, ids: int, inertia: float = 0.8
+                   radii: NDArray[np.float64], cell: float, ids: int
                    ) -> tuple[list[FreeGrid], Coverage, ExploreState]:
     """Everything the exploration needs from the map, for robots of ``radii`` (N,): where each
     can drive (its own radius), the coverage cells, and the initial state. The batch engine
     calls it with the scenario's grid for all robots, a controller node with /map for its own;
-    ``ids``: how many robot ids beacons can come from; ``inertia``: the PSO's zeta_0."""
+    ``ids``: how many robot ids beacons can come from."""
     by_size = {float(r): planning_grid(free, origin, resolution, float(r))
                for r in sorted({float(r) for r in radii})}
     coverage = Coverage.of(FreeGrid(free, origin, resolution), cell)
     return ([by_size[float(r)] for r in radii], coverage,
-            initial_explore(coverage, len(radii), ids, inertia))
+            initial_explore(coverage, len(radii), ids))
 
 
 def _choose(grid: FreeGrid, coverage: Coverage, covered: NDArray[np.bool_],
@@ -251,8 +279,7 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
         own_bound_at, own_bound: (N, 2), (N,) each robot's range bound of this step and where
             it was taken (+inf: none); heard_bound: (P,) the bounds in the heard beacons
             (taken at ``heard_position``). None: no bounds.
-        climb: the PSO's constants, the robots' personal bests and the key of its draws;
-            None: no climbing.
+        climb: this step's gas readings, for climbing the gas's slope; None: no climbing.
     """
     n = len(position)
     covered = state.covered.copy()
@@ -264,8 +291,8 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
     chosen = state.goals_chosen.copy()
     closest, stalled = state.closest.copy(), state.stalled + 1
     ruled_out = state.ruled_out.copy()
-    climbing, velocity = state.climbing.copy(), state.velocity.copy()
-    inertia = state.inertia.copy()
+    climbing = state.climbing.copy()
+    samples, sample_next = state.samples.copy(), state.sample_next.copy()
     out = np.empty((n, 2))
     for i in range(n):
         seen = np.concatenate([position[i:i + 1], heard_position[heard_robot == i]])
@@ -293,30 +320,44 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
         wide = climb is not None and bool(has_evidence[i]) and \
             float(left.sum()) * coverage.cell ** 2 > p.climb_area
         reached = bool(np.hypot(*(g - position[i])) < p.goal_reach)
-        if climbing[i]:  # a PSO goal: the next iteration when reached, or after its time
-            renew = reached or given_up or not wide or (
-                climb is not None and since[i] >= climb.pso.iteration_steps)
+        if climbing[i]:  # a step up the slope: the next when reached, or after its time
+            renew = reached or given_up or not wide or since[i] >= p.climb_steps
         else:
             # A bound heard since the goal was chosen may rule it out: choose again.
             outdone = p.use_bounds and cell >= 0 and bool(open_.any()) and \
                 ruled_out[i, cell] > ruled_out[i][open_].min()
-            renew = cell < 0 or covered[i, cell] or given_up or outdone or reached or wide
+            # (A covering robot turns to climbing at its next goal, not mid-way.)
+            renew = cell < 0 or covered[i, cell] or given_up or outdone or reached
+        if climb is not None:  # this step's gas readings, own and heard
+            at = [own_bound_at[i:i + 1] if own_bound_at is not None else position[i:i + 1],
+                  heard_position[heard_robot == i]]
+            values = [climb.gas[i:i + 1], climb.heard_gas[heard_robot == i]]
+            for pts, vals in zip(at, values, strict=True):
+                for q, v in zip(pts.reshape(-1, 2), vals.reshape(-1), strict=False):
+                    if np.isfinite(v) and v > 0 and np.all(np.isfinite(q)):
+                        samples[i, sample_next[i] % SAMPLES] = (q[0], q[1], math.log(v),
+                                                                climb.step)
+                        sample_next[i] += 1
+        climbed = False
         if renew and wide and climb is not None:
-            r = uniform(climb.seed, robot_ids[i:i + 1], climb.step, Stream.PSO, 3)
-            v_new, t_new = pso_iteration(velocity[i:i + 1], position[i:i + 1],
-                                         climb.personal_best[i:i + 1], evidence[i:i + 1],
-                                         inertia[i:i + 1], r, climb.pso)
-            velocity[i], goal[i] = v_new[0], t_new[0]
-            inertia[i] = decay_inertia(inertia[i:i + 1], climb.pso)[0]
-            climbing[i] = True
-        elif renew:
+            recent = samples[i][np.isfinite(samples[i, :, 3])
+                                & (samples[i, :, 3] > climb.step - SAMPLE_AGE)]
+            up = gas_slope(recent[:, :2], recent[:, 2])
+            if up is not None:  # straight up the gas's slope, where the roadways allow it
+                target = position[i] + p.climb_step * up
+                r, c = grids[i].cell(target)
+                field = distance_field(grids[i], target) if grids[i].free[r, c] else None
+                here = grids[i].cell(position[i])
+                if field is not None and field[here] <= 1.5 * p.climb_step + 1.0:
+                    goal[i], fields[i], climbed = target, field, True
+        climbing[i] = climbed or (climbing[i] and not renew)
+        if renew and not climbed:
             mates = np.delete(others[i], int(robot_ids[i]), axis=0) \
                 if 0 <= robot_ids[i] < others.shape[1] else others[i]
             goal[i] = _choose(grids[i], coverage, covered[i], ruled_out[i], position[i], mates,
                               evidence[i] if has_evidence[i] else None, p)
-            climbing[i] = False
-        if renew:
             fields[i] = distance_field(grids[i], goal[i])
+        if renew:
             since[i] = 0
             closest[i], stalled[i] = np.inf, 0
             chosen[i] += 1
@@ -325,5 +366,5 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
         out[i] = waypoint(grids[i], field, position[i], goal[i], p.lookahead)
     return out, replace(state, covered=covered, goal=goal, since=since, others=others,
                         fields=tuple(fields), goals_chosen=chosen, closest=closest,
-                        stalled=stalled, ruled_out=ruled_out, climbing=climbing,
-                        velocity=velocity, inertia=inertia)
+                        stalled=stalled, ruled_out=ruled_out, climbing=climbing, samples=samples,
+                        sample_next=sample_next)

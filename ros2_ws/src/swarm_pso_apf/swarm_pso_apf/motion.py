@@ -72,9 +72,10 @@ class MotionParams:
             fewest range bounds (RF bursts and calls heard, the robot's own and its
             neighbours') rule out; a cell is ruled out by a bound when its centre is farther
             than the bound plus ``bound_slack`` (m: the cell's size and odometry drift).
-        climb_area: while the cells the bounds leave cover more than this (m^2), a robot with
-            evidence climbs it by PSO along planned paths instead of covering
-            (:mod:`swarm_pso_apf.explore`); inf: never.
+        climb_area, climb_step, climb_steps: while the cells the bounds leave cover more than
+            ``climb_area`` (m^2; inf: never), a robot with evidence climbs the gas's slope
+            instead of covering, ``climb_step`` (m) at a time, each for at most
+            ``climb_steps`` control steps (:mod:`swarm_pso_apf.explore`).
         localise: the controller drives on its own pose estimate, odometry corrected against
             the known map with the rays (:mod:`swarm_pso_apf.localise`), instead of on the
             odometry itself (exploring only: it needs the map).
@@ -106,12 +107,14 @@ class MotionParams:
     use_bounds: bool = True
     bound_slack: float = 1.5
     climb_area: float = 600.0
+    climb_step: float = 6.0
+    climb_steps: int = 40
     localise: bool = False
 
     def __post_init__(self) -> None:
         for name in ('dt', 'sensor_range', 'follow_distance', 'spiral_spacing',
                      'escape_detour', 'brake_time', 'explore_cell', 'cover_radius', 'lookahead',
-                     'goal_reach', 'goal_distance', 'bound_slack'):
+                     'goal_reach', 'goal_distance', 'bound_slack', 'climb_step'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 msg = f'motion.{name} must be positive, got {value}'
@@ -134,6 +137,9 @@ class MotionParams:
         if not (math.isfinite(self.evidence_weight) and self.evidence_weight >= 0) \
                 or self.goal_steps < 1:
             msg = 'motion.evidence_weight must be >= 0 and motion.goal_steps >= 1'
+            raise MotionError(msg)
+        if self.climb_steps < 1:
+            msg = f'motion.climb_steps must be >= 1, got {self.climb_steps}'
             raise MotionError(msg)
         if self.stuck_window < 2 or self.escape_steps < 1:
             msg = 'motion.stuck_window must be >= 2 and motion.escape_steps >= 1'

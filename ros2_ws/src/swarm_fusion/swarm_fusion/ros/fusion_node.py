@@ -243,6 +243,7 @@ class FusionNode(Node):
                                 y=float(mem.personal_best[0, 1]))
         b.personal_best_fusion = float(mem.personal_best_fusion[0])
         b.range_bound = float(mem.bound[0])
+        b.gas_concentration = float(mem.gas[0])
         return b
 
     def _state(self, step: int, stamp: Any, broadcast: bool, heard: int) -> FusionState:
@@ -265,6 +266,7 @@ class FusionNode(Node):
         s.broadcast, s.beacons_heard = broadcast, heard
         s.beacons_rejected = self.counters.rejected
         s.range_bound = float(mem.bound[0])
+        s.gas_concentration = float(mem.gas[0])
         return s
 
 

@@ -91,8 +91,10 @@ class ControllerNode(Node):
             'goal_distance': 'explore: how far along the roadways a new goal is at least (m)',
             'use_bounds': 'explore: goals among the cells the fewest range bounds rule out',
             'bound_slack': 'explore: a cell farther than a bound plus this is ruled out (m)',
-            'climb_area': 'explore: climb the evidence by PSO while the cells the bounds leave '
+            'climb_area': "explore: climb the gas's slope while the cells the bounds leave "
                           'cover more than this (m^2; .inf: never)',
+            'climb_step': "explore: length of one step up the gas's slope (m)",
+            'climb_steps': 'explore: the most control steps one climbing step may take',
             'localise': 'explore: drive on odometry corrected against /map with the rays',
         }, error=MotionError)
         try:
@@ -183,7 +185,7 @@ class ControllerNode(Node):
             origin = (float(msg.info.origin.position.x), float(msg.info.origin.position.y))
             self.grids, self.coverage, self.explore = explore_on_map(
                 free, origin, float(msg.info.resolution), self.body.radius,
-                self.motion.explore_cell, self.swarm_size, self.pso.inertia)
+                self.motion.explore_cell, self.swarm_size)
             if self.motion.localise:
                 self.walls = WallField.of(free, origin, float(msg.info.resolution))
         except (ValueError, MotionError) as err:
@@ -253,7 +255,9 @@ class ControllerNode(Node):
                 np.array([fusion.range_bound if fusion is not None and fusion.step == step
                           else math.inf]),
                 np.array([b.range_bound for b in beacons], dtype=np.float64),
-                Climb(self.pso, pb, self.seed, step))
+                Climb(step, np.array([fusion.gas_concentration if fusion is not None
+                                      and fusion.step == step else math.nan]),
+                      np.array([b.gas_concentration for b in beacons], dtype=np.float64)))
         out = motion_step(self.state, p, r, pb, nb, blind, self.pso, self.motion, self.body,
                           self.seed, ids, step, goal=goal)
         self.state = out.state

@@ -43,7 +43,7 @@ class _Explorer:
     def __init__(self, s: Scenario, odometry: NDArray[np.float64]) -> None:
         self.grids, self.coverage, self.state = explore_on_map(
             ~s.grid.occupied, s.grid.origin, s.grid.resolution, s.body.radius,
-            s.motion.explore_cell, s.robots.count, s.pso.inertia)
+            s.motion.explore_cell, s.robots.count)
         self.motion = s.motion
         self.walls = WallField.of(~s.grid.occupied, s.grid.origin, s.grid.resolution) \
             if s.motion.localise else None
@@ -96,7 +96,7 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
     memory = initial_memory(world.odometry)
     state = initial_state(world.odometry, scenario.pso)
     no_reading = np.zeros((n, 3))
-    nothing_heard = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0))
+    nothing_heard = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
     start = world.odometry.copy()
     start[:, 2] = through_quaternion(start[:, 2])  # as the first odom message has it
     explore = _Explorer(scenario, start) if scenario.motion.search == 'explore' else None
@@ -111,14 +111,16 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
             broadcast &= world.alive
         with phases('radio'):
             # Every robot elects, whether it heard a beacon or not (its own best counts).
-            best, fusion, sent_at, bound = obs.inbox if obs.inbox is not None else nothing_heard
+            best, fusion, sent_at, bound, gas = obs.inbox if obs.inbox is not None \
+                else nothing_heard
             receiver, beacon = obs.heard[:, 0], obs.heard[:, 1]
             memory = hear_pairs(memory, ids, receiver, best[beacon], fusion[beacon],
                                 obs.sender[beacon])
             world.transmit(ids[broadcast], (memory.personal_best[broadcast].copy(),
                                             memory.personal_best_fusion[broadcast].copy(),
                                             memory.position[broadcast].copy(),
-                                            memory.bound[broadcast].copy()))
+                                            memory.bound[broadcast].copy(),
+                                            memory.gas[broadcast].copy()))
         with phases('pso_apf'):
             blind = is_blind(memory.personal_best_fusion, memory.neighbourhood.robot_id)
             goal, pose = None, obs.odometry
@@ -128,7 +130,7 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
                                     sent_at[beacon], memory.neighbourhood.position,
                                     memory.neighbourhood.fusion > 0, memory.position,
                                     memory.bound, bound[beacon],
-                                    Climb(scenario.pso, memory.personal_best, seed, world.step))
+                                    Climb(world.step, memory.gas, gas[beacon]))
             out = motion_step(state, pose, obs.ranges, memory.personal_best,
                               memory.neighbourhood.position, blind, scenario.pso,
                               scenario.motion, body, seed, ids, world.step, goal=goal)
