@@ -156,7 +156,7 @@ def gas_slope(points: NDArray[np.float64], log_gas: NDArray[np.float64]
     cov = np.linalg.inv(normal)[1:, 1:] * var
     g = coef[1:]
     size = float(np.hypot(g[0], g[1]))
-    spread = float(np.sqrt(max(g @ cov @ g, 0.0))) / max(size, 1e-12)
+    spread = math.sqrt(max(float(g @ cov @ g), 0.0)) / max(size, 1e-12)
     if size <= 0 or size < 2.0 * spread:
         return None
     return np.asarray(g / size, dtype=np.float64)

@@ -130,8 +130,8 @@ def track(estimate: NDArray[np.float64], last_odometry: NDArray[np.float64],
     rows = (gx, gy, jt)
 
     def total(v: NDArray[np.float64]) -> NDArray[np.float64]:
-        acc = v[0].copy()  # ray by ray, in order: no pairwise summation for a single robot
-        for j in range(1, len(v)):
+        acc = np.array(v[0], dtype=np.float64)  # ray by ray, in order: no pairwise summation
+        for j in range(1, len(v)):  # for a single robot
             acc = acc + v[j]
         return acc
 

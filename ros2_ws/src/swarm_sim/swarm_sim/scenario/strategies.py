@@ -31,7 +31,7 @@ __all__ = ['ABLATIONS', 'STRATEGIES', 'apply_strategy']
 STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-walk',
               'robust-fusion')
 #: robust-fusion with one of its parts taken out (the README's ablation rows).
-ABLATIONS = {
+ABLATIONS: dict[str, dict[str, dict[str, object]]] = {
     'robust-fusion-no-bounds': {'motion': {'use_bounds': False}},
     'robust-fusion-no-localise': {'motion': {'localise': False}},
     'robust-fusion-no-evidence': {'motion': {'evidence_weight': 0.0}},
