@@ -93,3 +93,26 @@ def test_each_strategy_finds_the_target_in_the_open(tmp_path: Path, strategy: st
     r = simulate(apply_strategy(load_scenario(path), strategy), 1)
     assert r.found, (strategy, r.steps)
     assert r.steps > 0
+
+
+def test_each_ablation_is_robust_fusion_with_one_part_taken_out() -> None:
+    import math
+
+    from swarm_sim.scenario.strategies import ABLATIONS
+
+    base = load_scenario('fig10_mine')
+    full = apply_strategy(base, 'robust-fusion')
+    assert (full.motion.search, full.motion.localise, full.motion.use_bounds,
+            full.fusion.broadcast_always) == ('explore', True, True, True)
+    off = {name: apply_strategy(base, name) for name in ABLATIONS}
+    assert not off['robust-fusion-no-bounds'].motion.use_bounds
+    assert not off['robust-fusion-no-localise'].motion.localise
+    assert math.isinf(off['robust-fusion-no-climb'].motion.climb_area)
+    assert off['robust-fusion-no-evidence'].motion.evidence_weight == 0.0
+    assert not off['robust-fusion-paper-beacons'].fusion.broadcast_always
+    for name, s in off.items():  # everything else as robust-fusion's
+        assert s.strategy == name and s.motion.search == 'explore'
+        changed = {k for k in ('use_bounds', 'localise', 'climb_area', 'evidence_weight')
+                   if getattr(s.motion, k) != getattr(full.motion, k)}
+        changed |= {'broadcast_always'} if s.fusion != full.fusion else set()
+        assert len(changed) == 1, (name, changed)

@@ -14,14 +14,16 @@ Each strategy is the paper's system with one thing changed, as parameters of the
   (:mod:`swarm_pso_apf.explore`), on odometry corrected against the map
   (:mod:`swarm_pso_apf.localise`).
 
-And ``robust-fusion-no-bounds``, ``-no-localise``, ``-no-evidence`` (no pull towards the
-neighbourhood best) and ``-paper-beacons`` (beacons only on a detection, as the paper's): one
-part of robust-fusion taken out each, to measure what it contributes.
+And ``robust-fusion-no-bounds``, ``-no-localise``, ``-no-climb`` (never up the gas's slope),
+``-no-evidence`` (no pull towards the neighbourhood best) and ``-paper-beacons`` (beacons only
+on a detection, as the paper's): one part of robust-fusion taken out each, to measure what it
+contributes.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
@@ -34,6 +36,7 @@ STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-wal
 ABLATIONS: dict[str, dict[str, dict[str, object]]] = {
     'robust-fusion-no-bounds': {'motion': {'use_bounds': False}},
     'robust-fusion-no-localise': {'motion': {'localise': False}},
+    'robust-fusion-no-climb': {'motion': {'climb_area': math.inf}},
     'robust-fusion-no-evidence': {'motion': {'evidence_weight': 0.0}},
     'robust-fusion-paper-beacons': {'fusion': {'broadcast_always': False}},
 }
