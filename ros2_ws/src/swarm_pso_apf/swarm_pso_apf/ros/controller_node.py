@@ -4,7 +4,12 @@ Subscribes ``odom`` (nav_msgs/Odometry, the robot's own estimate), ``scan``
 (sensor_msgs/LaserScan: the 16 proximity rays of Table 1, or any planar scan, resampled) and
 ``fusion`` (swarm_msgs/FusionState: personal and neighbourhood bests); publishes ``cmd_vel``
 (geometry_msgs/Twist) and ``controller_state`` (swarm_msgs/ControllerState: the expected
-position, the mode and the PSO iterations run).
+position, the mode, the PSO iterations run and the pose it drives on).
+
+With ``search: explore`` (the robust-fusion strategy) it also takes ``/map`` (the known map:
+coverage, planned paths and, with ``localise``, the walls its odometry is corrected against)
+and ``neighbours`` (the beacons this robot heard: the others' positions, range bounds and gas
+readings), and waits for the map before its first step.
 
 In lockstep step k is computed once its odom, scan and fusion state have all arrived; otherwise
 every odom triggers a step with the latest scan and fusion. Non-finite inputs never reach
