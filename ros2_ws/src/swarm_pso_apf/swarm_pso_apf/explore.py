@@ -124,7 +124,7 @@ class Coverage:
 @dataclass(frozen=True)
 class Climb:
     """The gas readings of one step for the slope: each robot's own (N,) (kg/m^3, taken at
-    ``own_bound_at``, NaN: none) and those in the heard beacons (P,) (at ``heard_position``)."""
+    ``reading_at``, NaN: none) and those in the heard beacons (P,) (at ``heard_position``)."""
 
     step: int
     gas: NDArray[np.float64]
@@ -216,16 +216,13 @@ def explore_on_map(free: NDArray[np.bool_], origin: tuple[float, float], resolut
             initial_explore(coverage, len(radii), ids))
 
 
-def _choose(grid: FreeGrid, coverage: Coverage, covered: NDArray[np.bool_],
-            ruled_out: NDArray[np.int64], position: NDArray[np.float64],
-            others: NDArray[np.float64], evidence: NDArray[np.float64] | None,
-            p: MotionParams) -> NDArray[np.float64]:
-    """The next goal of one robot (see the module docstring)."""
-    open_ = ~covered
+def _choose(grid: FreeGrid, coverage: Coverage, open_: NDArray[np.bool_],
+            position: NDArray[np.float64], others: NDArray[np.float64],
+            evidence: NDArray[np.float64] | None, p: MotionParams) -> NDArray[np.float64]:
+    """The next goal of one robot among the cells ``open_`` (C,): the uncovered ones the fewest
+    bounds rule out (see the module docstring)."""
     if not open_.any():
         return position.copy()
-    if p.use_bounds:  # the uncovered cells the fewest bounds rule out
-        open_ &= ruled_out == ruled_out[open_].min()
     road = distance_field(grid, position)
     h, w = grid.free.shape
     mc = np.clip(np.floor((coverage.centres[:, 0] - grid.origin[0]) / grid.resolution)
@@ -261,7 +258,7 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
                  heard_robot: NDArray[np.intp], heard_id: NDArray[np.int64],
                  heard_position: NDArray[np.float64], evidence: NDArray[np.float64],
                  has_evidence: NDArray[np.bool_], p: MotionParams,
-                 own_bound_at: NDArray[np.float64] | None = None,
+                 reading_at: NDArray[np.float64] | None = None,
                  own_bound: NDArray[np.float64] | None = None,
                  heard_bound: NDArray[np.float64] | None = None,
                  climb: Climb | None = None
@@ -276,8 +273,8 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
             (row) heard it, the sender's id, and the position in it (m).
         evidence: (N, 2) the neighbourhood best of each robot's fusion (m).
         has_evidence: (N,) whether that best stands on a reading (fusion > 0).
-        own_bound_at, own_bound: (N, 2), (N,) each robot's range bound of this step and where
-            it was taken (+inf: none); heard_bound: (P,) the bounds in the heard beacons
+        reading_at: (N, 2) where each robot's reading of this step was taken (m); own_bound:
+            (N,) its range bound (+inf: none); heard_bound: (P,) the bounds in the heard beacons
             (taken at ``heard_position``). None: no bounds.
         climb: this step's gas readings, for climbing the gas's slope; None: no climbing.
     """
@@ -297,8 +294,8 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
     for i in range(n):
         seen = np.concatenate([position[i:i + 1], heard_position[heard_robot == i]])
         covered[i] |= coverage.near(seen, p.cover_radius)
-        if own_bound is not None and own_bound_at is not None:
-            ruled_out[i] = rule_out(ruled_out[i], coverage, own_bound_at[i:i + 1],
+        if own_bound is not None and reading_at is not None:
+            ruled_out[i] = rule_out(ruled_out[i], coverage, reading_at[i:i + 1],
                                     own_bound[i:i + 1], p.bound_slack)
         if heard_bound is not None:
             mine = heard_robot == i
@@ -314,22 +311,22 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
         given_up = since[i] >= p.goal_steps or stalled[i] >= p.stuck_window * 3
         if cell >= 0 and given_up:
             covered[i, cell] = True  # out of time, or no way on: not chosen again
-        open_ = ~covered[i]
-        left = open_ & (ruled_out[i] == ruled_out[i][open_].min()) if p.use_bounds and \
-            open_.any() else open_
+        # The cells left to search: uncovered, and (with bounds) the fewest bounds rule out.
+        left = ~covered[i]
+        if p.use_bounds and left.any():
+            left &= ruled_out[i] == ruled_out[i][left].min()
         wide = climb is not None and bool(has_evidence[i]) and \
             float(left.sum()) * coverage.cell ** 2 > p.climb_area
         reached = bool(np.hypot(*(g - position[i])) < p.goal_reach)
         if climbing[i]:  # a step up the slope: the next when reached, or after its time
             renew = reached or given_up or not wide or since[i] >= p.climb_steps
         else:
-            # A bound heard since the goal was chosen may rule it out: choose again.
-            outdone = p.use_bounds and cell >= 0 and bool(open_.any()) and \
-                ruled_out[i, cell] > ruled_out[i][open_].min()
-            # (A covering robot turns to climbing at its next goal, not mid-way.)
-            renew = cell < 0 or covered[i, cell] or given_up or outdone or reached
+            # A goal no longer left to search (covered, or ruled out by a bound heard since it
+            # was chosen) is chosen again. (A covering robot turns to climbing at its next
+            # goal, not mid-way.)
+            renew = cell < 0 or not left[cell] or given_up or reached
         if climb is not None:  # this step's gas readings, own and heard
-            at = [own_bound_at[i:i + 1] if own_bound_at is not None else position[i:i + 1],
+            at = [reading_at[i:i + 1] if reading_at is not None else position[i:i + 1],
                   heard_position[heard_robot == i]]
             values = [climb.gas[i:i + 1], climb.heard_gas[heard_robot == i]]
             for pts, vals in zip(at, values, strict=True):
@@ -354,7 +351,7 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
         if renew and not climbed:
             mates = np.delete(others[i], int(robot_ids[i]), axis=0) \
                 if 0 <= robot_ids[i] < others.shape[1] else others[i]
-            goal[i] = _choose(grids[i], coverage, covered[i], ruled_out[i], position[i], mates,
+            goal[i] = _choose(grids[i], coverage, left, position[i], mates,
                               evidence[i] if has_evidence[i] else None, p)
             fields[i] = distance_field(grids[i], goal[i])
         if renew:

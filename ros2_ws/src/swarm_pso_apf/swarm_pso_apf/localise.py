@@ -106,6 +106,13 @@ def _compose(pose: NDArray[np.float64], rel: NDArray[np.float64]) -> NDArray[np.
                      wrap_angle(pose[:, 2] + rel[:, 2])], axis=-1)
 
 
+def _det3(c: list[list[NDArray[np.float64]]]) -> NDArray[np.float64]:
+    """The determinants (N,) of 3 x 3 matrices given entry by entry, (N,) each."""
+    return np.asarray(c[0][0] * (c[1][1] * c[2][2] - c[1][2] * c[2][1])
+                      - c[0][1] * (c[1][0] * c[2][2] - c[1][2] * c[2][0])
+                      + c[0][2] * (c[1][0] * c[2][1] - c[1][1] * c[2][0]))
+
+
 def track(estimate: NDArray[np.float64], last_odometry: NDArray[np.float64],
           odometry: NDArray[np.float64], ranges: NDArray[np.float64], walls: WallField
           ) -> NDArray[np.float64]:
@@ -140,15 +147,10 @@ def track(estimate: NDArray[np.float64], last_odometry: NDArray[np.float64],
     for i in range(3):
         m[i][i] = m[i][i] + DAMPING
     # Cramer's rule for the 3 x 3 systems (the same arithmetic for one robot and for many).
-    det = (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-           - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-           + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
+    det = _det3(m)
 
     def replaced(col: int) -> NDArray[np.float64]:
-        c = [[b[i] if j == col else m[i][j] for j in range(3)] for i in range(3)]
-        return np.asarray(c[0][0] * (c[1][1] * c[2][2] - c[1][2] * c[2][1])
-                          - c[0][1] * (c[1][0] * c[2][2] - c[1][2] * c[2][0])
-                          + c[0][2] * (c[1][0] * c[2][1] - c[1][1] * c[2][0]))
+        return _det3([[b[i] if j == col else m[i][j] for j in range(3)] for i in range(3)])
 
     step = np.stack([replaced(k) / det for k in range(3)], axis=-1)
     shift = np.hypot(step[:, 0], step[:, 1])
