@@ -281,7 +281,8 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
     n = len(position)
     covered = state.covered.copy()
     others = state.others.copy()
-    ok = (heard_id >= 0) & (heard_id < others.shape[1])
+    ok = (heard_id >= 0) & (heard_id < others.shape[1]) & np.all(np.isfinite(heard_position),
+                                                                   axis=1)
     others[heard_robot[ok], heard_id[ok]] = heard_position[ok]
     goal, since = state.goal.copy(), state.since + 1
     fields = list(state.fields)

@@ -242,9 +242,7 @@ class ControllerNode(Node):
         ids = np.array([self.robot_id], dtype=np.int64)
         goal = None
         if self.explore is not None and self.grids is not None and self.coverage is not None:
-            # Only beacons with a usable position and bound (the fusion node vets the bests).
-            beacons = [b for b in beacons if math.isfinite(b.position.x)
-                       and math.isfinite(b.position.y) and b.range_bound > 0]
+            # (explore_step itself passes over non-finite positions, bounds and readings.)
             m = len(beacons)
             evidence = np.array([fusion.neighbourhood_best_fusion > 0]) if fusion is not None \
                 else np.array([False])
