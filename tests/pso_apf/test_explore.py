@@ -141,3 +141,50 @@ def test_the_gas_slope_is_the_plane_through_log_concentration() -> None:
     assert gas_slope(pts[:7], pts[:7, 0]) is None
     assert gas_slope(np.zeros((10, 2)), np.arange(10.0)) is None
     assert gas_slope(pts, 0.05 * rng.standard_normal(12)) is None
+
+
+def test_where_the_slope_points_into_rock_a_robot_remembers_it_and_climbs_no_more_there() -> None:
+    from dataclasses import replace
+
+    from swarm_pso_apf.explore import Climb
+
+    # A room of 13 m x 20 m (x < 13 free, rock beyond), gas rising along +x: log c = 0.2 x
+    # (the plume comes through the rock). From (10, 10) the 4 m step up is (14, 10), in the
+    # rock: no climb, the place is a sink, the robot covers. From (11, 10), 1 m away (sink
+    # radius 5 m), it does not try again (no second sink); from (3, 10), 7 m away, (7, 10) is
+    # free and 4 m along the room: it climbs.
+    free = np.zeros((20, 20), dtype=bool)
+    free[:, :13] = True
+    grids = [planning_grid(free, (0.0, 0.0), 1.0, 0.0)]
+    cov = Coverage.of(FreeGrid(free, (0.0, 0.0), 1.0), 1.0)
+    p = MotionParams(explore_cell=1.0, cover_radius=1.5, climb_area=50.0, climb_step=4.0,
+                     sink_radius=5.0, use_bounds=False)
+    offsets = np.array([[-2.0, -1.0], [-1.0, 1.0], [1.0, -0.5], [2.0, 0.5], [0.0, -2.0],
+                        [0.5, 2.0], [-0.5, 0.0], [1.5, 1.0]])
+
+    def renew_at(state, x):  # type: ignore[no-untyped-def]
+        # A goal to choose (a fresh start), with the sinks remembered so far.
+        fresh = replace(initial_explore(cov, 1, 2), sinks=state.sinks,
+                        sink_next=state.sink_next)
+        pts = x + offsets
+        return explore_step(fresh, grids, cov, x[None, :], np.array([0]),
+                            np.zeros(len(pts), dtype=np.intp), np.ones(len(pts), dtype=np.int64),
+                            pts, x[None, :], np.array([True]), p, x[None, :],
+                            np.array([np.inf]), np.full(len(pts), np.inf),
+                            Climb(0, np.array([np.exp(0.2 * x[0])]), np.exp(0.2 * pts[:, 0])))[1]
+
+    state = renew_at(initial_explore(cov, 1, 2), np.array([10.0, 10.0]))
+    assert state.climbing.tolist() == [False]
+    assert state.sink_next.tolist() == [1]
+    assert state.sinks[0, 0].tolist() == [10.0, 10.0]
+    state = renew_at(state, np.array([11.0, 10.0]))
+    assert state.climbing.tolist() == [False]
+    assert state.sink_next.tolist() == [1]
+    state = renew_at(state, np.array([3.0, 10.0]))
+    assert state.climbing.tolist() == [True]
+    assert state.goal[0] == pytest.approx([7.0, 10.0], abs=1e-9)
+    # Without the memory (radius 0) it tries the rock again from (11, 10) and finds a second sink.
+    p = replace(p, sink_radius=0.0)
+    again = renew_at(renew_at(initial_explore(cov, 1, 2), np.array([10.0, 10.0])),
+                     np.array([11.0, 10.0]))
+    assert again.sink_next.tolist() == [2]

@@ -3,7 +3,7 @@
 configures: unequal robots, a robot killed at step 0, beacon loss with sensor dropout, another
 scenario, the roadway signals (ventilated gas, calls along the roadways, RF wall loss), the
 robust-fusion strategy (range bounds, gas slopes, localisation against the map) on the paper's
-map and on mine_panel, and one process per robot."""
+map and on mine_panel, and one process per robot (with robust-fusion's localisers too)."""
 
 from __future__ import annotations
 
@@ -39,6 +39,8 @@ CASES = {
     'robust-fusion, mine_panel': ('mine_panel', ['--robots', '4', '--seed', '5', '--strategy',
                                                  'robust-fusion']),
     'unequal radii, processes': (None, ['--robots', '3', '--seed', '4', '--processes']),
+    'robust-fusion, processes': ('fig10_mine', ['--robots', '3', '--seed', '6', '--strategy',
+                                                'robust-fusion', '--processes']),
 }
 
 
@@ -64,6 +66,14 @@ def test_graph_and_engine_write_the_same_ground_truth(tmp_path: Path, case: str)
         assert summary['robots_lost'] == [1]
         assert not [r for r in rows if r.split(',')[1] == '1']  # it never took part
         assert {r.split(',')[1] for r in rows} == {'0', '2', '3', '4'}
+    if case.startswith('robust-fusion'):
+        # Each robot's fusion and controller take their pose from its localiser.
+        params = yaml.safe_load((tmp_path / 'graph' / 'params.yaml').read_text())
+        for i in range(summary['robots']):
+            assert f'/robot_{i}/localiser' in params
+            for node in ('fusion', 'controller'):
+                assert params[f'/robot_{i}/{node}']['ros__parameters']['odom_topic'] == \
+                    'localised'
     if case.startswith('unequal'):
         params = yaml.safe_load((tmp_path / 'graph' / 'params.yaml').read_text())
         radii = [params[f'/robot_{i}/controller']['ros__parameters']['radius'] for i in range(3)]

@@ -19,5 +19,6 @@ setup(
     entry_points={'console_scripts': [
         'controller = swarm_pso_apf.ros.controller_node:main',
         'robot = swarm_pso_apf.ros.robot_node:main',
+        'localiser = swarm_pso_apf.ros.localiser_node:main',
     ]},
 )

@@ -29,8 +29,11 @@ up the slope of the gas (:func:`gas_slope`: the plane through log concentration 
 ``SAMPLE_AGE`` steps' readings, its own and those in the beacons, the swarm's spread giving the
 baseline), renewed when reached or after ``climb_steps``, as long as the roadways allow it (the
 goal free and at most 1.5 ``climb_step`` + 1 m away along them; a slope that points through a
-pillar is no way to go). Without a significant slope, or once the bounds confine the miner to
-less than ``climb_area``, it covers. The way to every goal is planned on the map
+pillar is no way to go). Where it does point into rock the robot remembers the place (a sink:
+the plume comes through the rock from a source the roadways reach some other way) and climbs
+no more within ``sink_radius`` of it, so that it does not climb back into the same dead end
+after each goal. Without a significant slope, near a sink, or once the bounds confine the miner
+to less than ``climb_area``, it covers. The way to every goal is planned on the map
 (:mod:`swarm_pso_apf.planner`); the potential field does the rest.
 
 Pure numpy and scipy, with a robot axis on every array; the per-robot searches run one robot at
@@ -133,6 +136,8 @@ class Climb:
 
 #: Gas samples kept per robot for the slope, and for how long (control steps).
 SAMPLES, SAMPLE_AGE = 96, 100
+#: Places remembered per robot where the gas's slope pointed into rock.
+SINKS = 16
 
 
 def gas_slope(points: NDArray[np.float64], log_gas: NDArray[np.float64]
@@ -178,6 +183,8 @@ class ExploreState:
     climbing: NDArray[np.bool_]  # (N,) the goal is a step up the gas's slope
     samples: NDArray[np.float64]  # (N, SAMPLES, 4) recent gas readings: x, y, log c, step
     sample_next: NDArray[np.int64]  # (N,) where the next one goes (a ring)
+    sinks: NDArray[np.float64]  # (N, SINKS, 2) where the slope led into rock (a ring; NaN)
+    sink_next: NDArray[np.int64]  # (N,) where the next one goes
 
 
 def initial_explore(coverage: Coverage, n: int, ids: int) -> ExploreState:
@@ -188,7 +195,8 @@ def initial_explore(coverage: Coverage, n: int, ids: int) -> ExploreState:
                         tuple(None for _ in range(n)), np.zeros(n, dtype=np.int64),
                         np.full(n, np.inf), np.zeros(n, dtype=np.int64),
                         np.zeros((n, c), dtype=np.int64), np.zeros(n, dtype=bool),
-                        np.full((n, SAMPLES, 4), np.nan), np.zeros(n, dtype=np.int64))
+                        np.full((n, SAMPLES, 4), np.nan), np.zeros(n, dtype=np.int64),
+                        np.full((n, SINKS, 2), np.nan), np.zeros(n, dtype=np.int64))
 
 
 def rule_out(ruled_out: NDArray[np.int64], coverage: Coverage, at: NDArray[np.float64],
@@ -291,6 +299,7 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
     ruled_out = state.ruled_out.copy()
     climbing = state.climbing.copy()
     samples, sample_next = state.samples.copy(), state.sample_next.copy()
+    sinks, sink_next = state.sinks.copy(), state.sink_next.copy()
     out = np.empty((n, 2))
     for i in range(n):
         seen = np.concatenate([position[i:i + 1], heard_position[heard_robot == i]])
@@ -337,7 +346,8 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
                                                                 climb.step)
                         sample_next[i] += 1
         climbed = False
-        if renew and wide and climb is not None:
+        near_sink = bool(np.any(np.hypot(*(sinks[i] - position[i]).T) < p.sink_radius))
+        if renew and wide and climb is not None and not near_sink:
             recent = samples[i][np.isfinite(samples[i, :, 3])
                                 & (samples[i, :, 3] > climb.step - SAMPLE_AGE)]
             up = gas_slope(recent[:, :2], recent[:, 2])
@@ -348,6 +358,9 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
                 here = grids[i].cell(position[i])
                 if field is not None and field[here] <= 1.5 * p.climb_step + 1.0:
                     goal[i], fields[i], climbed = target, field, True
+                else:  # the slope leads into rock here: climb no more round this place
+                    sinks[i, sink_next[i] % SINKS] = position[i]
+                    sink_next[i] += 1
         climbing[i] = climbed or (climbing[i] and not renew)
         if renew and not climbed:
             mates = np.delete(others[i], int(robot_ids[i]), axis=0) \
@@ -365,4 +378,4 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
     return out, replace(state, covered=covered, goal=goal, since=since, others=others,
                         fields=tuple(fields), goals_chosen=chosen, closest=closest,
                         stalled=stalled, ruled_out=ruled_out, climbing=climbing, samples=samples,
-                        sample_next=sample_next)
+                        sample_next=sample_next, sinks=sinks, sink_next=sink_next)

@@ -76,9 +76,12 @@ class MotionParams:
             ``climb_area`` (m^2; inf: never), a robot with evidence climbs the gas's slope
             instead of covering, ``climb_step`` (m) at a time, each for at most
             ``climb_steps`` control steps (:mod:`swarm_pso_apf.explore`).
-        localise: the controller drives on its own pose estimate, odometry corrected against
-            the known map with the rays (:mod:`swarm_pso_apf.localise`), instead of on the
-            odometry itself (exploring only: it needs the map).
+        sink_radius: where the slope pointed into rock (no step up it along the roadways), a
+            robot climbs no more within this distance (m; 0: it always tries).
+        localise: each robot takes its pose from odometry corrected against the known map
+            with the rays (:mod:`swarm_pso_apf.localise`; in the graph a localiser node per
+            robot), for its fusion (the places of its readings, beacons and range bounds) and
+            its controller, instead of the odometry itself (exploring only: it needs the map).
     """
 
     dt: float = 0.1
@@ -109,6 +112,7 @@ class MotionParams:
     climb_area: float = 600.0
     climb_step: float = 6.0
     climb_steps: int = 40
+    sink_radius: float = 15.0
     localise: bool = False
 
     def __post_init__(self) -> None:
@@ -130,6 +134,9 @@ class MotionParams:
             raise MotionError(msg)
         if self.escape not in ('wall_follow', 'random_walk'):
             msg = f"motion.escape must be 'wall_follow' or 'random_walk', got {self.escape!r}"
+            raise MotionError(msg)
+        if not (math.isfinite(self.sink_radius) and self.sink_radius >= 0):
+            msg = f'motion.sink_radius must be >= 0, got {self.sink_radius}'
             raise MotionError(msg)
         if not self.climb_area > 0:  # inf allowed: never climb
             msg = f'motion.climb_area must be positive (inf: never climb), got {self.climb_area}'

@@ -1,7 +1,9 @@
 """The ``fusion`` node: one per robot, in its namespace (Algorithm 1).
 
-Subscribes ``signals`` (swarm_msgs/SignalReadings), ``odom`` (nav_msgs/Odometry) and
-``neighbours`` (swarm_msgs/BeaconArray, delivered by the world's radio); publishes ``fusion``
+Subscribes ``signals`` (swarm_msgs/SignalReadings), ``odom`` (nav_msgs/Odometry: where the
+robot is; ``odom_topic`` names another, such as the ``localised`` pose of the robust-fusion
+strategy's localiser node) and ``neighbours`` (swarm_msgs/BeaconArray, delivered by the world's
+radio); publishes ``fusion``
 (swarm_msgs/FusionState) every control step and, when its joint event is not 000, a
 swarm_msgs/Beacon on ``/swarm/neighbourhood``. On a real fleet with no world node, set
 ``comm_range`` > 0: the node then listens to ``/swarm/neighbourhood`` itself and keeps the
@@ -107,6 +109,8 @@ class FusionNode(Node):
         self.max_speed = vmax if vmax > 0 else None
         qos_name = str(declare(self, 'sensor_qos', 'reliable',
                                'QoS of the odom and signals subscriptions: reliable|best_effort'))
+        odom_topic = str(declare(self, 'odom_topic', 'odom', "the robot's pose: odom, or a "
+                                 "localiser's localised"))
         self.samples_every = max(1, round(self.params.sample_period / self.dt))
         self.w = weights(self.params)
 
@@ -125,7 +129,7 @@ class FusionNode(Node):
         else:
             self.create_subscription(BeaconArray, 'neighbours', self._on_neighbours, STEP)
         # odom last: when several inputs are ready at once the executor takes them in order.
-        self.create_subscription(Odometry, 'odom', self._on_odom, sensor_qos(qos_name))
+        self.create_subscription(Odometry, odom_topic, self._on_odom, sensor_qos(qos_name))
 
     # --- inputs: convert, check, store --------------------------------------------------------
 

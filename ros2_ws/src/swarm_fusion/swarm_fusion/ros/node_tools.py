@@ -154,6 +154,10 @@ class StepSlots(Generic[S]):
             setattr(slot, name, value)
         return True
 
+    def pending(self) -> list[int]:
+        """The steps with a slot that are not done yet."""
+        return list(self._slots)
+
     def get(self, step: int) -> S | None:
         """Step ``step``'s slot if it exists (does not make one)."""
         return self._slots.get(step)

@@ -1,15 +1,15 @@
 """The ``controller`` node: one per robot (Algorithm 2).
 
-Subscribes ``odom`` (nav_msgs/Odometry, the robot's own estimate), ``scan``
+Subscribes ``odom`` (nav_msgs/Odometry, the robot's own estimate; ``odom_topic`` names
+another, such as the ``localised`` pose of the robust-fusion strategy's localiser node), ``scan``
 (sensor_msgs/LaserScan: the 16 proximity rays of Table 1, or any planar scan, resampled) and
 ``fusion`` (swarm_msgs/FusionState: personal and neighbourhood bests); publishes ``cmd_vel``
 (geometry_msgs/Twist) and ``controller_state`` (swarm_msgs/ControllerState: the expected
 position, the mode, the PSO iterations run and the pose it drives on).
 
 With ``search: explore`` (the robust-fusion strategy) it also takes ``/map`` (the known map:
-coverage, planned paths and, with ``localise``, the walls its odometry is corrected against)
-and ``neighbours`` (the beacons this robot heard: the others' positions, range bounds and gas
-readings), and waits for the map before its first step.
+coverage and planned paths) and ``neighbours`` (the beacons this robot heard: the others'
+positions, range bounds and gas readings), and waits for the map before its first step.
 
 In lockstep step k is computed once its odom, scan and fusion state have all arrived; otherwise
 every odom triggers a step with the latest scan and fusion. Non-finite inputs never reach
@@ -49,7 +49,6 @@ from swarm_pso_apf.explore import (
     explore_step,
 )
 from swarm_pso_apf.geometry import yaw_of
-from swarm_pso_apf.localise import WallField, track
 from swarm_pso_apf.motion import Body, MotionParams, MotionState, initial_state, motion_step
 from swarm_pso_apf.planner import FreeGrid
 from swarm_pso_apf.pso import PsoParams
@@ -100,7 +99,11 @@ class ControllerNode(Node):
                           'cover more than this (m^2; .inf: never)',
             'climb_step': "explore: length of one step up the gas's slope (m)",
             'climb_steps': 'explore: the most control steps one climbing step may take',
-            'localise': 'explore: drive on odometry corrected against /map with the rays',
+            'sink_radius': "explore: no climbing within this of where the gas's slope pointed "
+                           'into rock (m)',
+            'localise': 'explore: the strategy localises: a localiser node corrects the '
+                        'odometry against /map and this node drives on its pose (odom_topic: '
+                        'localised; the node corrects nothing itself)',
         }, error=MotionError)
         try:
             self.body = Body.one(
@@ -126,9 +129,6 @@ class ControllerNode(Node):
         self.explore: ExploreState | None = None
         self.grids: list[FreeGrid] | None = None
         self.coverage: Coverage | None = None
-        self.walls: WallField | None = None
-        self.pose: np.ndarray | None = None  # localise: the corrected pose, and the odometry
-        self.last_odometry: np.ndarray | None = None  # it was corrected from
         self.steps: StepSlots[_Step] = StepSlots(_Step)
         self.latest_ranges: np.ndarray | None = None
         self.latest_fusion: FusionState | None = None
@@ -140,7 +140,13 @@ class ControllerNode(Node):
         if self.motion.search == 'explore':
             self.create_subscription(OccupancyGrid, '/map', self._on_map, LATCHED)
             self.create_subscription(BeaconArray, 'neighbours', self._on_neighbours, STEP)
-        self.create_subscription(Odometry, 'odom', self._on_odom, sensor_qos(qos_name))
+        odom_topic = str(declare(self, 'odom_topic', 'odom', "the pose it drives on: odom, or "
+                                 "a localiser's localised"))
+        if self.motion.localise and odom_topic == 'odom':
+            self.get_logger().warning('localise is set but odom_topic is odom: driving on the '
+                                      'raw odometry (start a localiser and set odom_topic: '
+                                      'localised)')
+        self.create_subscription(Odometry, odom_topic, self._on_odom, sensor_qos(qos_name))
 
     def _drop(self, what: str) -> None:
         self.dropped += 1
@@ -191,8 +197,6 @@ class ControllerNode(Node):
             self.grids, self.coverage, self.explore = explore_on_map(
                 free, origin, float(msg.info.resolution), self.body.radius,
                 self.motion.explore_cell, self.swarm_size)
-            if self.motion.localise:
-                self.walls = WallField.of(free, origin, float(msg.info.resolution))
         except (ValueError, MotionError) as err:
             self.get_logger().error(f'map not usable for planning: {err}')
 
@@ -221,13 +225,6 @@ class ControllerNode(Node):
     def _answer(self, step: int, pose: tuple[float, float, float], ranges: np.ndarray | None,
                 fusion: FusionState | None, beacons: list[Beacon]) -> None:
         p = np.array([pose])
-        if self.walls is not None:  # no scan yet: the odometry's increment alone
-            if self.pose is None or self.last_odometry is None:
-                self.pose, self.last_odometry = p.copy(), p.copy()
-            rays = ranges[None, :] if ranges is not None else np.full((1, 16), np.inf)
-            self.pose = track(self.pose, self.last_odometry, p, rays, self.walls)
-            self.last_odometry = p.copy()
-            p = self.pose.copy()
         if self.state is None:
             self.state = initial_state(p, self.pso)
         r = np.full((1, 16), np.inf) if ranges is None else ranges[None, :]

@@ -51,13 +51,16 @@ class _Explorer:
 
     def localise(self, odometry: NDArray[np.float64], ranges: NDArray[np.float64]
                  ) -> NDArray[np.float64]:
-        """Each robot's pose as its controller drives on it: the odometry, or with
-        ``localise`` the odometry corrected against the map (as the controller node does)."""
+        """Each robot's pose as its fusion and controller take it: the odometry, or with
+        ``localise`` the odometry corrected against the map, as the localiser node publishes
+        it (its heading through the message's quaternion)."""
         if self.walls is None:
             return odometry
         self.pose = track(self.pose, self.odometry, odometry, ranges, self.walls)
         self.odometry = odometry.copy()
-        return self.pose
+        out = self.pose.copy()
+        out[:, 2] = through_quaternion(out[:, 2])
+        return out
 
     @property
     def generations(self) -> NDArray[np.int64]:
@@ -107,7 +110,11 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
         with phases('fusion'):
             fresh = world.alive & obs.reading_ok & (obs.readings is not None)
             readings = obs.readings if obs.readings is not None else no_reading
-            memory, broadcast = sense(memory, readings, obs.odometry, fresh, scenario.fusion)
+            # Where each robot is as it knows it (robust-fusion: the localiser's pose): the
+            # place of its reading, its beacon and its range bound, and what it drives on.
+            pose = obs.odometry if explore is None else explore.localise(obs.odometry,
+                                                                         obs.ranges)
+            memory, broadcast = sense(memory, readings, pose, fresh, scenario.fusion)
             broadcast &= world.alive
         with phases('radio'):
             # Every robot elects, whether it heard a beacon or not (its own best counts).
@@ -123,9 +130,8 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
                                             memory.gas[broadcast].copy()))
         with phases('pso_apf'):
             blind = is_blind(memory.personal_best_fusion, memory.neighbourhood.robot_id)
-            goal, pose = None, obs.odometry
+            goal = None
             if explore is not None:
-                pose = explore.localise(obs.odometry, obs.ranges)
                 goal = explore.step(pose[:, :2], ids, receiver, obs.sender[beacon],
                                     sent_at[beacon], memory.neighbourhood.position,
                                     memory.neighbourhood.fusion > 0, memory.position,

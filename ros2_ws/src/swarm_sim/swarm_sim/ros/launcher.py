@@ -1,8 +1,9 @@
 """``swarm run``: the whole node graph of one run, recorded, composed or one process per robot.
 
-Composed (default): the world, the recorder and every robot's fusion and controller nodes in
-this process, on one executor. ``--processes``: the ``world`` and ``recorder`` executables and
-one ``robot`` executable (its fusion and controller) per robot, started as installed, the way
+Composed (default): the world, the recorder and every robot's fusion and controller nodes (and
+with robust-fusion its localiser) in this process, on one executor. ``--processes``: the
+``world`` and ``recorder`` executables and one ``robot`` executable (its fusion and controller)
+per robot, and with robust-fusion one ``localiser`` per robot, started as installed, the way
 ``ros2 run`` would start them, with the run's parameters in ``<run>/params.yaml``.
 
 Every run gets a ROS domain of its own (unless ROS_DOMAIN_ID is set) and localhost-only
@@ -149,7 +150,7 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
               f'{how}, ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, recording to '
               f'{run_dir / "bag"}', flush=True)
     if opts.processes:
-        interrupted = _run_processes(s, opts, run_dir)
+        interrupted = _run_processes(s, opts, run_dir, params)
     else:
         interrupted = _run_composed(s, opts, params)
     summary_path = run_dir / 'summary.json'
@@ -215,6 +216,7 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
     from swarm_fusion.ros.fusion_node import FusionNode
     from swarm_fusion.ros.node_tools import make_executor
     from swarm_pso_apf.ros.controller_node import ControllerNode
+    from swarm_pso_apf.ros.localiser_node import LocaliserNode
 
     from swarm_sim.ros.recorder_node import RecorderNode
     from swarm_sim.ros.world_node import WorldNode
@@ -242,6 +244,10 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
             nodes.append(ControllerNode(context=context, namespace=ns,
                                         parameter_overrides=_overrides(
                                             params[f'/{ns}/controller'])))
+            if f'/{ns}/localiser' in params:
+                nodes.append(LocaliserNode(context=context, namespace=ns,
+                                           parameter_overrides=_overrides(
+                                               params[f'/{ns}/localiser'])))
         world = WorldNode(scenario=s, context=context,
                           parameter_overrides=_overrides(params['/world']))
         nodes.append(world)
@@ -299,6 +305,7 @@ def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     from swarm_fusion.ros.qos import STEP
     from swarm_msgs.msg import SearchStatus
     from swarm_pso_apf.ros.controller_node import ControllerNode
+    from swarm_pso_apf.ros.localiser_node import LocaliserNode
 
     i = opts.robot_id
     if not 0 <= i < s.robots.count:
@@ -335,6 +342,9 @@ def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
                             parameter_overrides=_overrides(params[f'/{ns}/fusion'])),
                  ControllerNode(context=context, namespace=ns,
                                 parameter_overrides=_overrides(params[f'/{ns}/controller']))]
+        if f'/{ns}/localiser' in params:
+            nodes.append(LocaliserNode(context=context, namespace=ns,
+                                       parameter_overrides=_overrides(params[f'/{ns}/localiser'])))
         nodes[0].create_subscription(SearchStatus, '/swarm/status', on_status, STEP)
         executor = make_executor(context)
         for n in nodes:
@@ -408,7 +418,8 @@ def _executable(package: str, name: str) -> str:
     raise SimError(msg)
 
 
-def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path) -> bool:
+def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path,
+                   params: dict[str, dict[str, Any]]) -> bool:
     params_file = str(run_dir / 'params.yaml')
     logs = run_dir / 'logs'
     logs.mkdir(exist_ok=True)
@@ -435,6 +446,10 @@ def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path) -> bool:
         for i in range(s.robots.count):
             start(f'robot_{i}', [_executable('swarm_pso_apf', 'robot'), '--ros-args',
                                  '-r', f'__ns:={robot_ns(i)}', '--params-file', params_file])
+            if f'{robot_ns(i)}/localiser' in params:
+                start(f'localiser_{i}', [_executable('swarm_pso_apf', 'localiser'), '--ros-args',
+                                         '-r', f'__ns:={robot_ns(i)}', '--params-file',
+                                         params_file])
         world = start('world', [_executable('swarm_sim', 'world'), '--ros-args',
                                 '--params-file', params_file])
         summary = run_dir / 'summary.json'
@@ -452,7 +467,7 @@ def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path) -> bool:
                     if name == 'recorder':  # without a recorder nothing is kept: stop
                         msg = f'recorder exited with code {code} (see {logs / "recorder.log"})'
                         raise SimError(msg)
-                    if name.startswith('robot_'):  # the world marks it lost; the run goes on
+                    if name.startswith(('robot_', 'localiser_')):  # the world marks it lost
                         dead.add(name)
                         if not opts.quiet:
                             print(f'swarm run: {name} exited with code {code}; the world will '

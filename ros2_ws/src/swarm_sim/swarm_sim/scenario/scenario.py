@@ -391,7 +391,9 @@ def beacon_bounds(s: Scenario) -> list[float]:
 
 def robot_node_parameters(s: Scenario, robot: int, lockstep: bool = True
                           ) -> dict[str, dict[str, Any]]:
-    """The parameters of robot ``robot``'s nodes, ``{'fusion': {...}, 'controller': {...}}``.
+    """The parameters of robot ``robot``'s nodes, ``{'fusion': {...}, 'controller': {...}}``
+and, when the strategy localises (robust-fusion), ``'localiser': {...}``: then the fusion and
+controller nodes take the localiser's ``localised`` pose instead of ``odom``.
 
     Built from the very fields the batch engine runs every robot with (``s.fusion``,
     ``s.pso``, ``s.motion``, the seed) and robot ``robot``'s row of ``s.body`` (its radius and
@@ -404,9 +406,13 @@ def robot_node_parameters(s: Scenario, robot: int, lockstep: bool = True
     controller = {k: _plain(v) for k, v in dataclasses.asdict(s.motion).items()}
     controller.update({k: _plain(v) for k, v in dataclasses.asdict(s.pso).items()})
     controller.update({name: float(getattr(body, name)[robot]) for name in PER_ROBOT})
-    return {
+    out: dict[str, dict[str, Any]] = {
         'fusion': {**common, **fusion, 'dt': s.run.dt, 'frame_id': 'map',
                    'known_robot_ids': list(range(s.robots.count)),
                    'map_bounds': beacon_bounds(s), 'max_speed': float(body.v_max.max())},
         'controller': {**common, **controller, 'seed': s.seed, 'swarm_size': s.robots.count},
     }
+    if s.motion.search == 'explore' and s.motion.localise:
+        out['localiser'] = {**common, 'dt': s.run.dt, 'frame_id': 'map'}
+        out['fusion']['odom_topic'] = out['controller']['odom_topic'] = 'localised'
+    return out
