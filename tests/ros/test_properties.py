@@ -143,3 +143,48 @@ def test_world_keeps_every_robot_out_of_walls_and_each_other(commands) -> None:
         np.fill_diagonal(d, np.inf)
         assert d.min() >= 2 * SCENARIO.radii.max() - 1e-12
     assert world.contacts.wall >= 0 and world.contacts.robot >= 0
+
+
+@pytest.fixture(scope='module')
+def localiser_node(context):
+    from nav_msgs.msg import OccupancyGrid
+    from swarm_pso_apf.ros.localiser_node import LocaliserNode
+
+    node = LocaliserNode(context=context, namespace='robot_2',
+                         parameter_overrides=[Parameter('lockstep', value=False)])
+    grid = OccupancyGrid()  # a 10 m x 10 m room of 0.5 m cells, walled round
+    grid.info.width = grid.info.height = 20
+    grid.info.resolution = 0.5
+    cells = np.zeros((20, 20), dtype=np.int8)
+    cells[0, :] = cells[-1, :] = cells[:, 0] = cells[:, -1] = 100
+    grid.data = cells.ravel().tolist()
+    node._on_map(grid)
+    yield node
+    node.destroy_node()
+
+
+@settings(max_examples=300, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.integers(0, 10**6), anything, anything, anything, anything,
+       arrays(np.float64, 16, elements=anything))
+def test_localiser_handlers_keep_a_finite_pose_for_any_input(localiser_node, step, x, y, qz, qw,
+                                                             ranges) -> None:
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import LaserScan
+    from swarm_fusion.ros.node_tools import time_msg
+
+    scan = LaserScan(angle_min=-7 * math.pi / 8, angle_increment=math.pi / 8, range_min=0.0,
+                     range_max=2.0, ranges=[float(r) for r in ranges])
+    scan.header.stamp = time_msg(step * 0.1)
+    localiser_node._on_scan(scan)
+    odom = Odometry()
+    odom.header.stamp = time_msg(step * 0.1)
+    odom.pose.pose.position.x, odom.pose.pose.position.y = x, y
+    odom.pose.pose.orientation.z, odom.pose.pose.orientation.w = qz, qw
+    before = localiser_node.estimate
+    localiser_node._on_odom(odom)
+    est = localiser_node.estimate
+    if est is not None:
+        assert np.all(np.isfinite(est))
+    if not all(math.isfinite(v) for v in (x, y, qz, qw)):
+        assert est is before  # dropped

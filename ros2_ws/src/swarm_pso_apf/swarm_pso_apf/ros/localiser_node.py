@@ -11,7 +11,8 @@ its range bounds and its gas samples are where the robot is, not where its wheel
 
 In lockstep step k is published once its odom, its scan and the map are in; otherwise every
 odom gives an estimate with the latest scan (dead reckoning alone until the first scan).
-Non-finite odometry is dropped with a warning; the node never dies of a message.
+Non-finite odometry is dropped with a warning (an estimate that would not be finite restarts
+from the odometry); the node never dies of a message.
 """
 
 from __future__ import annotations
@@ -119,8 +120,12 @@ class LocaliserNode(Node):
         if self.estimate is None or self.last_odometry is None:  # deployed where odom says
             self.estimate, self.last_odometry = p.copy(), p.copy()
         rays = ranges[None, :] if ranges is not None else np.full((1, 16), np.inf)
-        self.estimate = track(self.estimate, self.last_odometry, p, rays, self.walls)
-        self.last_odometry = p
+        estimate = track(self.estimate, self.last_odometry, p, rays, self.walls)
+        if not np.all(np.isfinite(estimate)):  # an odometry jump past float range
+            self.get_logger().warning('pose estimate not finite: restarted from the odometry',
+                                      throttle_duration_sec=5.0)
+            estimate = p.copy()
+        self.estimate, self.last_odometry = estimate, p
         out = Odometry()
         out.header.stamp, out.header.frame_id = odom.header.stamp, self.frame_id
         out.child_frame_id = self.child_frame_id

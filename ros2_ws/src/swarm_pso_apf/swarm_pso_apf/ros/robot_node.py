@@ -1,7 +1,9 @@
 """The ``robot`` executable: one robot's fusion and controller nodes in one process.
 
 What a real robot of the swarm runs (``ros2 run swarm_pso_apf robot --ros-args
--r __ns:=/robot_3 -p robot_id:=3``); both nodes read the process's parameters.
+-r __ns:=/robot_3 -p robot_id:=3``); both nodes read the process's parameters. With the
+robust-fusion strategy (``localise``) the robot also runs the ``localiser`` executable, with
+the same arguments, and both nodes take ``odom_topic: localised``.
 """
 
 from __future__ import annotations

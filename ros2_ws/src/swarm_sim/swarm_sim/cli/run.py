@@ -118,7 +118,7 @@ COMMANDS = (
             'machines in the same ROS domain). In lockstep the world waits --start-timeout '
             'seconds for every robot of the scenario and names the missing ones.',
             _recorded, lambda args: _launch(args, 'world')),
-    Command('robot', "one robot's fusion and controller, joining a world",
+    Command('robot', "one robot's fusion and controller (and localiser), joining a world",
             "Run robot N's fusion and controller nodes until the world says the run is over "
             '(found or its step limit), the robot is marked lost, the world leaves the graph, '
             'or Ctrl-C. Give the scenario and the options the world was given (--robots, '
