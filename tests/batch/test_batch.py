@@ -108,11 +108,12 @@ def test_each_ablation_is_robust_fusion_with_one_part_taken_out() -> None:
     assert not off['robust-fusion-no-bounds'].motion.use_bounds
     assert not off['robust-fusion-no-localise'].motion.localise
     assert math.isinf(off['robust-fusion-no-climb'].motion.climb_area)
+    assert full.motion.sink_radius > 0 and off['robust-fusion-no-sink'].motion.sink_radius == 0
     assert off['robust-fusion-no-evidence'].motion.evidence_weight == 0.0
     assert not off['robust-fusion-paper-beacons'].fusion.broadcast_always
     for name, s in off.items():  # everything else as robust-fusion's
         assert s.strategy == name and s.motion.search == 'explore'
-        changed = {k for k in ('use_bounds', 'localise', 'climb_area', 'evidence_weight')
-                   if getattr(s.motion, k) != getattr(full.motion, k)}
+        changed = {k for k in ('use_bounds', 'localise', 'climb_area', 'evidence_weight',
+                               'sink_radius') if getattr(s.motion, k) != getattr(full.motion, k)}
         changed |= {'broadcast_always'} if s.fusion != full.fusion else set()
         assert len(changed) == 1, (name, changed)

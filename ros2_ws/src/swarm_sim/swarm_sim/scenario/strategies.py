@@ -37,6 +37,7 @@ ABLATIONS: dict[str, dict[str, dict[str, object]]] = {
     'robust-fusion-no-bounds': {'motion': {'use_bounds': False}},
     'robust-fusion-no-localise': {'motion': {'localise': False}},
     'robust-fusion-no-climb': {'motion': {'climb_area': math.inf}},
+    'robust-fusion-no-sink': {'motion': {'sink_radius': 0.0}},
     'robust-fusion-no-evidence': {'motion': {'evidence_weight': 0.0}},
     'robust-fusion-paper-beacons': {'fusion': {'broadcast_always': False}},
 }
