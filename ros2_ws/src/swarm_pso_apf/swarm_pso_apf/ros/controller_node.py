@@ -39,7 +39,6 @@ from swarm_fusion.ros.node_tools import (
 from swarm_fusion.ros.qos import LATCHED, STEP, sensor_qos
 from swarm_msgs.msg import Beacon, BeaconArray, ControllerState, FusionState
 
-from swarm_pso_apf.apf import scan_to_sensors
 from swarm_pso_apf.errors import MotionError
 from swarm_pso_apf.explore import (
     Climb,
@@ -48,10 +47,10 @@ from swarm_pso_apf.explore import (
     explore_on_map,
     explore_step,
 )
-from swarm_pso_apf.geometry import yaw_of
 from swarm_pso_apf.motion import Body, MotionParams, MotionState, initial_state, motion_step
 from swarm_pso_apf.planner import FreeGrid
 from swarm_pso_apf.pso import PsoParams
+from swarm_pso_apf.ros.messages import pose_of, sensors_of
 
 __all__ = ['ControllerNode', 'main']
 
@@ -154,9 +153,7 @@ class ControllerNode(Node):
                                   throttle_duration_sec=5.0)
 
     def _on_odom(self, msg: Odometry) -> None:
-        p = msg.pose.pose
-        q = p.orientation
-        pose = (p.position.x, p.position.y, yaw_of(q.x, q.y, q.z, q.w))
+        pose = pose_of(msg)
         if not all(math.isfinite(v) for v in pose):
             self._drop('odom with a non-finite pose')
             return
@@ -167,9 +164,7 @@ class ControllerNode(Node):
             self._try(step)
 
     def _on_scan(self, msg: LaserScan) -> None:
-        ranges = scan_to_sensors(msg.angle_min, msg.angle_increment,
-                                 np.asarray(msg.ranges, dtype=np.float64), msg.range_min,
-                                 msg.range_max)
+        ranges = sensors_of(msg)
         self.latest_ranges = ranges
         step = step_of(msg.header.stamp, self.motion.dt)
         slot = self.steps.slot(step)

@@ -28,9 +28,9 @@ from sensor_msgs.msg import LaserScan
 from swarm_fusion.ros.node_tools import StepSlots, declare, run_nodes, step_of
 from swarm_fusion.ros.qos import LATCHED, STEP, sensor_qos
 
-from swarm_pso_apf.apf import scan_to_sensors
-from swarm_pso_apf.geometry import quaternion_of, yaw_of
+from swarm_pso_apf.geometry import quaternion_of
 from swarm_pso_apf.localise import WallField, track
+from swarm_pso_apf.ros.messages import pose_of, sensors_of
 
 __all__ = ['LocaliserNode', 'main']
 
@@ -79,9 +79,7 @@ class LocaliserNode(Node):
             self._try(step)
 
     def _on_odom(self, msg: Odometry) -> None:
-        p = msg.pose.pose
-        q = p.orientation
-        pose = (p.position.x, p.position.y, yaw_of(q.x, q.y, q.z, q.w))
+        pose = pose_of(msg)
         if not all(math.isfinite(v) for v in pose):
             self.dropped += 1
             self.get_logger().warning(f'odom with a non-finite pose dropped ({self.dropped} so '
@@ -92,9 +90,7 @@ class LocaliserNode(Node):
             self._try(step)
 
     def _on_scan(self, msg: LaserScan) -> None:
-        ranges = scan_to_sensors(msg.angle_min, msg.angle_increment,
-                                 np.asarray(msg.ranges, dtype=np.float64), msg.range_min,
-                                 msg.range_max)
+        ranges = sensors_of(msg)
         self.latest_ranges = ranges
         step = step_of(msg.header.stamp, self.dt)
         if self.steps.fill(step, ranges=ranges):

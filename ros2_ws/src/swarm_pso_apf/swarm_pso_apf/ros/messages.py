@@ -1,0 +1,26 @@
+"""What the robot's nodes read out of their sensor messages, written once for all of them."""
+
+from __future__ import annotations
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import LaserScan
+
+from swarm_pso_apf.apf import scan_to_sensors
+from swarm_pso_apf.geometry import yaw_of
+
+__all__ = ['pose_of', 'sensors_of']
+
+
+def pose_of(msg: Odometry) -> tuple[float, float, float]:
+    """(x, y, heading) of an odometry message (possibly not finite: the caller checks)."""
+    p = msg.pose.pose
+    q = p.orientation
+    return p.position.x, p.position.y, yaw_of(q.x, q.y, q.z, q.w)
+
+
+def sensors_of(msg: LaserScan) -> np.ndarray:
+    """The 16 Table-1 sensor readings (16,) of any planar scan (:func:`scan_to_sensors`)."""
+    return scan_to_sensors(msg.angle_min, msg.angle_increment,
+                           np.asarray(msg.ranges, dtype=np.float64), msg.range_min,
+                           msg.range_max)
