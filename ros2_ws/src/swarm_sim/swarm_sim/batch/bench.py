@@ -20,7 +20,10 @@ Parts (``--quick`` runs a small subset of each, for CI):
   seconds per simulated second and peak resident memory of the whole process tree;
 * realtime: ``--mode realtime`` N = 10, 30: the fraction of steps that missed their dt deadline;
 * recorder: in every composed run, messages published (every ``publish`` call in the process is
-  counted) against messages in the bag, per topic.
+  counted) against messages in the bag, per topic;
+* sweep: the wall time of many small runs through :func:`run_batch` on every core, as users
+  run them: 100 runs of 10 robots x 3,000 steps (the tiled scenario, so that every run steps
+  the same count), and ``swarm paper table4`` (40 runs of 3-10 robots on ``fig10_mine``).
 """
 
 from __future__ import annotations
@@ -90,16 +93,19 @@ class Plan:
     composed: tuple[tuple[int, int], ...]
     processes: tuple[tuple[int, int], ...]
     realtime: tuple[tuple[int, int], ...]
+    sweep: tuple[int, int, int]  # (runs, robots, steps)
+    table4: bool  # time swarm paper table4
 
 
 def plan(quick: bool) -> Plan:
     """The full plan, or the quick one (under a minute, for CI)."""
     if quick:
         return Plan(engine=((10, 100), (100, 50)), ray_robots=20, composed=((3, 60),),
-                    processes=(), realtime=((3, 30),))
+                    processes=(), realtime=((3, 30),), sweep=(4, 5, 100), table4=False)
     return Plan(engine=((10, 500), (100, 300), (1000, 150), (10000, 40)), ray_robots=100,
                 composed=((3, 400), (10, 300), (30, 150), (50, 100)),
-                processes=((3, 300), (10, 200)), realtime=((10, 200), (30, 200)))
+                processes=((3, 300), (10, 200)), realtime=((10, 200), (30, 200)),
+                sweep=(100, 10, 3000), table4=True)
 
 
 def machine() -> dict[str, Any]:
@@ -346,6 +352,38 @@ def bench_fields(name: str = 'mine_roadway') -> dict[str, Any]:
 # --- all of it -----------------------------------------------------------------------------------
 
 
+def bench_sweep(runs: int, n: int, steps: int, work: Path, jobs: int) -> dict[str, Any]:
+    """Wall time of ``runs`` runs of ``n`` robots x ``steps`` steps (fusion-pso on the tiled
+    scenario, seeds 1..runs) through :func:`run_batch` on ``jobs`` processes."""
+    from swarm_sim.batch.batch import Job, run_batch
+
+    path = work / f'sweep_{n}.yaml'
+    path.write_text(yaml.safe_dump(tiled_mine_mapping(n, steps), sort_keys=False))
+    batch = [Job(str(path), 'fusion-pso', n, seed) for seed in range(1, runs + 1)]
+    t0 = time.perf_counter()
+    rows = run_batch(batch, jobs, desc='bench sweep')
+    wall = time.perf_counter() - t0
+    stepped = sum(int(r['steps']) for r in rows)
+    return {'runs': runs, 'robots': n, 'steps': steps, 'jobs': jobs, 'wall_s': round(wall, 2),
+            'run_steps_per_s': round(stepped / wall)}
+
+
+def bench_table4(work: Path, jobs: int) -> float:
+    """Wall time (s) of ``swarm paper table4`` as shipped (40 runs), on ``jobs`` processes."""
+    import argparse
+    import contextlib
+    import io
+
+    from swarm_sim.paper import table4
+
+    args = argparse.Namespace(out=str(work / 'table4'), repeats=10, seed=1, jobs=jobs,
+                              scenario='fig10_mine')
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()):
+        table4.run(args)
+    return round(time.perf_counter() - t0, 2)
+
+
 def run_benchmarks(quick: bool, out: Path, say: Any = print) -> dict[str, Any]:
     """Run the plan, write ``out/results.json``; returns the results."""
     import shutil
@@ -370,6 +408,16 @@ def run_benchmarks(quick: bool, out: Path, say: Any = print) -> dict[str, Any]:
             say(f'bench: graph {mode} {"processes" if processes else "composed"}, {n} robots, '
                 f'{steps} steps')
             results[key].append(bench_graph(n, steps, work, processes, mode))
+    runs, n, steps = p.sweep
+    jobs = os.cpu_count() or 1
+    say(f'bench: sweep, {runs} runs of {n} robots x {steps} steps on {jobs} processes')
+    sweep = bench_sweep(runs, n, steps, work, jobs)
+    if runs == 100 and n == 10 and steps == 3000:
+        sweep['runs100_wall_s'] = sweep['wall_s']
+    if p.table4:
+        say(f'bench: sweep, swarm paper table4 on {jobs} processes')
+        sweep['table4_wall_s'] = bench_table4(work, jobs)
+    results['sweep'] = sweep
     composed = [r for r in results['graph_composed'] if 'messages_per_s' in r]
     if composed:
         top = max(composed, key=lambda r: r['messages_per_s'])
@@ -416,6 +464,13 @@ def format_table(r: dict[str, Any]) -> str:
                 f" ({g['published']:,} / {g['recorded']:,})" if 'published' in g else 'n/a'
             lines.append(f"| {label} | {g['robots']} | {g['rtf']:g}x | {g['cpu_s_per_sim_s']:g} "
                          f"| {g['peak_rss_mib']:g} | {g['messages_per_s']:,} | {rec} |")
+    sw = r.get('sweep')
+    if sw is not None:
+        lines += ['', f"Sweep ({sw['jobs']} processes): {sw['runs']} runs of {sw['robots']} "
+                  f"robots x {sw['steps']:,} steps in {sw['wall_s']:g} s "
+                  f"({sw['run_steps_per_s']:,} run-steps/s)" +
+                  (f"; swarm paper table4 (40 runs) in {sw['table4_wall_s']:g} s"
+                   if 'table4_wall_s' in sw else '')]
     lines += ['', '| realtime, N | steps | steps missing the dt deadline | late ticks '
               '| stale commands |', '|---:|---:|---:|---:|---:|']
     for g in r['realtime']:
