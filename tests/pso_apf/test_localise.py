@@ -66,3 +66,14 @@ def test_one_robot_is_tracked_as_it_is_among_many() -> None:
     for i in range(3):
         one = track(est[i:i + 1], est[i:i + 1], est[i:i + 1], rays[i:i + 1], ROOM)
         assert one.tobytes() == many[i:i + 1].tobytes()
+
+
+def test_an_increment_past_float_range_restarts_from_the_odometry() -> None:
+    # Robot 0: odometry from x = -1e308 to +1e308, an increment of inf: its estimate would not
+    # be finite, so it takes the odometry itself. Robot 1, moved 0.1 m, is tracked as usual.
+    last = np.array([[-1e308, 1.5, 0.0], [1.0, 1.5, 0.0]])
+    now = np.array([[1e308, 1.5, 0.0], [1.1, 1.5, 0.0]])
+    est = np.array([[1.5, 1.5, 0.0], [1.0, 1.5, 0.0]])
+    out = track(est, last, now, np.full((2, 16), np.inf), ROOM)
+    assert out[0].tolist() == [1e308, 1.5, 0.0]
+    assert out[1] == pytest.approx([1.1, 1.5, 0.0], abs=1e-12)

@@ -118,7 +118,8 @@ def track(estimate: NDArray[np.float64], last_odometry: NDArray[np.float64],
           ) -> NDArray[np.float64]:
     """The new pose estimates (N, 3): last ``estimate`` moved by the odometry's increment from
     ``last_odometry`` to ``odometry`` (N, 3 each), then corrected against ``walls`` with the
-    rays' ``ranges`` (N, 16) (m; +inf or NaN: no return)."""
+    rays' ``ranges`` (N, 16) (m; +inf or NaN: no return). A robot whose estimate would not be
+    finite starts again from its ``odometry``."""
     predicted = _compose(estimate, _relative(last_odometry, odometry))
     x, y, th = predicted[:, 0], predicted[:, 1], predicted[:, 2]
     r = np.where(np.isfinite(ranges), ranges, np.nan).T  # (16, N): sums run ray by ray
@@ -159,4 +160,6 @@ def track(estimate: NDArray[np.float64], last_odometry: NDArray[np.float64],
     out[:, 0] += step[:, 0] * scale
     out[:, 1] += step[:, 1] * scale
     out[:, 2] = wrap_angle(th + np.clip(step[:, 2], -MAX_TURN, MAX_TURN))
-    return np.where(np.isfinite(out), out, predicted)
+    out = np.where(np.isfinite(out), out, predicted)
+    # An increment past float range (a corrupt odometry jump): start again from the odometry.
+    return np.where(np.all(np.isfinite(out), axis=1, keepdims=True), out, odometry)

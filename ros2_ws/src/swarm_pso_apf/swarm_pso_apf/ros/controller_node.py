@@ -50,7 +50,7 @@ from swarm_pso_apf.explore import (
 from swarm_pso_apf.motion import Body, MotionParams, MotionState, initial_state, motion_step
 from swarm_pso_apf.planner import FreeGrid
 from swarm_pso_apf.pso import PsoParams
-from swarm_pso_apf.ros.messages import pose_of, sensors_of
+from swarm_pso_apf.ros.messages import free_of, pose_of, sensors_of
 
 __all__ = ['ControllerNode', 'main']
 
@@ -186,11 +186,9 @@ class ControllerNode(Node):
 
     def _on_map(self, msg: OccupancyGrid) -> None:
         try:
-            free = np.asarray(msg.data, dtype=np.int16).reshape(msg.info.height,
-                                                                msg.info.width) == 0
-            origin = (float(msg.info.origin.position.x), float(msg.info.origin.position.y))
+            free, origin, resolution = free_of(msg)
             self.grids, self.coverage, self.explore = explore_on_map(
-                free, origin, float(msg.info.resolution), self.body.radius,
+                free, origin, resolution, self.body.radius,
                 self.motion.explore_cell, self.swarm_size)
         except (ValueError, MotionError) as err:
             self.get_logger().error(f'map not usable for planning: {err}')

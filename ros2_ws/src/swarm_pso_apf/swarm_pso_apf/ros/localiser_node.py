@@ -11,8 +11,8 @@ its range bounds and its gas samples are where the robot is, not where its wheel
 
 In lockstep step k is published once its odom, its scan and the map are in; otherwise every
 odom gives an estimate with the latest scan (dead reckoning alone until the first scan).
-Non-finite odometry is dropped with a warning (an estimate that would not be finite restarts
-from the odometry); the node never dies of a message.
+Non-finite odometry is dropped with a warning (and the tracker restarts from the odometry
+where an estimate would not be finite); the node never dies of a message.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from swarm_fusion.ros.qos import LATCHED, STEP, sensor_qos
 
 from swarm_pso_apf.geometry import quaternion_of
 from swarm_pso_apf.localise import WallField, track
-from swarm_pso_apf.ros.messages import pose_of, sensors_of
+from swarm_pso_apf.ros.messages import free_of, pose_of, sensors_of
 
 __all__ = ['LocaliserNode', 'main']
 
@@ -38,7 +38,6 @@ __all__ = ['LocaliserNode', 'main']
 @dataclass
 class _Step:
     odom: Odometry | None = None
-    pose: tuple[float, float, float] | None = None
     ranges: np.ndarray | None = None
 
 
@@ -68,10 +67,7 @@ class LocaliserNode(Node):
 
     def _on_map(self, msg: OccupancyGrid) -> None:
         try:
-            free = np.asarray(msg.data, dtype=np.int16).reshape(msg.info.height,
-                                                                msg.info.width) == 0
-            origin = (float(msg.info.origin.position.x), float(msg.info.origin.position.y))
-            self.walls = WallField.of(free, origin, float(msg.info.resolution))
+            self.walls = WallField.of(*free_of(msg))
         except ValueError as err:
             self.get_logger().error(f'map not usable for localisation: {err}')
             return
@@ -79,14 +75,13 @@ class LocaliserNode(Node):
             self._try(step)
 
     def _on_odom(self, msg: Odometry) -> None:
-        pose = pose_of(msg)
-        if not all(math.isfinite(v) for v in pose):
+        if not all(math.isfinite(v) for v in pose_of(msg)):
             self.dropped += 1
             self.get_logger().warning(f'odom with a non-finite pose dropped ({self.dropped} so '
                                       'far)', throttle_duration_sec=5.0)
             return
         step = step_of(msg.header.stamp, self.dt)
-        if self.steps.fill(step, odom=msg, pose=pose):
+        if self.steps.fill(step, odom=msg):
             self._try(step)
 
     def _on_scan(self, msg: LaserScan) -> None:
@@ -98,30 +93,25 @@ class LocaliserNode(Node):
 
     def _try(self, step: int) -> None:
         slot = self.steps.get(step)
-        if slot is None or slot.pose is None or slot.odom is None or self.walls is None:
+        if slot is None or slot.odom is None or self.walls is None:
             return
         if self.lockstep and slot.ranges is None:
             return
         ranges = slot.ranges if slot.ranges is not None else self.latest_ranges
         try:
-            self._answer(slot.odom, slot.pose, ranges)
+            self._answer(slot.odom, ranges)
         except Exception as err:  # never let a callback kill the spin loop
             self.get_logger().error(f'step {step}: no pose estimated: {err}')
         self.steps.finish(step)
 
-    def _answer(self, odom: Odometry, pose: tuple[float, float, float],
-                ranges: np.ndarray | None) -> None:
+    def _answer(self, odom: Odometry, ranges: np.ndarray | None) -> None:
         assert self.walls is not None
-        p = np.array([pose])
+        p = np.array([pose_of(odom)])
         if self.estimate is None or self.last_odometry is None:  # deployed where odom says
             self.estimate, self.last_odometry = p.copy(), p.copy()
         rays = ranges[None, :] if ranges is not None else np.full((1, 16), np.inf)
-        estimate = track(self.estimate, self.last_odometry, p, rays, self.walls)
-        if not np.all(np.isfinite(estimate)):  # an odometry jump past float range
-            self.get_logger().warning('pose estimate not finite: restarted from the odometry',
-                                      throttle_duration_sec=5.0)
-            estimate = p.copy()
-        self.estimate, self.last_odometry = estimate, p
+        self.estimate = track(self.estimate, self.last_odometry, p, rays, self.walls)
+        self.last_odometry = p
         out = Odometry()
         out.header.stamp, out.header.frame_id = odom.header.stamp, self.frame_id
         out.child_frame_id = self.child_frame_id

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import OccupancyGrid, Odometry
 from sensor_msgs.msg import LaserScan
 
 from swarm_pso_apf.apf import scan_to_sensors
 from swarm_pso_apf.geometry import yaw_of
 
-__all__ = ['pose_of', 'sensors_of']
+__all__ = ['free_of', 'pose_of', 'sensors_of']
 
 
 def pose_of(msg: Odometry) -> tuple[float, float, float]:
@@ -24,3 +24,11 @@ def sensors_of(msg: LaserScan) -> np.ndarray:
     return scan_to_sensors(msg.angle_min, msg.angle_increment,
                            np.asarray(msg.ranges, dtype=np.float64), msg.range_min,
                            msg.range_max)
+
+
+def free_of(msg: OccupancyGrid) -> tuple[np.ndarray, tuple[float, float], float]:
+    """(free cells (rows, cols) bool, origin (m), resolution (m)) of a map message: free where
+    the occupancy is 0 (unknown and occupied are not). ValueError when data and size differ."""
+    free = np.asarray(msg.data, dtype=np.int16).reshape(msg.info.height, msg.info.width) == 0
+    origin = (float(msg.info.origin.position.x), float(msg.info.origin.position.y))
+    return free, origin, float(msg.info.resolution)
