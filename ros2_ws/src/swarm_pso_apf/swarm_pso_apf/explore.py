@@ -346,8 +346,8 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
                                                                 climb.step)
                         sample_next[i] += 1
         climbed = False
-        near_sink = bool(np.any(np.hypot(*(sinks[i] - position[i]).T) < p.sink_radius))
-        if renew and wide and climb is not None and not near_sink:
+        if renew and wide and climb is not None and not np.any(
+                np.hypot(*(sinks[i] - position[i]).T) < p.sink_radius):  # not near a sink
             recent = samples[i][np.isfinite(samples[i, :, 3])
                                 & (samples[i, :, 3] > climb.step - SAMPLE_AGE)]
             up = gas_slope(recent[:, :2], recent[:, 2])
