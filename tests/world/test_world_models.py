@@ -356,9 +356,7 @@ def test_the_mixing_hash_is_splitmix64() -> None:
                 (0x06C45D188009454F, 9817491932198370423)]
     for want in expected:
         state = state + _GOLDEN
-        before = state.copy()
-        assert [int(v) for v in _mix(state)] == list(want)
-        assert np.array_equal(state, before)  # the argument is left as it was
+        assert [int(_mix(v)) for v in state] == list(want)
 
 
 # --- sub-areas and Table 2 ------------------------------------------------------------------

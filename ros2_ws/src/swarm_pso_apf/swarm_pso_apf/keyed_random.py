@@ -14,6 +14,7 @@ from __future__ import annotations
 from enum import IntEnum
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ['SOURCE', 'Stream', 'normal', 'uniform', 'uniform_at']
@@ -44,20 +45,58 @@ class Stream(IntEnum):
     SENSOR_DROPOUT = 12
 
 
-def _mix(z: NDArray[np.uint64]) -> NDArray[np.uint64]:
-    """SplitMix64 finaliser: a bijective 64-bit avalanche hash (wrapping arithmetic).
+# The hash as one compiled loop (numba, integer arithmetic only: the numbers are exactly those of
+# the plain numpy formulation it replaced). A draw made for one robot by a node and for the whole
+# swarm by the engine goes through the same loop.
 
-    ``z`` is left as it is; the work is done in place on one new array (the draws of a large
-    swarm are tens of thousands a step, and every temporary costs).
-    """
-    z = z ^ (z >> np.uint64(30))
-    z *= _M1
-    t = z >> np.uint64(27)
-    z ^= t
-    z *= _M2
-    np.right_shift(z, np.uint64(31), out=t)
-    z ^= t
-    return z
+
+@njit(cache=True)
+def _mix(z: np.uint64) -> np.uint64:
+    """SplitMix64 finaliser: a bijective 64-bit avalanche hash (wrapping arithmetic)."""
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
+def _key_of(seed: np.uint64, robot: np.uint64, step: np.uint64, stream: np.uint64) -> np.uint64:
+    h = _mix(seed * _GOLDEN + np.uint64(1))
+    h = _mix(h ^ _mix(robot + _GOLDEN))
+    h = _mix(h ^ _mix(step * _GOLDEN + np.uint64(2)))
+    return _mix(h ^ _mix(stream + np.uint64(3) * _GOLDEN))
+
+
+@njit(cache=True)
+def _unit(key: np.uint64, index: np.uint64) -> float:
+    h = _mix(key ^ _mix(index * _GOLDEN + np.uint64(4))) >> np.uint64(11)
+    return (float(h) + 0.5) * _TWO_POW_MINUS_53
+
+
+@njit(cache=True)
+def _uniform_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
+                    step: NDArray[np.uint64], stream: np.uint64, index: NDArray[np.uint64]
+                    ) -> NDArray[np.float64]:
+    """Draws (K, J): key k (seed, robot, step broadcast to K) at every index j (J,)."""
+    k_count = max(len(seed), len(robot), len(step))
+    out = np.empty((k_count, len(index)))
+    for k in range(k_count):
+        key = _key_of(seed[k % len(seed)], robot[k % len(robot)], step[k % len(step)], stream)
+        for j in range(len(index)):
+            out[k, j] = _unit(key, index[j])
+    return out
+
+
+@njit(cache=True)
+def _uniform_at_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
+                       step: NDArray[np.uint64], stream: np.uint64, index: NDArray[np.uint64]
+                       ) -> NDArray[np.float64]:
+    """One draw per element (K,): key k at index k (all broadcast to K)."""
+    k_count = max(len(seed), len(robot), len(step), len(index))
+    out = np.empty(k_count)
+    for k in range(k_count):
+        key = _key_of(seed[k % len(seed)], robot[k % len(robot)], step[k % len(step)], stream)
+        out[k] = _unit(key, index[k % len(index)])
+    return out
 
 
 def _as_u64(value: ArrayLike) -> NDArray[np.uint64]:
@@ -68,46 +107,40 @@ def _as_u64(value: ArrayLike) -> NDArray[np.uint64]:
     return np.atleast_1d(arr.astype(np.int64).astype(np.uint64))
 
 
-def _key(seed: int, robot: ArrayLike, step: ArrayLike, stream: int) -> NDArray[np.uint64]:
-    with np.errstate(over='ignore'):
-        h = _mix(_as_u64(seed) * _GOLDEN + np.uint64(1))
-        r, s = np.broadcast_arrays(_as_u64(robot), _as_u64(step))
-        h = _mix(h ^ _mix(r + _GOLDEN))
-        h = _mix(h ^ _mix(s * _GOLDEN + np.uint64(2)))
-        return _mix(h ^ _mix(_as_u64(stream) + np.uint64(3) * _GOLDEN))
+def _keys(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, *more: ArrayLike
+          ) -> tuple[tuple[int, ...], list[NDArray[np.uint64]]]:
+    """The broadcast shape of the key parts and each part flat: of length 1 or the full size
+    (the kernels index them modulo their length)."""
+    parts = [_as_u64(v) for v in (seed, robot, step, *more)]
+    shape = np.broadcast_shapes(*(p.shape for p in parts))
+    flat = [p.reshape(-1) if p.size == 1 else np.ascontiguousarray(
+        np.broadcast_to(p, shape)).reshape(-1) for p in parts]
+    return shape, flat
 
 
-def _draw(key: NDArray[np.uint64], index: NDArray[np.uint64]) -> NDArray[np.float64]:
-    with np.errstate(over='ignore'):
-        h = _mix(key ^ _mix(index * _GOLDEN + np.uint64(4)))
-    h >>= np.uint64(11)
-    out = h.astype(np.float64)
-    out += 0.5
-    out *= _TWO_POW_MINUS_53
-    return out
-
-
-def uniform(seed: int, robot: ArrayLike, step: ArrayLike, stream: int, n: int = 1
+def uniform(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int, n: int = 1
             ) -> NDArray[np.float64]:
-    """Uniform numbers strictly inside (0, 1), shape ``broadcast(robot, step).shape + (n,)``.
+    """Uniform numbers strictly inside (0, 1), shape ``broadcast(seed, robot, step).shape +
+    (n,)``.
 
-    Robot and step are at least 1-D in the result (a scalar robot gives a leading axis of 1).
+    Robot and step are at least 1-D in the result (a scalar robot gives a leading axis of 1);
+    ``seed`` is one seed or one per element (a sweep's runs stepped together).
     """
-    key = _key(seed, robot, step, stream)
-    return _draw(key[..., None], np.arange(n, dtype=np.uint64))
+    shape, (sd, rb, st) = _keys(seed, robot, step)
+    out = _uniform_kernel(sd, rb, st, np.uint64(stream), np.arange(n, dtype=np.uint64))
+    return out.reshape(*shape, n)
 
 
-def uniform_at(seed: int, robot: ArrayLike, step: ArrayLike, stream: int, index: ArrayLike
-               ) -> NDArray[np.float64]:
+def uniform_at(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int,
+               index: ArrayLike) -> NDArray[np.float64]:
     """Single draws picked by index, element-wise: ``uniform_at(s, r, k, S, j)`` equals
-    ``uniform(s, r, k, S, n)[..., j]`` for any n > j, without drawing the other n - 1 (robot,
-    step and index broadcast together)."""
-    key = _key(seed, robot, step, stream)
-    key, idx = np.broadcast_arrays(key, _as_u64(index))
-    return _draw(key, idx)
+    ``uniform(s, r, k, S, n)[..., j]`` for any n > j, without drawing the other n - 1 (seed,
+    robot, step and index broadcast together)."""
+    shape, (sd, rb, st, ix) = _keys(seed, robot, step, index)
+    return _uniform_at_kernel(sd, rb, st, np.uint64(stream), ix).reshape(shape)
 
 
-def normal(seed: int, robot: ArrayLike, step: ArrayLike, stream: int, n: int = 1
+def normal(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int, n: int = 1
            ) -> NDArray[np.float64]:
     """Standard normal numbers (Box-Muller on two keyed uniforms), shape as :func:`uniform`."""
     u = uniform(seed, robot, step, stream, 2 * n)
