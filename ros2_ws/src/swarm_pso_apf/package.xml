@@ -15,6 +15,7 @@
   <exec_depend>swarm_msgs</exec_depend>
   <exec_depend>swarm_fusion</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

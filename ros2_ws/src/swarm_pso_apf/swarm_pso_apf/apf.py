@@ -2,43 +2,87 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap
 
-__all__ = ['attraction', 'repulsion', 'scan_to_sensors']
+__all__ = ['attraction', 'attraction_one', 'repulsion', 'repulsion_one', 'scan_to_sensors']
+
+
+# Written once for one robot, compiled (numba, IEEE arithmetic); the controller's compiled step
+# calls these, and the functions below apply them to every robot of an array.
 
 
 # Eq. 19: F'_iG = x'_i - x_i (here divided by dt, so that forces are velocities, m/s).
-def attraction(expected: NDArray[np.float64], position: NDArray[np.float64], gain: float,
-               dt: float) -> NDArray[np.float64]:
-    """(N, 2) attraction towards the expected position (m/s)."""
-    return np.asarray(gain * (expected - position) / dt)
+@njit(cache=True)
+def attraction_one(ex: float, ey: float, x: float, y: float, gain: float, dt: float
+                   ) -> tuple[float, float]:
+    """The attraction towards the expected position (ex, ey) of a robot at (x, y) (m/s)."""
+    return gain * (ex - x) / dt, gain * (ey - y) / dt
 
 
 # Eq. 19: F'_iO = sum_j dS_ij, dS_ij = S_R - S_ij along sensor j, pointing away from the
 # obstacle. No return (+inf) adds nothing.
+@njit(cache=True)
+def repulsion_one(ranges: NDArray[np.float64], heading: float, sensor_range: float,
+                  gain: float) -> tuple[float, float]:
+    """The repulsion of one robot's 16 readings (m/s per m of increment x gain); a reading that
+    is not finite (no return, NaN) adds nothing. Summed sensor by sensor, in order."""
+    fx = fy = 0.0
+    for j in range(len(ranges)):
+        r = ranges[j]
+        increment = sensor_range - min(max(r, 0.0), sensor_range) if math.isfinite(r) else 0.0
+        angle = heading + SENSOR_ANGLES[j]
+        ax, ay = increment * -math.cos(angle), increment * -math.sin(angle)
+        if j == 0:
+            fx, fy = ax, ay
+        else:
+            fx, fy = fx + ax, fy + ay
+    return gain * fx, gain * fy
+
+
+@njit(cache=True)
+def _attraction_all(expected: NDArray[np.float64], position: NDArray[np.float64], gain: float,
+                    dt: float) -> NDArray[np.float64]:
+    out = np.empty((len(position), 2))
+    for i in range(len(position)):
+        out[i, 0], out[i, 1] = attraction_one(expected[i, 0], expected[i, 1], position[i, 0],
+                                              position[i, 1], gain, dt)
+    return out
+
+
+@njit(cache=True)
+def _repulsion_all(ranges: NDArray[np.float64], headings: NDArray[np.float64],
+                   sensor_range: float, gain: float) -> NDArray[np.float64]:
+    out = np.empty((len(headings), 2))
+    for i in range(len(headings)):
+        out[i, 0], out[i, 1] = repulsion_one(ranges[i], headings[i], sensor_range, gain)
+    return out
+
+
+def attraction(expected: NDArray[np.float64], position: NDArray[np.float64], gain: float,
+               dt: float) -> NDArray[np.float64]:
+    """(N, 2) attraction towards the expected position (m/s), Eq. 19."""
+    return _attraction_all(np.ascontiguousarray(expected, dtype=np.float64),
+                           np.ascontiguousarray(position, dtype=np.float64), gain, dt)
+
+
 def repulsion(ranges: NDArray[np.float64], headings: NDArray[np.float64], sensor_range: float,
               gain: float) -> NDArray[np.float64]:
-    """(N, 2) repulsion from every ray's reading increment (m/s per m of increment x gain).
+    """(N, 2) repulsion from every ray's reading increment (m/s per m of increment x gain),
+    Eq. 19.
 
     Args:
         ranges: (N, 16) readings S_ij (m), +inf where nothing is in range; NaN counts as none.
         headings: (N,) robot headings (rad).
         sensor_range: S_R (m).
     """
-    seen = np.isfinite(ranges)
-    increment = np.where(seen, sensor_range - np.clip(np.where(seen, ranges, 0.0), 0.0,
-                                                      sensor_range), 0.0)
-    angles = headings[:, None] + SENSOR_ANGLES[None, :]
-    # Laid out (16, 2, N), so that the sum over the sensors runs over the outer axis: sensor by
-    # sensor in order, for one robot as for many (the nodes and the batch engine agree bit for
-    # bit), and without the strided (N, 16, 2) reduction's cost.
-    away = np.empty((ranges.shape[1], 2, len(headings)))
-    away[:, 0] = (increment * -np.cos(angles)).T
-    away[:, 1] = (increment * -np.sin(angles)).T
-    return np.asarray(gain * np.add.reduce(away, axis=0).T)
+    return _repulsion_all(np.ascontiguousarray(ranges, dtype=np.float64),
+                          np.ascontiguousarray(headings, dtype=np.float64), sensor_range, gain)
 
 
 def scan_to_sensors(angle_min: float, angle_increment: float, ranges: NDArray[np.float64],

@@ -2,12 +2,50 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
-from swarm_pso_apf.geometry import wrap_angle
+from swarm_pso_apf.geometry import wrap_one
 
-__all__ = ['steer']
+__all__ = ['aim_of', 'steer', 'steer_one']
+
+
+@njit(cache=True)
+def steer_one(dx: float, dy: float, aim: float, heading: float, v_max: float,
+              omega_max: float, dt: float) -> tuple[float, float]:
+    """(v, omega) of one robot along the desired velocity (dx, dy) (m/s) whose direction
+    ``aim`` = atan2(dy, dx) the caller computed with numpy (:func:`steer`)."""
+    if not (math.isfinite(dx) and math.isfinite(dy) and math.isfinite(heading)):
+        return 0.0, 0.0
+    speed = math.hypot(dx, dy)
+    if not speed > 1e-9:
+        return 0.0, 0.0
+    beta = wrap_one(aim - heading)
+    omega = min(max(beta / dt, -omega_max), omega_max)
+    return min(v_max, speed) * max(math.cos(beta), 0.0), omega
+
+
+def aim_of(desired: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(N,) the direction of each desired velocity (N, 2) (rad), Eq. 3; 0 where it is not
+    finite. numpy's atan2, which rounds differently from the compiled one: kept as it is."""
+    d = np.where(np.all(np.isfinite(desired), axis=-1)[:, None], desired, 0.0)
+    return np.asarray(np.arctan2(d[:, 1], d[:, 0]))
+
+
+@njit(cache=True)
+def _steer_all(desired: NDArray[np.float64], aim: NDArray[np.float64],
+               headings: NDArray[np.float64], v_max: NDArray[np.float64],
+               omega_max: NDArray[np.float64], dt: float
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    n = len(headings)
+    v, omega = np.empty(n), np.empty(n)
+    for i in range(n):
+        v[i], omega[i] = steer_one(desired[i, 0], desired[i, 1], aim[i], headings[i], v_max[i],
+                                   omega_max[i], dt)
+    return v, omega
 
 
 def steer(desired: NDArray[np.float64], headings: NDArray[np.float64],
@@ -22,12 +60,10 @@ def steer(desired: NDArray[np.float64], headings: NDArray[np.float64],
     on the spot rather than reversing or sweeping a wide arc. Non-finite inputs give (0, 0).
     ``v_max`` and ``omega_max`` are one limit for all or one per robot (N,).
     """
-    ok = np.all(np.isfinite(desired), axis=-1) & np.isfinite(headings)
-    d = np.where(ok[:, None], desired, 0.0)
-    speed = np.hypot(d[:, 0], d[:, 1])
-    target = np.arctan2(d[:, 1], d[:, 0])
-    beta = wrap_angle(target - np.where(ok, headings, 0.0))
-    omega = np.clip(beta / dt, -np.asarray(omega_max), omega_max)
-    v = np.minimum(v_max, speed) * np.maximum(np.cos(beta), 0.0)
-    moving = ok & (speed > 1e-9)
-    return np.where(moving, v, 0.0), np.where(moving, omega, 0.0)
+    desired = np.ascontiguousarray(desired, dtype=np.float64)
+    headings = np.ascontiguousarray(headings, dtype=np.float64)
+    n = len(headings)
+    return _steer_all(desired, aim_of(desired), headings,
+                      np.ascontiguousarray(np.broadcast_to(np.asarray(v_max, np.float64), n)),
+                      np.ascontiguousarray(np.broadcast_to(np.asarray(omega_max, np.float64), n)),
+                      dt)

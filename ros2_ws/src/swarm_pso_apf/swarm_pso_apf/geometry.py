@@ -8,13 +8,15 @@ and kernels import them from here.
 from __future__ import annotations
 
 import math
-from typing import TypeVar
+from collections.abc import Callable
+from typing import TypeVar, cast
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 __all__ = ['SENSOR_ANGLES', 'quaternion_of', 'through_quaternion', 'wrap', 'wrap_angle',
-           'yaw_of']
+           'wrap_one', 'yaw_of']
 
 #: Table 1: sensor j (1-based) at -7pi/8 + (j - 1) pi/8 relative to the heading (rad); sensor 8
 #: looks straight ahead.
@@ -27,6 +29,10 @@ def wrap(angle: A) -> A:
     """An angle (a float or an array) wrapped into [-pi, pi); plain arithmetic, so that the
     compiled kernels compile this very function (``numba.njit(wrap)``)."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+#: :func:`wrap` compiled (numba), for the compiled kernels of every package: the one wrap.
+wrap_one = cast(Callable[[float], float], njit(cache=True)(wrap))
 
 
 def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ['SOURCE', 'Stream', 'normal', 'uniform', 'uniform_at']
+__all__ = ['SOURCE', 'Stream', 'key_of', 'normal', 'uniform', 'uniform_at', 'unit_of']
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -59,7 +59,8 @@ def _mix(z: np.uint64) -> np.uint64:
 
 
 @njit(cache=True)
-def _key_of(seed: np.uint64, robot: np.uint64, step: np.uint64, stream: np.uint64) -> np.uint64:
+def key_of(seed: np.uint64, robot: np.uint64, step: np.uint64, stream: np.uint64) -> np.uint64:
+    """The key of the draws (seed, robot, step, stream) (compiled kernels call it)."""
     h = _mix(seed * _GOLDEN + np.uint64(1))
     h = _mix(h ^ _mix(robot + _GOLDEN))
     h = _mix(h ^ _mix(step * _GOLDEN + np.uint64(2)))
@@ -67,7 +68,9 @@ def _key_of(seed: np.uint64, robot: np.uint64, step: np.uint64, stream: np.uint6
 
 
 @njit(cache=True)
-def _unit(key: np.uint64, index: np.uint64) -> float:
+def unit_of(key: np.uint64, index: np.uint64) -> float:
+    """Draw ``index`` of a key: uniform in (0, 1) (compiled kernels call it; ``index`` must be
+    a uint64, as every key part: numba would mix a signed one into floating point)."""
     h = _mix(key ^ _mix(index * _GOLDEN + np.uint64(4))) >> np.uint64(11)
     return (float(h) + 0.5) * _TWO_POW_MINUS_53
 
@@ -80,9 +83,9 @@ def _uniform_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
     k_count = max(len(seed), len(robot), len(step))
     out = np.empty((k_count, len(index)))
     for k in range(k_count):
-        key = _key_of(seed[k % len(seed)], robot[k % len(robot)], step[k % len(step)], stream)
+        key = key_of(seed[k % len(seed)], robot[k % len(robot)], step[k % len(step)], stream)
         for j in range(len(index)):
-            out[k, j] = _unit(key, index[j])
+            out[k, j] = unit_of(key, index[j])
     return out
 
 
@@ -94,8 +97,8 @@ def _uniform_at_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
     k_count = max(len(seed), len(robot), len(step), len(index))
     out = np.empty(k_count)
     for k in range(k_count):
-        key = _key_of(seed[k % len(seed)], robot[k % len(robot)], step[k % len(step)], stream)
-        out[k] = _unit(key, index[k % len(index)])
+        key = key_of(seed[k % len(seed)], robot[k % len(robot)], step[k % len(step)], stream)
+        out[k] = unit_of(key, index[k % len(index)])
     return out
 
 

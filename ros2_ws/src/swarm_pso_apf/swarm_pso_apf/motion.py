@@ -19,22 +19,26 @@ other implementation. Modes per robot:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields
+from typing import TypeAlias
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
-from swarm_pso_apf.apf import attraction, repulsion
-from swarm_pso_apf.control import steer
+from swarm_pso_apf.apf import attraction_one, repulsion_one
+from swarm_pso_apf.control import aim_of, steer_one
 from swarm_pso_apf.errors import MotionError
-from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_angle
-from swarm_pso_apf.keyed_random import Stream, uniform
-from swarm_pso_apf.pso import PsoParams, decay_inertia, pso_iteration
+from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_one
+from swarm_pso_apf.keyed_random import Stream, key_of, unit_of
+from swarm_pso_apf.pso import PsoParams, decay_one, pso_iteration_one
 
 __all__ = ['ESCAPE', 'PSO', 'Body', 'MotionParams', 'MotionState', 'StepResult', 'free_ahead',
            'initial_state', 'motion_step']
 
 PSO, ESCAPE = 0, 1
+STREAM_PSO, STREAM_ESCAPE = np.uint64(Stream.PSO), np.uint64(Stream.ESCAPE)
+_U0, _U1, _U2 = np.uint64(0), np.uint64(1), np.uint64(2)  # draw indices (unsigned, as keys)
 
 
 @dataclass(frozen=True)
@@ -229,78 +233,253 @@ class StepResult:
     state: MotionState
 
 
-def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    n = np.hypot(v[:, 0], v[:, 1])
-    return np.asarray(v / np.maximum(n, 1e-12)[:, None])
-
-
-def _rotate(v: NDArray[np.float64], angle: NDArray[np.float64]) -> NDArray[np.float64]:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]], axis=-1)
-
-
-def _spiral_target(s: MotionState, position: NDArray[np.float64], blind: NDArray[np.bool_],
-                   m: MotionParams, v_max: NDArray[np.float64]
-                   ) -> tuple[NDArray[np.float64], MotionState]:
-    """Expected positions on each blind robot's expanding spiral (r = spacing angle / 2 pi)."""
-    start = blind & ~s.was_blind
-    centre = np.where(start[:, None], position, s.spiral_centre)
-    angle = np.where(start, 0.0, s.spiral_angle)
-    radius = m.spiral_spacing * angle / (2.0 * np.pi)
-    point = centre + radius[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
-    # Advance along the spiral at about v_max, but wait for a robot the walls hold back.
-    lag = np.hypot(*(point - position).T)
-    step = v_max * m.dt / np.maximum(radius, 0.5 * m.spiral_spacing)
-    angle = np.where(blind & (lag < 1.0), angle + step, angle)
-    radius = m.spiral_spacing * angle / (2.0 * np.pi)
-    point = centre + radius[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
-    return point, replace(s, spiral_centre=centre, spiral_angle=angle, was_blind=blind)
-
-
-def _ray_clear(ranges: NDArray[np.float64], headings: NDArray[np.float64],
-               bearing: NDArray[np.float64], distance: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """True where the three rays nearest ``bearing`` see nothing nearer than ``distance``."""
-    rel = wrap_angle(bearing[:, None] - headings[:, None] - SENSOR_ANGLES[None, :])
-    nearest = np.argsort(np.abs(rel), axis=1)[:, :3]
-    seen = np.take_along_axis(ranges, nearest, axis=1)
-    seen = np.where(np.isnan(seen), np.inf, seen)
-    return np.asarray(np.all(seen > np.minimum(distance, 1e9)[:, None], axis=1))
-
+# --- the compiled step ---------------------------------------------------------------------
+# One control step of every robot in two compiled loops (numba, no fastmath: IEEE arithmetic,
+# the numbers of the numpy formulation they replaced), with numpy's atan2 in between (its
+# rounding is numpy's own: it stays numpy's). The equations are the ones of pso.py, apf.py and
+# control.py, called per robot.
 
 _SIN, _COS = np.sin(SENSOR_ANGLES), np.cos(SENSOR_ANGLES)
-_FORWARD = _COS > 0
+_HALF_PI_COS, _HALF_PI_SIN = math.cos(math.pi / 2), math.sin(math.pi / 2)
+_SEARCH = {'pso': 0, 'random_walk': 1, 'explore': 2}
+_F: TypeAlias = NDArray[np.float64]
+_I: TypeAlias = NDArray[np.int64]
+_B: TypeAlias = NDArray[np.bool_]
 
 
-def free_ahead(ranges: NDArray[np.float64], radius: NDArray[np.float64], margin: float
-               ) -> NDArray[np.float64]:
-    """(N,) how far each disc can drive straight ahead before touching a ray's return (m).
+@njit(cache=True)
+def _unit_one(x: float, y: float) -> tuple[float, float]:
+    n = max(math.hypot(x, y), 1e-12)
+    return x / n, y / n
+
+
+@njit(cache=True)
+def _rotate_one(x: float, y: float, c: float, s: float) -> tuple[float, float]:
+    return c * x - s * y, s * x + c * y
+
+
+@njit(cache=True)
+def free_ahead_one(ranges: NDArray[np.float64], radius: float, margin: float) -> float:
+    """How far a disc of ``radius`` can drive straight ahead before touching a ray's return (m).
 
     A return at range d on a sensor at angle a lies in the disc's path when |d sin a| is below
     radius + margin; the disc then touches it after d cos a - radius, less the margin.
     """
-    d = np.where(np.isfinite(ranges), ranges, np.inf)
-    with np.errstate(invalid='ignore'):
-        lateral = np.abs(d * _SIN[None, :])
-        ahead = d * _COS[None, :]
-    r = np.asarray(radius, dtype=np.float64)[:, None]
-    in_path = np.isfinite(d) & _FORWARD[None, :] & (lateral < r + margin)
-    gap = np.where(in_path, ahead - r - margin, np.inf)
-    return np.asarray(np.maximum(gap.min(axis=1), 0.0))
+    gap = math.inf
+    for j in range(len(ranges)):
+        d = ranges[j]
+        if math.isfinite(d) and _COS[j] > 0 and abs(d * _SIN[j]) < radius + margin:
+            gap = min(gap, d * _COS[j] - radius - margin)
+    return max(gap, 0.0)
 
 
-def _pso_iteration(state: MotionState, x: NDArray[np.float64],
-                   personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
-                   pso: PsoParams, m: MotionParams, seed: int, robot_ids: NDArray[np.int64],
-                   step: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Eq. 7 for every robot: (displacement, new expected position), (N, 2) each."""
-    r = uniform(seed, robot_ids, step, Stream.PSO, 3)
-    v_new, t_new = pso_iteration(state.velocity, x, personal_best, neighbourhood_best,
-                                 state.inertia, r, pso)
-    if m.search == 'random_walk':
-        heading_r = 2.0 * np.pi * r[:, 0]
-        v_new = pso.max_step * np.stack([np.cos(heading_r), np.sin(heading_r)], axis=-1)
-        t_new = x + v_new
-    return v_new, t_new
+@njit(cache=True)
+def _ray_clear_one(ranges: NDArray[np.float64], heading: float, bearing: float,
+                   distance: float) -> bool:
+    """True where the three rays nearest ``bearing`` see nothing nearer than ``distance``."""
+    rel = np.empty(len(ranges))
+    for j in range(len(ranges)):
+        rel[j] = abs(wrap_one(bearing - heading - SENSOR_ANGLES[j]))
+    limit = min(distance, 1e9)
+    for _ in range(3):  # the three nearest, the lower index first among equals
+        best = 0
+        for j in range(1, len(ranges)):
+            if rel[j] < rel[best]:
+                best = j
+        seen = ranges[best]
+        if not (math.isnan(seen) or seen > limit):
+            return False
+        rel[best] = math.inf
+    return True
+
+
+@njit(cache=True)
+def _plan_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode: _I,
+                 escape_left: _I, escape_side: _F, escape_heading: _F, hit_distance: _F,
+                 window_start: _F, window_count: _I, spiral_centre: _F, spiral_angle: _F,
+                 was_blind: _B, generations: _I, pose: _F, ranges: _F, personal_best: _F,
+                 neighbourhood_best: _F, blind: _B, goal: _F, has_goal: bool, v_max: _F,
+                 seed: np.uint64, robot_ids: NDArray[np.uint64], step: np.uint64, params: _F,
+                 search: int, use_apf: bool, wall_follow: bool) -> tuple[_F, _F, _B]:
+    """Steps 1-3 of :func:`motion_step` (targets, Eq. 19, local minima and the escape's
+    direction) for every robot; the new state in place of copies of the old, and the desired
+    velocities. ``params`` holds the scalar parameters (see :func:`_params`)."""
+    (dt, sensor_range, attraction_gain, repulsion_gain, stuck_window, stuck_progress,
+     min_force, escape_steps, follow_distance, spiral_spacing, reach, iteration_steps,
+     c1, c2, gain, max_step, min_step, inertia_decay, inertia_floor) = params
+    n = len(pose)
+    desired = np.empty((n, 2))
+    repel = np.zeros((n, 2))
+    to_attr = np.empty(n)
+    obstacle = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        x, y, heading = pose[i, 0], pose[i, 1], pose[i, 2]
+        r = ranges[i]
+        # 1. The temporary target x' (section 4.4).
+        if not has_goal:
+            is_blind = blind[i] and search != 1  # the random walk ignores the signals
+            if is_blind and not was_blind[i]:
+                spiral_centre[i, 0], spiral_centre[i, 1], spiral_angle[i] = x, y, 0.0
+            angle = spiral_angle[i]
+            radius = spiral_spacing * angle / (2.0 * math.pi)
+            px = spiral_centre[i, 0] + radius * math.cos(angle)
+            py = spiral_centre[i, 1] + radius * math.sin(angle)
+            # Advance along the spiral at about v_max, but wait for a robot the walls hold back.
+            if is_blind and math.hypot(px - x, py - y) < 1.0:
+                angle = angle + v_max[i] * dt / max(radius, 0.5 * spiral_spacing)
+                radius = spiral_spacing * angle / (2.0 * math.pi)
+                px = spiral_centre[i, 0] + radius * math.cos(angle)
+                py = spiral_centre[i, 1] + radius * math.sin(angle)
+            spiral_angle[i] = angle
+            was_blind[i] = is_blind
+            reached = math.hypot(target[i, 0] - x, target[i, 1] - y) < reach
+            changed = (math.isnan(last_best[i, 0]) or math.isnan(last_best[i, 1])
+                       or abs(neighbourhood_best[i, 0] - last_best[i, 0]) > 1e-9
+                       or abs(neighbourhood_best[i, 1] - last_best[i, 1]) > 1e-9)
+            iterate = not is_blind and mode[i] != ESCAPE and (
+                reached or changed or since[i] >= iteration_steps)
+            if iterate:
+                key = key_of(seed, robot_ids[i], step, STREAM_PSO)
+                r1, r2, r3 = unit_of(key, _U0), unit_of(key, _U1), unit_of(key, _U2)
+                if search == 1:
+                    heading_r = 2.0 * math.pi * r1
+                    vx, vy = max_step * math.cos(heading_r), max_step * math.sin(heading_r)
+                    tx, ty = x + vx, y + vy
+                else:
+                    vx, vy, tx, ty = pso_iteration_one(
+                        velocity[i, 0], velocity[i, 1], x, y, personal_best[i, 0],
+                        personal_best[i, 1], neighbourhood_best[i, 0],
+                        neighbourhood_best[i, 1], inertia[i], r1, r2, r3, c1, c2, gain,
+                        max_step, min_step)
+                velocity[i, 0], velocity[i, 1] = vx, vy
+                target[i, 0], target[i, 1] = tx, ty
+                inertia[i] = decay_one(inertia[i], inertia_decay, inertia_floor)
+                last_best[i, 0] = neighbourhood_best[i, 0]
+                last_best[i, 1] = neighbourhood_best[i, 1]
+                generations[i] += 1
+            if is_blind:
+                velocity[i, 0] = velocity[i, 1] = 0.0
+                target[i, 0], target[i, 1] = px, py
+            since[i] = 0 if iterate or is_blind else since[i] + 1
+        else:
+            target[i, 0], target[i, 1] = goal[i, 0], goal[i, 1]
+        # This control step's expected position: one step of at most v_max dt towards x'.
+        gx, gy = target[i, 0] - x, target[i, 1] - y
+        reach_now = min(math.hypot(gx, gy), v_max[i] * dt)
+        ux, uy = _unit_one(gx, gy)
+        ex, ey = x + ux * reach_now, y + uy * reach_now
+        # 2. Eq. 19: attraction to the expected position plus the rays' repulsion.
+        ax, ay = attraction_one(ex, ey, x, y, attraction_gain, dt)
+        if use_apf:
+            repel[i, 0], repel[i, 1] = repulsion_one(r, heading, sensor_range, repulsion_gain)
+        fx, fy = ax + repel[i, 0], ay + repel[i, 1]
+        # 3. Local minima: judge progress towards the attractor over a window.
+        to_attr[i] = math.hypot(target[i, 0] - x, target[i, 1] - y)
+        attracted = math.hypot(ax, ay) > min_force
+        count = window_count[i] + 1
+        if window_count[i] == 0:
+            window_start[i] = to_attr[i]
+        window_over = count >= stuck_window
+        no_progress = window_over and window_start[i] - to_attr[i] < stuck_progress \
+            and to_attr[i] > 1.5
+        vanishing = attracted and math.hypot(fx, fy) < min_force
+        # A local minimum of the field needs an obstacle in sight: in the open nothing is
+        # stuck. Exploring along planned paths there is no local minimum to escape: the path
+        # goes round the walls.
+        for j in range(len(r)):
+            if math.isfinite(r[j]):
+                obstacle[i] = True
+        planned = search == 2 and has_goal
+        stuck = mode[i] != ESCAPE and use_apf and obstacle[i] and (no_progress or vanishing) \
+            and not planned
+        window_count[i] = 0 if window_over else count
+        rx, ry = _unit_one(repel[i, 0], repel[i, 1])
+        if stuck:
+            mode[i] = ESCAPE
+            escape_left[i] = escape_steps
+            hit_distance[i] = to_attr[i]
+            wx, wy = _unit_one(ax, ay)
+            lx, ly = _rotate_one(rx, ry, _HALF_PI_COS, _HALF_PI_SIN)
+            escape_side[i] = 1.0 if lx * wx + ly * wy >= 0 else -1.0
+            escape_heading[i] = -math.pi + 2 * math.pi * unit_of(
+                key_of(seed, robot_ids[i], step, STREAM_ESCAPE), _U0)
+        desired[i, 0], desired[i, 1] = fx, fy
+        if mode[i] == ESCAPE:
+            side = escape_side[i]
+            if wall_follow:
+                near = math.inf
+                for j in range(len(r)):
+                    if math.isfinite(r[j]):
+                        near = min(near, r[j])
+                turn = side * math.pi / 2
+                if math.isfinite(near):
+                    tx, ty = _rotate_one(rx, ry, math.cos(turn), math.sin(turn))
+                    keep = (follow_distance - near) * 2.0
+                    dx, dy = _unit_one(tx + keep * rx, ty + keep * ry)
+                else:
+                    turn = side * math.pi / 3
+                    dx, dy = _rotate_one(math.cos(heading), math.sin(heading), math.cos(turn),
+                                         math.sin(turn))
+                desired[i, 0] = dx * v_max[i] + repel[i, 0]
+                desired[i, 1] = dy * v_max[i] + repel[i, 1]
+            else:
+                walk = escape_heading[i]
+                desired[i, 0] = math.cos(walk) * v_max[i] + repel[i, 0]
+                desired[i, 1] = math.sin(walk) * v_max[i] + repel[i, 1]
+            escape_left[i] -= 1
+    return desired, to_attr, obstacle
+
+
+@njit(cache=True)
+def _finish_kernel(mode: _I, escape_left: _I, hit_distance: _F, window_count: _I, pose: _F,
+                   ranges: _F, desired: _F, aim: _F, bearing: _F, to_attr: _F, obstacle: _B,
+                   v_max: _F, omega_max: _F, radius: _F, dt: float, escape_steps: int,
+                   escape_detour: float, margin: float, brake_time: float, use_apf: bool
+                   ) -> tuple[_F, _F]:
+    """The end of the escapes (Bug2) and step 4 of :func:`motion_step`: (v, omega)."""
+    n = len(pose)
+    v, omega = np.empty(n), np.empty(n)
+    for i in range(n):
+        heading = pose[i, 2]
+        if mode[i] == ESCAPE:
+            # Leave the escape: out of time, nothing in sight any more, nearer the attractor
+            # than where the escape began with the way clear (Bug2), or led astray (another
+            # robot followed as if it were a wall): farther than that by more than the detour.
+            left, hit, d = escape_left[i], hit_distance[i], to_attr[i]
+            if left <= 0 or not obstacle[i] or d > hit + escape_detour or (
+                    escape_steps - left > 10 and d < hit - 0.3
+                    and _ray_clear_one(ranges[i], heading, bearing[i], d)):
+                mode[i] = PSO
+                window_count[i] = 0
+        # 4. Eq. 3, 4, 8, 9, and no faster than the robot can stop before what it sees ahead
+        #    (the governor belongs to the collision avoidance: no-apf drives blind).
+        v[i], omega[i] = steer_one(desired[i, 0], desired[i, 1], aim[i], heading, v_max[i],
+                                   omega_max[i], dt)
+        if use_apf:
+            v[i] = min(v[i], free_ahead_one(ranges[i], radius[i], margin) / brake_time)
+    return v, omega
+
+
+def _u64(value: int) -> np.uint64:
+    """A key part as the keyed draws take it (an int64 seen as its 64 bits)."""
+    return np.uint64(np.array(value, dtype=np.int64).astype(np.uint64))
+
+
+def _params(pso: PsoParams, m: MotionParams) -> NDArray[np.float64]:
+    return np.array([m.dt, m.sensor_range, m.attraction_gain, m.repulsion_gain, m.stuck_window,
+                     m.stuck_progress, m.min_force, m.escape_steps, m.follow_distance,
+                     m.spiral_spacing, pso.reach, pso.iteration_steps, pso.c1, pso.c2,
+                     pso.gain, pso.max_step, pso.min_step, pso.inertia_decay,
+                     pso.inertia_floor], dtype=np.float64)
+
+
+def free_ahead(ranges: NDArray[np.float64], radius: NDArray[np.float64], margin: float
+               ) -> NDArray[np.float64]:
+    """(N,) how far each disc can drive straight ahead before touching a ray's return (m)
+    (:func:`free_ahead_one` for every robot)."""
+    r = np.ascontiguousarray(ranges, dtype=np.float64)
+    rad = np.broadcast_to(np.asarray(radius, dtype=np.float64), (len(r),))
+    return np.array([free_ahead_one(r[i], float(rad[i]), margin) for i in range(len(r))])
 
 
 def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[np.float64],
@@ -322,118 +501,26 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     """
     pose = np.where(np.isfinite(pose), pose, 0.0)
     ranges = np.where(np.isnan(ranges), np.inf, ranges)
-    x, heading = pose[:, :2], pose[:, 2]
-    n = len(pose)
-
-    # 1. The temporary target x' (section 4.4): the PSO iteration's expected position (Eq. 7),
-    #    a point of the spiral (blind robots), or a fixed goal. A new PSO iteration starts when
-    #    the target is reached, the neighbourhood best changed, or iteration_steps have passed.
-    if goal is None:
-        if m.search == 'random_walk':  # the baseline ignores the signals altogether
-            blind = np.zeros(n, dtype=bool)
-        spiral, s = _spiral_target(state, x, blind, m, body.v_max)
-        reached = np.hypot(*(state.target - x).T) < pso.reach
-        changed = np.any(np.abs(neighbourhood_best - state.last_best) > 1e-9, axis=1) | \
-            np.isnan(state.last_best).any(axis=1)
-        iterate = ~blind & (state.mode != ESCAPE) & (
-            reached | changed | (state.since >= pso.iteration_steps))
-        # Only iterating robots use a new PSO step: when none does, it is not computed (the
-        # draws are keyed, so skipping them changes no other draw).
-        if iterate.any():
-            v_new, t_new = _pso_iteration(state, x, personal_best, neighbourhood_best, pso, m,
-                                          seed, robot_ids, step)
-        else:
-            v_new, t_new = state.velocity, state.target
-        velocity = np.where(iterate[:, None], v_new, state.velocity)
-        velocity = np.where(blind[:, None], 0.0, velocity)
-        target = np.where(iterate[:, None], t_new, state.target)
-        target = np.where(blind[:, None], spiral, target)
-        inertia = np.where(iterate, decay_inertia(state.inertia, pso), state.inertia)
-        since = np.where(iterate | blind, 0, state.since + 1)
-        last_best = np.where(iterate[:, None], neighbourhood_best, state.last_best)
-        s = replace(s, target=target, since=since, last_best=last_best,
-                    generations=state.generations + iterate)
-    else:
-        target = goal
-        velocity, inertia, s = state.velocity, state.inertia, state
-    attractor = target
-    # This control step's expected position: one step of at most v_max dt towards x'.
-    to_target = target - x
-    reach_now = np.minimum(np.hypot(to_target[:, 0], to_target[:, 1]), body.v_max * m.dt)
-    expected = x + _unit(to_target) * reach_now[:, None]
-
-    # 2. Eq. 19: attraction to the expected position plus the rays' repulsion.
-    attract = attraction(expected, x, m.attraction_gain, m.dt)
-    repel = repulsion(ranges, heading, m.sensor_range, m.repulsion_gain) if m.use_apf else \
-        np.zeros((n, 2))
-    force = attract + repel
-
-    # 3. Local minima: judge progress towards the attractor over a window.
-    to_attr = np.hypot(*(attractor - x).T)
-    attracted = np.hypot(attract[:, 0], attract[:, 1]) > m.min_force
-    count = s.window_count + 1
-    window_start = np.where(s.window_count == 0, to_attr, s.window_start)
-    window_over = count >= m.stuck_window
-    no_progress = window_over & (window_start - to_attr < m.stuck_progress) & (to_attr > 1.5)
-    vanishing = attracted & (np.hypot(force[:, 0], force[:, 1]) < m.min_force)
-    # A local minimum of the field needs an obstacle in sight: in the open nothing is stuck.
-    obstacle = np.isfinite(ranges).any(axis=1)
-    # Exploring along planned paths there is no local minimum to escape: the path goes round
-    # the walls (and the expected position moves on with the robot, so "no progress towards
-    # it" would mean nothing).
-    planned = m.search == 'explore' and goal is not None
-    stuck = (s.mode != ESCAPE) & m.use_apf & obstacle & (no_progress | vanishing) & (not planned)
-    count = np.where(window_over, 0, count)
-
-    mode = np.where(stuck, ESCAPE, s.mode)
-    left = np.where(stuck, m.escape_steps, s.escape_left)
-    hit = np.where(stuck, to_attr, s.hit_distance)
-    rep_dir = _unit(repel)
-    wants = _unit(attract)
-    tangent_left = _rotate(rep_dir, np.full(n, np.pi / 2))
-    side = np.where(stuck, np.where(np.sum(tangent_left * wants, axis=1) >= 0, 1.0, -1.0),
-                    s.escape_side)
-    walk = np.array(s.escape_heading, dtype=np.float64)
-    if stuck.any():  # keyed draws: drawing for the stuck robots alone gives them the same
-        walk[stuck] = -np.pi + 2 * np.pi * uniform(seed, robot_ids[stuck], step, Stream.ESCAPE,
-                                                   1)[:, 0]
-
-    escaping = mode == ESCAPE
-    if escaping.any():
-        if m.escape == 'wall_follow':
-            near = np.min(np.where(np.isfinite(ranges), ranges, np.inf), axis=1)
-            has_wall = np.isfinite(near)
-            tangent = _rotate(rep_dir, side * np.pi / 2)
-            keep = np.where(has_wall, (m.follow_distance - near) * 2.0, 0.0)
-            along = tangent + keep[:, None] * rep_dir
-            lost = _rotate(np.stack([np.cos(heading), np.sin(heading)], -1), side * np.pi / 3)
-            follow = np.where(has_wall[:, None], _unit(along), lost) * body.v_max[:, None] + repel
-            desired = np.where(escaping[:, None], follow, force)
-        else:
-            walk_dir = np.stack([np.cos(walk), np.sin(walk)], -1) * body.v_max[:, None]
-            desired = np.where(escaping[:, None], walk_dir + repel, force)
-        left = np.where(escaping, left - 1, left)
-        bearing = np.arctan2(attractor[:, 1] - x[:, 1], attractor[:, 0] - x[:, 0])
-        clear = np.zeros(n, dtype=bool)  # only the escaping robots need to know
-        clear[escaping] = _ray_clear(ranges[escaping], heading[escaping], bearing[escaping],
-                                     to_attr[escaping])
-        # Leave the escape: out of time, nothing in sight any more, nearer the attractor than
-        # where the escape began with the way clear (Bug2), or led astray (another robot
-        # followed as if it were a wall): farther than that by more than escape_detour.
-        astray = to_attr > hit + m.escape_detour
-        done = escaping & ((left <= 0) | ~obstacle | astray
-                           | ((m.escape_steps - left > 10) & clear & (to_attr < hit - 0.3)))
-        mode = np.where(done, PSO, mode)
-        count = np.where(done, 0, count)
-    else:
-        desired = force
-
-    # 4. Eq. 3, 4, 8, 9: (v, omega) along the desired direction, within the limits, and no
-    #    faster than the robot can stop before what its rays see ahead.
-    v, omega = steer(desired, heading, body.v_max, body.omega_max, m.dt)
-    if m.use_apf:  # the governor belongs to the collision avoidance: no-apf drives blind
-        v = np.minimum(v, free_ahead(ranges, body.radius, m.margin) / m.brake_time)
-    new = replace(s, velocity=velocity, inertia=inertia, mode=mode, escape_left=left,
-                  escape_side=side, escape_heading=walk, hit_distance=hit,
-                  window_start=window_start, window_count=count)
-    return StepResult(v, omega, target, new)
+    new = MotionState(*(np.array(getattr(state, f.name)) for f in fields(MotionState)))
+    has_goal = goal is not None
+    goal_arr = np.ascontiguousarray(goal, dtype=np.float64) if has_goal else pose[:, :2]
+    desired, to_attr, obstacle = _plan_kernel(
+        new.velocity, new.inertia, new.target, new.since, new.last_best, new.mode,
+        new.escape_left, new.escape_side, new.escape_heading, new.hit_distance,
+        new.window_start, new.window_count, new.spiral_centre, new.spiral_angle,
+        new.was_blind, new.generations, pose, ranges,
+        np.ascontiguousarray(personal_best, dtype=np.float64),
+        np.ascontiguousarray(neighbourhood_best, dtype=np.float64),
+        np.ascontiguousarray(blind, dtype=np.bool_), goal_arr, has_goal, body.v_max,
+        _u64(seed), np.asarray(robot_ids, dtype=np.int64).astype(np.uint64), _u64(step),
+        _params(pso, m), _SEARCH[m.search], m.use_apf,
+        m.escape == 'wall_follow')
+    # numpy's atan2 (see the note above): the escapes' bearing to the attractor and the
+    # direction of the desired velocity (Eq. 3).
+    bearing = np.arctan2(new.target[:, 1] - pose[:, 1], new.target[:, 0] - pose[:, 0])
+    v, omega = _finish_kernel(new.mode, new.escape_left, new.hit_distance, new.window_count,
+                              pose, ranges, desired, aim_of(desired), bearing, to_attr,
+                              obstacle, body.v_max, body.omega_max, body.radius, m.dt,
+                              m.escape_steps, m.escape_detour, m.margin, m.brake_time,
+                              m.use_apf)
+    return StepResult(v, omega, new.target.copy(), new)

@@ -13,11 +13,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from swarm_pso_apf.errors import MotionError
 
-__all__ = ['PsoParams', 'decay_inertia', 'pso_iteration', 'pso_step']
+__all__ = ['PsoParams', 'decay_inertia', 'decay_one', 'pso_iteration', 'pso_iteration_one',
+           'pso_step', 'pso_step_one']
 
 
 @dataclass(frozen=True)
@@ -69,14 +71,98 @@ class PsoParams:
                 raise MotionError(msg)
 
 
+# Each equation is written once, for one robot, as a compiled function (numba, no fastmath:
+# IEEE arithmetic, so the same numbers as the numpy expressions they replaced); the controller
+# (:mod:`swarm_pso_apf.motion`) calls them from its compiled step, and the functions below
+# apply them to every robot of an array.
+
+
 # Eq. 7: v(t+1) = zeta v(t) + c1 r1 (p* - x) + c2 r2 (p(i)* - x);
 #        v(t+dt) = v(t) + K (v(t+1) - v(t));  x(t+dt) = x(t) + v(t+dt) dt.
+@njit(cache=True)
+def pso_step_one(vx: float, vy: float, x: float, y: float, pbx: float, pby: float,
+                 nbx: float, nby: float, inertia: float, r1: float, r2: float, c1: float,
+                 c2: float, gain: float, dt: float, v_max: float
+                 ) -> tuple[float, float, float, float]:
+    """Eq. 7 for one robot: (vx', vy', x', y'), the new velocity and expected position."""
+    px = inertia * vx + c1 * r1 * (pbx - x) + c2 * r2 * (nbx - x)
+    py = inertia * vy + c1 * r1 * (pby - y) + c2 * r2 * (nby - y)
+    sx = vx + gain * (px - vx)
+    sy = vy + gain * (py - vy)
+    speed = math.hypot(sx, sy)
+    scale = v_max / max(speed, 1e-12) if speed > v_max else 1.0
+    sx, sy = sx * scale, sy * scale
+    return sx, sy, x + sx * dt, y + sy * dt
+
+
+@njit(cache=True)
+def decay_one(inertia: float, decay: float, floor: float) -> float:
+    """Algorithm 2 line 27: zeta_k+1 = c3 zeta_k, kept above a floor."""
+    return max(inertia * decay, floor)
+
+
+@njit(cache=True)
+def pso_iteration_one(vx: float, vy: float, x: float, y: float, pbx: float, pby: float,
+                      nbx: float, nby: float, inertia: float, r1: float, r2: float, r3: float,
+                      c1: float, c2: float, gain: float, max_step: float, min_step: float
+                      ) -> tuple[float, float, float, float]:
+    """One iteration of Eq. 7 as the controllers run it, for one robot: (displacement, expected
+    position); an iteration shorter than ``min_step`` goes ``min_step`` in the direction
+    2 pi r3 instead (:func:`pso_iteration`)."""
+    sx, sy, tx, ty = pso_step_one(vx, vy, x, y, pbx, pby, nbx, nby, inertia, r1, r2, c1, c2,
+                                  gain, 1.0, max_step)
+    if math.hypot(sx, sy) < min_step:
+        kick = 2.0 * math.pi * r3
+        sx, sy = min_step * math.cos(kick), min_step * math.sin(kick)
+        tx, ty = x + sx, y + sy
+    return sx, sy, tx, ty
+
+
+@njit(cache=True)
+def _pso_step_all(velocity: NDArray[np.float64], position: NDArray[np.float64],
+                  personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
+                  inertia: NDArray[np.float64], r: NDArray[np.float64], c1: float, c2: float,
+                  gain: float, dt: float, v_max: NDArray[np.float64]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    n = len(position)
+    v_out, x_out = np.empty((n, 2)), np.empty((n, 2))
+    for i in range(n):
+        v_out[i, 0], v_out[i, 1], x_out[i, 0], x_out[i, 1] = pso_step_one(
+            velocity[i, 0], velocity[i, 1], position[i, 0], position[i, 1],
+            personal_best[i, 0], personal_best[i, 1], neighbourhood_best[i, 0],
+            neighbourhood_best[i, 1], inertia[i], r[i, 0], r[i, 1], c1, c2, gain, dt, v_max[i])
+    return v_out, x_out
+
+
+@njit(cache=True)
+def _pso_iteration_all(velocity: NDArray[np.float64], position: NDArray[np.float64],
+                       personal_best: NDArray[np.float64],
+                       neighbourhood_best: NDArray[np.float64], inertia: NDArray[np.float64],
+                       r: NDArray[np.float64], c1: float, c2: float, gain: float,
+                       max_step: float, min_step: float
+                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    n = len(position)
+    v_out, x_out = np.empty((n, 2)), np.empty((n, 2))
+    for i in range(n):
+        v_out[i, 0], v_out[i, 1], x_out[i, 0], x_out[i, 1] = pso_iteration_one(
+            velocity[i, 0], velocity[i, 1], position[i, 0], position[i, 1],
+            personal_best[i, 0], personal_best[i, 1], neighbourhood_best[i, 0],
+            neighbourhood_best[i, 1], inertia[i], r[i, 0], r[i, 1], r[i, 2], c1, c2, gain,
+            max_step, min_step)
+    return v_out, x_out
+
+
+def _f64(a: NDArray[np.float64] | float, n: int | None = None) -> NDArray[np.float64]:
+    out = np.ascontiguousarray(a, dtype=np.float64)
+    return np.ascontiguousarray(np.broadcast_to(out, (n,))) if n is not None else out
+
+
 def pso_step(velocity: NDArray[np.float64], position: NDArray[np.float64],
              personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
              inertia: NDArray[np.float64], r: NDArray[np.float64], p: PsoParams, dt: float,
              v_max: NDArray[np.float64] | float
              ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(new velocity (N, 2), expected position (N, 2)) of one iteration.
+    """(new velocity (N, 2), expected position (N, 2)) of one iteration (Eq. 7).
 
     Args:
         velocity: (N, 2) v(t), the previous iteration's displacement rate.
@@ -87,21 +173,16 @@ def pso_step(velocity: NDArray[np.float64], position: NDArray[np.float64],
         dt: the iteration's time unit (1 for a displacement per iteration).
         v_max: the largest |v| (clipped, direction kept; Eq. 9's min(v_max, |v|)).
     """
-    pso = (inertia[:, None] * velocity
-           + p.c1 * r[:, :1] * (personal_best - position)
-           + p.c2 * r[:, 1:2] * (neighbourhood_best - position))
-    smoothed = velocity + p.gain * (pso - velocity)
-    speed = np.hypot(smoothed[:, 0], smoothed[:, 1])
-    limit = np.broadcast_to(np.asarray(v_max, dtype=np.float64), speed.shape)
-    scale = np.where(speed > limit, limit / np.maximum(speed, 1e-12), 1.0)
-    smoothed = smoothed * scale[:, None]
-    return smoothed, position + smoothed * dt
+    n = len(position)
+    return _pso_step_all(_f64(velocity), _f64(position), _f64(personal_best),
+                         _f64(neighbourhood_best), _f64(inertia), _f64(r), p.c1, p.c2, p.gain,
+                         dt, _f64(v_max, n))
 
 
-# Algorithm 2 line 27: zeta_k+1 = c3 zeta_k, 0 < c3 < 1, kept above a floor.
 def decay_inertia(inertia: NDArray[np.float64], p: PsoParams) -> NDArray[np.float64]:
-    """The inertia of the next step (N,)."""
-    return np.maximum(inertia * p.inertia_decay, p.inertia_floor)
+    """The inertia of the next step (N,) (Algorithm 2 line 27)."""
+    return np.array([decay_one(float(z), p.inertia_decay, p.inertia_floor)
+                     for z in np.asarray(inertia, dtype=np.float64).reshape(-1)])
 
 
 def pso_iteration(velocity: NDArray[np.float64], position: NDArray[np.float64],
@@ -114,10 +195,6 @@ def pso_iteration(velocity: NDArray[np.float64], position: NDArray[np.float64],
     A swarm gathered at its best has nothing left to move it (Eq. 7 gives v -> 0): an
     iteration shorter than ``min_step`` goes ``min_step`` in a random direction instead.
     """
-    v_new, t_new = pso_step(velocity, position, personal_best, neighbourhood_best, inertia,
-                            r[:, :2], p, 1.0, p.max_step)
-    short = np.hypot(v_new[:, 0], v_new[:, 1]) < p.min_step
-    kick = 2.0 * np.pi * r[:, 2]
-    kicked = p.min_step * np.stack([np.cos(kick), np.sin(kick)], axis=-1)
-    return (np.where(short[:, None], kicked, v_new),
-            np.where(short[:, None], position + kicked, t_new))
+    return _pso_iteration_all(_f64(velocity), _f64(position), _f64(personal_best),
+                              _f64(neighbourhood_best), _f64(inertia), _f64(r), p.c1, p.c2,
+                              p.gain, p.max_step, p.min_step)

@@ -14,13 +14,11 @@ Map arguments: ``occ`` (rows, cols) bool, True for a non-free cell, row 0 at the
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import cast
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
-from swarm_pso_apf.geometry import wrap
+from swarm_pso_apf.geometry import wrap_one as _wrap
 
 __all__ = ['cast_rays_kernel', 'integrate_kernel', 'move_kernel', 'wall_distance_kernel',
            'walls_crossed_kernel']
@@ -163,7 +161,6 @@ def cast_rays_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
     return out
 
 
-_wrap = cast(Callable[[float], float], njit(cache=True)(wrap))  # the one wrap, compiled
 
 
 @njit(cache=True)
