@@ -1,20 +1,84 @@
 """Which pairs of points are near each other: the spatial index behind every N-body check.
 
 Robot-robot rays, contacts, the radio and the start placement each need "which robots are
-within r of which", which is O(N^2) if every pair is tested. A k-d tree (``scipy.spatial``)
-answers it in O(N log N + pairs); the exact test on those pairs stays with the caller, so the
-results are the same as testing every pair, only cheaper.
+within r of which", which is O(N^2) if every pair is tested. A grid of cells of side r (a
+compiled loop) answers it in O(N log N + pairs); the exact test on those pairs stays with the
+caller, so the results are the same as testing every pair, only cheaper. (It replaced a k-d tree,
+``scipy.spatial.cKDTree``, whose per-query cost dominated small swarms; same pairs.)
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
+from numba import njit
 
 __all__ = ['near_pairs', 'pairs_between', 'row_starts']
 
 _NO_PAIRS = np.zeros((0, 2), dtype=np.intp)
+
+
+@njit(cache=True)
+def _pairs_kernel(a: NDArray[np.float64], b: NDArray[np.float64], reach: float,
+                  same: bool) -> NDArray[np.intp]:
+    """Pairs (i, j) with |a[i] - b[j]| <= reach, sorted by i then j (``same``: a is b, and
+    i == j is left out), from a grid of cells of side ``reach`` over b: each point of a tests
+    the points of b in its own and the 8 surrounding cells. Every point is finite."""
+    n, m = len(a), len(b)
+    out = np.empty((max(16, 4 * n), 2), dtype=np.intp)
+    count = 0
+    if n == 0 or m == 0:
+        return out[:0]
+    x0, y0 = b[:, 0].min(), b[:, 1].min()
+    # Cells no smaller than the reach (one ring of neighbours covers it), and no more of them
+    # than about 4 per point of b (a sparse swarm gets coarser cells, never a huge grid).
+    span = max(b[:, 0].max() - x0, b[:, 1].max() - y0)
+    side = max(reach, span / (2.0 * math.sqrt(m) + 1.0), 1e-300)
+    cols = int((b[:, 0].max() - x0) / side) + 1
+    rows = int((b[:, 1].max() - y0) / side) + 1
+    # Counting sort of b by cell: the points of cell c are order[start[c]:start[c + 1]].
+    start = np.zeros(cols * rows + 1, dtype=np.intp)
+    cell_of = np.empty(m, dtype=np.intp)
+    for j in range(m):
+        cell_of[j] = int((b[j, 0] - x0) / side) * rows + int((b[j, 1] - y0) / side)
+        start[cell_of[j] + 1] += 1
+    for c in range(cols * rows):
+        start[c + 1] += start[c]
+    order = np.empty(m, dtype=np.intp)
+    fill = start[:-1].copy()
+    for j in range(m):
+        order[fill[cell_of[j]]] = j
+        fill[cell_of[j]] += 1
+    found = np.empty(m, dtype=np.intp)
+    for i in range(n):
+        ci = math.floor((a[i, 0] - x0) / side)
+        cj = math.floor((a[i, 1] - y0) / side)
+        k = 0
+        for col in range(max(ci - 1, 0), min(ci + 1, cols - 1) + 1):
+            for row in range(max(cj - 1, 0), min(cj + 1, rows - 1) + 1):
+                c = col * rows + row
+                for t in range(start[c], start[c + 1]):
+                    j = order[t]
+                    if (same and j == i) or math.hypot(a[i, 0] - b[j, 0],
+                                                       a[i, 1] - b[j, 1]) > reach:
+                        continue
+                    # insertion: found[:k] stays sorted
+                    p = k
+                    while p > 0 and found[p - 1] > j:
+                        found[p] = found[p - 1]
+                        p -= 1
+                    found[p] = j
+                    k += 1
+        if count + k > len(out):
+            grown = np.empty((2 * (count + k), 2), dtype=np.intp)
+            grown[:count] = out[:count]
+            out = grown
+        for p in range(k):
+            out[count, 0], out[count, 1] = i, found[p]
+            count += 1
+    return out[:count]
 
 
 def near_pairs(points: NDArray[np.float64], reach: float) -> NDArray[np.intp]:
@@ -28,12 +92,8 @@ def near_pairs(points: NDArray[np.float64], reach: float) -> NDArray[np.intp]:
     keep = _finite(points)
     if len(keep) < 2 or not reach >= 0:
         return _NO_PAIRS
-    half = cKDTree(points[keep]).query_pairs(reach, output_type='ndarray')
-    if len(half) == 0:
-        return _NO_PAIRS
-    half = keep[half]
-    both = np.concatenate([half, half[:, ::-1]]).astype(np.intp)
-    return both[np.argsort(both[:, 0] * len(points) + both[:, 1], kind='stable')]
+    pts = np.ascontiguousarray(points[keep], dtype=np.float64)
+    return _indexed(_pairs_kernel(pts, pts, float(reach), True), keep, keep)
 
 
 def pairs_between(a: NDArray[np.float64], b: NDArray[np.float64], reach: float
@@ -43,9 +103,17 @@ def pairs_between(a: NDArray[np.float64], b: NDArray[np.float64], reach: float
     ia, ib = _finite(a), _finite(b)
     if len(ia) == 0 or len(ib) == 0 or not reach >= 0:
         return _NO_PAIRS
-    hits = cKDTree(a[ia]).sparse_distance_matrix(cKDTree(b[ib]), reach, output_type='ndarray')
-    both = np.stack([ia[hits['i']], ib[hits['j']]], axis=-1).astype(np.intp)
-    return both[np.argsort(both[:, 0] * len(b) + both[:, 1], kind='stable')]
+    pairs = _pairs_kernel(np.ascontiguousarray(a[ia], dtype=np.float64),
+                          np.ascontiguousarray(b[ib], dtype=np.float64), float(reach), False)
+    return _indexed(pairs, ia, ib)
+
+
+def _indexed(pairs: NDArray[np.intp], ia: NDArray[np.intp], ib: NDArray[np.intp]
+             ) -> NDArray[np.intp]:
+    """Pairs of the finite points' numbering in the callers' (both monotonic: order kept)."""
+    if len(ia) and ia[-1] == len(ia) - 1 and len(ib) and ib[-1] == len(ib) - 1:
+        return pairs  # every point finite: the numberings agree
+    return np.stack([ia[pairs[:, 0]], ib[pairs[:, 1]]], axis=-1).astype(np.intp)
 
 
 def _finite(points: NDArray[np.float64]) -> NDArray[np.intp]:
