@@ -103,11 +103,15 @@ def _uniform_at_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
 
 
 def _as_u64(value: ArrayLike) -> NDArray[np.uint64]:
+    if type(value) is int:  # the common case, fast: a scalar seed or step
+        return np.array((value,), dtype=np.int64).view(np.uint64)
     arr = np.asarray(value)
     if arr.dtype.kind == 'f':
         msg = f'random keys must be integers, got {arr.dtype}'
         raise TypeError(msg)
-    return np.atleast_1d(arr.astype(np.int64).astype(np.uint64))
+    if arr.dtype != np.int64:
+        arr = arr.astype(np.int64)
+    return np.atleast_1d(arr).view(np.uint64)
 
 
 def _keys(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, *more: ArrayLike
@@ -115,6 +119,10 @@ def _keys(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, *more: ArrayLike
     """The broadcast shape of the key parts and each part flat: of length 1 or the full size
     (the kernels index them modulo their length)."""
     parts = [_as_u64(v) for v in (seed, robot, step, *more)]
+    if all(p.ndim == 1 for p in parts):  # fast path: 1-D parts of length 1 or L
+        size = max(len(p) for p in parts)
+        if all(len(p) in (1, size) for p in parts):
+            return (size,), [np.ascontiguousarray(p) for p in parts]
     shape = np.broadcast_shapes(*(p.shape for p in parts))
     flat = [p.reshape(-1) if p.size == 1 else np.ascontiguousarray(
         np.broadcast_to(p, shape)).reshape(-1) for p in parts]

@@ -20,10 +20,16 @@ from numba import njit
 from numpy.typing import NDArray
 from swarm_pso_apf.geometry import wrap_one as _wrap
 
-__all__ = ['cast_rays_kernel', 'integrate_kernel', 'move_kernel', 'wall_distance_kernel',
+from swarm_sim.world.spatial import _pairs_kernel
+
+__all__ = ['cast_rays_kernel', 'integrate_kernel', 'move_kernel', 'move_robots_kernel',
+           'wall_distance_kernel',
            'walls_crossed_kernel']
 
 _EPS = 1e-12
+# Slack on the bounds that decide which robots and pairs the substeps test (m); far above any
+# rounding, far below any distance that matters.
+_MARGIN = 1e-6
 
 
 @njit(cache=True)
@@ -255,6 +261,53 @@ def move_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                         candidate[i, 0], candidate[i, 1], candidate[i, 2])
                     done[i] += 1.0
     return current, done / substeps, wall, robot
+
+
+@njit(cache=True)
+def move_robots_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                       poses: NDArray[np.float64], radii: NDArray[np.float64],
+                       v: NDArray[np.float64], omega: NDArray[np.float64], dt: float,
+                       tolerance: float, alive: NDArray[np.bool_], near_reach: float,
+                       near: NDArray[np.intp]
+                       ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_],
+                                  NDArray[np.bool_]]:
+    """:func:`swarm_sim.world.robots.move_robots` whole (see there): which robots and pairs
+    the substeps must test, then :func:`move_kernel`. ``near`` (P, 2) sorted pairs within
+    ``near_reach`` (-1: none given, they are found here)."""
+    n = poses.shape[0]
+    v = np.where(alive, v, 0.0)
+    omega = np.where(alive, omega, 0.0)
+    travel = 0.0
+    reach = np.empty(n)
+    moving = np.zeros(n, dtype=np.bool_)
+    widest = 0.0
+    for i in range(n):
+        travel = max(travel, abs(v[i]) * dt + abs(omega[i]) * dt * radii[i])
+        moving[i] = alive[i] and (v[i] != 0 or omega[i] != 0)
+        reach[i] = abs(v[i]) * dt + _MARGIN
+        widest = max(widest, radii[i] + reach[i])
+    substeps = max(1, math.ceil(travel / tolerance))
+    near_wall = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        near_wall[i] = moving[i] and _clearance(occ, ox, oy, res, poses[i, 0], poses[i, 1],
+                                                widest) < radii[i] + reach[i]
+    need = 2.0 * widest
+    pairs = near if near_reach >= need else _pairs_kernel(poses[:, :2].copy(),
+                                                          poses[:, :2].copy(), need, True)
+    first = np.zeros(n + 1, dtype=np.intp)
+    others = np.empty(len(pairs), dtype=np.intp)
+    k = 0
+    for p in range(len(pairs)):
+        i, j = pairs[p, 0], pairs[p, 1]
+        gap = math.hypot(poses[i, 0] - poses[j, 0], poses[i, 1] - poses[j, 1])
+        if moving[i] and gap < radii[i] + radii[j] + reach[i] + reach[j]:
+            others[k] = j
+            first[i + 1] += 1
+            k += 1
+    for i in range(n):
+        first[i + 1] += first[i]
+    return move_kernel(occ, ox, oy, res, poses, radii, v, omega, dt, substeps, moving,
+                       near_wall, first, others[:k])
 
 
 def warm_up() -> None:

@@ -13,9 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_pso_apf.geometry import wrap_angle
 
-from swarm_sim.world.kernels import integrate_kernel, move_kernel, wall_distance_kernel
+from swarm_sim.world.kernels import integrate_kernel, move_robots_kernel, wall_distance_kernel
 from swarm_sim.world.maps import OccupancyMap
-from swarm_sim.world.spatial import near_pairs, row_starts
 
 __all__ = [
     'Contacts',
@@ -84,11 +83,6 @@ def disc_hits_wall(grid: OccupancyMap, centres: NDArray[np.float64],
     return np.asarray(wall_distance(grid, centres, reach) < radii)
 
 
-# Slack on the bounds that decide which robots and pairs the substeps test (m); far above any
-# rounding, far below any distance that matters.
-_MARGIN = 1e-6
-
-
 @dataclass(frozen=True)
 class MotionResult:
     """What one control period of motion did.
@@ -149,26 +143,15 @@ def move_robots(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[n
     reach)``, e.g. the ones the rays used): taken instead of a new query when reach is enough.
     """
     n = len(poses)
-    alive = np.ones(n, dtype=bool) if alive is None else alive
-    v = np.where(alive, v, 0.0).astype(np.float64)
-    omega = np.where(alive, omega, 0.0).astype(np.float64)
-    travel = float(np.max(np.abs(v) * dt + np.abs(omega) * dt * radii, initial=0.0))
-    substeps = max(1, int(np.ceil(travel / tolerance)))
-    moving = alive & ((v != 0) | (omega != 0))
-    reach = np.abs(v) * dt + _MARGIN
-    near_wall = moving & (wall_distance(grid, poses[:, :2], float(np.max(radii + reach)))
-                          < radii + reach)
-    need = 2.0 * float(np.max(radii + reach, initial=0.0))
-    pairs = near[1] if near is not None and near[0] >= need else near_pairs(poses[:, :2], need)
-    if len(pairs):
-        i, j = pairs[:, 0], pairs[:, 1]
-        gap = np.hypot(*(poses[i, :2] - poses[j, :2]).T)
-        pairs = pairs[(gap < radii[i] + radii[j] + reach[i] + reach[j]) & moving[i]]
-    first = row_starts(pairs[:, 0], n)
-    current, fraction, wall, robot = move_kernel(
+    alive = np.ones(n, dtype=bool) if alive is None else np.ascontiguousarray(alive, np.bool_)
+    near_reach, pairs = (-1.0, np.zeros((0, 2), dtype=np.intp)) if near is None else near
+    current, fraction, wall, robot = move_robots_kernel(
         *grid.kernel_args, np.ascontiguousarray(poses, dtype=np.float64),
-        np.asarray(radii, dtype=np.float64), v, omega, float(dt), substeps, moving, near_wall,
-        first, np.ascontiguousarray(pairs[:, 1]))
+        np.ascontiguousarray(radii, dtype=np.float64),
+        np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=np.float64), (n,))),
+        np.ascontiguousarray(np.broadcast_to(np.asarray(omega, dtype=np.float64), (n,))),
+        float(dt), float(tolerance), alive, float(near_reach),
+        np.ascontiguousarray(pairs, dtype=np.intp).reshape(-1, 2))
     return MotionResult(current, fraction, wall, robot)
 
 
