@@ -351,6 +351,10 @@ def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArra
 
     Returns the new memory and which robots broadcast a beacon (fresh and code != 000).
     """
+    if not fresh.any():  # nothing to fuse: only this step's bound and gas reading lapse
+        n = len(fresh)
+        return replace(memory, bound=np.full(n, np.inf), gas=np.full(n, np.nan)), \
+            np.zeros(n, dtype=bool)
     code, v, f = fuse(readings, p)
     if not all(p.signals_used):  # a baseline's fitness: unused signals are not sensed
         detected = v > 0
@@ -395,6 +399,15 @@ def hear_pairs(memory: FusionMemory, robot_ids: NDArray[np.int64], receiver: NDA
     """
     n = len(robot_ids)
     own_f = np.where(memory.personal_best_fusion > 0, memory.personal_best_fusion, -np.inf)
+    nb = memory.neighbourhood
+    if len(receiver) == 0:  # nothing heard: each robot's own best is its only candidate
+        better = np.isfinite(own_f) & (own_f > nb.fusion)
+        if not better.any():
+            return memory
+        return replace(memory, neighbourhood=Election(
+            np.where(better[:, None], memory.personal_best, nb.position),
+            np.where(better, own_f, nb.fusion),
+            np.where(better, robot_ids, nb.robot_id).astype(np.int64)))
     nb = elect_from_pairs(
         memory.neighbourhood, np.concatenate([np.arange(n), receiver]),
         np.concatenate([memory.personal_best, np.asarray(beacon_best).reshape(-1, 2)]),
