@@ -22,7 +22,8 @@ from swarm_pso_apf.geometry import wrap_one as _wrap
 
 from swarm_sim.world.spatial import _pairs_kernel
 
-__all__ = ['cast_rays_kernel', 'integrate_kernel', 'move_kernel', 'move_robots_kernel',
+__all__ = ['advance_kernel', 'cast_rays_kernel', 'clip_one', 'integrate_kernel', 'move_kernel',
+           'move_robots_kernel', 'noisy_range_one', 'odometry_one', 'sense_rays_kernel',
            'wall_distance_kernel',
            'walls_crossed_kernel']
 
@@ -308,6 +309,93 @@ def move_robots_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
         first[i + 1] += first[i]
     return move_kernel(occ, ox, oy, res, poses, radii, v, omega, dt, substeps, moving,
                        near_wall, first, others[:k])
+
+
+@njit(cache=True)
+def noisy_range_one(clean: float, noise: float, std: float, max_range: float) -> float:
+    """A return with Gaussian noise (``noise`` standard normal, ``std`` in m), kept in
+    [0, max_range]; no return (+inf) stays none."""
+    if not math.isfinite(clean):
+        return math.inf
+    return min(max(clean + std * noise, 0.0), max_range)
+
+
+@njit(cache=True)
+def sense_rays_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                      poses: NDArray[np.float64], radii: NDArray[np.float64], max_range: float,
+                      angles: NDArray[np.float64], pairs: NDArray[np.intp],
+                      noise: NDArray[np.float64], std: float) -> NDArray[np.float64]:
+    """Every robot's 16 noisy ranges (the world's sensing of a step): :func:`cast_rays_kernel`
+    against the discs of ``pairs`` (sorted (i, j): robot i's rays test robot j), then
+    :func:`noisy_range_one` with the standard-normal ``noise`` (N, 16)."""
+    n = poses.shape[0]
+    first = np.zeros(n + 1, dtype=np.intp)
+    for p in range(len(pairs)):
+        first[pairs[p, 0] + 1] += 1
+    for i in range(n):
+        first[i + 1] += first[i]
+    out = cast_rays_kernel(occ, ox, oy, res, poses, radii, max_range, angles, first,
+                           pairs[:, 1].copy())
+    for i in range(n):
+        for j in range(out.shape[1]):
+            out[i, j] = noisy_range_one(out[i, j], noise[i, j], std, max_range)
+    return out
+
+
+# Eq. 2: 0 <= v <= v_max, -omega_max <= omega <= omega_max; non-finite commands become 0.
+@njit(cache=True)
+def clip_one(v: float, omega: float, v_max: float, omega_max: float) -> tuple[float, float]:
+    """One robot's command within the limits of Eq. 2 (NaN and inf: 0, stop)."""
+    v = v if math.isfinite(v) else 0.0
+    omega = omega if math.isfinite(omega) else 0.0
+    return min(max(v, 0.0), v_max), min(max(omega, -omega_max), omega_max)
+
+
+# Eq. 5: dead reckoning from encoder increments, with proportional noise on each wheel.
+@njit(cache=True)
+def odometry_one(x: float, y: float, th: float, distance: float, rotation: float,
+                 axle_length: float, noise_right: float, noise_left: float, noise_ratio: float
+                 ) -> tuple[float, float, float]:
+    """One robot's pose estimate after a period in which its centre drove ``distance`` and
+    turned ``rotation``; the encoders err by ``noise_ratio`` times standard-normal draws."""
+    half = 0.5 * axle_length
+    right = (distance + rotation * half) * (1.0 + noise_ratio * noise_right)
+    left = (distance - rotation * half) * (1.0 + noise_ratio * noise_left)
+    ds = 0.5 * (right + left)
+    dth = (right - left) / axle_length
+    return x + ds * math.cos(th + 0.5 * dth), y + ds * math.sin(th + 0.5 * dth), _wrap(th + dth)
+
+
+@njit(cache=True)
+def advance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                   truth: NDArray[np.float64], odometry: NDArray[np.float64],
+                   radii: NDArray[np.float64], v: NDArray[np.float64],
+                   omega: NDArray[np.float64], v_max: NDArray[np.float64],
+                   omega_max: NDArray[np.float64], alive: NDArray[np.bool_], dt: float,
+                   tolerance: float, near_reach: float, near: NDArray[np.intp],
+                   axle_length: float, noise: NDArray[np.float64], noise_ratio: float,
+                   distance: NDArray[np.float64]
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
+                              NDArray[np.bool_], NDArray[np.bool_]]:
+    """One period of motion of the world (:meth:`swarm_sim.world.world.World.advance`): the
+    commands clipped (Eq. 2), the discs moved with contacts (:func:`move_robots_kernel`), each
+    robot's odometry (Eq. 5) and the distance it drove. Returns (truth, odometry, distance,
+    stopped by a wall, stopped by a robot)."""
+    n = truth.shape[0]
+    vc, wc = np.zeros(n), np.zeros(n)
+    for i in range(n):
+        if alive[i]:
+            vc[i], wc[i] = clip_one(v[i], omega[i], v_max[i], omega_max[i])
+    poses, fraction, wall, robot = move_robots_kernel(occ, ox, oy, res, truth, radii, vc, wc,
+                                                      dt, tolerance, alive, near_reach, near)
+    odom = np.empty_like(odometry)
+    driven = distance.copy()
+    for i in range(n):
+        odom[i, 0], odom[i, 1], odom[i, 2] = odometry_one(
+            odometry[i, 0], odometry[i, 1], odometry[i, 2], fraction[i] * vc[i] * dt,
+            fraction[i] * wc[i] * dt, axle_length, noise[i, 0], noise[i, 1], noise_ratio)
+        driven[i] += math.hypot(poses[i, 0] - truth[i, 0], poses[i, 1] - truth[i, 1])
+    return poses, odom, driven, wall, robot
 
 
 def warm_up() -> None:

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_pso_apf.geometry import SENSOR_ANGLES
 
-from swarm_sim.world.kernels import cast_rays_kernel
+from swarm_sim.world.kernels import cast_rays_kernel, noisy_range_one
 from swarm_sim.world.maps import OccupancyMap
 from swarm_sim.world.spatial import near_pairs, row_starts
 
@@ -122,5 +122,7 @@ def add_range_noise(ranges: NDArray[np.float64], noise: NDArray[np.float64], std
 
     ``noise`` holds standard-normal draws of the same shape as ``ranges``.
     """
-    noisy = np.clip(ranges + std * noise, 0.0, max_range)
-    return np.where(np.isfinite(ranges), noisy, np.inf)
+    r, z = np.asarray(ranges, dtype=np.float64), np.asarray(noise, dtype=np.float64)
+    return np.array([noisy_range_one(float(a), float(b), std, max_range)
+                     for a, b in zip(r.reshape(-1), z.reshape(-1), strict=True)]
+                    ).reshape(r.shape)

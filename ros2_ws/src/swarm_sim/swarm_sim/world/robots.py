@@ -11,12 +11,18 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from swarm_pso_apf.geometry import wrap_angle
 
-from swarm_sim.world.kernels import integrate_kernel, move_robots_kernel, wall_distance_kernel
+from swarm_sim.world.kernels import (
+    clip_one,
+    integrate_kernel,
+    move_robots_kernel,
+    odometry_one,
+    wall_distance_kernel,
+)
 from swarm_sim.world.maps import OccupancyMap
 
 __all__ = [
+    'TOLERANCE',
     'Contacts',
     'MotionResult',
     'body_speeds',
@@ -35,10 +41,13 @@ __all__ = [
 def clip_commands(v: NDArray[np.float64], omega: NDArray[np.float64],
                   v_max: NDArray[np.float64] | float, omega_max: NDArray[np.float64] | float
                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Commands (N,) within the limits of Eq. 2; NaN and inf are replaced by 0."""
-    v = np.where(np.isfinite(v), v, 0.0)
-    omega = np.where(np.isfinite(omega), omega, 0.0)
-    return np.clip(v, 0.0, v_max), np.clip(omega, -np.asarray(omega_max), omega_max)
+    """Commands (N,) within the limits of Eq. 2; NaN and inf are replaced by 0
+    (:func:`swarm_sim.world.kernels.clip_one` for every robot)."""
+    v, omega = (np.asarray(a, dtype=np.float64).reshape(-1) for a in (v, omega))
+    n = len(v)
+    vm, wm = (np.broadcast_to(np.asarray(a, dtype=np.float64), (n,)) for a in (v_max, omega_max))
+    out = [clip_one(float(v[i]), float(omega[i]), float(vm[i]), float(wm[i])) for i in range(n)]
+    return np.array([o[0] for o in out]), np.array([o[1] for o in out])
 
 
 # The one-to-one mapping between (v, omega) and the wheels' angular speeds (section 2.1.2).
@@ -83,6 +92,11 @@ def disc_hits_wall(grid: OccupancyMap, centres: NDArray[np.float64],
     return np.asarray(wall_distance(grid, centres, reach) < radii)
 
 
+#: The longest travel of one substep of :func:`move_robots` (m): a stopped disc is within this of
+#: its contact.
+TOLERANCE = 0.01
+
+
 @dataclass(frozen=True)
 class MotionResult:
     """What one control period of motion did.
@@ -117,14 +131,19 @@ class Contacts:
 
     def count(self, moved: MotionResult) -> None:
         """Add the contacts that began in this period of motion."""
-        self.wall += int(np.sum(moved.wall_contact & ~self._in_wall))
-        self.robot += int(np.sum(moved.robot_contact & ~self._in_robot))
-        self._in_wall, self._in_robot = moved.wall_contact, moved.robot_contact
+        self.add(moved.wall_contact, moved.robot_contact)
+
+    def add(self, wall: NDArray[np.bool_], robot: NDArray[np.bool_]) -> None:
+        """Add the contacts that began in a period whose robots were stopped by a wall
+        (``wall``, (N,)) or by another robot (``robot``)."""
+        self.wall += int(np.count_nonzero(wall & ~self._in_wall))
+        self.robot += int(np.count_nonzero(robot & ~self._in_robot))
+        self._in_wall, self._in_robot = wall, robot
 
 
 def move_robots(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[np.float64],
                 v: NDArray[np.float64], omega: NDArray[np.float64], dt: float,
-                tolerance: float = 0.01, alive: NDArray[np.bool_] | None = None,
+                tolerance: float = TOLERANCE, alive: NDArray[np.bool_] | None = None,
                 near: tuple[float, NDArray[np.intp]] | None = None) -> MotionResult:
     """Drive every robot (v, omega) for dt; motion that would overlap stops at contact.
 
@@ -159,7 +178,8 @@ def move_robots(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[n
 def odometry_update(estimate: NDArray[np.float64], distance: NDArray[np.float64],
                     rotation: NDArray[np.float64], axle_length: float,
                     noise: NDArray[np.float64], noise_ratio: float) -> NDArray[np.float64]:
-    """The robot's own pose estimate (N, 3) after one period.
+    """The robot's own pose estimate (N, 3) after one period
+    (:func:`swarm_sim.world.kernels.odometry_one` for every robot).
 
     Args:
         estimate: (N, 3) the estimate at t.
@@ -169,14 +189,9 @@ def odometry_update(estimate: NDArray[np.float64], distance: NDArray[np.float64]
         noise: (N, 2) standard-normal draws for the right and left encoders.
         noise_ratio: standard deviation of each encoder's error as a fraction of its increment.
     """
-    half = 0.5 * axle_length
-    right = (distance + rotation * half) * (1.0 + noise_ratio * noise[:, 0])
-    left = (distance - rotation * half) * (1.0 + noise_ratio * noise[:, 1])
-    ds = 0.5 * (right + left)
-    dth = (right - left) / axle_length
-    th = estimate[:, 2]
-    return np.stack([
-        estimate[:, 0] + ds * np.cos(th + 0.5 * dth),
-        estimate[:, 1] + ds * np.sin(th + 0.5 * dth),
-        wrap_angle(th + dth),
-    ], axis=-1)
+    e = np.asarray(estimate, dtype=np.float64)
+    d, r = np.asarray(distance, dtype=np.float64), np.asarray(rotation, dtype=np.float64)
+    z = np.asarray(noise, dtype=np.float64)
+    return np.array([odometry_one(e[i, 0], e[i, 1], e[i, 2], d[i], r[i], axle_length,
+                                  z[i, 0], z[i, 1], noise_ratio) for i in range(len(e))]
+                    ).reshape(-1, 3)

@@ -24,12 +24,14 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from swarm_pso_apf.geometry import SENSOR_ANGLES
 from swarm_pso_apf.keyed_random import Stream, normal, uniform, uniform_at
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
-from swarm_sim.world.rays import add_range_noise, cast_rays, ray_pairs
-from swarm_sim.world.robots import Contacts, clip_commands, move_robots, odometry_update
+from swarm_sim.world.kernels import advance_kernel, sense_rays_kernel
+from swarm_sim.world.rays import ray_pairs
+from swarm_sim.world.robots import TOLERANCE, Contacts
 from swarm_sim.world.signals import sample_signals, walls_crossed
 from swarm_sim.world.spatial import pairs_between
 from swarm_sim.world.timing import Phases
@@ -137,6 +139,9 @@ class _InFlight:
     payload: Any = None
 
 
+_NO_PAIRS = np.zeros((0, 2), dtype=np.intp)
+
+
 def _nothing_in_flight() -> _InFlight:
     return _InFlight(np.zeros(0, dtype=np.int64), np.zeros((0, 2)))
 
@@ -203,10 +208,10 @@ class World:
         with self.phases('rays'):
             # The pairs that the rays test serve the contacts of this step's motion too.
             self._near = (k, *ray_pairs(self.truth, s.radii, rob.sensor_range))
-            clean = cast_rays(s.grid, self.truth, s.radii, rob.sensor_range,
-                              others=self._near[2])
             noise = normal(self.seed, self.ids, k, Stream.RAY_NOISE, 16)
-            ranges = add_range_noise(clean, noise, rob.ray_noise_std, rob.sensor_range)
+            ranges = sense_rays_kernel(*s.grid.kernel_args, self.truth, s.radii,
+                                       float(rob.sensor_range), SENSOR_ANGLES, self._near[2],
+                                       noise, float(rob.ray_noise_std))
         readings, ok = self._sample(k) if self.is_sampling_step() else (
             None, np.ones(self.n, dtype=bool))
         air, self._air = self._air, _nothing_in_flight()  # delivered once
@@ -308,20 +313,16 @@ class World:
     def _move(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
         s = self.scenario
         body = s.body
-        v, omega = clip_commands(v, omega, body.v_max, body.omega_max)
-        v = np.where(self.alive, v, 0.0)
-        omega = np.where(self.alive, omega, 0.0)
-        near = self._near[1:] if self._near is not None and self._near[0] == self.step else None
-        moved = move_robots(s.grid, self.truth, body.radius, v, omega, s.run.dt,
-                            alive=self.alive, near=near)
-        travelled = moved.fraction * v * s.run.dt
-        turned = moved.fraction * omega * s.run.dt
+        near_reach, near = (self._near[1], self._near[2]) \
+            if self._near is not None and self._near[0] == self.step else (-1.0, _NO_PAIRS)
         noise = normal(self.seed, self.ids, self.step, Stream.ODOMETRY, 2)
-        self.odometry = odometry_update(self.odometry, travelled, turned,
-                                        s.robots.axle_length, noise, s.robots.odometry_noise)
-        self.distance += np.hypot(*(moved.poses[:, :2] - self.truth[:, :2]).T)
-        self.truth = moved.poses
-        self.contacts.count(moved)
+        self.truth, self.odometry, self.distance, wall, robot = advance_kernel(
+            *s.grid.kernel_args, self.truth, self.odometry, body.radius,
+            np.ascontiguousarray(v, dtype=np.float64).reshape(-1),
+            np.ascontiguousarray(omega, dtype=np.float64).reshape(-1), body.v_max,
+            body.omega_max, self.alive, s.run.dt, TOLERANCE, near_reach, near,
+            s.robots.axle_length, noise, s.robots.odometry_noise, self.distance)
+        self.contacts.add(wall, robot)
 
     def _check_found(self) -> None:
         if self.found:
