@@ -11,6 +11,7 @@ length ``n``: ``uniform(seed, robot=np.arange(N), step=k, stream=S, n=2)`` has s
 
 from __future__ import annotations
 
+import math
 from enum import IntEnum
 
 import numpy as np
@@ -118,6 +119,9 @@ def _keys(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, *more: ArrayLike
           ) -> tuple[tuple[int, ...], list[NDArray[np.uint64]]]:
     """The broadcast shape of the key parts and each part flat: of length 1 or the full size
     (the kernels index them modulo their length)."""
+    if not more and type(seed) is int and type(step) is int and type(robot) is np.ndarray \
+            and robot.ndim == 1 and robot.dtype == np.int64:  # a swarm's draws of one step
+        return robot.shape, [_as_u64(seed), robot.view(np.uint64), _as_u64(step)]
     parts = [_as_u64(v) for v in (seed, robot, step, *more)]
     if all(p.ndim == 1 for p in parts):  # fast path: 1-D parts of length 1 or L
         size = max(len(p) for p in parts)
@@ -151,9 +155,24 @@ def uniform_at(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int,
     return _uniform_at_kernel(sd, rb, st, np.uint64(stream), ix).reshape(shape)
 
 
+@njit(cache=True)
+def _box_muller(log_u1: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """sqrt(-2 ln u1) cos(2 pi u2) of rows ``u`` = [u1 | u2], the logarithms given."""
+    k_count, n = log_u1.shape
+    out = np.empty((k_count, n))
+    for k in range(k_count):
+        for j in range(n):
+            out[k, j] = math.sqrt(-2.0 * log_u1[k, j]) * math.cos(2.0 * math.pi * u[k, n + j])
+    return out
+
+
 def normal(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int, n: int = 1
            ) -> NDArray[np.float64]:
-    """Standard normal numbers (Box-Muller on two keyed uniforms), shape as :func:`uniform`."""
-    u = uniform(seed, robot, step, stream, 2 * n)
-    u1, u2 = u[..., :n], u[..., n:]
-    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+    """Standard normal numbers (Box-Muller on two keyed uniforms), shape as :func:`uniform`.
+
+    The logarithm is numpy's (it rounds differently from the compiled one in a few cases in a
+    thousand, and every published run was made with it); the rest is compiled.
+    """
+    shape, (sd, rb, st) = _keys(seed, robot, step)
+    u = _uniform_kernel(sd, rb, st, np.uint64(stream), np.arange(2 * n, dtype=np.uint64))
+    return _box_muller(np.log(u[:, :n]), u).reshape(*shape, n)
