@@ -15,8 +15,10 @@ import math
 from enum import IntEnum
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
+
+from swarm_pso_apf.compiled import parallel_for, twins
 
 __all__ = ['SOURCE', 'Stream', 'key_of', 'normal', 'uniform', 'uniform_at', 'unit_of']
 
@@ -155,15 +157,17 @@ def uniform_at(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int,
     return _uniform_at_kernel(sd, rb, st, np.uint64(stream), ix).reshape(shape)
 
 
-@njit(cache=True)
 def _box_muller(log_u1: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
     """sqrt(-2 ln u1) cos(2 pi u2) of rows ``u`` = [u1 | u2], the logarithms given."""
     k_count, n = log_u1.shape
     out = np.empty((k_count, n))
-    for k in range(k_count):
+    for k in prange(k_count):
         for j in range(n):
             out[k, j] = math.sqrt(-2.0 * log_u1[k, j]) * math.cos(2.0 * math.pi * u[k, n + j])
     return out
+
+
+_box_muller_serial, _box_muller_parallel = twins(_box_muller)
 
 
 def normal(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int, n: int = 1
@@ -175,4 +179,5 @@ def normal(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int, n: i
     """
     shape, (sd, rb, st) = _keys(seed, robot, step)
     u = _uniform_kernel(sd, rb, st, np.uint64(stream), np.arange(2 * n, dtype=np.uint64))
-    return _box_muller(np.log(u[:, :n]), u).reshape(*shape, n)
+    box_muller = _box_muller_parallel if parallel_for(len(u)) else _box_muller_serial
+    return box_muller(np.log(u[:, :n]), u).reshape(*shape, n)

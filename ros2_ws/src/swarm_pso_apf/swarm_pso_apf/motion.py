@@ -23,10 +23,11 @@ from dataclasses import dataclass, fields
 from typing import TypeAlias
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numpy.typing import NDArray
 
 from swarm_pso_apf.apf import attraction_one, repulsion_one
+from swarm_pso_apf.compiled import parallel_for, twins
 from swarm_pso_apf.control import aim_of, steer_one
 from swarm_pso_apf.errors import MotionError
 from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_one
@@ -293,8 +294,7 @@ def _ray_clear_one(ranges: NDArray[np.float64], heading: float, bearing: float,
     return True
 
 
-@njit(cache=True)
-def _plan_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode: _I,
+def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode: _I,
                  escape_left: _I, escape_side: _F, escape_heading: _F, hit_distance: _F,
                  window_start: _F, window_count: _I, spiral_centre: _F, spiral_angle: _F,
                  was_blind: _B, generations: _I, pose: _F, ranges: _F, personal_best: _F,
@@ -312,7 +312,7 @@ def _plan_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F
     repel = np.zeros((n, 2))
     to_attr = np.empty(n)
     obstacle = np.zeros(n, dtype=np.bool_)
-    for i in range(n):
+    for i in prange(n):
         x, y, heading = pose[i, 0], pose[i, 1], pose[i, 2]
         r = ranges[i]
         # 1. The temporary target x' (section 4.4).
@@ -430,6 +430,10 @@ def _plan_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F
     return desired, to_attr, obstacle
 
 
+#: :func:`_plan` on one core and on all (:mod:`swarm_pso_apf.compiled`).
+_plan_kernel, _plan_parallel = twins(_plan)
+
+
 @njit(cache=True)
 def _finish_kernel(mode: _I, escape_left: _I, hit_distance: _F, window_count: _I, pose: _F,
                    ranges: _F, desired: _F, aim: _F, bearing: _F, to_attr: _F, obstacle: _B,
@@ -504,7 +508,8 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     new = MotionState(*(np.array(getattr(state, f.name)) for f in fields(MotionState)))
     has_goal = goal is not None
     goal_arr = np.ascontiguousarray(goal, dtype=np.float64) if has_goal else pose[:, :2]
-    desired, to_attr, obstacle = _plan_kernel(
+    plan = _plan_parallel if parallel_for(len(pose)) else _plan_kernel
+    desired, to_attr, obstacle = plan(
         new.velocity, new.inertia, new.target, new.since, new.last_best, new.mode,
         new.escape_left, new.escape_side, new.escape_heading, new.hit_distance,
         new.window_start, new.window_count, new.spiral_centre, new.spiral_angle,

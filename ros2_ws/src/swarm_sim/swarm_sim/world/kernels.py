@@ -16,15 +16,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numpy.typing import NDArray
+from swarm_pso_apf.compiled import twins
 from swarm_pso_apf.geometry import wrap_one as _wrap
 
 from swarm_sim.world.spatial import _pairs_kernel
 
 __all__ = ['advance_kernel', 'cast_rays_kernel', 'clip_one', 'integrate_kernel', 'move_kernel',
-           'move_robots_kernel', 'noisy_range_one', 'odometry_one', 'sense_rays_kernel',
-           'wall_distance_kernel',
+           'move_parallel', 'move_robots_kernel', 'noisy_range_one', 'odometry_one',
+           'sense_rays_kernel', 'sense_rays_parallel', 'wall_distance_kernel',
            'walls_crossed_kernel']
 
 _EPS = 1e-12
@@ -139,35 +140,41 @@ def walls_crossed_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: floa
 
 
 @njit(cache=True)
+def _cast_robot(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                poses: NDArray[np.float64], radii: NDArray[np.float64], max_range: float,
+                angles: NDArray[np.float64], first: NDArray[np.intp], others: NDArray[np.intp],
+                r: int, out: NDArray[np.float64]) -> None:
+    """Robot r's ranges into ``out[r]``: walls and the discs of ``others[first[r]:first[r+1]]``."""
+    x0, y0, theta = poses[r, 0], poses[r, 1], poses[r, 2]
+    for s in range(angles.shape[0]):
+        a = theta + angles[s]
+        dx, dy = math.cos(a), math.sin(a)
+        best = _ray_wall(occ, ox, oy, res, x0, y0, dx, dy, max_range)
+        for p in range(first[r], first[r + 1]):
+            o = others[p]
+            qx, qy = poses[o, 0] - x0, poses[o, 1] - y0
+            rad = radii[o]
+            d2 = qx * qx + qy * qy
+            if d2 <= rad * rad:
+                best = 0.0
+                continue
+            proj = qx * dx + qy * dy
+            disc = proj * proj - (d2 - rad * rad)
+            if disc >= 0.0 and proj >= 0.0:
+                best = min(best, proj - math.sqrt(disc))
+        out[r, s] = best if best <= max_range else math.inf
+
+
+@njit(cache=True)
 def cast_rays_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                      poses: NDArray[np.float64], radii: NDArray[np.float64], max_range: float,
                      angles: NDArray[np.float64], first: NDArray[np.intp],
                      others: NDArray[np.intp]) -> NDArray[np.float64]:
     """(N, 16) ranges: walls and the discs of the robots ``others[first[i]:first[i + 1]]``."""
-    n, k = poses.shape[0], angles.shape[0]
-    out = np.empty((n, k))
-    for r in range(n):
-        x0, y0, theta = poses[r, 0], poses[r, 1], poses[r, 2]
-        for s in range(k):
-            a = theta + angles[s]
-            dx, dy = math.cos(a), math.sin(a)
-            best = _ray_wall(occ, ox, oy, res, x0, y0, dx, dy, max_range)
-            for p in range(first[r], first[r + 1]):
-                o = others[p]
-                qx, qy = poses[o, 0] - x0, poses[o, 1] - y0
-                rad = radii[o]
-                d2 = qx * qx + qy * qy
-                if d2 <= rad * rad:
-                    best = 0.0
-                    continue
-                proj = qx * dx + qy * dy
-                disc = proj * proj - (d2 - rad * rad)
-                if disc >= 0.0 and proj >= 0.0:
-                    best = min(best, proj - math.sqrt(disc))
-            out[r, s] = best if best <= max_range else math.inf
+    out = np.empty((poses.shape[0], angles.shape[0]))
+    for r in range(poses.shape[0]):
+        _cast_robot(occ, ox, oy, res, poses, radii, max_range, angles, first, others, r, out)
     return out
-
-
 
 
 @njit(cache=True)
@@ -193,8 +200,7 @@ def integrate_kernel(poses: NDArray[np.float64], v: NDArray[np.float64],
     return out
 
 
-@njit(cache=True)
-def move_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+def _move(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                 poses: NDArray[np.float64], radii: NDArray[np.float64], v: NDArray[np.float64],
                 omega: NDArray[np.float64], dt: float, substeps: int, moving: NDArray[np.bool_],
                 near_wall: NDArray[np.bool_], first: NDArray[np.intp], others: NDArray[np.intp]
@@ -217,25 +223,23 @@ def move_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
     stop = np.zeros(n, dtype=np.bool_)
     blame = np.zeros(n, dtype=np.bool_)
     for _ in range(substeps):
-        any_moving = False
-        for i in range(n):
+        if not moving.any():
+            break
+        for i in prange(n):
             stop[i] = False
             if moving[i]:
-                any_moving = True
                 candidate[i, 0], candidate[i, 1], candidate[i, 2] = _arc(
                     current[i, 0], current[i, 1], current[i, 2], v[i], omega[i], tau)
                 if near_wall[i] and _clearance(occ, ox, oy, res, candidate[i, 0],
                                                candidate[i, 1], radii[i]) < radii[i]:
                     stop[i] = True
                     wall[i] = True
-        if not any_moving:
-            break
         # A stopped robot keeps its pose, which may now block a robot that was free: repeat,
         # each round judged against the poses of the round before (every robot at once).
         changed = True
         while changed:
             changed = False
-            for i in range(n):
+            for i in prange(n):
                 blame[i] = False
                 if not moving[i] or stop[i]:
                     continue
@@ -253,7 +257,7 @@ def move_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                     stop[i] = True
                     robot[i] = True
                     changed = True
-        for i in range(n):
+        for i in prange(n):
             if moving[i]:
                 if stop[i]:
                     moving[i] = False
@@ -264,12 +268,16 @@ def move_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
     return current, done / substeps, wall, robot
 
 
+#: :func:`_move` on one core and on all (:mod:`swarm_pso_apf.compiled`).
+move_kernel, move_parallel = twins(_move)
+
+
 @njit(cache=True)
 def move_robots_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                        poses: NDArray[np.float64], radii: NDArray[np.float64],
                        v: NDArray[np.float64], omega: NDArray[np.float64], dt: float,
                        tolerance: float, alive: NDArray[np.bool_], near_reach: float,
-                       near: NDArray[np.intp]
+                       near: NDArray[np.intp], parallel: bool = False
                        ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_],
                                   NDArray[np.bool_]]:
     """:func:`swarm_sim.world.robots.move_robots` whole (see there): which robots and pairs
@@ -307,6 +315,9 @@ def move_robots_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
             k += 1
     for i in range(n):
         first[i + 1] += first[i]
+    if parallel:
+        return move_parallel(occ, ox, oy, res, poses, radii, v, omega, dt, substeps, moving,
+                             near_wall, first, others[:k])
     return move_kernel(occ, ox, oy, res, poses, radii, v, omega, dt, substeps, moving,
                        near_wall, first, others[:k])
 
@@ -320,12 +331,11 @@ def noisy_range_one(clean: float, noise: float, std: float, max_range: float) ->
     return min(max(clean + std * noise, 0.0), max_range)
 
 
-@njit(cache=True)
-def sense_rays_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
-                      poses: NDArray[np.float64], radii: NDArray[np.float64], max_range: float,
-                      angles: NDArray[np.float64], pairs: NDArray[np.intp],
-                      noise: NDArray[np.float64], std: float) -> NDArray[np.float64]:
-    """Every robot's 16 noisy ranges (the world's sensing of a step): :func:`cast_rays_kernel`
+def _sense_rays(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                poses: NDArray[np.float64], radii: NDArray[np.float64], max_range: float,
+                angles: NDArray[np.float64], pairs: NDArray[np.intp], noise: NDArray[np.float64],
+                std: float) -> NDArray[np.float64]:
+    """Every robot's 16 noisy ranges (the world's sensing of a step): :func:`_cast_robot`
     against the discs of ``pairs`` (sorted (i, j): robot i's rays test robot j), then
     :func:`noisy_range_one` with the standard-normal ``noise`` (N, 16)."""
     n = poses.shape[0]
@@ -334,12 +344,17 @@ def sense_rays_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
         first[pairs[p, 0] + 1] += 1
     for i in range(n):
         first[i + 1] += first[i]
-    out = cast_rays_kernel(occ, ox, oy, res, poses, radii, max_range, angles, first,
-                           pairs[:, 1].copy())
-    for i in range(n):
+    others = pairs[:, 1].copy()
+    out = np.empty((n, angles.shape[0]))
+    for r in prange(n):
+        _cast_robot(occ, ox, oy, res, poses, radii, max_range, angles, first, others, r, out)
         for j in range(out.shape[1]):
-            out[i, j] = noisy_range_one(out[i, j], noise[i, j], std, max_range)
+            out[r, j] = noisy_range_one(out[r, j], noise[r, j], std, max_range)
     return out
+
+
+#: :func:`_sense_rays` on one core and on all (:mod:`swarm_pso_apf.compiled`).
+sense_rays_kernel, sense_rays_parallel = twins(_sense_rays)
 
 
 # Eq. 2: 0 <= v <= v_max, -omega_max <= omega <= omega_max; non-finite commands become 0.
@@ -374,7 +389,7 @@ def advance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                    omega_max: NDArray[np.float64], alive: NDArray[np.bool_], dt: float,
                    tolerance: float, near_reach: float, near: NDArray[np.intp],
                    axle_length: float, noise: NDArray[np.float64], noise_ratio: float,
-                   distance: NDArray[np.float64]
+                   distance: NDArray[np.float64], parallel: bool = False
                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
                               NDArray[np.bool_], NDArray[np.bool_]]:
     """One period of motion of the world (:meth:`swarm_sim.world.world.World.advance`): the
@@ -387,7 +402,8 @@ def advance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
         if alive[i]:
             vc[i], wc[i] = clip_one(v[i], omega[i], v_max[i], omega_max[i])
     poses, fraction, wall, robot = move_robots_kernel(occ, ox, oy, res, truth, radii, vc, wc,
-                                                      dt, tolerance, alive, near_reach, near)
+                                                      dt, tolerance, alive, near_reach, near,
+                                                      parallel)
     odom = np.empty_like(odometry)
     driven = distance.copy()
     for i in range(n):
@@ -399,8 +415,20 @@ def advance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
 
 
 def warm_up() -> None:
-    """Compile (or load from the cache) every kernel once; ``scripts/setup`` calls this after
-    a build, so that no run pays the compile."""
+    """Compile (or load from the cache) every kernel once, serial and parallel twins alike:
+    ``scripts/setup`` calls this after a build, so that no run pays the compile."""
+    from swarm_pso_apf import compiled
+
+    from swarm_sim.batch.engine import simulate
+    from swarm_sim.scenario.scenario import load_scenario
+
+    scenario = load_scenario('fig10_mine').with_overrides(max_steps=12)
+    least = compiled.PARALLEL_MIN
+    try:
+        for compiled.PARALLEL_MIN in (least, 0):  # a run on one core, and one on all
+            simulate(scenario)
+    finally:
+        compiled.PARALLEL_MIN = least
     occ = np.zeros((2, 2), dtype=np.bool_)
     poses = np.array([[0.5, 0.5, 0.0], [1.5, 1.5, 1.0]])
     radii = np.array([0.2, 0.2])
@@ -410,5 +438,3 @@ def warm_up() -> None:
     cast_rays_kernel(occ, 0.0, 0.0, 1.0, poses, radii, 1.0, np.zeros(16), first, idx)
     integrate_kernel(poses, np.ones(2), np.ones(2), 0.1)
     walls_crossed_kernel(occ, 0.0, 0.0, 1.0, poses[:, :2].copy(), poses[::-1, :2].copy())
-    move_kernel(occ, 0.0, 0.0, 1.0, poses, radii, np.ones(2), np.ones(2), 0.1, 2,
-                np.ones(2, dtype=np.bool_), np.ones(2, dtype=np.bool_), first, idx)

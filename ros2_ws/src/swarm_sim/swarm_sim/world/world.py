@@ -24,12 +24,13 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from swarm_pso_apf.compiled import parallel_for
 from swarm_pso_apf.geometry import SENSOR_ANGLES
 from swarm_pso_apf.keyed_random import Stream, normal, uniform, uniform_at
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
-from swarm_sim.world.kernels import advance_kernel, sense_rays_kernel
+from swarm_sim.world.kernels import advance_kernel, sense_rays_kernel, sense_rays_parallel
 from swarm_sim.world.rays import ray_pairs
 from swarm_sim.world.robots import TOLERANCE, Contacts
 from swarm_sim.world.signals import sample_signals, walls_crossed
@@ -209,7 +210,8 @@ class World:
             # The pairs that the rays test serve the contacts of this step's motion too.
             self._near = (k, *ray_pairs(self.truth, s.radii, rob.sensor_range))
             noise = normal(self.seed, self.ids, k, Stream.RAY_NOISE, 16)
-            ranges = sense_rays_kernel(*s.grid.kernel_args, self.truth, s.radii,
+            sense_rays = sense_rays_parallel if parallel_for(self.n) else sense_rays_kernel
+            ranges = sense_rays(*s.grid.kernel_args, self.truth, s.radii,
                                        float(rob.sensor_range), SENSOR_ANGLES, self._near[2],
                                        noise, float(rob.ray_noise_std))
         readings, ok = self._sample(k) if self.is_sampling_step() else (
@@ -321,7 +323,8 @@ class World:
             np.ascontiguousarray(v, dtype=np.float64).reshape(-1),
             np.ascontiguousarray(omega, dtype=np.float64).reshape(-1), body.v_max,
             body.omega_max, self.alive, s.run.dt, TOLERANCE, near_reach, near,
-            s.robots.axle_length, noise, s.robots.odometry_noise, self.distance)
+            s.robots.axle_length, noise, s.robots.odometry_noise, self.distance,
+            parallel_for(self.n))
         self.contacts.add(wall, robot)
 
     def _check_found(self) -> None:
