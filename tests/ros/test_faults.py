@@ -48,8 +48,8 @@ def test_a_killed_robot_process_is_marked_lost_and_the_run_goes_on(tmp_path: Pat
     assert summary['steps'] == 1500 or summary['found']
     run = read_bag(run_dir / 'bag')
     assert list(run.status[-1].robots_lost) == [2]
-    assert run.topics['/robot_0/ground_truth'] == summary['steps'] + 1
-    assert run.topics['/robot_2/ground_truth'] < summary['steps'] + 1  # none once lost
+    assert len(run.truth[0]) == summary['steps'] + 1
+    assert len(run.truth[2]) < summary['steps'] + 1  # none once lost
     assert not our_processes(str(run_dir))
 
 

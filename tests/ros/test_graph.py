@@ -33,13 +33,14 @@ def _check_recorded_run(run_dir: Path, robots: int) -> dict:
     run = read_bag(bag)
     for i in range(robots):
         assert run.topics[f'/robot_{i}/odom'] == steps + 1
-        assert run.topics[f'/robot_{i}/ground_truth'] == steps + 1
+        assert len(run.truth[i]) == steps + 1  # from /swarm/ground_truth, one a step
         assert run.topics[f'/robot_{i}/scan'] == steps + 1
         # One answer per step; the answer to the final step may come after the world stopped.
         assert run.topics[f'/robot_{i}/cmd_vel'] in (steps, steps + 1)
         assert run.topics[f'/robot_{i}/fusion'] in (steps, steps + 1)
         assert run.topics[f'/robot_{i}/signals'] == steps // 4 + 1  # every 0.4 s
     assert run.topics['/clock'] == steps + 1
+    assert run.topics['/swarm/ground_truth'] == steps + 1
     assert run.topics['/map'] == 1 and run.topics['/swarm/manifest'] == 1
     assert run.status[-1].found and run.status[-1].step == steps
     assert run.manifest['robots'] == robots and 'scenario' in run.manifest
@@ -160,7 +161,7 @@ def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path: Path,
     steps = summary['steps']
     assert steps > 0 and summary['interrupted'] is True
     run = read_bag(run_dir / 'bag')
-    counts = [run.topics[f'/robot_{i}/ground_truth'] for i in range(5)]
+    counts = [len(run.truth[i]) for i in range(5)]
     # Everything up to the signal: every step the world finished is in the bag.
     assert min(counts) >= steps and max(counts) <= steps + 1
     assert not our_processes(str(run_dir))

@@ -172,7 +172,7 @@ def test_a_host_whose_link_goes_down_loses_its_robot_and_the_rest_finish(
     run = read_bag(run_dir / 'bag')
     lost_at = next(st.step for st in run.status if 2 in st.robots_lost)
     assert 0 < lost_at < 400
-    assert run.topics['/robot_0/ground_truth'] == summary['steps'] + 1  # 0 went on to the end
+    assert len(run.truth[0]) == summary['steps'] + 1  # 0 went on to the end
     assert time.monotonic() - cut_at < 240
     os.killpg(procs_b.pid, signal.SIGKILL)  # robot 2 never hears the end of the run
     procs_b.wait(timeout=10)

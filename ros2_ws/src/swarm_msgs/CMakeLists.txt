@@ -32,6 +32,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/FusionState.msg"
   "msg/SearchStatus.msg"
   "msg/ControllerState.msg"
+  "msg/GroundTruth.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

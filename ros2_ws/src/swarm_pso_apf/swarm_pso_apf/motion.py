@@ -35,7 +35,7 @@ from swarm_pso_apf.keyed_random import Stream, key_of, unit_of
 from swarm_pso_apf.pso import PsoParams, decay_one, pso_iteration_one
 
 __all__ = ['ESCAPE', 'PSO', 'Body', 'MotionParams', 'MotionState', 'StepResult', 'free_ahead',
-           'initial_state', 'motion_step']
+           'initial_state', 'motion_step', 'warm_up']
 
 PSO, ESCAPE = 0, 1
 STREAM_PSO, STREAM_ESCAPE = np.uint64(Stream.PSO), np.uint64(Stream.ESCAPE)
@@ -529,3 +529,14 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
                               m.escape_steps, m.escape_detour, m.margin, m.brake_time,
                               m.use_apf)
     return StepResult(v, omega, new.target.copy(), new)
+
+
+def warm_up() -> None:
+    """Load the controller's compiled kernels (from numba's cache, or compile them): a node
+    calls this before it announces itself, so that its first step does not pay for it (a
+    process that loads them on its first step can miss a lockstep world's timeout)."""
+    pose = np.zeros((1, 3))
+    pso = PsoParams()
+    motion_step(initial_state(pose, pso), pose, np.full((1, 16), np.inf), pose[:, :2],
+                pose[:, :2], np.zeros(1, dtype=bool), pso, MotionParams(),
+                Body.one(0.3, 1.0, 2.0), 0, np.zeros(1, dtype=np.int64), 0)

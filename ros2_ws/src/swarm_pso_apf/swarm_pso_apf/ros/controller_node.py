@@ -47,7 +47,14 @@ from swarm_pso_apf.explore import (
     explore_on_map,
     explore_step,
 )
-from swarm_pso_apf.motion import Body, MotionParams, MotionState, initial_state, motion_step
+from swarm_pso_apf.motion import (
+    Body,
+    MotionParams,
+    MotionState,
+    initial_state,
+    motion_step,
+    warm_up,
+)
 from swarm_pso_apf.planner import FreeGrid
 from swarm_pso_apf.pso import PsoParams
 from swarm_pso_apf.ros.messages import free_of, pose_of, sensors_of
@@ -68,6 +75,7 @@ class ControllerNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('controller', **kwargs)
+        warm_up()  # the compiled kernels loaded before the node's topics announce it
         self.robot_id = int(declare(self, 'robot_id', 0, "this robot's unique ID", 0, 2**31 - 1))
         self.seed = int(declare(self, 'seed', 1, 'seed of the keyed randomness (r1, r2, '
                                 'random walk)', 0, 2**62))

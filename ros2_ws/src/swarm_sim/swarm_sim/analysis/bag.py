@@ -15,8 +15,8 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 from rosbags.highlevel import AnyReader
-from swarm_pso_apf.geometry import yaw_of
 
+from swarm_sim.analysis.ground_truth import is_truth_topic, truth_of
 from swarm_sim.errors import SimError
 from swarm_sim.world.maps import OccupancyMap
 from swarm_sim.world.robots import wall_distance
@@ -60,19 +60,15 @@ def read_bag(path: Path, fusion: bool = False) -> BagRun:
         for c in reader.connections:
             run.topics[c.topic] = run.topics.get(c.topic, 0) + c.msgcount
         wanted = [c for c in reader.connections
-                  if c.topic.endswith('/ground_truth') or c.topic in (
+                  if is_truth_topic(c.topic) or c.topic in (
                       '/swarm/status', '/swarm/manifest', '/map')
                   or (fusion and (c.topic.endswith('/fusion')
                                   or c.topic.endswith('/neighbours')))]
         for conn, _, raw in reader.messages(connections=wanted):
             message: Any = reader.deserialize(raw, conn.msgtype)
-            if conn.topic.endswith('/ground_truth'):
-                robot = int(conn.topic.split('/')[1].split('_')[1])
-                q = message.pose.pose.orientation
-                yaw = yaw_of(q.x, q.y, q.z, q.w)
-                t = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-                truth.setdefault(robot, []).append(
-                    (t, message.pose.pose.position.x, message.pose.pose.position.y, yaw))
+            if is_truth_topic(conn.topic):
+                for t, robot, x, y, yaw in truth_of(conn.topic, message):
+                    truth.setdefault(robot, []).append((t, x, y, yaw))
             elif conn.topic == '/swarm/status':
                 run.status.append(message)
             elif conn.topic == '/swarm/manifest':

@@ -4,8 +4,9 @@ One row per (step, robot) for the robots alive at that step, sorted by step then
 columns ``step,robot,x,y,theta`` (m, m, rad; map frame). Floats are written as the shortest
 text that reads back to the same double, so two runs with the same trajectories give
 byte-identical files, whichever driver ran them: the graph's file is written from its bag
-(the ``/robot_<id>/ground_truth`` messages), the engine's from its world; the heading goes
-through the Odometry quaternion on both sides (the graph's messages carry one).
+(the ``/swarm/ground_truth`` messages, which carry the world's doubles as they are), the
+engine's from its world. (Bags of earlier versions, with a ``/robot_<id>/ground_truth``
+Odometry per robot, are read too: their heading went through a quaternion.)
 """
 
 from __future__ import annotations
@@ -16,15 +17,19 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from swarm_pso_apf.geometry import through_quaternion, yaw_of
+from swarm_pso_apf.geometry import yaw_of
 
 from swarm_sim.errors import SimError
+from swarm_sim.ros.topics import LEGACY_GROUND_TRUTH
 from swarm_sim.world.world import World
 
-__all__ = ['COLUMNS', 'FILE', 'GroundTruthLog', 'by_robot', 'ground_truth_of_bag',
-           'ground_truth_text', 'read_ground_truth', 'write_ground_truth']
+__all__ = ['COLUMNS', 'FILE', 'TRUTH_TOPIC', 'GroundTruthLog', 'by_robot', 'ground_truth_of_bag',
+           'ground_truth_text', 'is_truth_topic', 'read_ground_truth', 'truth_of',
+           'write_ground_truth']
 
 FILE = 'ground_truth.csv'
+#: The ground truth of a run, one message a step for the swarm.
+TRUTH_TOPIC = '/swarm/ground_truth'
 COLUMNS = ('step', 'robot', 'x', 'y', 'theta')
 
 Row = tuple[int, int, float, float, float]
@@ -39,7 +44,7 @@ class GroundTruthLog:
     def __call__(self, world: World) -> None:
         alive = np.flatnonzero(world.alive)
         pose = world.truth[alive]
-        theta = through_quaternion(pose[:, 2])
+        theta = pose[:, 2]
         k = world.step
         self.rows.extend((k, int(i), float(x), float(y), float(t))
                          for i, x, y, t in zip(alive, pose[:, 0], pose[:, 1], theta, strict=True))
@@ -57,9 +62,28 @@ def by_robot(rows: Iterable[Row]) -> dict[int, NDArray[np.float64]]:
     return {i: np.asarray(v, dtype=np.float64) for i, v in sorted(out.items())}
 
 
+def is_truth_topic(topic: str) -> bool:
+    """A topic with ground truth: ``/swarm/ground_truth``, or an earlier version's per-robot
+    ``/robot_<id>/ground_truth``."""
+    return topic == TRUTH_TOPIC or topic.endswith(LEGACY_GROUND_TRUTH)
+
+
+def truth_of(topic: str, message: Any) -> list[tuple[float, int, float, float, float]]:
+    """(sim time (s), robot, x, y, yaw) of every robot in one ground-truth message of
+    :func:`is_truth_topic`: a swarm_msgs/GroundTruth, or a legacy nav_msgs/Odometry whose
+    robot is in its topic's namespace (yaw from its quaternion)."""
+    t = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+    if topic == TRUTH_TOPIC:
+        return [(t, int(i), float(x), float(y), float(a)) for i, x, y, a in zip(
+            message.robot_id, message.x, message.y, message.yaw, strict=True)]
+    robot = int(topic.split('/')[1].split('_')[1])
+    p, q = message.pose.pose.position, message.pose.pose.orientation
+    return [(t, robot, float(p.x), float(p.y), yaw_of(q.x, q.y, q.z, q.w))]
+
+
 def ground_truth_of_bag(bag: Path, dt: float) -> list[Row]:
-    """The rows of a recorded run: its ``/robot_<id>/ground_truth`` messages (steps from their
-    sim-time stamps, ``dt`` apart)."""
+    """The rows of a recorded run: its ground-truth messages (steps from their sim-time
+    stamps, ``dt`` apart)."""
     from rosbags.highlevel import AnyReader
 
     from swarm_sim.ros.bagtypes import swarm_typestore
@@ -69,14 +93,10 @@ def ground_truth_of_bag(bag: Path, dt: float) -> list[Row]:
         raise SimError(msg)
     rows: list[Row] = []
     with AnyReader([bag], default_typestore=swarm_typestore()) as reader:
-        wanted = [c for c in reader.connections if c.topic.endswith('/ground_truth')]
+        wanted = [c for c in reader.connections if is_truth_topic(c.topic)]
         for conn, _, raw in reader.messages(connections=wanted):
             m: Any = reader.deserialize(raw, conn.msgtype)
-            robot = int(conn.topic.split('/')[1].split('_')[1])
-            stamp = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-            p, q = m.pose.pose.position, m.pose.pose.orientation
-            rows.append((round(stamp / dt), robot, float(p.x), float(p.y),
-                         yaw_of(q.x, q.y, q.z, q.w)))
+            rows.extend((round(t / dt), i, x, y, a) for t, i, x, y, a in truth_of(conn.topic, m))
     return sorted(rows)
 
 

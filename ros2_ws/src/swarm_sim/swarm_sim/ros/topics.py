@@ -5,10 +5,12 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__all__ = ['GLOBAL_TOPICS', 'LATCHED_TOPICS', 'READY_TOPIC', 'ROBOT_TOPICS', 'message_class',
-           'robot_ns', 'run_topics']
+__all__ = ['GLOBAL_TOPICS', 'LATCHED_TOPICS', 'LEGACY_GROUND_TRUTH', 'READY_TOPIC',
+           'ROBOT_TOPICS', 'message_class', 'robot_ns', 'run_topics']
 
-#: Topics of the whole run and their types.
+#: Topics of the whole run and their types. The ground truth is one message for the swarm
+#: (bags of earlier versions have ``/robot_<id>/ground_truth`` Odometry instead; the analysis
+#: reads both, see :data:`LEGACY_GROUND_TRUTH`).
 GLOBAL_TOPICS: dict[str, str] = {
     '/clock': 'rosgraph_msgs/msg/Clock',
     '/map': 'nav_msgs/msg/OccupancyGrid',
@@ -16,12 +18,12 @@ GLOBAL_TOPICS: dict[str, str] = {
     '/swarm/status': 'swarm_msgs/msg/SearchStatus',
     '/swarm/markers': 'visualization_msgs/msg/MarkerArray',
     '/swarm/neighbourhood': 'swarm_msgs/msg/Beacon',
+    '/swarm/ground_truth': 'swarm_msgs/msg/GroundTruth',
 }
 
 #: Topics in every robot's namespace and their types.
 ROBOT_TOPICS: dict[str, str] = {
     'odom': 'nav_msgs/msg/Odometry',
-    'ground_truth': 'nav_msgs/msg/Odometry',
     'scan': 'sensor_msgs/msg/LaserScan',
     'signals': 'swarm_msgs/msg/SignalReadings',
     'neighbours': 'swarm_msgs/msg/BeaconArray',
@@ -36,6 +38,10 @@ READY_TOPIC = '/swarm/recorder_ready'
 
 #: Topics published once and kept for late joiners (transient local).
 LATCHED_TOPICS = frozenset({'/map', '/swarm/manifest'})
+
+
+#: The per-robot ground-truth topic of bags recorded before /swarm/ground_truth.
+LEGACY_GROUND_TRUTH = '/ground_truth'
 
 
 def robot_ns(robot: int) -> str:

@@ -1,10 +1,11 @@
 """The ``world`` node: physics, sensors and the radio of one run (swarm_sim.world.world.World).
 
 Publishes ``/clock``, ``/map`` (transient local), ``/swarm/status``, ``/swarm/markers``,
-``/swarm/manifest`` (transient local) and, per robot ``/robot_<id>/``: ``odom`` (its own
-drifting estimate, Eq. 5), ``ground_truth``, ``scan`` (16 rays, REP 117), ``signals`` (every
-sampling period) and ``neighbours`` (the beacons heard). Subscribes per robot ``cmd_vel``,
-``fusion`` and ``controller_state``, and ``/swarm/neighbourhood``.
+``/swarm/manifest`` (transient local), ``/swarm/ground_truth`` (every live robot's true pose,
+one message a step) and, per robot ``/robot_<id>/``: ``odom`` (its own drifting estimate,
+Eq. 5), ``scan`` (16 rays, REP 117), ``signals`` (every sampling period) and ``neighbours``
+(the beacons heard): what a robot's drivers and radio would give it. Subscribes per robot
+``cmd_vel``, ``fusion`` and ``controller_state``, and ``/swarm/neighbourhood``.
 
 ``mode: lockstep``: step k + 1 is published when every live robot has answered step k (its
 cmd_vel, its fusion state and, if that state says so, its beacon); a robot silent for
@@ -36,6 +37,7 @@ from swarm_msgs.msg import (
     BeaconArray,
     ControllerState,
     FusionState,
+    GroundTruth,
     SearchStatus,
     SignalReadings,
 )
@@ -45,7 +47,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from swarm_sim.errors import SimError
 from swarm_sim.ros.topics import READY_TOPIC, robot_ns
 from swarm_sim.scenario.manifest import manifest
-from swarm_sim.scenario.scenario import Scenario, load_scenario
+from swarm_sim.scenario.scenario import Scenario, load_scenario, uses_localiser
 from swarm_sim.scenario.strategies import apply_strategy
 from swarm_sim.world.spatial import row_starts
 from swarm_sim.world.world import Faults, World
@@ -123,6 +125,7 @@ class WorldNode(Node):
         except SimError as err:
             raise ValueError(str(err)) from err
         self.scenario = s
+        self.localised = uses_localiser(s)  # each robot has a localiser to wait for
         self.dt = s.run.dt
         self.n = self.world.n
         self.counters = _Counters()
@@ -143,12 +146,12 @@ class WorldNode(Node):
         self.pub_manifest = self.create_publisher(String, '/swarm/manifest', LATCHED)
         self.pub_status = self.create_publisher(SearchStatus, '/swarm/status', STEP)
         self.pub_markers = self.create_publisher(MarkerArray, '/swarm/markers', STEP)
+        self.pub_truth = self.create_publisher(GroundTruth, '/swarm/ground_truth', STEP)
         self.pubs: list[dict[str, Any]] = []
         for i in range(self.n):
             ns = robot_ns(i)
             self.pubs.append({
                 'odom': self.create_publisher(Odometry, f'{ns}/odom', STEP),
-                'ground_truth': self.create_publisher(Odometry, f'{ns}/ground_truth', STEP),
                 'scan': self.create_publisher(LaserScan, f'{ns}/scan', STEP),
                 'signals': self.create_publisher(SignalReadings, f'{ns}/signals', STEP),
                 'neighbours': self.create_publisher(BeaconArray, f'{ns}/neighbours', STEP),
@@ -185,13 +188,14 @@ class WorldNode(Node):
             ns = robot_ns(i)
             if (self.count_publishers(f'{ns}/cmd_vel') < 1
                     or self.count_publishers(f'{ns}/fusion') < 1
-                    or self.count_subscribers(f'{ns}/odom') < 1):
+                    or self.count_subscribers(f'{ns}/odom') < 1
+                    or (self.localised and self.count_publishers(f'{ns}/localised') < 1)):
                 out.append(f'robot_{i}')
         if self.wait_recorder:
             # The recorder must be matched to everything, or the first steps go unrecorded:
             # it says when it has matched every publisher (recorder_ready), and the world
             # sees it among the subscribers of its own and the robots' topics.
-            mine = [self.pub_clock, self.pub_status, self.pub_markers,
+            mine = [self.pub_clock, self.pub_status, self.pub_markers, self.pub_truth,
                     *(p for pubs in self.pubs for p in pubs.values())]
             theirs = [f'{robot_ns(i)}/{t}' for i in range(self.n)
                       for t in ('cmd_vel', 'fusion', 'controller_state')]
@@ -339,12 +343,14 @@ class WorldNode(Node):
         heard, inbox = obs.heard, obs.inbox or []
         # heard is sorted by receiver: robot i's beacons are one slice of it.
         cut = row_starts(heard[:, 0], self.n)
-        for i in range(self.n):
-            if not w.alive[i]:
-                continue
+        live = np.flatnonzero(w.alive)
+        pose = w.truth[live]
+        truth = GroundTruth(step=k, robot_id=live.tolist(), x=pose[:, 0].tolist(),
+                            y=pose[:, 1].tolist(), yaw=pose[:, 2].tolist())
+        truth.header.stamp, truth.header.frame_id = stamp, 'map'
+        self.pub_truth.publish(truth)
+        for i in live.tolist():
             ns = f'robot_{i}'
-            self.pubs[i]['ground_truth'].publish(
-                self._odom(stamp, 'map', f'{ns}/base_link', w.truth[i], v=None))
             arr = BeaconArray(step=k, beacons=[inbox[j] for j in heard[cut[i]:cut[i + 1], 1]])
             arr.header.stamp, arr.header.frame_id = stamp, 'map'
             self.pubs[i]['neighbours'].publish(arr)

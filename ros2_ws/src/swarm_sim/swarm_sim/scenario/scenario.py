@@ -30,7 +30,7 @@ from swarm_sim.world.signals import SignalParams
 from swarm_sim.world.spatial import near_pairs
 
 __all__ = ['PER_ROBOT', 'RobotParams', 'Scenario', 'find_scenario', 'load_scenario',
-           'robot_node_parameters', 'scenario_from_mapping', 'scenario_names']
+           'robot_node_parameters', 'scenario_from_mapping', 'scenario_names', 'uses_localiser']
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / 'scenarios'
 _TOP_KEYS = ('name', 'description', 'seed', 'map', 'target', 'signals', 'robots', 'comm_range',
@@ -389,6 +389,11 @@ def beacon_bounds(s: Scenario) -> list[float]:
     return [x0 - slack, y0 - slack, x1 + slack, y1 + slack]
 
 
+def uses_localiser(s: Scenario) -> bool:
+    """True when each robot runs a localiser node (robust-fusion: exploring, localised)."""
+    return s.motion.search == 'explore' and s.motion.localise
+
+
 def robot_node_parameters(s: Scenario, robot: int, lockstep: bool = True
                           ) -> dict[str, dict[str, Any]]:
     """The parameters of robot ``robot``'s nodes, ``{'fusion': {...}, 'controller': {...}}``
@@ -412,7 +417,7 @@ controller nodes take the localiser's ``localised`` pose instead of ``odom``.
                    'map_bounds': beacon_bounds(s), 'max_speed': float(body.v_max.max())},
         'controller': {**common, **controller, 'seed': s.seed, 'swarm_size': s.robots.count},
     }
-    if s.motion.search == 'explore' and s.motion.localise:
+    if uses_localiser(s):
         out['localiser'] = {**common, 'dt': s.run.dt, 'frame_id': 'map'}
         out['fusion']['odom_topic'] = out['controller']['odom_topic'] = 'localised'
     return out
