@@ -18,6 +18,7 @@ other implementation. Modes per robot:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields
 from typing import TypeAlias
@@ -207,6 +208,9 @@ class MotionState:
     spiral_angle: NDArray[np.float64]  # (N,) (rad)
     was_blind: NDArray[np.bool_]  # (N,)
     generations: NDArray[np.int64]  # (N,) PSO iterations (Eq. 7) run so far
+
+
+_STATE_FIELDS = tuple(f.name for f in fields(MotionState))
 
 
 def initial_state(positions: NDArray[np.float64], pso: PsoParams) -> MotionState:
@@ -466,9 +470,10 @@ def _finish_kernel(mode: _I, escape_left: _I, hit_distance: _F, window_count: _I
 
 def _u64(value: int) -> np.uint64:
     """A key part as the keyed draws take it (an int64 seen as its 64 bits)."""
-    return np.uint64(np.array(value, dtype=np.int64).astype(np.uint64))
+    return np.uint64(int(value) & 0xFFFFFFFFFFFFFFFF)
 
 
+@functools.lru_cache(maxsize=64)
 def _params(pso: PsoParams, m: MotionParams) -> NDArray[np.float64]:
     return np.array([m.dt, m.sensor_range, m.attraction_gain, m.repulsion_gain, m.stuck_window,
                      m.stuck_progress, m.min_force, m.escape_steps, m.follow_distance,
@@ -505,7 +510,7 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     """
     pose = np.where(np.isfinite(pose), pose, 0.0)
     ranges = np.where(np.isnan(ranges), np.inf, ranges)
-    new = MotionState(*(np.array(getattr(state, f.name)) for f in fields(MotionState)))
+    new = MotionState(*[getattr(state, name).copy() for name in _STATE_FIELDS])
     has_goal = goal is not None
     goal_arr = np.ascontiguousarray(goal, dtype=np.float64) if has_goal else pose[:, :2]
     plan = _plan_parallel if parallel_for(len(pose)) else _plan_kernel
@@ -517,7 +522,7 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
         np.ascontiguousarray(personal_best, dtype=np.float64),
         np.ascontiguousarray(neighbourhood_best, dtype=np.float64),
         np.ascontiguousarray(blind, dtype=np.bool_), goal_arr, has_goal, body.v_max,
-        _u64(seed), np.asarray(robot_ids, dtype=np.int64).astype(np.uint64), _u64(step),
+        _u64(seed), np.ascontiguousarray(robot_ids, dtype=np.int64).view(np.uint64), _u64(step),
         _params(pso, m), _SEARCH[m.search], m.use_apf,
         m.escape == 'wall_follow')
     # numpy's atan2 (see the note above): the escapes' bearing to the attractor and the

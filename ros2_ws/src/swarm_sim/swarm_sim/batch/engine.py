@@ -123,11 +123,14 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
             receiver, beacon = obs.heard[:, 0], obs.heard[:, 1]
             memory = hear_pairs(memory, ids, receiver, best[beacon], fusion[beacon],
                                 obs.sender[beacon])
-            world.transmit(ids[broadcast], (memory.personal_best[broadcast].copy(),
-                                            memory.personal_best_fusion[broadcast].copy(),
-                                            memory.position[broadcast].copy(),
-                                            memory.bound[broadcast].copy(),
-                                            memory.gas[broadcast].copy()))
+            if broadcast.any():
+                world.transmit(ids[broadcast], (memory.personal_best[broadcast],
+                                                memory.personal_best_fusion[broadcast],
+                                                memory.position[broadcast],
+                                                memory.bound[broadcast],
+                                                memory.gas[broadcast]))
+            else:
+                world.transmit(ids[:0])
         with phases('pso_apf'):
             blind = is_blind(memory.personal_best_fusion, memory.neighbourhood.robot_id)
             goal = None

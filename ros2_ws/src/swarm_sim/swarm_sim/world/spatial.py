@@ -17,42 +17,50 @@ from numpy.typing import NDArray
 
 __all__ = ['near_pairs', 'pairs_between', 'row_starts']
 
-_NO_PAIRS = np.zeros((0, 2), dtype=np.intp)
-
-
 @njit(cache=True)
 def _pairs_kernel(a: NDArray[np.float64], b: NDArray[np.float64], reach: float,
                   same: bool) -> NDArray[np.intp]:
     """Pairs (i, j) with |a[i] - b[j]| <= reach, sorted by i then j (``same``: a is b, and
     i == j is left out), from a grid of cells of side ``reach`` over b: each point of a tests
-    the points of b in its own and the 8 surrounding cells. Every point is finite."""
+    the points of b in its own and the 8 surrounding cells. A point with a non-finite
+    coordinate is near nothing."""
     n, m = len(a), len(b)
     out = np.empty((max(16, 4 * n), 2), dtype=np.intp)
     count = 0
-    if n == 0 or m == 0:
+    finite_b = np.empty(m, dtype=np.bool_)
+    x0 = y0 = math.inf
+    x1 = y1 = -math.inf
+    for j in range(m):
+        finite_b[j] = math.isfinite(b[j, 0]) and math.isfinite(b[j, 1])
+        if finite_b[j]:
+            x0, x1 = min(x0, b[j, 0]), max(x1, b[j, 0])
+            y0, y1 = min(y0, b[j, 1]), max(y1, b[j, 1])
+    if n == 0 or not x0 <= x1 or not reach >= 0:
         return out[:0]
-    x0, y0 = b[:, 0].min(), b[:, 1].min()
     # Cells no smaller than the reach (one ring of neighbours covers it), and no more of them
     # than about 4 per point of b (a sparse swarm gets coarser cells, never a huge grid).
-    span = max(b[:, 0].max() - x0, b[:, 1].max() - y0)
-    side = max(reach, span / (2.0 * math.sqrt(m) + 1.0), 1e-300)
-    cols = int((b[:, 0].max() - x0) / side) + 1
-    rows = int((b[:, 1].max() - y0) / side) + 1
+    side = max(reach, max(x1 - x0, y1 - y0) / (2.0 * math.sqrt(m) + 1.0), 1e-300)
+    cols = int((x1 - x0) / side) + 1
+    rows = int((y1 - y0) / side) + 1
     # Counting sort of b by cell: the points of cell c are order[start[c]:start[c + 1]].
     start = np.zeros(cols * rows + 1, dtype=np.intp)
     cell_of = np.empty(m, dtype=np.intp)
     for j in range(m):
-        cell_of[j] = int((b[j, 0] - x0) / side) * rows + int((b[j, 1] - y0) / side)
-        start[cell_of[j] + 1] += 1
+        if finite_b[j]:
+            cell_of[j] = int((b[j, 0] - x0) / side) * rows + int((b[j, 1] - y0) / side)
+            start[cell_of[j] + 1] += 1
     for c in range(cols * rows):
         start[c + 1] += start[c]
     order = np.empty(m, dtype=np.intp)
     fill = start[:-1].copy()
     for j in range(m):
-        order[fill[cell_of[j]]] = j
-        fill[cell_of[j]] += 1
+        if finite_b[j]:
+            order[fill[cell_of[j]]] = j
+            fill[cell_of[j]] += 1
     found = np.empty(m, dtype=np.intp)
     for i in range(n):
+        if not (math.isfinite(a[i, 0]) and math.isfinite(a[i, 1])):
+            continue
         ci = math.floor((a[i, 0] - x0) / side)
         cj = math.floor((a[i, 1] - y0) / side)
         k = 0
@@ -89,37 +97,17 @@ def near_pairs(points: NDArray[np.float64], reach: float) -> NDArray[np.intp]:
         points: (N, 2) positions (m).
         reach: the largest distance that counts (m); a superset margin is the caller's choice.
     """
-    keep = _finite(points)
-    if len(keep) < 2 or not reach >= 0:
-        return _NO_PAIRS
-    pts = np.ascontiguousarray(points[keep], dtype=np.float64)
-    return _indexed(_pairs_kernel(pts, pts, float(reach), True), keep, keep)
+    pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+    return _pairs_kernel(pts, pts, float(reach), True)
 
 
 def pairs_between(a: NDArray[np.float64], b: NDArray[np.float64], reach: float
                   ) -> NDArray[np.intp]:
     """Pairs (P, 2) (i, j) with ``|a[i] - b[j]| <= reach`` (zero distance included); sorted by
     i, then j. Points with a non-finite coordinate are near nothing."""
-    ia, ib = _finite(a), _finite(b)
-    if len(ia) == 0 or len(ib) == 0 or not reach >= 0:
-        return _NO_PAIRS
-    pairs = _pairs_kernel(np.ascontiguousarray(a[ia], dtype=np.float64),
-                          np.ascontiguousarray(b[ib], dtype=np.float64), float(reach), False)
-    return _indexed(pairs, ia, ib)
-
-
-def _indexed(pairs: NDArray[np.intp], ia: NDArray[np.intp], ib: NDArray[np.intp]
-             ) -> NDArray[np.intp]:
-    """Pairs of the finite points' numbering in the callers' (both monotonic: order kept)."""
-    if len(ia) and ia[-1] == len(ia) - 1 and len(ib) and ib[-1] == len(ib) - 1:
-        return pairs  # every point finite: the numberings agree
-    return np.stack([ia[pairs[:, 0]], ib[pairs[:, 1]]], axis=-1).astype(np.intp)
-
-
-def _finite(points: NDArray[np.float64]) -> NDArray[np.intp]:
-    if len(points) == 0:
-        return np.zeros(0, np.intp)
-    return np.flatnonzero(np.isfinite(points).all(axis=-1))
+    return _pairs_kernel(np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 2),
+                         np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 2),
+                         float(reach), False)
 
 
 def row_starts(rows: NDArray[np.intp], n: int) -> NDArray[np.intp]:

@@ -141,6 +141,7 @@ class _InFlight:
 
 
 _NO_PAIRS = np.zeros((0, 2), dtype=np.intp)
+_NO_ORIGINS = np.zeros((0, 2))
 
 
 def _nothing_in_flight() -> _InFlight:
@@ -231,10 +232,13 @@ class World:
         from a robot that is not alive is not sent.
         """
         senders = np.asarray(senders, dtype=np.int64).reshape(-1)
-        if len(senders) and not np.all((senders >= 0) & (senders < self.n)):
+        if len(senders) == 0:  # nothing sent (most steps)
+            self._air = _InFlight(senders, _NO_ORIGINS, payload)
+            return
+        if not np.all((senders >= 0) & (senders < self.n)):
             msg = f'transmit: sender ids must be robots of the run (0..{self.n - 1})'
             raise SimError(msg)
-        sent = senders[self.alive[senders]] if len(senders) else senders
+        sent = senders[self.alive[senders]]
         if len(sent) and self.first_detection_step < 0:
             self.first_detection_step = self.step
         self.beacons_sent += len(sent)
