@@ -11,6 +11,7 @@ length ``n``: ``uniform(seed, robot=np.arange(N), step=k, stream=S, n=2)`` has s
 
 from __future__ import annotations
 
+import functools
 import math
 from enum import IntEnum
 
@@ -105,6 +106,12 @@ def _uniform_at_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
     return out
 
 
+@functools.lru_cache(maxsize=32)
+def _indices(n: int) -> NDArray[np.uint64]:
+    """Draw indices 0..n-1 (kept: every step of a run asks for the same few)."""
+    return np.arange(n, dtype=np.uint64)
+
+
 def _as_u64(value: ArrayLike) -> NDArray[np.uint64]:
     if type(value) is int:  # the common case, fast: a scalar seed or step
         return np.array((value,), dtype=np.int64).view(np.uint64)
@@ -144,7 +151,7 @@ def uniform(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int, n: 
     ``seed`` is one seed or one per element (a sweep's runs stepped together).
     """
     shape, (sd, rb, st) = _keys(seed, robot, step)
-    out = _uniform_kernel(sd, rb, st, np.uint64(stream), np.arange(n, dtype=np.uint64))
+    out = _uniform_kernel(sd, rb, st, np.uint64(stream), _indices(n))
     return out.reshape(*shape, n)
 
 
@@ -178,6 +185,6 @@ def normal(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int, n: i
     thousand, and every published run was made with it); the rest is compiled.
     """
     shape, (sd, rb, st) = _keys(seed, robot, step)
-    u = _uniform_kernel(sd, rb, st, np.uint64(stream), np.arange(2 * n, dtype=np.uint64))
+    u = _uniform_kernel(sd, rb, st, np.uint64(stream), _indices(2 * n))
     box_muller = _box_muller_parallel if parallel_for(len(u)) else _box_muller_serial
     return box_muller(np.log(u[:, :n]), u).reshape(*shape, n)

@@ -23,9 +23,9 @@ from swarm_pso_apf.geometry import wrap_one as _wrap
 
 from swarm_sim.world.spatial import _pairs_kernel
 
-__all__ = ['advance_kernel', 'cast_rays_kernel', 'clip_one', 'integrate_kernel', 'move_kernel',
-           'move_parallel', 'move_robots_kernel', 'noisy_range_one', 'odometry_one',
-           'sense_rays_kernel', 'sense_rays_parallel', 'wall_distance_kernel',
+__all__ = ['advance_kernel', 'cast_rays_kernel', 'clip_one', 'first_within', 'integrate_kernel',
+           'move_kernel', 'move_parallel', 'move_robots_kernel', 'noisy_range_one',
+           'odometry_one', 'sense_rays_kernel', 'sense_rays_parallel', 'wall_distance_kernel',
            'walls_crossed_kernel']
 
 _EPS = 1e-12
@@ -412,6 +412,16 @@ def advance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
             fraction[i] * wc[i] * dt, axle_length, noise[i, 0], noise[i, 1], noise_ratio)
         driven[i] += math.hypot(poses[i, 0] - truth[i, 0], poses[i, 1] - truth[i, 1])
     return poses, odom, driven, wall, robot
+
+
+@njit(cache=True)
+def first_within(poses: NDArray[np.float64], alive: NDArray[np.bool_], x: float, y: float,
+                 radius: float) -> int:
+    """The first live robot whose centre is within ``radius`` of (x, y), or -1."""
+    for i in range(poses.shape[0]):
+        if alive[i] and math.hypot(poses[i, 0] - x, poses[i, 1] - y) <= radius:
+            return i
+    return -1
 
 
 def warm_up() -> None:

@@ -327,7 +327,9 @@ def sample_signals(points: NDArray[np.float64], robots: NDArray[np.int64],
     ``period`` is one sampling period for all, or one per reading (N,) (for long sweeps);
     ``fields``: the scenario's roadway fields (for the roadway models).
     """
-    periods = np.broadcast_to(np.asarray(period, dtype=np.int64), robots.shape)
+    # One period for all (a step of a run): its emissions drawn once, its keys kept scalar.
+    periods: int | NDArray[np.int64] = int(period) if np.ndim(period) == 0 else \
+        np.broadcast_to(np.asarray(period, dtype=np.int64), robots.shape)
     rf_on, call_on = emissions(seed, periods, p)
     gas_noise = normal(seed, robots, periods, Stream.GAS_NOISE)[:, 0]
     gas = np.maximum(gas_expected(points, p, fields) * (1.0 + p.gas.noise_ratio * gas_noise),

@@ -30,7 +30,12 @@ from swarm_pso_apf.keyed_random import Stream, normal, uniform, uniform_at
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
-from swarm_sim.world.kernels import advance_kernel, sense_rays_kernel, sense_rays_parallel
+from swarm_sim.world.kernels import (
+    advance_kernel,
+    first_within,
+    sense_rays_kernel,
+    sense_rays_parallel,
+)
 from swarm_sim.world.rays import ray_pairs
 from swarm_sim.world.robots import TOLERANCE, Contacts
 from swarm_sim.world.signals import sample_signals, walls_crossed
@@ -334,11 +339,11 @@ class World:
     def _check_found(self) -> None:
         if self.found:
             return
-        d = np.hypot(*(self.truth[:, :2] - np.asarray(self.scenario.target.position)).T)
-        inside = self.alive & (d <= self.scenario.target.capture_radius)
-        if inside.any():
-            self.found = True
-            self.finder = int(np.flatnonzero(inside)[0])
+        target = self.scenario.target
+        finder = first_within(self.truth, self.alive, float(target.position[0]),
+                              float(target.position[1]), float(target.capture_radius))
+        if finder >= 0:
+            self.found, self.finder = True, finder
 
     def _apply_kills(self) -> None:
         f = self.faults
