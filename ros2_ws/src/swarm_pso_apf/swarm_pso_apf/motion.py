@@ -211,6 +211,7 @@ class MotionState:
 
 
 _STATE_FIELDS = tuple(f.name for f in fields(MotionState))
+_NO_GOAL = np.zeros((0, 2))
 
 
 def initial_state(positions: NDArray[np.float64], pso: PsoParams) -> MotionState:
@@ -301,22 +302,29 @@ def _ray_clear_one(ranges: NDArray[np.float64], heading: float, bearing: float,
 def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode: _I,
                  escape_left: _I, escape_side: _F, escape_heading: _F, hit_distance: _F,
                  window_start: _F, window_count: _I, spiral_centre: _F, spiral_angle: _F,
-                 was_blind: _B, generations: _I, pose: _F, ranges: _F, personal_best: _F,
+                 was_blind: _B, generations: _I, pose_in: _F, ranges_in: _F, personal_best: _F,
                  neighbourhood_best: _F, blind: _B, goal: _F, has_goal: bool, v_max: _F,
                  seed: np.uint64, robot_ids: NDArray[np.uint64], step: np.uint64, params: _F,
-                 search: int, use_apf: bool, wall_follow: bool) -> tuple[_F, _F, _B]:
+                 search: int, use_apf: bool, wall_follow: bool
+                 ) -> tuple[_F, _F, _B, _F, _F]:
     """Steps 1-3 of :func:`motion_step` (targets, Eq. 19, local minima and the escape's
     direction) for every robot; the new state in place of copies of the old, and the desired
-    velocities. ``params`` holds the scalar parameters (see :func:`_params`)."""
+    velocities, and the pose and ranges as read. ``params`` holds the scalar parameters (see
+    :func:`_params`)."""
     (dt, sensor_range, attraction_gain, repulsion_gain, stuck_window, stuck_progress,
      min_force, escape_steps, follow_distance, spiral_spacing, reach, iteration_steps,
      c1, c2, gain, max_step, min_step, inertia_decay, inertia_floor) = params
-    n = len(pose)
+    n = len(pose_in)
+    pose, ranges = np.empty_like(pose_in), np.empty_like(ranges_in)
     desired = np.empty((n, 2))
     repel = np.zeros((n, 2))
     to_attr = np.empty(n)
     obstacle = np.zeros(n, dtype=np.bool_)
     for i in prange(n):
+        for c in range(3):  # a pose that is not finite counts as 0, a NaN range as none
+            pose[i, c] = pose_in[i, c] if math.isfinite(pose_in[i, c]) else 0.0
+        for j in range(ranges_in.shape[1]):
+            ranges[i, j] = math.inf if math.isnan(ranges_in[i, j]) else ranges_in[i, j]
         x, y, heading = pose[i, 0], pose[i, 1], pose[i, 2]
         r = ranges[i]
         # 1. The temporary target x' (section 4.4).
@@ -431,7 +439,7 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
                 desired[i, 0] = math.cos(walk) * v_max[i] + repel[i, 0]
                 desired[i, 1] = math.sin(walk) * v_max[i] + repel[i, 1]
             escape_left[i] -= 1
-    return desired, to_attr, obstacle
+    return desired, to_attr, obstacle, pose, ranges
 
 
 #: :func:`_plan` on one core and on all (:mod:`swarm_pso_apf.compiled`).
@@ -508,17 +516,16 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
         seed, robot_ids, step: the key of the PSO's and the random walk's draws.
         goal: (N, 2) fixed goals instead of PSO (Figs. 12, 13), or None.
     """
-    pose = np.where(np.isfinite(pose), pose, 0.0)
-    ranges = np.where(np.isnan(ranges), np.inf, ranges)
     new = MotionState(*[getattr(state, name).copy() for name in _STATE_FIELDS])
     has_goal = goal is not None
-    goal_arr = np.ascontiguousarray(goal, dtype=np.float64) if has_goal else pose[:, :2]
+    pose = np.ascontiguousarray(pose, dtype=np.float64)
+    goal_arr = np.ascontiguousarray(goal, dtype=np.float64) if has_goal else _NO_GOAL
     plan = _plan_parallel if parallel_for(len(pose)) else _plan_kernel
-    desired, to_attr, obstacle = plan(
+    desired, to_attr, obstacle, pose, ranges = plan(
         new.velocity, new.inertia, new.target, new.since, new.last_best, new.mode,
         new.escape_left, new.escape_side, new.escape_heading, new.hit_distance,
         new.window_start, new.window_count, new.spiral_centre, new.spiral_angle,
-        new.was_blind, new.generations, pose, ranges,
+        new.was_blind, new.generations, pose, np.ascontiguousarray(ranges, dtype=np.float64),
         np.ascontiguousarray(personal_best, dtype=np.float64),
         np.ascontiguousarray(neighbourhood_best, dtype=np.float64),
         np.ascontiguousarray(blind, dtype=np.bool_), goal_arr, has_goal, body.v_max,
