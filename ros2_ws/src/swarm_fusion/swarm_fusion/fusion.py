@@ -353,7 +353,9 @@ def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArra
     """
     if not fresh.any():  # nothing to fuse: only this step's bound and gas reading lapse
         n = len(fresh)
-        return replace(memory, bound=np.full(n, np.inf), gas=np.full(n, np.nan)), \
+        return FusionMemory(memory.code, memory.normalised, memory.fusion, memory.position,
+                            memory.personal_best, memory.personal_best_fusion,
+                            memory.neighbourhood, np.full(n, np.inf), np.full(n, np.nan)), \
             np.zeros(n, dtype=bool)
     code, v, f = fuse(readings, p)
     if not all(p.signals_used):  # a baseline's fitness: unused signals are not sensed

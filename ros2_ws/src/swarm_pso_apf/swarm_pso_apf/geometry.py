@@ -61,7 +61,21 @@ def through_quaternion(yaw: NDArray[np.float64]) -> NDArray[np.float64]:
     The batch engine applies it so that its robots see (and its ground_truth.csv holds) the
     headings the nodes see.
     """
-    half = yaw / 2.0
-    z, w = np.sin(half), np.cos(half)
-    zero = np.zeros_like(yaw)
-    return np.asarray(np.arctan2(2.0 * (w * z + zero * zero), 1.0 - 2.0 * (zero * zero + z * z)))
+    y, x = _quaternion_terms(np.ascontiguousarray(yaw, dtype=np.float64).reshape(-1))
+    return np.asarray(np.arctan2(y, x)).reshape(np.shape(yaw))
+
+
+@njit(cache=True)
+def _quaternion_terms(yaw: NDArray[np.float64]) -> tuple[NDArray[np.float64],
+                                                        NDArray[np.float64]]:
+    """The two arguments of yaw_of's atan2 for the quaternions of ``yaw``, the expressions of
+    quaternion_of and yaw_of (x = y = 0) as they are (compiled: sin, cos and the arithmetic
+    round as numpy's do; the atan2 stays numpy's)."""
+    y, x = np.empty_like(yaw), np.empty_like(yaw)
+    zero = 0.0
+    for i in range(len(yaw)):
+        half = yaw[i] / 2.0
+        z, w = math.sin(half), math.cos(half)
+        y[i] = 2.0 * (w * z + zero * zero)
+        x[i] = 1.0 - 2.0 * (zero * zero + z * z)
+    return y, x
