@@ -128,9 +128,11 @@ def _keys(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, *more: ArrayLike
           ) -> tuple[tuple[int, ...], list[NDArray[np.uint64]]]:
     """The broadcast shape of the key parts and each part flat: of length 1 or the full size
     (the kernels index them modulo their length)."""
-    if not more and type(seed) is int and type(step) is int and type(robot) is np.ndarray \
-            and robot.ndim == 1 and robot.dtype == np.int64:  # a swarm's draws of one step
-        return robot.shape, [_as_u64(seed), robot.view(np.uint64), _as_u64(step)]
+    if not more and type(seed) is int and type(step) is int:
+        if type(robot) is np.ndarray and robot.ndim == 1 and robot.dtype == np.int64:
+            return robot.shape, [_as_u64(seed), robot.view(np.uint64), _as_u64(step)]  # a swarm
+        if type(robot) is int:  # one key (the source's emissions)
+            return (1,), [_as_u64(seed), _as_u64(robot), _as_u64(step)]
     parts = [_as_u64(v) for v in (seed, robot, step, *more)]
     if all(p.ndim == 1 for p in parts):  # fast path: 1-D parts of length 1 or L
         size = max(len(p) for p in parts)
