@@ -12,6 +12,7 @@ and is strictly increasing: the nearer the source, the higher Nm.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -137,7 +138,7 @@ class FusionParams:
     @property
     def max_fusion(self) -> float:
         """The largest fusion possible, sum(W) (every Nm below 1)."""
-        return float(np.sum(weights(self)))
+        return float(np.sum(_weights(self)))
 
 
 # Eq. 13-15: entropy of a Poisson-process signal sampled every Delta t (natural log).
@@ -156,11 +157,19 @@ def entropies(p: FusionParams) -> NDArray[np.float64]:
 # Eq. 16: w_i = a H_i / sum H + b kappa_i + c / (tau_i sum 1/tau).
 def weights(p: FusionParams) -> NDArray[np.float64]:
     """The weight vector W (3,) of Eq. 16."""
+    return _weights(p).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _weights(p: FusionParams) -> NDArray[np.float64]:
+    """:func:`weights`, kept per parameter set (read-only: every step of a run fuses with it)."""
     h = entropies(p)
     inv_tau = 1.0 / np.asarray(p.tau, dtype=np.float64)
     w = (p.a * h / h.sum() + p.b * np.asarray(p.kappa, dtype=np.float64)
          + p.c * inv_tau / inv_tau.sum())
-    return np.asarray(np.where(np.asarray(p.signals_used), w, 0.0))
+    out = np.asarray(np.where(np.asarray(p.signals_used), w, 0.0))
+    out.setflags(write=False)
+    return out
 
 
 # 3.2.1: sensing events A_i and the normalised readings Nm_i.
@@ -193,7 +202,12 @@ def range_bound(readings: NDArray[np.float64], p: FusionParams) -> NDArray[np.fl
     allowance taken off, d <= (g s / (y - call_margin))^(1 / alpha). The tighter of the two.
     """
     r = np.asarray(readings, dtype=np.float64)
-    detected, _ = normalise(r, p)
+    return _bound(r, normalise(r, p)[0], p)
+
+
+def _bound(r: NDArray[np.float64], detected: NDArray[np.bool_], p: FusionParams
+           ) -> NDArray[np.float64]:
+    """:func:`range_bound` of readings ``r`` (N, 3) whose detections are known."""
     with np.errstate(invalid='ignore', divide='ignore', over='ignore'):
         rf = 10.0 ** ((p.tag_power_d0 - r[:, RF] + p.rf_margin) / (10.0 * p.tag_loss_rate))
         excess = r[:, CALL] - p.call_margin
@@ -229,7 +243,7 @@ def fuse(readings: NDArray[np.float64], p: FusionParams
          ) -> tuple[NDArray[np.uint8], NDArray[np.float64], NDArray[np.float64]]:
     """(event codes (N,), V (N, 3), fusion (N,)) of readings (N, 3)."""
     detected, v = normalise(readings, p)
-    return event_code(detected), v, fusion(v, weights(p))
+    return event_code(detected), v, fusion(v, _weights(p))
 
 
 # Algorithm 1 lines 15-19: a robot that senses something elects its personal best.
@@ -357,7 +371,9 @@ def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArra
                             memory.personal_best, memory.personal_best_fusion,
                             memory.neighbourhood, np.full(n, np.inf), np.full(n, np.nan)), \
             np.zeros(n, dtype=bool)
-    code, v, f = fuse(readings, p)
+    r = np.asarray(readings, dtype=np.float64)
+    detected, v = normalise(r, p)
+    code, f = event_code(detected), fusion(v, _weights(p))
     if not all(p.signals_used):  # a baseline's fitness: unused signals are not sensed
         detected = v > 0
         code = event_code(detected & np.asarray(p.signals_used))
@@ -371,8 +387,8 @@ def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArra
     nb = memory.neighbourhood
     nb = Election(nb.position, nb.fusion * decay, nb.robot_id)
     broadcast = fresh & ((code != 0) | p.broadcast_always)
-    bound = np.where(fresh, range_bound(readings, p), np.inf)
-    gas = np.where(fresh, np.asarray(readings, dtype=np.float64)[:, GAS], np.nan)
+    bound = np.where(fresh, _bound(r, detected, p), np.inf)
+    gas = np.where(fresh, r[:, GAS], np.nan)
     return FusionMemory(code, v, f, pos, pb, pbf, nb, bound, gas), broadcast
 
 
