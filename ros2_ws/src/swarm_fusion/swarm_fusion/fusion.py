@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from swarm_fusion.errors import FusionError
@@ -286,24 +287,46 @@ def elect_from_pairs(current: Election, receiver: NDArray[np.intp],
 
     A candidate replaces the current best only with a strictly higher fusion; among candidates
     of equal fusion the lowest robot id wins, then the earliest in the list. The result is
-    deterministic, and costs O(P log P) whatever the number of robots.
+    deterministic, and costs O(P + N) (one compiled pass over the candidates).
     """
-    fit = np.where(np.isfinite(candidate_fusion), candidate_fusion, -np.inf)
-    if fit.size == 0:
+    if len(candidate_fusion) == 0:
         return current
-    order = np.lexsort((np.arange(fit.size), candidate_id, -fit, receiver))
-    rec = receiver[order]
-    first = order[np.concatenate([[True], rec[1:] != rec[:-1]])]
-    rows = receiver[first]
-    top = fit[first]
-    better = np.isfinite(top) & (top > current.fusion[rows])
-    win, rows = first[better], rows[better]
-    position, fusion_, robot_id = (current.position.copy(), current.fusion.copy(),
-                                   current.robot_id.copy())
-    position[rows] = candidate_position[win]
-    fusion_[rows] = top[better]
-    robot_id[rows] = candidate_id[win]
+    position, fusion_, robot_id = _elect_kernel(
+        current.position, current.fusion, current.robot_id,
+        np.ascontiguousarray(receiver, dtype=np.intp),
+        np.ascontiguousarray(candidate_position, dtype=np.float64).reshape(-1, 2),
+        np.ascontiguousarray(candidate_fusion, dtype=np.float64),
+        np.ascontiguousarray(candidate_id, dtype=np.int64))
     return Election(position, fusion_, robot_id)
+
+
+@njit(cache=True)
+def _elect_kernel(position: NDArray[np.float64], fusion_: NDArray[np.float64],
+                  robot_id: NDArray[np.int64], receiver: NDArray[np.intp],
+                  candidate_position: NDArray[np.float64],
+                  candidate_fusion: NDArray[np.float64], candidate_id: NDArray[np.int64]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """:func:`elect_from_pairs` in one pass: per receiver the candidate of the highest fusion
+    (a non-finite one counts as -inf), the lowest robot id among equals, then the earliest; it replaces the
+    current best when finite and strictly higher. Comparisons only: exact."""
+    n = len(fusion_)
+    top = np.full(n, -np.inf)
+    win = np.full(n, -1, dtype=np.intp)
+    for k in range(len(candidate_fusion)):
+        f = candidate_fusion[k] if math.isfinite(candidate_fusion[k]) else -np.inf
+        r = receiver[k]
+        w = win[r]
+        if w < 0 or f > top[r] or (f == top[r] and candidate_id[k] < candidate_id[w]):
+            top[r], win[r] = f, k
+    position, fusion_, robot_id = position.copy(), fusion_.copy(), robot_id.copy()
+    for r in range(n):
+        w = win[r]
+        if w >= 0 and math.isfinite(top[r]) and top[r] > fusion_[r]:
+            position[r, 0] = candidate_position[w, 0]
+            position[r, 1] = candidate_position[w, 1]
+            fusion_[r] = top[r]
+            robot_id[r] = candidate_id[w]
+    return position, fusion_, robot_id
 
 
 def elect_neighbourhood_best(current: Election, candidate_position: NDArray[np.float64],
