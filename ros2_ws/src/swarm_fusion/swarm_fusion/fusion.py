@@ -307,8 +307,8 @@ def _elect_kernel(position: NDArray[np.float64], fusion_: NDArray[np.float64],
                   candidate_fusion: NDArray[np.float64], candidate_id: NDArray[np.int64]
                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
     """:func:`elect_from_pairs` in one pass: per receiver the candidate of the highest fusion
-    (a non-finite one counts as -inf), the lowest robot id among equals, then the earliest; it replaces the
-    current best when finite and strictly higher. Comparisons only: exact."""
+    (a non-finite one counts as -inf), the lowest robot id among equals, then the earliest;
+    it replaces the current best when finite and strictly higher. Comparisons only: exact."""
     n = len(fusion_)
     top = np.full(n, -np.inf)
     win = np.full(n, -1, dtype=np.intp)
