@@ -21,7 +21,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from swarm_pso_apf.compiled import parallel_for, twins
 
-__all__ = ['SOURCE', 'Stream', 'key_of', 'normal', 'uniform', 'uniform_at', 'unit_of']
+__all__ = ['SOURCE', 'Stream', 'key_of', 'normal', 'normal_streams', 'uniform', 'uniform_at',
+           'uniform_streams', 'unit_of']
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -81,15 +82,18 @@ def unit_of(key: np.uint64, index: np.uint64) -> float:
 
 @njit(cache=True)
 def _uniform_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
-                    step: NDArray[np.uint64], stream: np.uint64, index: NDArray[np.uint64]
-                    ) -> NDArray[np.float64]:
-    """Draws (K, J): key k (seed, robot, step broadcast to K) at every index j (J,)."""
+                    step: NDArray[np.uint64], streams: NDArray[np.uint64],
+                    index: NDArray[np.uint64]) -> NDArray[np.float64]:
+    """Draws (S K, J): for stream s, key k (seed, robot, step broadcast to K) at every index j
+    (J,), in row s K + k."""
     k_count = max(len(seed), len(robot), len(step))
-    out = np.empty((k_count, len(index)))
-    for k in range(k_count):
-        key = key_of(seed[k % len(seed)], robot[k % len(robot)], step[k % len(step)], stream)
-        for j in range(len(index)):
-            out[k, j] = unit_of(key, index[j])
+    out = np.empty((len(streams) * k_count, len(index)))
+    for s in range(len(streams)):
+        for k in range(k_count):
+            key = key_of(seed[k % len(seed)], robot[k % len(robot)], step[k % len(step)],
+                         streams[s])
+            for j in range(len(index)):
+                out[s * k_count + k, j] = unit_of(key, index[j])
     return out
 
 
@@ -104,6 +108,12 @@ def _uniform_at_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
         key = key_of(seed[k % len(seed)], robot[k % len(robot)], step[k % len(step)], stream)
         out[k] = unit_of(key, index[k % len(index)])
     return out
+
+
+@functools.lru_cache(maxsize=64)
+def _streams(streams: tuple[int, ...]) -> NDArray[np.uint64]:
+    """Stream numbers as the kernel takes them (kept: the same few every step)."""
+    return np.array(streams, dtype=np.uint64)
 
 
 @functools.lru_cache(maxsize=32)
@@ -153,8 +163,17 @@ def uniform(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int, n: 
     ``seed`` is one seed or one per element (a sweep's runs stepped together).
     """
     shape, (sd, rb, st) = _keys(seed, robot, step)
-    out = _uniform_kernel(sd, rb, st, np.uint64(stream), _indices(n))
+    out = _uniform_kernel(sd, rb, st, _streams((int(stream),)), _indices(n))
     return out.reshape(*shape, n)
+
+
+def uniform_streams(seed: ArrayLike, robot: ArrayLike, step: ArrayLike,
+                    streams: tuple[int, ...], n: int = 1) -> NDArray[np.float64]:
+    """:func:`uniform` of several streams at once, shape ``(len(streams),) +
+    uniform(...).shape``: one call for the draws of one step that many models make."""
+    shape, (sd, rb, st) = _keys(seed, robot, step)
+    out = _uniform_kernel(sd, rb, st, _streams(tuple(int(s) for s in streams)), _indices(n))
+    return out.reshape(len(streams), *shape, n)
 
 
 def uniform_at(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int,
@@ -186,7 +205,16 @@ def normal(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int, n: i
     The logarithm is numpy's (it rounds differently from the compiled one in a few cases in a
     thousand, and every published run was made with it); the rest is compiled.
     """
+    out: NDArray[np.float64] = normal_streams(seed, robot, step, (stream,), n)[0]
+    return out
+
+
+def normal_streams(seed: ArrayLike, robot: ArrayLike, step: ArrayLike,
+                   streams: tuple[int, ...], n: int = 1) -> NDArray[np.float64]:
+    """:func:`normal` of several streams at once, shape ``(len(streams),) +
+    normal(...).shape``."""
     shape, (sd, rb, st) = _keys(seed, robot, step)
-    u = _uniform_kernel(sd, rb, st, np.uint64(stream), _indices(2 * n))
+    u = _uniform_kernel(sd, rb, st, _streams(tuple(int(s) for s in streams)),
+                        _indices(2 * n))
     box_muller = _box_muller_parallel if parallel_for(len(u)) else _box_muller_serial
-    return box_muller(np.log(u[:, :n]), u).reshape(*shape, n)
+    return box_muller(np.log(u[:, :n]), u).reshape(len(streams), *shape, n)

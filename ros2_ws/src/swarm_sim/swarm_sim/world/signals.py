@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from swarm_pso_apf.keyed_random import SOURCE, Stream, normal, uniform
+from swarm_pso_apf.keyed_random import SOURCE, Stream, normal_streams, uniform_streams
 
 from swarm_sim.errors import SimError
 from swarm_sim.world.kernels import walls_crossed_kernel
@@ -288,8 +288,8 @@ def emissions(seed: int, period: int | NDArray[np.int64], p: SignalParams
     The draws are keyed by the period only, so every robot hears the same emissions.
     """
     t = p.sample_period
-    u_rf = uniform(seed, SOURCE, period, Stream.RF_EMISSION)[..., 0]
-    u_call = uniform(seed, SOURCE, period, Stream.CALL_EMISSION)[..., 0]
+    u_rf, u_call = uniform_streams(seed, SOURCE, period,
+                                   (Stream.RF_EMISSION, Stream.CALL_EMISSION))[..., 0]
     return (u_rf < -math.expm1(-p.rf.intensity * t),
             u_call < -math.expm1(-p.call.intensity * t))
 
@@ -331,13 +331,13 @@ def sample_signals(points: NDArray[np.float64], robots: NDArray[np.int64],
     periods: int | NDArray[np.int64] = int(period) if np.ndim(period) == 0 else \
         np.broadcast_to(np.asarray(period, dtype=np.int64), robots.shape)
     rf_on, call_on = emissions(seed, periods, p)
-    gas_noise = normal(seed, robots, periods, Stream.GAS_NOISE)[:, 0]
+    gas_noise, shadow, eps = normal_streams(
+        seed, robots, periods, (Stream.GAS_NOISE, Stream.RF_SHADOWING, Stream.SOUND_NOISE))[..., 0]
     gas = np.maximum(gas_expected(points, p, fields) * (1.0 + p.gas.noise_ratio * gas_noise),
                      0.0)
-    shadow = normal(seed, robots, periods, Stream.RF_SHADOWING)[:, 0]
     rssi = rf_expected(points, p, walls) - p.rf.shadowing_std * shadow  # Eq. 11: - eta
     rssi = np.where(rf_on & (rssi >= p.rf.sensitivity), rssi, -np.inf)
-    eps = p.call.noise_std * normal(seed, robots, periods, Stream.SOUND_NOISE)[:, 0]
+    eps = p.call.noise_std * eps
     sound = np.maximum(np.where(call_on, sound_expected(points, p, walls, fields), 0.0) + eps,
                        0.0)
     return SignalSample(gas, np.asarray(rssi), np.asarray(sound))
