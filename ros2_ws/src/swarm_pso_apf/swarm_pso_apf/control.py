@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from swarm_pso_apf.geometry import wrap_one
 
-__all__ = ['aim_of', 'steer', 'steer_one']
+__all__ = ['aim_of', 'finite_or_zero', 'steer', 'steer_one']
 
 
 @njit(cache=True)
@@ -28,10 +28,26 @@ def steer_one(dx: float, dy: float, aim: float, heading: float, v_max: float,
     return min(v_max, speed) * max(math.cos(beta), 0.0), omega
 
 
+@njit(cache=True)
+def finite_or_zero(dx: float, dy: float) -> tuple[float, float]:
+    """A desired velocity as its direction is taken: (0, 0) unless both parts are finite."""
+    if math.isfinite(dx) and math.isfinite(dy):
+        return dx, dy
+    return 0.0, 0.0
+
+
+@njit(cache=True)
+def _finite_rows(desired: NDArray[np.float64]) -> NDArray[np.float64]:
+    out = np.empty_like(desired)
+    for i in range(desired.shape[0]):
+        out[i, 0], out[i, 1] = finite_or_zero(desired[i, 0], desired[i, 1])
+    return out
+
+
 def aim_of(desired: NDArray[np.float64]) -> NDArray[np.float64]:
     """(N,) the direction of each desired velocity (N, 2) (rad), Eq. 3; 0 where it is not
     finite. numpy's atan2, which rounds differently from the compiled one: kept as it is."""
-    d = np.where(np.all(np.isfinite(desired), axis=-1)[:, None], desired, 0.0)
+    d = _finite_rows(np.ascontiguousarray(desired, dtype=np.float64))
     return np.asarray(np.arctan2(d[:, 1], d[:, 0]))
 
 

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from swarm_pso_apf.apf import attraction_one, repulsion_one
 from swarm_pso_apf.compiled import parallel_for, twins
-from swarm_pso_apf.control import aim_of, steer_one
+from swarm_pso_apf.control import finite_or_zero, steer_one
 from swarm_pso_apf.errors import MotionError
 from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_one
 from swarm_pso_apf.keyed_random import Stream, key_of, unit_of
@@ -306,7 +306,7 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
                  neighbourhood_best: _F, blind: _B, goal: _F, has_goal: bool, v_max: _F,
                  seed: np.uint64, robot_ids: NDArray[np.uint64], step: np.uint64, params: _F,
                  search: int, use_apf: bool, wall_follow: bool
-                 ) -> tuple[_F, _F, _B, _F, _F]:
+                 ) -> tuple[_F, _F, _B, _F, _F, _F, _F, _F]:
     """Steps 1-3 of :func:`motion_step` (targets, Eq. 19, local minima and the escape's
     direction) for every robot; the new state in place of copies of the old, and the desired
     velocities, and the pose and ranges as read. ``params`` holds the scalar parameters (see
@@ -317,6 +317,7 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
     n = len(pose_in)
     pose, ranges = np.empty_like(pose_in), np.empty_like(ranges_in)
     desired = np.empty((n, 2))
+    aim_xy, off_x, off_y = np.empty((n, 2)), np.empty(n), np.empty(n)
     repel = np.zeros((n, 2))
     to_attr = np.empty(n)
     obstacle = np.zeros(n, dtype=np.bool_)
@@ -439,7 +440,12 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
                 desired[i, 0] = math.cos(walk) * v_max[i] + repel[i, 0]
                 desired[i, 1] = math.sin(walk) * v_max[i] + repel[i, 1]
             escape_left[i] -= 1
-    return desired, to_attr, obstacle, pose, ranges
+        # The arguments of the two atan2 (numpy's, after this loop): the desired velocity
+        # (:func:`swarm_pso_apf.control.aim_of`'s arguments) and the
+        # attractor's offset (the escapes' bearing).
+        aim_xy[i, 0], aim_xy[i, 1] = finite_or_zero(desired[i, 0], desired[i, 1])
+        off_x[i], off_y[i] = target[i, 0] - x, target[i, 1] - y
+    return desired, to_attr, obstacle, pose, ranges, aim_xy, off_x, off_y
 
 
 #: :func:`_plan` on one core and on all (:mod:`swarm_pso_apf.compiled`).
@@ -521,7 +527,7 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     pose = np.ascontiguousarray(pose, dtype=np.float64)
     goal_arr = np.ascontiguousarray(goal, dtype=np.float64) if has_goal else _NO_GOAL
     plan = _plan_parallel if parallel_for(len(pose)) else _plan_kernel
-    desired, to_attr, obstacle, pose, ranges = plan(
+    desired, to_attr, obstacle, pose, ranges, aim_xy, off_x, off_y = plan(
         new.velocity, new.inertia, new.target, new.since, new.last_best, new.mode,
         new.escape_left, new.escape_side, new.escape_heading, new.hit_distance,
         new.window_start, new.window_count, new.spiral_centre, new.spiral_angle,
@@ -534,9 +540,10 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
         m.escape == 'wall_follow')
     # numpy's atan2 (see the note above): the escapes' bearing to the attractor and the
     # direction of the desired velocity (Eq. 3).
-    bearing = np.arctan2(new.target[:, 1] - pose[:, 1], new.target[:, 0] - pose[:, 0])
+    bearing = np.arctan2(off_y, off_x)
+    aim = np.arctan2(aim_xy[:, 1], aim_xy[:, 0])
     v, omega = _finish_kernel(new.mode, new.escape_left, new.hit_distance, new.window_count,
-                              pose, ranges, desired, aim_of(desired), bearing, to_attr,
+                              pose, ranges, desired, aim, bearing, to_attr,
                               obstacle, body.v_max, body.omega_max, body.radius, m.dt,
                               m.escape_steps, m.escape_detour, m.margin, m.brake_time,
                               m.use_apf)

@@ -13,7 +13,8 @@ early and every run steps the same count.
 Parts (``--quick`` runs a small subset of each, for CI):
 
 * engine: steps per second and real-time factor (steps/s x dt) of :func:`simulate`, N = 10,
-  100, 1,000, 10,000, and where the time of a step goes;
+  100, 1,000, 10,000, and where the time of a step goes (from a second, timed run of the same
+  steps: the timers would slow the first);
 * rays: rays per second of the vectorised kernel and of the plain per-ray loop, same poses;
 * graph: ``swarm run`` lockstep composed (N = 3, 10, 30, 50) and ``--processes`` (N = 3, 10):
   real-time factor between the first and the last step (from the bag's receive times), CPU
@@ -141,12 +142,17 @@ def bench_engine(n: int, steps: int) -> dict[str, Any]:
     t0 = time.perf_counter()
     s = tiled_mine(n, steps)
     build = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    result = simulate(s)  # the rate: a run as users run it, nothing timed inside
+    wall = time.perf_counter() - t0
+    # Where a step's time goes: the same run again with its phases timed (the timers cost a
+    # little, so the shares come from this run and the rate from the first).
     phases = Phases(enabled=True)
     t0 = time.perf_counter()
-    result = simulate(s, phases=phases)
-    wall = time.perf_counter() - t0
+    simulate(s, phases=phases)
+    timed = time.perf_counter() - t0
     per_step = {k: round(1e3 * v / result.steps, 3) for k, v in phases.seconds.items()}
-    per_step['other'] = round(1e3 * wall / result.steps - sum(per_step.values()), 3)
+    per_step['other'] = round(1e3 * timed / result.steps - sum(per_step.values()), 3)
     rate = result.steps / wall
     return {'robots': n, 'steps': result.steps, 'map_m': list(s.grid.bounds[2:]),
             'build_s': round(build, 3), 'wall_s': round(wall, 3),
