@@ -73,3 +73,22 @@ def test_crowd_of_robots_never_overlaps_and_stops_at_contact() -> None:
         contacts += int(out.robot_contact.sum())
         poses = out.poses
     assert contacts > 0  # the crowd did push against itself
+
+
+def test_pairs_between_equal_brute_force_with_gaps_clusters_and_far_points() -> None:
+    rng = np.random.default_rng(9)
+    for case in range(40):
+        a = rng.uniform(0, 30, (int(rng.integers(0, 40)), 2))
+        b = rng.uniform(0, 30, (int(rng.integers(1, 40)), 2))
+        if case % 4 == 0 and len(a):
+            a[0] = np.nan  # near nothing
+        if case % 5 == 0:
+            b[:] = b[0]  # every point of b in one place: one cell
+        if case % 7 == 0:
+            b[-1] = (1e6, -1e6)  # one point far away: coarse cells, still exact
+        reach = float(rng.choice([0.0, 0.7, 4.0, 100.0]))
+        d = np.hypot(*(a[:, None] - b[None]).transpose(2, 0, 1)) if len(a) else np.zeros((0, 0))
+        brute = np.argwhere(d <= reach) if len(a) else np.zeros((0, 2))
+        assert np.array_equal(pairs_between(a, b, reach).reshape(-1, 2), brute), case
+    assert len(pairs_between(np.zeros((2, 2)), np.zeros((2, 2)), math.nan)) == 0
+    assert len(near_pairs(np.full((3, 2), np.inf), 1.0)) == 0
