@@ -5,8 +5,9 @@ A kernel whose loop over the robots has independent iterations is written once w
 ``parallel=True``, which spreads the robots over the machine's cores. Each robot's numbers do
 not depend on which core computed them, so both give the same result bit for bit. The threads
 cost a few microseconds a loop: only swarms of :data:`PARALLEL_MIN` robots or more use them
-(:func:`parallel_for`), and never when numba is limited to one thread (the sweeps' worker
-processes are: each run on one core, the runs side by side).
+(:func:`parallel_for`: measured, 100 robots gain a little, 300 a fifth, 1,000 two fifths), and
+never when numba is limited to one thread (the workers of a parallel batch are: each run on one
+core, the runs side by side).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ __all__ = ['PARALLEL_MIN', 'parallel_for', 'twins']
 F = TypeVar('F', bound=Callable[..., Any])
 
 #: The smallest swarm whose kernels run on all cores.
-PARALLEL_MIN = 1000
+PARALLEL_MIN = 100
 
 
 def twins(fn: F) -> tuple[F, F]:

@@ -18,8 +18,8 @@ from numpy.typing import NDArray
 
 from swarm_pso_apf.errors import MotionError
 
-__all__ = ['PsoParams', 'decay_inertia', 'decay_one', 'pso_iteration', 'pso_iteration_one',
-           'pso_step', 'pso_step_one']
+__all__ = ['PsoParams', 'decay_inertia', 'decay_one', 'pso_iteration_one', 'pso_step',
+           'pso_step_one']
 
 
 @dataclass(frozen=True)
@@ -107,8 +107,11 @@ def pso_iteration_one(vx: float, vy: float, x: float, y: float, pbx: float, pby:
                       c1: float, c2: float, gain: float, max_step: float, min_step: float
                       ) -> tuple[float, float, float, float]:
     """One iteration of Eq. 7 as the controllers run it, for one robot: (displacement, expected
-    position); an iteration shorter than ``min_step`` goes ``min_step`` in the direction
-    2 pi r3 instead (:func:`pso_iteration`)."""
+    position).
+
+    A swarm gathered at its best has nothing left to move it (Eq. 7 gives v -> 0): an
+    iteration shorter than ``min_step`` goes ``min_step`` in the direction 2 pi r3 instead.
+    """
     sx, sy, tx, ty = pso_step_one(vx, vy, x, y, pbx, pby, nbx, nby, inertia, r1, r2, c1, c2,
                                   gain, 1.0, max_step)
     if math.hypot(sx, sy) < min_step:
@@ -131,24 +134,6 @@ def _pso_step_all(velocity: NDArray[np.float64], position: NDArray[np.float64],
             velocity[i, 0], velocity[i, 1], position[i, 0], position[i, 1],
             personal_best[i, 0], personal_best[i, 1], neighbourhood_best[i, 0],
             neighbourhood_best[i, 1], inertia[i], r[i, 0], r[i, 1], c1, c2, gain, dt, v_max[i])
-    return v_out, x_out
-
-
-@njit(cache=True)
-def _pso_iteration_all(velocity: NDArray[np.float64], position: NDArray[np.float64],
-                       personal_best: NDArray[np.float64],
-                       neighbourhood_best: NDArray[np.float64], inertia: NDArray[np.float64],
-                       r: NDArray[np.float64], c1: float, c2: float, gain: float,
-                       max_step: float, min_step: float
-                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    n = len(position)
-    v_out, x_out = np.empty((n, 2)), np.empty((n, 2))
-    for i in range(n):
-        v_out[i, 0], v_out[i, 1], x_out[i, 0], x_out[i, 1] = pso_iteration_one(
-            velocity[i, 0], velocity[i, 1], position[i, 0], position[i, 1],
-            personal_best[i, 0], personal_best[i, 1], neighbourhood_best[i, 0],
-            neighbourhood_best[i, 1], inertia[i], r[i, 0], r[i, 1], r[i, 2], c1, c2, gain,
-            max_step, min_step)
     return v_out, x_out
 
 
@@ -183,18 +168,3 @@ def decay_inertia(inertia: NDArray[np.float64], p: PsoParams) -> NDArray[np.floa
     """The inertia of the next step (N,) (Algorithm 2 line 27)."""
     return np.array([decay_one(float(z), p.inertia_decay, p.inertia_floor)
                      for z in np.asarray(inertia, dtype=np.float64).reshape(-1)])
-
-
-def pso_iteration(velocity: NDArray[np.float64], position: NDArray[np.float64],
-                  personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
-                  inertia: NDArray[np.float64], r: NDArray[np.float64], p: PsoParams
-                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """One iteration of Eq. 7 as the controllers run it: (displacement, expected position),
-    (N, 2) each; ``r`` (N, 3): r1, r2 and the direction of the kick below.
-
-    A swarm gathered at its best has nothing left to move it (Eq. 7 gives v -> 0): an
-    iteration shorter than ``min_step`` goes ``min_step`` in a random direction instead.
-    """
-    return _pso_iteration_all(_f64(velocity), _f64(position), _f64(personal_best),
-                              _f64(neighbourhood_best), _f64(inertia), _f64(r), p.c1, p.c2,
-                              p.gain, p.max_step, p.min_step)

@@ -59,6 +59,14 @@ def _one(job: Job) -> dict[str, Any]:
     return result_row(simulate(job_scenario(job), job.seed, job.faults))
 
 
+def _one_thread() -> None:
+    """A worker of a parallel batch runs its kernels on one thread: the runs side by side
+    are the parallelism (:mod:`swarm_pso_apf.compiled`)."""
+    import numba
+
+    numba.set_num_threads(1)
+
+
 def _indexed(item: tuple[int, Job]) -> tuple[int, dict[str, Any]]:
     return item[0], _one(item[1])
 
@@ -81,7 +89,7 @@ def run_batch(jobs: Sequence[Job], workers: int = 1, desc: str = 'runs',
                 done(i, _one(job))
         else:
             ctx = multiprocessing.get_context('spawn')
-            with ctx.Pool(workers) as pool:
+            with ctx.Pool(workers, initializer=_one_thread) as pool:
                 for i, row in pool.imap_unordered(_indexed, list(enumerate(jobs))):
                     done(i, row)
     return [r for r in results if r is not None]

@@ -142,6 +142,9 @@ def bench_engine(n: int, steps: int) -> dict[str, Any]:
     t0 = time.perf_counter()
     s = tiled_mine(n, steps)
     build = time.perf_counter() - t0
+    # A process loads each compiled kernel from numba's cache on its first call (a few tenths
+    # of a second in all, once): a short run first, so that the rate is the stepping's.
+    simulate(tiled_mine(n, 3))
     t0 = time.perf_counter()
     result = simulate(s)  # the rate: a run as users run it, nothing timed inside
     wall = time.perf_counter() - t0
