@@ -125,6 +125,7 @@ class WorldNode(Node):
         except SimError as err:
             raise ValueError(str(err)) from err
         self.scenario = s
+        self._kept: dict[int, tuple[LaserScan, Odometry]] = {}
         self.localised = uses_localiser(s)  # each robot has a localiser to wait for
         self.dt = s.run.dt
         self.n = self.world.n
@@ -362,17 +363,19 @@ class WorldNode(Node):
                                      sound_energy=float(r[2]))
                 sig.header.stamp, sig.header.frame_id = stamp, f'{ns}/base_link'
                 self.pubs[i]['signals'].publish(sig)
-            scan = LaserScan(angle_min=-7 * math.pi / 8, angle_max=math.pi,
-                             angle_increment=math.pi / 8, time_increment=0.0,
-                             scan_time=self.dt, range_min=0.0,
-                             range_max=float(self.scenario.robots.sensor_range),
-                             ranges=[float(r) for r in obs.ranges[i]])
-            scan.header.stamp, scan.header.frame_id = stamp, f'{ns}/base_link'
+            # The scan and the odometry: each robot's two messages are kept and refilled
+            # (publishing serialises them there and then; building them anew costs more).
+            scan, odom = self._scan_odom(i)
+            scan.header.stamp = stamp
+            scan.ranges = obs.ranges[i].tolist()
             self.pubs[i]['scan'].publish(scan)
             # odom last: a robot's nodes treat it as the step's trigger.
-            self.pubs[i]['odom'].publish(
-                self._odom(stamp, f'{ns}/odom', f'{ns}/base_link', obs.odometry[i],
-                           v=self.latest_cmd[i]))
+            odom.header.stamp = stamp
+            p, q, v = odom.pose.pose.position, odom.pose.pose.orientation, self.latest_cmd[i]
+            p.x, p.y = float(obs.odometry[i, 0]), float(obs.odometry[i, 1])
+            q.z, q.w = quaternion_of(float(obs.odometry[i, 2]))
+            odom.twist.twist.linear.x, odom.twist.twist.angular.z = float(v[0]), float(v[1])
+            self.pubs[i]['odom'].publish(odom)
         self.status_msg = self._status(stamp)
         self.pub_status.publish(self.status_msg)
         if self.markers_every and k % self.markers_every == 0:
@@ -419,15 +422,19 @@ class WorldNode(Node):
 
     # --- messages --------------------------------------------------------------------------------
 
-    def _odom(self, stamp: Any, frame: str, child: str, pose: np.ndarray,
-              v: np.ndarray | None) -> Odometry:
-        o = Odometry()
-        o.header.stamp, o.header.frame_id, o.child_frame_id = stamp, frame, child
-        o.pose.pose.position.x, o.pose.pose.position.y = float(pose[0]), float(pose[1])
-        o.pose.pose.orientation.z, o.pose.pose.orientation.w = quaternion_of(float(pose[2]))
-        if v is not None:
-            o.twist.twist.linear.x, o.twist.twist.angular.z = float(v[0]), float(v[1])
-        return o
+    def _scan_odom(self, i: int) -> tuple[LaserScan, Odometry]:
+        """Robot i's LaserScan and Odometry, their constant fields set (made once)."""
+        if i not in self._kept:
+            ns = f'robot_{i}'
+            scan = LaserScan(angle_min=-7 * math.pi / 8, angle_max=math.pi,
+                             angle_increment=math.pi / 8, time_increment=0.0,
+                             scan_time=self.dt, range_min=0.0,
+                             range_max=float(self.scenario.robots.sensor_range))
+            scan.header.frame_id = f'{ns}/base_link'
+            odom = Odometry()
+            odom.header.frame_id, odom.child_frame_id = f'{ns}/odom', f'{ns}/base_link'
+            self._kept[i] = (scan, odom)
+        return self._kept[i]
 
     def _status(self, stamp: Any) -> SearchStatus:
         w = self.world
