@@ -122,6 +122,8 @@ class FusionNode(Node):
         self.counters = _Counters()
 
         self.pub_state = self.create_publisher(FusionState, 'fusion', STEP)
+        self.state_msg = FusionState(robot_id=self.robot_id, weights=[float(w) for w in self.w])
+        self.state_msg.header.frame_id = self.frame_id
         self.pub_beacon = self.create_publisher(Beacon, '/swarm/neighbourhood', STEP)
         self.create_subscription(SignalReadings, 'signals', self._on_signals, sensor_qos(qos_name))
         if self.comm_range > 0:
@@ -253,11 +255,10 @@ class FusionNode(Node):
     def _state(self, step: int, stamp: Any, broadcast: bool, heard: int) -> FusionState:
         mem = self.memory
         assert mem is not None
-        s = FusionState()
-        s.header.stamp, s.header.frame_id = stamp, self.frame_id
-        s.robot_id, s.step, s.event_code = self.robot_id, step, int(mem.code[0])
+        s = self.state_msg  # one message, refilled every step (cheaper than a new one)
+        s.header.stamp = stamp
+        s.step, s.event_code = step, int(mem.code[0])
         s.normalised = [float(v) for v in mem.normalised[0]]
-        s.weights = [float(w) for w in self.w]
         s.fusion = float(mem.fusion[0])
         s.position = Point(x=float(mem.position[0, 0]), y=float(mem.position[0, 1]))
         s.personal_best = Point(x=float(mem.personal_best[0, 0]),

@@ -141,6 +141,8 @@ class ControllerNode(Node):
         self.latest_fusion: FusionState | None = None
         self.dropped = 0
         self.pub_cmd = self.create_publisher(Twist, 'cmd_vel', STEP)
+        self.state_msg = ControllerState(robot_id=self.robot_id)
+        self.state_msg.header.frame_id = self.frame_id
         self.pub_state = self.create_publisher(ControllerState, 'controller_state', STEP)
         self.create_subscription(LaserScan, 'scan', self._on_scan, sensor_qos(qos_name))
         self.create_subscription(FusionState, 'fusion', self._on_fusion, STEP)
@@ -268,12 +270,11 @@ class ControllerNode(Node):
             v_max, omega_max = float(self.body.v_max[0]), float(self.body.omega_max[0])
             cmd.linear.x = min(max(v, 0.0), v_max)
             cmd.angular.z = min(max(w, -omega_max), omega_max)
-        state = ControllerState(robot_id=self.robot_id, step=step, mode=int(out.state.mode[0]),
-                                blind=bool(blind[0]),
-                                generations=int(out.state.generations[0] if self.explore is None
-                                                else self.explore.goals_chosen[0]))
-        state.header.stamp, state.header.frame_id = time_msg(step * self.motion.dt), \
-            self.frame_id
+        state = self.state_msg  # one message, refilled every step (cheaper than a new one)
+        state.step, state.mode, state.blind = step, int(out.state.mode[0]), bool(blind[0])
+        state.generations = int(out.state.generations[0] if self.explore is None
+                                else self.explore.goals_chosen[0])
+        state.header.stamp = time_msg(step * self.motion.dt)
         state.expected_position.x = float(out.expected[0, 0])
         state.expected_position.y = float(out.expected[0, 1])
         state.pose_position.x, state.pose_position.y = float(p[0, 0]), float(p[0, 1])
