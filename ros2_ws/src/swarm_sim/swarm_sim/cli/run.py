@@ -32,9 +32,11 @@ def _recorded(p: argparse.ArgumentParser) -> None:
                    help='run folder (default: runs/<scenario>-<time>)')
     add_fault_options(p)
     p.add_argument('--lost-timeout', type=float, default=5.0, metavar='S',
-                   help='a robot silent this long (s) is marked lost (default 5)')
+                   help='a robot silent this long (s) is marked lost (default 5; step 0, which '
+                   'loads maps and kernels, has the start timeout)')
     p.add_argument('--start-timeout', type=float, default=60.0, metavar='S',
-                   help='how long to wait for every robot to appear (s, default 60)')
+                   help='how long to wait for every robot to appear and answer step 0 (s, '
+                   'default 60)')
     p.add_argument('--plot', action=argparse.BooleanOptionalAction, default=True,
                    help='draw DIR/trajectories.png (default: yes)')
 

@@ -97,9 +97,11 @@ class WorldNode(Node):
             msg = f"mode must be 'lockstep' or 'realtime', got {self.mode!r}"
             raise ValueError(msg)
         self.lost_timeout = float(declare(self, 'lost_timeout', 5.0, 'a robot silent this '
-                                          'long (wall s) is marked lost', 0.1, 3600.0))
+                                          'long (wall s) is marked lost (from step 1)', 0.1,
+                                          3600.0))
         self.start_timeout = float(declare(self, 'start_timeout', 60.0, 'how long to wait for '
-                                           'the robots (and recorder) to appear (s)', 0.1, 3600.0))
+                                           'the robots (and recorder) to appear, and for '
+                                           'their answers to step 0 (s)', 0.1, 3600.0))
         self.wait_recorder = bool(declare(self, 'wait_for_recorder', False,
                                           'do not start before a recorder listens'))
         self.markers_every = int(declare(self, 'markers_every', 5, 'publish markers every N '
@@ -300,12 +302,17 @@ class WorldNode(Node):
         if self.finished or not self.started:
             return
         now = time.monotonic()
+        # A robot's first step also loads what it computes with (the map's planning graph, the
+        # compiled kernels), which on a busy machine can take longer than a step: it has the
+        # start timeout for step 0, the lost timeout from then on.
+        limit = max(self.lost_timeout, self.start_timeout) if self.world.step == 0 \
+            else self.lost_timeout
         for i in range(self.n):
             if self.world.alive[i] and not self.answers[i].complete() \
-                    and now - self.last_heard[i] > self.lost_timeout:
+                    and now - self.last_heard[i] > limit:
                 self.world.mark_lost(i)
                 self.get_logger().warning(f'robot_{i} did not answer step {self.world.step} '
-                                          f'within {self.lost_timeout} s: marked lost')
+                                          f'within {limit} s: marked lost')
         self._maybe_advance()
 
     def _realtime_tick(self) -> None:
