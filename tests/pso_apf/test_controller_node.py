@@ -90,3 +90,58 @@ def test_controller_answers_each_step_and_never_sends_non_finite(graph) -> None:
     # Step 1 starts the first PSO iteration (the best is known): one generation by step 3.
     assert [s.step for s in expected] == [1, 2, 3] and expected[-1].generations >= 1
     assert expected[-1].robot_id == 2 and not expected[-1].blind
+
+
+def test_an_exploring_controller_answers_a_step_whose_map_came_last() -> None:
+    # robust-fusion's controller plans on /map: when a step's odom, scan, fusion state and
+    # neighbours are all in before the map (latched, and the last to arrive now and then in a
+    # busy --processes run), the step is answered once the map comes, not dropped.
+    from nav_msgs.msg import OccupancyGrid
+    from swarm_fusion.ros.qos import LATCHED
+    from swarm_msgs.msg import BeaconArray
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    node = ControllerNode(context=context, namespace='robot_2', parameter_overrides=[
+        Parameter('robot_id', value=2), Parameter('search', value='explore'),
+        Parameter('swarm_size', value=3)])
+    probe = rclpy.create_node('probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    try:
+        cmds: list[Twist] = []
+        sub = probe.create_subscription(Twist, '/robot_2/cmd_vel', cmds.append, STEP)
+        pubs = [probe.create_publisher(t, f'/robot_2/{n}', STEP)
+                for t, n in ((Odometry, 'odom'), (LaserScan, 'scan'), (FusionState, 'fusion'),
+                             (BeaconArray, 'neighbours'))]
+        map_pub = probe.create_publisher(OccupancyGrid, '/map', LATCHED)
+        deadline = time.monotonic() + 10
+        while (any(p.get_subscription_count() == 0 for p in [*pubs, map_pub])
+               or sub.get_publisher_count() == 0) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        odom, scan, fusion = _inputs(0, 2.0, [math.inf] * 16)
+        odom.pose.pose.position.y = 2.0
+        beacons = BeaconArray(step=0)
+        beacons.header.stamp = odom.header.stamp
+        for pub, msg in zip(pubs, (odom, scan, fusion, beacons), strict=True):
+            pub.publish(msg)
+        for _ in range(40):
+            executor.spin_once(timeout_sec=0.02)
+        assert not cmds  # no map yet: nothing to plan on
+        grid = OccupancyGrid()
+        grid.header.frame_id = 'map'
+        grid.info.resolution, grid.info.width, grid.info.height = 0.5, 20, 20
+        grid.info.origin.orientation.w = 1.0
+        grid.data = [100 if r in (0, 19) or c in (0, 19) else 0
+                     for r in range(20) for c in range(20)]  # a 10 m room, walls round it
+        map_pub.publish(grid)
+        deadline = time.monotonic() + 20
+        while not cmds and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert len(cmds) == 1 and math.isfinite(cmds[0].linear.x)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        probe.destroy_node()
+        rclpy.try_shutdown(context=context)

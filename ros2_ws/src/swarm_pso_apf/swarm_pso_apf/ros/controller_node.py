@@ -202,6 +202,11 @@ class ControllerNode(Node):
                 self.motion.explore_cell, self.swarm_size)
         except (ValueError, MotionError) as err:
             self.get_logger().error(f'map not usable for planning: {err}')
+            return
+        # Steps whose other inputs all came before the map (the map is latched and can be
+        # the last to arrive, or take long to plan on): answered now, or never.
+        for step in sorted(self.steps.pending()):
+            self._try(step)
 
     def _on_neighbours(self, msg: BeaconArray) -> None:
         if self.steps.fill(int(msg.step), beacons=list(msg.beacons)):
