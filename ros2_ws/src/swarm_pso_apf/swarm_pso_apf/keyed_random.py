@@ -80,21 +80,32 @@ def unit_of(key: np.uint64, index: np.uint64) -> float:
     return (float(h) + 0.5) * _TWO_POW_MINUS_53
 
 
-@njit(cache=True)
-def _uniform_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
-                    step: NDArray[np.uint64], streams: NDArray[np.uint64],
-                    index: NDArray[np.uint64]) -> NDArray[np.float64]:
+def _uniform(seed: NDArray[np.uint64], robot: NDArray[np.uint64], step: NDArray[np.uint64],
+             streams: NDArray[np.uint64], index: NDArray[np.uint64]) -> NDArray[np.float64]:
     """Draws (S K, J): for stream s, key k (seed, robot, step broadcast to K) at every index j
     (J,), in row s K + k."""
     k_count = max(len(seed), len(robot), len(step))
     out = np.empty((len(streams) * k_count, len(index)))
     for s in range(len(streams)):
-        for k in range(k_count):
+        for k in prange(k_count):
             key = key_of(seed[k % len(seed)], robot[k % len(robot)], step[k % len(step)],
                          streams[s])
             for j in range(len(index)):
                 out[s * k_count + k, j] = unit_of(key, index[j])
     return out
+
+
+#: :func:`_uniform` on one core and on all (:mod:`swarm_pso_apf.compiled`).
+_uniform_serial, _uniform_parallel = twins(_uniform)
+
+
+def _uniform_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
+                    step: NDArray[np.uint64], streams: NDArray[np.uint64],
+                    index: NDArray[np.uint64]) -> NDArray[np.float64]:
+    """:func:`_uniform`, on all cores for a large swarm's keys."""
+    k_count = max(len(seed), len(robot), len(step))
+    draws = _uniform_parallel if parallel_for(k_count) else _uniform_serial
+    return draws(seed, robot, step, streams, index)
 
 
 @njit(cache=True)
