@@ -10,7 +10,16 @@ from numpy.typing import NDArray
 
 from swarm_pso_apf.geometry import wrap_one
 
-__all__ = ['aim_of', 'finite_or_zero', 'steer', 'steer_one']
+__all__ = ['aim_of', 'clip_one', 'finite_or_zero', 'steer', 'steer_one']
+
+
+# Eq. 2: 0 <= v <= v_max, -omega_max <= omega <= omega_max; non-finite commands become 0.
+@njit(cache=True)
+def clip_one(v: float, omega: float, v_max: float, omega_max: float) -> tuple[float, float]:
+    """One robot's command within the limits of Eq. 2 (NaN and inf: 0, stop)."""
+    v = v if math.isfinite(v) else 0.0
+    omega = omega if math.isfinite(omega) else 0.0
+    return min(max(v, 0.0), v_max), min(max(omega, -omega_max), omega_max)
 
 
 @njit(cache=True)

@@ -35,7 +35,7 @@ from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_one
 from swarm_pso_apf.keyed_random import Stream, key_of, unit_of
 from swarm_pso_apf.pso import PsoParams, decay_one, pso_iteration_one
 
-__all__ = ['ESCAPE', 'PSO', 'Body', 'MotionParams', 'MotionState', 'StepResult', 'free_ahead',
+__all__ = ['ESCAPE', 'PSO', 'Body', 'MotionParams', 'MotionState', 'StepResult', 'free_ahead_one',
            'initial_state', 'motion_step', 'warm_up']
 
 PSO, ESCAPE = 0, 1
@@ -494,15 +494,6 @@ def _params(pso: PsoParams, m: MotionParams) -> NDArray[np.float64]:
                      m.spiral_spacing, pso.reach, pso.iteration_steps, pso.c1, pso.c2,
                      pso.gain, pso.max_step, pso.min_step, pso.inertia_decay,
                      pso.inertia_floor], dtype=np.float64)
-
-
-def free_ahead(ranges: NDArray[np.float64], radius: NDArray[np.float64], margin: float
-               ) -> NDArray[np.float64]:
-    """(N,) how far each disc can drive straight ahead before touching a ray's return (m)
-    (:func:`free_ahead_one` for every robot)."""
-    r = np.ascontiguousarray(ranges, dtype=np.float64)
-    rad = np.broadcast_to(np.asarray(radius, dtype=np.float64), (len(r),))
-    return np.array([free_ahead_one(r[i], float(rad[i]), margin) for i in range(len(r))])
 
 
 def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[np.float64],

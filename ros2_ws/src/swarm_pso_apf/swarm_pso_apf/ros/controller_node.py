@@ -39,6 +39,7 @@ from swarm_fusion.ros.node_tools import (
 from swarm_fusion.ros.qos import LATCHED, STEP, sensor_qos
 from swarm_msgs.msg import Beacon, BeaconArray, ControllerState, FusionState
 
+from swarm_pso_apf.control import clip_one
 from swarm_pso_apf.errors import MotionError
 from swarm_pso_apf.explore import (
     Climb,
@@ -271,10 +272,9 @@ class ControllerNode(Node):
         self.state = out.state
         v, w = float(out.v[0]), float(out.omega[0])
         cmd = Twist()
-        if math.isfinite(v) and math.isfinite(w):
-            v_max, omega_max = float(self.body.v_max[0]), float(self.body.omega_max[0])
-            cmd.linear.x = min(max(v, 0.0), v_max)
-            cmd.angular.z = min(max(w, -omega_max), omega_max)
+        if math.isfinite(v) and math.isfinite(w):  # else (0, 0): stop
+            cmd.linear.x, cmd.angular.z = clip_one(v, w, float(self.body.v_max[0]),
+                                                   float(self.body.omega_max[0]))
         state = self.state_msg  # one message, refilled every step (cheaper than a new one)
         state.step, state.mode, state.blind = step, int(out.state.mode[0]), bool(blind[0])
         state.generations = int(out.state.generations[0] if self.explore is None

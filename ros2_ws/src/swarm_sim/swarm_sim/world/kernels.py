@@ -19,11 +19,12 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 from swarm_pso_apf.compiled import twins
+from swarm_pso_apf.control import clip_one
 from swarm_pso_apf.geometry import wrap_one as _wrap
 
 from swarm_sim.world.spatial import _pairs_kernel
 
-__all__ = ['advance_kernel', 'cast_rays_kernel', 'clip_one', 'first_within', 'integrate_kernel',
+__all__ = ['advance_kernel', 'cast_rays_kernel', 'first_within', 'integrate_kernel',
            'move_kernel', 'move_parallel', 'move_robots_kernel', 'noisy_range_one',
            'odometry_one', 'sense_rays_kernel', 'sense_rays_parallel', 'wall_distance_kernel',
            'walls_crossed_kernel']
@@ -355,15 +356,6 @@ def _sense_rays(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
 
 #: :func:`_sense_rays` on one core and on all (:mod:`swarm_pso_apf.compiled`).
 sense_rays_kernel, sense_rays_parallel = twins(_sense_rays)
-
-
-# Eq. 2: 0 <= v <= v_max, -omega_max <= omega <= omega_max; non-finite commands become 0.
-@njit(cache=True)
-def clip_one(v: float, omega: float, v_max: float, omega_max: float) -> tuple[float, float]:
-    """One robot's command within the limits of Eq. 2 (NaN and inf: 0, stop)."""
-    v = v if math.isfinite(v) else 0.0
-    omega = omega if math.isfinite(omega) else 0.0
-    return min(max(v, 0.0), v_max), min(max(omega, -omega_max), omega_max)
 
 
 # Eq. 5: dead reckoning from encoder increments, with proportional noise on each wheel.

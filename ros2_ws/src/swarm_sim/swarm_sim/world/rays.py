@@ -19,11 +19,11 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_pso_apf.geometry import SENSOR_ANGLES
 
-from swarm_sim.world.kernels import cast_rays_kernel, noisy_range_one
+from swarm_sim.world.kernels import cast_rays_kernel
 from swarm_sim.world.maps import OccupancyMap
 from swarm_sim.world.spatial import near_pairs, row_starts
 
-__all__ = ['add_range_noise', 'cast_rays', 'cast_rays_loop', 'ray_pairs']
+__all__ = ['cast_rays', 'cast_rays_loop', 'ray_pairs']
 
 
 _EPS = 1e-12
@@ -114,15 +114,3 @@ def cast_rays_loop(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArra
                     best = min(best, proj - math.sqrt(disc))
             out[r, s] = best if best <= max_range else math.inf
     return out
-
-
-def add_range_noise(ranges: NDArray[np.float64], noise: NDArray[np.float64], std: float,
-                    max_range: float) -> NDArray[np.float64]:
-    """Add Gaussian range noise (std in m) to finite returns; keep them in [0, max_range].
-
-    ``noise`` holds standard-normal draws of the same shape as ``ranges``.
-    """
-    r, z = np.asarray(ranges, dtype=np.float64), np.asarray(noise, dtype=np.float64)
-    return np.array([noisy_range_one(float(a), float(b), std, max_range)
-                     for a, b in zip(r.reshape(-1), z.reshape(-1), strict=True)]
-                    ).reshape(r.shape)

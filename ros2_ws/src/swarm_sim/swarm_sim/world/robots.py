@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from swarm_pso_apf.control import clip_one
 
 from swarm_sim.world.kernels import (
-    clip_one,
     integrate_kernel,
     move_robots_kernel,
     odometry_one,
@@ -42,7 +42,7 @@ def clip_commands(v: NDArray[np.float64], omega: NDArray[np.float64],
                   v_max: NDArray[np.float64] | float, omega_max: NDArray[np.float64] | float
                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Commands (N,) within the limits of Eq. 2; NaN and inf are replaced by 0
-    (:func:`swarm_sim.world.kernels.clip_one` for every robot)."""
+    (:func:`swarm_pso_apf.control.clip_one` for every robot)."""
     v, omega = (np.asarray(a, dtype=np.float64).reshape(-1) for a in (v, omega))
     n = len(v)
     vm, wm = (np.broadcast_to(np.asarray(a, dtype=np.float64), (n,)) for a in (v_max, omega_max))
