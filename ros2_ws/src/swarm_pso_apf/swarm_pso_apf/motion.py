@@ -33,6 +33,7 @@ from swarm_pso_apf.control import finite_or_zero, steer_one
 from swarm_pso_apf.errors import MotionError
 from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_one
 from swarm_pso_apf.keyed_random import Stream, key_of, unit_of
+from swarm_pso_apf.numpy_math import arctan2_into
 from swarm_pso_apf.pso import PsoParams, decay_one, pso_iteration_one
 
 __all__ = ['ESCAPE', 'PSO', 'Body', 'MotionParams', 'MotionState', 'StepResult', 'free_ahead_one',
@@ -482,6 +483,43 @@ def _finish_kernel(mode: _I, escape_left: _I, hit_distance: _F, window_count: _I
     return v, omega
 
 
+@njit(cache=True)
+def _step_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode: _I,
+                 escape_left: _I, escape_side: _F, escape_heading: _F, hit_distance: _F,
+                 window_start: _F, window_count: _I, spiral_centre: _F, spiral_angle: _F,
+                 was_blind: _B, generations: _I, pose_in: _F, ranges_in: _F, personal_best: _F,
+                 neighbourhood_best: _F, blind: _B, goal: _F, has_goal: bool, v_max: _F,
+                 omega_max: _F, radius: _F, seed: np.uint64, robot_ids: NDArray[np.uint64],
+                 step: np.uint64, params: _F, search: int, use_apf: bool, wall_follow: bool,
+                 escape_steps: int, escape_detour: float, margin: float, brake_time: float,
+                 parallel: bool) -> tuple[_F, _F]:
+    """:func:`motion_step` whole, the state updated in place: :func:`_plan`, the two atan2
+    (numpy's own loop, :mod:`swarm_pso_apf.numpy_math`): the escapes' bearing to the
+    attractor and the direction of the desired velocity (Eq. 3), then
+    :func:`_finish_kernel`."""
+    if parallel:
+        desired, to_attr, obstacle, pose, ranges, aim_xy, off_x, off_y = _plan_parallel(
+            velocity, inertia, target, since, last_best, mode, escape_left, escape_side,
+            escape_heading, hit_distance, window_start, window_count, spiral_centre,
+            spiral_angle, was_blind, generations, pose_in, ranges_in, personal_best,
+            neighbourhood_best, blind, goal, has_goal, v_max, seed, robot_ids, step, params,
+            search, use_apf, wall_follow)
+    else:
+        desired, to_attr, obstacle, pose, ranges, aim_xy, off_x, off_y = _plan_kernel(
+            velocity, inertia, target, since, last_best, mode, escape_left, escape_side,
+            escape_heading, hit_distance, window_start, window_count, spiral_centre,
+            spiral_angle, was_blind, generations, pose_in, ranges_in, personal_best,
+            neighbourhood_best, blind, goal, has_goal, v_max, seed, robot_ids, step, params,
+            search, use_apf, wall_follow)
+    n = len(pose)
+    bearing, aim = np.empty(n), np.empty(n)
+    arctan2_into(off_y, off_x, bearing)
+    arctan2_into(np.ascontiguousarray(aim_xy[:, 1]), np.ascontiguousarray(aim_xy[:, 0]), aim)
+    return _finish_kernel(mode, escape_left, hit_distance, window_count, pose, ranges, desired,
+                          aim, bearing, to_attr, obstacle, v_max, omega_max, radius, params[0],
+                          escape_steps, escape_detour, margin, brake_time, use_apf)
+
+
 def _u64(value: int) -> np.uint64:
     """A key part as the keyed draws take it (an int64 seen as its 64 bits)."""
     return np.uint64(int(value) & 0xFFFFFFFFFFFFFFFF)
@@ -515,29 +553,20 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
     """
     new = MotionState(*[getattr(state, name).copy() for name in _STATE_FIELDS])
     has_goal = goal is not None
-    pose = np.ascontiguousarray(pose, dtype=np.float64)
-    goal_arr = np.ascontiguousarray(goal, dtype=np.float64) if has_goal else _NO_GOAL
-    plan = _plan_parallel if parallel_for(len(pose)) else _plan_kernel
-    desired, to_attr, obstacle, pose, ranges, aim_xy, off_x, off_y = plan(
+    v, omega = _step_kernel(
         new.velocity, new.inertia, new.target, new.since, new.last_best, new.mode,
         new.escape_left, new.escape_side, new.escape_heading, new.hit_distance,
         new.window_start, new.window_count, new.spiral_centre, new.spiral_angle,
-        new.was_blind, new.generations, pose, np.ascontiguousarray(ranges, dtype=np.float64),
+        new.was_blind, new.generations, np.ascontiguousarray(pose, dtype=np.float64),
+        np.ascontiguousarray(ranges, dtype=np.float64),
         np.ascontiguousarray(personal_best, dtype=np.float64),
         np.ascontiguousarray(neighbourhood_best, dtype=np.float64),
-        np.ascontiguousarray(blind, dtype=np.bool_), goal_arr, has_goal, body.v_max,
-        _u64(seed), np.ascontiguousarray(robot_ids, dtype=np.int64).view(np.uint64), _u64(step),
-        _params(pso, m), _SEARCH[m.search], m.use_apf,
-        m.escape == 'wall_follow')
-    # numpy's atan2 (see the note above): the escapes' bearing to the attractor and the
-    # direction of the desired velocity (Eq. 3).
-    bearing = np.arctan2(off_y, off_x)
-    aim = np.arctan2(aim_xy[:, 1], aim_xy[:, 0])
-    v, omega = _finish_kernel(new.mode, new.escape_left, new.hit_distance, new.window_count,
-                              pose, ranges, desired, aim, bearing, to_attr,
-                              obstacle, body.v_max, body.omega_max, body.radius, m.dt,
-                              m.escape_steps, m.escape_detour, m.margin, m.brake_time,
-                              m.use_apf)
+        np.ascontiguousarray(blind, dtype=np.bool_),
+        np.ascontiguousarray(goal, dtype=np.float64) if has_goal else _NO_GOAL, has_goal,
+        body.v_max, body.omega_max, body.radius, _u64(seed),
+        np.ascontiguousarray(robot_ids, dtype=np.int64).view(np.uint64), _u64(step),
+        _params(pso, m), _SEARCH[m.search], m.use_apf, m.escape == 'wall_follow',
+        m.escape_steps, m.escape_detour, m.margin, m.brake_time, parallel_for(len(pose)))
     return StepResult(v, omega, new.target.copy(), new)
 
 
