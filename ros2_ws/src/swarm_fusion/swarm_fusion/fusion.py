@@ -21,6 +21,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from swarm_fusion.errors import FusionError
+from swarm_fusion.numpy_math import power_into, power_one
 
 __all__ = [
     'BIT',
@@ -394,25 +395,107 @@ def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArra
                             memory.personal_best, memory.personal_best_fusion,
                             memory.neighbourhood, np.full(n, np.inf), np.full(n, np.nan)), \
             np.zeros(n, dtype=bool)
-    r = np.asarray(readings, dtype=np.float64)
-    detected, v = normalise(r, p)
-    code, f = event_code(detected), fusion(v, _weights(p))
-    if not all(p.signals_used):  # a baseline's fitness: unused signals are not sensed
-        detected = v > 0
-        code = event_code(detected & np.asarray(p.signals_used))
-    code = np.where(fresh, code, memory.code).astype(np.uint8)
-    v = np.where(fresh[:, None], v, memory.normalised)
-    f = np.where(fresh, f, memory.fusion)
-    pos = np.where(fresh[:, None], positions[:, :2], memory.position)
-    decay = np.where(fresh, p.best_decay, 1.0)
-    pb, pbf, _ = update_personal_best(memory.personal_best, memory.personal_best_fusion * decay,
-                                      pos, np.where(fresh, f, -np.inf), code)
+    code, v, f, pos, pb, pbf, nbf, bound, gas, broadcast = _sense_kernel(
+        memory.code, memory.normalised, memory.fusion, memory.position, memory.personal_best,
+        memory.personal_best_fusion, memory.neighbourhood.fusion,
+        np.ascontiguousarray(readings, dtype=np.float64),
+        np.ascontiguousarray(positions, dtype=np.float64),
+        np.ascontiguousarray(fresh, dtype=np.bool_), *_sense_params(p))
     nb = memory.neighbourhood
-    nb = Election(nb.position, nb.fusion * decay, nb.robot_id)
-    broadcast = fresh & ((code != 0) | p.broadcast_always)
-    bound = np.where(fresh, _bound(r, detected, p), np.inf)
-    gas = np.where(fresh, r[:, GAS], np.nan)
-    return FusionMemory(code, v, f, pos, pb, pbf, nb, bound, gas), broadcast
+    return FusionMemory(code, v, f, pos, pb, pbf, Election(nb.position, nbf, nb.robot_id),
+                        bound, gas), broadcast
+
+
+@functools.lru_cache(maxsize=64)
+def _sense_params(p: FusionParams) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                            NDArray[np.bool_], bool, float, bool, float,
+                                            float, float, float, float, float]:
+    return (np.asarray(p.thresholds, dtype=np.float64), _weights(p),
+            np.asarray(p.signals_used, dtype=np.bool_), all(p.signals_used), p.best_decay,
+            p.broadcast_always, p.tag_power_d0, p.tag_loss_rate, p.rf_margin, p.call_energy,
+            1.0 / p.call_decay, p.call_margin)
+
+
+@njit(cache=True)
+def _power_scalar(x: float, exponent: float) -> float:
+    """``x ** exponent`` as numpy computes it for an array ``x`` and a float exponent: its
+    shortcuts for 2, 0.5, -1, 1 and 0 (square, sqrt, reciprocal, copy, ones), else its power
+    loop."""
+    if exponent == 2.0:
+        return x * x
+    if exponent == 0.5:
+        return math.sqrt(x)
+    if exponent == -1.0:
+        return 1.0 / x
+    if exponent == 1.0:
+        return x
+    if exponent == 0.0:
+        return 1.0
+    return power_one(x, exponent)
+
+
+@njit(cache=True, error_model='numpy')
+def _sense_kernel(code_m: NDArray[np.uint8], v_m: NDArray[np.float64],
+                  f_m: NDArray[np.float64], pos_m: NDArray[np.float64],
+                  pb_m: NDArray[np.float64], pbf_m: NDArray[np.float64],
+                  nbf_m: NDArray[np.float64], r: NDArray[np.float64],
+                  positions: NDArray[np.float64], fresh: NDArray[np.bool_],
+                  th: NDArray[np.float64], w: NDArray[np.float64], used: NDArray[np.bool_],
+                  all_used: bool, best_decay: float, broadcast_always: bool,
+                  tag_power_d0: float, tag_loss_rate: float, rf_margin: float,
+                  call_energy: float, call_exponent: float, call_margin: float
+                  ) -> tuple[NDArray[np.uint8], NDArray[np.float64], NDArray[np.float64],
+                             NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
+                             NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
+                             NDArray[np.bool_]]:
+    """:func:`sense` for every robot in one pass: :func:`normalise`, :func:`event_code`,
+    :func:`fusion`, :func:`update_personal_best`, the decay and :func:`_bound`, each
+    expression as the numpy formulation evaluates it (IEEE division, numpy's power loop for
+    the two powers of ten: the same numbers)."""
+    n = len(fresh)
+    # The two powers of ten of every robot, in numpy's loop: the RF ratio and the RF bound.
+    rf_ratio, rf_bound = np.empty(n), np.empty(n)
+    for i in range(n):
+        rf_ratio[i] = (th[1] - r[i, 1]) / 10.0
+        rf_bound[i] = (tag_power_d0 - r[i, 1] + rf_margin) / (10.0 * tag_loss_rate)
+    power_into(np.full(n, 10.0), rf_ratio, rf_ratio)
+    power_into(np.full(n, 10.0), rf_bound, rf_bound)
+    code, v, f = code_m.copy(), v_m.copy(), f_m.copy()
+    pos, pb, pbf = pos_m.copy(), pb_m.copy(), np.empty(n)
+    nbf, bound, gas = np.empty(n), np.full(n, np.inf), np.full(n, np.nan)
+    broadcast = np.zeros(n, dtype=np.bool_)
+    det, vi = np.empty(3, dtype=np.bool_), np.empty(3)
+    for i in range(n):
+        ratio = (th[0] / r[i, 0], rf_ratio[i], th[2] / r[i, 2])
+        c = 0
+        for j in range(3):
+            det[j] = math.isfinite(r[i, j]) and r[i, j] > th[j]
+            vi[j] = 1.0 - ratio[j] if det[j] else 0.0
+        fi = vi[0] * w[0] + vi[1] * w[1] + vi[2] * w[2]
+        for j in range(3):
+            if not all_used:  # a baseline's fitness: unused signals are not sensed
+                det[j] = vi[j] > 0
+            if det[j] and (all_used or used[j]):
+                c += (4, 2, 1)[j]
+        decay = best_decay if fresh[i] else 1.0
+        pbf[i] = pbf_m[i] * decay
+        nbf[i] = nbf_m[i] * decay
+        if not fresh[i]:
+            continue
+        code[i] = c
+        v[i, 0], v[i, 1], v[i, 2] = vi[0], vi[1], vi[2]
+        f[i] = fi
+        pos[i, 0], pos[i, 1] = positions[i, 0], positions[i, 1]
+        if c != 0 and math.isfinite(fi) and fi > pbf[i]:
+            pb[i, 0], pb[i, 1], pbf[i] = pos[i, 0], pos[i, 1], fi
+        broadcast[i] = c != 0 or broadcast_always
+        excess = r[i, 2] - call_margin
+        call = _power_scalar(call_energy / excess, call_exponent)
+        rf = rf_bound[i] if det[1] else math.inf
+        call = call if det[2] and excess > 0 else math.inf
+        bound[i] = math.nan if math.isnan(rf) or math.isnan(call) else min(rf, call)
+        gas[i] = r[i, 0]
+    return code, v, f, pos, pb, pbf, nbf, bound, gas, broadcast
 
 
 def hear(memory: FusionMemory, robot_ids: NDArray[np.int64],

@@ -18,11 +18,12 @@ from enum import IntEnum
 import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
+from swarm_fusion.numpy_math import log_into
 
 from swarm_pso_apf.compiled import parallel_for, twins
 
-__all__ = ['SOURCE', 'Stream', 'key_of', 'normal', 'normal_streams', 'uniform', 'uniform_at',
-           'uniform_streams', 'unit_of']
+__all__ = ['SOURCE', 'Stream', 'key_of', 'normal', 'normal_kernel', 'normal_streams', 'uniform',
+           'uniform_at', 'uniform_streams', 'unit_of']
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -209,12 +210,31 @@ def _box_muller(log_u1: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[
 _box_muller_serial, _box_muller_parallel = twins(_box_muller)
 
 
+@njit(cache=True)
+def normal_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
+                  step: NDArray[np.uint64], streams: NDArray[np.uint64], n: int,
+                  parallel: bool) -> NDArray[np.float64]:
+    """Standard normal draws (S K, n), rows as :func:`_uniform`'s: Box-Muller on the draws
+    0..2n-1 of each key (compiled kernels call it; ``parallel``: on all cores). The logarithm
+    is numpy's own loop (:mod:`swarm_fusion.numpy_math`): every published run was made with
+    numpy's, which rounds differently from the C library's in a few cases in a thousand."""
+    index = np.arange(2 * n).astype(np.uint64)
+    if parallel:
+        u = _uniform_parallel(seed, robot, step, streams, index)
+    else:
+        u = _uniform_serial(seed, robot, step, streams, index)
+    log_u1 = np.ascontiguousarray(u[:, :n])
+    log_into(log_u1, log_u1)
+    if parallel:
+        return _box_muller_parallel(log_u1, u)
+    return _box_muller_serial(log_u1, u)
+
+
 def normal(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int, n: int = 1
            ) -> NDArray[np.float64]:
     """Standard normal numbers (Box-Muller on two keyed uniforms), shape as :func:`uniform`.
 
-    The logarithm is numpy's (it rounds differently from the compiled one in a few cases in a
-    thousand, and every published run was made with it); the rest is compiled.
+    One compiled call (:func:`normal_kernel`), the logarithm numpy's own.
     """
     out: NDArray[np.float64] = normal_streams(seed, robot, step, (stream,), n)[0]
     return out
@@ -225,7 +245,6 @@ def normal_streams(seed: ArrayLike, robot: ArrayLike, step: ArrayLike,
     """:func:`normal` of several streams at once, shape ``(len(streams),) +
     normal(...).shape``."""
     shape, (sd, rb, st) = _keys(seed, robot, step)
-    u = _uniform_kernel(sd, rb, st, _streams(tuple(int(s) for s in streams)),
-                        _indices(2 * n))
-    box_muller = _box_muller_parallel if parallel_for(len(u)) else _box_muller_serial
-    return box_muller(np.log(u[:, :n]), u).reshape(len(streams), *shape, n)
+    out = normal_kernel(sd, rb, st, _streams(tuple(int(s) for s in streams)), n,
+                        parallel_for(max(len(sd), len(rb), len(st))))
+    return out.reshape(len(streams), *shape, n)

@@ -26,6 +26,7 @@ from typing import TypeAlias
 import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
+from swarm_fusion.numpy_math import arctan2_into
 
 from swarm_pso_apf.apf import attraction_one, repulsion_one
 from swarm_pso_apf.compiled import parallel_for, twins
@@ -33,7 +34,6 @@ from swarm_pso_apf.control import finite_or_zero, steer_one
 from swarm_pso_apf.errors import MotionError
 from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_one
 from swarm_pso_apf.keyed_random import Stream, key_of, unit_of
-from swarm_pso_apf.numpy_math import arctan2_into
 from swarm_pso_apf.pso import PsoParams, decay_one, pso_iteration_one
 
 __all__ = ['ESCAPE', 'PSO', 'Body', 'MotionParams', 'MotionState', 'StepResult', 'free_ahead_one',
@@ -494,7 +494,7 @@ def _step_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F
                  escape_steps: int, escape_detour: float, margin: float, brake_time: float,
                  parallel: bool) -> tuple[_F, _F]:
     """:func:`motion_step` whole, the state updated in place: :func:`_plan`, the two atan2
-    (numpy's own loop, :mod:`swarm_pso_apf.numpy_math`): the escapes' bearing to the
+    (numpy's own loop, :mod:`swarm_fusion.numpy_math`): the escapes' bearing to the
     attractor and the direction of the desired velocity (Eq. 3), then
     :func:`_finish_kernel`."""
     if parallel:

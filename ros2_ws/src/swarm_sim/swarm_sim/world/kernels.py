@@ -64,6 +64,30 @@ def _clearance(occ: NDArray[np.bool_], ox: float, oy: float, res: float, px: flo
 
 
 @njit(cache=True)
+def _touches(occ: NDArray[np.bool_], ox: float, oy: float, res: float, px: float, py: float,
+             reach: float, limit: float) -> bool:
+    """``_clearance(occ, ox, oy, res, px, py, reach) < limit`` for ``limit <= reach``, exactly
+    (the same cells, the same distances), but done at the first cell nearer than ``limit``,
+    and a cell farther than ``limit`` along x or y alone costs no hypot."""
+    cells = math.ceil(reach / res) + 1
+    row0 = math.floor((py - oy) / res)
+    col0 = math.floor((px - ox) / res)
+    for row in range(row0 - cells, row0 + cells + 1):
+        y0 = oy + row * res
+        dy = max(max(y0 - py, 0.0), py - (y0 + res))
+        if dy >= limit:
+            continue
+        for col in range(col0 - cells, col0 + cells + 1):
+            if not _blocked(occ, row, col):
+                continue
+            x0 = ox + col * res
+            dx = max(max(x0 - px, 0.0), px - (x0 + res))
+            if dx < limit and math.hypot(dx, dy) < limit:
+                return True
+    return False
+
+
+@njit(cache=True)
 def wall_distance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                          centres: NDArray[np.float64], reach: float) -> NDArray[np.float64]:
     """(N,) clearance of each centre (N, 2) within ``reach``, inf beyond."""
@@ -231,8 +255,8 @@ def _move(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
             if moving[i]:
                 candidate[i, 0], candidate[i, 1], candidate[i, 2] = _arc(
                     current[i, 0], current[i, 1], current[i, 2], v[i], omega[i], tau)
-                if near_wall[i] and _clearance(occ, ox, oy, res, candidate[i, 0],
-                                               candidate[i, 1], radii[i]) < radii[i]:
+                if near_wall[i] and _touches(occ, ox, oy, res, candidate[i, 0],
+                                             candidate[i, 1], radii[i], radii[i]):
                     stop[i] = True
                     wall[i] = True
         # A stopped robot keeps its pose, which may now block a robot that was free: repeat,
@@ -299,8 +323,8 @@ def move_robots_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
     substeps = max(1, math.ceil(travel / tolerance))
     near_wall = np.zeros(n, dtype=np.bool_)
     for i in range(n):
-        near_wall[i] = moving[i] and _clearance(occ, ox, oy, res, poses[i, 0], poses[i, 1],
-                                                widest) < radii[i] + reach[i]
+        near_wall[i] = moving[i] and _touches(occ, ox, oy, res, poses[i, 0], poses[i, 1],
+                                              widest, radii[i] + reach[i])
     need = 2.0 * widest
     pairs = near if near_reach >= need else _pairs_kernel(poses[:, :2].copy(),
                                                           poses[:, :2].copy(), need, True)

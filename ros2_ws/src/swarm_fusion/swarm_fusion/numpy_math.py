@@ -21,13 +21,14 @@ input.
 from __future__ import annotations
 
 import ctypes
+from typing import Any
 
 import llvmlite.binding as llvm
 import numpy as np
 from numba import njit, types
 from numpy.typing import NDArray
 
-from swarm_pso_apf.errors import MotionError
+from swarm_fusion.errors import SwarmError
 
 __all__ = ['arctan2_into', 'atan2_one', 'exp_into', 'exp_one', 'log10_into', 'log10_one',
            'log_into', 'log_one', 'power_into', 'power_one']
@@ -37,6 +38,11 @@ __all__ = ['arctan2_into', 'atan2_one', 'exp_into', 'exp_one', 'log10_into', 'lo
 # int ntypes, reserved1; const char *name; char *types.
 _NIN, _FUNCTIONS, _DATA, _NTYPES, _NAME, _TYPES = 16, 32, 40, 48, 56, 64
 _NPY_DOUBLE = 12
+
+
+def _pointer_at(address: int) -> int:
+    """The pointer stored at ``address`` (0 for NULL)."""
+    return ctypes.c_void_p.from_address(address).value or 0
 
 
 def _loop_of(ufunc: np.ufunc) -> int:
@@ -51,24 +57,22 @@ def _loop_of(ufunc: np.ufunc) -> int:
             or ntypes != ufunc.ntypes):
         msg = (f'numpy {np.__version__}: np.{ufunc.__name__} is not laid out as numpy_math '
                'expects (PyUFuncObject); its loops cannot be called from compiled code')
-        raise MotionError(msg)
-    codes = ctypes.string_at(ctypes.c_void_p.from_address(base + _TYPES).value,
-                             ntypes * nargs)
+        raise SwarmError(msg)
+    codes = ctypes.string_at(_pointer_at(base + _TYPES), ntypes * nargs)
     want = bytes([_NPY_DOUBLE]) * nargs
     index = next((t for t in range(ntypes) if codes[t * nargs:(t + 1) * nargs] == want), None)
     if index is None or ufunc.types[index] != 'd' * ufunc.nin + '->d':
         msg = f'numpy {np.__version__}: np.{ufunc.__name__} has no float64 loop'
-        raise MotionError(msg)
-    data = ctypes.c_void_p.from_address(base + _DATA).value
-    if data and ctypes.c_void_p.from_address(data + 8 * index).value:
+        raise SwarmError(msg)
+    data = _pointer_at(base + _DATA)
+    if data and _pointer_at(data + 8 * index):
         msg = f'numpy {np.__version__}: np.{ufunc.__name__} float64 loop needs data'
-        raise MotionError(msg)
-    loop = ctypes.c_void_p.from_address(
-        ctypes.c_void_p.from_address(base + _FUNCTIONS).value + 8 * index).value
+        raise SwarmError(msg)
+    loop = _pointer_at(_pointer_at(base + _FUNCTIONS) + 8 * index)
     if not loop:
         msg = f'numpy {np.__version__}: np.{ufunc.__name__} float64 loop is NULL'
-        raise MotionError(msg)
-    return int(loop)
+        raise SwarmError(msg)
+    return loop
 
 
 _UFUNCS = {'log': np.log, 'exp': np.exp, 'log10': np.log10, 'arctan2': np.arctan2,
@@ -81,11 +85,11 @@ for _name, _address in _ADDRESSES.items():
 # npy_intp const *steps, void *data), with the pointers passed as integers (the same
 # registers on every 64-bit ABI numba targets).
 _SIG = types.void(types.intp, types.intp, types.intp, types.intp)
-_log = types.ExternalFunction('swarm_numpy_math_log', _SIG)
-_exp = types.ExternalFunction('swarm_numpy_math_exp', _SIG)
-_log10 = types.ExternalFunction('swarm_numpy_math_log10', _SIG)
-_arctan2 = types.ExternalFunction('swarm_numpy_math_arctan2', _SIG)
-_power = types.ExternalFunction('swarm_numpy_math_power', _SIG)
+_log: Any = types.ExternalFunction('swarm_numpy_math_log', _SIG)
+_exp: Any = types.ExternalFunction('swarm_numpy_math_exp', _SIG)
+_log10: Any = types.ExternalFunction('swarm_numpy_math_log10', _SIG)
+_arctan2: Any = types.ExternalFunction('swarm_numpy_math_arctan2', _SIG)
+_power: Any = types.ExternalFunction('swarm_numpy_math_power', _SIG)
 
 
 # A call's arguments in one small array: the data pointers, the length, the strides (8: each
@@ -164,7 +168,7 @@ def log_one(x: float) -> float:
     v = np.empty(1)
     v[0] = x
     log_into(v, v)
-    return v[0]
+    return float(v[0])
 
 
 @njit(cache=True)
@@ -173,7 +177,7 @@ def exp_one(x: float) -> float:
     v = np.empty(1)
     v[0] = x
     exp_into(v, v)
-    return v[0]
+    return float(v[0])
 
 
 @njit(cache=True)
@@ -182,7 +186,7 @@ def log10_one(x: float) -> float:
     v = np.empty(1)
     v[0] = x
     log10_into(v, v)
-    return v[0]
+    return float(v[0])
 
 
 @njit(cache=True)
@@ -192,7 +196,7 @@ def atan2_one(y: float, x: float) -> float:
     v[0], v[1] = y, x
     out = np.empty(1)
     arctan2_into(v[:1], v[1:], out)
-    return out[0]
+    return float(out[0])
 
 
 @njit(cache=True)
@@ -202,7 +206,7 @@ def power_one(x: float, y: float) -> float:
     v[0], v[1] = x, y
     out = np.empty(1)
     power_into(v[:1], v[1:], out)
-    return out[0]
+    return float(out[0])
 
 
 def _check() -> None:
@@ -226,7 +230,7 @@ def _check() -> None:
         if not np.array_equal(out.view(np.int64), want.view(np.int64)):
             msg = (f'numpy {np.__version__}: the float64 loop found for np.{name} does not '
                    'give np.' + name + "'s results")
-            raise MotionError(msg)
+            raise SwarmError(msg)
 
 
 _check()
