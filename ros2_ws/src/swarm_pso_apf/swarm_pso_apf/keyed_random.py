@@ -22,8 +22,8 @@ from swarm_fusion.numpy_math import log_into
 
 from swarm_pso_apf.compiled import parallel_for, twins
 
-__all__ = ['SOURCE', 'Stream', 'key_of', 'normal', 'normal_kernel', 'normal_streams', 'uniform',
-           'uniform_at', 'uniform_streams', 'unit_of']
+__all__ = ['SOURCE', 'Stream', 'key_array', 'key_of', 'normal', 'normal_kernel', 'normal_streams',
+           'uniform', 'uniform_at', 'uniform_streams', 'unit_of']
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -132,6 +132,12 @@ def _streams(streams: tuple[int, ...]) -> NDArray[np.uint64]:
 def _indices(n: int) -> NDArray[np.uint64]:
     """Draw indices 0..n-1 (kept: every step of a run asks for the same few)."""
     return np.arange(n, dtype=np.uint64)
+
+
+def key_array(value: int) -> NDArray[np.uint64]:
+    """One key part (a seed, a step) as the compiled kernels take it: (1,) uint64 holding the
+    int64's bits (what :func:`uniform` and :func:`normal` do with an int)."""
+    return _as_u64(int(value))
 
 
 def _as_u64(value: ArrayLike) -> NDArray[np.uint64]:

@@ -21,13 +21,14 @@ from numpy.typing import NDArray
 from swarm_pso_apf.compiled import twins
 from swarm_pso_apf.control import clip_one
 from swarm_pso_apf.geometry import wrap_one as _wrap
+from swarm_pso_apf.keyed_random import normal_kernel
 
 from swarm_sim.world.spatial import _pairs_kernel
 
 __all__ = ['advance_kernel', 'cast_rays_kernel', 'first_within', 'integrate_kernel',
            'move_kernel', 'move_parallel', 'move_robots_kernel', 'noisy_range_one',
-           'odometry_one', 'sense_rays_kernel', 'sense_rays_parallel', 'wall_distance_kernel',
-           'walls_crossed_kernel']
+           'observe_rays_kernel', 'odometry_one', 'sense_rays_kernel', 'sense_rays_parallel',
+           'wall_distance_kernel', 'walls_crossed_kernel']
 
 _EPS = 1e-12
 # Slack on the bounds that decide which robots and pairs the substeps test (m); far above any
@@ -382,6 +383,32 @@ def _sense_rays(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
 sense_rays_kernel, sense_rays_parallel = twins(_sense_rays)
 
 
+@njit(cache=True)
+def observe_rays_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                        poses: NDArray[np.float64], radii: NDArray[np.float64],
+                        max_range: float, angles: NDArray[np.float64],
+                        seed: NDArray[np.uint64], robots: NDArray[np.uint64],
+                        step: NDArray[np.uint64], stream: NDArray[np.uint64], std: float,
+                        parallel: bool) -> tuple[float, NDArray[np.intp], NDArray[np.float64]]:
+    """A step's rays in one call (:meth:`swarm_sim.world.world.World.observe`): the pairs of
+    robots whose discs the rays can return (:func:`swarm_sim.world.rays.ray_pairs`: within
+    ``max_range`` plus the largest radius), the keyed standard-normal noise of every ray
+    (``stream``), and :func:`_sense_rays`. Returns (reach, pairs, ranges)."""
+    widest = 0.0  # np.max(radii, initial=0.0)
+    for r in radii:
+        if r > widest or math.isnan(r):
+            widest = r
+    reach = max_range + widest + 1e-9
+    points = np.ascontiguousarray(poses[:, :2])
+    pairs = _pairs_kernel(points, points, reach, True)
+    noise = normal_kernel(seed, robots, step, stream, angles.shape[0], parallel)
+    if parallel:
+        return reach, pairs, sense_rays_parallel(occ, ox, oy, res, poses, radii, max_range,
+                                                 angles, pairs, noise, std)
+    return reach, pairs, sense_rays_kernel(occ, ox, oy, res, poses, radii, max_range, angles,
+                                           pairs, noise, std)
+
+
 # Eq. 5: dead reckoning from encoder increments, with proportional noise on each wheel.
 @njit(cache=True)
 def odometry_one(x: float, y: float, th: float, distance: float, rotation: float,
@@ -404,15 +431,18 @@ def advance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                    omega: NDArray[np.float64], v_max: NDArray[np.float64],
                    omega_max: NDArray[np.float64], alive: NDArray[np.bool_], dt: float,
                    tolerance: float, near_reach: float, near: NDArray[np.intp],
-                   axle_length: float, noise: NDArray[np.float64], noise_ratio: float,
+                   axle_length: float, seed: NDArray[np.uint64], robots: NDArray[np.uint64],
+                   step: NDArray[np.uint64], stream: NDArray[np.uint64], noise_ratio: float,
                    distance: NDArray[np.float64], parallel: bool = False
                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
                               NDArray[np.bool_], NDArray[np.bool_]]:
     """One period of motion of the world (:meth:`swarm_sim.world.world.World.advance`): the
     commands clipped (Eq. 2), the discs moved with contacts (:func:`move_robots_kernel`), each
-    robot's odometry (Eq. 5) and the distance it drove. Returns (truth, odometry, distance,
-    stopped by a wall, stopped by a robot)."""
+    robot's odometry (Eq. 5) with the keyed standard-normal wheel noise of ``stream`` (two
+    draws a robot) and the distance it drove. Returns (truth, odometry, distance, stopped by a
+    wall, stopped by a robot)."""
     n = truth.shape[0]
+    noise = normal_kernel(seed, robots, step, stream, 2, parallel)
     vc, wc = np.zeros(n), np.zeros(n)
     for i in range(n):
         if alive[i]:

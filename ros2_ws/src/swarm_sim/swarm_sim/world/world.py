@@ -26,17 +26,11 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_pso_apf.compiled import parallel_for
 from swarm_pso_apf.geometry import SENSOR_ANGLES
-from swarm_pso_apf.keyed_random import Stream, normal, uniform, uniform_at
+from swarm_pso_apf.keyed_random import Stream, key_array, uniform, uniform_at
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
-from swarm_sim.world.kernels import (
-    advance_kernel,
-    first_within,
-    sense_rays_kernel,
-    sense_rays_parallel,
-)
-from swarm_sim.world.rays import ray_pairs
+from swarm_sim.world.kernels import advance_kernel, first_within, observe_rays_kernel
 from swarm_sim.world.robots import TOLERANCE, Contacts
 from swarm_sim.world.signals import sample_signals, walls_crossed
 from swarm_sim.world.spatial import pairs_between
@@ -146,6 +140,8 @@ class _InFlight:
 
 
 _NO_PAIRS = np.zeros((0, 2), dtype=np.intp)
+_RAY_NOISE = np.array([Stream.RAY_NOISE], dtype=np.uint64)
+_ODOMETRY = np.array([Stream.ODOMETRY], dtype=np.uint64)
 _NO_ORIGINS = np.zeros((0, 2))
 
 
@@ -184,6 +180,7 @@ class World:
         self.odometry = poses.copy()  # odom starts aligned with map at deployment (REP 105)
         n = len(poses)
         self.ids = np.arange(n, dtype=np.int64)
+        self._seed_key, self._robot_keys = key_array(self.seed), self.ids.view(np.uint64)
         self.alive = np.ones(n, dtype=bool)
         self.distance = np.zeros(n)
         self.generations = np.zeros(n, dtype=np.int64)
@@ -214,12 +211,11 @@ class World:
         rob = s.robots
         with self.phases('rays'):
             # The pairs that the rays test serve the contacts of this step's motion too.
-            self._near = (k, *ray_pairs(self.truth, s.radii, rob.sensor_range))
-            noise = normal(self.seed, self.ids, k, Stream.RAY_NOISE, 16)
-            sense_rays = sense_rays_parallel if parallel_for(self.n) else sense_rays_kernel
-            ranges = sense_rays(*s.grid.kernel_args, self.truth, s.radii,
-                                       float(rob.sensor_range), SENSOR_ANGLES, self._near[2],
-                                       noise, float(rob.ray_noise_std))
+            reach, pairs, ranges = observe_rays_kernel(
+                *s.grid.kernel_args, self.truth, s.radii, float(rob.sensor_range),
+                SENSOR_ANGLES, self._seed_key, self._robot_keys, key_array(k), _RAY_NOISE,
+                float(rob.ray_noise_std), parallel_for(self.n))
+            self._near = (k, reach, pairs)
         readings, ok = self._sample(k) if self.is_sampling_step() else (
             None, np.ones(self.n, dtype=bool))
         air, self._air = self._air, _nothing_in_flight()  # delivered once
@@ -326,13 +322,13 @@ class World:
         body = s.body
         near_reach, near = (self._near[1], self._near[2]) \
             if self._near is not None and self._near[0] == self.step else (-1.0, _NO_PAIRS)
-        noise = normal(self.seed, self.ids, self.step, Stream.ODOMETRY, 2)
         self.truth, self.odometry, self.distance, wall, robot = advance_kernel(
             *s.grid.kernel_args, self.truth, self.odometry, body.radius,
             np.ascontiguousarray(v, dtype=np.float64).reshape(-1),
             np.ascontiguousarray(omega, dtype=np.float64).reshape(-1), body.v_max,
             body.omega_max, self.alive, s.run.dt, TOLERANCE, near_reach, near,
-            s.robots.axle_length, noise, s.robots.odometry_noise, self.distance,
+            s.robots.axle_length, self._seed_key, self._robot_keys, key_array(self.step),
+            _ODOMETRY, s.robots.odometry_noise, self.distance,
             parallel_for(self.n))
         self.contacts.add(wall, robot)
 
