@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -521,23 +521,46 @@ def hear_pairs(memory: FusionMemory, robot_ids: NDArray[np.int64], receiver: NDA
         beacon_fusion: (P,) their fusions.
         beacon_id: (P,) their senders.
     """
-    n = len(robot_ids)
-    own_f = np.where(memory.personal_best_fusion > 0, memory.personal_best_fusion, -np.inf)
     nb = memory.neighbourhood
-    if len(receiver) == 0:  # nothing heard: each robot's own best is its only candidate
-        better = np.isfinite(own_f) & (own_f > nb.fusion)
-        if not better.any():
-            return memory
-        return replace(memory, neighbourhood=Election(
-            np.where(better[:, None], memory.personal_best, nb.position),
-            np.where(better, own_f, nb.fusion),
-            np.where(better, robot_ids, nb.robot_id).astype(np.int64)))
-    nb = elect_from_pairs(
-        memory.neighbourhood, np.concatenate([np.arange(n), receiver]),
-        np.concatenate([memory.personal_best, np.asarray(beacon_best).reshape(-1, 2)]),
-        np.concatenate([own_f, beacon_fusion]),
-        np.concatenate([robot_ids, beacon_id]))
-    return replace(memory, neighbourhood=nb)
+    position, fusion_, robot_id = _hear_kernel(
+        memory.personal_best, memory.personal_best_fusion, nb.position, nb.fusion, nb.robot_id,
+        np.ascontiguousarray(robot_ids, dtype=np.int64),
+        np.ascontiguousarray(receiver, dtype=np.intp),
+        np.ascontiguousarray(beacon_best, dtype=np.float64).reshape(-1, 2),
+        np.ascontiguousarray(beacon_fusion, dtype=np.float64),
+        np.ascontiguousarray(beacon_id, dtype=np.int64))
+    m = memory
+    return FusionMemory(m.code, m.normalised, m.fusion, m.position, m.personal_best,
+                        m.personal_best_fusion, Election(position, fusion_, robot_id), m.bound,
+                        m.gas)
+
+
+@njit(cache=True)
+def _hear_kernel(personal_best: NDArray[np.float64], personal_best_fusion: NDArray[np.float64],
+                 position: NDArray[np.float64], fusion_: NDArray[np.float64],
+                 robot_id: NDArray[np.int64], robot_ids: NDArray[np.int64],
+                 receiver: NDArray[np.intp], beacon_best: NDArray[np.float64],
+                 beacon_fusion: NDArray[np.float64], beacon_id: NDArray[np.int64]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """:func:`hear_pairs`: :func:`_elect_kernel` over every robot's own best (its fusion
+    when above 0, else none) followed by the beacons, without building the list."""
+    n, m = len(robot_ids), len(receiver)
+    own = np.empty(n)
+    for i in range(n):
+        own[i] = personal_best_fusion[i] if personal_best_fusion[i] > 0 else -np.inf
+    cand_pos = np.empty((n + m, 2))
+    cand_pos[:n] = personal_best
+    cand_pos[n:] = beacon_best
+    cand_f = np.empty(n + m)
+    cand_f[:n] = own
+    cand_f[n:] = beacon_fusion
+    cand_id = np.empty(n + m, dtype=np.int64)
+    cand_id[:n] = robot_ids
+    cand_id[n:] = beacon_id
+    rows = np.empty(n + m, dtype=np.intp)
+    rows[:n] = np.arange(n)
+    rows[n:] = receiver
+    return _elect_kernel(position, fusion_, robot_id, rows, cand_pos, cand_f, cand_id)
 
 
 # 3.2.1: robots in the blind area (Area 1) search on their own, by a spiral.
