@@ -14,8 +14,10 @@ from typing import TypeVar, cast
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_fusion.numpy_math import arctan2_into
 
-__all__ = ['SENSOR_ANGLES', 'quaternion_of', 'through_quaternion', 'wrap', 'wrap_angle',
+__all__ = ['SENSOR_ANGLES', 'quaternion_of', 'through_quaternion', 'through_quaternion_kernel',
+           'wrap', 'wrap_angle',
            'wrap_one', 'yaw_of']
 
 #: Table 1: sensor j (1-based) at -7pi/8 + (j - 1) pi/8 relative to the heading (rad); sensor 8
@@ -42,7 +44,8 @@ def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:
 
 # numpy's atan2 rounds differently from math.atan2 in a few per cent of cases (its own SIMD
 # kernel), but the same for one value or many: the node's conversions and the batch engine's
-# must both use numpy, the same expressions, for their robots to agree bit for bit.
+# must both use numpy's (compiled code calls its loop through swarm_fusion.numpy_math), the
+# same expressions, for their robots to agree bit for bit.
 def quaternion_of(yaw: float) -> tuple[float, float]:
     """(z, w) of the rotation by ``yaw`` about z (x = y = 0), as in nav_msgs/Odometry."""
     half = np.float64(yaw) / 2.0
@@ -61,8 +64,17 @@ def through_quaternion(yaw: NDArray[np.float64]) -> NDArray[np.float64]:
     The batch engine applies it so that its robots see (and its ground_truth.csv holds) the
     headings the nodes see.
     """
-    y, x = _quaternion_terms(np.ascontiguousarray(yaw, dtype=np.float64).reshape(-1))
-    return np.asarray(np.arctan2(y, x)).reshape(np.shape(yaw))
+    flat = np.ascontiguousarray(yaw, dtype=np.float64).reshape(-1)
+    return np.asarray(through_quaternion_kernel(flat)).reshape(np.shape(yaw))
+
+
+@njit(cache=True)
+def through_quaternion_kernel(yaw: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`through_quaternion` of (N,) headings, compiled: the atan2 is numpy's own loop
+    (:mod:`swarm_fusion.numpy_math`), as :func:`yaw_of`'s."""
+    y, x = _quaternion_terms(yaw)
+    arctan2_into(y, x, y)
+    return y
 
 
 @njit(cache=True)

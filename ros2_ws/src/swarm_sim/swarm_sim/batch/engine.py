@@ -12,10 +12,11 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 from swarm_fusion.fusion import hear_pairs, initial_memory, is_blind, sense
 from swarm_pso_apf.explore import Climb, explore_on_map, explore_step
-from swarm_pso_apf.geometry import through_quaternion
+from swarm_pso_apf.geometry import through_quaternion, through_quaternion_kernel
 from swarm_pso_apf.localise import WallField, track
 from swarm_pso_apf.motion import initial_state, motion_step
 
@@ -29,11 +30,23 @@ __all__ = ['as_transported', 'simulate']
 def as_transported(obs: Observation) -> Observation:
     """The observation as the robots' nodes receive it: ranges as float32 (LaserScan) and
     headings through the Odometry quaternion; so that batch and graph runs agree exactly."""
-    odom = obs.odometry.copy()
-    odom[:, 2] = through_quaternion(odom[:, 2])
-    ranges = obs.ranges.astype(np.float32).astype(np.float64)
+    odom, ranges = _transported(obs.odometry, obs.ranges)
     return Observation(obs.step, odom, ranges, obs.readings, obs.reading_ok, obs.heard,
                        obs.sender, obs.inbox)
+
+
+@njit(cache=True)
+def _transported(odometry: NDArray[np.float64], ranges: NDArray[np.float64]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`as_transported`'s arrays in one compiled call: the headings through the
+    quaternion, the ranges rounded to float32 and back (IEEE, as numpy's astype)."""
+    odom = odometry.copy()
+    odom[:, 2] = through_quaternion_kernel(np.ascontiguousarray(odometry[:, 2]))
+    out = np.empty_like(ranges)
+    for i in range(ranges.shape[0]):
+        for j in range(ranges.shape[1]):
+            out[i, j] = np.float64(np.float32(ranges[i, j]))
+    return odom, out
 
 
 class _Explorer:
