@@ -188,3 +188,18 @@ def test_localiser_handlers_keep_a_finite_pose_for_any_input(localiser_node, ste
         assert np.all(np.isfinite(est))
     if not all(math.isfinite(v) for v in (x, y, qz, qw)):
         assert est is before  # dropped
+
+
+def test_a_quaternion_with_an_infinite_part_has_no_heading() -> None:
+    # Found by the property test above: z = inf, w = 1.43e17 gives atan2(inf, -inf) = 3 pi / 4,
+    # a finite heading out of a malformed message; the nodes must drop it instead.
+    from nav_msgs.msg import Odometry
+    from swarm_pso_apf.ros.messages import pose_of
+
+    odom = Odometry()
+    odom.pose.pose.position.x, odom.pose.pose.position.y = 1.0, 2.0
+    odom.pose.pose.orientation.z, odom.pose.pose.orientation.w = math.inf, 1.4301765460944853e17
+    x, y, heading = pose_of(odom)
+    assert (x, y) == (1.0, 2.0) and math.isnan(heading)
+    odom.pose.pose.orientation.z, odom.pose.pose.orientation.w = math.sin(0.5), math.cos(0.5)
+    assert pose_of(odom)[2] == pytest.approx(1.0, abs=1e-12)

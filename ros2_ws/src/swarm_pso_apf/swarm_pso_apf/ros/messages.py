@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from nav_msgs.msg import OccupancyGrid, Odometry
 from sensor_msgs.msg import LaserScan
@@ -13,9 +15,13 @@ __all__ = ['free_of', 'pose_of', 'sensors_of']
 
 
 def pose_of(msg: Odometry) -> tuple[float, float, float]:
-    """(x, y, heading) of an odometry message (possibly not finite: the caller checks)."""
+    """(x, y, heading) of an odometry message (possibly not finite: the caller checks). A
+    quaternion with a non-finite part has no heading (NaN), even where its atan2 would give
+    one (z = inf, w = 1e17: 3 pi / 4)."""
     p = msg.pose.pose
     q = p.orientation
+    if not all(math.isfinite(v) for v in (q.x, q.y, q.z, q.w)):
+        return p.position.x, p.position.y, math.nan
     return p.position.x, p.position.y, yaw_of(q.x, q.y, q.z, q.w)
 
 
