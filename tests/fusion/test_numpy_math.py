@@ -12,7 +12,6 @@ from swarm_fusion import numpy_math as nm
 from swarm_fusion.fusion import (
     FusionParams,
     _bound,
-    _power_scalar,
     event_code,
     fusion,
     initial_memory,
@@ -104,7 +103,7 @@ def test_power_of_an_array_by_a_float_as_numpy(exponent: float) -> None:
     x, _ = _values(20_000, 6)
     with np.errstate(all='ignore'):
         want = x ** exponent
-        got = np.array([_power_scalar(v, exponent) for v in x])
+        got = np.array([nm.power_by_float_one(v, exponent) for v in x])
     assert _same(got, want)
 
 

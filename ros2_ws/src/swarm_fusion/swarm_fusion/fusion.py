@@ -21,7 +21,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from swarm_fusion.errors import FusionError
-from swarm_fusion.numpy_math import power_into, power_one
+from swarm_fusion.numpy_math import power_by_float_one, power_into
 
 __all__ = [
     'BIT',
@@ -416,24 +416,6 @@ def _sense_params(p: FusionParams) -> tuple[NDArray[np.float64], NDArray[np.floa
             1.0 / p.call_decay, p.call_margin)
 
 
-@njit(cache=True)
-def _power_scalar(x: float, exponent: float) -> float:
-    """``x ** exponent`` as numpy computes it for an array ``x`` and a float exponent: its
-    shortcuts for 2, 0.5, -1, 1 and 0 (square, sqrt, reciprocal, copy, ones), else its power
-    loop."""
-    if exponent == 2.0:
-        return x * x
-    if exponent == 0.5:
-        return math.sqrt(x)
-    if exponent == -1.0:
-        return 1.0 / x
-    if exponent == 1.0:
-        return x
-    if exponent == 0.0:
-        return 1.0
-    return power_one(x, exponent)
-
-
 @njit(cache=True, error_model='numpy')
 def _sense_kernel(code_m: NDArray[np.uint8], v_m: NDArray[np.float64],
                   f_m: NDArray[np.float64], pos_m: NDArray[np.float64],
@@ -490,7 +472,7 @@ def _sense_kernel(code_m: NDArray[np.uint8], v_m: NDArray[np.float64],
             pb[i, 0], pb[i, 1], pbf[i] = pos[i, 0], pos[i, 1], fi
         broadcast[i] = c != 0 or broadcast_always
         excess = r[i, 2] - call_margin
-        call = _power_scalar(call_energy / excess, call_exponent)
+        call = power_by_float_one(call_energy / excess, call_exponent)
         rf = rf_bound[i] if det[1] else math.inf
         call = call if det[2] and excess > 0 else math.inf
         bound[i] = math.nan if math.isnan(rf) or math.isnan(call) else min(rf, call)

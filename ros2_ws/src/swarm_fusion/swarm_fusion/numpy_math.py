@@ -21,6 +21,7 @@ input.
 from __future__ import annotations
 
 import ctypes
+import math
 from typing import Any
 
 import llvmlite.binding as llvm
@@ -31,7 +32,7 @@ from numpy.typing import NDArray
 from swarm_fusion.errors import SwarmError
 
 __all__ = ['arctan2_into', 'atan2_one', 'exp_into', 'exp_one', 'log10_into', 'log10_one',
-           'log_into', 'log_one', 'power_into', 'power_one']
+           'log_into', 'log_one', 'power_by_float_one', 'power_into', 'power_one']
 
 # PyUFuncObject (numpy/ufuncobject.h): after PyObject_HEAD (16 bytes on a 64-bit CPython),
 # int nin, nout, nargs, identity; then PyUFuncGenericFunction *functions; void **data;
@@ -207,6 +208,24 @@ def power_one(x: float, y: float) -> float:
     out = np.empty(1)
     power_into(v[:1], v[1:], out)
     return float(out[0])
+
+
+@njit(cache=True)
+def power_by_float_one(x: float, exponent: float) -> float:
+    """``x ** exponent`` as numpy computes it for an array ``x`` and a float exponent (one
+    element of it): its shortcuts for 2, 0.5, -1, 1 and 0 (square, sqrt, reciprocal, copy,
+    ones), else its power loop."""
+    if exponent == 2.0:
+        return x * x
+    if exponent == 0.5:
+        return math.sqrt(x)
+    if exponent == -1.0:
+        return 1.0 / x
+    if exponent == 1.0:
+        return x
+    if exponent == 0.0:
+        return 1.0
+    return power_one(x, exponent)
 
 
 def _check() -> None:

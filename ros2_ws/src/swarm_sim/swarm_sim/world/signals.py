@@ -14,13 +14,17 @@ scenario (:mod:`swarm_sim.world.fields`) and passed in as ``fields``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
-from swarm_pso_apf.keyed_random import SOURCE, Stream, normal_streams, uniform_streams
+from swarm_fusion.numpy_math import exp_into, log10_into, power_by_float_one, power_into
+from swarm_pso_apf.compiled import parallel_for
+from swarm_pso_apf.keyed_random import SOURCE, Stream, key_array, key_of, normal_kernel, unit_of
 
 from swarm_sim.errors import SimError
 from swarm_sim.world.kernels import walls_crossed_kernel
@@ -225,33 +229,93 @@ def gas_expected(points: NDArray[np.float64], p: SignalParams,
 # Eq. 12 on the ground plane (z = 0), in the plume frame: x downwind, y crosswind.
 def plume_expected(points: NDArray[np.float64], p: SignalParams) -> NDArray[np.float64]:
     """Noise-free plume concentration (kg/m^3) at points (N, 2); 0 upwind of the source."""
+    return _plume_kernel(_points(points), *_plume_params(p))
+
+
+def _points(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+
+
+@functools.lru_cache(maxsize=64)
+def _plume_params(p: SignalParams) -> tuple[float, ...]:
     g = p.gas
-    rel = points - np.asarray(p.target)
-    c, s = math.cos(p.wind_direction), math.sin(p.wind_direction)
-    x = rel[..., 0] * c + rel[..., 1] * s
-    y = -rel[..., 0] * s + rel[..., 1] * c
-    xd = np.maximum(x, 0.0)
-    sigma_y = (g.width0 + g.width_rate * xd) / math.sqrt(2.0 * math.pi)
-    sigma_z = (g.height0 + g.height_rate * xd) / math.sqrt(2.0 * math.pi)
-    conc = g.release_rate / (2.0 * math.pi * sigma_y * sigma_z) * np.exp(
-        (y - g.centre_offset) ** 2 / (-2.0 * sigma_y**2))
-    return np.where(x > 0.0, conc, 0.0)
+    return (float(p.target[0]), float(p.target[1]), math.cos(p.wind_direction),
+            math.sin(p.wind_direction), g.release_rate, g.width0, g.width_rate, g.height0,
+            g.height_rate, g.centre_offset)
 
 
-def _distance(points: NDArray[np.float64], p: SignalParams) -> NDArray[np.float64]:
-    rel = points - np.asarray(p.target)
-    return np.asarray(np.hypot(rel[..., 0], rel[..., 1]))
+@njit(cache=True, error_model='numpy')
+def _plume_kernel(points: NDArray[np.float64], tx: float, ty: float, c: float, s: float,
+                  release_rate: float, width0: float, width_rate: float, height0: float,
+                  height_rate: float, centre_offset: float) -> NDArray[np.float64]:
+    """Eq. 12 at every point, compiled; the exponential is numpy's loop
+    (:mod:`swarm_fusion.numpy_math`), and each expression is evaluated as the numpy
+    formulation did (the scale 2 pi and sqrt(2 pi) first, squares as products)."""
+    n = points.shape[0]
+    downwind, factor, exponent = np.empty(n), np.empty(n), np.empty(n)
+    root_2pi = math.sqrt(2.0 * math.pi)
+    two_pi = 2.0 * math.pi
+    for i in range(n):
+        rx, ry = points[i, 0] - tx, points[i, 1] - ty
+        x = rx * c + ry * s
+        y = -rx * s + ry * c
+        xd = maximum_one(x, 0.0)
+        sigma_y = (width0 + width_rate * xd) / root_2pi
+        sigma_z = (height0 + height_rate * xd) / root_2pi
+        factor[i] = release_rate / (two_pi * sigma_y * sigma_z)
+        off = y - centre_offset
+        exponent[i] = off * off / (-2.0 * (sigma_y * sigma_y))
+        downwind[i] = x
+    exp_into(exponent, exponent)
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = factor[i] * exponent[i] if downwind[i] > 0.0 else 0.0
+    return out
+
+
+@njit(cache=True)
+def maximum_one(a: float, b: float) -> float:
+    """np.maximum of two numbers: ``a`` when a >= b or a is NaN, else ``b``."""
+    return a if a >= b or math.isnan(a) else b
 
 
 # Eq. 11 without the shadowing term: P(d) = P(d0) - 10 alpha lg(d / d0).
 def rf_expected(points: NDArray[np.float64], p: SignalParams,
                 walls: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """Noise-free RSSI of a tag burst (dBm) at points (N, 2), less wall losses if given."""
-    d = np.maximum(_distance(points, p), 1e-3)
-    rssi = p.rf.power_d0 - 10.0 * p.rf.loss_rate * np.log10(d / p.rf.d0)
-    if walls is not None:
-        rssi = rssi - p.rf.wall_loss * walls
-    return np.asarray(rssi)
+    return _rf_kernel(_points(points), float(p.target[0]), float(p.target[1]), p.rf.power_d0,
+                      p.rf.loss_rate, p.rf.d0, _walls(walls), p.rf.wall_loss)
+
+
+def _walls(walls: NDArray[np.float64] | None) -> NDArray[np.float64]:
+    """Walls crossed as the kernels take them: (N,) float64, or (0,) for none given."""
+    if walls is None:
+        return _NO_WALLS
+    return np.ascontiguousarray(walls, dtype=np.float64).reshape(-1)
+
+
+_NO_WALLS = np.zeros(0)
+
+
+@njit(cache=True, error_model='numpy')
+def _rf_kernel(points: NDArray[np.float64], tx: float, ty: float, power_d0: float,
+               loss_rate: float, d0: float, walls: NDArray[np.float64], wall_loss: float
+               ) -> NDArray[np.float64]:
+    """Eq. 11 without shadowing at every point, compiled (numpy's log10 loop); ``walls`` (N,)
+    or (0,) for none."""
+    n = points.shape[0]
+    ratio = np.empty(n)
+    for i in range(n):
+        d = maximum_one(math.hypot(points[i, 0] - tx, points[i, 1] - ty), 1e-3)
+        ratio[i] = d / d0
+    log10_into(ratio, ratio)
+    scale = 10.0 * loss_rate
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = power_d0 - scale * ratio[i]
+        if len(walls):
+            out[i] = out[i] - wall_loss * walls[i]
+    return out
 
 
 # Eq. 10 without the noise term: y = g s / d^alpha.
@@ -264,20 +328,47 @@ def sound_expected(points: NDArray[np.float64], p: SignalParams,
     ``detour_limit`` longer than the straight line (no wall loss then); elsewhere the straight
     line with ``wall_factor`` per wall.
     """
-    straight = _distance(points, p)
-    d = np.maximum(straight, p.call.min_distance)
-    energy = p.call.source_energy / d**p.call.decay
-    if walls is not None:
-        energy = energy * p.call.wall_factor**walls
-    if p.call.model == 'roadway':
-        if fields is None or fields.distance is None:
-            msg = "the roadway call model needs the scenario's solved fields"
-            raise SimError(msg)
-        road = fields.distance_at(points)
-        along = road <= straight + p.call.detour_limit
-        d_road = np.maximum(np.where(along, road, 1.0), p.call.min_distance)
-        energy = np.where(along, p.call.source_energy / d_road**p.call.decay, energy)
-    return np.asarray(energy)
+    pts = _points(points)
+    return _sound_kernel(pts, float(p.target[0]), float(p.target[1]), p.call.source_energy,
+                         p.call.decay, p.call.min_distance, _walls(walls), p.call.wall_factor,
+                         _road(pts, p, fields), p.call.detour_limit)
+
+
+def _road(points: NDArray[np.float64], p: SignalParams, fields: SignalFields | None
+          ) -> NDArray[np.float64]:
+    """The roadway distances the roadway call model needs (N,), else (0,)."""
+    if p.call.model != 'roadway':
+        return _NO_WALLS
+    if fields is None or fields.distance is None:
+        msg = "the roadway call model needs the scenario's solved fields"
+        raise SimError(msg)
+    return np.ascontiguousarray(fields.distance_at(points), dtype=np.float64)
+
+
+@njit(cache=True, error_model='numpy')
+def _sound_kernel(points: NDArray[np.float64], tx: float, ty: float, source_energy: float,
+                  decay: float, min_distance: float, walls: NDArray[np.float64],
+                  wall_factor: float, road: NDArray[np.float64], detour_limit: float
+                  ) -> NDArray[np.float64]:
+    """Eq. 10 without noise at every point, compiled (numpy's powers: ``d ** decay`` as
+    numpy's array power, ``wall_factor ** walls`` its power loop); ``walls`` and ``road``
+    (N,) or (0,) for none."""
+    n = points.shape[0]
+    out = np.empty(n)
+    loss = np.empty(len(walls))
+    if len(walls):
+        power_into(np.full(len(walls), wall_factor), walls, loss)
+    for i in range(n):
+        straight = math.hypot(points[i, 0] - tx, points[i, 1] - ty)
+        d = maximum_one(straight, min_distance)
+        energy = source_energy / power_by_float_one(d, decay)
+        if len(walls):
+            energy = energy * loss[i]
+        if len(road) and road[i] <= straight + detour_limit:
+            d_road = maximum_one(road[i], min_distance)
+            energy = source_energy / power_by_float_one(d_road, decay)
+        out[i] = energy
+    return out
 
 
 def emissions(seed: int, period: int | NDArray[np.int64], p: SignalParams
@@ -287,11 +378,37 @@ def emissions(seed: int, period: int | NDArray[np.int64], p: SignalParams
     Poisson processes: an event falls in a period of length T with probability 1 - exp(-lambda T).
     The draws are keyed by the period only, so every robot hears the same emissions.
     """
+    periods = np.atleast_1d(np.asarray(period, dtype=np.int64))
+    rf, call = _emissions_kernel(key_array(seed), periods.reshape(-1).view(np.uint64),
+                                 *_emission_odds(p))
+    return rf.reshape(periods.shape), call.reshape(periods.shape)
+
+
+@functools.lru_cache(maxsize=64)
+def _emission_odds(p: SignalParams) -> tuple[float, float]:
+    """The probability of a burst and of a call in one sampling period."""
     t = p.sample_period
-    u_rf, u_call = uniform_streams(seed, SOURCE, period,
-                                   (Stream.RF_EMISSION, Stream.CALL_EMISSION))[..., 0]
-    return (u_rf < -math.expm1(-p.rf.intensity * t),
-            u_call < -math.expm1(-p.call.intensity * t))
+    return -math.expm1(-p.rf.intensity * t), -math.expm1(-p.call.intensity * t)
+
+
+_SOURCE_KEY = np.uint64(SOURCE)
+_RF_EMISSION, _CALL_EMISSION = np.uint64(Stream.RF_EMISSION), np.uint64(Stream.CALL_EMISSION)
+_SIGNAL_NOISE = np.array([Stream.GAS_NOISE, Stream.RF_SHADOWING, Stream.SOUND_NOISE],
+                         dtype=np.uint64)
+
+
+@njit(cache=True)
+def _emissions_kernel(seed: NDArray[np.uint64], periods: NDArray[np.uint64], rf_odds: float,
+                      call_odds: float) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """:func:`emissions` of (K,) periods: the source's first draw of each period's key."""
+    rf = np.empty(len(periods), dtype=np.bool_)
+    call = np.empty(len(periods), dtype=np.bool_)
+    for k in range(len(periods)):
+        rf[k] = unit_of(key_of(seed[0], _SOURCE_KEY, periods[k], _RF_EMISSION),
+                        np.uint64(0)) < rf_odds
+        call[k] = unit_of(key_of(seed[0], _SOURCE_KEY, periods[k], _CALL_EMISSION),
+                          np.uint64(0)) < call_odds
+    return rf, call
 
 
 def walls_crossed(grid: OccupancyMap, points: NDArray[np.float64],
@@ -327,17 +444,60 @@ def sample_signals(points: NDArray[np.float64], robots: NDArray[np.int64],
     ``period`` is one sampling period for all, or one per reading (N,) (for long sweeps);
     ``fields``: the scenario's roadway fields (for the roadway models).
     """
-    # One period for all (a step of a run): its emissions drawn once, its keys kept scalar.
-    periods: int | NDArray[np.int64] = int(period) if np.ndim(period) == 0 else \
-        np.broadcast_to(np.asarray(period, dtype=np.int64), robots.shape)
-    rf_on, call_on = emissions(seed, periods, p)
-    gas_noise, shadow, eps = normal_streams(
-        seed, robots, periods, (Stream.GAS_NOISE, Stream.RF_SHADOWING, Stream.SOUND_NOISE))[..., 0]
-    gas = np.maximum(gas_expected(points, p, fields) * (1.0 + p.gas.noise_ratio * gas_noise),
-                     0.0)
-    rssi = rf_expected(points, p, walls) - p.rf.shadowing_std * shadow  # Eq. 11: - eta
-    rssi = np.where(rf_on & (rssi >= p.rf.sensitivity), rssi, -np.inf)
-    eps = p.call.noise_std * eps
-    sound = np.maximum(np.where(call_on, sound_expected(points, p, walls, fields), 0.0) + eps,
-                       0.0)
-    return SignalSample(gas, np.asarray(rssi), np.asarray(sound))
+    pts = _points(points)
+    n = len(pts)
+    periods = np.ascontiguousarray(np.asarray(period, dtype=np.int64).reshape(-1))
+    if len(periods) not in (1, n):
+        periods = np.ascontiguousarray(np.broadcast_to(periods, (n,)))
+    gas_road = _NO_WALLS
+    if p.gas.model == 'roadway':
+        if fields is None or fields.gas is None:
+            msg = "the roadway gas model needs the scenario's solved fields"
+            raise SimError(msg)
+        gas_road = np.ascontiguousarray(fields.gas_at(pts), dtype=np.float64)
+    gas, rssi, sound = _sample_kernel(
+        pts, key_array(seed), np.ascontiguousarray(robots, dtype=np.int64).reshape(-1).view(
+            np.uint64), periods.view(np.uint64), _SIGNAL_NOISE, *_emission_odds(p),
+        gas_road, _plume_params(p), p.gas.noise_ratio, p.rf.power_d0, p.rf.loss_rate, p.rf.d0,
+        _walls(walls), p.rf.wall_loss, p.rf.shadowing_std, p.rf.sensitivity,
+        p.call.source_energy, p.call.decay, p.call.min_distance, p.call.wall_factor,
+        _road(pts, p, fields), p.call.detour_limit, p.call.noise_std, parallel_for(n))
+    return SignalSample(gas, rssi, sound)
+
+
+@njit(cache=True, error_model='numpy')
+def _sample_kernel(points: NDArray[np.float64], seed: NDArray[np.uint64],
+                   robots: NDArray[np.uint64], periods: NDArray[np.uint64],
+                   streams: NDArray[np.uint64], rf_odds: float, call_odds: float,
+                   gas_road: NDArray[np.float64], plume: tuple[float, ...], noise_ratio: float,
+                   power_d0: float, loss_rate: float, d0: float, walls: NDArray[np.float64],
+                   wall_loss: float, shadowing_std: float, sensitivity: float,
+                   source_energy: float, decay: float, min_distance: float,
+                   wall_factor: float, road: NDArray[np.float64], detour_limit: float,
+                   noise_std: float, parallel: bool
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`sample_signals` in one call: the emissions, the three noise draws of each
+    reading, the noise-free models (:func:`_plume_kernel` or the roadway gas given,
+    :func:`_rf_kernel`, :func:`_sound_kernel`) and the readings."""
+    n = points.shape[0]
+    rf_on, call_on = _emissions_kernel(seed, periods, rf_odds, call_odds)
+    noise = normal_kernel(seed, robots, periods, streams, 1, parallel)
+    k = len(noise) // 3
+    if len(gas_road):
+        gas_expected = gas_road
+    else:
+        tx, ty, c, s, release_rate, width0, width_rate, height0, height_rate, offset = plume
+        gas_expected = _plume_kernel(points, tx, ty, c, s, release_rate, width0, width_rate,
+                                     height0, height_rate, offset)
+    rf = _rf_kernel(points, plume[0], plume[1], power_d0, loss_rate, d0, walls, wall_loss)
+    call = _sound_kernel(points, plume[0], plume[1], source_energy, decay, min_distance,
+                         walls, wall_factor, road, detour_limit)
+    gas, rssi, sound = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        e = i % len(periods)
+        gas[i] = maximum_one(gas_expected[i] * (1.0 + noise_ratio * noise[i % k, 0]), 0.0)
+        level = rf[i] - shadowing_std * noise[k + i % k, 0]  # Eq. 11: - eta
+        rssi[i] = level if rf_on[e] and level >= sensitivity else -np.inf
+        heard = call[i] if call_on[e] else 0.0
+        sound[i] = maximum_one(heard + noise_std * noise[2 * k + i % k, 0], 0.0)
+    return gas, rssi, sound
