@@ -241,10 +241,10 @@ class StepResult:
 
 
 # --- the compiled step ---------------------------------------------------------------------
-# One control step of every robot in two compiled loops (numba, no fastmath: IEEE arithmetic,
-# the numbers of the numpy formulation they replaced), with numpy's atan2 in between (its
-# rounding is numpy's own: it stays numpy's). The equations are the ones of pso.py, apf.py and
-# control.py, called per robot.
+# One control step of every robot in one compiled call (numba, no fastmath: IEEE arithmetic,
+# the numbers of the numpy formulation it replaced): two loops, with numpy's own atan2 loop in
+# between (swarm_fusion.numpy_math: its rounding is numpy's, not the C library's). The
+# equations are the ones of pso.py, apf.py and control.py, called per robot.
 
 _SIN, _COS = np.sin(SENSOR_ANGLES), np.cos(SENSOR_ANGLES)
 _HALF_PI_COS, _HALF_PI_SIN = math.cos(math.pi / 2), math.sin(math.pi / 2)
@@ -538,7 +538,7 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
                 personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
                 blind: NDArray[np.bool_], pso: PsoParams, m: MotionParams, body: Body,
                 seed: int, robot_ids: NDArray[np.int64], step: int,
-                goal: NDArray[np.float64] | None = None) -> StepResult:
+                goal: NDArray[np.float64] | None = None, in_place: bool = False) -> StepResult:
     """One control step of Algorithm 2 for every robot.
 
     Args:
@@ -550,8 +550,11 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
         body: (N,) each robot's radius and limits.
         seed, robot_ids, step: the key of the PSO's and the random walk's draws.
         goal: (N, 2) fixed goals instead of PSO (Figs. 12, 13), or None.
+        in_place: update ``state``'s arrays instead of copies (a driver that keeps no old
+            state, such as the batch engine; the same numbers either way).
     """
-    new = MotionState(*[getattr(state, name).copy() for name in _STATE_FIELDS])
+    new = state if in_place else MotionState(*[getattr(state, name).copy()
+                                               for name in _STATE_FIELDS])
     has_goal = goal is not None
     v, omega = _step_kernel(
         new.velocity, new.inertia, new.target, new.since, new.last_best, new.mode,

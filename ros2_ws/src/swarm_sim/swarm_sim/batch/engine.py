@@ -22,24 +22,17 @@ from swarm_pso_apf.motion import initial_state, motion_step
 
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.world.timing import Phases
-from swarm_sim.world.world import Faults, Observation, RunResult, World
+from swarm_sim.world.world import Faults, RunResult, World
 
-__all__ = ['as_transported', 'simulate']
-
-
-def as_transported(obs: Observation) -> Observation:
-    """The observation as the robots' nodes receive it: ranges as float32 (LaserScan) and
-    headings through the Odometry quaternion; so that batch and graph runs agree exactly."""
-    odom, ranges = _transported(obs.odometry, obs.ranges)
-    return Observation(obs.step, odom, ranges, obs.readings, obs.reading_ok, obs.heard,
-                       obs.sender, obs.inbox)
+__all__ = ['simulate', 'transported']
 
 
 @njit(cache=True)
-def _transported(odometry: NDArray[np.float64], ranges: NDArray[np.float64]
-                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`as_transported`'s arrays in one compiled call: the headings through the
-    quaternion, the ranges rounded to float32 and back (IEEE, as numpy's astype)."""
+def transported(odometry: NDArray[np.float64], ranges: NDArray[np.float64]
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The odometry (N, 3) and ranges (N, 16) of an observation as the robots' nodes receive
+    them, so that batch and graph runs agree exactly: the headings through the Odometry
+    quaternion, the ranges through LaserScan's float32 (IEEE rounding, as numpy's astype)."""
     odom = odometry.copy()
     odom[:, 2] = through_quaternion_kernel(np.ascontiguousarray(odometry[:, 2]))
     out = np.empty_like(ranges)
@@ -111,7 +104,8 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
     n, ids, body = world.n, world.ids, scenario.body
     memory = initial_memory(world.odometry)
     state = initial_state(world.odometry, scenario.pso)
-    no_reading = np.zeros((n, 3))
+    no_reading, no_fresh = np.zeros((n, 3)), np.zeros(n, dtype=bool)
+    nobody = np.zeros(0, dtype=np.int64)
     nothing_heard = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
     start = world.odometry.copy()
     start[:, 2] = through_quaternion(start[:, 2])  # as the first odom message has it
@@ -119,23 +113,28 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
     if on_step is not None:
         on_step(world)
     while not world.done:
-        obs = as_transported(world.observe())
+        obs = world.observe()
+        odometry, ranges = transported(obs.odometry, obs.ranges)
         with phases('fusion'):
-            fresh = world.alive & obs.reading_ok & (obs.readings is not None)
-            readings = obs.readings if obs.readings is not None else no_reading
+            if obs.readings is None:  # not a sampling step
+                fresh, readings = no_fresh, no_reading
+            else:
+                fresh, readings = world.alive & obs.reading_ok, obs.readings
             # Where each robot is as it knows it (robust-fusion: the localiser's pose): the
             # place of its reading, its beacon and its range bound, and what it drives on.
-            pose = obs.odometry if explore is None else explore.localise(obs.odometry,
-                                                                         obs.ranges)
+            pose = odometry if explore is None else explore.localise(odometry, ranges)
             memory, broadcast = sense(memory, readings, pose, fresh, scenario.fusion)
             broadcast &= world.alive
         with phases('radio'):
             # Every robot elects, whether it heard a beacon or not (its own best counts).
-            best, fusion, sent_at, bound, gas = obs.inbox if obs.inbox is not None \
-                else nothing_heard
             receiver, beacon = obs.heard[:, 0], obs.heard[:, 1]
-            memory = hear_pairs(memory, ids, receiver, best[beacon], fusion[beacon],
-                                obs.sender[beacon])
+            if obs.inbox is None or len(beacon) == 0:
+                best, fusion, sent_at, bound, gas = nothing_heard
+                sender = nobody
+            else:
+                best, fusion, sent_at, bound, gas = (part[beacon] for part in obs.inbox)
+                sender = obs.sender[beacon]
+            memory = hear_pairs(memory, ids, receiver, best, fusion, sender)
             if broadcast.any():
                 world.transmit(ids[broadcast], (memory.personal_best[broadcast],
                                                 memory.personal_best_fusion[broadcast],
@@ -148,14 +147,14 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
             blind = is_blind(memory.personal_best_fusion, memory.neighbourhood.robot_id)
             goal = None
             if explore is not None:
-                goal = explore.step(pose[:, :2], ids, receiver, obs.sender[beacon],
-                                    sent_at[beacon], memory.neighbourhood.position,
+                goal = explore.step(pose[:, :2], ids, receiver, sender, sent_at,
+                                    memory.neighbourhood.position,
                                     memory.neighbourhood.fusion > 0, memory.position,
-                                    memory.bound, bound[beacon],
-                                    Climb(world.step, memory.gas, gas[beacon]))
-            out = motion_step(state, pose, obs.ranges, memory.personal_best,
+                                    memory.bound, bound, Climb(world.step, memory.gas, gas))
+            out = motion_step(state, pose, ranges, memory.personal_best,
                               memory.neighbourhood.position, blind, scenario.pso,
-                              scenario.motion, body, seed, ids, world.step, goal=goal)
+                              scenario.motion, body, seed, ids, world.step, goal=goal,
+                              in_place=True)
         state = out.state
         # The robots' count of iterations, as the graph's controllers report it.
         world.generations = state.generations if explore is None else explore.generations
