@@ -19,12 +19,19 @@ from typing import Any, TypeVar, cast
 import numba
 from numba import njit
 
-__all__ = ['PARALLEL_MIN', 'parallel_for', 'twins']
+__all__ = ['MOTION_FACTOR', 'PARALLEL_MIN', 'parallel_for', 'twins']
 
 F = TypeVar('F', bound=Callable[..., Any])
 
 #: The smallest swarm whose kernels run on all cores.
 PARALLEL_MIN = 100
+
+#: When robots can touch each other, the motion's substep loop starts its threads three times
+#: a substep (each robot's step, the contacts, the commit), about fifty times a control step:
+#: it takes its parallel twin only from this many times :data:`PARALLEL_MIN` robots
+#: (measured on two cores: 100 robots 2.5x slower on both than on one, 300 even, 1,000 1.35x
+#: faster).
+MOTION_FACTOR = 5
 
 
 def twins(fn: F) -> tuple[F, F]:
@@ -36,6 +43,7 @@ def twins(fn: F) -> tuple[F, F]:
     return (cast(F, njit(cache=True)(fn)), cast(F, njit(cache=True, parallel=True)(par)))
 
 
-def parallel_for(n: int) -> bool:
-    """True when a swarm of ``n`` robots should use the parallel twins."""
-    return n >= PARALLEL_MIN and numba.get_num_threads() > 1
+def parallel_for(n: int, factor: int = 1) -> bool:
+    """True when a swarm of ``n`` robots should use the parallel twins (of a kernel whose
+    threads pay off only from ``factor`` times :data:`PARALLEL_MIN` robots)."""
+    return n >= PARALLEL_MIN * factor and numba.get_num_threads() > 1

@@ -246,6 +246,22 @@ def _move(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
     done = np.zeros(n)
     wall = np.zeros(n, dtype=np.bool_)
     robot = np.zeros(n, dtype=np.bool_)
+    if len(others) == 0:
+        # No robot can touch another this period (the usual case): each robot's substeps
+        # depend on its own pose and the walls only, the very steps of the loop below, one
+        # robot at a time (and on all cores, the threads started once).
+        for i in prange(n):
+            if not moving[i]:
+                continue
+            for _ in range(substeps):
+                x, y, th = _arc(current[i, 0], current[i, 1], current[i, 2], v[i], omega[i],
+                                tau)
+                if near_wall[i] and _touches(occ, ox, oy, res, x, y, radii[i], radii[i]):
+                    wall[i] = True
+                    break
+                current[i, 0], current[i, 1], current[i, 2] = x, y, th
+                done[i] += 1.0
+        return current, done / substeps, wall, robot
     stop = np.zeros(n, dtype=np.bool_)
     blame = np.zeros(n, dtype=np.bool_)
     for _ in range(substeps):
@@ -303,7 +319,8 @@ def move_robots_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                        poses: NDArray[np.float64], radii: NDArray[np.float64],
                        v: NDArray[np.float64], omega: NDArray[np.float64], dt: float,
                        tolerance: float, alive: NDArray[np.bool_], near_reach: float,
-                       near: NDArray[np.intp], parallel: bool = False
+                       near: NDArray[np.intp], parallel: bool = False,
+                       parallel_coupled: bool = False
                        ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_],
                                   NDArray[np.bool_]]:
     """:func:`swarm_sim.world.robots.move_robots` whole (see there): which robots and pairs
@@ -341,7 +358,9 @@ def move_robots_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
             k += 1
     for i in range(n):
         first[i + 1] += first[i]
-    if parallel:
+    # Robots that can touch each other make the substeps start their threads three times a
+    # substep: that pays off only for larger swarms (``parallel_coupled``).
+    if parallel if k == 0 else parallel_coupled:
         return move_parallel(occ, ox, oy, res, poses, radii, v, omega, dt, substeps, moving,
                              near_wall, first, others[:k])
     return move_kernel(occ, ox, oy, res, poses, radii, v, omega, dt, substeps, moving,
@@ -433,7 +452,8 @@ def advance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                    tolerance: float, near_reach: float, near: NDArray[np.intp],
                    axle_length: float, seed: NDArray[np.uint64], robots: NDArray[np.uint64],
                    step: NDArray[np.uint64], stream: NDArray[np.uint64], noise_ratio: float,
-                   distance: NDArray[np.float64], parallel: bool = False
+                   distance: NDArray[np.float64], parallel: bool = False,
+                   parallel_coupled: bool = False
                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
                               NDArray[np.bool_], NDArray[np.bool_]]:
     """One period of motion of the world (:meth:`swarm_sim.world.world.World.advance`): the
@@ -449,7 +469,7 @@ def advance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
             vc[i], wc[i] = clip_one(v[i], omega[i], v_max[i], omega_max[i])
     poses, fraction, wall, robot = move_robots_kernel(occ, ox, oy, res, truth, radii, vc, wc,
                                                       dt, tolerance, alive, near_reach, near,
-                                                      parallel)
+                                                      parallel, parallel_coupled)
     odom = np.empty_like(odometry)
     driven = distance.copy()
     for i in range(n):

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from swarm_pso_apf.compiled import parallel_for
+from swarm_pso_apf.compiled import MOTION_FACTOR, parallel_for
 from swarm_pso_apf.geometry import SENSOR_ANGLES
 from swarm_pso_apf.keyed_random import Stream, key_array, uniform, uniform_at
 
@@ -329,7 +329,7 @@ class World:
             body.omega_max, self.alive, s.run.dt, TOLERANCE, near_reach, near,
             s.robots.axle_length, self._seed_key, self._robot_keys, key_array(self.step),
             _ODOMETRY, s.robots.odometry_noise, self.distance,
-            parallel_for(self.n))
+            parallel_for(self.n), parallel_for(self.n, MOTION_FACTOR))
         self.contacts.add(wall, robot)
 
     def _check_found(self) -> None:
