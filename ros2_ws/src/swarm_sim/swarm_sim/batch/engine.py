@@ -106,6 +106,7 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
     state = initial_state(world.odometry, scenario.pso)
     no_reading, no_fresh = np.zeros((n, 3)), np.zeros(n, dtype=bool)
     nobody = np.zeros(0, dtype=np.int64)
+    lapse = False  # the last step sensed: this step's bound and gas reading lapse
     nothing_heard = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
     start = world.odometry.copy()
     start[:, 2] = through_quaternion(start[:, 2])  # as the first odom message has it
@@ -123,8 +124,15 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
             # Where each robot is as it knows it (robust-fusion: the localiser's pose): the
             # place of its reading, its beacon and its range bound, and what it drives on.
             pose = odometry if explore is None else explore.localise(odometry, ranges)
-            memory, broadcast = sense(memory, readings, pose, fresh, scenario.fusion)
-            broadcast &= world.alive
+            sensed = bool(fresh.any())
+            # Without a fresh reading sense() only lapses the step's bound and gas reading:
+            # when they lapsed at the step before, it would change nothing.
+            if sensed or lapse:
+                memory, broadcast = sense(memory, readings, pose, fresh, scenario.fusion)
+                broadcast &= world.alive
+            else:
+                broadcast = no_fresh
+            lapse = sensed
         with phases('radio'):
             # Every robot elects, whether it heard a beacon or not (its own best counts).
             receiver, beacon = obs.heard[:, 0], obs.heard[:, 1]
@@ -134,7 +142,11 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
             else:
                 best, fusion, sent_at, bound, gas = (part[beacon] for part in obs.inbox)
                 sender = obs.sender[beacon]
-            memory = hear_pairs(memory, ids, receiver, best, fusion, sender)
+            # With no beacon heard and no fresh reading nothing can change the election: the
+            # own best, its only candidate, stood in the election of the step before (every
+            # step elects after it senses), and nothing has changed either since.
+            if sensed or len(beacon):
+                memory = hear_pairs(memory, ids, receiver, best, fusion, sender)
             if broadcast.any():
                 world.transmit(ids[broadcast], (memory.personal_best[broadcast],
                                                 memory.personal_best_fusion[broadcast],

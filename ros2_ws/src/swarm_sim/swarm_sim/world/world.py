@@ -149,6 +149,11 @@ def _nothing_in_flight() -> _InFlight:
     return _InFlight(np.zeros(0, dtype=np.int64), np.zeros((0, 2)))
 
 
+# Shared by every run, never written to (not flagged read-only: the compiled kernels would
+# compile a second time for read-only arrays).
+_NOTHING_IN_FLIGHT = _nothing_in_flight()
+
+
 @dataclass
 class World:
     """Mutable state of one run; every random draw is keyed by (seed, robot, step, stream)."""
@@ -186,6 +191,9 @@ class World:
         self.generations = np.zeros(n, dtype=np.int64)
         self.contacts = Contacts(n)
         self.samples_every = max(1, round(s.signals.sample_period / s.run.dt))
+        self._all_ok = np.ones(n, dtype=bool)  # every reading arrived (never written to)
+        self._target = (float(s.target.position[0]), float(s.target.position[1]),
+                        float(s.target.capture_radius))
         self._check_found()
         self._apply_kills()
 
@@ -216,9 +224,8 @@ class World:
                 SENSOR_ANGLES, self._seed_key, self._robot_keys, key_array(k), _RAY_NOISE,
                 float(rob.ray_noise_std), parallel_for(self.n))
             self._near = (k, reach, pairs)
-        readings, ok = self._sample(k) if self.is_sampling_step() else (
-            None, np.ones(self.n, dtype=bool))
-        air, self._air = self._air, _nothing_in_flight()  # delivered once
+        readings, ok = self._sample(k) if k % self.samples_every == 0 else (None, self._all_ok)
+        air, self._air = self._air, _NOTHING_IN_FLIGHT  # delivered once
         with self.phases('radio'):
             heard = self._deliver(air.sender, air.origin)
         self.beacons_delivered += len(heard)
@@ -301,7 +308,7 @@ class World:
         """(P, 2) (receiver, beacon) pairs: live receivers within comm range of where the
         beacon was sent, not its sender, not lost, not occluded (when occlusion is on)."""
         if len(senders) == 0:
-            return np.zeros((0, 2), dtype=np.intp)
+            return _NO_PAIRS
         comm = self.scenario.comm_range
         # A beacon whose origin is NaN (its sender was not alive) is near nobody.
         pairs = pairs_between(self.truth[:, :2], origin, comm * (1 + 1e-9))
@@ -335,9 +342,7 @@ class World:
     def _check_found(self) -> None:
         if self.found:
             return
-        target = self.scenario.target
-        finder = first_within(self.truth, self.alive, float(target.position[0]),
-                              float(target.position[1]), float(target.capture_radius))
+        finder = first_within(self.truth, self.alive, *self._target)
         if finder >= 0:
             self.found, self.finder = True, finder
 
