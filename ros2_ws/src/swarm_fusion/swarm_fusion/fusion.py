@@ -553,7 +553,17 @@ def is_blind(personal_best_fusion: NDArray[np.float64], neighbourhood_best_id: N
     A robot's personal best fusion is above 0 once it sensed anything (every Nm and weight is
     positive), and its neighbourhood best has a sender once it heard a beacon.
     """
-    return np.asarray((personal_best_fusion <= 0) & (neighbourhood_best_id < 0))
+    return _blind_kernel(np.ascontiguousarray(personal_best_fusion, dtype=np.float64),
+                         np.ascontiguousarray(neighbourhood_best_id, dtype=np.int64))
+
+
+@njit(cache=True)
+def _blind_kernel(personal_best_fusion: NDArray[np.float64],
+                  neighbourhood_best_id: NDArray[np.int64]) -> NDArray[np.bool_]:
+    out = np.empty(len(personal_best_fusion), dtype=np.bool_)
+    for i in range(len(out)):
+        out[i] = personal_best_fusion[i] <= 0 and neighbourhood_best_id[i] < 0
+    return out
 
 
 # --- plausibility of received beacons (a spoofed beacon must not drag the swarm away) -------

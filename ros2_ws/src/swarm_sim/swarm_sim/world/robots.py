@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 from swarm_pso_apf.control import clip_one
 
@@ -136,9 +137,19 @@ class Contacts:
     def add(self, wall: NDArray[np.bool_], robot: NDArray[np.bool_]) -> None:
         """Add the contacts that began in a period whose robots were stopped by a wall
         (``wall``, (N,)) or by another robot (``robot``)."""
-        self.wall += int(np.count_nonzero(wall & ~self._in_wall))
-        self.robot += int(np.count_nonzero(robot & ~self._in_robot))
+        self.wall += _onsets(wall, self._in_wall)
+        self.robot += _onsets(robot, self._in_robot)
         self._in_wall, self._in_robot = wall, robot
+
+
+@njit(cache=True)
+def _onsets(now: NDArray[np.bool_], before: NDArray[np.bool_]) -> int:
+    """How many robots are in contact now and were not before."""
+    count = 0
+    for i in range(len(now)):
+        if now[i] and not before[i]:
+            count += 1
+    return count
 
 
 def move_robots(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[np.float64],

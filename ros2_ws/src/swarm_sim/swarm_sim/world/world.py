@@ -192,6 +192,9 @@ class World:
         self.contacts = Contacts(n)
         self.samples_every = max(1, round(s.signals.sample_period / s.run.dt))
         self._all_ok = np.ones(n, dtype=bool)  # every reading arrived (never written to)
+        self._sensor_range = float(s.robots.sensor_range)
+        self._ray_noise_std = float(s.robots.ray_noise_std)
+        self._parallel = parallel_for(n)
         self._target = (float(s.target.position[0]), float(s.target.position[1]),
                         float(s.target.capture_radius))
         self._check_found()
@@ -216,13 +219,12 @@ class World:
     def observe(self) -> Observation:
         """Step k's sensors, and the beacons of step k - 1 each robot hears."""
         s, k = self.scenario, self.step
-        rob = s.robots
         with self.phases('rays'):
             # The pairs that the rays test serve the contacts of this step's motion too.
             reach, pairs, ranges = observe_rays_kernel(
-                *s.grid.kernel_args, self.truth, s.radii, float(rob.sensor_range),
-                SENSOR_ANGLES, self._seed_key, self._robot_keys, key_array(k), _RAY_NOISE,
-                float(rob.ray_noise_std), parallel_for(self.n))
+                *s.grid.kernel_args, self.truth, s.radii, self._sensor_range, SENSOR_ANGLES,
+                self._seed_key, self._robot_keys, key_array(k), _RAY_NOISE,
+                self._ray_noise_std, self._parallel)
             self._near = (k, reach, pairs)
         readings, ok = self._sample(k) if k % self.samples_every == 0 else (None, self._all_ok)
         air, self._air = self._air, _NOTHING_IN_FLIGHT  # delivered once
@@ -336,7 +338,7 @@ class World:
             body.omega_max, self.alive, s.run.dt, TOLERANCE, near_reach, near,
             s.robots.axle_length, self._seed_key, self._robot_keys, key_array(self.step),
             _ODOMETRY, s.robots.odometry_noise, self.distance,
-            parallel_for(self.n), parallel_for(self.n, MOTION_FACTOR))
+            self._parallel, parallel_for(self.n, MOTION_FACTOR))
         self.contacts.add(wall, robot)
 
     def _check_found(self) -> None:
