@@ -385,8 +385,11 @@ class _StatusWatcher:
     def _on_status(self, msg: Any) -> None:
         self.step = int(msg.step)
 
-    def spin(self, seconds: float) -> None:
-        self.executor.spin_once(timeout_sec=seconds)
+    def spin_for(self, seconds: float) -> None:
+        """Take the status messages that come in the next ``seconds``."""
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0:
+            self.executor.spin_once(timeout_sec=left)
 
     def close(self) -> None:
         import rclpy
@@ -453,13 +456,18 @@ def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path,
         world = start('world', [_executable('swarm_sim', 'world'), '--ros-args',
                                 '--params-file', params_file])
         summary = run_dir / 'summary.json'
-        watcher = _StatusWatcher()
+        shown = not (opts.quiet or not sys.stderr.isatty())
+        # The progress bar follows /swarm/status; with no bar to show, nothing subscribes (a
+        # subscriber costs the world a send and this process a callback every step).
+        watcher = _StatusWatcher() if shown else None
         dead: set[str] = set()
-        with progress(total=s.run.max_steps, desc='steps', unit='step',
-                      disable=opts.quiet or not sys.stderr.isatty()) as bar:
+        with progress(total=s.run.max_steps, desc='steps', unit='step', disable=not shown) as bar:
             while world.poll() is None and not stop['flag']:
-                watcher.spin(0.1)
-                bar.update(max(0, watcher.step - bar.n))
+                if watcher is None:
+                    time.sleep(0.1)
+                else:
+                    watcher.spin_for(0.1)
+                    bar.update(max(0, watcher.step - bar.n))
                 for name, p in children:
                     code = p.poll()
                     if code in (None, 0) or name in dead:
