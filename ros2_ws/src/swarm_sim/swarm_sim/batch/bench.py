@@ -103,7 +103,7 @@ def plan(quick: bool) -> Plan:
     if quick:
         return Plan(engine=((10, 100), (100, 50)), ray_robots=20, composed=((3, 60),),
                     processes=(), realtime=((3, 30),), sweep=(4, 5, 100), table4=False)
-    return Plan(engine=((10, 500), (100, 300), (1000, 150), (10000, 40)), ray_robots=100,
+    return Plan(engine=((10, 3000), (100, 1000), (1000, 150), (10000, 40)), ray_robots=100,
                 composed=((3, 400), (10, 300), (30, 150), (50, 100)),
                 processes=((3, 300), (10, 200)), realtime=((10, 200), (30, 200)),
                 sweep=(100, 10, 3000), table4=True)
@@ -143,8 +143,9 @@ def bench_engine(n: int, steps: int) -> dict[str, Any]:
     s = tiled_mine(n, steps)
     build = time.perf_counter() - t0
     # A process loads each compiled kernel from numba's cache on its first call (a few tenths
-    # of a second in all, once): a short run first, so that the rate is the stepping's.
-    simulate(tiled_mine(n, 3))
+    # of a second in all, once): a short run first, long enough to send, hear and elect
+    # beacons, so that the rate is the stepping's.
+    simulate(tiled_mine(n, 30 if n <= 1000 else 3))
     t0 = time.perf_counter()
     result = simulate(s)  # the rate: a run as users run it, nothing timed inside
     wall = time.perf_counter() - t0

@@ -352,10 +352,16 @@ def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
         if not opts.quiet:
             print(f'swarm robot: robot_{i} of {s.name}, ROS_DOMAIN_ID='
                   f'{os.environ.get("ROS_DOMAIN_ID", "0")}, waiting for the world', flush=True)
+        world_seen = False
         while not over.done():
             executor.spin_until_future_complete(over, timeout_sec=0.5)
-            if result['heard'] and nodes[0].count_publishers('/swarm/status') == 0:
-                result['world_gone'] = True  # stopped, or its host is unreachable
+            # The world is gone (stopped, or its host unreachable) once its status publisher
+            # is: also for a robot that saw the world but never heard a status (it joined as
+            # the run ended), which would otherwise wait for ever.
+            present = nodes[0].count_publishers('/swarm/status') > 0
+            world_seen = world_seen or present or result['heard']
+            if world_seen and not present:
+                result['world_gone'] = True
                 break
         for _ in range(5):  # the last answers go out
             executor.spin_once(timeout_sec=0.02)
