@@ -33,7 +33,7 @@ from swarm_pso_apf.compiled import parallel_for, twins
 from swarm_pso_apf.control import finite_or_zero, steer_one
 from swarm_pso_apf.errors import MotionError
 from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_one
-from swarm_pso_apf.keyed_random import Stream, key_of, unit_of
+from swarm_pso_apf.keyed_random import Stream, key_array, key_of, unit_of
 from swarm_pso_apf.pso import PsoParams, decay_one, pso_iteration_one
 
 __all__ = ['ESCAPE', 'PSO', 'Body', 'MotionParams', 'MotionState', 'StepResult', 'free_ahead_one',
@@ -305,7 +305,8 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
                  window_start: _F, window_count: _I, spiral_centre: _F, spiral_angle: _F,
                  was_blind: _B, generations: _I, pose_in: _F, ranges_in: _F, personal_best: _F,
                  neighbourhood_best: _F, blind: _B, goal: _F, has_goal: bool, v_max: _F,
-                 seed: np.uint64, robot_ids: NDArray[np.uint64], step: np.uint64, params: _F,
+                 seed: NDArray[np.uint64], robot_ids: NDArray[np.uint64], step: np.uint64,
+                 params: _F,
                  search: int, use_apf: bool, wall_follow: bool
                  ) -> tuple[_F, _F, _B, _F, _F, _F, _F, _F]:
     """Steps 1-3 of :func:`motion_step` (targets, Eq. 19, local minima and the escape's
@@ -353,7 +354,7 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
             iterate = not is_blind and mode[i] != ESCAPE and (
                 reached or changed or since[i] >= iteration_steps)
             if iterate:
-                key = key_of(seed, robot_ids[i], step, STREAM_PSO)
+                key = key_of(seed[i % len(seed)], robot_ids[i], step, STREAM_PSO)
                 r1, r2, r3 = unit_of(key, _U0), unit_of(key, _U1), unit_of(key, _U2)
                 if search == 1:
                     heading_r = 2.0 * math.pi * r1
@@ -416,7 +417,7 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
             lx, ly = _rotate_one(rx, ry, _HALF_PI_COS, _HALF_PI_SIN)
             escape_side[i] = 1.0 if lx * wx + ly * wy >= 0 else -1.0
             escape_heading[i] = -math.pi + 2 * math.pi * unit_of(
-                key_of(seed, robot_ids[i], step, STREAM_ESCAPE), _U0)
+                key_of(seed[i % len(seed)], robot_ids[i], step, STREAM_ESCAPE), _U0)
         desired[i, 0], desired[i, 1] = fx, fy
         if mode[i] == ESCAPE:
             side = escape_side[i]
@@ -489,7 +490,8 @@ def _step_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F
                  window_start: _F, window_count: _I, spiral_centre: _F, spiral_angle: _F,
                  was_blind: _B, generations: _I, pose_in: _F, ranges_in: _F, personal_best: _F,
                  neighbourhood_best: _F, blind: _B, goal: _F, has_goal: bool, v_max: _F,
-                 omega_max: _F, radius: _F, seed: np.uint64, robot_ids: NDArray[np.uint64],
+                 omega_max: _F, radius: _F, seed: NDArray[np.uint64],
+                 robot_ids: NDArray[np.uint64],
                  step: np.uint64, params: _F, search: int, use_apf: bool, wall_follow: bool,
                  escape_steps: int, escape_detour: float, margin: float, brake_time: float,
                  parallel: bool) -> tuple[_F, _F]:
@@ -520,6 +522,13 @@ def _step_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F
                           escape_steps, escape_detour, margin, brake_time, use_apf)
 
 
+def _seed_keys(seed: int | NDArray[np.int64]) -> NDArray[np.uint64]:
+    """One seed, or one per robot (runs stepped together), as the kernel takes them."""
+    if np.ndim(seed) == 0:
+        return key_array(int(seed))
+    return np.ascontiguousarray(np.asarray(seed, dtype=np.int64).reshape(-1)).view(np.uint64)
+
+
 def _u64(value: int) -> np.uint64:
     """A key part as the keyed draws take it (an int64 seen as its 64 bits)."""
     return np.uint64(int(value) & 0xFFFFFFFFFFFFFFFF)
@@ -537,7 +546,7 @@ def _params(pso: PsoParams, m: MotionParams) -> NDArray[np.float64]:
 def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[np.float64],
                 personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
                 blind: NDArray[np.bool_], pso: PsoParams, m: MotionParams, body: Body,
-                seed: int, robot_ids: NDArray[np.int64], step: int,
+                seed: int | NDArray[np.int64], robot_ids: NDArray[np.int64], step: int,
                 goal: NDArray[np.float64] | None = None, in_place: bool = False) -> StepResult:
     """One control step of Algorithm 2 for every robot.
 
@@ -548,7 +557,8 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
         personal_best, neighbourhood_best: (N, 2) from the fusion (m).
         blind: (N,) nothing sensed and no beacon heard (spiral search).
         body: (N,) each robot's radius and limits.
-        seed, robot_ids, step: the key of the PSO's and the random walk's draws.
+        seed, robot_ids, step: the key of the PSO's and the random walk's draws (``seed``:
+            one, or one per robot for runs stepped together).
         goal: (N, 2) fixed goals instead of PSO (Figs. 12, 13), or None.
         in_place: update ``state``'s arrays instead of copies (a driver that keeps no old
             state, such as the batch engine; the same numbers either way).
@@ -566,7 +576,7 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
         np.ascontiguousarray(neighbourhood_best, dtype=np.float64),
         np.ascontiguousarray(blind, dtype=np.bool_),
         np.ascontiguousarray(goal, dtype=np.float64) if has_goal else _NO_GOAL, has_goal,
-        body.v_max, body.omega_max, body.radius, _u64(seed),
+        body.v_max, body.omega_max, body.radius, _seed_keys(seed),
         np.ascontiguousarray(robot_ids, dtype=np.int64).view(np.uint64), _u64(step),
         _params(pso, m), _SEARCH[m.search], m.use_apf, m.escape == 'wall_follow',
         m.escape_steps, m.escape_detour, m.margin, m.brake_time, parallel_for(len(pose)))

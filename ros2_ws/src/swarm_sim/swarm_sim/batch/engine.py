@@ -9,7 +9,7 @@ The same scenario, seed and faults give the same run as ``swarm run`` in lockste
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numba import njit
@@ -20,11 +20,12 @@ from swarm_pso_apf.geometry import through_quaternion, through_quaternion_kernel
 from swarm_pso_apf.localise import WallField, track
 from swarm_pso_apf.motion import initial_state, motion_step
 
+from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.world.timing import Phases
 from swarm_sim.world.world import Faults, RunResult, World
 
-__all__ = ['simulate', 'transported']
+__all__ = ['simulate', 'simulate_runs', 'transported']
 
 
 @njit(cache=True)
@@ -46,9 +47,10 @@ class _Explorer:
     """The robust-fusion strategy's exploration (:mod:`swarm_pso_apf.explore`) for all robots,
     on the scenario's map as the controller nodes have it (from /map)."""
 
-    def __init__(self, s: Scenario, odometry: NDArray[np.float64]) -> None:
+    def __init__(self, s: Scenario, odometry: NDArray[np.float64],
+                 radius: NDArray[np.float64]) -> None:
         self.grids, self.coverage, self.state = explore_on_map(
-            ~s.grid.occupied, s.grid.origin, s.grid.resolution, s.body.radius,
+            ~s.grid.occupied, s.grid.origin, s.grid.resolution, radius,
             s.motion.explore_cell, s.robots.count)
         self.motion = s.motion
         self.walls = WallField.of(~s.grid.occupied, s.grid.origin, s.grid.resolution) \
@@ -99,9 +101,35 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
             (rays, signals, radio, fusion, pso_apf, kinematics).
     """
     seed = scenario.seed if seed is None else seed
+    return simulate_runs([scenario], [seed], faults, on_step, phases)[0]
+
+
+def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
+                  faults: Faults | None = None,
+                  on_step: Callable[[World], None] | None = None,
+                  phases: Phases | None = None) -> list[RunResult]:
+    """Several runs of one scenario stepped together, in one world whose runs cannot see each
+    other (:class:`World`): each run's outcome, each the one :func:`simulate` gives it alone.
+
+    ``scenarios`` differ in their seed (and so their start poses) only: one per run, with
+    ``seeds`` the runs' seeds.
+    """
+    if len(scenarios) != len(seeds) or not scenarios:
+        msg = 'simulate_runs: one scenario per seed, at least one'
+        raise SimError(msg)
+    scenario = scenarios[0]
+    for other in scenarios[1:]:
+        if {k: v for k, v in other.source.items() if k != 'seed'} != \
+                {k: v for k, v in scenario.source.items() if k != 'seed'} or \
+                other.strategy != scenario.strategy:
+            msg = 'simulate_runs: runs stepped together must share their scenario'
+            raise SimError(msg)
     phases = phases or Phases()
-    world = World(scenario, seed, faults or Faults(), phases=phases)
-    n, ids, body = world.n, world.ids, scenario.body
+    starts = None if len(scenarios) == 1 else np.stack([s.start_poses for s in scenarios])
+    world = World(scenario, int(seeds[0]), faults or Faults(), phases=phases,
+                  seeds=tuple(int(v) for v in seeds), starts=starts)
+    n, ids, body = world.n, world.ids, world.body
+    seed_arg = int(seeds[0]) if len(seeds) == 1 else world.robot_seeds
     memory = initial_memory(world.odometry)
     state = initial_state(world.odometry, scenario.pso)
     no_reading, no_fresh = np.zeros((n, 3)), np.zeros(n, dtype=bool)
@@ -110,7 +138,8 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
     nothing_heard = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
     start = world.odometry.copy()
     start[:, 2] = through_quaternion(start[:, 2])  # as the first odom message has it
-    explore = _Explorer(scenario, start) if scenario.motion.search == 'explore' else None
+    explore = _Explorer(scenario, start, body.radius) \
+        if scenario.motion.search == 'explore' else None
     if on_step is not None:
         on_step(world)
     while not world.done:
@@ -141,14 +170,14 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
                 sender = nobody
             else:
                 best, fusion, sent_at, bound, gas = (part[beacon] for part in obs.inbox)
-                sender = obs.sender[beacon]
+                sender = ids[obs.sender[beacon]]  # the senders' ids within their runs
             # With no beacon heard and no fresh reading nothing can change the election: the
             # own best, its only candidate, stood in the election of the step before (every
             # step elects after it senses), and nothing has changed either since.
             if sensed or len(beacon):
                 memory = hear_pairs(memory, ids, receiver, best, fusion, sender)
             if broadcast.any():
-                world.transmit(ids[broadcast], (memory.personal_best[broadcast],
+                world.transmit(np.flatnonzero(broadcast), (memory.personal_best[broadcast],
                                                 memory.personal_best_fusion[broadcast],
                                                 memory.position[broadcast],
                                                 memory.bound[broadcast],
@@ -165,7 +194,7 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
                                     memory.bound, bound, Climb(world.step, memory.gas, gas))
             out = motion_step(state, pose, ranges, memory.personal_best,
                               memory.neighbourhood.position, blind, scenario.pso,
-                              scenario.motion, body, seed, ids, world.step, goal=goal,
+                              scenario.motion, body, seed_arg, ids, world.step, goal=goal,
                               in_place=True)
         state = out.state
         # The robots' count of iterations, as the graph's controllers report it.
@@ -173,4 +202,4 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
         world.advance(out.v, out.omega)
         if on_step is not None:
             on_step(world)
-    return world.result()
+    return world.results()

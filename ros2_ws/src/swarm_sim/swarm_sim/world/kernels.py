@@ -23,7 +23,7 @@ from swarm_pso_apf.control import clip_one
 from swarm_pso_apf.geometry import wrap_one as _wrap
 from swarm_pso_apf.keyed_random import normal_kernel
 
-from swarm_sim.world.spatial import _pairs_kernel
+from swarm_sim.world.spatial import _pairs_kernel, grouped_pairs
 
 __all__ = ['advance_kernel', 'cast_rays_kernel', 'first_within', 'integrate_kernel',
            'move_kernel', 'move_parallel', 'move_robots_kernel', 'noisy_range_one',
@@ -408,18 +408,20 @@ def observe_rays_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float
                         max_range: float, angles: NDArray[np.float64],
                         seed: NDArray[np.uint64], robots: NDArray[np.uint64],
                         step: NDArray[np.uint64], stream: NDArray[np.uint64], std: float,
-                        parallel: bool) -> tuple[float, NDArray[np.intp], NDArray[np.float64]]:
+                        parallel: bool, runs: NDArray[np.intp]
+                        ) -> tuple[float, NDArray[np.intp], NDArray[np.float64]]:
     """A step's rays in one call (:meth:`swarm_sim.world.world.World.observe`): the pairs of
     robots whose discs the rays can return (:func:`swarm_sim.world.rays.ray_pairs`: within
-    ``max_range`` plus the largest radius), the keyed standard-normal noise of every ray
-    (``stream``), and :func:`_sense_rays`. Returns (reach, pairs, ranges)."""
+    ``max_range`` plus the largest radius, within each run ``runs[g]:runs[g + 1]``), the keyed
+    standard-normal noise of every ray (``stream``), and :func:`_sense_rays`. Returns (reach,
+    pairs, ranges)."""
     widest = 0.0  # np.max(radii, initial=0.0)
     for r in radii:
         if r > widest or math.isnan(r):
             widest = r
     reach = max_range + widest + 1e-9
     points = np.ascontiguousarray(poses[:, :2])
-    pairs = _pairs_kernel(points, points, reach, True)
+    pairs = grouped_pairs(points, points, reach, True, runs, runs)
     noise = normal_kernel(seed, robots, step, stream, angles.shape[0], parallel)
     if parallel:
         return reach, pairs, sense_rays_parallel(occ, ox, oy, res, poses, radii, max_range,
@@ -452,24 +454,40 @@ def advance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                    tolerance: float, near_reach: float, near: NDArray[np.intp],
                    axle_length: float, seed: NDArray[np.uint64], robots: NDArray[np.uint64],
                    step: NDArray[np.uint64], stream: NDArray[np.uint64], noise_ratio: float,
-                   distance: NDArray[np.float64], parallel: bool = False,
-                   parallel_coupled: bool = False
+                   distance: NDArray[np.float64], parallel: bool, parallel_coupled: bool,
+                   runs: NDArray[np.intp]
                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
                               NDArray[np.bool_], NDArray[np.bool_]]:
     """One period of motion of the world (:meth:`swarm_sim.world.world.World.advance`): the
     commands clipped (Eq. 2), the discs moved with contacts (:func:`move_robots_kernel`), each
     robot's odometry (Eq. 5) with the keyed standard-normal wheel noise of ``stream`` (two
     draws a robot) and the distance it drove. Returns (truth, odometry, distance, stopped by a
-    wall, stopped by a robot)."""
+    wall, stopped by a robot). ``runs``: where each run's robots begin (R + 1,)."""
     n = truth.shape[0]
     noise = normal_kernel(seed, robots, step, stream, 2, parallel)
     vc, wc = np.zeros(n), np.zeros(n)
     for i in range(n):
         if alive[i]:
             vc[i], wc[i] = clip_one(v[i], omega[i], v_max[i], omega_max[i])
-    poses, fraction, wall, robot = move_robots_kernel(occ, ox, oy, res, truth, radii, vc, wc,
-                                                      dt, tolerance, alive, near_reach, near,
-                                                      parallel, parallel_coupled)
+    if len(runs) == 2:
+        poses, fraction, wall, robot = move_robots_kernel(
+            occ, ox, oy, res, truth, radii, vc, wc, dt, tolerance, alive, near_reach, near,
+            parallel, parallel_coupled)
+    else:  # each run on its own: its substeps, its pairs (runs cannot touch each other)
+        poses, fraction = np.empty_like(truth), np.empty(n)
+        wall, robot = np.empty(n, dtype=np.bool_), np.empty(n, dtype=np.bool_)
+        first = np.searchsorted(near[:, 0], runs)
+        for g in range(len(runs) - 1):
+            a, b = runs[g], runs[g + 1]
+            mine = near[first[g]:first[g + 1]] - a
+            out = move_robots_kernel(occ, ox, oy, res, np.ascontiguousarray(truth[a:b]),
+                                     np.ascontiguousarray(radii[a:b]), vc[a:b].copy(),
+                                     wc[a:b].copy(), dt, tolerance, alive[a:b].copy(),
+                                     near_reach, mine, parallel, parallel_coupled)
+            poses[a:b] = out[0]
+            fraction[a:b] = out[1]
+            wall[a:b] = out[2]
+            robot[a:b] = out[3]
     odom = np.empty_like(odometry)
     driven = distance.copy()
     for i in range(n):
@@ -482,12 +500,16 @@ def advance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
 
 @njit(cache=True)
 def first_within(poses: NDArray[np.float64], alive: NDArray[np.bool_], x: float, y: float,
-                 radius: float) -> int:
-    """The first live robot whose centre is within ``radius`` of (x, y), or -1."""
-    for i in range(poses.shape[0]):
-        if alive[i] and math.hypot(poses[i, 0] - x, poses[i, 1] - y) <= radius:
-            return i
-    return -1
+                 radius: float, runs: NDArray[np.intp]) -> NDArray[np.intp]:
+    """(R,) per run (robots ``runs[g]:runs[g + 1]``) the first live robot whose centre is
+    within ``radius`` of (x, y), as an index into the run, or -1."""
+    out = np.full(len(runs) - 1, -1, dtype=np.intp)
+    for g in range(len(runs) - 1):
+        for i in range(runs[g], runs[g + 1]):
+            if alive[i] and math.hypot(poses[i, 0] - x, poses[i, 1] - y) <= radius:
+                out[g] = i - runs[g]
+                break
+    return out
 
 
 def warm_up() -> None:

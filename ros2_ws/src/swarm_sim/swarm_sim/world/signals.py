@@ -400,13 +400,15 @@ _SIGNAL_NOISE = np.array([Stream.GAS_NOISE, Stream.RF_SHADOWING, Stream.SOUND_NO
 @njit(cache=True)
 def _emissions_kernel(seed: NDArray[np.uint64], periods: NDArray[np.uint64], rf_odds: float,
                       call_odds: float) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """:func:`emissions` of (K,) periods: the source's first draw of each period's key."""
-    rf = np.empty(len(periods), dtype=np.bool_)
-    call = np.empty(len(periods), dtype=np.bool_)
-    for k in range(len(periods)):
-        rf[k] = unit_of(key_of(seed[0], _SOURCE_KEY, periods[k], _RF_EMISSION),
-                        np.uint64(0)) < rf_odds
-        call[k] = unit_of(key_of(seed[0], _SOURCE_KEY, periods[k], _CALL_EMISSION),
+    """:func:`emissions` of (K,) periods and seeds (each of length 1 or K): the source's
+    first draw of each period's key."""
+    count = max(len(seed), len(periods))
+    rf = np.empty(count, dtype=np.bool_)
+    call = np.empty(count, dtype=np.bool_)
+    for k in range(count):
+        run, period = seed[k % len(seed)], periods[k % len(periods)]
+        rf[k] = unit_of(key_of(run, _SOURCE_KEY, period, _RF_EMISSION), np.uint64(0)) < rf_odds
+        call[k] = unit_of(key_of(run, _SOURCE_KEY, period, _CALL_EMISSION),
                           np.uint64(0)) < call_odds
     return rf, call
 
@@ -436,13 +438,14 @@ class SignalSample:
 
 
 def sample_signals(points: NDArray[np.float64], robots: NDArray[np.int64],
-                   period: int | NDArray[np.int64], seed: int, p: SignalParams,
-                   walls: NDArray[np.float64] | None = None,
+                   period: int | NDArray[np.int64], seed: int | NDArray[np.int64],
+                   p: SignalParams, walls: NDArray[np.float64] | None = None,
                    fields: SignalFields | None = None) -> SignalSample:
     """Noisy readings of robots ``robots`` (N,) at ``points`` (N, 2) in sampling ``period``.
 
     ``period`` is one sampling period for all, or one per reading (N,) (for long sweeps);
-    ``fields``: the scenario's roadway fields (for the roadway models).
+    ``seed`` one run's seed, or one per reading (runs stepped together); ``fields``: the
+    scenario's roadway fields (for the roadway models).
     """
     pts = _points(points)
     n = len(pts)
@@ -455,8 +458,10 @@ def sample_signals(points: NDArray[np.float64], robots: NDArray[np.int64],
             msg = "the roadway gas model needs the scenario's solved fields"
             raise SimError(msg)
         gas_road = np.ascontiguousarray(fields.gas_at(pts), dtype=np.float64)
+    seeds = key_array(int(seed)) if isinstance(seed, int | np.integer) else \
+        np.ascontiguousarray(np.asarray(seed, dtype=np.int64).reshape(-1)).view(np.uint64)
     gas, rssi, sound = _sample_kernel(
-        pts, key_array(seed), np.ascontiguousarray(robots, dtype=np.int64).reshape(-1).view(
+        pts, seeds, np.ascontiguousarray(robots, dtype=np.int64).reshape(-1).view(
             np.uint64), periods.view(np.uint64), _SIGNAL_NOISE, *_emission_odds(p),
         gas_road, _plume_params(p), p.gas.noise_ratio, p.rf.power_d0, p.rf.loss_rate, p.rf.d0,
         _walls(walls), p.rf.wall_loss, p.rf.shadowing_std, p.rf.sensitivity,
@@ -494,7 +499,7 @@ def _sample_kernel(points: NDArray[np.float64], seed: NDArray[np.uint64],
                          walls, wall_factor, road, detour_limit)
     gas, rssi, sound = np.empty(n), np.empty(n), np.empty(n)
     for i in range(n):
-        e = i % len(periods)
+        e = i % len(rf_on)
         gas[i] = maximum_one(gas_expected[i] * (1.0 + noise_ratio * noise[i % k, 0]), 0.0)
         level = rf[i] - shadowing_std * noise[k + i % k, 0]  # Eq. 11: - eta
         rssi[i] = level if rf_on[e] and level >= sensitivity else -np.inf

@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ['near_pairs', 'pairs_between', 'row_starts']
+__all__ = ['grouped_pairs', 'near_pairs', 'pairs_between', 'row_starts']
 
 @njit(cache=True)
 def _pairs_kernel(a: NDArray[np.float64], b: NDArray[np.float64], reach: float,
@@ -87,6 +87,35 @@ def _pairs_kernel(a: NDArray[np.float64], b: NDArray[np.float64], reach: float,
             out[count, 0], out[count, 1] = i, found[p]
             count += 1
     return out[:count]
+
+
+@njit(cache=True)
+def grouped_pairs(a: NDArray[np.float64], b: NDArray[np.float64], reach: float, same: bool,
+                  a_start: NDArray[np.intp], b_start: NDArray[np.intp]) -> NDArray[np.intp]:
+    """:func:`_pairs_kernel` within groups only: group g is ``a[a_start[g]:a_start[g + 1]]``
+    against ``b[b_start[g]:b_start[g + 1]]`` (the runs packed into one world, which cannot see
+    each other), indices into the whole arrays, sorted by i then j. One group: exactly
+    ``_pairs_kernel(a, b, reach, same)``."""
+    groups = len(a_start) - 1
+    if groups == 1:
+        return _pairs_kernel(a, b, reach, same)
+    parts = []
+    total = 0
+    for g in range(groups):
+        a0, a1, b0, b1 = a_start[g], a_start[g + 1], b_start[g], b_start[g + 1]
+        part = _pairs_kernel(np.ascontiguousarray(a[a0:a1]), np.ascontiguousarray(b[b0:b1]),
+                             reach, same)
+        for p in range(len(part)):
+            part[p, 0] += a0
+            part[p, 1] += b0
+        parts.append(part)
+        total += len(part)
+    out = np.empty((total, 2), dtype=np.intp)
+    k = 0
+    for part in parts:
+        out[k:k + len(part)] = part
+        k += len(part)
+    return out
 
 
 def near_pairs(points: NDArray[np.float64], reach: float) -> NDArray[np.intp]:

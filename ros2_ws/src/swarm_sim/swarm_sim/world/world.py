@@ -27,13 +27,14 @@ from numpy.typing import NDArray
 from swarm_pso_apf.compiled import MOTION_FACTOR, parallel_for
 from swarm_pso_apf.geometry import SENSOR_ANGLES
 from swarm_pso_apf.keyed_random import Stream, key_array, uniform, uniform_at
+from swarm_pso_apf.motion import Body
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.world.kernels import advance_kernel, first_within, observe_rays_kernel
 from swarm_sim.world.robots import TOLERANCE, Contacts
 from swarm_sim.world.signals import sample_signals, walls_crossed
-from swarm_sim.world.spatial import pairs_between
+from swarm_sim.world.spatial import grouped_pairs, pairs_between
 from swarm_sim.world.timing import Phases
 
 __all__ = ['Faults', 'Observation', 'RunResult', 'World']
@@ -156,23 +157,30 @@ _NOTHING_IN_FLIGHT = _nothing_in_flight()
 
 @dataclass
 class World:
-    """Mutable state of one run; every random draw is keyed by (seed, robot, step, stream)."""
+    """Mutable state of one run, or of several runs of one scenario stepped together; every
+    random draw is keyed by (seed, robot, step, stream).
+
+    Runs packed into one world (``seeds``, one per run, with ``starts``, each run's start
+    poses) cannot see each other: each robot senses, hears and touches the robots of its own run
+    only, draws with its run's seed and its id in the run, and each run keeps its own outcome
+    (:meth:`results`) and ends on its own (its robots then stop). Each run is the run it would be
+    alone, bit for bit. ``robots`` of the world is then runs x robots of the scenario: run r
+    owns ``runs[r]:runs[r + 1]``; ``ids`` are the robots' ids within their run. The outcome
+    attributes (``found``, ``finder``, ...) are those of run 0.
+    """
 
     scenario: Scenario
     seed: int
     faults: Faults = field(default_factory=Faults)
     phases: Phases = field(default_factory=Phases)  # enable to time the parts of a step
+    seeds: tuple[int, ...] = ()  # one per run (default: the one run of ``seed``)
+    starts: NDArray[np.float64] | None = None  # (R, N, 3) each run's start poses
     step: int = field(init=False, default=0)
     truth: NDArray[np.float64] = field(init=False)
     odometry: NDArray[np.float64] = field(init=False)
     alive: NDArray[np.bool_] = field(init=False)
     distance: NDArray[np.float64] = field(init=False)
     contacts: Contacts = field(init=False)
-    found: bool = field(init=False, default=False)
-    finder: int = field(init=False, default=-1)
-    first_detection_step: int = field(init=False, default=-1)
-    beacons_sent: int = field(init=False, default=0)
-    beacons_delivered: int = field(init=False, default=0)
     generations: NDArray[np.int64] = field(init=False)  # (N,) PSO iterations, as reported
     _air: _InFlight = field(init=False, default_factory=_nothing_in_flight)
     _near: tuple[int, float, NDArray[np.intp]] | None = field(init=False, default=None)
@@ -180,16 +188,37 @@ class World:
     def __post_init__(self) -> None:
         s = self.scenario
         self.faults.check(s.robots.count)
-        poses = s.start_poses
+        self.seeds = tuple(int(v) for v in self.seeds) or (int(self.seed),)
+        count, per_run = len(self.seeds), s.robots.count
+        poses = s.start_poses if self.starts is None else np.asarray(
+            self.starts, dtype=np.float64).reshape(-1, 3)
+        if len(poses) != count * per_run:
+            msg = f'World: {count} runs of {per_run} robots need {count * per_run} start poses'
+            raise SimError(msg)
         self.truth = poses.copy()
         self.odometry = poses.copy()  # odom starts aligned with map at deployment (REP 105)
         n = len(poses)
-        self.ids = np.arange(n, dtype=np.int64)
-        self._seed_key, self._robot_keys = key_array(self.seed), self.ids.view(np.uint64)
+        self.runs = np.arange(count + 1, dtype=np.intp) * per_run
+        self.run_of = np.repeat(np.arange(count), per_run)
+        self.ids = np.tile(np.arange(per_run, dtype=np.int64), count)
+        self.robot_seeds = np.repeat(np.asarray(self.seeds, dtype=np.int64), per_run)
+        self._seed_key = key_array(self.seed) if count == 1 else self.robot_seeds.view(np.uint64)
+        self._robot_keys = self.ids.view(np.uint64)
+        self.body = s.body if count == 1 else Body(
+            np.tile(s.body.radius, count), np.tile(s.body.v_max, count),
+            np.tile(s.body.omega_max, count))
+        self._radii = np.tile(s.radii, count)
         self.alive = np.ones(n, dtype=bool)
         self.distance = np.zeros(n)
         self.generations = np.zeros(n, dtype=np.int64)
-        self.contacts = Contacts(n)
+        self._contacts = [Contacts(per_run) for _ in range(count)]
+        self.contacts = self._contacts[0]
+        self._found = np.zeros(count, dtype=bool)
+        self._finder = np.full(count, -1, dtype=np.int64)
+        self._first_detection = np.full(count, -1, dtype=np.int64)
+        self._sent = np.zeros(count, dtype=np.int64)
+        self._delivered = np.zeros(count, dtype=np.int64)
+        self._results: list[RunResult | None] = [None] * count
         self.samples_every = max(1, round(s.signals.sample_period / s.run.dt))
         self._all_ok = np.ones(n, dtype=bool)  # every reading arrived (never written to)
         self._sensor_range = float(s.robots.sensor_range)
@@ -202,8 +231,33 @@ class World:
 
     @property
     def n(self) -> int:
-        """Number of robots."""
+        """Number of robots (of every run)."""
         return len(self.truth)
+
+    @property
+    def found(self) -> bool:
+        """Run 0: a robot came within the capture radius of the target."""
+        return bool(self._found[0])
+
+    @property
+    def finder(self) -> int:
+        """Run 0: the robot that found the target, -1 while none."""
+        return int(self._finder[0])
+
+    @property
+    def first_detection_step(self) -> int:
+        """Run 0: the step of the first beacon sent, -1 while none."""
+        return int(self._first_detection[0])
+
+    @property
+    def beacons_sent(self) -> int:
+        """Run 0: beacons sent so far."""
+        return int(self._sent[0])
+
+    @property
+    def beacons_delivered(self) -> int:
+        """Run 0: beacons delivered so far (one per receiver)."""
+        return int(self._delivered[0])
 
     @property
     def sim_time(self) -> float:
@@ -222,15 +276,16 @@ class World:
         with self.phases('rays'):
             # The pairs that the rays test serve the contacts of this step's motion too.
             reach, pairs, ranges = observe_rays_kernel(
-                *s.grid.kernel_args, self.truth, s.radii, self._sensor_range, SENSOR_ANGLES,
-                self._seed_key, self._robot_keys, key_array(k), _RAY_NOISE,
-                self._ray_noise_std, self._parallel)
+                *s.grid.kernel_args, self.truth, self._radii, self._sensor_range,
+                SENSOR_ANGLES, self._seed_key, self._robot_keys, key_array(k), _RAY_NOISE,
+                self._ray_noise_std, self._parallel, self.runs)
             self._near = (k, reach, pairs)
         readings, ok = self._sample(k) if k % self.samples_every == 0 else (None, self._all_ok)
         air, self._air = self._air, _NOTHING_IN_FLIGHT  # delivered once
         with self.phases('radio'):
             heard = self._deliver(air.sender, air.origin)
-        self.beacons_delivered += len(heard)
+        if len(heard):
+            self._delivered += np.bincount(self.run_of[heard[:, 0]], minlength=len(self.seeds))
         return Observation(k, self.odometry.copy(), ranges, readings, ok, heard, air.sender,
                            air.payload)
 
@@ -239,7 +294,8 @@ class World:
 
         ``payload`` is whatever the driver's beacons are (indexable by beacon, in the order of
         ``senders``); :meth:`observe` hands it back as ``inbox`` with who hears which. A beacon
-        from a robot that is not alive is not sent.
+        from a robot that is not alive is not sent. ``senders`` are robots of the world (their
+        index, ascending when runs are stepped together), not ids within a run.
         """
         senders = np.asarray(senders, dtype=np.int64).reshape(-1)
         if len(senders) == 0:  # nothing sent (most steps)
@@ -248,44 +304,71 @@ class World:
         if not np.all((senders >= 0) & (senders < self.n)):
             msg = f'transmit: sender ids must be robots of the run (0..{self.n - 1})'
             raise SimError(msg)
-        sent = senders[self.alive[senders]]
-        if len(sent) and self.first_detection_step < 0:
-            self.first_detection_step = self.step
-        self.beacons_sent += len(sent)
+        if len(self.seeds) > 1 and np.any(np.diff(senders) < 0):
+            msg = 'transmit: the senders of runs stepped together must be in ascending order'
+            raise SimError(msg)
+        sent = np.bincount(self.run_of[senders[self.alive[senders]]],
+                           minlength=len(self.seeds))
+        self._first_detection[(sent > 0) & (self._first_detection < 0)] = self.step
+        self._sent += sent
         origin = self.truth[senders, :2].copy()
         # Beacons of dead senders stay in the payload's numbering but reach nobody.
         origin[~self.alive[senders]] = np.nan
         self._air = _InFlight(senders, origin, payload)
 
     def advance(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
-        """Move every live robot by its command for dt; step k + 1 begins (found, kills)."""
+        """Move every live robot by its command for dt; step k + 1 begins (found, kills; with
+        runs stepped together, a run that is over keeps its outcome and its robots stop)."""
         with self.phases('kinematics'):
             self._move(v, omega)
         self.step += 1
         self._check_found()
         self._apply_kills()
+        if len(self.seeds) > 1:
+            for r in np.flatnonzero(self._over()):
+                if self._results[r] is None:
+                    self._results[r] = self._result(int(r))
+                    self.alive[self.runs[r]:self.runs[r + 1]] = False
 
     def mark_lost(self, robot: int) -> None:
         """A robot that stopped answering: it stops, and hears and moves no more."""
         self.alive[robot] = False
 
+    def _over(self) -> NDArray[np.bool_]:
+        """(R,) each run is over: found, every robot lost, or the step limit reached."""
+        if self.step >= self.scenario.run.max_steps:
+            return np.ones(len(self.seeds), dtype=bool)
+        return self._found | ~np.logical_or.reduceat(self.alive, self.runs[:-1])
+
     @property
     def done(self) -> bool:
-        """The run is over: found, every robot lost, or the step limit reached."""
-        return self.found or not self.alive.any() or self.step >= self.scenario.run.max_steps
+        """The run is over (every run): found, every robot lost, or the step limit reached."""
+        if len(self.seeds) == 1:
+            return bool(self._found[0]) or not self.alive.any() \
+                or self.step >= self.scenario.run.max_steps
+        return all(r is not None for r in self._results)
 
     def result(self) -> RunResult:
-        """The run's outcome as it stands (at the end: the run's)."""
+        """The run's outcome as it stands (at the end: the run's); of run 0."""
+        return self.results()[0]
+
+    def results(self) -> list[RunResult]:
+        """Each run's outcome: at its end for a run that is over, else as it stands."""
+        return [r if r is not None else self._result(i) for i, r in enumerate(self._results)]
+
+    def _result(self, r: int) -> RunResult:
         s = self.scenario
+        a, b = self.runs[r], self.runs[r + 1]
+        contacts = self._contacts[r]
         return RunResult(
-            scenario=s.name, strategy=s.strategy, seed=self.seed, robots=self.n,
-            found=self.found, finder=self.finder, steps=self.step,
-            sim_time_s=round(self.sim_time, 6), total_distance_m=float(self.distance.sum()),
-            contacts=self.contacts.total, wall_contacts=self.contacts.wall,
-            robot_contacts=self.contacts.robot, first_detection_step=self.first_detection_step,
-            beacons_sent=self.beacons_sent, beacons_delivered=self.beacons_delivered,
-            robots_lost=tuple(int(i) for i in np.flatnonzero(~self.alive)),
-            generations=round(float(self.generations.mean()), 3))
+            scenario=s.name, strategy=s.strategy, seed=self.seeds[r], robots=int(b - a),
+            found=bool(self._found[r]), finder=int(self._finder[r]), steps=self.step,
+            sim_time_s=round(self.sim_time, 6), total_distance_m=float(self.distance[a:b].sum()),
+            contacts=contacts.total, wall_contacts=contacts.wall, robot_contacts=contacts.robot,
+            first_detection_step=int(self._first_detection[r]), beacons_sent=int(self._sent[r]),
+            beacons_delivered=int(self._delivered[r]),
+            robots_lost=tuple(int(i) for i in np.flatnonzero(~self.alive[a:b])),
+            generations=round(float(self.generations[a:b].mean()), 3))
 
     # --- parts of the step ------------------------------------------------------------------
 
@@ -297,11 +380,11 @@ class World:
             walls = None
             if s.signals.rf.wall_loss > 0 or s.signals.call.wall_factor < 1:
                 walls = walls_crossed(s.grid, self.truth[:, :2], s.signals.target)
-            sample = sample_signals(self.truth[:, :2], self.ids, period, self.seed, s.signals,
-                                    walls, s.fields)
+            sample = sample_signals(self.truth[:, :2], self.ids, period, self._seed_arg(),
+                                    s.signals, walls, s.fields)
             readings = np.stack([sample.gas, sample.rf_rssi, sample.sound], axis=-1)
             if self.faults.sensor_dropout > 0:
-                u = uniform(self.seed, self.ids, k, Stream.SENSOR_DROPOUT)[:, 0]
+                u = uniform(self._seed_arg(), self.ids, k, Stream.SENSOR_DROPOUT)[:, 0]
                 ok = u >= self.faults.sensor_dropout
         return readings, ok
 
@@ -312,13 +395,21 @@ class World:
         if len(senders) == 0:
             return _NO_PAIRS
         comm = self.scenario.comm_range
-        # A beacon whose origin is NaN (its sender was not alive) is near nobody.
-        pairs = pairs_between(self.truth[:, :2], origin, comm * (1 + 1e-9))
+        # A beacon whose origin is NaN (its sender was not alive) is near nobody; a robot
+        # hears the beacons of its own run only.
+        if len(self.seeds) == 1:
+            pairs = pairs_between(self.truth[:, :2], origin, comm * (1 + 1e-9))
+        else:
+            pairs = grouped_pairs(np.ascontiguousarray(self.truth[:, :2]), origin,
+                                  comm * (1 + 1e-9), False, self.runs,
+                                  np.searchsorted(senders, self.runs).astype(np.intp))
         r, b = pairs[:, 0], pairs[:, 1]
         d = np.hypot(*(self.truth[r, :2] - origin[b]).T)
-        heard = (d <= comm) & (self.ids[r] != senders[b]) & self.alive[r]
+        heard = (d <= comm) & (r != senders[b]) & self.alive[r]
         if self.faults.beacon_loss > 0:
-            u = uniform_at(self.seed, self.ids[r], self.step, Stream.CHANNEL_LOSS, senders[b])
+            seed = self.seed if len(self.seeds) == 1 else self.robot_seeds[r]
+            u = uniform_at(seed, self.ids[r], self.step, Stream.CHANNEL_LOSS,
+                           self.ids[senders[b]])
             heard &= u >= self.faults.beacon_loss
         if self.faults.occlusion and heard.any():
             k = np.flatnonzero(heard)
@@ -328,7 +419,7 @@ class World:
 
     def _move(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
         s = self.scenario
-        body = s.body
+        body = self.body
         near_reach, near = (self._near[1], self._near[2]) \
             if self._near is not None and self._near[0] == self.step else (-1.0, _NO_PAIRS)
         self.truth, self.odometry, self.distance, wall, robot = advance_kernel(
@@ -338,17 +429,27 @@ class World:
             body.omega_max, self.alive, s.run.dt, TOLERANCE, near_reach, near,
             s.robots.axle_length, self._seed_key, self._robot_keys, key_array(self.step),
             _ODOMETRY, s.robots.odometry_noise, self.distance,
-            self._parallel, parallel_for(self.n, MOTION_FACTOR))
-        self.contacts.add(wall, robot)
+            self._parallel, parallel_for(self.n, MOTION_FACTOR), self.runs)
+        if len(self.seeds) == 1:
+            self.contacts.add(wall, robot)
+        else:
+            for r, contacts in enumerate(self._contacts):
+                a, b = self.runs[r], self.runs[r + 1]
+                contacts.add(wall[a:b], robot[a:b])
 
     def _check_found(self) -> None:
-        if self.found:
+        if self._found.all():
             return
-        finder = first_within(self.truth, self.alive, *self._target)
-        if finder >= 0:
-            self.found, self.finder = True, finder
+        finder = first_within(self.truth, self.alive, *self._target, self.runs)
+        new = (finder >= 0) & ~self._found
+        self._found |= new
+        self._finder[new] = finder[new]
 
     def _apply_kills(self) -> None:
         f = self.faults
         if f.kill and self.step >= f.kill_at_step:
-            self.alive[list(f.kill)] = False
+            self.alive[(self.runs[:-1, None] + np.asarray(f.kill)).reshape(-1)] = False
+
+    def _seed_arg(self) -> int | NDArray[np.int64]:
+        """The seed of the draws: the run's, or each robot's run's."""
+        return self.seed if len(self.seeds) == 1 else self.robot_seeds
