@@ -1,12 +1,15 @@
 """``swarm batch``: many headless runs (the batch engine), in parallel, with their statistics.
 
 Run r of a configuration uses seed ``seed + r``; every (strategy, robots, seed) run is
-independent and deterministic, so ``--jobs 1`` and ``--jobs J`` write the same runs.csv.
+independent and deterministic, so ``--jobs 1`` and ``--jobs J`` write the same runs.csv. The
+runs of one configuration step a few at a time in one world that keeps them apart
+(:func:`swarm_sim.batch.engine.simulate_runs`), each the run it is alone.
 """
 
 from __future__ import annotations
 
 import csv
+import math
 import multiprocessing
 import statistics
 from collections.abc import Callable, Sequence
@@ -14,7 +17,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from swarm_sim.batch.engine import simulate
+from swarm_sim.batch.engine import simulate_runs
 from swarm_sim.progress import progress
 from swarm_sim.scenario.scenario import Scenario, load_scenario
 from swarm_sim.scenario.strategies import apply_strategy
@@ -55,8 +58,31 @@ def result_row(r: RunResult) -> dict[str, Any]:
     return row
 
 
-def _one(job: Job) -> dict[str, Any]:
-    return result_row(simulate(job_scenario(job), job.seed, job.faults))
+#: The most runs of one configuration stepped together in one world
+#: (:func:`swarm_sim.batch.engine.simulate_runs`: the per-step overhead once per group).
+GROUP = 8
+
+
+def _groups(jobs: Sequence[Job], workers: int) -> list[list[int]]:
+    """The jobs (their indices) in groups that step together: the runs of one configuration
+    (scenario, strategy, robots, faults, step limit), at most :data:`GROUP` a group and small
+    enough that every worker gets at least two groups."""
+    by_config: dict[tuple[Any, ...], list[int]] = {}
+    for i, job in enumerate(jobs):
+        key = (job.scenario, job.strategy, job.robots, job.faults, job.max_steps)
+        by_config.setdefault(key, []).append(i)
+    out = []
+    for indices in by_config.values():
+        size = max(1, min(GROUP, math.ceil(len(indices) / (2 * max(1, workers)))))
+        out += [indices[k:k + size] for k in range(0, len(indices), size)]
+    return out
+
+
+def _run_group(group: list[Job]) -> list[dict[str, Any]]:
+    """The rows of runs stepped together, each the row of its run alone."""
+    scenarios = [job_scenario(job) for job in group]
+    return [result_row(r) for r in simulate_runs(scenarios, [job.seed for job in group],
+                                                 group[0].faults)]
 
 
 def _one_thread() -> None:
@@ -67,31 +93,37 @@ def _one_thread() -> None:
     numba.set_num_threads(1)
 
 
-def _indexed(item: tuple[int, Job]) -> tuple[int, dict[str, Any]]:
-    return item[0], _one(item[1])
+def _indexed(item: tuple[list[int], list[Job]]) -> tuple[list[int], list[dict[str, Any]]]:
+    return item[0], _run_group(item[1])
 
 
 def run_batch(jobs: Sequence[Job], workers: int = 1, desc: str = 'runs',
               on_result: Callable[[int, dict[str, Any]], None] | None = None
               ) -> list[dict[str, Any]]:
     """Every job's result, in the order of ``jobs``; ``on_result(index, row)`` is called as
-    each run ends (in the order they end), e.g. to keep what is done when interrupted."""
+    each run ends (in the order they end), e.g. to keep what is done when interrupted.
+
+    Runs of one configuration step together, a few at a time (:func:`_groups`): each run's
+    row is the one it has alone, whatever the grouping and the number of workers.
+    """
     results: list[dict[str, Any] | None] = [None] * len(jobs)
+    groups = [(g, [jobs[i] for i in g]) for g in _groups(jobs, workers)]
     with progress(total=len(jobs), desc=desc, unit='run') as bar:
-        def done(i: int, row: dict[str, Any]) -> None:
-            results[i] = row
-            if on_result is not None:
-                on_result(i, row)
-            bar.update(1)
+        def done(indices: list[int], rows: list[dict[str, Any]]) -> None:
+            for i, row in zip(indices, rows, strict=True):
+                results[i] = row
+                if on_result is not None:
+                    on_result(i, row)
+            bar.update(len(rows))
 
         if workers <= 1:
-            for i, job in enumerate(jobs):
-                done(i, _one(job))
+            for item in groups:
+                done(*_indexed(item))
         else:
             ctx = multiprocessing.get_context('spawn')
             with ctx.Pool(workers, initializer=_one_thread) as pool:
-                for i, row in pool.imap_unordered(_indexed, list(enumerate(jobs))):
-                    done(i, row)
+                for indices, rows in pool.imap_unordered(_indexed, groups):
+                    done(indices, rows)
     return [r for r in results if r is not None]
 
 

@@ -517,14 +517,16 @@ def warm_up() -> None:
     ``scripts/setup`` calls this after a build, so that no run pays the compile."""
     from swarm_pso_apf import compiled
 
-    from swarm_sim.batch.engine import simulate
+    from swarm_sim.batch.engine import simulate, simulate_runs
     from swarm_sim.scenario.scenario import load_scenario
 
     scenario = load_scenario('fig10_mine').with_overrides(max_steps=12)
+    other = scenario.with_overrides(seed=scenario.seed + 1)
     least = compiled.PARALLEL_MIN
     try:
         for compiled.PARALLEL_MIN in (least, 0):  # a run on one core, and one on all
             simulate(scenario)
+            simulate_runs([scenario, other], [scenario.seed, other.seed])  # runs together
     finally:
         compiled.PARALLEL_MIN = least
     occ = np.zeros((2, 2), dtype=np.bool_)

@@ -348,6 +348,10 @@ class World:
                 or self.step >= self.scenario.run.max_steps
         return all(r is not None for r in self._results)
 
+    def run_over(self, r: int) -> bool:
+        """Run ``r`` is over (its outcome is kept; with one run: :attr:`done`)."""
+        return self.done if len(self.seeds) == 1 else self._results[r] is not None
+
     def result(self) -> RunResult:
         """The run's outcome as it stands (at the end: the run's); of run 0."""
         return self.results()[0]
