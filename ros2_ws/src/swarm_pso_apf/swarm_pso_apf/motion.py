@@ -21,7 +21,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, fields
-from typing import TypeAlias
+from typing import TypeAlias, cast
 
 import numpy as np
 from numba import njit, prange
@@ -522,8 +522,11 @@ def _step_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F
                           escape_steps, escape_detour, margin, brake_time, use_apf)
 
 
-def _seed_keys(seed: int | NDArray[np.int64]) -> NDArray[np.uint64]:
-    """One seed, or one per robot (runs stepped together), as the kernel takes them."""
+def _seed_keys(seed: int | NDArray[np.int64] | NDArray[np.uint64]) -> NDArray[np.uint64]:
+    """One seed, or one per robot (runs stepped together), as the kernel takes them: the
+    int64 bits as uint64 (a uint64 array is taken as it is: the keys already)."""
+    if type(seed) is np.ndarray and seed.dtype == np.uint64:
+        return cast('NDArray[np.uint64]', seed)
     if np.ndim(seed) == 0:
         return key_array(int(seed))
     return np.ascontiguousarray(np.asarray(seed, dtype=np.int64).reshape(-1)).view(np.uint64)
@@ -546,7 +549,8 @@ def _params(pso: PsoParams, m: MotionParams) -> NDArray[np.float64]:
 def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[np.float64],
                 personal_best: NDArray[np.float64], neighbourhood_best: NDArray[np.float64],
                 blind: NDArray[np.bool_], pso: PsoParams, m: MotionParams, body: Body,
-                seed: int | NDArray[np.int64], robot_ids: NDArray[np.int64], step: int,
+                seed: int | NDArray[np.int64] | NDArray[np.uint64],
+                robot_ids: NDArray[np.int64], step: int,
                 goal: NDArray[np.float64] | None = None, in_place: bool = False) -> StepResult:
     """One control step of Algorithm 2 for every robot.
 

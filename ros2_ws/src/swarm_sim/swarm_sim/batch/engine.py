@@ -129,7 +129,7 @@ def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
     world = World(scenario, int(seeds[0]), faults or Faults(), phases=phases,
                   seeds=tuple(int(v) for v in seeds), starts=starts)
     n, ids, body = world.n, world.ids, world.body
-    seed_arg = int(seeds[0]) if len(seeds) == 1 else world.robot_seeds
+    seed_keys = world.seed_keys  # the draws' seed: the run's, or each robot's run's
     memory = initial_memory(world.odometry)
     state = initial_state(world.odometry, scenario.pso)
     no_reading, no_fresh = np.zeros((n, 3)), np.zeros(n, dtype=bool)
@@ -194,7 +194,7 @@ def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
                                     memory.bound, bound, Climb(world.step, memory.gas, gas))
             out = motion_step(state, pose, ranges, memory.personal_best,
                               memory.neighbourhood.position, blind, scenario.pso,
-                              scenario.motion, body, seed_arg, ids, world.step, goal=goal,
+                              scenario.motion, body, seed_keys, ids, world.step, goal=goal,
                               in_place=True)
         state = out.state
         # The robots' count of iterations, as the graph's controllers report it.

@@ -202,8 +202,10 @@ class World:
         self.run_of = np.repeat(np.arange(count), per_run)
         self.ids = np.tile(np.arange(per_run, dtype=np.int64), count)
         self.robot_seeds = np.repeat(np.asarray(self.seeds, dtype=np.int64), per_run)
-        self._seed_key = key_array(self.seed) if count == 1 else self.robot_seeds.view(np.uint64)
+        # The draws' seed as the kernels take it: the run's (1,), or each robot's run's (N,).
+        self.seed_keys = key_array(self.seed) if count == 1 else self.robot_seeds.view(np.uint64)
         self._robot_keys = self.ids.view(np.uint64)
+        self._step_array = np.zeros(1, dtype=np.uint64)
         self.body = s.body if count == 1 else Body(
             np.tile(s.body.radius, count), np.tile(s.body.v_max, count),
             np.tile(s.body.omega_max, count))
@@ -214,6 +216,7 @@ class World:
         self._contacts = [Contacts(per_run) for _ in range(count)]
         self.contacts = self._contacts[0]
         self._found = np.zeros(count, dtype=bool)
+        self._all_found = False
         self._finder = np.full(count, -1, dtype=np.int64)
         self._first_detection = np.full(count, -1, dtype=np.int64)
         self._sent = np.zeros(count, dtype=np.int64)
@@ -277,14 +280,16 @@ class World:
             # The pairs that the rays test serve the contacts of this step's motion too.
             reach, pairs, ranges = observe_rays_kernel(
                 *s.grid.kernel_args, self.truth, self._radii, self._sensor_range,
-                SENSOR_ANGLES, self._seed_key, self._robot_keys, key_array(k), _RAY_NOISE,
+                SENSOR_ANGLES, self.seed_keys, self._robot_keys, self._step_key(k), _RAY_NOISE,
                 self._ray_noise_std, self._parallel, self.runs)
             self._near = (k, reach, pairs)
         readings, ok = self._sample(k) if k % self.samples_every == 0 else (None, self._all_ok)
         air, self._air = self._air, _NOTHING_IN_FLIGHT  # delivered once
         with self.phases('radio'):
             heard = self._deliver(air.sender, air.origin)
-        if len(heard):
+        if len(self.seeds) == 1:
+            self._delivered[0] += len(heard)
+        elif len(heard):
             self._delivered += np.bincount(self.run_of[heard[:, 0]], minlength=len(self.seeds))
         return Observation(k, self.odometry.copy(), ranges, readings, ok, heard, air.sender,
                            air.payload)
@@ -307,10 +312,15 @@ class World:
         if len(self.seeds) > 1 and np.any(np.diff(senders) < 0):
             msg = 'transmit: the senders of runs stepped together must be in ascending order'
             raise SimError(msg)
-        sent = np.bincount(self.run_of[senders[self.alive[senders]]],
-                           minlength=len(self.seeds))
-        self._first_detection[(sent > 0) & (self._first_detection < 0)] = self.step
-        self._sent += sent
+        live = senders[self.alive[senders]]
+        if len(self.seeds) == 1:  # one run: no array operations
+            if len(live) and self._first_detection[0] < 0:
+                self._first_detection[0] = self.step
+            self._sent[0] += len(live)
+        else:
+            sent = np.bincount(self.run_of[live], minlength=len(self.seeds))
+            self._first_detection[(sent > 0) & (self._first_detection < 0)] = self.step
+            self._sent += sent
         origin = self.truth[senders, :2].copy()
         # Beacons of dead senders stay in the payload's numbering but reach nobody.
         origin[~self.alive[senders]] = np.nan
@@ -431,7 +441,7 @@ class World:
             np.ascontiguousarray(v, dtype=np.float64).reshape(-1),
             np.ascontiguousarray(omega, dtype=np.float64).reshape(-1), body.v_max,
             body.omega_max, self.alive, s.run.dt, TOLERANCE, near_reach, near,
-            s.robots.axle_length, self._seed_key, self._robot_keys, key_array(self.step),
+            s.robots.axle_length, self.seed_keys, self._robot_keys, self._step_key(self.step),
             _ODOMETRY, s.robots.odometry_noise, self.distance,
             self._parallel, parallel_for(self.n, MOTION_FACTOR), self.runs)
         if len(self.seeds) == 1:
@@ -442,17 +452,27 @@ class World:
                 contacts.add(wall[a:b], robot[a:b])
 
     def _check_found(self) -> None:
-        if self._found.all():
+        if self._all_found:
             return
         finder = first_within(self.truth, self.alive, *self._target, self.runs)
+        if len(finder) == 1:  # one run (the common case: no array operations)
+            if finder[0] >= 0:
+                self._found[0], self._finder[0], self._all_found = True, finder[0], True
+            return
         new = (finder >= 0) & ~self._found
         self._found |= new
         self._finder[new] = finder[new]
+        self._all_found = bool(self._found.all())
 
     def _apply_kills(self) -> None:
         f = self.faults
         if f.kill and self.step >= f.kill_at_step:
             self.alive[(self.runs[:-1, None] + np.asarray(f.kill)).reshape(-1)] = False
+
+    def _step_key(self, step: int) -> NDArray[np.uint64]:
+        """The step as the kernels' keys take it (one array, rewritten: it is not kept)."""
+        self._step_array[0] = step
+        return self._step_array
 
     def _seed_arg(self) -> int | NDArray[np.int64]:
         """The seed of the draws: the run's, or each robot's run's."""
