@@ -389,7 +389,7 @@ def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArra
 
     Returns the new memory and which robots broadcast a beacon (fresh and code != 000).
     """
-    if not fresh.any():  # nothing to fuse: only this step's bound and gas reading lapse
+    if not np.count_nonzero(fresh):  # nothing to fuse: only the bound and gas reading lapse
         n = len(fresh)
         return FusionMemory(memory.code, memory.normalised, memory.fusion, memory.position,
                             memory.personal_best, memory.personal_best_fusion,

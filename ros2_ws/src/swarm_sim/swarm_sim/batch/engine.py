@@ -153,7 +153,7 @@ def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
             # Where each robot is as it knows it (robust-fusion: the localiser's pose): the
             # place of its reading, its beacon and its range bound, and what it drives on.
             pose = odometry if explore is None else explore.localise(odometry, ranges)
-            sensed = bool(fresh.any())
+            sensed = bool(np.count_nonzero(fresh))
             # Without a fresh reading sense() only lapses the step's bound and gas reading:
             # when they lapsed at the step before, it would change nothing.
             if sensed or lapse:
@@ -176,7 +176,7 @@ def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
             # step elects after it senses), and nothing has changed either since.
             if sensed or len(beacon):
                 memory = hear_pairs(memory, ids, receiver, best, fusion, sender)
-            if broadcast.any():
+            if np.count_nonzero(broadcast):
                 world.transmit(np.flatnonzero(broadcast), (memory.personal_best[broadcast],
                                                 memory.personal_best_fusion[broadcast],
                                                 memory.position[broadcast],

@@ -44,6 +44,7 @@ __all__ = [
     'gas_expected',
     'plume_expected',
     'rf_expected',
+    'sample_readings',
     'sample_signals',
     'sound_expected',
     'walls_crossed',
@@ -447,6 +448,15 @@ def sample_signals(points: NDArray[np.float64], robots: NDArray[np.int64],
     ``seed`` one run's seed, or one per reading (runs stepped together); ``fields``: the
     scenario's roadway fields (for the roadway models).
     """
+    readings = sample_readings(points, robots, period, seed, p, walls, fields)
+    return SignalSample(readings[:, 0].copy(), readings[:, 1].copy(), readings[:, 2].copy())
+
+
+def sample_readings(points: NDArray[np.float64], robots: NDArray[np.int64],
+                    period: int | NDArray[np.int64], seed: int | NDArray[np.int64],
+                    p: SignalParams, walls: NDArray[np.float64] | None = None,
+                    fields: SignalFields | None = None) -> NDArray[np.float64]:
+    """:func:`sample_signals` as one array (N, 3): gas, RSSI, sound (the world's readings)."""
     pts = _points(points)
     n = len(pts)
     periods = np.ascontiguousarray(np.asarray(period, dtype=np.int64).reshape(-1))
@@ -460,14 +470,13 @@ def sample_signals(points: NDArray[np.float64], robots: NDArray[np.int64],
         gas_road = np.ascontiguousarray(fields.gas_at(pts), dtype=np.float64)
     seeds = key_array(int(seed)) if isinstance(seed, int | np.integer) else \
         np.ascontiguousarray(np.asarray(seed, dtype=np.int64).reshape(-1)).view(np.uint64)
-    gas, rssi, sound = _sample_kernel(
+    return _sample_kernel(
         pts, seeds, np.ascontiguousarray(robots, dtype=np.int64).reshape(-1).view(
             np.uint64), periods.view(np.uint64), _SIGNAL_NOISE, *_emission_odds(p),
         gas_road, _plume_params(p), p.gas.noise_ratio, p.rf.power_d0, p.rf.loss_rate, p.rf.d0,
         _walls(walls), p.rf.wall_loss, p.rf.shadowing_std, p.rf.sensitivity,
         p.call.source_energy, p.call.decay, p.call.min_distance, p.call.wall_factor,
         _road(pts, p, fields), p.call.detour_limit, p.call.noise_std, parallel_for(n))
-    return SignalSample(gas, rssi, sound)
 
 
 @njit(cache=True, error_model='numpy')
@@ -480,8 +489,8 @@ def _sample_kernel(points: NDArray[np.float64], seed: NDArray[np.uint64],
                    source_energy: float, decay: float, min_distance: float,
                    wall_factor: float, road: NDArray[np.float64], detour_limit: float,
                    noise_std: float, parallel: bool
-                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`sample_signals` in one call: the emissions, the three noise draws of each
+                   ) -> NDArray[np.float64]:
+    """:func:`sample_readings` in one call: the emissions, the three noise draws of each
     reading, the noise-free models (:func:`_plume_kernel` or the roadway gas given,
     :func:`_rf_kernel`, :func:`_sound_kernel`) and the readings."""
     n = points.shape[0]
@@ -497,12 +506,12 @@ def _sample_kernel(points: NDArray[np.float64], seed: NDArray[np.uint64],
     rf = _rf_kernel(points, plume[0], plume[1], power_d0, loss_rate, d0, walls, wall_loss)
     call = _sound_kernel(points, plume[0], plume[1], source_energy, decay, min_distance,
                          walls, wall_factor, road, detour_limit)
-    gas, rssi, sound = np.empty(n), np.empty(n), np.empty(n)
+    out = np.empty((n, 3))
     for i in range(n):
         e = i % len(rf_on)
-        gas[i] = maximum_one(gas_expected[i] * (1.0 + noise_ratio * noise[i % k, 0]), 0.0)
+        out[i, 0] = maximum_one(gas_expected[i] * (1.0 + noise_ratio * noise[i % k, 0]), 0.0)
         level = rf[i] - shadowing_std * noise[k + i % k, 0]  # Eq. 11: - eta
-        rssi[i] = level if rf_on[e] and level >= sensitivity else -np.inf
+        out[i, 1] = level if rf_on[e] and level >= sensitivity else -np.inf
         heard = call[i] if call_on[e] else 0.0
-        sound[i] = maximum_one(heard + noise_std * noise[2 * k + i % k, 0], 0.0)
-    return gas, rssi, sound
+        out[i, 2] = maximum_one(heard + noise_std * noise[2 * k + i % k, 0], 0.0)
+    return out

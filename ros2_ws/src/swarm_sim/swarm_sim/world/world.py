@@ -33,7 +33,7 @@ from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.world.kernels import advance_kernel, first_within, observe_rays_kernel
 from swarm_sim.world.robots import TOLERANCE, Contacts
-from swarm_sim.world.signals import sample_signals, walls_crossed
+from swarm_sim.world.signals import sample_readings, walls_crossed
 from swarm_sim.world.spatial import grouped_pairs, pairs_between
 from swarm_sim.world.timing import Phases
 
@@ -354,7 +354,7 @@ class World:
     def done(self) -> bool:
         """The run is over (every run): found, every robot lost, or the step limit reached."""
         if len(self.seeds) == 1:
-            return bool(self._found[0]) or not self.alive.any() \
+            return bool(self._found[0]) or not np.count_nonzero(self.alive) \
                 or self.step >= self.scenario.run.max_steps
         return all(r is not None for r in self._results)
 
@@ -394,9 +394,8 @@ class World:
             walls = None
             if s.signals.rf.wall_loss > 0 or s.signals.call.wall_factor < 1:
                 walls = walls_crossed(s.grid, self.truth[:, :2], s.signals.target)
-            sample = sample_signals(self.truth[:, :2], self.ids, period, self._seed_arg(),
-                                    s.signals, walls, s.fields)
-            readings = np.stack([sample.gas, sample.rf_rssi, sample.sound], axis=-1)
+            readings = sample_readings(self.truth[:, :2], self.ids, period, self._seed_arg(),
+                                       s.signals, walls, s.fields)
             if self.faults.sensor_dropout > 0:
                 u = uniform(self._seed_arg(), self.ids, k, Stream.SENSOR_DROPOUT)[:, 0]
                 ok = u >= self.faults.sensor_dropout
