@@ -146,9 +146,14 @@ def bench_engine(n: int, steps: int) -> dict[str, Any]:
     # of a second in all, once): a short run first, long enough to send, hear and elect
     # beacons, so that the rate is the stepping's.
     simulate(tiled_mine(n, 30 if n <= 1000 else 3))
-    t0 = time.perf_counter()
-    result = simulate(s)  # the rate: a run as users run it, nothing timed inside
-    wall = time.perf_counter() - t0
+    # The rate: runs as users run them, nothing timed inside; the median of three (this kind
+    # of virtual machine varies by 10-20 % from one run to the next with its host's load).
+    walls = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        result = simulate(s)
+        walls.append(time.perf_counter() - t0)
+    wall = sorted(walls)[1]
     # Where a step's time goes: the same run again with its phases timed (the timers cost a
     # little, so the shares come from this run and the rate from the first).
     phases = Phases(enabled=True)
@@ -160,6 +165,7 @@ def bench_engine(n: int, steps: int) -> dict[str, Any]:
     rate = result.steps / wall
     return {'robots': n, 'steps': result.steps, 'map_m': list(s.grid.bounds[2:]),
             'build_s': round(build, 3), 'wall_s': round(wall, 3),
+            'rtf_of_three': sorted(round(result.steps / w * s.run.dt, 3) for w in walls),
             'steps_per_s': round(rate, 2), 'rtf': round(rate * s.run.dt, 3),
             'robot_steps_per_s': round(rate * n), 'ms_per_step': per_step,
             'contacts': result.contacts}
@@ -445,13 +451,14 @@ def format_table(r: dict[str, Any]) -> str:
     m = r['machine']
     lines = [f"Machine: {m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB, Python "
              f"{m['python']}, numpy {m['numpy']}; {m['date']}{' (quick)' if r['quick'] else ''}",
-             '', '| engine, N | steps | steps/s | real-time factor | ms/step: rays | signals '
-             '| radio | fusion | PSO/APF | kinematics | other |',
-             '|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|']
+             '', '| engine, N | steps | steps/s | real-time factor (median of 3) | of the 3 '
+             '| ms/step: rays | signals | radio | fusion | PSO/APF | kinematics | other |',
+             '|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|']
     for e in r['engine']:
         ph = e['ms_per_step']
+        three = ', '.join(f'{v:,.1f}' for v in e.get('rtf_of_three', ()))
         lines.append(f"| {e['robots']:,} | {e['steps']} | {e['steps_per_s']:,} | "
-                     f"{e['rtf']:g}x | " + ' | '.join(
+                     f"{e['rtf']:g}x | {three} | " + ' | '.join(
                          f'{ph.get(k, 0.0):.2f}' for k in
                          ('rays', 'signals', 'radio', 'fusion', 'pso_apf', 'kinematics',
                           'other')) + ' |')
