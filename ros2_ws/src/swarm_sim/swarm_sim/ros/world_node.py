@@ -192,7 +192,12 @@ class WorldNode(Node):
             if (self.count_publishers(f'{ns}/cmd_vel') < 1
                     or self.count_publishers(f'{ns}/fusion') < 1
                     or self.count_subscribers(f'{ns}/odom') < 1
-                    or (self.localised and self.count_publishers(f'{ns}/localised') < 1)):
+                    or (self.localised and (
+                        self.count_publishers(f'{ns}/localised') < 1
+                        # the robot's fusion and controller take the localiser's pose: a
+                        # step-0 pose sent before they are matched is lost, and the robot
+                        # never answers step 0 (seen now and then with --processes)
+                        or self.count_subscribers(f'{ns}/localised') < 2))):
                 out.append(f'robot_{i}')
         if self.wait_recorder:
             # The recorder must be matched to everything, or the first steps go unrecorded:
