@@ -117,3 +117,26 @@ def test_each_ablation_is_robust_fusion_with_one_part_taken_out() -> None:
                                'sink_radius') if getattr(s.motion, k) != getattr(full.motion, k)}
         changed |= {'broadcast_always'} if s.fusion != full.fusion else set()
         assert len(changed) == 1, (name, changed)
+
+
+def test_fig14_compares_generations_with_the_papers_time(tmp_path: Path,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    # The paper's Table 4 "time" is in iterative generations: beside it, the left panel must
+    # show our generations, not our control steps (3,000 steps against 278 generations).
+    from matplotlib.figure import Figure
+    from swarm_sim.batch.batch import plot_fig14
+
+    saved: list[Figure] = []
+    monkeypatch.setattr(Figure, 'savefig', lambda fig, *a, **k: saved.append(fig))
+    summary = [{'strategy': 'fusion-pso', 'robots': n, 'mean_steps': 3000.0 - n,
+                'mean_generations': 80.0 - n, 'mean_total_distance_m': 600.0 + n}
+               for n in (3, 5)]
+    plot_fig14(summary, tmp_path / 'a.png', 'with the paper', {3: (278.0, 1930.0),
+                                                               5: (232.0, 2410.0)})
+    plot_fig14(summary, tmp_path / 'b.png', 'alone')
+    with_paper, alone = saved
+    assert list(with_paper.axes[0].lines[0].get_ydata()) == [77.0, 75.0]
+    assert list(with_paper.axes[0].lines[1].get_ydata()) == [278.0, 232.0]
+    assert 'generations' in with_paper.axes[0].get_ylabel()
+    assert list(alone.axes[0].lines[0].get_ydata()) == [2997.0, 2995.0]
+    assert 'steps' in alone.axes[0].get_ylabel()

@@ -202,23 +202,27 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]
 
 def plot_fig14(summary: Sequence[dict[str, Any]], path: Path, title: str,
                paper: dict[int, tuple[float, float]] | None = None) -> None:
-    """Time (steps) and total distance against swarm size, one line per strategy (Fig. 14)."""
+    """Time and total distance against swarm size, one line per strategy (Fig. 14). Time is
+    in control steps; beside the paper's numbers (``paper``: its Table 4), whose time is in
+    iterative generations, in generations (PSO iterations per robot), the comparable unit."""
     from swarm_sim.analysis.plots import pyplot
 
     plt = pyplot()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    time_key = 'mean_generations' if paper else 'mean_steps'
     for strategy in sorted({r['strategy'] for r in summary}):
         rows = sorted((r for r in summary if r['strategy'] == strategy and r['mean_steps'] != ''),
                       key=lambda r: r['robots'])
         n = [r['robots'] for r in rows]
-        a1.plot(n, [r['mean_steps'] for r in rows], 'o-', label=strategy)
+        a1.plot(n, [r[time_key] for r in rows], 'o-', label=strategy)
         a2.plot(n, [r['mean_total_distance_m'] for r in rows], 'o-', label=strategy)
     if paper:
         n = sorted(paper)
         a1.plot(n, [paper[k][0] for k in n], 's--', color='grey', label='paper (Table 4)')
         a2.plot(n, [paper[k][1] for k in n], 's--', color='grey', label='paper (Table 4)')
     a1.set_xlabel('swarm size N')
-    a1.set_ylabel('mean steps to find (found runs)')
+    a1.set_ylabel('mean generations to find (found runs)' if paper
+                  else 'mean steps to find (found runs)')
     a2.set_xlabel('swarm size N')
     a2.set_ylabel('mean total distance (m, found runs)')
     for ax in (a1, a2):
