@@ -45,7 +45,7 @@ from swarm_fusion.ros.node_tools import (
     step_of,
     time_msg,
 )
-from swarm_fusion.ros.qos import STEP, sensor_qos
+from swarm_fusion.ros.qos import ROBOT_LINK, STEP, pose_qos, sensor_qos
 
 __all__ = ['FusionNode', 'main']
 
@@ -121,7 +121,7 @@ class FusionNode(Node):
         self.last_seen: dict[int, tuple[float, float, float]] = {}
         self.counters = _Counters()
 
-        self.pub_state = self.create_publisher(FusionState, 'fusion', STEP)
+        self.pub_state = self.create_publisher(FusionState, 'fusion', ROBOT_LINK)
         self.state_msg = FusionState(robot_id=self.robot_id, weights=[float(w) for w in self.w])
         self.state_msg.header.frame_id = self.frame_id
         self.pub_beacon = self.create_publisher(Beacon, '/swarm/neighbourhood', STEP)
@@ -131,7 +131,8 @@ class FusionNode(Node):
         else:
             self.create_subscription(BeaconArray, 'neighbours', self._on_neighbours, STEP)
         # odom last: when several inputs are ready at once the executor takes them in order.
-        self.create_subscription(Odometry, odom_topic, self._on_odom, sensor_qos(qos_name))
+        self.create_subscription(Odometry, odom_topic, self._on_odom,
+                                 pose_qos(odom_topic, qos_name))
 
     # --- inputs: convert, check, store --------------------------------------------------------
 

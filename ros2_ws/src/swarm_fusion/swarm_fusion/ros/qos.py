@@ -20,7 +20,7 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
-__all__ = ['LATCHED', 'SENSOR_BEST_EFFORT', 'STEP', 'sensor_qos']
+__all__ = ['LATCHED', 'ROBOT_LINK', 'SENSOR_BEST_EFFORT', 'STEP', 'pose_qos', 'sensor_qos']
 
 STEP = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                   durability=DurabilityPolicy.VOLATILE)
@@ -28,6 +28,24 @@ SENSOR_BEST_EFFORT = qos_profile_sensor_data
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+#: A robot's own links between its nodes (the localiser's pose to the fusion and the
+#: controller; the fusion's state, published so for any transient-local reader): reliable, and
+#: transient local with a deep history, so that a node whose subscription is matched late
+#: (processes starting side by side) still gets the first steps' messages instead of waiting
+#: for ever for step 0. Volatile subscribers (the recorder, the controller's fusion input)
+#: match it too.
+ROBOT_LINK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def pose_qos(topic: str, name: str) -> QoSProfile:
+    """The subscription profile of a node's pose topic: the localiser's ``localised``
+    :data:`ROBOT_LINK` (it publishes so), any other (the world's ``odom``, a fleet's own
+    pose) by the ``sensor_qos`` parameter."""
+    return ROBOT_LINK if topic == 'localised' else sensor_qos(name)
 
 
 def sensor_qos(name: str) -> QoSProfile:

@@ -36,7 +36,7 @@ from swarm_fusion.ros.node_tools import (
     step_of,
     time_msg,
 )
-from swarm_fusion.ros.qos import LATCHED, STEP, sensor_qos
+from swarm_fusion.ros.qos import LATCHED, STEP, pose_qos, sensor_qos
 from swarm_msgs.msg import Beacon, BeaconArray, ControllerState, FusionState
 
 from swarm_pso_apf.control import clip_one
@@ -156,7 +156,8 @@ class ControllerNode(Node):
             self.get_logger().warning('localise is set but odom_topic is odom: driving on the '
                                       'raw odometry (start a localiser and set odom_topic: '
                                       'localised)')
-        self.create_subscription(Odometry, odom_topic, self._on_odom, sensor_qos(qos_name))
+        self.create_subscription(Odometry, odom_topic, self._on_odom,
+                                 pose_qos(odom_topic, qos_name))
 
     def _drop(self, what: str) -> None:
         self.dropped += 1

@@ -26,7 +26,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from swarm_fusion.ros.node_tools import StepSlots, declare, run_nodes, step_of
-from swarm_fusion.ros.qos import LATCHED, STEP, sensor_qos
+from swarm_fusion.ros.qos import LATCHED, ROBOT_LINK, sensor_qos
 
 from swarm_pso_apf.geometry import quaternion_of
 from swarm_pso_apf.localise import WallField, track
@@ -60,7 +60,7 @@ class LocaliserNode(Node):
         self.latest_ranges: np.ndarray | None = None
         self.steps: StepSlots[_Step] = StepSlots(_Step)
         self.dropped = 0
-        self.pub = self.create_publisher(Odometry, 'localised', STEP)
+        self.pub = self.create_publisher(Odometry, 'localised', ROBOT_LINK)
         self.create_subscription(OccupancyGrid, '/map', self._on_map, LATCHED)
         self.create_subscription(LaserScan, 'scan', self._on_scan, sensor_qos(qos_name))
         self.create_subscription(Odometry, 'odom', self._on_odom, sensor_qos(qos_name))
