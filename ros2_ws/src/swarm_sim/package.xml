@@ -14,6 +14,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>swarm_msgs</exec_depend>
   <exec_depend>swarm_fusion</exec_depend>
   <exec_depend>swarm_pso_apf</exec_depend>

@@ -16,7 +16,7 @@ from numba import njit
 from numpy.typing import NDArray
 from swarm_fusion.numpy_math import arctan2_into
 
-__all__ = ['SENSOR_ANGLES', 'quaternion_of', 'through_quaternion', 'through_quaternion_kernel',
+__all__ = ['SENSOR_ANGLES', 'odom_in_map', 'quaternion_of', 'through_quaternion', 'through_quaternion_kernel',
            'wrap', 'wrap_angle',
            'wrap_one', 'yaw_of']
 
@@ -56,6 +56,20 @@ def yaw_of(x: float, y: float, z: float, w: float) -> float:
     """Heading (rad) of a quaternion (rotation about z)."""
     fx, fy, fz, fw = (np.float64(v) for v in (x, y, z, w))
     return float(np.arctan2(2.0 * (fw * fz + fx * fy), 1.0 - 2.0 * (fy * fy + fz * fz)))
+
+
+def odom_in_map(truth: NDArray[np.float64], odometry: NDArray[np.float64]
+                ) -> NDArray[np.float64]:
+    """Pose (x, y, yaw) of each robot's odometric frame in the map (REP 105's map -> odom):
+    the planar transform T with T * odometry = truth, rows (N, 3) in, (N, 3) out.
+
+    A robot whose odometry has not drifted has T = identity; the yaw is wrapped to
+    [-pi, pi)."""
+    yaw = wrap_angle(truth[:, 2] - odometry[:, 2])
+    c, s = np.cos(yaw), np.sin(yaw)
+    x = truth[:, 0] - (c * odometry[:, 0] - s * odometry[:, 1])
+    y = truth[:, 1] - (s * odometry[:, 0] + c * odometry[:, 1])
+    return np.stack([x, y, yaw], axis=1)
 
 
 def through_quaternion(yaw: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -19,6 +19,7 @@ GLOBAL_TOPICS: dict[str, str] = {
     '/swarm/markers': 'visualization_msgs/msg/MarkerArray',
     '/swarm/neighbourhood': 'swarm_msgs/msg/Beacon',
     '/swarm/ground_truth': 'swarm_msgs/msg/GroundTruth',
+    '/tf': 'tf2_msgs/msg/TFMessage',
 }
 
 #: Topics in every robot's namespace and their types.

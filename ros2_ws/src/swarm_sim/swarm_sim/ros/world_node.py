@@ -2,7 +2,9 @@
 
 Publishes ``/clock``, ``/map`` (transient local), ``/swarm/status``, ``/swarm/markers``,
 ``/swarm/manifest`` (transient local), ``/swarm/ground_truth`` (every live robot's true pose,
-one message a step) and, per robot ``/robot_<id>/``: ``odom`` (its own drifting estimate,
+one message a step), ``/tf`` (tf2_msgs/TFMessage, every step: ``map -> robot_<id>/odom``, where
+the robot's drifting odometry starts in the map, and ``robot_<id>/odom -> robot_<id>/base_link``,
+its odometry; REP 105) and, per robot ``/robot_<id>/``: ``odom`` (its own drifting estimate,
 Eq. 5), ``scan`` (16 rays, REP 117), ``signals`` (every sampling period) and ``neighbours``
 (the beacons heard): what a robot's drivers and radio would give it. Subscribes per robot
 ``cmd_vel``, ``fusion`` and ``controller_state``, and ``/swarm/neighbourhood``.
@@ -23,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import Point, Twist
+from geometry_msgs.msg import Point, TransformStamped, Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -41,7 +43,8 @@ from swarm_msgs.msg import (
     SearchStatus,
     SignalReadings,
 )
-from swarm_pso_apf.geometry import quaternion_of
+from swarm_pso_apf.geometry import odom_in_map, quaternion_of
+from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_sim.errors import SimError
@@ -150,6 +153,8 @@ class WorldNode(Node):
         self.pub_status = self.create_publisher(SearchStatus, '/swarm/status', STEP)
         self.pub_markers = self.create_publisher(MarkerArray, '/swarm/markers', STEP)
         self.pub_truth = self.create_publisher(GroundTruth, '/swarm/ground_truth', STEP)
+        self.pub_tf = self.create_publisher(TFMessage, '/tf', STEP)
+        self._frames: dict[int, tuple[TransformStamped, TransformStamped]] = {}
         self.pubs: list[dict[str, Any]] = []
         for i in range(self.n):
             ns = robot_ns(i)
@@ -203,7 +208,7 @@ class WorldNode(Node):
             # The recorder must be matched to everything, or the first steps go unrecorded:
             # it says when it has matched every publisher (recorder_ready), and the world
             # sees it among the subscribers of its own and the robots' topics.
-            mine = [self.pub_clock, self.pub_status, self.pub_markers, self.pub_truth,
+            mine = [self.pub_clock, self.pub_status, self.pub_markers, self.pub_truth, self.pub_tf,
                     *(p for pubs in self.pubs for p in pubs.values())]
             theirs = [f'{robot_ns(i)}/{t}' for i in range(self.n)
                       for t in ('cmd_vel', 'fusion', 'controller_state')]
@@ -362,6 +367,7 @@ class WorldNode(Node):
                             y=pose[:, 1].tolist(), yaw=pose[:, 2].tolist())
         truth.header.stamp, truth.header.frame_id = stamp, 'map'
         self.pub_truth.publish(truth)
+        self.pub_tf.publish(self._tf(live, pose, obs.odometry[live], stamp))
         for i in live.tolist():
             ns = f'robot_{i}'
             arr = BeaconArray(step=k, beacons=[inbox[j] for j in heard[cut[i]:cut[i + 1], 1]])
@@ -447,6 +453,27 @@ class WorldNode(Node):
             odom.header.frame_id, odom.child_frame_id = f'{ns}/odom', f'{ns}/base_link'
             self._kept[i] = (scan, odom)
         return self._kept[i]
+
+    def _tf(self, live: np.ndarray, truth: np.ndarray, odometry: np.ndarray, stamp: Any
+            ) -> TFMessage:
+        """/tf of one step: each live robot's map -> odom (the drift) and odom -> base_link
+        (its odometry); the transforms are made once per robot and refilled."""
+        drift = odom_in_map(truth, odometry)
+        out = TFMessage()
+        for row, i in enumerate(live.tolist()):
+            if i not in self._frames:
+                ns = f'robot_{i}'
+                frames = (TransformStamped(), TransformStamped())
+                frames[0].header.frame_id, frames[0].child_frame_id = 'map', f'{ns}/odom'
+                frames[1].header.frame_id, frames[1].child_frame_id = f'{ns}/odom', \
+                    f'{ns}/base_link'
+                self._frames[i] = frames
+            for t, (x, y, yaw) in zip(self._frames[i], (drift[row], odometry[row]), strict=True):
+                t.header.stamp = stamp
+                t.transform.translation.x, t.transform.translation.y = float(x), float(y)
+                t.transform.rotation.z, t.transform.rotation.w = quaternion_of(float(yaw))
+                out.transforms.append(t)
+        return out
 
     def _status(self, stamp: Any) -> SearchStatus:
         w = self.world
