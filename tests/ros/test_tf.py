@@ -29,7 +29,7 @@ def test_odom_in_map_by_hand() -> None:
 
 
 # Runs with only the venv: no ROS overlay on the path, so no tf2_msgs, no workspace types.
-_READ = r'''
+_READ = r"""
 import json, sys
 try:
     import tf2_msgs  # noqa: F401
@@ -69,7 +69,7 @@ with Reader(bag) as r:
         out['odom'].setdefault(c.topic, []).append(
             [p.position.x, p.position.y, p.orientation.z, p.orientation.w])
 print(json.dumps(out))
-'''
+"""
 
 
 def test_the_bag_holds_tf_as_rep_105_says(tmp_path: Path) -> None:

@@ -73,3 +73,28 @@ def test_the_swarm_message_and_legacy_per_robot_odometry_give_the_same_rows(tmp_
         run = read_bag(bag)
         assert sorted(run.truth) == [0, 1] and len(run.truth[0]) == 2 and len(run.truth[1]) == 1
         assert run.truth[0][1].tolist()[1:3] == [1.25, 2.5]
+
+
+def test_fusion_is_set_against_the_true_distance_not_the_estimate() -> None:
+    from types import SimpleNamespace
+
+    from swarm_sim.analysis.bag import BagRun, fusion_against_distance, metrics
+
+    def state(step: int, x: float, y: float, fusion: float) -> Any:
+        ns = round(step * DT * 1e9)
+        return SimpleNamespace(step=step, fusion=fusion, event_code=1 if fusion else 0,
+                               position=SimpleNamespace(x=x, y=y), beacons_rejected=0,
+                               header=SimpleNamespace(stamp=SimpleNamespace(
+                                   sec=ns // 10**9, nanosec=ns % 10**9)))
+
+    # Target at the origin; the robot truly at (3, 4), (6, 8), (0, 1) at steps 0, 1, 2, while
+    # its drifting estimate (the state's position) says (30, 40) and so on.
+    truth = np.array([[0.0, 3.0, 4.0, 0.0], [0.1, 6.0, 8.0, 0.0], [0.2, 0.0, 1.0, 0.0]])
+    run = BagRun(topics={}, truth={0: truth},
+                 manifest={'scenario': 'target: {position: [0.0, 0.0]}'},
+                 fusion={0: [state(0, 30.0, 40.0, 0.5), state(1, 60.0, 80.0, 0.25),
+                             state(2, 0.0, 10.0, 0.0), state(3, 1.0, 1.0, 0.9)]})
+    rows = fusion_against_distance(run)[0]
+    # Step 2 has no detection; step 3 has no ground truth: both left out.
+    assert rows.tolist() == [[0.0, 5.0, 0.5], [1.0, 10.0, 0.25]]
+    assert metrics(run)['fusion_distance_rank_correlation'] is None  # two pairs only

@@ -21,7 +21,7 @@ from swarm_sim.errors import SimError
 from swarm_sim.world.maps import OccupancyMap
 from swarm_sim.world.robots import wall_distance
 
-__all__ = ['BagRun', 'metrics', 'occupancy_of', 'read_bag']
+__all__ = ['BagRun', 'fusion_against_distance', 'metrics', 'occupancy_of', 'read_bag']
 
 
 @dataclass
@@ -87,6 +87,30 @@ def read_bag(path: Path, fusion: bool = False) -> BagRun:
     return run
 
 
+def fusion_against_distance(run: BagRun) -> dict[int, NDArray[np.float64]]:
+    """Per robot, (M, 3) rows step, true distance to the target (m), fusion, for every fusion
+    state with a detection (fusion > 0): the distance from where the robot truly was at that
+    step (the ground truth of the same stamp), not from its drifting estimate. Empty when the
+    bag names no target; a state whose step has no ground truth is left out."""
+    target = run.target
+    out: dict[int, NDArray[np.float64]] = {}
+    for robot, states in run.fusion.items():
+        truth = run.truth.get(robot)
+        rows: list[tuple[float, float, float]] = []
+        if target is not None and truth is not None and len(truth):
+            for st in states:
+                if not st.fusion > 0:
+                    continue
+                t = st.header.stamp.sec + st.header.stamp.nanosec * 1e-9
+                k = int(np.searchsorted(truth[:, 0], t - 1e-6))
+                if k < len(truth) and abs(truth[k, 0] - t) < 1e-6:
+                    rows.append((float(st.step), float(np.hypot(truth[k, 1] - target[0],
+                                                                truth[k, 2] - target[1])),
+                                 float(st.fusion)))
+        out[robot] = np.asarray(rows, dtype=np.float64).reshape(-1, 3)
+    return out
+
+
 def occupancy_of(grid_msg: Any) -> OccupancyMap:
     """The OccupancyMap of a nav_msgs/OccupancyGrid."""
     values = np.asarray(grid_msg.data, dtype=np.int8).reshape(grid_msg.info.height,
@@ -127,18 +151,14 @@ def metrics(run: BagRun) -> dict[str, Any]:
         gap[:, np.arange(n), np.arange(n)] = np.inf
         robot_gap = float(gap.min())
     first = -1
-    pairs: list[tuple[float, float]] = []
-    target = run.target
     for states in run.fusion.values():
         for st in states:
             if st.event_code and (first < 0 or st.step < first):
                 first = int(st.step)
-            if target is not None and st.fusion > 0:
-                pairs.append((float(np.hypot(st.position.x - target[0],
-                                             st.position.y - target[1])), float(st.fusion)))
     corr = None
-    if len(pairs) > 2:
-        arr = np.asarray(pairs)
+    arr = np.concatenate([a[:, 1:] for a in fusion_against_distance(run).values()]) \
+        if run.fusion else np.zeros((0, 2))
+    if len(arr) > 2:
         ranks = np.argsort(np.argsort(arr, axis=0), axis=0).astype(float)
         corr = float(np.corrcoef(ranks[:, 0], ranks[:, 1])[0, 1])
     return {

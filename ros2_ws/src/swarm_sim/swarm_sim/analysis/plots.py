@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from swarm_sim.analysis.bag import BagRun, occupancy_of, read_bag
+from swarm_sim.analysis.bag import BagRun, fusion_against_distance, occupancy_of, read_bag
 from swarm_sim.world.maps import OccupancyMap
 
 __all__ = ['animate', 'draw_map', 'plot_bag', 'plot_fields', 'plot_fusion', 'plot_trajectories',
@@ -98,14 +98,11 @@ def plot_fusion(run: BagRun, out: Path) -> None:
     """Fusion over time per robot, and fusion against the true distance to the target."""
     plt = pyplot()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.4))
-    target = run.target
+    against = fusion_against_distance(run)
     for robot, states in sorted(run.fusion.items()):
         t = [s.step for s in states]
         a1.plot(t, [s.fusion for s in states], lw=0.8, label=f'robot {robot}')
-        if target is not None:
-            d = [float(np.hypot(s.position.x - target[0], s.position.y - target[1]))
-                 for s in states if s.fusion > 0]
-            a2.scatter(d, [s.fusion for s in states if s.fusion > 0], s=6, alpha=0.5)
+        a2.scatter(against[robot][:, 1], against[robot][:, 2], s=6, alpha=0.5)
     a1.set_xlabel('step')
     a1.set_ylabel('fusion')
     a1.legend(fontsize=8)

@@ -171,12 +171,15 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def table(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
-    """Rows as an aligned text table with a header (numbers right-aligned)."""
+    """Rows as an aligned text table with a header (numbers right-aligned; a value that does
+    not exist, such as the mean steps of a configuration that never found, is '-')."""
     cells = [[str(c) for c in columns]]
-    cells += [['' if r.get(c) is None else str(r.get(c)) for c in columns] for r in rows]
+    cells += [['-' if r.get(c) is None else str(r.get(c)) for c in columns] for r in rows]
     width = [max(len(row[i]) for row in cells) for i in range(len(columns))]
 
     def numeric(text: str) -> bool:
+        if text == '-':
+            return True
         try:
             float(text)
         except ValueError:

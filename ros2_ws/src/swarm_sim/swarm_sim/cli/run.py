@@ -85,24 +85,39 @@ def _launch(args: argparse.Namespace, part: str) -> int:
 
 
 def print_summary(summary: dict[str, Any]) -> None:
-    """The end-of-run summary on the terminal."""
-    if 'steps' not in summary:
-        print(f"no outcome: {summary.get('summary_missing', 'no summary')}")
+    """The end-of-run summary on the terminal: what the run has, and only that."""
+    interrupted = bool(summary.get('interrupted'))
+    if 'steps' not in summary or not summary.get('started', True):
+        if interrupted:
+            waiting = summary.get('waiting_for')
+            why = (f" (the world was waiting for {', '.join(waiting)})" if waiting
+                   else '' if 'steps' in summary else ' (the world node was not up yet)')
+            print(f'interrupted before step 0{why}: nothing was run')
+        else:
+            print(f"no outcome: {summary.get('summary_missing', 'the run did not start')}")
+        if 'bag' in summary:
+            print(f"bag:            {summary['bag']} (no step in it)")
         return
-    found = summary['found']
+
+    def shown(key: str, fmt: str = '{}') -> str:
+        value = summary.get(key)
+        return 'unknown' if value is None else fmt.format(value)
+
+    found = summary.get('found')
     lines = [
-        f"found:          {'yes, by robot ' + str(summary['finder']) if found else 'no'}",
-        f"steps:          {summary['steps']}",
-        f"sim time:       {summary['sim_time_s']} s",
-        f"total distance: {summary['total_distance_m']:.1f} m",
-        f"contacts:       {summary['contacts']} (wall {summary['wall_contacts']}, "
-        f"robot {summary['robot_contacts']})",
-        f"robots lost:    {summary['robots_lost'] or 'none'}",
+        f"found:          {'yes, by robot ' + shown('finder') if found else 'no'}",
+        f"steps:          {shown('steps')}",
+        f"sim time:       {shown('sim_time_s', '{} s')}",
+        f"total distance: {shown('total_distance_m', '{:.1f} m')}",
+        f"contacts:       {shown('contacts')} (wall {shown('wall_contacts')}, "
+        f"robot {shown('robot_contacts')})",
+        f"robots lost:    {summary.get('robots_lost') or 'none'}",
     ]
     if 'bag' in summary:
         lines.append(f"bag:            {summary['bag']}")
-    if summary.get('interrupted'):
-        lines.insert(0, 'interrupted: the run folder holds the run up to the signal')
+    if interrupted:
+        lines.insert(0, f"interrupted at step {shown('steps')}: the run folder holds the run "
+                        'up to the signal')
     print('\n'.join(lines))
 
 

@@ -79,6 +79,20 @@ def _analyze_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--animate', type=Path, metavar='FILE.gif', help='render the run')
 
 
+def plain(value: Any) -> str:
+    """A metric as a person reads it: yes/no, 'none', lists and per-robot maps without
+    Python's brackets and quotes (``--json`` keeps the structure)."""
+    if isinstance(value, bool):
+        return 'yes' if value else 'no'
+    if value is None:
+        return 'none'
+    if isinstance(value, dict):
+        return ', '.join(f'{k}: {plain(v)}' for k, v in value.items()) or 'none'
+    if isinstance(value, (list, tuple)):
+        return ', '.join(plain(v) for v in value) or 'none'
+    return str(value)
+
+
 def _analyze(args: argparse.Namespace) -> int:
     from swarm_sim.analysis.bag import metrics, read_bag
     from swarm_sim.analysis.plots import animate, plot_bag, plot_fusion
@@ -90,7 +104,7 @@ def _analyze(args: argparse.Namespace) -> int:
     else:
         for key, value in m.items():
             if key != 'topics':
-                print(f'{key + ":":34} {value}')
+                print(f'{key + ":":34} {plain(value)}')
         if m['contacts']:
             print(f'CONTACTS: {m["wall_contacts"]} with walls, {m["robot_contacts"]} between '
                   'robots')

@@ -426,8 +426,11 @@ class WorldNode(Node):
     def summary(self) -> dict[str, Any]:
         """The run's outcome (:class:`RunResult`) and what only the graph knows."""
         c = self.counters
+        # A run stopped before step 0 (still waiting for its nodes) has run nothing: say so.
+        waiting = {} if self.started else {'waiting_for': self.missing()}
         return {
-            **self.world.result().as_dict(), 'mode': self.mode,
+            **self.world.result().as_dict(), 'mode': self.mode, 'started': self.started,
+            **waiting,
             'cmd_vel_rejected': c.cmd_rejected, 'beacons_late': c.beacons_late,
             'beacons_unknown_sender': c.beacons_unknown,
             'wall_time_s': round(time.monotonic() - self.t_start, 3),
