@@ -13,7 +13,7 @@ __all__ = ['main']
 
 
 def _build_parser() -> OneLineParser:
-    from swarm_sim.cli import run, sweeps, tools
+    from swarm_sim.cli import replay, run, sweeps, tools
     from swarm_sim.paper import register as register_paper
 
     parser = OneLineParser(
@@ -21,7 +21,8 @@ def _build_parser() -> OneLineParser:
         description='PSO-type swarm robotic search on ROS 2 Jazzy: reproduce the paper, '
         'run and analyse searches.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
-    for command in (*run.COMMANDS, tools.COMMANDS[0], *sweeps.COMMANDS, *tools.COMMANDS[1:]):
+    for command in (*run.COMMANDS, tools.COMMANDS[0], *sweeps.COMMANDS, *tools.COMMANDS[1:],
+                    *replay.COMMANDS):
         p = sub.add_parser(command.name, help=command.help, description=command.description)
         command.add_arguments(p)
         p.set_defaults(handler=command.run)

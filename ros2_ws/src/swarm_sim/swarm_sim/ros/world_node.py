@@ -179,7 +179,7 @@ class WorldNode(Node):
             s.path, s.seed, self.mode, self.n, s.run.max_steps,
             {'beacon_loss': faults.beacon_loss, 'occlusion': faults.occlusion,
              'sensor_dropout': faults.sensor_dropout, 'kill': list(faults.kill),
-             'kill_at_step': faults.kill_at_step})
+             'kill_at_step': faults.kill_at_step}, strategy=s.strategy)
         self.pub_manifest.publish(String(data=self.manifest_text))
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.t_start = time.monotonic()
