@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from swarm_sim.batch.engine import simulate_runs
+from swarm_sim.errors import SimError
 from swarm_sim.progress import progress
 from swarm_sim.scenario.scenario import Scenario, load_scenario
 from swarm_sim.scenario.strategies import apply_strategy
@@ -97,17 +98,26 @@ def _indexed(item: tuple[list[int], list[Job]]) -> tuple[list[int], list[dict[st
     return item[0], _run_group(item[1])
 
 
+def _indexed_one_thread(item: tuple[list[int], list[Job]]
+                        ) -> tuple[list[int], list[dict[str, Any]]]:
+    """:func:`_indexed` on a Dask worker: its kernels on one thread (the worker's task threads
+    side by side are the parallelism)."""
+    _one_thread()
+    return _indexed(item)
+
+
 def run_batch(jobs: Sequence[Job], workers: int = 1, desc: str = 'runs',
-              on_result: Callable[[int, dict[str, Any]], None] | None = None
-              ) -> list[dict[str, Any]]:
+              on_result: Callable[[int, dict[str, Any]], None] | None = None,
+              scheduler: str | None = None) -> list[dict[str, Any]]:
     """Every job's result, in the order of ``jobs``; ``on_result(index, row)`` is called as
     each run ends (in the order they end), e.g. to keep what is done when interrupted.
 
     Runs of one configuration step together, a few at a time (:func:`_groups`): each run's
-    row is the one it has alone, whatever the grouping and the number of workers.
+    row is the one it has alone, whatever the grouping and the number of workers. With
+    ``scheduler`` (a Dask distributed scheduler's address, ``tcp://host:8786``) the groups run
+    on that cluster's workers instead of ``workers`` local processes: the same rows.
     """
     results: list[dict[str, Any] | None] = [None] * len(jobs)
-    groups = [(g, [jobs[i] for i in g]) for g in _groups(jobs, workers)]
     with progress(total=len(jobs), desc=desc, unit='run') as bar:
         def done(indices: list[int], rows: list[dict[str, Any]]) -> None:
             for i, row in zip(indices, rows, strict=True):
@@ -116,15 +126,51 @@ def run_batch(jobs: Sequence[Job], workers: int = 1, desc: str = 'runs',
                     on_result(i, row)
             bar.update(len(rows))
 
-        if workers <= 1:
-            for item in groups:
+        if scheduler is not None:
+            _run_on_cluster(jobs, scheduler, done)
+        elif workers <= 1:
+            for item in [(g, [jobs[i] for i in g]) for g in _groups(jobs, workers)]:
                 done(*_indexed(item))
         else:
+            groups = [(g, [jobs[i] for i in g]) for g in _groups(jobs, workers)]
             ctx = multiprocessing.get_context('spawn')
             with ctx.Pool(workers, initializer=_one_thread) as pool:
                 for indices, rows in pool.imap_unordered(_indexed, groups):
                     done(indices, rows)
     return [r for r in results if r is not None]
+
+
+def _run_on_cluster(jobs: Sequence[Job], scheduler: str,
+                    done: Callable[[list[int], list[dict[str, Any]]], None]) -> None:
+    """The groups of ``jobs`` as tasks of the Dask cluster at ``scheduler``, ``done`` called
+    as each ends. Scenario files are read by the workers: shipped names work on any worker
+    with the project set up, a path must exist there too (a shared folder)."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:  # pragma: no cover - it is in requirements.lock
+        msg = '--scheduler needs dask distributed (pip install "dask[distributed]")'
+        raise SimError(msg) from None
+    try:
+        client = Client(scheduler, timeout='10s', set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as err:
+        msg = f'--scheduler: cannot reach a Dask scheduler at {scheduler} ({err})'
+        raise SimError(msg) from None
+    try:
+        threads = sum(client.nthreads().values())
+        if threads < 1:
+            msg = f'--scheduler: the cluster at {scheduler} has no workers'
+            raise SimError(msg)
+        groups = [(g, [jobs[i] for i in g]) for g in _groups(jobs, threads)]
+        futures = [client.submit(_indexed_one_thread, item, pure=False) for item in groups]
+        try:
+            with client.as_current():
+                for future in as_completed(futures):
+                    done(*future.result())
+        except BaseException:
+            client.cancel(futures)
+            raise
+    finally:
+        client.close()
 
 
 def read_runs(path: Path) -> list[dict[str, Any]]:

@@ -37,13 +37,13 @@ def conditions(robots: int) -> list[Condition]:
 
 
 def report(scenario: str, robots: int, repeats: int, seed: int, kill_at_step: int, jobs: int,
-           out: Path) -> list[dict[str, Any]]:
+           out: Path, scheduler: str | None = None) -> list[dict[str, Any]]:
     """Run every condition; returns one summary row per condition."""
     conds = conditions(robots)
     batch = [Job(scenario, 'fusion-pso', robots, seed + r,
                  Faults(beacon_loss=c.beacon_loss, kill=c.kill, kill_at_step=kill_at_step))
              for c in conds for r in range(repeats)]
-    rows = run_batch(batch, jobs, desc='fault runs')
+    rows = run_batch(batch, jobs, desc='fault runs', scheduler=scheduler)
     for i, row in enumerate(rows):
         row['condition'] = conds[i // repeats].label
     out.mkdir(parents=True, exist_ok=True)

@@ -88,7 +88,8 @@ def write_scenarios(folder: Path, entries: Sequence[Entry] = SUITE) -> dict[str,
 
 def run_suite(strategies: Sequence[str], repeats: int, robots: int, seed: int, jobs: int,
               out: Path, max_steps: int | None = None, resume: bool = False,
-              scenarios: Sequence[str] | None = None) -> list[dict[str, Any]]:
+              scenarios: Sequence[str] | None = None, scheduler: str | None = None
+              ) -> list[dict[str, Any]]:
     """Run every strategy on every entry; write the files; return suite.csv's rows.
 
     Each run's row is added to ``DIR/runs.csv`` as soon as it ends, so an interrupted suite
@@ -135,7 +136,8 @@ def run_suite(strategies: Sequence[str], repeats: int, robots: int, seed: int, j
             writer.writerow(row)
             f.flush()
 
-        fresh = run_batch(batch, jobs, desc='suite runs', on_result=add)
+        fresh = run_batch(batch, jobs, desc='suite runs', on_result=add,
+                          scheduler=scheduler)
     for key, row in zip(todo, fresh, strict=True):
         kept[key] = row
     rows = [kept[k] for k in keys]

@@ -57,7 +57,7 @@ def _play(args: argparse.Namespace) -> int:
     n = sum(result.published.values())
     print(f'{"stopped" if result.interrupted else "played"}: {n:,} messages on '
           f'{len(result.published)} topics, {result.sim_span_s:.1f} s of sim time'
-          + (f', {result.passes} passes' if args.loop else ''))
+          + (f', {result.passes} complete passes' if args.loop else ''))
     return 130 if result.interrupted else 0
 
 

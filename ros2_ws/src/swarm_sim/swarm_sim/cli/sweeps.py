@@ -9,6 +9,7 @@ from swarm_sim.cli.options import (
     Command,
     add_fault_options,
     add_scenario,
+    add_scheduler,
     add_swarm_options,
     at_least,
     faults_of,
@@ -22,6 +23,7 @@ def _jobs_and_out(p: argparse.ArgumentParser) -> None:
     p.add_argument('--repeats', type=at_least(1), default=10, help='runs per size (default 10)')
     p.add_argument('--jobs', type=at_least(1), default=1, help='parallel processes (default 1)')
     p.add_argument('--out', type=Path, required=True, metavar='DIR', help='output folder')
+    add_scheduler(p)
 
 
 def _batch_arguments(p: argparse.ArgumentParser) -> None:
@@ -53,7 +55,7 @@ def _batch(args: argparse.Namespace) -> int:
     jobs = [Job(str(first.path), st, n, args.seed + r, faults, args.max_steps)
             for st in args.strategy for n in sizes for r in range(args.repeats)]
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = run_batch(jobs, args.jobs)
+    rows = run_batch(jobs, args.jobs, scheduler=args.scheduler)
     summary = summarise(rows)
     write_csv(args.out / 'runs.csv', rows, RUN_COLUMNS)
     write_csv(args.out / 'summary.csv', summary, SUMMARY_COLUMNS)
@@ -81,7 +83,7 @@ def _faults(args: argparse.Namespace) -> int:
 
     s = scenario_of(args)
     report(str(s.path), args.robots, args.repeats, args.seed, args.kill_at_step, args.jobs,
-           args.out)
+           args.out, scheduler=args.scheduler)
     print((args.out / 'faults.md').read_text(), end='')
     print(f'wrote {args.out}/runs.csv, faults.md, faults.png')
     return 0
@@ -116,7 +118,8 @@ def _suite(args: argparse.Namespace) -> int:
         msg = f'unknown strategy {bad[0]!r} (known: {", ".join(known)})'
         raise SimError(msg)
     rows = run_suite(args.strategy, args.repeats, args.robots, args.seed, args.jobs, args.out,
-                     args.max_steps, resume=args.resume, scenarios=args.scenarios)
+                     args.max_steps, resume=args.resume, scenarios=args.scenarios,
+                     scheduler=args.scheduler)
     print(table(rows, SUITE_COLUMNS))
     print(f'wrote {args.out}/runs.csv, suite.csv, suite.md, suite.png, scenarios/')
     return 0

@@ -16,6 +16,7 @@ from swarm_sim.batch.batch import (
     summarise,
     write_csv,
 )
+from swarm_sim.cli.options import add_scheduler
 from swarm_sim.scenario.scenario import load_scenario
 from swarm_sim.world.world import Faults
 
@@ -33,6 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
                         help='parallel processes (default: all cores)')
     parser.add_argument('--scenario', default='fig10_mine', help='scenario (fig10_mine)')
+    add_scheduler(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -42,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     s = load_scenario(args.scenario)
     jobs = [Job(args.scenario, 'fusion-pso', n, args.seed + r, Faults())
             for n in PAPER for r in range(args.repeats)]
-    rows = run_batch(jobs, args.jobs, desc='table4')
+    rows = run_batch(jobs, args.jobs, desc='table4', scheduler=args.scheduler)
     summary = summarise(rows)
     write_csv(out / 'runs.csv', rows, RUN_COLUMNS)
     write_csv(out / 'summary.csv', summary, SUMMARY_COLUMNS)

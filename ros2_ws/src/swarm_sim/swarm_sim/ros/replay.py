@@ -60,7 +60,7 @@ class PlayResult:
     """What a play published."""
 
     published: dict[str, int] = field(default_factory=dict)
-    passes: int = 0
+    passes: int = 0  # complete passes through the bag
     interrupted: bool = False
     sim_span_s: float = 0.0
 
@@ -175,7 +175,7 @@ def play(bag: Path, opts: PlayOptions, on_start: Callable[[], None] | None = Non
                 while not stop['flag']:
                     _one_pass(reader, chosen, pubs, clock_pub, has_clock, opts, stop, result,
                               bar)
-                    result.passes += 1
+                    result.passes += not stop['flag']
                     if not opts.loop:
                         break
             for pub in by_topic.values():  # the last messages reach every reader
