@@ -146,12 +146,13 @@ def _run_on_cluster(jobs: Sequence[Job], scheduler: str,
     as each ends. Scenario files are read by the workers: shipped names work on any worker
     with the project set up, a path must exist there too (a shared folder)."""
     try:
-        from distributed import Client, as_completed
+        import distributed
     except ImportError:  # pragma: no cover - it is in requirements.lock
         msg = '--scheduler needs dask distributed (pip install "dask[distributed]")'
         raise SimError(msg) from None
+    dask: Any = distributed  # untyped
     try:
-        client = Client(scheduler, timeout='10s', set_as_default=False)
+        client = dask.Client(scheduler, timeout='10s', set_as_default=False)
     except (OSError, TimeoutError, ValueError) as err:
         msg = f'--scheduler: cannot reach a Dask scheduler at {scheduler} ({err})'
         raise SimError(msg) from None
@@ -164,7 +165,7 @@ def _run_on_cluster(jobs: Sequence[Job], scheduler: str,
         futures = [client.submit(_indexed_one_thread, item, pure=False) for item in groups]
         try:
             with client.as_current():
-                for future in as_completed(futures):
+                for future in dask.as_completed(futures):
                     done(*future.result())
         except BaseException:
             client.cancel(futures)

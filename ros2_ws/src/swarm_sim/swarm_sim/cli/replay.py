@@ -93,6 +93,83 @@ def _rerun(args: argparse.Namespace) -> int:
     return 1
 
 
+
+
+def port_number(text: str) -> int:
+    """An argparse type: a TCP port, 1-65535."""
+    try:
+        value = int(text)
+    except ValueError:
+        msg = f'expected a port number, got {text!r}'
+        raise argparse.ArgumentTypeError(msg) from None
+    if not 1 <= value <= 65535:
+        msg = f'a port is 1-65535, got {value}'
+        raise argparse.ArgumentTypeError(msg)
+    return value
+
+
+def _view_arguments(p: argparse.ArgumentParser) -> None:
+    from swarm_sim.ros.foxglove_view import DEFAULT_PORT
+
+    p.add_argument('port', type=port_number, nargs='?', default=DEFAULT_PORT, metavar='PORT',
+                   help=f'WebSocket port (default {DEFAULT_PORT})')
+    p.add_argument('--host', default='127.0.0.1',
+                   help='address to listen on (default 127.0.0.1: this machine only; 0.0.0.0: '
+                        'every interface)')
+    p.add_argument('--write-layout', type=Path, metavar='FILE',
+                   help='write a Foxglove layout for --robots robots to FILE and exit')
+    p.add_argument('--robots', type=int, default=5, help='robots in the layout (default 5)')
+
+
+def _view(args: argparse.Namespace) -> int:
+    import os
+    import signal
+
+    if args.write_layout is not None:
+        from swarm_sim.ros.foxglove_layout import layout_json
+
+        args.write_layout.parent.mkdir(parents=True, exist_ok=True)
+        args.write_layout.write_text(layout_json(args.robots))
+        print(f'wrote {args.write_layout} (Foxglove: Layouts > Import from file)')
+        return 0
+    import rclpy
+    from rclpy.task import Future
+    from swarm_fusion.ros.node_tools import make_executor
+
+    from swarm_sim.ros.foxglove_view import FoxgloveView
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')),
+               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    stop: Future = Future()
+
+    def on_signal(signum: int, frame: object) -> None:
+        if not stop.done():
+            stop.set_result(True)
+
+    old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    node = rclpy.create_node('swarm_view', context=context)
+    view = None
+    try:
+        view = FoxgloveView(node, args.port, args.host)
+        view.discover()
+        print(f'swarm view: serving ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")} on '
+              f'ws://{args.host}:{view.port} (Foxglove: Open connection > Foxglove WebSocket); '
+              'Ctrl-C stops', flush=True)
+        executor = make_executor(context)
+        executor.add_node(node)
+        while not stop.done():
+            executor.spin_until_future_complete(stop, timeout_sec=0.5)
+    finally:
+        if view is not None:
+            view.close()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+    return 0
+
+
 COMMANDS = (
     Command('play', "republish a recorded run (as 'ros2 bag play'), paced by its sim time",
             'Republish the messages of a bag into the ROS domain of the environment '
@@ -108,4 +185,10 @@ COMMANDS = (
             "run's parameters (params.yaml beside the bag, or the bag's manifest), --params "
             'over them.',
             _rerun_arguments, _rerun),
+    Command('view', 'serve the running graph to Foxglove (WebSocket), as foxglove_bridge',
+            'Serve every topic of the ROS graph in the domain of the environment '
+            '(ROS_DOMAIN_ID) over the Foxglove WebSocket protocol, with its ROS 2 message '
+            'definition: open ws://HOST:PORT in Foxglove (Open connection > Foxglove '
+            'WebSocket) and import the layout of --write-layout. Until Ctrl-C.',
+            _view_arguments, _view),
 )

@@ -39,6 +39,16 @@ def _recorded(p: argparse.ArgumentParser) -> None:
                    'default 60)')
     p.add_argument('--plot', action=argparse.BooleanOptionalAction, default=True,
                    help='draw DIR/trajectories.png (default: yes)')
+    from swarm_sim.cli.replay import port_number
+    from swarm_sim.ros.foxglove_view import DEFAULT_PORT
+
+    p.add_argument('--foxglove', type=port_number, nargs='?', const=DEFAULT_PORT,
+                   metavar='PORT', help='serve the run live to Foxglove over its WebSocket '
+                   f'protocol on PORT (default {DEFAULT_PORT}); layout: '
+                   'docs/foxglove/swarm-search.json')
+    p.add_argument('--foxglove-host', default='127.0.0.1', metavar='HOST',
+                   help='address the live view listens on (default 127.0.0.1: this machine '
+                   'only)')
 
 
 def _run_arguments(p: argparse.ArgumentParser) -> None:
@@ -65,7 +75,8 @@ def _options(args: argparse.Namespace, part: str) -> Any:
     return RunOptions(mode=args.mode, processes=getattr(args, 'processes', False),
                       engine=getattr(args, 'engine', False), record=args.record,
                       faults=faults_of(args), lost_timeout=args.lost_timeout,
-                      start_timeout=args.start_timeout, part=part, plot=args.plot)
+                      start_timeout=args.start_timeout, part=part, plot=args.plot,
+                      foxglove=args.foxglove, foxglove_host=args.foxglove_host)
 
 
 def _launch(args: argparse.Namespace, part: str) -> int:

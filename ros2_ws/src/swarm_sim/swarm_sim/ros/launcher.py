@@ -58,10 +58,15 @@ class RunOptions:
     robot_id: int = 0
     start_timeout: float = 60.0  # how long the world waits for the robots to appear (s)
     plot: bool = True  # draw <run>/trajectories.png
+    foxglove: int | None = None  # serve the run live to Foxglove on this port
+    foxglove_host: str = '127.0.0.1'
 
     def __post_init__(self) -> None:
         if self.mode not in ('lockstep', 'realtime'):
             msg = f"mode must be 'lockstep' or 'realtime', got {self.mode!r}"
+            raise SimError(msg)
+        if self.engine and self.foxglove is not None:
+            msg = '--foxglove shows a ROS graph: not with --engine'
             raise SimError(msg)
         if self.engine and (self.processes or self.mode != 'lockstep' or self.part != 'all'):
             msg = '--engine runs the lockstep run headless: not with --processes or realtime'
@@ -226,6 +231,7 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
                signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     nodes: list[Any] = []
     recorder = None
+    view: Any = None
     interrupted = False
     stop = {'flag': False}
 
@@ -251,6 +257,16 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
         world = WorldNode(scenario=s, context=context,
                           parameter_overrides=_overrides(params['/world']))
         nodes.append(world)
+        if opts.foxglove is not None:
+            from swarm_sim.ros.foxglove_view import FoxgloveView
+            from swarm_sim.ros.topics import run_topics
+
+            nodes.append(rclpy.create_node('swarm_view', context=context))
+            view = FoxgloveView(nodes[-1], opts.foxglove, opts.foxglove_host,
+                                topics=run_topics(s.robots.count))
+            if not opts.quiet:
+                print(f'swarm run: live view on ws://{opts.foxglove_host}:{view.port} '
+                      '(Foxglove: Open connection > Foxglove WebSocket)', flush=True)
         executor = make_executor(context)
         for n in nodes:
             executor.add_node(n)
@@ -280,6 +296,8 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
     finally:
         if recorder is not None:
             recorder.close()
+        if view is not None:
+            view.close()
         _tear_down(nodes, context, old)
     return interrupted
 
@@ -459,6 +477,12 @@ def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path,
                 start(f'localiser_{i}', [_executable('swarm_pso_apf', 'localiser'), '--ros-args',
                                          '-r', f'__ns:={robot_ns(i)}', '--params-file',
                                          params_file])
+        if opts.foxglove is not None:
+            start('view', [_executable('swarm_sim', 'swarm'), 'view', str(opts.foxglove),
+                           '--host', opts.foxglove_host])
+            if not opts.quiet:
+                print(f'swarm run: live view on ws://{opts.foxglove_host}:{opts.foxglove} '
+                      f'(process view, log {logs / "view.log"})', flush=True)
         world = start('world', [_executable('swarm_sim', 'world'), '--ros-args',
                                 '--params-file', params_file])
         summary = run_dir / 'summary.json'
@@ -481,6 +505,10 @@ def _run_processes(s: Scenario, opts: RunOptions, run_dir: Path,
                     if name == 'recorder':  # without a recorder nothing is kept: stop
                         msg = f'recorder exited with code {code} (see {logs / "recorder.log"})'
                         raise SimError(msg)
+                    if name == 'view':  # the run goes on without its live view
+                        dead.add(name)
+                        print(f'swarm run: the live view exited with code {code} (see '
+                              f'{logs / "view.log"})', flush=True)
                     if name.startswith(('robot_', 'localiser_')):  # the world marks it lost
                         dead.add(name)
                         if not opts.quiet:
