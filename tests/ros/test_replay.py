@@ -48,7 +48,10 @@ def test_play_delivers_every_recorded_message_in_order(recorded: Path) -> None:
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     try:
-        proc = subprocess.Popen(['swarm', 'play', str(recorded), '--rate', '20'],
+        # --wait-for: discovery on a busy machine takes seconds; the first message must not
+        # go out before the listener is matched.
+        proc = subprocess.Popen(['swarm', 'play', str(recorded), '--rate', '20', '--wait-for',
+                                 '/robot_0/odom,/clock'],
                                 env=dict(os.environ, ROS_DOMAIN_ID=str(fresh)),
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         while proc.poll() is None:

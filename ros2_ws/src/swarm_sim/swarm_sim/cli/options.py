@@ -9,6 +9,7 @@ swarm, the faults), and turned into the data classes that validate them (:class:
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -20,7 +21,7 @@ from swarm_sim.world.world import Faults
 
 __all__ = ['Command', 'OneLineParser', 'add_fault_options', 'add_scenario', 'add_scheduler',
            'add_swarm_options',
-           'at_least', 'faults_of', 'int_list', 'scenario_of']
+           'at_least', 'faults_of', 'finite_number', 'int_list', 'port_number', 'scenario_of']
 
 
 @dataclass(frozen=True)
@@ -51,19 +52,38 @@ def add_scheduler(p: argparse.ArgumentParser) -> None:
                         'cluster")')
 
 
-def at_least(low: int) -> Callable[[str], int]:
-    """An argparse type: an integer >= ``low``."""
+def at_least(low: int, high: int | None = None, what: str = 'an integer'
+             ) -> Callable[[str], int]:
+    """An argparse type: an integer >= ``low`` (and <= ``high`` if given)."""
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            msg = f'expected an integer, got {text!r}'
+            msg = f'expected {what}, got {text!r}'
             raise argparse.ArgumentTypeError(msg) from None
-        if value < low:
-            msg = f'must be at least {low}, got {value}'
+        if value < low or (high is not None and value > high):
+            msg = f'must be at least {low}, got {value}' if high is None else \
+                f'must be {low}-{high}, got {value}'
             raise argparse.ArgumentTypeError(msg)
         return value
     return parse
+
+
+#: An argparse type: a TCP port.
+port_number = at_least(1, 65535, 'a port number')
+
+
+def finite_number(text: str) -> float:
+    """An argparse type: a finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        msg = f'expected a number, got {text!r}'
+        raise argparse.ArgumentTypeError(msg) from None
+    if not math.isfinite(value):
+        msg = f'expected a finite number, got {text!r}'
+        raise argparse.ArgumentTypeError(msg)
+    return value
 
 
 def int_list(low: int | None = None) -> Callable[[str], tuple[int, ...]]:

@@ -4,41 +4,32 @@ live view."""
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
-from swarm_sim.cli.options import Command
+from swarm_sim.cli.options import Command, finite_number, port_number
 
 __all__ = ['COMMANDS']
 
 
-def _number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        msg = f'expected a number, got {text!r}'
-        raise argparse.ArgumentTypeError(msg) from None
-    if not math.isfinite(value):
-        msg = f'expected a finite number, got {text!r}'
-        raise argparse.ArgumentTypeError(msg)
-    return value
-
-
 def _play_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('bag', type=Path, metavar='BAG', help='the rosbag2 directory of a run')
-    p.add_argument('--rate', type=_number, default=1.0, metavar='R',
+    p.add_argument('--rate', type=finite_number, default=1.0, metavar='R',
                    help='sim seconds per wall second (default 1: real time; 10: ten times '
                         'faster)')
-    p.add_argument('--start', type=_number, default=0.0, metavar='S',
+    p.add_argument('--start', type=finite_number, default=0.0, metavar='S',
                    help='start at sim time S (s); what came before is skipped, except the '
                         'latched map and manifest')
     p.add_argument('--topics', metavar='REGEX',
                    help='play only the topics this regular expression finds (re.search); '
                         '/clock is always played')
     p.add_argument('--loop', action='store_true', help='play again from the start until Ctrl-C')
-    p.add_argument('--delay', type=_number, default=1.0, metavar='S',
+    p.add_argument('--delay', type=finite_number, default=1.0, metavar='S',
                    help='wall seconds between advertising the topics and the first message, '
                         'for subscribers to be matched (default 1)')
+    p.add_argument('--wait-for', type=lambda v: tuple(t for t in v.split(',') if t),
+                   default=(), metavar='TOPIC[,TOPIC...]',
+                   help='start only once each of these topics has a subscriber (up to 60 s): '
+                        'a node under test gets the first message too')
     p.add_argument('--quiet', action='store_true', help='no progress bar')
 
 
@@ -49,7 +40,8 @@ def _play(args: argparse.Namespace) -> int:
     from swarm_sim.ros.replay import PlayOptions, play
 
     opts = PlayOptions(rate=args.rate, start=args.start, topics=args.topics, loop=args.loop,
-                       delay=args.delay, quiet=args.quiet or not sys.stderr.isatty())
+                       delay=args.delay, wait_for=args.wait_for,
+                       quiet=args.quiet or not sys.stderr.isatty())
     print(f'swarm play: {args.bag} at {args.rate:g}x sim time, ROS_DOMAIN_ID='
           f'{os.environ.get("ROS_DOMAIN_ID", "0")}' + (' (looping)' if args.loop else ''),
           flush=True)
@@ -72,7 +64,7 @@ def _rerun_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--params', type=Path, metavar='FILE',
                    help="parameters over the run's (YAML: a flat mapping, or a ROS parameters "
                         'file naming /robot_N/NODE or /**)')
-    p.add_argument('--timeout', type=_number, default=30.0, metavar='S',
+    p.add_argument('--timeout', type=finite_number, default=30.0, metavar='S',
                    help='longest wait for the node to answer one step (default 30 s)')
 
 
@@ -93,19 +85,6 @@ def _rerun(args: argparse.Namespace) -> int:
     return 1
 
 
-
-
-def port_number(text: str) -> int:
-    """An argparse type: a TCP port, 1-65535."""
-    try:
-        value = int(text)
-    except ValueError:
-        msg = f'expected a port number, got {text!r}'
-        raise argparse.ArgumentTypeError(msg) from None
-    if not 1 <= value <= 65535:
-        msg = f'a port is 1-65535, got {value}'
-        raise argparse.ArgumentTypeError(msg)
-    return value
 
 
 def _view_arguments(p: argparse.ArgumentParser) -> None:

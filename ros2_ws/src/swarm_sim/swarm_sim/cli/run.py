@@ -39,7 +39,7 @@ def _recorded(p: argparse.ArgumentParser) -> None:
                    'default 60)')
     p.add_argument('--plot', action=argparse.BooleanOptionalAction, default=True,
                    help='draw DIR/trajectories.png (default: yes)')
-    from swarm_sim.cli.replay import port_number
+    from swarm_sim.cli.options import port_number
     from swarm_sim.ros.foxglove_view import DEFAULT_PORT
 
     p.add_argument('--foxglove', type=port_number, nargs='?', const=DEFAULT_PORT,

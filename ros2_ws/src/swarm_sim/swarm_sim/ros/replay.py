@@ -35,6 +35,8 @@ class PlayOptions:
     topics: str | None = None  # a regular expression; only matching topics are played
     loop: bool = False
     delay: float = 1.0  # wall seconds between advertising and the first message (discovery)
+    wait_for: tuple[str, ...] = ()  # topics that must have a subscriber before the first message
+    wait_timeout: float = 60.0
     quiet: bool = False
 
     def __post_init__(self) -> None:
@@ -170,6 +172,7 @@ def play(bag: Path, opts: PlayOptions, on_start: Callable[[], None] | None = Non
             if on_start is not None:
                 on_start()
             _wait(opts.delay, stop)
+            _wait_for_subscribers(by_topic, opts, stop)
             with progress(total=total * (1 if not opts.loop else 0) or None, desc='play',
                           unit='msg', disable=opts.quiet) as bar:
                 while not stop['flag']:
@@ -189,6 +192,26 @@ def play(bag: Path, opts: PlayOptions, on_start: Callable[[], None] | None = Non
     finally:
         reader.close()
     return result
+
+
+def _wait_for_subscribers(by_topic: dict[str, Any], opts: PlayOptions,
+                          stop: dict[str, bool]) -> None:
+    """Block until every topic of ``opts.wait_for`` has a matched subscriber (discovery on a
+    busy machine can take seconds; a volatile reader matched late misses what came before)."""
+    missing = [t for t in opts.wait_for if t not in by_topic]
+    if missing:
+        msg = f'--wait-for: {", ".join(missing)} is not a played topic'
+        raise SimError(msg)
+    end = time.monotonic() + opts.wait_timeout
+    while not stop['flag']:
+        waiting = [t for t in opts.wait_for if by_topic[t].get_subscription_count() < 1]
+        if not waiting:
+            return
+        if time.monotonic() > end:
+            msg = (f'--wait-for: no subscriber of {", ".join(waiting)} after '
+                   f'{opts.wait_timeout:g} s')
+            raise SimError(msg)
+        time.sleep(0.05)
 
 
 def _wait(seconds: float, stop: dict[str, bool]) -> None:
