@@ -32,6 +32,10 @@ def test_a_finished_run_prints_its_outcome(capsys: pytest.CaptureFixture[str]) -
                                     'sim time:       44.2 s', 'total distance: 81.2 m',
                                     'contacts:       1 (wall 1, robot 0)']
     assert 'interrupted' not in out
+    print_summary({**_DONE, 'signing': 'HMAC-SHA256, key id 0a1b2c3d',
+                   'beacons_rejected_by_radio': {'unsigned': 3, 'replayed': 1}})
+    assert ('signing:        HMAC-SHA256, key id 0a1b2c3d; rejected by the radio: 3 unsigned, '
+            '1 replayed') in capsys.readouterr().out.splitlines()
 
 
 def test_an_interrupted_run_says_at_which_step(capsys: pytest.CaptureFixture[str]) -> None:

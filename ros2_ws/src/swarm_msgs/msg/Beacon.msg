@@ -19,3 +19,11 @@ geometry_msgs/Point personal_best    # the sender's best-found position p_i* (m)
 float64 personal_best_fusion         # the fusion at personal_best (dimensionless, 0 <= f <= 3)
 float64 range_bound                  # the miner is at most this far from position, by this step's RF burst or call (m); +inf: no bound
 float64 gas_concentration            # this step's gas reading, taken at position (kg/m^3); NaN: no reading this step
+
+# Signing (swarm_fusion/signing.py): with a fleet key, an HMAC-SHA256 over every field above, the
+# sender and timestamp_ns; a receiver with the key rejects unsigned, wrong-key, forged and
+# replayed beacons (timestamp_ns not newer than the last accepted from that sender). Without a
+# key: key_id 0, signature empty.
+uint64 timestamp_ns                  # the sender's timestamp (ns): its step's time, strictly growing per sender
+uint32 key_id                        # which key signed it (swarm_fusion.signing.key_id); 0 when unsigned
+uint8[] signature                    # HMAC-SHA256 (32 bytes); empty when unsigned

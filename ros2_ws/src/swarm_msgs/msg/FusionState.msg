@@ -18,3 +18,5 @@ uint32 beacons_heard                 # beacons accepted this step (-)
 uint32 beacons_rejected              # beacons dropped as malformed or implausible since start (-)
 float64 range_bound                  # the miner is at most this far from position, by this step's RF burst or call (m); +inf: no bound
 float64 gas_concentration            # this step's gas reading, taken at position (kg/m^3); NaN: no reading this step
+string[] rejected_reasons            # why beacons were rejected since start, parallel to rejected_counts: a plausibility check (swarm_fusion.fusion.REASONS) or a signing one (unsigned, wrong key, forged, replayed)
+uint32[] rejected_counts             # beacons rejected for each of rejected_reasons since start (-)

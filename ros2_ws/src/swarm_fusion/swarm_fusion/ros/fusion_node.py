@@ -12,7 +12,9 @@ beacons from senders within that range.
 In lockstep (``lockstep: true``) step k is processed once its odom, its neighbours and, on a
 sampling step, its signal reading have all arrived, whatever their order. Otherwise every odom
 triggers a step with the latest reading. Malformed or implausible beacons are dropped with a
-warning and counted (``beacons_rejected``); the node never dies of a message.
+warning and counted (``beacons_rejected``, and by reason); the node never dies of a message.
+With ``key_file`` (a fleet key, ``swarm keygen``) it signs its beacons and rejects unsigned,
+wrong-key, forged and replayed ones (:mod:`swarm_fusion.ros.beacons`).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from swarm_fusion.fusion import (
     sense,
     weights,
 )
+from swarm_fusion.ros.beacons import BeaconSigner, key_of_parameter
 from swarm_fusion.ros.node_tools import (
     StepSlots,
     declare,
@@ -111,6 +114,10 @@ class FusionNode(Node):
                                'QoS of the odom and signals subscriptions: reliable|best_effort'))
         odom_topic = str(declare(self, 'odom_topic', 'odom', "the robot's pose: odom, or a "
                                  "localiser's localised"))
+        self.signer = BeaconSigner(key_of_parameter(str(declare(
+            self, 'key_file', '', "the fleet's key file: sign beacons, accept only signed ones "
+            "('': unsigned)"))))
+        self.get_logger().debug(f'signing {self.signer.describe()}')
         self.samples_every = max(1, round(self.params.sample_period / self.dt))
         self.w = weights(self.params)
 
@@ -181,7 +188,7 @@ class FusionNode(Node):
 
     def _accept(self, b: Beacon) -> bool:
         t = b.header.stamp.sec + b.header.stamp.nanosec * 1e-9
-        problem = beacon_problem(
+        problem = self.signer.rejection(b) or beacon_problem(
             int(b.robot_id), b.header.frame_id, b.position.x, b.position.y, b.fusion,
             b.personal_best.x, b.personal_best.y, b.personal_best_fusion, self.params,
             self.frame_id, own_id=self.robot_id, known_ids=self.known_ids,
@@ -189,6 +196,7 @@ class FusionNode(Node):
             last=self.last_seen.get(int(b.robot_id)), time=t, max_speed=self.max_speed)
         if problem is None:
             self.last_seen[int(b.robot_id)] = (b.position.x, b.position.y, t)
+            self.signer.accept(b)
             return True
         self.counters.rejected += 1
         self.counters.by_reason[problem] = self.counters.by_reason.get(problem, 0) + 1
@@ -251,6 +259,7 @@ class FusionNode(Node):
         b.personal_best_fusion = float(mem.personal_best_fusion[0])
         b.range_bound = float(mem.bound[0])
         b.gas_concentration = float(mem.gas[0])
+        self.signer.seal(b, step * self.dt)
         return b
 
     def _state(self, step: int, stamp: Any, broadcast: bool, heard: int) -> FusionState:
@@ -271,6 +280,9 @@ class FusionNode(Node):
         s.neighbourhood_best_id = int(nb.robot_id[0])
         s.broadcast, s.beacons_heard = broadcast, heard
         s.beacons_rejected = self.counters.rejected
+        if len(s.rejected_reasons) != len(self.counters.by_reason):
+            s.rejected_reasons = list(self.counters.by_reason)
+        s.rejected_counts = list(self.counters.by_reason.values())
         s.range_bound = float(mem.bound[0])
         s.gas_concentration = float(mem.gas[0])
         return s

@@ -24,6 +24,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     add_swarm_options(p)
     p.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
                    help='lockstep (default, reproducible) or realtime (wall clock)')
+    p.add_argument('--key', type=Path, metavar='FILE',
+                   help="the fleet's key file (swarm keygen): beacons signed and checked; "
+                        'without it they are unsigned')
 
 
 def _recorded(p: argparse.ArgumentParser) -> None:
@@ -71,12 +74,12 @@ def _options(args: argparse.Namespace, part: str) -> Any:
     from swarm_sim.ros.launcher import RunOptions
 
     if part == 'robot':
-        return RunOptions(mode=args.mode, part='robot', robot_id=args.robot_id)
+        return RunOptions(mode=args.mode, part='robot', robot_id=args.robot_id, key=args.key)
     return RunOptions(mode=args.mode, processes=getattr(args, 'processes', False),
                       engine=getattr(args, 'engine', False), record=args.record,
                       faults=faults_of(args), lost_timeout=args.lost_timeout,
                       start_timeout=args.start_timeout, part=part, plot=args.plot,
-                      foxglove=args.foxglove, foxglove_host=args.foxglove_host)
+                      foxglove=args.foxglove, foxglove_host=args.foxglove_host, key=args.key)
 
 
 def _launch(args: argparse.Namespace, part: str) -> int:
@@ -124,6 +127,11 @@ def print_summary(summary: dict[str, Any]) -> None:
         f"robot {shown('robot_contacts')})",
         f"robots lost:    {summary.get('robots_lost') or 'none'}",
     ]
+    if 'signing' in summary:
+        rejected = summary.get('beacons_rejected_by_radio') or {}
+        lines.append(f"signing:        {summary['signing']}" + (
+            '; rejected by the radio: ' + ', '.join(f'{n} {r}' for r, n in rejected.items())
+            if rejected else ''))
     if 'bag' in summary:
         lines.append(f"bag:            {summary['bag']}")
     if interrupted:

@@ -137,6 +137,20 @@ def _bench(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def _keygen_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('file', type=Path, metavar='FILE', help='the key file to create (never '
+                   'overwritten)')
+
+
+def _keygen(args: argparse.Namespace) -> int:
+    from swarm_fusion.signing import key_id, write_key
+
+    key = write_key(args.file)
+    print(f'wrote {args.file} (permissions 0600, key id {key_id(key):08x}); give it to every '
+          'process of the fleet with --key, and keep it off bags, logs and repositories')
+    return 0
+
+
 COMMANDS = (
     Command('check', 'validate a scenario (and its map) without running it',
             'Load and validate a scenario: exit 0 and a short description when it is valid, '
@@ -150,6 +164,12 @@ COMMANDS = (
     Command('analyze', 'metrics and plots of a run from its bag alone',
             'Read a recorded run (rosbag2 directory) and report what happened.',
             _analyze_arguments, _analyze),
+    Command('keygen', 'write a new fleet key for signed beacons',
+            'Write a new random 32-byte key (64 hexadecimal digits) to FILE, readable by its '
+            'owner only (0600). Give the same file to every swarm run, world and robot of the '
+            'fleet with --key: their beacons are then signed (HMAC-SHA256) and unsigned, '
+            'forged, wrong-key and replayed beacons are rejected.',
+            _keygen_arguments, _keygen),
     Command('bench', 'benchmark the batch engine and the ROS graph',
             'Measure the batch engine (N = 10 ... 10,000), the ray kernel, the lockstep graph '
             '(composed and --processes), realtime deadlines and the recorder; write '

@@ -60,6 +60,7 @@ class RunOptions:
     plot: bool = True  # draw <run>/trajectories.png
     foxglove: int | None = None  # serve the run live to Foxglove on this port
     foxglove_host: str = '127.0.0.1'
+    key: Path | None = None  # the fleet's key file: signed beacons (swarm keygen)
 
     def __post_init__(self) -> None:
         if self.mode not in ('lockstep', 'realtime'):
@@ -104,6 +105,9 @@ def node_parameters(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, d
     for i in range(n):
         for node, params in robot_node_parameters(s, i, opts.mode == 'lockstep').items():
             out[f'{robot_ns(i)}/{node}'] = params
+    if opts.key is not None:  # the path only: the key itself is never written anywhere
+        for name in [k for k in out if k == '/world' or k.endswith('/fusion')]:
+            out[name]['key_file'] = str(opts.key.resolve())
     return out
 
 
@@ -128,6 +132,10 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     process does, instead of picking a private domain.
     """
     opts.faults.check(s.robots.count)
+    if opts.key is not None:
+        from swarm_fusion.signing import load_key
+
+        load_key(opts.key)  # a bad key file is one line before anything starts
     if opts.part == 'robot':
         return _run_robot(s, opts)
     run_dir = opts.record or Path('runs') / f'{s.name}-{time.strftime("%Y%m%d-%H%M%S")}'

@@ -32,6 +32,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import ColorRGBA, Empty, String
+from swarm_fusion.ros.beacons import BeaconSigner, key_of_parameter
 from swarm_fusion.ros.node_tools import declare, run_nodes, time_msg
 from swarm_fusion.ros.qos import LATCHED, STEP
 from swarm_msgs.msg import (
@@ -75,6 +76,7 @@ class _Counters:
     cmd_rejected: int = 0
     beacons_late: int = 0
     beacons_unknown: int = 0
+    radio_rejected: dict[str, int] = field(default_factory=dict)  # by signing reason
     extra: dict[str, int] = field(default_factory=dict)
     # realtime mode: steps whose 100 ms (dt) deadline was missed
     ticks: int = 0
@@ -112,6 +114,10 @@ class WorldNode(Node):
         self.summary_file = str(declare(self, 'summary_file', '', 'write the run summary here '
                                         '(JSON) when the run ends'))
         kills = declare(self, 'kill', [-1], 'robot ids to stop answering ([-1]: none)')
+        self.signer = BeaconSigner(key_of_parameter(str(declare(
+            self, 'key_file', '', "the fleet's key file: relay only signed beacons, and only "
+            "those count as a robot's answer ('': unsigned)"))))
+        self.get_logger().info(f'beacon signing: {self.signer.describe()}')
         try:
             faults = Faults(
                 beacon_loss=float(declare(self, 'beacon_loss', 0.0, 'probability a beacon '
@@ -286,15 +292,22 @@ class WorldNode(Node):
         if not 0 <= sender < self.n:
             self.counters.beacons_unknown += 1
             return
+        reason = self.signer.rejection(msg)
+        if reason is not None:  # the radio relays genuine beacons only
+            c = self.counters.radio_rejected
+            c[reason] = c.get(reason, 0) + 1
+            return
         if self.mode == 'lockstep':
             if msg.step != self.world.step:
                 self.counters.beacons_late += 1
                 return
             self.answers[sender].beacon = msg
             self.outbox.append(msg)
+            self.signer.accept(msg)
             self._maybe_advance()
         else:
             self.outbox.append(msg)
+            self.signer.accept(msg)
 
     # --- stepping --------------------------------------------------------------------------------
 
@@ -433,6 +446,8 @@ class WorldNode(Node):
             **waiting,
             'cmd_vel_rejected': c.cmd_rejected, 'beacons_late': c.beacons_late,
             'beacons_unknown_sender': c.beacons_unknown,
+            'signing': self.signer.describe(),
+            'beacons_rejected_by_radio': dict(c.radio_rejected),
             'wall_time_s': round(time.monotonic() - self.t_start, 3),
             **({'deadline': {
                 'steps': c.ticks, 'steps_missed': c.steps_missed, 'ticks_late': c.ticks_late,
