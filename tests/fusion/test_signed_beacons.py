@@ -128,3 +128,30 @@ def test_a_sealed_beacon_verifies_with_its_key_only(keys) -> None:
     assert BeaconSigner(fleet).rejection(b) is None
     assert BeaconSigner(other).rejection(b) == 'wrong key'
     assert BeaconSigner(fleet).rejection(_beacon(3, 7, 1.0, 0.5, None)) == 'unsigned'
+
+
+@pytest.mark.parametrize('frame', ['map', '', 'm', 'robot_12/odom', 'x' * 29])
+def test_a_raw_beacon_reads_as_the_message_does(keys, frame: str) -> None:
+    from rclpy.serialization import serialize_message
+    from swarm_fusion.ros.beacons import parse_beacon
+    from swarm_fusion.signing import beacon_payload
+
+    _, fleet, _ = keys
+    for key in (fleet, None):
+        b = _beacon(9, 13, -2.5, 1.25, None)
+        b.header.frame_id = frame
+        b.position.z, b.personal_best.y, b.range_bound, b.gas_concentration = 7.0, -1e300, 3.5, \
+            float('nan')
+        BeaconSigner(key).seal(b, 1.3)
+        raw = parse_beacon(serialize_message(b))
+        assert raw is not None
+        assert (raw.robot_id, raw.step, raw.timestamp_ns, raw.key_id) == \
+            (9, 13, 1_300_000_000, b.key_id)
+        assert raw.signature == bytes(b.signature)
+        assert raw.payload == beacon_payload(
+            9, 13, 1_300_000_000, frame, b.position.x, b.position.y, b.fusion, b.event_code,
+            b.personal_best.x, b.personal_best.y, b.personal_best_fusion, b.range_bound,
+            b.gas_concentration)
+        # The raw check and the message check agree.
+        assert BeaconSigner(fleet).raw_rejection(raw) == BeaconSigner(fleet).rejection(b)
+    assert parse_beacon(b'') is None and parse_beacon(b'\x00\x01\x00\x00\x01') is None

@@ -561,18 +561,20 @@ def _compare(recorded: list[tuple[str, int | None, bytes]], got: dict[str, list[
         seen[topic] = i + 1
         new = got.get(topic, [])
         result.compared += 1
-        if i < len(new) and new[i] == raw:
+        # Equal bytes, or (CDR's padding bytes are not always zeroed) equal fields.
+        difference = None if i < len(new) and new[i] == raw else \
+            _field_difference(topic, raw, new[i]) if i < len(new) else \
+            'recorded, but the rerun published nothing'
+        if difference is None:
             result.identical += 1
             result.by_topic[topic] = result.by_topic.get(topic, 0) + 1
         elif result.first_difference is None:
-            where = f'step {k}'
-            result.first_difference = f'{where}: {topic}: ' + (
-                _field_difference(topic, raw, new[i]) if i < len(new)
-                else 'recorded, but the rerun published nothing')
+            result.first_difference = f'step {k}: {topic}: {difference}'
 
 
-def _field_difference(topic: str, recorded: bytes, rerun: bytes) -> str:
-    """The first field in which two serialized messages of ``topic`` differ, with both values."""
+def _field_difference(topic: str, recorded: bytes, rerun: bytes) -> str | None:
+    """The first field in which two serialized messages of ``topic`` differ, with both values
+    (None: every field is equal, the bytes differ only in padding)."""
     from swarm_sim.ros.bagtypes import swarm_typestore
     from swarm_sim.ros.topics import ROBOT_TOPICS
 
@@ -582,7 +584,7 @@ def _field_difference(topic: str, recorded: bytes, rerun: bytes) -> str:
     a, b = store.deserialize_cdr(recorded, kind), store.deserialize_cdr(rerun, kind)
     path = _first_diff(a, b, '')
     if path is None:
-        return 'the same content, other bytes'
+        return None
     name, x, y = path
     return f'field {name}: recorded {x!r}, rerun {y!r}'
 

@@ -29,10 +29,11 @@ from geometry_msgs.msg import Point, TransformStamped, Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import ColorRGBA, Empty, String
-from swarm_fusion.ros.beacons import BeaconSigner, key_of_parameter
+from swarm_fusion.ros.beacons import BeaconSigner, key_of_parameter, parse_beacon
 from swarm_fusion.ros.node_tools import declare, run_nodes, time_msg
 from swarm_fusion.ros.qos import LATCHED, STEP
 from swarm_msgs.msg import (
@@ -176,7 +177,10 @@ class WorldNode(Node):
                                      lambda m, i=i: self._on_fusion(i, m), STEP)
             self.create_subscription(ControllerState, f'{ns}/controller_state',
                                      lambda m, i=i: self._on_controller(i, m), STEP)
-        self.create_subscription(Beacon, '/swarm/neighbourhood', self._on_beacon, STEP)
+        # Raw: a beacon is read and checked without building the message first (a flood of
+        # bad beacons then costs microseconds each); only the ones that pass are decoded.
+        self.create_subscription(Beacon, '/swarm/neighbourhood', self._on_raw_beacon, STEP,
+                                 raw=True)
         self.recorder_ready = False
         self.create_subscription(Empty, READY_TOPIC, self._on_recorder_ready, LATCHED)
 
@@ -286,6 +290,24 @@ class WorldNode(Node):
         if math.isfinite(p.x) and math.isfinite(p.y):
             self.expected[i] = (p.x, p.y)
         self.world.generations[i] = max(int(self.world.generations[i]), int(msg.generations))
+
+    def _on_raw_beacon(self, raw: bytes) -> None:
+        b = parse_beacon(raw)
+        c = self.counters
+        if b is None:
+            c.radio_rejected['malformed'] = c.radio_rejected.get('malformed', 0) + 1
+            return
+        if not 0 <= b.robot_id < self.n:
+            c.beacons_unknown += 1
+            return
+        reason = self.signer.raw_rejection(b)
+        if reason is not None:  # the radio relays genuine beacons only
+            c.radio_rejected[reason] = c.radio_rejected.get(reason, 0) + 1
+            return
+        if self.mode == 'lockstep' and b.step != self.world.step:
+            c.beacons_late += 1
+            return
+        self._on_beacon(deserialize_message(raw, Beacon))
 
     def _on_beacon(self, msg: Beacon) -> None:
         sender = int(msg.robot_id)
