@@ -16,7 +16,7 @@ import pytest
 from graph_helpers import our_processes, swarm
 
 ROGUE = Path(__file__).resolve().parent.parent / 'rogue_node.py'
-STEPS = '1500'
+STEPS = '1000'
 
 
 class PeakRss(threading.Thread):

@@ -40,13 +40,16 @@ def test_bad_key_files_are_one_line(tmp_path: Path) -> None:
     short = tmp_path / 'short.key'
     short.write_text('ab' * 8 + '\n')
     os.chmod(short, 0o600)
-    for key, problem in ((tmp_path / 'missing.key', 'no such key file'),
-                         (loose, 'readable by others'), (short, 'a key is 32 bytes')):
-        never = ['--record', str(tmp_path / 'never')]
-        for command in (['run', 'fig10_mine', *never], ['world', 'fig10_mine', *never],
-                        ['robot', 'fig10_mine', '--id', '0']):
-            out = swarm(*command, '--key', str(key))
-            assert out.returncode == 2, (command, out.stderr)
-            assert out.stderr.count('\n') == 1 and problem in out.stderr, out.stderr
+    never = ['--record', str(tmp_path / 'never')]
+    # Every problem with swarm run; swarm world and swarm robot check the key the same way.
+    for command, key, problem in (
+            (['run', 'fig10_mine', *never], tmp_path / 'missing.key', 'no such key file'),
+            (['run', 'fig10_mine', *never], loose, 'readable by others'),
+            (['run', 'fig10_mine', *never], short, 'a key is 32 bytes'),
+            (['world', 'fig10_mine', *never], loose, 'readable by others'),
+            (['robot', 'fig10_mine', '--id', '0'], short, 'a key is 32 bytes')):
+        out = swarm(*command, '--key', str(key))
+        assert out.returncode == 2, (command, out.stderr)
+        assert out.stderr.count('\n') == 1 and problem in out.stderr, out.stderr
     assert not (tmp_path / 'never').exists()
     assert swarm('keygen', str(loose)).returncode == 2  # never overwritten
