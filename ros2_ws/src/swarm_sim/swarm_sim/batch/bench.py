@@ -392,8 +392,12 @@ def bench_table4(work: Path, jobs: int) -> float:
 
     from swarm_sim.paper import table4
 
-    args = argparse.Namespace(out=str(work / 'table4'), repeats=10, seed=1, jobs=jobs,
-                              scenario='fig10_mine')
+    # The command's own parser, so that every option it has gets its default.
+    parser = argparse.ArgumentParser()
+    table4.add_arguments(parser)
+    args = parser.parse_args(['--repeats', '10', '--seed', '1', '--jobs', str(jobs),
+                              '--scenario', 'fig10_mine'])
+    args.out = str(work / 'table4')
     t0 = time.perf_counter()
     with contextlib.redirect_stdout(io.StringIO()):
         table4.run(args)
