@@ -310,26 +310,13 @@ class WorldNode(Node):
         self._on_beacon(deserialize_message(raw, Beacon))
 
     def _on_beacon(self, msg: Beacon) -> None:
-        sender = int(msg.robot_id)
-        if not 0 <= sender < self.n:
-            self.counters.beacons_unknown += 1
-            return
-        reason = self.signer.rejection(msg)
-        if reason is not None:  # the radio relays genuine beacons only
-            c = self.counters.radio_rejected
-            c[reason] = c.get(reason, 0) + 1
-            return
+        """A beacon that passed :meth:`_on_raw_beacon`'s checks: this step's answer of its
+        sender (lockstep) and, in every mode, relayed with the step's others."""
+        self.outbox.append(msg)
+        self.signer.accept(msg)
         if self.mode == 'lockstep':
-            if msg.step != self.world.step:
-                self.counters.beacons_late += 1
-                return
-            self.answers[sender].beacon = msg
-            self.outbox.append(msg)
-            self.signer.accept(msg)
+            self.answers[int(msg.robot_id)].beacon = msg
             self._maybe_advance()
-        else:
-            self.outbox.append(msg)
-            self.signer.accept(msg)
 
     # --- stepping --------------------------------------------------------------------------------
 
