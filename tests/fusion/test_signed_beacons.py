@@ -130,7 +130,10 @@ def test_a_sealed_beacon_verifies_with_its_key_only(keys) -> None:
     assert BeaconSigner(fleet).rejection(_beacon(3, 7, 1.0, 0.5, None)) == 'unsigned'
 
 
-@pytest.mark.parametrize('frame', ['map', '', 'm', 'robot_12/odom', 'x' * 29])
+# Frame ids of 0 to 7 characters end the header at every offset mod 8 (the padding of the
+# fields after it differs for each), and a long one.
+@pytest.mark.parametrize('frame', ['', 'm', 'ma', 'map', 'robot', 'robot_', 'robot_1',
+                                   'robot_12/odom', 'x' * 29])
 def test_a_raw_beacon_reads_as_the_message_does(keys, frame: str) -> None:
     from rclpy.serialization import serialize_message
     from swarm_fusion.ros.beacons import parse_beacon

@@ -91,6 +91,23 @@ def test_a_receiver_rejects_each_kind_of_bad_beacon() -> None:
     assert key_id(key) != key_id(other)
 
 
+def test_the_payload_is_made_only_for_a_beacon_of_this_key() -> None:
+    key, other = b'k' * 32, b'o' * 32
+    payload = beacon_payload(**FIELDS)
+    ts, made = FIELDS['timestamp_ns'], []
+
+    def lazily() -> bytes:
+        made.append(1)
+        return payload
+
+    assert check(key, lazily, b'', 0, ts, None) == 'unsigned'
+    assert check(key, lazily, sign(other, payload), key_id(other), ts, None) == 'wrong key'
+    assert made == []  # a flood of those costs no payload
+    assert check(key, lazily, sign(key, payload), key_id(key), ts, None) is None
+    assert check(key, lazily, sign(other, payload), key_id(key), ts, None) == 'forged'
+    assert made == [1, 1]
+
+
 def test_timestamps_grow_with_the_step() -> None:
     assert [timestamp_of(k * 0.1) for k in (0, 1, 2, 30)] == [0, 100_000_000, 200_000_000,
                                                                 3_000_000_000]

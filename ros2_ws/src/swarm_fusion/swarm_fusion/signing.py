@@ -10,6 +10,7 @@ nodes are given the file's path.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import hmac
 import math
@@ -17,6 +18,7 @@ import os
 import secrets
 import stat
 import struct
+from collections.abc import Callable
 from pathlib import Path
 
 from swarm_fusion.errors import FusionError
@@ -34,6 +36,7 @@ class SigningError(FusionError):
     """A key file that cannot be used (missing, readable by others, wrong length)."""
 
 
+@functools.lru_cache(maxsize=8)
 def key_id(key: bytes) -> int:
     """A 32-bit name of the key (the first four bytes of a SHA-256 over it): carried in every
     beacon, so that a receiver tells a beacon signed with another key from a forged one. It
@@ -105,15 +108,18 @@ def sign(key: bytes, payload: bytes) -> bytes:
     return hmac.new(key, payload, hashlib.sha256).digest()
 
 
-def check(key: bytes, payload: bytes, signature: bytes, beacon_key_id: int,
-          timestamp_ns: int, last_ns: int | None) -> str | None:
+def check(key: bytes, payload: bytes | Callable[[], bytes], signature: bytes,
+          beacon_key_id: int, timestamp_ns: int, last_ns: int | None) -> str | None:
     """Why a received beacon is rejected (one of :data:`REJECTIONS`), or None when it is
     genuine and newer than ``last_ns``, the timestamp of the last beacon accepted from that
-    sender. The signature is compared in constant time."""
+    sender. The signature is compared in constant time. ``payload`` may be a function that
+    makes it: it is called only for a beacon signed with this key's id."""
     if not signature:
         return REJECTIONS[0]
     if beacon_key_id != key_id(key):
         return REJECTIONS[1]
+    if callable(payload):
+        payload = payload()
     if not hmac.compare_digest(sign(key, payload), bytes(signature)):
         return REJECTIONS[2]
     if last_ns is not None and timestamp_ns <= last_ns:

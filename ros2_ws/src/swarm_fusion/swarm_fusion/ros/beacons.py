@@ -4,8 +4,8 @@ the world node, as the radio, checks what it relays."""
 
 from __future__ import annotations
 
+import functools
 import struct
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -42,58 +42,75 @@ def _payload(b: Beacon) -> bytes:
                           b.range_bound, b.gas_concentration)
 
 
-@dataclass(frozen=True)
 class RawBeacon:
     """What a receiver needs of a serialized Beacon to check it, read without building the
-    message (a flood of bad beacons costs a receiver a few microseconds each)."""
+    message (a flood of bad beacons costs a receiver a few microseconds each). The bytes the
+    signature covers are built only when they are asked for: a beacon with no signature or
+    another key's is rejected without them."""
 
-    robot_id: int
-    step: int
-    payload: bytes  # what the signature covers (signing.beacon_payload)
-    timestamp_ns: int
-    key_id: int
-    signature: bytes
+    __slots__ = ('_fields', 'key_id', 'robot_id', 'signature', 'step', 'timestamp_ns')
+
+    def __init__(self, robot_id: int, step: int, timestamp_ns: int, key_id: int,
+                 signature: bytes, fields: tuple[Any, ...]) -> None:
+        self.robot_id, self.step, self.timestamp_ns = robot_id, step, timestamp_ns
+        self.key_id, self.signature, self._fields = key_id, signature, fields
+
+    @property
+    def payload(self) -> bytes:
+        """What the signature covers (:func:`swarm_fusion.signing.beacon_payload`)."""
+        frame, x, y, fusion, code, bx, by, best, bound, gas = self._fields
+        return beacon_payload(self.robot_id, self.step, self.timestamp_ns,
+                              frame.rstrip(b'\0').decode(), x, y, fusion, code, bx, by, best,
+                              bound, gas)
+
+
+# The fields after the header (which ends with the frame id, a string of any length) in the
+# order of Beacon.msg, with the size each is aligned to: robot_id, step, position (x, y, z),
+# fusion, event_code, personal_best (x, y, z), personal_best_fusion, range_bound,
+# gas_concentration, timestamp_ns, key_id, and the signature's length.
+_AFTER_FRAME = (('I', 4), ('I', 4), ('ddd', 8), ('d', 8), ('B', 1), ('ddd', 8), ('ddd', 8),
+                ('Q', 8), ('I', 4), ('I', 4))
+_HEADER = {e: struct.Struct(e + 'iII') for e in '<>'}  # stamp (sec, nanosec), frame id length
+
+
+@functools.lru_cache(maxsize=16)
+def _after_frame(endian: str, start: int) -> struct.Struct:
+    """One Struct for every field after the frame id, when that field starts ``start`` (mod 8)
+    bytes into the body: XCDR1 aligns each field to its size (up to 8) from the body's start,
+    so the padding depends on where the frame id ended."""
+    fmt, at = endian, start
+    for code, size in _AFTER_FRAME:
+        pad = -at % size
+        fmt += 'x' * pad + code
+        at += pad + struct.calcsize('<' + code)
+    return struct.Struct(fmt)
 
 
 def parse_beacon(raw: bytes) -> RawBeacon | None:
-    """The fields of a CDR-serialized swarm_msgs/Beacon (as rclpy delivers it to a raw
+    """The fields of a serialized Beacon (the bytes as they came over DDS, as from a raw
     subscription: the 4-byte encapsulation header, then XCDR1, little or big endian, each
     field aligned to its size up to 8 from the start of the body), or None when the bytes
-    are not one."""
+    are not one. Two struct reads: the header, then every field after the frame id."""
     try:
         if len(raw) < 4 or raw[0] != 0 or raw[1] not in (0, 1):
             return None
         e = '<' if raw[1] == 1 else '>'
         body = memoryview(raw)[4:]
-        at = 0
-
-        def take(fmt: str, size: int) -> tuple[Any, ...]:
-            nonlocal at
-            at += -at % min(size, 8)
-            out = struct.unpack_from(e + fmt, body, at)
-            at += struct.calcsize(e + fmt)
-            return out
-
-        sec, nsec, n = take('iII', 4)
-        frame = bytes(body[at:at + n]).rstrip(b'\0').decode()
-        at += n
-        robot_id, step = take('II', 4)
-        x, y, _ = take('ddd', 8)
-        (fusion,) = take('d', 8)
-        (code,) = take('B', 1)
-        bx, by, _ = take('ddd', 8)
-        best, bound, gas = take('ddd', 8)
-        (ts,) = take('Q', 8)
-        (kid, length) = take('II', 4)
+        n = _HEADER[e].unpack_from(body, 0)[2]
+        at = 12 + n
+        after = _after_frame(e, at % 8)
+        (robot_id, step, x, y, _, fusion, code, bx, by, _, best, bound, gas, ts, kid,
+         length) = after.unpack_from(body, at)
+        frame = bytes(body[12:at])
+        at += after.size
         signature = bytes(body[at:at + length])
-        if len(signature) != length:
+        if len(frame) != n or len(signature) != length:
             return None
+        frame.rstrip(b'\0').decode()
     except (struct.error, UnicodeDecodeError):
         return None
-    del sec, nsec
-    return RawBeacon(robot_id, step, beacon_payload(robot_id, step, ts, frame, x, y, fusion,
-                                                    code, bx, by, best, bound, gas),
-                     ts, kid, signature)
+    return RawBeacon(robot_id, step, ts, kid, signature,
+                     (frame, x, y, fusion, code, bx, by, best, bound, gas))
 
 
 class BeaconSigner:
@@ -139,5 +156,5 @@ class BeaconSigner:
         """:meth:`rejection` of a beacon read by :func:`parse_beacon`."""
         if self.key is None:
             return None
-        return check(self.key, b.payload, b.signature, b.key_id, b.timestamp_ns,
+        return check(self.key, lambda: b.payload, b.signature, b.key_id, b.timestamp_ns,
                      self.last_ns.get(b.robot_id))
