@@ -15,7 +15,6 @@ from pathlib import Path
 import pytest
 from graph_helpers import our_processes, swarm
 
-ROGUE = Path(__file__).resolve().parent.parent / 'rogue_node.py'
 STEPS = '1000'
 
 
@@ -110,9 +109,9 @@ def test_a_rogue_changes_nothing_when_beacons_are_signed(tmp_path: Path, how: st
     assert clean.returncode == 0, clean.stderr
     # Robot 1's start: a spoof from there is plausible in every way but its signature.
     x, y = load_scenario('fig10_mine').with_overrides(robots=5, seed=4).start_poses[1][:2]
-    rogue = subprocess.Popen([sys.executable, str(ROGUE), '--victim', '1', '--x', str(x),
-                              '--y', str(y), '--other-key', str(other), '--flood-at', '30',
-                              '--flood-seconds', '10'],
+    rogue = subprocess.Popen([sys.executable, '-m', 'swarm_sim.ros.rogue', '--victim', '1',
+                              '--x', str(x), '--y', str(y), '--other-key', str(other),
+                              '--flood-at', '30', '--flood-seconds', '10'],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                              env=dict(os.environ))
     try:

@@ -104,6 +104,11 @@ def test_bad_command_line_values_exit_2(tmp_path: Path) -> None:
     out = subprocess.run(['swarm', 'batch', 'fig10_mine', '--strategy', 'nope', '--out',
                           str(tmp_path)], capture_output=True, text=True)
     _fails_naming(out, 'unknown strategy')
+    for parts, words in (('flood,nope', ("'nope'", 'engine, rays')), (',', ('no part',))):
+        out = subprocess.run(['swarm', 'bench', '--only', parts, '--out', str(tmp_path / 'b')],
+                             capture_output=True, text=True)
+        _fails_naming(out, '--only', *words)
+    assert not (tmp_path / 'b').exists()
 
 
 @pytest.mark.parametrize('command', ['run', 'batch', 'world'])

@@ -96,17 +96,19 @@ class Plan:
     realtime: tuple[tuple[int, int], ...]
     sweep: tuple[int, int, int]  # (runs, robots, steps)
     table4: bool  # time swarm paper table4
+    flood: tuple[int, int]  # (repeats, steps) of each flood comparison (0: none)
 
 
 def plan(quick: bool) -> Plan:
     """The full plan, or the quick one (under a minute, for CI)."""
     if quick:
         return Plan(engine=((10, 100), (100, 50)), ray_robots=20, composed=((3, 60),),
-                    processes=(), realtime=((3, 30),), sweep=(4, 5, 100), table4=False)
+                    processes=(), realtime=((3, 30),), sweep=(4, 5, 100), table4=False,
+                    flood=(0, 0))
     return Plan(engine=((10, 3000), (100, 1000), (1000, 150), (10000, 40)), ray_robots=100,
                 composed=((3, 400), (10, 300), (30, 150), (50, 100)),
                 processes=((3, 300), (10, 200)), realtime=((10, 200), (30, 200)),
-                sweep=(100, 10, 3000), table4=True)
+                sweep=(100, 10, 3000), table4=True, flood=(3, 1500))
 
 
 def machine() -> dict[str, Any]:
@@ -365,6 +367,120 @@ def bench_fields(name: str = 'mine_roadway') -> dict[str, Any]:
             'cached_s': round(cached, 4), 'from': again.cached}
 
 
+# --- a rogue's flood -----------------------------------------------------------------------------
+
+FLOOD_CASES = ('clean', 'burn', 'flood')
+
+
+def _children_cpu() -> float:
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _flood_run(how: str, case: str, steps: int, work: Path, key: Path,
+               other: Path) -> dict[str, Any]:
+    """One signed lockstep run of fig10_mine (5 robots, seed 4) in its own domain: alone
+    (``clean``), beside a process that burns CPU for 10 s from step 30 (``burn``), or beside a
+    rogue that spoofs robot 1, replays genuine beacons and floods /swarm/neighbourhood for 10 s
+    from step 30 (``flood``)."""
+    from swarm_sim.scenario.scenario import load_scenario
+
+    run_dir = work / f'flood-{how}-{case}-{time.time_ns()}'
+    env = dict(os.environ, ROS_DOMAIN_ID=str(random.SystemRandom().randint(101, 200)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    rogue = None
+    if case != 'clean':
+        x, y = load_scenario('fig10_mine').with_overrides(robots=5, seed=4).start_poses[1][:2]
+        rogue = subprocess.Popen(
+            [sys.executable, '-m', 'swarm_sim.ros.rogue', '--victim', '1', '--x', str(x),
+             '--y', str(y), '--other-key', str(other), '--flood-at', '30', '--flood-seconds',
+             '10', *(['--burn'] if case == 'burn' else [])],
+            env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        assert rogue.stdout is not None
+        if rogue.stdout.readline().strip() != 'rogue: ready':
+            rogue.kill()
+            return {'case': case, 'error': 'the rogue did not start'}
+    argv = ['swarm', 'run', 'fig10_mine', '--robots', '5', '--seed', '4', '--max-steps',
+            str(steps), '--no-plot', '--key', str(key), '--record', str(run_dir),
+            *(['--processes'] if how == 'processes' else [])]
+    # CPU seconds from the kernel's accounting of waited-for children (the run's processes,
+    # then the rogue's), which a sampler of live processes would miss the last moments of.
+    cpu0 = _children_cpu()
+    proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    sampler = _TreeSampler(proc.pid)
+    sampler.start()
+    _, err = proc.communicate()
+    sampler.stopped.set()
+    sampler.join()
+    cpu_run = _children_cpu() - cpu0
+    sent: dict[str, Any] = {}
+    if rogue is not None:
+        try:
+            text = rogue.communicate(timeout=60)[0]
+        except subprocess.TimeoutExpired:
+            rogue.kill()
+            text = rogue.communicate()[0]
+        lines = text.strip().splitlines()
+        sent = json.loads(lines[-1]) if lines else {}
+    cpu_rogue = _children_cpu() - cpu0 - cpu_run
+    if proc.returncode != 0:
+        lines = err.decode(errors='replace').strip().splitlines()
+        return {'case': case, 'error': lines[-1] if lines else f'exit {proc.returncode}'}
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    return {'case': case, 'stepping_s': summary['wall_time_s'],
+            'cpu_s': round(cpu_run, 2), 'rogue_cpu_s': round(cpu_rogue, 2),
+            'peak_rss_mib': round(max((r for _, _, r in sampler.samples), default=math.nan), 1),
+            'flood_beacons': int(sent.get('flood', 0)),
+            'rejected_by_radio': sum(summary.get('beacons_rejected_by_radio', {}).values()),
+            'ground_truth': (run_dir / 'ground_truth.csv').read_bytes()}
+
+
+def bench_flood(how: str, repeats: int, steps: int, work: Path,
+                say: Any = print) -> dict[str, Any]:
+    """What a rogue's 10 s flood costs a signed lockstep run (composed or ``--processes``),
+    against what a process burning CPU for the same 10 s costs it: ``repeats`` of each case,
+    interleaved (clean, burn, flood, clean, ...) so that a drift of the machine's speed falls
+    on all three alike; medians of the stepping time."""
+    from swarm_fusion.signing import write_key
+
+    key, other = work / f'fleet-{how}.key', work / f'rogue-{how}.key'
+    for k in (key, other):
+        if not k.exists():
+            write_key(k)
+    runs: dict[str, list[dict[str, Any]]] = {c: [] for c in FLOOD_CASES}
+    for r in range(repeats):
+        for case in FLOOD_CASES:
+            say(f'bench: flood, {how}, {case} ({r + 1} of {repeats})')
+            runs[case].append(_flood_run(how, case, steps, work, key, other))
+    failed = [x for c in FLOOD_CASES for x in runs[c] if 'error' in x]
+    if failed:
+        return {'how': how, 'error': f"{failed[0]['case']}: {failed[0]['error']}"}
+    clean_truth = runs['clean'][0]['ground_truth']
+
+    def median(case: str, k: str) -> float:
+        return round(float(np.median([x[k] for x in runs[case]])), 2)
+
+    out: dict[str, Any] = {
+        'how': how, 'robots': 5, 'steps': steps, 'repeats': repeats,
+        'stepping_s': {c: [x['stepping_s'] for x in runs[c]] for c in FLOOD_CASES},
+        'median_stepping_s': {c: median(c, 'stepping_s') for c in FLOOD_CASES},
+        'median_cpu_s': {c: median(c, 'cpu_s') for c in FLOOD_CASES},
+        'median_rogue_cpu_s': {c: median(c, 'rogue_cpu_s') for c in FLOOD_CASES[1:]},
+        'peak_rss_mib': {c: max(x['peak_rss_mib'] for x in runs[c]) for c in FLOOD_CASES},
+        'flood_beacons': [x['flood_beacons'] for x in runs['flood']],
+        'rejected_by_radio': [x['rejected_by_radio'] for x in runs['flood']],
+        'ground_truth_equal': all(x['ground_truth'] == clean_truth
+                                  for c in FLOOD_CASES for x in runs[c]),
+    }
+    m = out['median_stepping_s']
+    out['burn_over_clean'] = round(m['burn'] / m['clean'], 3)
+    out['flood_over_clean'] = round(m['flood'] / m['clean'], 3)
+    out['flood_over_burn'] = round(m['flood'] / m['burn'], 3)
+    return out
+
+
 # --- all of it -----------------------------------------------------------------------------------
 
 
@@ -404,46 +520,74 @@ def bench_table4(work: Path, jobs: int) -> float:
     return round(time.perf_counter() - t0, 2)
 
 
-def run_benchmarks(quick: bool, out: Path, say: Any = print) -> dict[str, Any]:
-    """Run the plan, write ``out/results.json``; returns the results."""
+#: The parts of the benchmark, for ``swarm bench --only``.
+PARTS = ('engine', 'rays', 'fields', 'graph', 'realtime', 'sweep', 'flood')
+
+
+def run_benchmarks(quick: bool, out: Path, say: Any = print,
+                   only: tuple[str, ...] = PARTS) -> dict[str, Any]:
+    """Run the plan (the parts in ``only``), write ``out/results.json``; returns the results.
+    With some parts only, the other parts' figures already in ``out/results.json`` are kept,
+    and ``dates`` says when each part was measured."""
     import shutil
 
     p = plan(quick)
     work = out / 'work'
     shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True)
-    results: dict[str, Any] = {'quick': quick, 'machine': machine(), 'engine': [],
-                               'graph_composed': [], 'graph_processes': [], 'realtime': []}
-    for n, steps in p.engine:
-        say(f'bench: engine, {n} robots, {steps} steps')
-        results['engine'].append(bench_engine(n, steps))
-    say(f'bench: rays, {p.ray_robots} robots')
-    results['rays'] = bench_rays(p.ray_robots)
-    say('bench: roadway fields of mine_roadway')
-    results['fields'] = bench_fields()
+    results: dict[str, Any] = {}
+    if set(only) != set(PARTS) and (out / 'results.json').exists():
+        results = json.loads((out / 'results.json').read_text())
+    now = machine()
+    dates = results.get('dates') or dict.fromkeys(
+        (k for k in PARTS if k in results or (k == 'graph' and 'graph_composed' in results)),
+        results.get('machine', now)['date'])
+    results.update({'quick': quick, 'machine': now})
+    if 'engine' in only:
+        results['engine'] = []
+        for n, steps in p.engine:
+            say(f'bench: engine, {n} robots, {steps} steps')
+            results['engine'].append(bench_engine(n, steps))
+    if 'rays' in only:
+        say(f'bench: rays, {p.ray_robots} robots')
+        results['rays'] = bench_rays(p.ray_robots)
+    if 'fields' in only:
+        say('bench: roadway fields of mine_roadway')
+        results['fields'] = bench_fields()
     for key, sizes, processes, mode in (('graph_composed', p.composed, False, 'lockstep'),
                                         ('graph_processes', p.processes, True, 'lockstep'),
                                         ('realtime', p.realtime, False, 'realtime')):
+        if ('realtime' if mode == 'realtime' else 'graph') not in only:
+            continue
+        results[key] = []
         for n, steps in sizes:
             say(f'bench: graph {mode} {"processes" if processes else "composed"}, {n} robots, '
                 f'{steps} steps')
             results[key].append(bench_graph(n, steps, work, processes, mode))
-    runs, n, steps = p.sweep
-    jobs = os.cpu_count() or 1
-    say(f'bench: sweep, {runs} runs of {n} robots x {steps} steps on {jobs} processes')
-    sweep = bench_sweep(runs, n, steps, work, jobs)
-    if runs == 100 and n == 10 and steps == 3000:
-        sweep['runs100_wall_s'] = sweep['wall_s']
-    if p.table4:
-        say(f'bench: sweep, swarm paper table4 on {jobs} processes')
-        sweep['table4_wall_s'] = bench_table4(work, jobs)
-    results['sweep'] = sweep
-    composed = [r for r in results['graph_composed'] if 'messages_per_s' in r]
-    if composed:
+    if 'sweep' in only:
+        runs, n, steps = p.sweep
+        jobs = os.cpu_count() or 1
+        say(f'bench: sweep, {runs} runs of {n} robots x {steps} steps on {jobs} processes')
+        sweep = bench_sweep(runs, n, steps, work, jobs)
+        if runs == 100 and n == 10 and steps == 3000:
+            sweep['runs100_wall_s'] = sweep['wall_s']
+        if p.table4:
+            say(f'bench: sweep, swarm paper table4 on {jobs} processes')
+            sweep['table4_wall_s'] = bench_table4(work, jobs)
+        results['sweep'] = sweep
+    repeats, steps = p.flood
+    if 'flood' in only and repeats:
+        results['flood'] = [bench_flood(how, repeats, steps, work, say)
+                            for how in ('composed', 'processes')]
+    composed = [r for r in results.get('graph_composed', []) if 'messages_per_s' in r]
+    if composed and 'graph' in only:
         top = max(composed, key=lambda r: r['messages_per_s'])
         results['recorder'] = {k: top.get(k) for k in
                                ('robots', 'messages_per_s', 'published', 'recorded',
                                 'recorder_equal')}
+    for part in only:
+        dates[part] = now['date']
+    results['dates'] = dates
     out.mkdir(parents=True, exist_ok=True)
     (out / 'results.json').write_text(json.dumps(results, indent=2) + '\n')
     shutil.rmtree(work, ignore_errors=True)
@@ -455,10 +599,12 @@ def format_table(r: dict[str, Any]) -> str:
     m = r['machine']
     lines = [f"Machine: {m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB, Python "
              f"{m['python']}, numpy {m['numpy']}; {m['date']}{' (quick)' if r['quick'] else ''}",
+             *([f"Measured: {', '.join(f'{k} {v}' for k, v in r['dates'].items())}"]
+               if len(set(r.get('dates', {}).values())) > 1 else []),
              '', '| engine, N | steps | steps/s | real-time factor (median of 3) | of the 3 '
              '| ms/step: rays | signals | radio | fusion | PSO/APF | kinematics | other |',
              '|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|']
-    for e in r['engine']:
+    for e in r.get('engine', []):
         ph = e['ms_per_step']
         three = ', '.join(f'{v:,.1f}' for v in e.get('rtf_of_three', ()))
         lines.append(f"| {e['robots']:,} | {e['steps']} | {e['steps_per_s']:,} | "
@@ -466,10 +612,11 @@ def format_table(r: dict[str, Any]) -> str:
                          f'{ph.get(k, 0.0):.2f}' for k in
                          ('rays', 'signals', 'radio', 'fusion', 'pso_apf', 'kinematics',
                           'other')) + ' |')
-    ray = r['rays']
+    ray = r.get('rays')
     lines += ['', f"Rays ({ray['rays']} rays, {ray['robots']} robots): vectorised "
               f"{ray['vectorised_rays_per_s']:,} rays/s, per-ray loop {ray['loop_rays_per_s']:,}"
-              f" rays/s ({ray['speedup']}x); largest difference {ray['max_difference_m']:.2g} m",
+              f" rays/s ({ray['speedup']}x); largest difference {ray['max_difference_m']:.2g} m"
+              if ray else '',
               '', f"Roadway fields ({r['fields']['scenario']}, {r['fields']['grid']}, "
               f"{r['fields']['free_cells']:,} free): set up from nothing in "
               f"{r['fields']['setup_s']:.3f} s, from the cache in {r['fields']['cached_s']:.3f} s"
@@ -477,7 +624,7 @@ def format_table(r: dict[str, Any]) -> str:
               '', '| graph (lockstep) | N | real-time factor | CPU s per sim s | peak RSS (MiB) '
               '| messages/s | published = recorded |', '|---|---:|---:|---:|---:|---:|---|']
     for key, label in (('graph_composed', 'composed'), ('graph_processes', 'processes')):
-        for g in r[key]:
+        for g in r.get(key, []):
             if 'error' in g:
                 lines.append(f"| {label} | {g['robots']} | failed: {g['error']} | | | | |")
                 continue
@@ -494,7 +641,7 @@ def format_table(r: dict[str, Any]) -> str:
                    if 'table4_wall_s' in sw else '')]
     lines += ['', '| realtime, N | steps | steps missing the dt deadline | late ticks '
               '| stale commands |', '|---:|---:|---:|---:|---:|']
-    for g in r['realtime']:
+    for g in r.get('realtime', []):
         d = g.get('deadline')
         if d is None:
             lines.append(f"| {g['robots']} | failed: {g.get('error', 'no deadline figures')} "
@@ -502,6 +649,23 @@ def format_table(r: dict[str, Any]) -> str:
             continue
         lines.append(f"| {g['robots']} | {d['steps']} | {100 * d['missed_fraction']:.1f} % "
                      f"({d['steps_missed']}) | {d['ticks_late']} | {d['stale_commands']} |")
+    floods = r.get('flood', [])
+    if floods:
+        lines += ['', '| flood (signed, 5 robots, lockstep) | runs of each | stepping s: clean '
+                  '| beside a CPU burner | beside a rogue flooding 10 s | flood / burner '
+                  '| flood beacons | CPU s of the run: clean / burner / flood '
+                  '| peak RSS MiB clean / flood | ground truth equal |',
+                  '|---|---:|---:|---:|---:|---:|---:|---|---:|---|']
+    for f in floods:
+        if 'error' in f:
+            lines.append(f"| {f['how']} | failed: {f['error']} | | | | | | | | |")
+            continue
+        m, rss, cpu = f['median_stepping_s'], f['peak_rss_mib'], f['median_cpu_s']
+        lines.append(f"| {f['how']} | {f['repeats']} | {m['clean']:g} | {m['burn']:g} | "
+                     f"{m['flood']:g} | {f['flood_over_burn']:g} | "
+                     f"{int(np.median(f['flood_beacons'])):,} | {cpu['clean']:g} / "
+                     f"{cpu['burn']:g} / {cpu['flood']:g} | {rss['clean']:g} / "
+                     f"{rss['flood']:g} | {'yes' if f['ground_truth_equal'] else 'NO'} |")
     return '\n'.join(lines)
 
 

@@ -121,19 +121,34 @@ def _bench_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--quick', action='store_true', help='a small subset (under a minute)')
     p.add_argument('--out', type=Path, metavar='DIR',
                    help='output folder (default bench, or bench/quick with --quick)')
+    p.add_argument('--only', type=_parts, metavar='PARTS', default=None,
+                   help='comma-separated parts to run (engine, rays, fields, graph, realtime, '
+                   "sweep, flood); the others' figures in the output's results.json are kept")
+
+
+def _parts(text: str) -> tuple[str, ...]:
+    from swarm_sim.batch.bench import PARTS
+
+    parts = tuple(p.strip() for p in text.split(',') if p.strip())
+    bad = [p for p in parts if p not in PARTS]
+    if bad or not parts:
+        msg = f"unknown part {bad[0]!r} (one of {', '.join(PARTS)})" if bad else 'no part given'
+        raise argparse.ArgumentTypeError(msg)
+    return parts
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from swarm_sim.batch.bench import format_table, run_benchmarks
+    from swarm_sim.batch.bench import PARTS, format_table, run_benchmarks
 
     if args.out is None:
         args.out = Path('bench/quick') if args.quick else Path('bench')
     results = run_benchmarks(args.quick, args.out,
-                             say=lambda text: print(text, file=sys.stderr, flush=True))
+                             say=lambda text: print(text, file=sys.stderr, flush=True),
+                             only=args.only or PARTS)
     print(format_table(results))
     print(f'wrote {args.out}/results.json')
-    failed = [g for key in ('graph_composed', 'graph_processes', 'realtime')
-              for g in results[key] if 'error' in g]
+    failed = [g for key in ('graph_composed', 'graph_processes', 'realtime', 'flood')
+              for g in results.get(key, []) if 'error' in g]
     return 1 if failed else 0
 
 

@@ -1,10 +1,15 @@
-"""A rogue node for the tests: it reads /swarm/status and, every step, publishes beacons that
-claim robot ``--victim``'s id (unsigned, and signed with a key of its own), replays genuine
-beacons it heard earlier, and, from step ``--flood-at`` on, floods /swarm/neighbourhood for
-``--flood-seconds`` as fast as it can. Prints what it sent as one JSON line when the world
-leaves (or on SIGINT / SIGTERM).
+"""A rogue node, to try a fleet's beacon signing (the tests and ``swarm bench`` use it).
 
-    python tests/rogue_node.py --victim 1 --x 13.8 --y 1.8 --other-key K --flood-at 40
+It reads /swarm/status and, every step, publishes beacons that claim robot ``--victim``'s id
+(unsigned, and signed with a key of its own), replays genuine beacons it heard earlier, and,
+from step ``--flood-at`` on, floods /swarm/neighbourhood for ``--flood-seconds`` as fast as it
+can. Prints what it sent as one JSON line when the world leaves (or on SIGINT / SIGTERM).
+
+    python -m swarm_sim.ros.rogue --victim 1 --x 13.8 --y 1.8 --other-key K --flood-at 40
+
+It runs in the ROS_DOMAIN_ID of its environment, prints ``rogue: ready`` once it is up, and
+with ``--burn`` only burns CPU in the flood window (what one busy process costs the run, to
+compare a flood with).
 """
 
 from __future__ import annotations
@@ -52,7 +57,7 @@ def main() -> int:
     args = p.parse_args()
     unsigned, other = BeaconSigner(None), BeaconSigner(load_key(args.other_key))
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']),
+    rclpy.init(context=context, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')),
                signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = rclpy.create_node('rogue', context=context)
     pub = node.create_publisher(Beacon, '/swarm/neighbourhood', STEP)
