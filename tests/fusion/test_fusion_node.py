@@ -96,3 +96,74 @@ def test_fusion_node_publishes_state_and_beacon(graph) -> None:
     assert b.robot_id == 3 and b.event_code == 0b110 and b.fusion == pytest.approx(expected)
     assert (b.position.x, b.position.y) == (1.0, 2.0)
     assert np.isclose(b.personal_best_fusion, expected)
+
+
+def test_a_lockstep_beacon_is_sent_again_until_the_world_steps() -> None:
+    """A beacon lost on the way (a flood can make DDS drop it from the radio's full reader)
+    must not leave the world waiting: the robot sends the same beacon again every
+    beacon_resend_s until its next step's inputs come, and not after."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    node = FusionNode(context=context, namespace='robot_3', parameter_overrides=[
+        Parameter('robot_id', value=3), Parameter('beacon_resend_s', value=0.3)])
+    probe = rclpy.create_node('probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    try:
+        states: list[FusionState] = []
+        beacons: list[tuple[float, Beacon]] = []
+        subs = [probe.create_subscription(FusionState, '/robot_3/fusion', states.append, STEP),
+                probe.create_subscription(Beacon, '/swarm/neighbourhood',
+                                          lambda b: beacons.append((time.monotonic(), b)), STEP)]
+        pubs = {t: probe.create_publisher(kind, f'/robot_3/{t}', STEP) for t, kind in
+                (('signals', SignalReadings), ('odom', Odometry), ('neighbours', BeaconArray))}
+        deadline = time.monotonic() + 10
+        while (any(p.get_subscription_count() == 0 for p in pubs.values())
+               or any(s.get_publisher_count() == 0 for s in subs)) \
+                and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+
+        def step(k: int) -> None:
+            odom = Odometry()
+            odom.header.stamp, odom.header.frame_id = time_msg(0.1 * k), 'robot_3/odom'
+            odom.pose.pose.position.x, odom.pose.pose.position.y = 1.0 + 0.01 * k, 2.0
+            arr = BeaconArray(step=k)
+            arr.header.stamp = time_msg(0.1 * k)
+            if k == 0:
+                sig = SignalReadings(robot_id=3, sample_period=0.4, gas_concentration=0.0032,
+                                     rf_rssi=-80.0, sound_energy=0.0)
+                sig.header.stamp = time_msg(0.0)
+                pubs['signals'].publish(sig)
+            pubs['neighbours'].publish(arr)
+            pubs['odom'].publish(odom)
+
+        def spin(seconds: float) -> None:
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.02)
+
+        step(0)
+        spin(1.2)
+        assert len(states) == 1 and states[0].broadcast
+        first = beacons[0][1]
+        copies = [b for _, b in beacons[1:]]
+        assert len(copies) >= 2, len(copies)  # 0.3 s apart over 1.2 s: three, or two on a
+        for b in copies:                        # busy machine
+            assert (b.step, b.timestamp_ns, b.fusion, b.position.x) == \
+                (first.step, first.timestamp_ns, first.fusion, first.position.x)
+        gaps = np.diff([t for t, _ in beacons])
+        assert gaps.min() >= 0.29, gaps
+        step(1)
+        deadline = time.monotonic() + 10
+        while len(states) < 2 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+        assert len(states) == 2
+        at_step_1 = len([b for _, b in beacons if b.step == 0])
+        spin(1.0)
+        assert len([b for _, b in beacons if b.step == 0]) == at_step_1  # no more of step 0
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        probe.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -20,12 +20,14 @@ wrong-key, forged and replayed ones (:mod:`swarm_fusion.ros.beacons`).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from swarm_msgs.msg import Beacon, BeaconArray, FusionState, SignalReadings
 
@@ -118,6 +120,15 @@ class FusionNode(Node):
             self, 'key_file', '', "the fleet's key file: sign beacons, accept only signed ones "
             "('': unsigned)"))))
         self.get_logger().debug(f'signing {self.signer.describe()}')
+        # Lockstep: the world steps once it has every robot's beacon of the step; a beacon lost
+        # on the way (a flood can make DDS drop it from a full reader) is sent again, the same
+        # bytes, until the world steps (the radio drops the copies it already has).
+        self.resend_s = float(declare(
+            self, 'beacon_resend_s', 0.5, "lockstep: send the step's beacon again after this "
+            "long (s, wall clock) while the world has not stepped (0: never)", 0.0, 3600.0))
+        self.unanswered: Beacon | None = None
+        self.unanswered_since = 0.0
+        self.resent = 0
         self.samples_every = max(1, round(self.params.sample_period / self.dt))
         self.w = weights(self.params)
 
@@ -140,6 +151,19 @@ class FusionNode(Node):
         # odom last: when several inputs are ready at once the executor takes them in order.
         self.create_subscription(Odometry, odom_topic, self._on_odom,
                                  pose_qos(odom_topic, qos_name))
+        if self.lockstep and self.resend_s > 0:
+            self.create_timer(self.resend_s / 2, self._resend,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _resend(self) -> None:
+        b = self.unanswered
+        if b is not None and time.monotonic() - self.unanswered_since >= self.resend_s:
+            self.pub_beacon.publish(b)
+            self.unanswered_since = time.monotonic()
+            self.resent += 1
+            self.get_logger().info(f'beacon of step {b.step} sent again: the world has not '
+                                   f'stepped in {self.resend_s} s ({self.resent} resent so far)',
+                                   throttle_duration_sec=5.0)
 
     # --- inputs: convert, check, store --------------------------------------------------------
 
@@ -233,8 +257,12 @@ class FusionNode(Node):
         r = np.array([readings if readings is not None else (0.0, -math.inf, 0.0)])
         self.memory, broadcast = sense(self.memory, r, pos, np.array([fresh]), self.params)
         stamp = time_msg(step * self.dt)
+        self.unanswered = None  # a new step: the world has everything of the last one
         if broadcast[0]:
-            self.pub_beacon.publish(self._beacon(step, stamp))
+            beacon = self._beacon(step, stamp)
+            self.pub_beacon.publish(beacon)
+            if self.lockstep:
+                self.unanswered, self.unanswered_since = beacon, time.monotonic()
         good = [b for b in (slot.beacons or []) if self._accept(b)]
         m = len(good)
         self.memory = hear(

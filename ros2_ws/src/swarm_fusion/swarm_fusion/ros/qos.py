@@ -20,7 +20,8 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
-__all__ = ['LATCHED', 'ROBOT_LINK', 'SENSOR_BEST_EFFORT', 'STEP', 'pose_qos', 'sensor_qos']
+__all__ = ['LATCHED', 'ROBOT_LINK', 'SENSOR_BEST_EFFORT', 'STEP', 'pose_qos', 'radio_qos',
+           'sensor_qos']
 
 STEP = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                   durability=DurabilityPolicy.VOLATILE)
@@ -39,6 +40,17 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 ROBOT_LINK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def radio_qos(robots: int) -> QoSProfile:
+    """The radio's subscription to ``/swarm/neighbourhood`` (the world node's): reliable and
+    keep-last, room for 16 steps of every robot's beacons and 1,024 more (a fifth of a second
+    of the test's flood). What a flood can queue in the radio is bounded by it; when a flood
+    outruns the radio, DDS drops the oldest samples, genuine ones too, and the robots send
+    their step's beacon again (``beacon_resend_s``) until the world steps."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=16 * robots + 1024,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 def pose_qos(topic: str, name: str) -> QoSProfile:

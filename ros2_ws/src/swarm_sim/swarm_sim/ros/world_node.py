@@ -35,7 +35,7 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import ColorRGBA, Empty, String
 from swarm_fusion.ros.beacons import BeaconSigner, key_of_parameter, parse_beacon
 from swarm_fusion.ros.node_tools import declare, run_nodes, time_msg
-from swarm_fusion.ros.qos import LATCHED, STEP
+from swarm_fusion.ros.qos import LATCHED, STEP, radio_qos
 from swarm_msgs.msg import (
     Beacon,
     BeaconArray,
@@ -76,6 +76,7 @@ class _Answers:
 class _Counters:
     cmd_rejected: int = 0
     beacons_late: int = 0
+    beacons_duplicate: int = 0  # copies of a beacon already taken (a robot's resend)
     beacons_unknown: int = 0
     radio_rejected: dict[str, int] = field(default_factory=dict)  # by signing reason
     extra: dict[str, int] = field(default_factory=dict)
@@ -147,6 +148,7 @@ class WorldNode(Node):
         self.answers: list[_Answers] = [_Answers() for _ in range(self.n)]
         self.last_heard = np.full(self.n, time.monotonic())
         self.outbox: list[Beacon] = []  # beacons of the current step, delivered at the next
+        self.taken_step = np.full(self.n, -1, dtype=np.int64)  # each sender's last beacon taken
         self.latest_cmd = np.zeros((self.n, 2))
         self.fresh_cmd = np.zeros(self.n, dtype=bool)
         self.last_tick = 0.0
@@ -179,8 +181,8 @@ class WorldNode(Node):
                                      lambda m, i=i: self._on_controller(i, m), STEP)
         # Raw: a beacon is read and checked without building the message first (a flood of
         # bad beacons then costs microseconds each); only the ones that pass are decoded.
-        self.create_subscription(Beacon, '/swarm/neighbourhood', self._on_raw_beacon, STEP,
-                                 raw=True)
+        self.create_subscription(Beacon, '/swarm/neighbourhood', self._on_raw_beacon,
+                                 radio_qos(self.n), raw=True)
         self.recorder_ready = False
         self.create_subscription(Empty, READY_TOPIC, self._on_recorder_ready, LATCHED)
 
@@ -301,12 +303,19 @@ class WorldNode(Node):
             c.beacons_unknown += 1
             return
         reason = self.signer.raw_rejection(b)
+        if b.step == self.taken_step[b.robot_id] and reason in (None, 'replayed') and (
+                reason is None or b.timestamp_ns == self.signer.last_ns.get(b.robot_id)):
+            # The beacon this radio already took from that sender, again (a resend: the robot
+            # had not seen the world step yet): relayed once, answered once.
+            c.beacons_duplicate += 1
+            return
         if reason is not None:  # the radio relays genuine beacons only
             c.radio_rejected[reason] = c.radio_rejected.get(reason, 0) + 1
             return
         if self.mode == 'lockstep' and b.step != self.world.step:
             c.beacons_late += 1
             return
+        self.taken_step[b.robot_id] = b.step
         self._on_beacon(deserialize_message(raw, Beacon))
 
     def _on_beacon(self, msg: Beacon) -> None:
@@ -454,6 +463,7 @@ class WorldNode(Node):
             **self.world.result().as_dict(), 'mode': self.mode, 'started': self.started,
             **waiting,
             'cmd_vel_rejected': c.cmd_rejected, 'beacons_late': c.beacons_late,
+            'beacons_duplicate': c.beacons_duplicate,
             'beacons_unknown_sender': c.beacons_unknown,
             'signing': self.signer.describe(),
             'beacons_rejected_by_radio': dict(c.radio_rejected),
