@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from graph_helpers import our_processes, swarm
 
-PATCHED_RUN = '''
+PATCHED_RUN = """
 import json, sys
 from swarm_fusion.ros.beacons import parse_beacon
 from swarm_sim.cli import main
@@ -40,7 +40,7 @@ world_node.WorldNode._on_raw_beacon = patched
 code = main(argv)
 print(json.dumps({'lost': lost}))
 sys.exit(code)
-'''
+"""
 
 COMMON = ['run', 'fig10_mine', '--robots', '5', '--seed', '4', '--max-steps', '200',
           '--no-plot']
