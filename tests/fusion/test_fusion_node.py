@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import time
+from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -20,21 +23,30 @@ from swarm_fusion.ros.qos import STEP
 from swarm_msgs.msg import Beacon, BeaconArray, FusionState, SignalReadings
 
 
-@pytest.fixture
-def graph():
+@contextlib.contextmanager
+def _fusion_graph(*params: Parameter) -> Iterator[tuple[FusionNode, Any, Any]]:
+    """robot_3's fusion node and a probe node in one executor, in the test's domain."""
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
     node = FusionNode(context=context, namespace='robot_3',
-                      parameter_overrides=[Parameter('robot_id', value=3)])
+                      parameter_overrides=[Parameter('robot_id', value=3), *params])
     probe = rclpy.create_node('probe', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     executor.add_node(probe)
-    yield node, probe, executor
-    executor.shutdown()
-    node.destroy_node()
-    probe.destroy_node()
-    rclpy.try_shutdown(context=context)
+    try:
+        yield node, probe, executor
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        probe.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.fixture
+def graph():
+    with _fusion_graph() as g:
+        yield g
 
 
 def _beacon(robot: int, best_fusion: float, x: float = 5.0) -> Beacon:
@@ -102,15 +114,7 @@ def test_a_lockstep_beacon_is_sent_again_until_the_world_steps() -> None:
     """A beacon lost on the way (a flood can make DDS drop it from the radio's full reader)
     must not leave the world waiting: the robot sends the same beacon again every
     beacon_resend_s until its next step's inputs come, and not after."""
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
-    node = FusionNode(context=context, namespace='robot_3', parameter_overrides=[
-        Parameter('robot_id', value=3), Parameter('beacon_resend_s', value=0.3)])
-    probe = rclpy.create_node('probe', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    executor.add_node(probe)
-    try:
+    with _fusion_graph(Parameter('beacon_resend_s', value=0.3)) as (_node, probe, executor):
         states: list[FusionState] = []
         beacons: list[tuple[float, Beacon]] = []
         subs = [probe.create_subscription(FusionState, '/robot_3/fusion', states.append, STEP),
@@ -162,8 +166,3 @@ def test_a_lockstep_beacon_is_sent_again_until_the_world_steps() -> None:
         at_step_1 = len([b for _, b in beacons if b.step == 0])
         spin(1.0)
         assert len([b for _, b in beacons if b.step == 0]) == at_step_1  # no more of step 0
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        probe.destroy_node()
-        rclpy.try_shutdown(context=context)

@@ -44,11 +44,11 @@ ROBOT_LINK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
 
 def radio_qos(robots: int) -> QoSProfile:
     """The radio's subscription to ``/swarm/neighbourhood`` (the world node's): reliable and
-    keep-last, room for 16 steps of every robot's beacons and 1,024 more (a fifth of a second
+    keep-last, room for 16 steps of every robot's beacons and 4,096 more (most of a second
     of the test's flood). What a flood can queue in the radio is bounded by it; when a flood
     outruns the radio, DDS drops the oldest samples, genuine ones too, and the robots send
     their step's beacon again (``beacon_resend_s``) until the world steps."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=16 * robots + 1024,
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=16 * robots + 4096,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 

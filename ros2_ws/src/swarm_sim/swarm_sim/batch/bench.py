@@ -250,6 +250,19 @@ def _bag_times(bag: Path) -> tuple[list[int], dict[str, int]]:
     return times, counts
 
 
+def _sampled(argv: list[str], env: dict[str, str]) -> tuple[subprocess.Popen[bytes], bytes,
+                                                          _TreeSampler]:
+    """Run ``argv`` to its end with its process tree's CPU and memory sampled; returns the
+    finished process, its stderr and the sampler."""
+    proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    sampler = _TreeSampler(proc.pid)
+    sampler.start()
+    _, err = proc.communicate()
+    sampler.stopped.set()
+    sampler.join()
+    return proc, err, sampler
+
+
 def bench_graph(n: int, steps: int, work: Path, processes: bool = False,
                 mode: str = 'lockstep') -> dict[str, Any]:
     """One ``swarm run`` of the tiled mine in its own domain, measured from outside."""
@@ -262,12 +275,7 @@ def bench_graph(n: int, steps: int, work: Path, processes: bool = False,
     argv = [sys.executable, '-m', 'swarm_sim.batch.bench', '_graph', str(scenario), str(run_dir),
             mode, 'processes' if processes else 'composed']
     t0 = time.perf_counter()
-    proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    sampler = _TreeSampler(proc.pid)
-    sampler.start()
-    _, err = proc.communicate()
-    sampler.stopped.set()
-    sampler.join()
+    proc, err, sampler = _sampled(argv, env)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         lines = err.decode(errors='replace').strip().splitlines()
@@ -408,12 +416,7 @@ def _flood_run(how: str, case: str, steps: int, work: Path, key: Path,
     # CPU seconds from the kernel's accounting of waited-for children (the run's processes,
     # then the rogue's), which a sampler of live processes would miss the last moments of.
     cpu0 = _children_cpu()
-    proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    sampler = _TreeSampler(proc.pid)
-    sampler.start()
-    _, err = proc.communicate()
-    sampler.stopped.set()
-    sampler.join()
+    proc, err, sampler = _sampled(argv, env)
     cpu_run = _children_cpu() - cpu0
     sent: dict[str, Any] = {}
     if rogue is not None:
