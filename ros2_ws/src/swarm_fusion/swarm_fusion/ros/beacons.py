@@ -58,10 +58,7 @@ class RawBeacon:
     @property
     def payload(self) -> bytes:
         """What the signature covers (:func:`swarm_fusion.signing.beacon_payload`)."""
-        frame, x, y, fusion, code, bx, by, best, bound, gas = self._fields
-        return beacon_payload(self.robot_id, self.step, self.timestamp_ns,
-                              frame.rstrip(b'\0').decode(), x, y, fusion, code, bx, by, best,
-                              bound, gas)
+        return beacon_payload(self.robot_id, self.step, self.timestamp_ns, *self._fields)
 
 
 # The fields after the header (which ends with the frame id, a string of any length) in the
@@ -101,12 +98,12 @@ def parse_beacon(raw: bytes) -> RawBeacon | None:
         after = _after_frame(e, at % 8)
         (robot_id, step, x, y, _, fusion, code, bx, by, _, best, bound, gas, ts, kid,
          length) = after.unpack_from(body, at)
-        frame = bytes(body[12:at])
+        raw_frame = bytes(body[12:at])
         at += after.size
         signature = bytes(body[at:at + length])
-        if len(frame) != n or len(signature) != length:
+        if len(raw_frame) != n or len(signature) != length:
             return None
-        frame.rstrip(b'\0').decode()
+        frame = raw_frame.rstrip(b'\0').decode()
     except (struct.error, UnicodeDecodeError):
         return None
     return RawBeacon(robot_id, step, ts, kid, signature,
@@ -119,11 +116,6 @@ class BeaconSigner:
     def __init__(self, key: bytes | None) -> None:
         self.key = key
         self.last_ns: dict[int, int] = {}
-
-    @property
-    def signing(self) -> bool:
-        """True when beacons are signed and checked."""
-        return self.key is not None
 
     def describe(self) -> str:
         """One line for logs and summaries (never the key itself)."""
@@ -144,7 +136,7 @@ class BeaconSigner:
         Does not accept it: call :meth:`accept` once every other check has passed too."""
         if self.key is None:
             return None
-        return check(self.key, _payload(b), bytes(b.signature), int(b.key_id),
+        return check(self.key, lambda: _payload(b), bytes(b.signature), int(b.key_id),
                      int(b.timestamp_ns), self.last_ns.get(int(b.robot_id)))
 
     def accept(self, b: Beacon) -> None:

@@ -148,7 +148,7 @@ class WorldNode(Node):
         self.answers: list[_Answers] = [_Answers() for _ in range(self.n)]
         self.last_heard = np.full(self.n, time.monotonic())
         self.outbox: list[Beacon] = []  # beacons of the current step, delivered at the next
-        self.taken_step = np.full(self.n, -1, dtype=np.int64)  # each sender's last beacon taken
+        self.taken: dict[int, tuple[int, int]] = {}  # sender: (step, timestamp) last taken
         self.latest_cmd = np.zeros((self.n, 2))
         self.fresh_cmd = np.zeros(self.n, dtype=bool)
         self.last_tick = 0.0
@@ -303,8 +303,7 @@ class WorldNode(Node):
             c.beacons_unknown += 1
             return
         reason = self.signer.raw_rejection(b)
-        if b.step == self.taken_step[b.robot_id] and reason in (None, 'replayed') and (
-                reason is None or b.timestamp_ns == self.signer.last_ns.get(b.robot_id)):
+        if reason in (None, 'replayed') and self.taken.get(b.robot_id) == (b.step, b.timestamp_ns):
             # The beacon this radio already took from that sender, again (a resend: the robot
             # had not seen the world step yet): relayed once, answered once.
             c.beacons_duplicate += 1
@@ -315,7 +314,7 @@ class WorldNode(Node):
         if self.mode == 'lockstep' and b.step != self.world.step:
             c.beacons_late += 1
             return
-        self.taken_step[b.robot_id] = b.step
+        self.taken[b.robot_id] = (b.step, b.timestamp_ns)
         self._on_beacon(deserialize_message(raw, Beacon))
 
     def _on_beacon(self, msg: Beacon) -> None:
