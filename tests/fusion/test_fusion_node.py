@@ -166,3 +166,44 @@ def test_a_lockstep_beacon_is_sent_again_until_the_world_steps() -> None:
         at_step_1 = len([b for _, b in beacons if b.step == 0])
         spin(1.0)
         assert len([b for _, b in beacons if b.step == 0]) == at_step_1  # no more of step 0
+
+
+def test_a_message_that_does_not_decode_is_dropped_and_counted() -> None:
+    """The node takes its inputs raw and decodes them itself (swarm_fusion.ros.cdr): bytes
+    that are no Odometry or BeaconArray (cut short, or not CDR at all) are dropped and counted,
+    and the node goes on to fuse the next good step."""
+    from rclpy.serialization import serialize_message
+
+    with _fusion_graph() as (node, probe, executor):
+        states: list[FusionState] = []
+        sub = probe.create_subscription(FusionState, '/robot_3/fusion', states.append, STEP)
+        pubs = {t: probe.create_publisher(kind, f'/robot_3/{t}', STEP) for t, kind in
+                (('signals', SignalReadings), ('odom', Odometry), ('neighbours', BeaconArray))}
+        deadline = time.monotonic() + 10
+        while (any(p.get_subscription_count() == 0 for p in pubs.values())
+               or sub.get_publisher_count() == 0) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        odom = Odometry()
+        odom.header.stamp, odom.header.frame_id = time_msg(0.0), 'robot_3/odom'
+        odom.pose.pose.position.x, odom.pose.pose.position.y = 1.0, 2.0
+        whole = serialize_message(odom)
+        pubs['odom'].publish(whole[:len(whole) // 2])  # cut short
+        pubs['neighbours'].publish(b'not a CDR message at all')
+        deadline = time.monotonic() + 5
+        while getattr(node, 'undecodable', 0) < 2 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert getattr(node, 'undecodable', 0) == 2
+        assert not states
+        arr = BeaconArray(step=0)
+        arr.header.stamp = time_msg(0.0)
+        sig = SignalReadings(robot_id=3, sample_period=0.4, gas_concentration=0.0,
+                             rf_rssi=-90.0, sound_energy=0.0)
+        sig.header.stamp = time_msg(0.0)
+        pubs['neighbours'].publish(arr)
+        pubs['signals'].publish(sig)
+        pubs['odom'].publish(odom)
+        deadline = time.monotonic() + 10
+        while not states and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert [s.step for s in states] == [0]
+        assert (states[0].personal_best.x, states[0].personal_best.y) == (1.0, 2.0)

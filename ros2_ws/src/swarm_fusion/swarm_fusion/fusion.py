@@ -49,6 +49,7 @@ __all__ = [
     'range_bound',
     'sense',
     'update_personal_best',
+    'warm_up',
     'weights',
 ]
 
@@ -570,6 +571,18 @@ def _blind_kernel(personal_best_fusion: NDArray[np.float64],
 
 REASONS = ('non-finite value', 'unknown frame', 'fusion out of range', 'unknown robot id',
            'position outside the map', 'position jump faster than v_max', 'own id')
+
+
+def warm_up() -> None:
+    """Load the fusion's compiled kernels (from numba's cache, or compile them): a node calls
+    this before it announces itself, so that its first step does not pay for it (as
+    :func:`swarm_pso_apf.motion.warm_up` does for the controller's)."""
+    memory = initial_memory(np.zeros((1, 2)))
+    memory, _ = sense(memory, np.ones((1, 3)), np.zeros((1, 2)), np.ones(1, dtype=bool),
+                      FusionParams())
+    memory = hear(memory, np.zeros(1, dtype=np.int64), np.zeros((1, 1, 2)), np.zeros((1, 1)),
+                  np.ones((1, 1), dtype=np.int64))
+    is_blind(memory.personal_best_fusion, memory.neighbourhood.robot_id)
 
 
 def beacon_problem(robot_id: int, frame_id: str, x: float, y: float, fusion_value: float,

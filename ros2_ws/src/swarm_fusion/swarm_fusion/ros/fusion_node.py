@@ -39,9 +39,11 @@ from swarm_fusion.fusion import (
     hear,
     initial_memory,
     sense,
+    warm_up,
     weights,
 )
 from swarm_fusion.ros.beacons import BeaconSigner, key_of_parameter
+from swarm_fusion.ros.cdr import subscribe_decoded
 from swarm_fusion.ros.node_tools import (
     StepSlots,
     declare,
@@ -139,18 +141,21 @@ class FusionNode(Node):
         self.last_seen: dict[int, tuple[float, float, float]] = {}
         self.counters = _Counters()
 
+        warm_up()  # the compiled kernels loaded before the node's topics announce it
         self.pub_state = self.create_publisher(FusionState, 'fusion', ROBOT_LINK)
         self.state_msg = FusionState(robot_id=self.robot_id, weights=[float(w) for w in self.w])
         self.state_msg.header.frame_id = self.frame_id
         self.pub_beacon = self.create_publisher(Beacon, '/swarm/neighbourhood', STEP)
-        self.create_subscription(SignalReadings, 'signals', self._on_signals, sensor_qos(qos_name))
+        # Inputs are taken raw and decoded by rosbags (cdr.py: a third of rclpy's cost).
+        subscribe_decoded(self, SignalReadings, 'signals', self._on_signals,
+                          sensor_qos(qos_name))
         if self.comm_range > 0:
-            self.create_subscription(Beacon, '/swarm/neighbourhood', self._on_beacon, STEP)
+            subscribe_decoded(self, Beacon, '/swarm/neighbourhood', self._on_beacon, STEP)
         else:
-            self.create_subscription(BeaconArray, 'neighbours', self._on_neighbours, STEP)
+            subscribe_decoded(self, BeaconArray, 'neighbours', self._on_neighbours, STEP)
         # odom last: when several inputs are ready at once the executor takes them in order.
-        self.create_subscription(Odometry, odom_topic, self._on_odom,
-                                 pose_qos(odom_topic, qos_name))
+        subscribe_decoded(self, Odometry, odom_topic, self._on_odom,
+                          pose_qos(odom_topic, qos_name))
         if self.lockstep and self.resend_s > 0:
             self.create_timer(self.resend_s / 2, self._resend,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))

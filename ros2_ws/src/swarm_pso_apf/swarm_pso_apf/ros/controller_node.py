@@ -28,6 +28,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from swarm_fusion.fusion import is_blind
+from swarm_fusion.ros.cdr import subscribe_decoded
 from swarm_fusion.ros.node_tools import (
     StepSlots,
     declare,
@@ -145,19 +146,20 @@ class ControllerNode(Node):
         self.state_msg = ControllerState(robot_id=self.robot_id)
         self.state_msg.header.frame_id = self.frame_id
         self.pub_state = self.create_publisher(ControllerState, 'controller_state', STEP)
-        self.create_subscription(LaserScan, 'scan', self._on_scan, sensor_qos(qos_name))
-        self.create_subscription(FusionState, 'fusion', self._on_fusion, STEP)
+        # Per-step inputs are taken raw and decoded by rosbags (swarm_fusion.ros.cdr).
+        subscribe_decoded(self, LaserScan, 'scan', self._on_scan, sensor_qos(qos_name))
+        subscribe_decoded(self, FusionState, 'fusion', self._on_fusion, STEP)
         if self.motion.search == 'explore':
             self.create_subscription(OccupancyGrid, '/map', self._on_map, LATCHED)
-            self.create_subscription(BeaconArray, 'neighbours', self._on_neighbours, STEP)
+            subscribe_decoded(self, BeaconArray, 'neighbours', self._on_neighbours, STEP)
         odom_topic = str(declare(self, 'odom_topic', 'odom', "the pose it drives on: odom, or "
                                  "a localiser's localised"))
         if self.motion.localise and odom_topic == 'odom':
             self.get_logger().warning('localise is set but odom_topic is odom: driving on the '
                                       'raw odometry (start a localiser and set odom_topic: '
                                       'localised)')
-        self.create_subscription(Odometry, odom_topic, self._on_odom,
-                                 pose_qos(odom_topic, qos_name))
+        subscribe_decoded(self, Odometry, odom_topic, self._on_odom,
+                          pose_qos(odom_topic, qos_name))
 
     def _drop(self, what: str) -> None:
         self.dropped += 1

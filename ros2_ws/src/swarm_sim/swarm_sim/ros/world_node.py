@@ -34,6 +34,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import ColorRGBA, Empty, String
 from swarm_fusion.ros.beacons import BeaconSigner, key_of_parameter, parse_beacon
+from swarm_fusion.ros.cdr import subscribe_decoded
 from swarm_fusion.ros.node_tools import declare, run_nodes, time_msg
 from swarm_fusion.ros.qos import LATCHED, STEP, radio_qos
 from swarm_msgs.msg import (
@@ -135,6 +136,11 @@ class WorldNode(Node):
                 robots=robots or None, seed=None if seed < 0 else seed,
                 max_steps=max_steps or None)
             self.world = World(s, s.seed, faults)
+            # A step's kernels load (numba's cache) on their first call, some 0.1 s: a
+            # throwaway copy of the world takes one step now, so that step 0 does not wait.
+            spare = World(s, s.seed, faults)
+            spare.observe()
+            spare.advance(np.zeros(spare.n), np.zeros(spare.n))
         except SimError as err:
             raise ValueError(str(err)) from err
         self.scenario = s
@@ -173,12 +179,13 @@ class WorldNode(Node):
                 'signals': self.create_publisher(SignalReadings, f'{ns}/signals', STEP),
                 'neighbours': self.create_publisher(BeaconArray, f'{ns}/neighbours', STEP),
             })
-            self.create_subscription(Twist, f'{ns}/cmd_vel',
-                                     lambda m, i=i: self._on_cmd(i, m), STEP)
-            self.create_subscription(FusionState, f'{ns}/fusion',
-                                     lambda m, i=i: self._on_fusion(i, m), STEP)
-            self.create_subscription(ControllerState, f'{ns}/controller_state',
-                                     lambda m, i=i: self._on_controller(i, m), STEP)
+            # The robots' answers, taken raw and decoded by rosbags (swarm_fusion.ros.cdr).
+            subscribe_decoded(self, Twist, f'{ns}/cmd_vel',
+                              lambda m, i=i: self._on_cmd(i, m), STEP)
+            subscribe_decoded(self, FusionState, f'{ns}/fusion',
+                              lambda m, i=i: self._on_fusion(i, m), STEP)
+            subscribe_decoded(self, ControllerState, f'{ns}/controller_state',
+                              lambda m, i=i: self._on_controller(i, m), STEP)
         # Raw: a beacon is read and checked without building the message first (a flood of
         # bad beacons then costs microseconds each); only the ones that pass are decoded.
         self.create_subscription(Beacon, '/swarm/neighbourhood', self._on_raw_beacon,

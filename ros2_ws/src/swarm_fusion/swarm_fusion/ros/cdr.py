@@ -1,0 +1,76 @@
+"""Messages as bytes: the rosbags typestore of the swarm, and subscriptions that decode with it.
+
+rclpy turns every message it takes into Python message objects, each nested message built
+twice (defaults first, then the values) through property setters: an Odometry costs 58 us
+on this project's 2-core machine, a five-beacon BeaconArray 110 us. rosbags' generated CDR
+decoder gives the same fields, with the same names, as plain dataclasses in 12 and 40 us. A
+lockstep robot takes seven messages a step and the world forty at N = 10: the nodes subscribe
+raw (:func:`subscribe_decoded`) and read what they take with rosbags. Sequences of numbers
+come as numpy arrays (rclpy: ``array.array`` or numpy): the nodes read them through
+``np.asarray``, ``bytes(...)`` or indexing, which both give alike.
+
+Node layer (rclpy); the pure modules never import this.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.subscription import Subscription
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
+__all__ = ['subscribe_decoded', 'swarm_typestore', 'type_name']
+
+
+def _msg_dir() -> Path:
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory('swarm_msgs')) / 'msg'
+    except Exception:  # no ament index: the source tree next to this package
+        return Path(__file__).resolve().parents[3] / 'swarm_msgs' / 'msg'
+
+
+@lru_cache(maxsize=1)
+def swarm_typestore() -> Typestore:
+    """Jazzy's message types and every swarm_msgs type, for writing and reading bags."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    for path in sorted(_msg_dir().glob('*.msg')):
+        types.update(get_types_from_msg(path.read_text(), f'swarm_msgs/msg/{path.stem}'))
+    store.register(types)
+    return store
+
+
+def type_name(cls: type) -> str:
+    """``package/msg/Name`` of a generated rclpy message class (``nav_msgs/msg/Odometry``)."""
+    return f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
+
+
+def subscribe_decoded(node: Node, cls: type, topic: str, callback: Callable[[Any], None],
+                      qos: QoSProfile) -> Subscription:
+    """Subscribe ``topic`` (type ``cls``) raw and call ``callback`` with each message decoded
+    by rosbags. A message that does not decode as ``cls`` is dropped with a warning (counted
+    in the node's ``undecodable`` attribute): no node dies from one bad message."""
+    name = type_name(cls)
+    store = swarm_typestore()
+    store.get_msgdef(name)  # generate the decoder now, not on the first message
+    decode = store.deserialize_cdr
+
+    def on_raw(raw: bytes) -> None:
+        try:
+            msg = decode(raw, name)
+        except Exception as err:  # a truncated or foreign payload: drop it, keep spinning
+            count = getattr(node, 'undecodable', 0) + 1
+            node.undecodable = count  # type: ignore[attr-defined]
+            node.get_logger().warning(f'{topic}: a message that is no {name} dropped ({err}; '
+                                      f'{count} so far)', throttle_duration_sec=5.0)
+            return
+        callback(msg)
+
+    return node.create_subscription(cls, topic, on_raw, qos, raw=True)
