@@ -19,7 +19,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 
-__all__ = ['StepSlots', 'declare', 'declare_from', 'run_nodes', 'step_of', 'time_msg']
+__all__ = ['StepSlots', 'declare', 'declare_from', 'run_nodes', 'share_clock', 'step_of',
+           'time_msg']
 
 T = TypeVar('T')
 S = TypeVar('S')
@@ -66,6 +67,25 @@ def make_executor(context: Any = None) -> Any:
     return SingleThreadedExecutor(context=context)
 
 
+def share_clock(nodes: Sequence[Node]) -> int:
+    """Let the nodes of one process that follow /clock (``use_sim_time``) share the first such
+    node's subscription to it, as a component container shares one clock: each node keeps its
+    own clock, parameter and ROS time, but /clock is delivered (and handled) once per process,
+    not once per node (a lockstep robot process took it twice a step). Returns how many
+    subscriptions were saved. A node whose ``use_sim_time`` is later set to false goes back to
+    the system time by itself; setting it on the first node changes it for all of them."""
+    def sim(n: Node) -> bool:
+        return bool(n.has_parameter('use_sim_time') and n.get_parameter('use_sim_time').value)
+
+    followers = [n for n in nodes if sim(n) and hasattr(n, '_time_source')]
+    saved = 0
+    for n in followers[1:]:
+        n._time_source.detach_node()  # its /clock subscription goes
+        followers[0]._time_source.attach_clock(n.get_clock())
+        saved += 1
+    return saved
+
+
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None,
               done: Callable[[list[Node]], bool] | None = None,
               on_exit: Callable[[list[Node]], None] | None = None, name: str = 'error') -> int:
@@ -78,6 +98,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     nodes: list[Node] = []
     try:
         nodes = [make() for make in factories]
+        share_clock(nodes)
         executor = make_executor()
         for n in nodes:
             executor.add_node(n)

@@ -227,7 +227,7 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
     from rclpy.executors import ExternalShutdownException
     from rclpy.task import Future
     from swarm_fusion.ros.fusion_node import FusionNode
-    from swarm_fusion.ros.node_tools import make_executor
+    from swarm_fusion.ros.node_tools import make_executor, share_clock
     from swarm_pso_apf.ros.controller_node import ControllerNode
     from swarm_pso_apf.ros.localiser_node import LocaliserNode
 
@@ -275,6 +275,7 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
             if not opts.quiet:
                 print(f'swarm run: live view on ws://{opts.foxglove_host}:{view.port} '
                       '(Foxglove: Open connection > Foxglove WebSocket)', flush=True)
+        share_clock(nodes)
         executor = make_executor(context)
         for n in nodes:
             executor.add_node(n)
@@ -327,7 +328,7 @@ def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     import rclpy
     from rclpy.task import Future
     from swarm_fusion.ros.fusion_node import FusionNode
-    from swarm_fusion.ros.node_tools import make_executor
+    from swarm_fusion.ros.node_tools import make_executor, share_clock
     from swarm_fusion.ros.qos import STEP
     from swarm_msgs.msg import SearchStatus
     from swarm_pso_apf.ros.controller_node import ControllerNode
@@ -372,6 +373,7 @@ def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
             nodes.append(LocaliserNode(context=context, namespace=ns,
                                        parameter_overrides=_overrides(params[f'/{ns}/localiser'])))
         nodes[0].create_subscription(SearchStatus, '/swarm/status', on_status, STEP)
+        share_clock(nodes)
         executor = make_executor(context)
         for n in nodes:
             executor.add_node(n)

@@ -161,6 +161,7 @@ class WorldNode(Node):
         self.expected = np.full((self.n, 2), np.nan)
         self.bests: list[FusionState | None] = [None] * self.n
         self.status_msg: SearchStatus | None = None
+        self._marker_msg: MarkerArray | None = None
 
         self.pub_clock = self.create_publisher(ClockMsg, '/clock', STEP)
         self.pub_map = self.create_publisher(OccupancyGrid, '/map', LATCHED)
@@ -399,12 +400,9 @@ class WorldNode(Node):
         # heard is sorted by receiver: robot i's beacons are one slice of it.
         cut = row_starts(heard[:, 0], self.n)
         live = np.flatnonzero(w.alive)
-        pose = w.truth[live]
-        truth = GroundTruth(step=k, robot_id=live.tolist(), x=pose[:, 0].tolist(),
-                            y=pose[:, 1].tolist(), yaw=pose[:, 2].tolist())
-        truth.header.stamp, truth.header.frame_id = stamp, 'map'
-        self.pub_truth.publish(truth)
-        self.pub_tf.publish(self._tf(live, pose, obs.odometry[live], stamp))
+        # The robots' messages first: each robot starts its step as soon as its odometry is
+        # out, while the world goes on with the next robot's and then with what only the
+        # recorder and the viewers take (ground truth, /tf, status, markers).
         for i in live.tolist():
             ns = f'robot_{i}'
             arr = BeaconArray(step=k, beacons=[inbox[j] for j in heard[cut[i]:cut[i + 1], 1]])
@@ -431,6 +429,12 @@ class WorldNode(Node):
             q.z, q.w = quaternion_of(float(obs.odometry[i, 2]))
             odom.twist.twist.linear.x, odom.twist.twist.angular.z = float(v[0]), float(v[1])
             self.pubs[i]['odom'].publish(odom)
+        pose = w.truth[live]
+        truth = GroundTruth(step=k, robot_id=live.tolist(), x=pose[:, 0].tolist(),
+                            y=pose[:, 1].tolist(), yaw=pose[:, 2].tolist())
+        truth.header.stamp, truth.header.frame_id = stamp, 'map'
+        self.pub_truth.publish(truth)
+        self.pub_tf.publish(self._tf(live, pose, obs.odometry[live], stamp))
         self.status_msg = self._status(stamp)
         self.pub_status.publish(self.status_msg)
         if self.markers_every and k % self.markers_every == 0:
@@ -541,22 +545,43 @@ class WorldNode(Node):
         return m
 
     def _markers(self, stamp: Any) -> MarkerArray:
+        """The run for a viewer: robots, target, its detection ranges, and each robot's
+        expected position and bests. Made once and refilled (a Marker costs tens of
+        microseconds to build): the target and its rings do not move."""
+        if self._marker_msg is None:
+            self._marker_msg = self._first_markers()
+        out, w = self._marker_msg, self.world
+        robots, exp, best, nbest = out.markers[:self.n], *out.markers[-3:]
+        for i, mk in enumerate(robots):
+            mk.pose.position.x, mk.pose.position.y = float(w.truth[i, 0]), float(w.truth[i, 1])
+            mk.color.r, mk.color.g, mk.color.b = (0.1, 0.4, 0.9) if w.alive[i] else \
+                (0.5, 0.5, 0.5)
+        exp.points = [Point(x=float(e[0]), y=float(e[1])) for e in self.expected
+                      if np.isfinite(e).all()]
+        bests = [f for f in self.bests if f is not None]
+        best.points = [Point(x=f.personal_best.x, y=f.personal_best.y) for f in bests]
+        nbest.points = [Point(x=f.neighbourhood_best.x, y=f.neighbourhood_best.y)
+                        for f in bests]
+        for mk in out.markers:
+            mk.header.stamp = stamp
+        return out
+
+    def _first_markers(self) -> MarkerArray:
         out = MarkerArray()
-        s, w = self.scenario, self.world
+        s = self.scenario
 
         def marker(ns: str, mid: int, kind: int, colour: tuple[float, float, float, float]
                    ) -> Marker:
             mk = Marker(ns=ns, id=mid, type=kind, action=Marker.ADD)
-            mk.header.stamp, mk.header.frame_id = stamp, 'map'
+            mk.header.frame_id = 'map'
             mk.color = ColorRGBA(r=colour[0], g=colour[1], b=colour[2], a=colour[3])
             mk.pose.orientation.w = 1.0
             return mk
 
         for i in range(self.n):
             r = float(s.radii[i])
-            mk = marker('robots', i, Marker.CYLINDER,
-                        (0.1, 0.4, 0.9, 1.0) if w.alive[i] else (0.5, 0.5, 0.5, 1.0))
-            mk.pose.position = Point(x=float(w.truth[i, 0]), y=float(w.truth[i, 1]), z=0.1)
+            mk = marker('robots', i, Marker.CYLINDER, (0.1, 0.4, 0.9, 1.0))
+            mk.pose.position.z = 0.1
             mk.scale.x = mk.scale.y = 2 * r
             mk.scale.z = 0.2
             out.markers.append(mk)
@@ -575,20 +600,12 @@ class WorldNode(Node):
                 ring.points.append(Point(x=s.target.position[0] + radius * math.cos(a),
                                          y=s.target.position[1] + radius * math.sin(a)))
             out.markers.append(ring)
-        exp = marker('expected_positions', 0, Marker.SPHERE_LIST, (0.1, 0.8, 0.9, 0.9))
-        best = marker('personal_bests', 0, Marker.SPHERE_LIST, (0.9, 0.8, 0.1, 0.9))
-        nbest = marker('neighbourhood_bests', 0, Marker.SPHERE_LIST, (0.9, 0.2, 0.8, 0.9))
-        for mk in (exp, best, nbest):
+        for ns, colour in (('expected_positions', (0.1, 0.8, 0.9, 0.9)),
+                           ('personal_bests', (0.9, 0.8, 0.1, 0.9)),
+                           ('neighbourhood_bests', (0.9, 0.2, 0.8, 0.9))):
+            mk = marker(ns, 0, Marker.SPHERE_LIST, colour)
             mk.scale.x = mk.scale.y = mk.scale.z = 0.3
-        for i in range(self.n):
-            if np.isfinite(self.expected[i]).all():
-                exp.points.append(Point(x=float(self.expected[i, 0]),
-                                        y=float(self.expected[i, 1])))
-            f = self.bests[i]
-            if f is not None:
-                best.points.append(Point(x=f.personal_best.x, y=f.personal_best.y))
-                nbest.points.append(Point(x=f.neighbourhood_best.x, y=f.neighbourhood_best.y))
-        out.markers.extend([exp, best, nbest])
+            out.markers.append(mk)
         return out
 
 
