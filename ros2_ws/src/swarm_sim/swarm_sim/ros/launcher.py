@@ -13,6 +13,7 @@ closes the bag, and leaves no process behind.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -21,6 +22,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -137,7 +139,8 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
 
         load_key(opts.key)  # a bad key file is one line before anything starts
     if opts.part == 'robot':
-        return _run_robot(s, opts)
+        with batch_scheduling(opts.mode == 'lockstep'):
+            return _run_robot(s, opts)
     run_dir = opts.record or Path('runs') / f'{s.name}-{time.strftime("%Y%m%d-%H%M%S")}'
     for name in ('bag', GROUND_TRUTH):
         if (run_dir / name).exists():
@@ -162,10 +165,11 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
         print(f'swarm run: {s.name}, {s.robots.count} robots, seed {s.seed}, {opts.mode}, '
               f'{how}, ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, recording to '
               f'{run_dir / "bag"}', flush=True)
-    if opts.processes:
-        interrupted = _run_processes(s, opts, run_dir, params)
-    else:
-        interrupted = _run_composed(s, opts, params)
+    with batch_scheduling(opts.mode == 'lockstep' and opts.processes):
+        if opts.processes:
+            interrupted = _run_processes(s, opts, run_dir, params)
+        else:
+            interrupted = _run_composed(s, opts, params)
     summary_path = run_dir / 'summary.json'
     summary: dict[str, Any] = json.loads(summary_path.read_text()) if summary_path.exists() \
         else {'scenario': s.name, 'seed': s.seed, 'robots': s.robots.count,
@@ -182,6 +186,33 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
             from swarm_sim.analysis.plots import plot_bag
             plot_bag(bag, run_dir / 'trajectories.png')
     return summary
+
+
+@contextlib.contextmanager
+def batch_scheduling(enabled: bool) -> Iterator[bool]:
+    """Run the block (and every process and thread it starts, which inherit it) under Linux's
+    ``SCHED_BATCH`` policy; yields whether it is in force. A lockstep run of many processes
+    is a batch job: a dozen processes pass a message along every few tens of microseconds,
+    and under the default policy each woken reader preempts the sender (the world, half-way
+    through its step's messages) for a few microseconds of work. ``SCHED_BATCH`` lets each
+    run on until it waits, which on two cores gave 10-robot ``--processes`` runs some 20 %
+    more steps a second (README, Performance). The composed graph (one process) is slower
+    with it and does not use it; nor do realtime runs (deadlines). Only a thread on the
+    normal policy is moved, and it is moved back at the end. A user starting the nodes by
+    hand gets the same with ``chrt -b 0 ros2 run ...``."""
+    if not enabled or not hasattr(os, 'SCHED_BATCH') \
+            or os.sched_getscheduler(0) != os.SCHED_OTHER:
+        yield False
+        return
+    try:
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+    except OSError:  # not allowed here (a container's seccomp policy): run as it is
+        yield False
+        return
+    try:
+        yield True
+    finally:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
 def _run_engine(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, Any]:
@@ -227,7 +258,7 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
     from rclpy.executors import ExternalShutdownException
     from rclpy.task import Future
     from swarm_fusion.ros.fusion_node import FusionNode
-    from swarm_fusion.ros.node_tools import make_executor, share_clock
+    from swarm_fusion.ros.node_tools import freeze_startup, make_executor, share_clock
     from swarm_pso_apf.ros.controller_node import ControllerNode
     from swarm_pso_apf.ros.localiser_node import LocaliserNode
 
@@ -279,6 +310,7 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
         executor = make_executor(context)
         for n in nodes:
             executor.add_node(n)
+        freeze_startup()
         with progress(total=s.run.max_steps, desc='steps', unit='step',
                       disable=opts.quiet or not sys.stderr.isatty()) as bar:
             # The executor's own loop runs until the world is finished or a signal came; a
@@ -312,12 +344,17 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
 
 
 def _tear_down(nodes: list[Any], context: Any, handlers: dict[int, Any]) -> None:
-    """Destroy the nodes, shut the context down, give the signals their old handlers."""
+    """Destroy the nodes, shut the context down, give the signals their old handlers, and
+    hand what :func:`freeze_startup` froze back to the garbage collector (a process can run
+    many runs, as the tests do)."""
+    import gc
+
     import rclpy
 
     for n in nodes:
         n.destroy_node()
     rclpy.try_shutdown(context=context)
+    gc.unfreeze()
     for sig, handler in handlers.items():
         signal.signal(sig, handler)
 
@@ -328,7 +365,7 @@ def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     import rclpy
     from rclpy.task import Future
     from swarm_fusion.ros.fusion_node import FusionNode
-    from swarm_fusion.ros.node_tools import make_executor, share_clock
+    from swarm_fusion.ros.node_tools import freeze_startup, make_executor, share_clock
     from swarm_fusion.ros.qos import STEP
     from swarm_msgs.msg import SearchStatus
     from swarm_pso_apf.ros.controller_node import ControllerNode
@@ -377,6 +414,7 @@ def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
         executor = make_executor(context)
         for n in nodes:
             executor.add_node(n)
+        freeze_startup()
         if not opts.quiet:
             print(f'swarm robot: robot_{i} of {s.name}, ROS_DOMAIN_ID='
                   f'{os.environ.get("ROS_DOMAIN_ID", "0")}, waiting for the world', flush=True)
