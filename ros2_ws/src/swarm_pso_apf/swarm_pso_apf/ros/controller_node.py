@@ -270,8 +270,9 @@ class ControllerNode(Node):
                 Climb(step, np.array([fusion.gas_concentration if fusion is not None
                                       and fusion.step == step else math.nan]),
                       np.array([b.gas_concentration for b in beacons], dtype=np.float64)))
+        # in place: the node keeps no old state (as the batch engine; the same numbers)
         out = motion_step(self.state, p, r, pb, nb, blind, self.pso, self.motion, self.body,
-                          self.seed, ids, step, goal=goal)
+                          self.seed, ids, step, goal=goal, in_place=True)
         self.state = out.state
         v, w = float(out.v[0]), float(out.omega[0])
         cmd = Twist()

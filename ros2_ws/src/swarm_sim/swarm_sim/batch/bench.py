@@ -18,8 +18,11 @@ Parts (``--quick`` runs a small subset of each, for CI):
 * rays: rays per second of the vectorised kernel and of the plain per-ray loop, same poses;
 * graph: ``swarm run`` lockstep composed (N = 3, 10, 30, 50) and ``--processes`` (N = 3, 10):
   real-time factor between the first and the last step (from the bag's receive times), CPU
-  seconds per simulated second and peak resident memory of the whole process tree;
-* realtime: ``--mode realtime`` N = 10, 30: the fraction of steps that missed their dt deadline;
+  seconds per simulated second and peak resident memory of the whole process tree; each
+  three times (a run's speed varies by +-15 % on a shared 2-core host): the run of the
+  median real-time factor is reported, with all three (``rtf_runs``);
+* realtime: ``--mode realtime`` N = 10, 30, three times each: the run that missed the most
+  dt deadlines is reported;
 * recorder: in every composed run, messages published (every ``publish`` call in the process is
   counted) against messages in the bag, per topic;
 * sweep: the wall time of many small runs through :func:`run_batch` on every core, as users
@@ -97,6 +100,7 @@ class Plan:
     sweep: tuple[int, int, int]  # (runs, robots, steps)
     table4: bool  # time swarm paper table4
     flood: tuple[int, int]  # (repeats, steps) of each flood comparison (0: none)
+    graph_repeats: int = 1  # runs of each graph and realtime configuration
 
 
 def plan(quick: bool) -> Plan:
@@ -108,7 +112,7 @@ def plan(quick: bool) -> Plan:
     return Plan(engine=((10, 3000), (100, 1000), (1000, 150), (10000, 40)), ray_robots=100,
                 composed=((3, 400), (10, 300), (30, 150), (50, 100)),
                 processes=((3, 300), (10, 200)), realtime=((10, 200), (30, 200)),
-                sweep=(100, 10, 3000), table4=True, flood=(3, 1500))
+                sweep=(100, 10, 3000), table4=True, flood=(3, 1500), graph_repeats=3)
 
 
 def machine() -> dict[str, Any]:
@@ -268,6 +272,7 @@ def bench_graph(n: int, steps: int, work: Path, processes: bool = False,
     """One ``swarm run`` of the tiled mine in its own domain, measured from outside."""
     label = f'{mode}-{"processes" if processes else "composed"}-{n}'
     run_dir = work / label
+    work.mkdir(parents=True, exist_ok=True)
     scenario = work / f'tiled_mine_{n}_{steps}.yaml'
     scenario.write_text(yaml.safe_dump(tiled_mine_mapping(n, steps), sort_keys=False))
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.SystemRandom().randint(101, 200)),
@@ -310,6 +315,23 @@ def bench_graph(n: int, steps: int, work: Path, processes: bool = False,
         out['recorder_equal'] = not missing and set(counts) <= set(published)
         if missing:
             out['recorder_differences'] = dict(list(missing.items())[:5])
+    return out
+
+
+def _representative(runs: list[dict[str, Any]], mode: str) -> dict[str, Any]:
+    """One entry for repeated runs of one graph configuration: the run of the median
+    real-time factor (lockstep) or the one that missed the most deadlines (realtime), with
+    every run's factor; the recorder counts as equal only if it was in every run."""
+    done = [r for r in runs if 'rtf' in r]
+    if not done:
+        return runs[0]
+    if mode == 'realtime':
+        pick = max(done, key=lambda r: r.get('deadline', {}).get('steps_missed', 0))
+    else:
+        pick = sorted(done, key=lambda r: r['rtf'])[(len(done) - 1) // 2]
+    out = dict(pick, rtf_runs=[r.get('rtf') for r in runs])
+    if 'recorder_equal' in pick:
+        out['recorder_equal'] = all(r.get('recorder_equal') is True for r in runs)
     return out
 
 
@@ -564,9 +586,12 @@ def run_benchmarks(quick: bool, out: Path, say: Any = print,
             continue
         results[key] = []
         for n, steps in sizes:
-            say(f'bench: graph {mode} {"processes" if processes else "composed"}, {n} robots, '
-                f'{steps} steps')
-            results[key].append(bench_graph(n, steps, work, processes, mode))
+            repeated = []
+            for r in range(p.graph_repeats):
+                say(f'bench: graph {mode} {"processes" if processes else "composed"}, {n} '
+                    f'robots, {steps} steps ({r + 1} of {p.graph_repeats})')
+                repeated.append(bench_graph(n, steps, work / f'run{r}', processes, mode))
+            results[key].append(_representative(repeated, mode))
     if 'sweep' in only:
         runs, n, steps = p.sweep
         jobs = os.cpu_count() or 1
@@ -624,7 +649,8 @@ def format_table(r: dict[str, Any]) -> str:
               f"{r['fields']['free_cells']:,} free): set up from nothing in "
               f"{r['fields']['setup_s']:.3f} s, from the cache in {r['fields']['cached_s']:.3f} s"
               if 'fields' in r else '',
-              '', '| graph (lockstep) | N | real-time factor | CPU s per sim s | peak RSS (MiB) '
+              '', '| graph (lockstep) | N | real-time factor (median run) | CPU s per sim s '
+              '| peak RSS (MiB) '
               '| messages/s | published = recorded |', '|---|---:|---:|---:|---:|---:|---|']
     for key, label in (('graph_composed', 'composed'), ('graph_processes', 'processes')):
         for g in r.get(key, []):
@@ -633,8 +659,11 @@ def format_table(r: dict[str, Any]) -> str:
                 continue
             rec = ('yes' if g['recorder_equal'] else 'NO') + \
                 f" ({g['published']:,} / {g['recorded']:,})" if 'published' in g else 'n/a'
-            lines.append(f"| {label} | {g['robots']} | {g['rtf']:g}x | {g['cpu_s_per_sim_s']:g} "
-                         f"| {g['peak_rss_mib']:g} | {g['messages_per_s']:,} | {rec} |")
+            runs = g.get('rtf_runs', [])
+            spread = f" (of {', '.join(f'{v:g}' for v in runs)})" if len(runs) > 1 else ''
+            lines.append(f"| {label} | {g['robots']} | {g['rtf']:g}x{spread} | "
+                         f"{g['cpu_s_per_sim_s']:g} | {g['peak_rss_mib']:g} | "
+                         f"{g['messages_per_s']:,} | {rec} |")
     sw = r.get('sweep')
     if sw is not None:
         lines += ['', f"Sweep ({sw['jobs']} processes): {sw['runs']} runs of {sw['robots']} "
