@@ -70,7 +70,10 @@ def main() -> int:
     state: dict[str, Any] = {'step': -1, 'flooded': False, 'stop': False, 'seen_world': False}
 
     def on_beacon(b: Beacon) -> None:
-        if b.robot_id == args.victim or len(heard) < 5000:
+        # Not its own spoofs (it hears its own publications): those it replays are the run's.
+        own = b.robot_id == args.victim and b.fusion == 1.7 and \
+            (b.position.x, b.position.y) == (args.x, args.y)
+        if not own and (b.robot_id == args.victim or len(heard) < 5000):
             heard.append(b)
 
     def on_status(msg: SearchStatus) -> None:
