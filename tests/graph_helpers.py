@@ -67,3 +67,23 @@ def wait_for_step(step: int, timeout: float = 120.0) -> None:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def fusion_inputs(probe: Any, executor: Any, subs: list[Any], ns: str = '/robot_3',
+                  timeout: float = 10.0) -> dict[str, Any]:
+    """A probe node's publishers of a fusion node's three inputs (signals, odom, neighbours),
+    once they and the probe's subscriptions ``subs`` are matched (or ``timeout`` s passed)."""
+    import time
+
+    from nav_msgs.msg import Odometry
+    from swarm_fusion.ros.qos import STEP
+    from swarm_msgs.msg import BeaconArray, SignalReadings
+
+    pubs = {t: probe.create_publisher(kind, f'{ns}/{t}', STEP) for t, kind in
+            (('signals', SignalReadings), ('odom', Odometry), ('neighbours', BeaconArray))}
+    deadline = time.monotonic() + timeout
+    while (any(p.get_subscription_count() == 0 for p in pubs.values())
+           or any(s.get_publisher_count() == 0 for s in subs)) \
+            and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    return pubs

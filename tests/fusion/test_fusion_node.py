@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import rclpy
 from geometry_msgs.msg import Point
+from graph_helpers import fusion_inputs
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -120,13 +121,7 @@ def test_a_lockstep_beacon_is_sent_again_until_the_world_steps() -> None:
         subs = [probe.create_subscription(FusionState, '/robot_3/fusion', states.append, STEP),
                 probe.create_subscription(Beacon, '/swarm/neighbourhood',
                                           lambda b: beacons.append((time.monotonic(), b)), STEP)]
-        pubs = {t: probe.create_publisher(kind, f'/robot_3/{t}', STEP) for t, kind in
-                (('signals', SignalReadings), ('odom', Odometry), ('neighbours', BeaconArray))}
-        deadline = time.monotonic() + 10
-        while (any(p.get_subscription_count() == 0 for p in pubs.values())
-               or any(s.get_publisher_count() == 0 for s in subs)) \
-                and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
+        pubs = fusion_inputs(probe, executor, subs)
 
         def step(k: int) -> None:
             odom = Odometry()
@@ -177,12 +172,7 @@ def test_a_message_that_does_not_decode_is_dropped_and_counted() -> None:
     with _fusion_graph() as (node, probe, executor):
         states: list[FusionState] = []
         sub = probe.create_subscription(FusionState, '/robot_3/fusion', states.append, STEP)
-        pubs = {t: probe.create_publisher(kind, f'/robot_3/{t}', STEP) for t, kind in
-                (('signals', SignalReadings), ('odom', Odometry), ('neighbours', BeaconArray))}
-        deadline = time.monotonic() + 10
-        while (any(p.get_subscription_count() == 0 for p in pubs.values())
-               or sub.get_publisher_count() == 0) and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
+        pubs = fusion_inputs(probe, executor, [sub])
         odom = Odometry()
         odom.header.stamp, odom.header.frame_id = time_msg(0.0), 'robot_3/odom'
         odom.pose.pose.position.x, odom.pose.pose.position.y = 1.0, 2.0

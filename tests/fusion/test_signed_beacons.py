@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 import rclpy
 from geometry_msgs.msg import Point
+from graph_helpers import fusion_inputs
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -41,12 +42,7 @@ def robot(keys: tuple[Path, bytes, bytes]):
     executor.add_node(probe)
     states: list[FusionState] = []
     sub = probe.create_subscription(FusionState, '/robot_3/fusion', states.append, STEP)
-    pubs = {t: probe.create_publisher(kind, f'/robot_3/{t}', STEP) for t, kind in
-            (('signals', SignalReadings), ('odom', Odometry), ('neighbours', BeaconArray))}
-    deadline = time.monotonic() + 10
-    while (any(p.get_subscription_count() == 0 for p in pubs.values())
-           or sub.get_publisher_count() == 0) and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
+    pubs = fusion_inputs(probe, executor, [sub])
 
     def step(k: int, beacons: list[Beacon]) -> FusionState:
         """Feed step k (no signal sensed) with these beacons heard; the state it publishes."""
