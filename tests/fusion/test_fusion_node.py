@@ -59,6 +59,20 @@ def _beacon(robot: int, best_fusion: float, x: float = 5.0) -> Beacon:
     return b
 
 
+def _inputs(k: int, x: float, gas: float = 0.0, rssi: float = -90.0
+            ) -> tuple[SignalReadings, Odometry, BeaconArray]:
+    """robot_3's step-k inputs: a reading, its odometry at (x, 2), no beacons heard."""
+    sig = SignalReadings(robot_id=3, sample_period=0.4, gas_concentration=gas, rf_rssi=rssi,
+                         sound_energy=0.0)
+    sig.header.stamp = time_msg(0.1 * k)
+    odom = Odometry()
+    odom.header.stamp, odom.header.frame_id = time_msg(0.1 * k), 'robot_3/odom'
+    odom.pose.pose.position.x, odom.pose.pose.position.y = x, 2.0
+    arr = BeaconArray(step=k)
+    arr.header.stamp = time_msg(0.1 * k)
+    return sig, odom, arr
+
+
 def test_fusion_node_publishes_state_and_beacon(graph) -> None:
     _node, probe, executor = graph
     states: list[FusionState] = []
@@ -124,15 +138,8 @@ def test_a_lockstep_beacon_is_sent_again_until_the_world_steps() -> None:
         pubs = fusion_inputs(probe, executor, subs)
 
         def step(k: int) -> None:
-            odom = Odometry()
-            odom.header.stamp, odom.header.frame_id = time_msg(0.1 * k), 'robot_3/odom'
-            odom.pose.pose.position.x, odom.pose.pose.position.y = 1.0 + 0.01 * k, 2.0
-            arr = BeaconArray(step=k)
-            arr.header.stamp = time_msg(0.1 * k)
+            sig, odom, arr = _inputs(k, 1.0 + 0.01 * k, gas=0.0032, rssi=-80.0)
             if k == 0:
-                sig = SignalReadings(robot_id=3, sample_period=0.4, gas_concentration=0.0032,
-                                     rf_rssi=-80.0, sound_energy=0.0)
-                sig.header.stamp = time_msg(0.0)
                 pubs['signals'].publish(sig)
             pubs['neighbours'].publish(arr)
             pubs['odom'].publish(odom)
@@ -173,9 +180,7 @@ def test_a_message_that_does_not_decode_is_dropped_and_counted() -> None:
         states: list[FusionState] = []
         sub = probe.create_subscription(FusionState, '/robot_3/fusion', states.append, STEP)
         pubs = fusion_inputs(probe, executor, [sub])
-        odom = Odometry()
-        odom.header.stamp, odom.header.frame_id = time_msg(0.0), 'robot_3/odom'
-        odom.pose.pose.position.x, odom.pose.pose.position.y = 1.0, 2.0
+        sig, odom, arr = _inputs(0, 1.0)
         whole = serialize_message(odom)
         pubs['odom'].publish(whole[:len(whole) // 2])  # cut short
         pubs['neighbours'].publish(b'not a CDR message at all')
@@ -184,11 +189,6 @@ def test_a_message_that_does_not_decode_is_dropped_and_counted() -> None:
             executor.spin_once(timeout_sec=0.05)
         assert getattr(node, 'undecodable', 0) == 2
         assert not states
-        arr = BeaconArray(step=0)
-        arr.header.stamp = time_msg(0.0)
-        sig = SignalReadings(robot_id=3, sample_period=0.4, gas_concentration=0.0,
-                             rf_rssi=-90.0, sound_energy=0.0)
-        sig.header.stamp = time_msg(0.0)
         pubs['neighbours'].publish(arr)
         pubs['signals'].publish(sig)
         pubs['odom'].publish(odom)

@@ -33,9 +33,14 @@ from swarm_fusion.ros.qos import STEP
 from swarm_fusion.signing import load_key
 from swarm_msgs.msg import Beacon, SearchStatus
 
+#: The fusion every spoof claims (high enough to win an election); it also tells the rogue its
+#: own spoofs apart from the run's beacons when it hears them.
+SPOOF_FUSION = 1.7
+
 
 def _spoof(victim: int, step: int, x: float, y: float, signer: BeaconSigner) -> Beacon:
-    b = Beacon(robot_id=victim, step=step, fusion=1.7, personal_best_fusion=1.7, event_code=6,
+    b = Beacon(robot_id=victim, step=step, fusion=SPOOF_FUSION,
+               personal_best_fusion=SPOOF_FUSION, event_code=6,
                range_bound=float('inf'), gas_concentration=0.003)
     b.header.stamp, b.header.frame_id = time_msg(step * 0.1), 'map'
     b.position.x, b.position.y = x, y
@@ -71,7 +76,7 @@ def main() -> int:
 
     def on_beacon(b: Beacon) -> None:
         # Not its own spoofs (it hears its own publications): those it replays are the run's.
-        own = b.robot_id == args.victim and b.fusion == 1.7 and \
+        own = b.robot_id == args.victim and b.fusion == SPOOF_FUSION and \
             (b.position.x, b.position.y) == (args.x, args.y)
         if not own and (b.robot_id == args.victim or len(heard) < 5000):
             heard.append(b)
