@@ -20,8 +20,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 
-__all__ = ['StepSlots', 'declare', 'declare_from', 'freeze_startup', 'run_nodes', 'share_clock',
-           'step_of', 'time_msg']
+__all__ = ['StepSlots', 'declare', 'declare_from', 'executor_of', 'freeze_startup', 'run_nodes',
+           'share_clock', 'step_of', 'time_msg']
 
 T = TypeVar('T')
 S = TypeVar('S')
@@ -98,6 +98,18 @@ def freeze_startup() -> None:
     gc.freeze()
 
 
+def executor_of(nodes: Sequence[Node], context: Any = None) -> Any:
+    """The executor a process spins its ``nodes`` on, once they are all made: one /clock
+    subscription among them (:func:`share_clock`), :func:`make_executor` with every node added,
+    and start-up frozen (:func:`freeze_startup`; call ``gc.unfreeze()`` once they are gone)."""
+    share_clock(nodes)
+    executor = make_executor(context)
+    for n in nodes:
+        executor.add_node(n)
+    freeze_startup()
+    return executor
+
+
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None,
               done: Callable[[list[Node]], bool] | None = None,
               on_exit: Callable[[list[Node]], None] | None = None, name: str = 'error') -> int:
@@ -110,11 +122,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     nodes: list[Node] = []
     try:
         nodes = [make() for make in factories]
-        share_clock(nodes)
-        executor = make_executor()
-        for n in nodes:
-            executor.add_node(n)
-        freeze_startup()
+        executor = executor_of(nodes)
         # The executor's own loop, a tenth of a second at a time (the events executor's
         # spin() without a timeout delivers nothing in this rclpy; the loop also checks done).
         never: Future = Future()

@@ -258,7 +258,7 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
     from rclpy.executors import ExternalShutdownException
     from rclpy.task import Future
     from swarm_fusion.ros.fusion_node import FusionNode
-    from swarm_fusion.ros.node_tools import freeze_startup, make_executor, share_clock
+    from swarm_fusion.ros.node_tools import executor_of
     from swarm_pso_apf.ros.controller_node import ControllerNode
     from swarm_pso_apf.ros.localiser_node import LocaliserNode
 
@@ -306,11 +306,7 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
             if not opts.quiet:
                 print(f'swarm run: live view on ws://{opts.foxglove_host}:{view.port} '
                       '(Foxglove: Open connection > Foxglove WebSocket)', flush=True)
-        share_clock(nodes)
-        executor = make_executor(context)
-        for n in nodes:
-            executor.add_node(n)
-        freeze_startup()
+        executor = executor_of(nodes, context)
         with progress(total=s.run.max_steps, desc='steps', unit='step',
                       disable=opts.quiet or not sys.stderr.isatty()) as bar:
             # The executor's own loop runs until the world is finished or a signal came; a
@@ -345,7 +341,7 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
 
 def _tear_down(nodes: list[Any], context: Any, handlers: dict[int, Any]) -> None:
     """Destroy the nodes, shut the context down, give the signals their old handlers, and
-    hand what :func:`freeze_startup` froze back to the garbage collector (a process can run
+    hand what ``node_tools.executor_of`` froze back to the garbage collector (a process can run
     many runs, as the tests do)."""
     import gc
 
@@ -365,7 +361,7 @@ def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     import rclpy
     from rclpy.task import Future
     from swarm_fusion.ros.fusion_node import FusionNode
-    from swarm_fusion.ros.node_tools import freeze_startup, make_executor, share_clock
+    from swarm_fusion.ros.node_tools import executor_of
     from swarm_fusion.ros.qos import STEP
     from swarm_msgs.msg import SearchStatus
     from swarm_pso_apf.ros.controller_node import ControllerNode
@@ -410,11 +406,7 @@ def _run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
             nodes.append(LocaliserNode(context=context, namespace=ns,
                                        parameter_overrides=_overrides(params[f'/{ns}/localiser'])))
         nodes[0].create_subscription(SearchStatus, '/swarm/status', on_status, STEP)
-        share_clock(nodes)
-        executor = make_executor(context)
-        for n in nodes:
-            executor.add_node(n)
-        freeze_startup()
+        executor = executor_of(nodes, context)
         if not opts.quiet:
             print(f'swarm robot: robot_{i} of {s.name}, ROS_DOMAIN_ID='
                   f'{os.environ.get("ROS_DOMAIN_ID", "0")}, waiting for the world', flush=True)
