@@ -134,7 +134,21 @@ def machine() -> dict[str, Any]:
         pass
     return {'cpu': cpu, 'cores': os.cpu_count(), 'memory_gib': round(mem, 1),
             'python': platform.python_version(), 'numpy': np.__version__,
-            'kernel': platform.release(), 'date': time.strftime('%Y-%m-%d %H:%M:%S')}
+            'kernel': platform.release(), 'date': time.strftime('%Y-%m-%d %H:%M:%S'),
+            'host_ms': host_ms()}
+
+
+def host_ms(loops: int = 5) -> float:
+    """How fast this host runs Python right now: the median wall time (ms) of a fixed loop of
+    integer arithmetic (the interpreter work that dominates a graph step), over ``loops`` runs.
+    On a shared 2-core host the same loop took from 157 to 264 ms within one hour; a graph
+    figure is read beside the ``host_ms`` measured just before it (higher: a busier host)."""
+    def once() -> float:
+        t, acc = time.perf_counter(), 0
+        for i in range(1_000_000):
+            acc += i * i % 7
+        return (time.perf_counter() - t) * 1e3
+    return round(float(np.median([once() for _ in range(loops)])), 1)
 
 
 # --- engine and rays ---------------------------------------------------------------------------
@@ -154,7 +168,7 @@ def bench_engine(n: int, steps: int) -> dict[str, Any]:
     simulate(tiled_mine(n, 30 if n <= 1000 else 3))
     # The rate: runs as users run them, nothing timed inside; the median of three (this kind
     # of virtual machine varies by 10-20 % from one run to the next with its host's load).
-    walls = []
+    walls, host = [], host_ms()
     for _ in range(3):
         t0 = time.perf_counter()
         result = simulate(s)
@@ -174,7 +188,7 @@ def bench_engine(n: int, steps: int) -> dict[str, Any]:
             'rtf_of_three': sorted(round(result.steps / w * s.run.dt, 3) for w in walls),
             'steps_per_s': round(rate, 2), 'rtf': round(rate * s.run.dt, 3),
             'robot_steps_per_s': round(rate * n), 'ms_per_step': per_step,
-            'contacts': result.contacts}
+            'contacts': result.contacts, 'host_ms': host}
 
 
 def bench_rays(n: int, repeats: int = 20) -> dict[str, Any]:
@@ -279,6 +293,7 @@ def bench_graph(n: int, steps: int, work: Path, processes: bool = False,
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     argv = [sys.executable, '-m', 'swarm_sim.batch.bench', '_graph', str(scenario), str(run_dir),
             mode, 'processes' if processes else 'composed']
+    host = host_ms()
     t0 = time.perf_counter()
     proc, err, sampler = _sampled(argv, env)
     wall = time.perf_counter() - t0
@@ -297,7 +312,7 @@ def bench_graph(n: int, steps: int, work: Path, processes: bool = False,
         'stepping_s': round(span, 3), 'rtf': round(sim / span, 3),
         'cpu_s_per_sim_s': round(cpu_span / sim, 3), 'peak_rss_mib': round(float(rss.max()), 1),
         'bag_messages': sum(counts.values()),
-        'messages_per_s': round(sum(counts.values()) / span, 1),
+        'messages_per_s': round(sum(counts.values()) / span, 1), 'host_ms': host,
     }
     if 'deadline' in summary:
         out['deadline'] = summary['deadline']
@@ -329,7 +344,8 @@ def _representative(runs: list[dict[str, Any]], mode: str) -> dict[str, Any]:
         pick = max(done, key=lambda r: r.get('deadline', {}).get('steps_missed', 0))
     else:
         pick = sorted(done, key=lambda r: r['rtf'])[(len(done) - 1) // 2]
-    out = dict(pick, rtf_runs=[r.get('rtf') for r in runs])
+    out = dict(pick, rtf_runs=[r.get('rtf') for r in runs],
+               host_ms_runs=[r.get('host_ms') for r in runs])
     if 'recorder_equal' in pick:
         out['recorder_equal'] = all(r.get('recorder_equal') is True for r in runs)
     return out
@@ -579,19 +595,25 @@ def run_benchmarks(quick: bool, out: Path, say: Any = print,
     if 'fields' in only:
         say('bench: roadway fields of mine_roadway')
         results['fields'] = bench_fields()
-    for key, sizes, processes, mode in (('graph_composed', p.composed, False, 'lockstep'),
-                                        ('graph_processes', p.processes, True, 'lockstep'),
-                                        ('realtime', p.realtime, False, 'realtime')):
-        if ('realtime' if mode == 'realtime' else 'graph') not in only:
-            continue
-        results[key] = []
-        for n, steps in sizes:
-            repeated = []
-            for r in range(p.graph_repeats):
-                say(f'bench: graph {mode} {"processes" if processes else "composed"}, {n} '
-                    f'robots, {steps} steps ({r + 1} of {p.graph_repeats})')
-                repeated.append(bench_graph(n, steps, work / f'run{r}', processes, mode))
-            results[key].append(_representative(repeated, mode))
+    every = (('graph_composed', p.composed, False, 'lockstep'),
+             ('graph_processes', p.processes, True, 'lockstep'),
+             ('realtime', p.realtime, False, 'realtime'))
+    parts = [part for part in every
+             if ('realtime' if part[3] == 'realtime' else 'graph') in only]
+    configs = [(key, n, steps, processes, mode) for key, sizes, processes, mode in parts
+               for n, steps in sizes]
+    repeated: dict[tuple[str, int], list[dict[str, Any]]] = {}
+    # Round by round, every configuration once a round: a slow spell of a shared host then
+    # falls on all of them alike, not on the three runs of one.
+    for r in range(p.graph_repeats):
+        for key, n, steps, processes, mode in configs:
+            say(f'bench: graph {mode} {"processes" if processes else "composed"}, {n} '
+                f'robots, {steps} steps (round {r + 1} of {p.graph_repeats})')
+            repeated.setdefault((key, n), []).append(
+                bench_graph(n, steps, work / f'run{r}', processes, mode))
+    for key, *_ in parts:
+        results[key] = [_representative(repeated[(key, n)], mode)
+                        for k, n, _steps, _processes, mode in configs if k == key]
     if 'sweep' in only:
         runs, n, steps = p.sweep
         jobs = os.cpu_count() or 1
@@ -626,7 +648,9 @@ def format_table(r: dict[str, Any]) -> str:
     """The results as markdown."""
     m = r['machine']
     lines = [f"Machine: {m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB, Python "
-             f"{m['python']}, numpy {m['numpy']}; {m['date']}{' (quick)' if r['quick'] else ''}",
+             f"{m['python']}, numpy {m['numpy']}; {m['date']}{' (quick)' if r['quick'] else ''}"
+             + (f"; host loop {m['host_ms']:g} ms at the start (see host_ms)"
+                if 'host_ms' in m else ''),
              *([f"Measured: {', '.join(f'{k} {v}' for k, v in r['dates'].items())}"]
                if len(set(r.get('dates', {}).values())) > 1 else []),
              '', '| engine, N | steps | steps/s | real-time factor (median of 3) | of the 3 '
@@ -651,11 +675,12 @@ def format_table(r: dict[str, Any]) -> str:
               if 'fields' in r else '',
               '', '| graph (lockstep) | N | real-time factor (median run) | CPU s per sim s '
               '| peak RSS (MiB) '
-              '| messages/s | published = recorded |', '|---|---:|---:|---:|---:|---:|---|']
+              '| messages/s | published = recorded | host loop ms (before each run) |',
+              '|---|---:|---:|---:|---:|---:|---|---|']
     for key, label in (('graph_composed', 'composed'), ('graph_processes', 'processes')):
         for g in r.get(key, []):
             if 'error' in g:
-                lines.append(f"| {label} | {g['robots']} | failed: {g['error']} | | | | |")
+                lines.append(f"| {label} | {g['robots']} | failed: {g['error']} | | | | | |")
                 continue
             rec = ('yes' if g['recorder_equal'] else 'NO') + \
                 f" ({g['published']:,} / {g['recorded']:,})" if 'published' in g else 'n/a'
@@ -663,7 +688,8 @@ def format_table(r: dict[str, Any]) -> str:
             spread = f" (of {', '.join(f'{v:g}' for v in runs)})" if len(runs) > 1 else ''
             lines.append(f"| {label} | {g['robots']} | {g['rtf']:g}x{spread} | "
                          f"{g['cpu_s_per_sim_s']:g} | {g['peak_rss_mib']:g} | "
-                         f"{g['messages_per_s']:,} | {rec} |")
+                         f"{g['messages_per_s']:,} | {rec} | "
+                         f"{', '.join(f'{v:g}' for v in g.get('host_ms_runs', ())) or '-'} |")
     sw = r.get('sweep')
     if sw is not None:
         lines += ['', f"Sweep ({sw['jobs']} processes): {sw['runs']} runs of {sw['robots']} "

@@ -149,6 +149,7 @@ class WorldNode(Node):
         self.dt = s.run.dt
         self.n = self.world.n
         self.counters = _Counters()
+        self.undecodable = 0  # robot answers that were no message of their type (cdr.py)
         self.finished = False
         self.started = False
         self.answers: list[_Answers] = [_Answers() for _ in range(self.n)]
@@ -475,6 +476,7 @@ class WorldNode(Node):
             'cmd_vel_rejected': c.cmd_rejected, 'beacons_late': c.beacons_late,
             'beacons_duplicate': c.beacons_duplicate,
             'beacons_unknown_sender': c.beacons_unknown,
+            'answers_undecodable': self.undecodable,
             'signing': self.signer.describe(),
             'beacons_rejected_by_radio': dict(c.radio_rejected),
             'wall_time_s': round(time.monotonic() - self.t_start, 3),
