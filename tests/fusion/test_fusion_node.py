@@ -185,9 +185,9 @@ def test_a_message_that_does_not_decode_is_dropped_and_counted() -> None:
         pubs['odom'].publish(whole[:len(whole) // 2])  # cut short
         pubs['neighbours'].publish(b'not a CDR message at all')
         deadline = time.monotonic() + 5
-        while getattr(node, 'undecodable', 0) < 2 and time.monotonic() < deadline:
+        while node.undecodable < 2 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        assert getattr(node, 'undecodable', 0) == 2
+        assert node.undecodable == 2
         assert not states
         pubs['neighbours'].publish(arr)
         pubs['signals'].publish(sig)

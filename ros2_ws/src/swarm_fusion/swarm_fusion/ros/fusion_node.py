@@ -140,6 +140,7 @@ class FusionNode(Node):
         self.range_buffer: list[Beacon] = []
         self.last_seen: dict[int, tuple[float, float, float]] = {}
         self.counters = _Counters()
+        self.undecodable = 0  # inputs that were no message of their type (cdr.py)
 
         warm_up()  # the compiled kernels loaded before the node's topics announce it
         self.pub_state = self.create_publisher(FusionState, 'fusion', ROBOT_LINK)

@@ -142,6 +142,7 @@ class ControllerNode(Node):
         self.latest_ranges: np.ndarray | None = None
         self.latest_fusion: FusionState | None = None
         self.dropped = 0
+        self.undecodable = 0  # inputs that were no message of their type (cdr.py)
         self.pub_cmd = self.create_publisher(Twist, 'cmd_vel', STEP)
         self.state_msg = ControllerState(robot_id=self.robot_id)
         self.state_msg.header.frame_id = self.frame_id

@@ -198,9 +198,9 @@ def batch_scheduling(enabled: bool) -> Iterator[bool]:
     run on until it waits, which on two cores gave 10-robot ``--processes`` runs some 20 %
     more steps a second (README, Performance). The composed graph (one process) gains
     nothing from it (no consistent effect in repeated pairs) and does not use it; nor do
-    realtime runs (deadlines). Only a thread on the
-    normal policy is moved, and it is moved back at the end. A user starting the nodes by
-    hand gets the same with ``chrt -b 0 ros2 run ...``."""
+    realtime runs (deadlines). Only a thread on the normal policy is moved, and it is moved
+    back at the end. A user starting the nodes by hand gets the same with
+    ``chrt -b 0 ros2 run ...``."""
     if not enabled or not hasattr(os, 'SCHED_BATCH') \
             or os.sched_getscheduler(0) != os.SCHED_OTHER:
         yield False
