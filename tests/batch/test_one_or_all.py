@@ -78,6 +78,21 @@ def test_headings_through_a_quaternion_agree_for_one_or_all() -> None:
     assert np.allclose(batch, yaw, atol=1e-12)
 
 
+def test_quaternions_of_all_robots_equal_one_by_one() -> None:
+    """The world fills its odometry and /tf from quaternions_of (all robots at once); each
+    must be the quaternion_of the robot alone, bit for bit (the engine relies on it)."""
+    from swarm_pso_apf.geometry import quaternion_of, quaternions_of
+
+    z, w = quaternions_of(np.array([0.0, np.pi, -np.pi / 2]))  # by hand: sin, cos of yaw / 2
+    assert z[0] == 0.0 and w[0] == 1.0 and z[1] == 1.0 and abs(w[1]) < 1e-15
+    assert np.isclose(z[2], -np.sqrt(0.5)) and np.isclose(w[2], np.sqrt(0.5))
+    yaw = np.random.default_rng(8).uniform(-np.pi, np.pi, 5_000)
+    for n in (1, 3, 10, 17, 5_000):  # numpy's vector loops and their tails
+        z, w = quaternions_of(yaw[:n])
+        assert [(a, b) for a, b in zip(z, w, strict=True)] == \
+            [quaternion_of(float(y)) for y in yaw[:n]]
+
+
 def test_repulsion_of_all_robots_equals_repulsion_robot_by_robot() -> None:
     from swarm_pso_apf.apf import repulsion
     from swarm_pso_apf.geometry import SENSOR_ANGLES

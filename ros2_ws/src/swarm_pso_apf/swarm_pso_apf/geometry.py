@@ -16,7 +16,7 @@ from numba import njit
 from numpy.typing import NDArray
 from swarm_fusion.numpy_math import arctan2_into
 
-__all__ = ['SENSOR_ANGLES', 'odom_in_map', 'quaternion_of', 'through_quaternion',
+__all__ = ['SENSOR_ANGLES', 'odom_in_map', 'quaternion_of', 'quaternions_of', 'through_quaternion',
            'through_quaternion_kernel', 'wrap', 'wrap_angle', 'wrap_one', 'yaw_of']
 
 #: Table 1: sensor j (1-based) at -7pi/8 + (j - 1) pi/8 relative to the heading (rad); sensor 8
@@ -49,6 +49,13 @@ def quaternion_of(yaw: float) -> tuple[float, float]:
     """(z, w) of the rotation by ``yaw`` about z (x = y = 0), as in nav_msgs/Odometry."""
     half = np.float64(yaw) / 2.0
     return float(np.sin(half)), float(np.cos(half))
+
+
+def quaternions_of(yaw: NDArray[np.float64]) -> tuple[list[float], list[float]]:
+    """:func:`quaternion_of` of every yaw at once: the z and the w (numpy's sine and cosine
+    give each element the same value in an array as alone)."""
+    half = np.asarray(yaw, dtype=np.float64) / 2.0
+    return np.sin(half).tolist(), np.cos(half).tolist()
 
 
 def yaw_of(x: float, y: float, z: float, w: float) -> float:

@@ -49,6 +49,7 @@ from swarm_fusion.ros.node_tools import (
     declare,
     declare_from,
     run_nodes,
+    set_time,
     step_of,
     time_msg,
 )
@@ -262,10 +263,9 @@ class FusionNode(Node):
             self.latest_readings = None
         r = np.array([readings if readings is not None else (0.0, -math.inf, 0.0)])
         self.memory, broadcast = sense(self.memory, r, pos, np.array([fresh]), self.params)
-        stamp = time_msg(step * self.dt)
         self.unanswered = None  # a new step: the world has everything of the last one
         if broadcast[0]:
-            beacon = self._beacon(step, stamp)
+            beacon = self._beacon(step, time_msg(step * self.dt))
             self.pub_beacon.publish(beacon)
             if self.lockstep:
                 self.unanswered, self.unanswered_since = beacon, time.monotonic()
@@ -276,7 +276,7 @@ class FusionNode(Node):
             np.array([[(b.personal_best.x, b.personal_best.y) for b in good]]).reshape(1, m, 2),
             np.array([[b.personal_best_fusion for b in good]]).reshape(1, m),
             np.array([[int(b.robot_id) for b in good]], dtype=np.int64).reshape(1, m))
-        self.pub_state.publish(self._state(step, stamp, bool(broadcast[0]), m))
+        self.pub_state.publish(self._state(step, bool(broadcast[0]), m))
 
     # --- outputs --------------------------------------------------------------------------------
 
@@ -296,27 +296,28 @@ class FusionNode(Node):
         self.signer.seal(b, step * self.dt)
         return b
 
-    def _state(self, step: int, stamp: Any, broadcast: bool, heard: int) -> FusionState:
+    def _state(self, step: int, broadcast: bool, heard: int) -> FusionState:
         mem = self.memory
         assert mem is not None
-        s = self.state_msg  # one message, refilled every step (cheaper than a new one)
-        s.header.stamp = stamp
+        # One message, refilled every step in place (its nested messages too: a new Point
+        # costs some 3 us, a Time 10): cheaper than a new one, and publishing serialises it.
+        s = self.state_msg
+        set_time(s.header.stamp, step * self.dt)
         s.step, s.event_code = step, int(mem.code[0])
-        s.normalised = [float(v) for v in mem.normalised[0]]
+        s.normalised[:] = mem.normalised[0]
         s.fusion = float(mem.fusion[0])
-        s.position = Point(x=float(mem.position[0, 0]), y=float(mem.position[0, 1]))
-        s.personal_best = Point(x=float(mem.personal_best[0, 0]),
-                                y=float(mem.personal_best[0, 1]))
-        s.personal_best_fusion = float(mem.personal_best_fusion[0])
         nb = mem.neighbourhood
-        s.neighbourhood_best = Point(x=float(nb.position[0, 0]), y=float(nb.position[0, 1]))
+        for point, xy in ((s.position, mem.position[0]), (s.personal_best, mem.personal_best[0]),
+                          (s.neighbourhood_best, nb.position[0])):
+            point.x, point.y = float(xy[0]), float(xy[1])
+        s.personal_best_fusion = float(mem.personal_best_fusion[0])
         s.neighbourhood_best_fusion = float(nb.fusion[0])
         s.neighbourhood_best_id = int(nb.robot_id[0])
         s.broadcast, s.beacons_heard = broadcast, heard
-        s.beacons_rejected = self.counters.rejected
-        if len(s.rejected_reasons) != len(self.counters.by_reason):
+        if s.beacons_rejected != self.counters.rejected:  # the counts changed
+            s.beacons_rejected = self.counters.rejected
             s.rejected_reasons = list(self.counters.by_reason)
-        s.rejected_counts = list(self.counters.by_reason.values())
+            s.rejected_counts = list(self.counters.by_reason.values())
         s.range_bound = float(mem.bound[0])
         s.gas_concentration = float(mem.gas[0])
         return s

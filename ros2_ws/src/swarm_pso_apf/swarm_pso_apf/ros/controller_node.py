@@ -34,8 +34,8 @@ from swarm_fusion.ros.node_tools import (
     declare,
     declare_from,
     run_nodes,
+    set_time,
     step_of,
-    time_msg,
 )
 from swarm_fusion.ros.qos import LATCHED, STEP, pose_qos, sensor_qos
 from swarm_msgs.msg import Beacon, BeaconArray, ControllerState, FusionState
@@ -144,6 +144,7 @@ class ControllerNode(Node):
         self.dropped = 0
         self.undecodable = 0  # inputs that were no message of their type (cdr.py)
         self.pub_cmd = self.create_publisher(Twist, 'cmd_vel', STEP)
+        self.cmd_msg = Twist()  # refilled every step, as the state (a new one costs 20 us)
         self.state_msg = ControllerState(robot_id=self.robot_id)
         self.state_msg.header.frame_id = self.frame_id
         self.pub_state = self.create_publisher(ControllerState, 'controller_state', STEP)
@@ -276,15 +277,16 @@ class ControllerNode(Node):
                           self.seed, ids, step, goal=goal, in_place=True)
         self.state = out.state
         v, w = float(out.v[0]), float(out.omega[0])
-        cmd = Twist()
-        if math.isfinite(v) and math.isfinite(w):  # else (0, 0): stop
+        cmd = self.cmd_msg
+        cmd.linear.x, cmd.angular.z = 0.0, 0.0  # non-finite: stop
+        if math.isfinite(v) and math.isfinite(w):
             cmd.linear.x, cmd.angular.z = clip_one(v, w, float(self.body.v_max[0]),
                                                    float(self.body.omega_max[0]))
         state = self.state_msg  # one message, refilled every step (cheaper than a new one)
         state.step, state.mode, state.blind = step, int(out.state.mode[0]), bool(blind[0])
         state.generations = int(out.state.generations[0] if self.explore is None
                                 else self.explore.goals_chosen[0])
-        state.header.stamp = time_msg(step * self.motion.dt)
+        set_time(state.header.stamp, step * self.motion.dt)
         state.expected_position.x = float(out.expected[0, 0])
         state.expected_position.y = float(out.expected[0, 1])
         state.pose_position.x, state.pose_position.y = float(p[0, 0]), float(p[0, 1])

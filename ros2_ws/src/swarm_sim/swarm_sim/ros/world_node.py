@@ -46,7 +46,7 @@ from swarm_msgs.msg import (
     SearchStatus,
     SignalReadings,
 )
-from swarm_pso_apf.geometry import odom_in_map, quaternion_of
+from swarm_pso_apf.geometry import odom_in_map, quaternions_of
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -71,6 +71,16 @@ class _Answers:
         if self.cmd is None or self.fusion is None:
             return False
         return not self.fusion.broadcast or self.beacon is not None
+
+
+@dataclass
+class _RobotMsgs:
+    """The messages the world sends one robot every step, made once and refilled."""
+
+    scan: LaserScan
+    odom: Odometry
+    neighbours: BeaconArray
+    signals: SignalReadings
 
 
 @dataclass
@@ -144,7 +154,10 @@ class WorldNode(Node):
         except SimError as err:
             raise ValueError(str(err)) from err
         self.scenario = s
-        self._kept: dict[int, tuple[LaserScan, Odometry]] = {}
+        self._kept: dict[int, _RobotMsgs] = {}
+        self.clock_msg = ClockMsg()
+        self.truth_msg = GroundTruth()
+        self.truth_msg.header.frame_id = 'map'
         self.localised = uses_localiser(s)  # each robot has a localiser to wait for
         self.dt = s.run.dt
         self.n = self.world.n
@@ -171,7 +184,8 @@ class WorldNode(Node):
         self.pub_markers = self.create_publisher(MarkerArray, '/swarm/markers', STEP)
         self.pub_truth = self.create_publisher(GroundTruth, '/swarm/ground_truth', STEP)
         self.pub_tf = self.create_publisher(TFMessage, '/tf', STEP)
-        self._frames: dict[int, tuple[TransformStamped, TransformStamped]] = {}
+        self._tf_msg: TFMessage | None = None
+        self._tf_ids: tuple[int, ...] = ()
         self.pubs: list[dict[str, Any]] = []
         for i in range(self.n):
             ns = robot_ns(i)
@@ -395,49 +409,52 @@ class WorldNode(Node):
     def _publish_step(self) -> None:
         w, k = self.world, self.world.step
         stamp = time_msg(k * self.dt)
-        self.pub_clock.publish(ClockMsg(clock=stamp))
+        self.clock_msg.clock = stamp
+        self.pub_clock.publish(self.clock_msg)
         obs = w.observe()
         heard, inbox = obs.heard, obs.inbox or []
         # heard is sorted by receiver: robot i's beacons are one slice of it.
         cut = row_starts(heard[:, 0], self.n)
         live = np.flatnonzero(w.alive)
+        odometry = obs.odometry.tolist()
+        qz, qw = quaternions_of(obs.odometry[:, 2])
         # The robots' messages first: each robot starts its step as soon as its odometry is
         # out, while the world goes on with the next robot's and then with what only the
-        # recorder and the viewers take (ground truth, /tf, status, markers).
+        # recorder and the viewers take (ground truth, /tf, status, markers). Each robot's
+        # messages are kept and refilled (publishing serialises them there and then; building
+        # them anew costs more).
         for i in live.tolist():
-            ns = f'robot_{i}'
-            arr = BeaconArray(step=k, beacons=[inbox[j] for j in heard[cut[i]:cut[i + 1], 1]])
-            arr.header.stamp, arr.header.frame_id = stamp, 'map'
+            m = self._robot_msgs(i)
+            arr = m.neighbours
+            arr.step, arr.header.stamp = k, stamp
+            arr.beacons = [inbox[j] for j in heard[cut[i]:cut[i + 1], 1].tolist()]
             self.pubs[i]['neighbours'].publish(arr)
             if obs.readings is not None:
                 # A dropped-out sensor still reports the period, with NaN: no reading.
-                r = obs.readings[i] if obs.reading_ok[i] else np.full(3, np.nan)
-                sig = SignalReadings(robot_id=i, sample_period=self.scenario.signals.sample_period,
-                                     gas_concentration=float(r[0]), rf_rssi=float(r[1]),
-                                     sound_energy=float(r[2]))
-                sig.header.stamp, sig.header.frame_id = stamp, f'{ns}/base_link'
+                r = obs.readings[i].tolist() if obs.reading_ok[i] else [math.nan] * 3
+                sig = m.signals
+                sig.header.stamp = stamp
+                sig.gas_concentration, sig.rf_rssi, sig.sound_energy = r
                 self.pubs[i]['signals'].publish(sig)
-            # The scan and the odometry: each robot's two messages are kept and refilled
-            # (publishing serialises them there and then; building them anew costs more).
-            scan, odom = self._scan_odom(i)
+            scan = m.scan
             scan.header.stamp = stamp
             scan.ranges = obs.ranges[i].tolist()
             self.pubs[i]['scan'].publish(scan)
             # odom last: a robot's nodes treat it as the step's trigger.
+            odom = m.odom
             odom.header.stamp = stamp
             p, q, v = odom.pose.pose.position, odom.pose.pose.orientation, self.latest_cmd[i]
-            p.x, p.y = float(obs.odometry[i, 0]), float(obs.odometry[i, 1])
-            q.z, q.w = quaternion_of(float(obs.odometry[i, 2]))
+            p.x, p.y = odometry[i][0], odometry[i][1]
+            q.z, q.w = qz[i], qw[i]
             odom.twist.twist.linear.x, odom.twist.twist.angular.z = float(v[0]), float(v[1])
             self.pubs[i]['odom'].publish(odom)
         pose = w.truth[live]
-        truth = GroundTruth(step=k, robot_id=live.tolist(), x=pose[:, 0].tolist(),
-                            y=pose[:, 1].tolist(), yaw=pose[:, 2].tolist())
-        truth.header.stamp, truth.header.frame_id = stamp, 'map'
+        truth = self.truth_msg
+        truth.header.stamp, truth.step, truth.robot_id = stamp, k, live.tolist()
+        truth.x, truth.y, truth.yaw = pose[:, 0].tolist(), pose[:, 1].tolist(), pose[:, 2].tolist()
         self.pub_truth.publish(truth)
         self.pub_tf.publish(self._tf(live, pose, obs.odometry[live], stamp))
-        self.status_msg = self._status(stamp)
-        self.pub_status.publish(self.status_msg)
+        self.pub_status.publish(self._status(stamp))
         if self.markers_every and k % self.markers_every == 0:
             self.pub_markers.publish(self._markers(stamp))
         if w.done:
@@ -489,8 +506,8 @@ class WorldNode(Node):
 
     # --- messages --------------------------------------------------------------------------------
 
-    def _scan_odom(self, i: int) -> tuple[LaserScan, Odometry]:
-        """Robot i's LaserScan and Odometry, their constant fields set (made once)."""
+    def _robot_msgs(self, i: int) -> _RobotMsgs:
+        """Robot i's messages, their constant fields set (made once)."""
         if i not in self._kept:
             ns = f'robot_{i}'
             scan = LaserScan(angle_min=-7 * math.pi / 8, angle_max=math.pi,
@@ -500,39 +517,52 @@ class WorldNode(Node):
             scan.header.frame_id = f'{ns}/base_link'
             odom = Odometry()
             odom.header.frame_id, odom.child_frame_id = f'{ns}/odom', f'{ns}/base_link'
-            self._kept[i] = (scan, odom)
+            arr = BeaconArray()
+            arr.header.frame_id = 'map'
+            sig = SignalReadings(robot_id=i, sample_period=self.scenario.signals.sample_period)
+            sig.header.frame_id = f'{ns}/base_link'
+            self._kept[i] = _RobotMsgs(scan, odom, arr, sig)
         return self._kept[i]
 
     def _tf(self, live: np.ndarray, truth: np.ndarray, odometry: np.ndarray, stamp: Any
             ) -> TFMessage:
         """/tf of one step: each live robot's map -> odom (the drift) and odom -> base_link
-        (its odometry); the transforms are made once per robot and refilled."""
-        drift = odom_in_map(truth, odometry)
-        out = TFMessage()
-        for row, i in enumerate(live.tolist()):
-            if i not in self._frames:
+        (its odometry). The message and its transforms are made once (again when a robot is
+        lost) and refilled."""
+        ids = tuple(live.tolist())
+        if self._tf_msg is None or self._tf_ids != ids:
+            self._tf_msg, self._tf_ids = TFMessage(), ids
+            for i in ids:
                 ns = f'robot_{i}'
                 frames = (TransformStamped(), TransformStamped())
                 frames[0].header.frame_id, frames[0].child_frame_id = 'map', f'{ns}/odom'
                 frames[1].header.frame_id, frames[1].child_frame_id = f'{ns}/odom', \
                     f'{ns}/base_link'
-                self._frames[i] = frames
-            for t, (x, y, yaw) in zip(self._frames[i], (drift[row], odometry[row]), strict=True):
-                t.header.stamp = stamp
-                t.transform.translation.x, t.transform.translation.y = float(x), float(y)
-                t.transform.rotation.z, t.transform.rotation.w = quaternion_of(float(yaw))
-                out.transforms.append(t)
-        return out
+                self._tf_msg.transforms.extend(frames)
+        # rows: robot 0's map -> odom, robot 0's odom -> base_link, robot 1's ...
+        poses = np.stack([odom_in_map(truth, odometry), odometry], axis=1).reshape(-1, 3)
+        qz, qw = quaternions_of(poses[:, 2])
+        for t, (x, y, _), z, w in zip(self._tf_msg.transforms, poses.tolist(), qz, qw,
+                                      strict=True):
+            t.header.stamp = stamp
+            t.transform.translation.x, t.transform.translation.y = x, y
+            t.transform.rotation.z, t.transform.rotation.w = z, w
+        return self._tf_msg
 
     def _status(self, stamp: Any) -> SearchStatus:
-        w = self.world
-        s = SearchStatus(step=w.step, sim_time=w.sim_time, robots=self.n, found=w.found,
-                         finder_id=w.finder, robots_lost=[int(i) for i in
-                                                          np.flatnonzero(~w.alive)],
-                         collisions=w.contacts.total, wall_contacts=w.contacts.wall,
-                         robot_contacts=w.contacts.robot,
-                         total_distance=float(w.distance.sum()), finished=bool(w.done))
-        s.header.stamp, s.header.frame_id = stamp, 'map'
+        """The run's status, in the one message kept for it (refilled every step)."""
+        w, s = self.world, self.status_msg
+        if s is None:
+            s = self.status_msg = SearchStatus(robots=self.n)
+            s.header.frame_id = 'map'
+        s.header.stamp = stamp
+        s.step, s.sim_time, s.found, s.finder_id = w.step, w.sim_time, w.found, w.finder
+        lost = np.flatnonzero(~w.alive).tolist()
+        if lost != list(s.robots_lost):
+            s.robots_lost = lost
+        s.collisions, s.wall_contacts = w.contacts.total, w.contacts.wall
+        s.robot_contacts = w.contacts.robot
+        s.total_distance, s.finished = float(w.distance.sum()), bool(w.done)
         return s
 
     def _map_msg(self) -> OccupancyGrid:
