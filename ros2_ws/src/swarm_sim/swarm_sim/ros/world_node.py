@@ -166,6 +166,7 @@ class WorldNode(Node):
         self.finished = False
         self.started = False
         self.answers: list[_Answers] = [_Answers() for _ in range(self.n)]
+        self.waiting: set[int] = set()  # live robots that have not answered the step yet
         self.last_heard = np.full(self.n, time.monotonic())
         self.outbox: list[Beacon] = []  # beacons of the current step, delivered at the next
         self.taken: dict[int, tuple[int, int]] = {}  # sender: (step, timestamp) last taken
@@ -301,14 +302,14 @@ class WorldNode(Node):
         self.last_heard[i] = time.monotonic()
         if self.mode == 'lockstep' and self.answers[i].cmd is None:
             self.answers[i].cmd = (v, w)
-            self._maybe_advance()
+            self._maybe_advance(i)
 
     def _on_fusion(self, i: int, msg: FusionState) -> None:
         self.bests[i] = msg
         self.last_heard[i] = time.monotonic()
         if self.mode == 'lockstep' and msg.step == self.world.step:
             self.answers[i].fusion = msg
-            self._maybe_advance()
+            self._maybe_advance(i)
 
     def _on_controller(self, i: int, msg: ControllerState) -> None:
         p = msg.expected_position
@@ -347,16 +348,22 @@ class WorldNode(Node):
         self.signer.accept(msg)
         if self.mode == 'lockstep':
             self.answers[int(msg.robot_id)].beacon = msg
-            self._maybe_advance()
+            self._maybe_advance(int(msg.robot_id))
 
     # --- stepping --------------------------------------------------------------------------------
 
-    def _maybe_advance(self) -> None:
+    def _maybe_advance(self, robot: int | None = None) -> None:
+        """Step once every live robot has answered. ``robot``: the one that just sent
+        something (only its answer is looked at again: a step's answers then cost O(N), not
+        O(N^2)); None: look at every robot still waited for (one may have been lost)."""
         if self.finished or not self.started:
             return
-        for i in range(self.n):
-            if self.world.alive[i] and not self.answers[i].complete():
-                return
+        waiting = self.waiting
+        for i in (list(waiting) if robot is None else [robot] if robot in waiting else []):
+            if not self.world.alive[i] or self.answers[i].complete():
+                waiting.discard(i)
+        if waiting:
+            return
         v = np.array([a.cmd[0] if a.cmd else 0.0 for a in self.answers])
         w = np.array([a.cmd[1] if a.cmd else 0.0 for a in self.answers])
         self._advance(v, w)
@@ -416,6 +423,7 @@ class WorldNode(Node):
         # heard is sorted by receiver: robot i's beacons are one slice of it.
         cut = row_starts(heard[:, 0], self.n)
         live = np.flatnonzero(w.alive)
+        self.waiting = set(live.tolist())  # the robots whose answers to step k are due
         odometry = obs.odometry.tolist()
         qz, qw = quaternions_of(obs.odometry[:, 2])
         # The robots' messages first: each robot starts its step as soon as its odometry is
