@@ -54,12 +54,13 @@ class RecorderNode(Node):
         # from the recorder's own side: the world's view of the graph is a third process's).
         self.pub_ready = self.create_publisher(Empty, READY_TOPIC, LATCHED)
         self.ready = False
-        self.create_timer(0.05, self._check_ready)
+        self.ready_timer = self.create_timer(0.05, self._check_ready)
 
     def _check_ready(self) -> None:
         if not self.ready and all(s.get_publisher_count() > 0 for s in self.subscriptions_):
             self.ready = True
             self.pub_ready.publish(Empty())
+            self.ready_timer.cancel()  # said once (latched): no need to look again
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if self.closed:

@@ -219,7 +219,7 @@ class WorldNode(Node):
         self.pub_manifest.publish(String(data=self.manifest_text))
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.t_start = time.monotonic()
-        self.create_timer(0.05, self._wait_for_graph, clock=self.wall)
+        self.graph_timer = self.create_timer(0.05, self._wait_for_graph, clock=self.wall)
         self.step_timer = None
         self.ready_since: float | None = None
 
@@ -278,6 +278,7 @@ class WorldNode(Node):
                 if name.startswith('robot_'):
                     self.world.mark_lost(int(name.split('_')[1]))
         self.started = True
+        self.graph_timer.cancel()  # started: the graph is not waited for again
         self.t_start = time.monotonic()
         if self.mode == 'realtime':
             self.step_timer = self.create_timer(self.dt, self._realtime_tick, clock=self.wall)
