@@ -49,13 +49,24 @@ from swarm_fusion.ros.node_tools import (
     declare,
     declare_from,
     run_nodes,
-    set_time,
+    stamp_of,
     step_of,
     time_msg,
 )
 from swarm_fusion.ros.qos import ROBOT_LINK, STEP, pose_qos, sensor_qos
+from swarm_fusion.ros.templates import Template
 
 __all__ = ['FusionNode', 'main']
+
+#: The fields of the fusion state that change from step to step, in the order
+#: :meth:`FusionNode._state` gives them (then the rejected counts, when there are any).
+STATE_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('step', 'I'),
+                ('event_code', 'B'), ('normalised', '3d'), ('fusion', 'd'), ('position.x', 'd'),
+                ('position.y', 'd'), ('personal_best.x', 'd'), ('personal_best.y', 'd'),
+                ('personal_best_fusion', 'd'), ('neighbourhood_best.x', 'd'),
+                ('neighbourhood_best.y', 'd'), ('neighbourhood_best_fusion', 'd'),
+                ('neighbourhood_best_id', 'i'), ('broadcast', '?'), ('beacons_heard', 'I'),
+                ('beacons_rejected', 'I'), ('range_bound', 'd'), ('gas_concentration', 'd'))
 
 
 @dataclass
@@ -147,6 +158,8 @@ class FusionNode(Node):
         self.pub_state = self.create_publisher(FusionState, 'fusion', ROBOT_LINK)
         self.state_msg = FusionState(robot_id=self.robot_id, weights=[float(w) for w in self.w])
         self.state_msg.header.frame_id = self.frame_id
+        self.state_bytes: Template | None = None  # made at the first step (_state)
+        self.state_reasons: tuple[str, ...] = ()
         self.pub_beacon = self.create_publisher(Beacon, '/swarm/neighbourhood', STEP)
         # Inputs are taken raw and decoded by rosbags (cdr.py: a third of rclpy's cost).
         subscribe_decoded(self, SignalReadings, 'signals', self._on_signals,
@@ -296,32 +309,29 @@ class FusionNode(Node):
         self.signer.seal(b, step * self.dt)
         return b
 
-    def _state(self, step: int, broadcast: bool, heard: int) -> FusionState:
+    def _state(self, step: int, broadcast: bool, heard: int) -> bytes:
+        """This step's FusionState, as bytes (swarm_fusion.ros.templates): the kept message
+        gives the fields that do not change, a template the rest; the template is made again
+        when the reasons beacons were rejected for change (their strings are in the layout)."""
         mem = self.memory
         assert mem is not None
-        # One message, refilled every step in place (its nested messages too: a new Point
-        # costs some 3 us, a Time 10): cheaper than a new one, and publishing serialises it.
-        s = self.state_msg
-        set_time(s.header.stamp, step * self.dt)
-        s.step, s.event_code = step, int(mem.code[0])
-        s.normalised[:] = mem.normalised[0]
-        s.fusion = float(mem.fusion[0])
+        reasons = tuple(self.counters.by_reason)
+        if self.state_bytes is None or self.state_reasons != reasons:
+            s = self.state_msg
+            s.rejected_reasons = list(reasons)
+            s.rejected_counts = [0] * len(reasons)
+            self.state_bytes = Template(s, STATE_FIELDS + (
+                (('rejected_counts', f'{len(reasons)}I'),) if reasons else ()))
+            self.state_reasons = reasons
         nb = mem.neighbourhood
-        for point, xy in ((s.position, mem.position[0]), (s.personal_best, mem.personal_best[0]),
-                          (s.neighbourhood_best, nb.position[0])):
-            point.x, point.y = float(xy[0]), float(xy[1])
-        s.personal_best_fusion = float(mem.personal_best_fusion[0])
-        s.neighbourhood_best_fusion = float(nb.fusion[0])
-        s.neighbourhood_best_id = int(nb.robot_id[0])
-        s.broadcast, s.beacons_heard = broadcast, heard
-        if s.beacons_rejected != self.counters.rejected:  # the counts changed
-            s.beacons_rejected = self.counters.rejected
-            s.rejected_reasons = list(self.counters.by_reason)
-            s.rejected_counts = list(self.counters.by_reason.values())
-        s.range_bound = float(mem.bound[0])
-        s.gas_concentration = float(mem.gas[0])
-        return s
-
+        counts = (tuple(self.counters.by_reason.values()),) if reasons else ()
+        return self.state_bytes.fill(
+            *stamp_of(step * self.dt), step, int(mem.code[0]), mem.normalised[0].tolist(),
+            float(mem.fusion[0]), float(mem.position[0, 0]), float(mem.position[0, 1]),
+            float(mem.personal_best[0, 0]), float(mem.personal_best[0, 1]),
+            float(mem.personal_best_fusion[0]), float(nb.position[0, 0]),
+            float(nb.position[0, 1]), float(nb.fusion[0]), int(nb.robot_id[0]), broadcast,
+            heard, self.counters.rejected, float(mem.bound[0]), float(mem.gas[0]), *counts)
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``fusion`` executable."""

@@ -34,10 +34,11 @@ from swarm_fusion.ros.node_tools import (
     declare,
     declare_from,
     run_nodes,
-    set_time,
+    stamp_of,
     step_of,
 )
 from swarm_fusion.ros.qos import LATCHED, STEP, pose_qos, sensor_qos
+from swarm_fusion.ros.templates import Template
 from swarm_msgs.msg import Beacon, BeaconArray, ControllerState, FusionState
 
 from swarm_pso_apf.control import clip_one
@@ -62,6 +63,14 @@ from swarm_pso_apf.pso import PsoParams
 from swarm_pso_apf.ros.messages import free_of, pose_of, sensors_of
 
 __all__ = ['ControllerNode', 'main']
+
+#: The fields of cmd_vel and controller_state that change from step to step, in the order
+#: :meth:`ControllerNode._answer` gives them (every other field is the same every step).
+CMD_FIELDS = (('linear.x', 'd'), ('angular.z', 'd'))
+STATE_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('step', 'I'),
+                ('expected_position.x', 'd'), ('expected_position.y', 'd'), ('mode', 'B'),
+                ('blind', '?'), ('generations', 'I'), ('pose_position.x', 'd'),
+                ('pose_position.y', 'd'), ('pose_yaw', 'd'))
 
 
 @dataclass
@@ -144,9 +153,11 @@ class ControllerNode(Node):
         self.dropped = 0
         self.undecodable = 0  # inputs that were no message of their type (cdr.py)
         self.pub_cmd = self.create_publisher(Twist, 'cmd_vel', STEP)
-        self.cmd_msg = Twist()  # refilled every step, as the state (a new one costs 20 us)
-        self.state_msg = ControllerState(robot_id=self.robot_id)
-        self.state_msg.header.frame_id = self.frame_id
+        # What it sends every step, as bytes with the step's values (swarm_fusion.ros.templates).
+        self.cmd_bytes = Template(Twist(), CMD_FIELDS)
+        state = ControllerState(robot_id=self.robot_id)
+        state.header.frame_id = self.frame_id
+        self.state_bytes = Template(state, STATE_FIELDS)
         self.pub_state = self.create_publisher(ControllerState, 'controller_state', STEP)
         # Per-step inputs are taken raw and decoded by rosbags (swarm_fusion.ros.cdr).
         subscribe_decoded(self, LaserScan, 'scan', self._on_scan, sensor_qos(qos_name))
@@ -277,23 +288,18 @@ class ControllerNode(Node):
                           self.seed, ids, step, goal=goal, in_place=True)
         self.state = out.state
         v, w = float(out.v[0]), float(out.omega[0])
-        cmd = self.cmd_msg
-        cmd.linear.x, cmd.angular.z = 0.0, 0.0  # non-finite: stop
         if math.isfinite(v) and math.isfinite(w):
-            cmd.linear.x, cmd.angular.z = clip_one(v, w, float(self.body.v_max[0]),
-                                                   float(self.body.omega_max[0]))
-        state = self.state_msg  # one message, refilled every step (cheaper than a new one)
-        state.step, state.mode, state.blind = step, int(out.state.mode[0]), bool(blind[0])
-        state.generations = int(out.state.generations[0] if self.explore is None
-                                else self.explore.goals_chosen[0])
-        set_time(state.header.stamp, step * self.motion.dt)
-        state.expected_position.x = float(out.expected[0, 0])
-        state.expected_position.y = float(out.expected[0, 1])
-        state.pose_position.x, state.pose_position.y = float(p[0, 0]), float(p[0, 1])
-        state.pose_yaw = float(p[0, 2])
-        self.pub_state.publish(state)
-        self.pub_cmd.publish(cmd)
-
+            v, w = clip_one(v, w, float(self.body.v_max[0]), float(self.body.omega_max[0]))
+        else:
+            v, w = 0.0, 0.0  # non-finite: stop
+        sec, nanosec = stamp_of(step * self.motion.dt)
+        self.pub_state.publish(self.state_bytes.fill(
+            sec, nanosec, step, float(out.expected[0, 0]), float(out.expected[0, 1]),
+            int(out.state.mode[0]), bool(blind[0]),
+            int(out.state.generations[0] if self.explore is None
+                else self.explore.goals_chosen[0]),
+            float(p[0, 0]), float(p[0, 1]), float(p[0, 2])))
+        self.pub_cmd.publish(self.cmd_bytes.fill(v, w))
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``controller`` executable."""

@@ -37,6 +37,7 @@ from swarm_fusion.ros.beacons import BeaconSigner, key_of_parameter, parse_beaco
 from swarm_fusion.ros.cdr import subscribe_decoded
 from swarm_fusion.ros.node_tools import declare, run_nodes, time_msg
 from swarm_fusion.ros.qos import LATCHED, STEP, radio_qos
+from swarm_fusion.ros.templates import Template
 from swarm_msgs.msg import (
     Beacon,
     BeaconArray,
@@ -73,12 +74,23 @@ class _Answers:
         return not self.fusion.broadcast or self.beacon is not None
 
 
+#: The rays of a scan (Table 1's 16 sensors) and the fields of the scan and the odometry that
+#: change from step to step, in the order :meth:`WorldNode._publish_step` gives them.
+N_RAYS = 16
+SCAN_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('ranges', f'{N_RAYS}f'))
+ODOM_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'),
+               ('pose.pose.position.x', 'd'), ('pose.pose.position.y', 'd'),
+               ('pose.pose.orientation.z', 'd'), ('pose.pose.orientation.w', 'd'),
+               ('twist.twist.linear.x', 'd'), ('twist.twist.angular.z', 'd'))
+
+
 @dataclass
 class _RobotMsgs:
-    """The messages the world sends one robot every step, made once and refilled."""
+    """The messages the world sends one robot every step, made once and refilled (the scan
+    and the odometry as templates of their bytes)."""
 
-    scan: LaserScan
-    odom: Odometry
+    scan: Template
+    odom: Template
     neighbours: BeaconArray
     signals: SignalReadings
 
@@ -425,13 +437,15 @@ class WorldNode(Node):
         cut = row_starts(heard[:, 0], self.n)
         live = np.flatnonzero(w.alive)
         self.waiting = set(live.tolist())  # the robots whose answers to step k are due
-        odometry = obs.odometry.tolist()
+        odometry, ranges, commands = (obs.odometry.tolist(), obs.ranges.tolist(),
+                                      self.latest_cmd.tolist())
+        sec, nanosec = stamp.sec, stamp.nanosec
         qz, qw = quaternions_of(obs.odometry[:, 2])
         # The robots' messages first: each robot starts its step as soon as its odometry is
         # out, while the world goes on with the next robot's and then with what only the
         # recorder and the viewers take (ground truth, /tf, status, markers). Each robot's
         # messages are kept and refilled (publishing serialises them there and then; building
-        # them anew costs more).
+        # them anew costs more), its scan and odometry sent as bytes from their templates.
         for i in live.tolist():
             m = self._robot_msgs(i)
             arr = m.neighbours
@@ -445,18 +459,10 @@ class WorldNode(Node):
                 sig.header.stamp = stamp
                 sig.gas_concentration, sig.rf_rssi, sig.sound_energy = r
                 self.pubs[i]['signals'].publish(sig)
-            scan = m.scan
-            scan.header.stamp = stamp
-            scan.ranges = obs.ranges[i].tolist()
-            self.pubs[i]['scan'].publish(scan)
+            self.pubs[i]['scan'].publish(m.scan.fill(sec, nanosec, ranges[i]))
             # odom last: a robot's nodes treat it as the step's trigger.
-            odom = m.odom
-            odom.header.stamp = stamp
-            p, q, v = odom.pose.pose.position, odom.pose.pose.orientation, self.latest_cmd[i]
-            p.x, p.y = odometry[i][0], odometry[i][1]
-            q.z, q.w = qz[i], qw[i]
-            odom.twist.twist.linear.x, odom.twist.twist.angular.z = float(v[0]), float(v[1])
-            self.pubs[i]['odom'].publish(odom)
+            self.pubs[i]['odom'].publish(m.odom.fill(
+                sec, nanosec, odometry[i][0], odometry[i][1], qz[i], qw[i], *commands[i]))
         pose = w.truth[live]
         truth = self.truth_msg
         truth.header.stamp, truth.step, truth.robot_id = stamp, k, live.tolist()
@@ -522,7 +528,8 @@ class WorldNode(Node):
             scan = LaserScan(angle_min=-7 * math.pi / 8, angle_max=math.pi,
                              angle_increment=math.pi / 8, time_increment=0.0,
                              scan_time=self.dt, range_min=0.0,
-                             range_max=float(self.scenario.robots.sensor_range))
+                             range_max=float(self.scenario.robots.sensor_range),
+                             ranges=[0.0] * N_RAYS)
             scan.header.frame_id = f'{ns}/base_link'
             odom = Odometry()
             odom.header.frame_id, odom.child_frame_id = f'{ns}/odom', f'{ns}/base_link'
@@ -530,7 +537,8 @@ class WorldNode(Node):
             arr.header.frame_id = 'map'
             sig = SignalReadings(robot_id=i, sample_period=self.scenario.signals.sample_period)
             sig.header.frame_id = f'{ns}/base_link'
-            self._kept[i] = _RobotMsgs(scan, odom, arr, sig)
+            self._kept[i] = _RobotMsgs(Template(scan, SCAN_FIELDS), Template(odom, ODOM_FIELDS),
+                                       arr, sig)
         return self._kept[i]
 
     def _tf(self, live: np.ndarray, truth: np.ndarray, odometry: np.ndarray, stamp: Any
