@@ -8,16 +8,17 @@ from typing import Any
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TransformStamped, Twist
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import LaserScan
 from swarm_fusion.ros.fusion_node import STATE_FIELDS as FUSION_FIELDS
 from swarm_fusion.ros.templates import Template
-from swarm_msgs.msg import ControllerState, FusionState
+from swarm_msgs.msg import ControllerState, FusionState, GroundTruth
 from swarm_pso_apf.ros.controller_node import CMD_FIELDS
 from swarm_pso_apf.ros.controller_node import STATE_FIELDS as CONTROLLER_FIELDS
-from swarm_sim.ros.world_node import ODOM_FIELDS, SCAN_FIELDS
+from swarm_sim.ros.world_node import ODOM_FIELDS, SCAN_FIELDS, TF_FIELDS
+from tf2_msgs.msg import TFMessage
 
 RNG = np.random.default_rng(17)
 
@@ -38,11 +39,15 @@ def _value(code: str) -> Any:
     return values if many else values[0]
 
 
+def _at(msg: Any, path: str) -> Any:
+    for p in path.split('.'):
+        msg = msg[int(p)] if p.isdigit() else getattr(msg, p)
+    return msg
+
+
 def _put(msg: Any, path: str, value: Any) -> None:
-    *parents, name = path.split('.')
-    for p in parents:
-        msg = getattr(msg, p)
-    setattr(msg, name, value)
+    parent, _, name = path.rpartition('.')
+    setattr(_at(msg, parent) if parent else msg, name, value)
 
 
 def _scan() -> LaserScan:
@@ -65,7 +70,30 @@ def _fusion(reasons: tuple[str, ...]) -> FusionState:
     return s
 
 
+def _tf() -> TFMessage:
+    msg = TFMessage()
+    for i in (0, 4, 11):
+        for parent, child in (('map', f'robot_{i}/odom'),
+                              (f'robot_{i}/odom', f'robot_{i}/base_link')):
+            t = TransformStamped(child_frame_id=child)
+            t.header.frame_id = parent
+            msg.transforms.append(t)
+    return msg
+
+
+def _truth() -> GroundTruth:
+    g = GroundTruth(robot_id=[0, 4, 11], x=[0.0] * 3, y=[0.0] * 3, yaw=[0.0] * 3)
+    g.header.frame_id = 'map'
+    return g
+
+
+TRUTH_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('step', 'I'),
+                ('x', '3d'), ('y', '3d'), ('yaw', '3d'))
+
 CASES = [
+    ('tf', _tf, [(f'transforms.{t}.{p}', c) for t in range(6) for p, c in TF_FIELDS]),
+    ('ground truth', _truth, TRUTH_FIELDS),
+    ('odometry, fields out of their order', _odom, ODOM_FIELDS[::-1]),
     ('odometry', _odom, ODOM_FIELDS),
     ('scan', _scan, SCAN_FIELDS),
     ('cmd_vel', Twist, CMD_FIELDS),
@@ -107,9 +135,7 @@ def test_template_bytes_are_rclpys(name: str, make: Any, fields: Any) -> None:
         # as rclpy carries it (float32 fields rounded), against the template's reading
         assert _same(back, deserialize_message(serialize_message(want), type(want))), name
         for (path, _), v in zip(fields, values, strict=True):  # each value where it belongs
-            read: Any = back
-            for p in path.split('.'):
-                read = getattr(read, p)
+            read = _at(back, path)
             assert np.array_equal(np.asarray(read), np.asarray(v), equal_nan=True), (name, path)
 
 

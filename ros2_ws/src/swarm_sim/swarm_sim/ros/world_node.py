@@ -84,6 +84,12 @@ ODOM_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'),
                ('twist.twist.linear.x', 'd'), ('twist.twist.angular.z', 'd'))
 
 
+#: The fields of each transform of /tf that change from step to step.
+TF_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'),
+             ('transform.translation.x', 'd'), ('transform.translation.y', 'd'),
+             ('transform.rotation.z', 'd'), ('transform.rotation.w', 'd'))
+
+
 @dataclass
 class _RobotMsgs:
     """The messages the world sends one robot every step, made once and refilled (the scan
@@ -197,8 +203,10 @@ class WorldNode(Node):
         self.pub_markers = self.create_publisher(MarkerArray, '/swarm/markers', STEP)
         self.pub_truth = self.create_publisher(GroundTruth, '/swarm/ground_truth', STEP)
         self.pub_tf = self.create_publisher(TFMessage, '/tf', STEP)
-        self._tf_msg: TFMessage | None = None
+        self._tf_bytes: Template | None = None
         self._tf_ids: tuple[int, ...] = ()
+        self._truth_bytes: Template | None = None
+        self._truth_ids: tuple[int, ...] = ()
         self.pubs: list[dict[str, Any]] = []
         for i in range(self.n):
             ns = robot_ns(i)
@@ -464,10 +472,7 @@ class WorldNode(Node):
             self.pubs[i]['odom'].publish(m.odom.fill(
                 sec, nanosec, odometry[i][0], odometry[i][1], qz[i], qw[i], *commands[i]))
         pose = w.truth[live]
-        truth = self.truth_msg
-        truth.header.stamp, truth.step, truth.robot_id = stamp, k, live.tolist()
-        truth.x, truth.y, truth.yaw = pose[:, 0].tolist(), pose[:, 1].tolist(), pose[:, 2].tolist()
-        self.pub_truth.publish(truth)
+        self.pub_truth.publish(self._truth(live, pose, stamp))
         self.pub_tf.publish(self._tf(live, pose, obs.odometry[live], stamp))
         self.pub_status.publish(self._status(stamp))
         if self.markers_every and k % self.markers_every == 0:
@@ -542,29 +547,51 @@ class WorldNode(Node):
         return self._kept[i]
 
     def _tf(self, live: np.ndarray, truth: np.ndarray, odometry: np.ndarray, stamp: Any
-            ) -> TFMessage:
+            ) -> bytes | TFMessage:
         """/tf of one step: each live robot's map -> odom (the drift) and odom -> base_link
-        (its odometry). The message and its transforms are made once (again when a robot is
-        lost) and refilled."""
+        (its odometry), as bytes from a template made once (again when a robot is lost)."""
         ids = tuple(live.tolist())
-        if self._tf_msg is None or self._tf_ids != ids:
-            self._tf_msg, self._tf_ids = TFMessage(), ids
+        if not ids:
+            return TFMessage()
+        if self._tf_bytes is None or self._tf_ids != ids:
+            msg = TFMessage()
             for i in ids:
                 ns = f'robot_{i}'
                 frames = (TransformStamped(), TransformStamped())
                 frames[0].header.frame_id, frames[0].child_frame_id = 'map', f'{ns}/odom'
                 frames[1].header.frame_id, frames[1].child_frame_id = f'{ns}/odom', \
                     f'{ns}/base_link'
-                self._tf_msg.transforms.extend(frames)
+                msg.transforms.extend(frames)
+            self._tf_bytes, self._tf_ids = Template(msg, [
+                (f'transforms.{t}.{path}', code) for t in range(2 * len(ids))
+                for path, code in TF_FIELDS]), ids
         # rows: robot 0's map -> odom, robot 0's odom -> base_link, robot 1's ...
         poses = np.stack([odom_in_map(truth, odometry), odometry], axis=1).reshape(-1, 3)
         qz, qw = quaternions_of(poses[:, 2])
-        for t, (x, y, _), z, w in zip(self._tf_msg.transforms, poses.tolist(), qz, qw,
-                                      strict=True):
-            t.header.stamp = stamp
-            t.transform.translation.x, t.transform.translation.y = x, y
-            t.transform.rotation.z, t.transform.rotation.w = z, w
-        return self._tf_msg
+        values: list[Any] = []
+        for (x, y, _), z, w in zip(poses.tolist(), qz, qw, strict=True):
+            values += (stamp.sec, stamp.nanosec, x, y, z, w)
+        return self._tf_bytes.fill(*values)
+
+    def _truth(self, live: np.ndarray, pose: np.ndarray, stamp: Any) -> bytes | GroundTruth:
+        """/swarm/ground_truth of one step, as bytes from a template made once (again when a
+        robot is lost)."""
+        ids = tuple(live.tolist())
+        truth = self.truth_msg
+        if not ids:
+            truth.header.stamp, truth.step = stamp, self.world.step
+            truth.robot_id, truth.x, truth.y, truth.yaw = [], [], [], []
+            return truth
+        if self._truth_bytes is None or self._truth_ids != ids:
+            n = len(ids)
+            truth.robot_id, truth.x, truth.y, truth.yaw = list(ids), [0.0] * n, [0.0] * n, \
+                [0.0] * n
+            self._truth_bytes, self._truth_ids = Template(truth, (
+                ('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('step', 'I'),
+                ('x', f'{n}d'), ('y', f'{n}d'), ('yaw', f'{n}d'))), ids
+        return self._truth_bytes.fill(stamp.sec, stamp.nanosec, self.world.step,
+                                      pose[:, 0].tolist(), pose[:, 1].tolist(),
+                                      pose[:, 2].tolist())
 
     def _status(self, stamp: Any) -> SearchStatus:
         """The run's status, in the one message kept for it (refilled every step)."""
