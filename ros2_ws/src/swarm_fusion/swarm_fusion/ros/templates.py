@@ -34,6 +34,15 @@ __all__ = ['Template']
 _SIZES = {'d': 8, 'f': 4, 'i': 4, 'I': 4, 'B': 1, '?': 1}
 
 
+#: The bytes the marker values are made of (every byte of one marker the same).
+MARKERS = (0x11, 0x22, 0x33)
+
+
+def _marker_byte(code: str, byte: int) -> int:
+    """The byte a marker of type ``code`` made of ``byte`` is serialised as."""
+    return struct.pack(f'<{code}', _marker(code, byte))[0]
+
+
 def _marker(code: str, byte: int) -> Any:
     """A value of type ``code`` whose every byte is ``byte`` (bool: ``byte`` odd or not)."""
     if code == '?':
@@ -73,7 +82,9 @@ class Template:
         self.fields = tuple(fields)
         self._shapes = [(len(code) > 1, int(code[:-1]) if len(code) > 1 else 1, code[-1])
                         for _, code in self.fields]
+        self._copy = deserialize_message(self.base, self.kind)  # the message's own values
         places = self._places_together() or self._places_one_by_one()
+        del self._copy
         # Fields whose places touch are written by one struct (a stamp's two numbers, x and y).
         self._writes: list[tuple[struct.Struct, int, int, int, bool]] = []
         k = 0
@@ -93,19 +104,30 @@ class Template:
             _set(msg, path, v)
         return serialize_message(msg)
 
-    def _markers(self, byte: int) -> list[Any]:
-        return [[_marker(kind, byte)] * count if many else _marker(kind, byte)
-                for many, count, kind in self._shapes]
+    def _marked(self, fields: Sequence[int]) -> list[int]:
+        """The bytes of ``fields`` in the message: those that carry each of three marker
+        values in three serialisations of it (rclpy's serializer leaves CDR's padding as it
+        finds it in memory, so bytes that merely differ can be padding)."""
+        runs = []
+        for byte in MARKERS:
+            values = [_get(self._copy, path) for path, _ in self.fields]
+            for k in fields:
+                many, count, kind = self._shapes[k]
+                values[k] = [_marker(kind, byte)] * count if many else _marker(kind, byte)
+            x = self._with(values)
+            if len(x) != len(self.base):
+                return []
+            runs.append(x)
+        want = {tuple(_marker_byte(kind, byte) for byte in MARKERS)
+                for k in fields for kind in self._shapes[k][2]}
+        return [i for i in range(len(self.base)) if tuple(r[i] for r in runs) in want]
 
     def _places_together(self) -> list[int] | None:
-        """Every field's place from one pair of serialisations: the bytes that differ, in the
-        fields' order, each field the next bytes of its size; checked by reading a message
-        with a value of its own in every field back. None where that does not hold (fields not
-        in the order they are serialised in, or not fixed)."""
-        x, y = self._with(self._markers(0x11)), self._with(self._markers(0x22))
-        if len(x) != len(self.base) or len(y) != len(self.base):
-            return None
-        where = [i for i in range(len(x)) if x[i] != y[i]]
+        """Every field's place from one set of serialisations: the marked bytes, in the
+        fields' order, each field the next bytes of its size; checked by reading back a
+        message with a value of its own in every field. None where that does not hold
+        (fields not in the order they are serialised in)."""
+        where = self._marked(range(len(self.fields)))
         places, at = [], 0
         for _, count, kind in self._shapes:
             size = _SIZES[kind] * count
@@ -129,18 +151,13 @@ class Template:
         return places
 
     def _places_one_by_one(self) -> list[int]:
-        """Each field's place from a pair of serialisations of its own."""
+        """Each field's place from serialisations of its own."""
         places = []
-        for (path, _), (many, count, kind) in zip(self.fields, self._shapes, strict=True):
-            one, two = (deserialize_message(self.base, self.kind) for _ in range(2))
-            a, b = _marker(kind, 0x11), _marker(kind, 0x22)
-            _set(one, path, [a] * count if many else a)
-            _set(two, path, [b] * count if many else b)
-            x, y = serialize_message(one), serialize_message(two)
-            where = [i for i in range(min(len(x), len(y))) if x[i] != y[i]]
+        for k, (path, _) in enumerate(self.fields):
+            _, count, kind = self._shapes[k]
+            where = self._marked([k])
             size = _SIZES[kind] * count
-            if len(x) != len(self.base) or len(y) != len(self.base) or len(where) != size \
-                    or where[-1] - where[0] != size - 1:
+            if len(where) != size or where[-1] - where[0] != size - 1:
                 msg_ = f'{self.kind.__name__}.{path}: not one fixed place of {size} bytes'
                 raise ValueError(msg_)
             places.append(where[0])
