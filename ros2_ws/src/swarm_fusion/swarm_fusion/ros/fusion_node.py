@@ -158,8 +158,9 @@ class FusionNode(Node):
         self.pub_state = self.create_publisher(FusionState, 'fusion', ROBOT_LINK)
         self.state_msg = FusionState(robot_id=self.robot_id, weights=[float(w) for w in self.w])
         self.state_msg.header.frame_id = self.frame_id
-        self.state_bytes: Template | None = None  # made at the first step (_state)
+        self.state_bytes: Template
         self.state_reasons: tuple[str, ...] = ()
+        self._state_template(())  # now, not in step 0
         self.pub_beacon = self.create_publisher(Beacon, '/swarm/neighbourhood', STEP)
         # Inputs are taken raw and decoded by rosbags (cdr.py: a third of rclpy's cost).
         subscribe_decoded(self, SignalReadings, 'signals', self._on_signals,
@@ -309,6 +310,14 @@ class FusionNode(Node):
         self.signer.seal(b, step * self.dt)
         return b
 
+    def _state_template(self, reasons: tuple[str, ...]) -> None:
+        """The template of the fusion state with these rejection reasons."""
+        s = self.state_msg
+        s.rejected_reasons, s.rejected_counts = list(reasons), [0] * len(reasons)
+        self.state_bytes = Template(s, STATE_FIELDS + (
+            (('rejected_counts', f'{len(reasons)}I'),) if reasons else ()))
+        self.state_reasons = reasons
+
     def _state(self, step: int, broadcast: bool, heard: int) -> bytes:
         """This step's FusionState, as bytes (swarm_fusion.ros.templates): the kept message
         gives the fields that do not change, a template the rest; the template is made again
@@ -316,13 +325,8 @@ class FusionNode(Node):
         mem = self.memory
         assert mem is not None
         reasons = tuple(self.counters.by_reason)
-        if self.state_bytes is None or self.state_reasons != reasons:
-            s = self.state_msg
-            s.rejected_reasons = list(reasons)
-            s.rejected_counts = [0] * len(reasons)
-            self.state_bytes = Template(s, STATE_FIELDS + (
-                (('rejected_counts', f'{len(reasons)}I'),) if reasons else ()))
-            self.state_reasons = reasons
+        if self.state_reasons != reasons:
+            self._state_template(reasons)
         nb = mem.neighbourhood
         counts = (tuple(self.counters.by_reason.values()),) if reasons else ()
         return self.state_bytes.fill(

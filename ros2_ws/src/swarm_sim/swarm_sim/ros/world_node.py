@@ -223,6 +223,13 @@ class WorldNode(Node):
                               lambda m, i=i: self._on_fusion(i, m), STEP)
             subscribe_decoded(self, ControllerState, f'{ns}/controller_state',
                               lambda m, i=i: self._on_controller(i, m), STEP)
+        # Every template made now, not in step 0 (some 40 ms for 30 robots: a realtime run's
+        # first ticks would be late).
+        for i in range(self.n):
+            self._robot_msgs(i)
+        everyone = tuple(range(self.n))
+        self._tf_template(everyone)
+        self._truth_template(everyone)
         # Raw: a beacon is read and checked without building the message first (a flood of
         # bad beacons then costs microseconds each); only the ones that pass are decoded.
         self.create_subscription(Beacon, '/swarm/neighbourhood', self._on_raw_beacon,
@@ -554,17 +561,8 @@ class WorldNode(Node):
         if not ids:
             return TFMessage()
         if self._tf_bytes is None or self._tf_ids != ids:
-            msg = TFMessage()
-            for i in ids:
-                ns = f'robot_{i}'
-                frames = (TransformStamped(), TransformStamped())
-                frames[0].header.frame_id, frames[0].child_frame_id = 'map', f'{ns}/odom'
-                frames[1].header.frame_id, frames[1].child_frame_id = f'{ns}/odom', \
-                    f'{ns}/base_link'
-                msg.transforms.extend(frames)
-            self._tf_bytes, self._tf_ids = Template(msg, [
-                (f'transforms.{t}.{path}', code) for t in range(2 * len(ids))
-                for path, code in TF_FIELDS]), ids
+            self._tf_template(ids)
+        assert self._tf_bytes is not None
         # rows: robot 0's map -> odom, robot 0's odom -> base_link, robot 1's ...
         poses = np.stack([odom_in_map(truth, odometry), odometry], axis=1).reshape(-1, 3)
         qz, qw = quaternions_of(poses[:, 2])
@@ -572,6 +570,31 @@ class WorldNode(Node):
         for (x, y, _), z, w in zip(poses.tolist(), qz, qw, strict=True):
             values += (stamp.sec, stamp.nanosec, x, y, z, w)
         return self._tf_bytes.fill(*values)
+
+    def _tf_template(self, ids: tuple[int, ...]) -> None:
+        """The template of /tf with the robots ``ids`` (none: no template)."""
+        msg = TFMessage()
+        for i in ids:
+            ns = f'robot_{i}'
+            frames = (TransformStamped(), TransformStamped())
+            frames[0].header.frame_id, frames[0].child_frame_id = 'map', f'{ns}/odom'
+            frames[1].header.frame_id, frames[1].child_frame_id = f'{ns}/odom', \
+                f'{ns}/base_link'
+            msg.transforms.extend(frames)
+        self._tf_bytes = Template(msg, [(f'transforms.{t}.{path}', code)
+                                        for t in range(2 * len(ids)) for path, code in TF_FIELDS]
+                                  ) if ids else None
+        self._tf_ids = ids
+
+    def _truth_template(self, ids: tuple[int, ...]) -> None:
+        """The template of the ground truth with the robots ``ids`` (none: no template)."""
+        n, truth = len(ids), self.truth_msg
+        truth.robot_id, truth.x, truth.y, truth.yaw = list(ids), [0.0] * n, [0.0] * n, \
+            [0.0] * n
+        self._truth_bytes = Template(truth, (
+            ('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('step', 'I'),
+            ('x', f'{n}d'), ('y', f'{n}d'), ('yaw', f'{n}d'))) if ids else None
+        self._truth_ids = ids
 
     def _truth(self, live: np.ndarray, pose: np.ndarray, stamp: Any) -> bytes | GroundTruth:
         """/swarm/ground_truth of one step, as bytes from a template made once (again when a
@@ -583,12 +606,8 @@ class WorldNode(Node):
             truth.robot_id, truth.x, truth.y, truth.yaw = [], [], [], []
             return truth
         if self._truth_bytes is None or self._truth_ids != ids:
-            n = len(ids)
-            truth.robot_id, truth.x, truth.y, truth.yaw = list(ids), [0.0] * n, [0.0] * n, \
-                [0.0] * n
-            self._truth_bytes, self._truth_ids = Template(truth, (
-                ('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('step', 'I'),
-                ('x', f'{n}d'), ('y', f'{n}d'), ('yaw', f'{n}d'))), ids
+            self._truth_template(ids)
+        assert self._truth_bytes is not None
         return self._truth_bytes.fill(stamp.sec, stamp.nanosec, self.world.step,
                                       pose[:, 0].tolist(), pose[:, 1].tolist(),
                                       pose[:, 2].tolist())
