@@ -9,8 +9,11 @@ bytes but for a few numbers: a :class:`Template` keeps its serialised form and w
 changing field lies in it, and gives the bytes of the message with new values in some 2 us.
 
 Where a field lies is found by rclpy's own serializer, not by rules of CDR written here: the
-message is serialised with the field set to two marker values whose every byte differs, and the
-bytes that differ are the field's. A template holds exactly for the layout it was made with
+message is serialised three times with the field set to a marker value made of one byte
+(0x11, 0x22, 0x33), and the bytes that carry all three markers are the field's (not merely the
+bytes that differ: CDR's padding can differ too, below); all fields at once when they are given
+in the order they are serialised in, checked by reading back a message with a value of its own
+in each, else one field at a time. A template holds exactly for the layout it was made with
 (a string or a sequence of another length moves what follows): whoever changes one makes a new
 template. ``tests/fusion/test_templates.py`` checks, for every message the nodes send this way,
 that the bytes are as long as ``serialize_message``'s and read back as the same message; they
