@@ -12,7 +12,7 @@ from geometry_msgs.msg import Twist
 from rclpy.executors import SingleThreadedExecutor
 from swarm_fusion.ros import cdr
 from swarm_fusion.ros.cdr import subscribe_decoded
-from swarm_fusion.ros.node_tools import set_time, time_msg
+from swarm_fusion.ros.node_tools import stamp_of, time_msg
 from swarm_fusion.ros.qos import STEP
 
 
@@ -60,9 +60,7 @@ def test_one_decode_for_two_nodes_of_one_process(monkeypatch: Any) -> None:
         rclpy.try_shutdown(context=context)
 
 
-def test_set_time_in_place() -> None:
+def test_stamp_of_and_time_msg() -> None:
     for seconds, want in ((0.0, (0, 0)), (1.5, (1, 500_000_000)), (12.3, (12, 300_000_000))):
-        stamp = time_msg(99.0)
-        set_time(stamp, seconds)
-        assert (stamp.sec, stamp.nanosec) == want
+        assert stamp_of(seconds) == want
         assert (time_msg(seconds).sec, time_msg(seconds).nanosec) == want

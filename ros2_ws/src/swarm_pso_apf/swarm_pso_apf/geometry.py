@@ -45,17 +45,18 @@ def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:
 # kernel), but the same for one value or many: the node's conversions and the batch engine's
 # must both use numpy's (compiled code calls its loop through swarm_fusion.numpy_math), the
 # same expressions, for their robots to agree bit for bit.
-def quaternion_of(yaw: float) -> tuple[float, float]:
-    """(z, w) of the rotation by ``yaw`` about z (x = y = 0), as in nav_msgs/Odometry."""
-    half = np.float64(yaw) / 2.0
-    return float(np.sin(half)), float(np.cos(half))
-
-
 def quaternions_of(yaw: NDArray[np.float64]) -> tuple[list[float], list[float]]:
-    """:func:`quaternion_of` of every yaw at once: the z and the w (numpy's sine and cosine
-    give each element the same value in an array as alone)."""
+    """(z, w) of the rotation by each ``yaw`` about z (x = y = 0), as in nav_msgs/Odometry:
+    the z of every yaw, then the w (numpy's sine and cosine give each element the same value
+    in an array as alone)."""
     half = np.asarray(yaw, dtype=np.float64) / 2.0
     return np.sin(half).tolist(), np.cos(half).tolist()
+
+
+def quaternion_of(yaw: float) -> tuple[float, float]:
+    """(z, w) of the rotation by one ``yaw`` (:func:`quaternions_of`)."""
+    z, w = quaternions_of(np.array([yaw], dtype=np.float64))
+    return z[0], w[0]
 
 
 def yaw_of(x: float, y: float, z: float, w: float) -> float:

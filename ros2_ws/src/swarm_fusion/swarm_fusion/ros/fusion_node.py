@@ -337,6 +337,7 @@ class FusionNode(Node):
             float(nb.position[0, 1]), float(nb.fusion[0]), int(nb.robot_id[0]), broadcast,
             heard, self.counters.rejected, float(mem.bound[0]), float(mem.gas[0]), *counts)
 
+
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``fusion`` executable."""
     return run_nodes([FusionNode], args, name='fusion: error')

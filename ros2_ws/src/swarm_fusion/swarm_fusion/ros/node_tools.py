@@ -21,7 +21,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 __all__ = ['StepSlots', 'declare', 'declare_from', 'executor_of', 'freeze_startup', 'run_nodes',
-           'set_time', 'share_clock', 'stamp_of', 'step_of', 'time_msg']
+           'share_clock', 'stamp_of', 'step_of', 'time_msg']
 
 T = TypeVar('T')
 S = TypeVar('S')
@@ -57,12 +57,6 @@ def time_msg(seconds: float) -> Time:
     """A builtin_interfaces/Time for ``seconds`` of sim time."""
     sec, nanosec = stamp_of(seconds)
     return Time(sec=sec, nanosec=nanosec)
-
-
-def set_time(stamp: Time, seconds: float) -> None:
-    """Set a kept message's builtin_interfaces/Time to ``seconds`` of sim time, in place (the
-    same value as :func:`time_msg`; building a new Time costs some 10 us, these two fields 1)."""
-    stamp.sec, stamp.nanosec = stamp_of(seconds)
 
 
 def make_executor(context: Any = None) -> Any:

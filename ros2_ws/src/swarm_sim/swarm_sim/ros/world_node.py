@@ -47,7 +47,7 @@ from swarm_msgs.msg import (
     SearchStatus,
     SignalReadings,
 )
-from swarm_pso_apf.geometry import odom_in_map, quaternions_of
+from swarm_pso_apf.geometry import SENSOR_ANGLES, odom_in_map, quaternions_of
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -76,7 +76,7 @@ class _Answers:
 
 #: The rays of a scan (Table 1's 16 sensors) and the fields of the scan and the odometry that
 #: change from step to step, in the order :meth:`WorldNode._publish_step` gives them.
-N_RAYS = 16
+N_RAYS = len(SENSOR_ANGLES)
 SCAN_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('ranges', f'{N_RAYS}f'))
 ODOM_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'),
                ('pose.pose.position.x', 'd'), ('pose.pose.position.y', 'd'),
@@ -386,11 +386,10 @@ class WorldNode(Node):
         O(N^2)); None: look at every robot still waited for (one may have been lost)."""
         if self.finished or not self.started:
             return
-        waiting = self.waiting
-        for i in (list(waiting) if robot is None else [robot] if robot in waiting else []):
+        for i in list(self.waiting) if robot is None else list(self.waiting & {robot}):
             if not self.world.alive[i] or self.answers[i].complete():
-                waiting.discard(i)
-        if waiting:
+                self.waiting.discard(i)
+        if self.waiting:
             return
         v = np.array([a.cmd[0] if a.cmd else 0.0 for a in self.answers])
         w = np.array([a.cmd[1] if a.cmd else 0.0 for a in self.answers])
