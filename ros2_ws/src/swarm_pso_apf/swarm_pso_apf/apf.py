@@ -85,6 +85,18 @@ def repulsion(ranges: NDArray[np.float64], headings: NDArray[np.float64], sensor
                           np.ascontiguousarray(headings, dtype=np.float64), sensor_range, gain)
 
 
+@njit(cache=True)
+def _returns_kernel(ranges: NDArray[np.float64], range_min: float, range_max: float
+                    ) -> NDArray[np.float64]:
+    """Each reading as it is where it is a return (finite, within [range_min, range_max]),
+    else +inf (a copy)."""
+    out = np.empty(len(ranges))
+    for i in range(len(ranges)):
+        r = ranges[i]
+        out[i] = r if math.isfinite(r) and range_min <= r <= range_max else np.inf
+    return out
+
+
 def scan_to_sensors(angle_min: float, angle_increment: float, ranges: NDArray[np.float64],
                     range_min: float, range_max: float) -> NDArray[np.float64]:
     """The 16 Table-1 sensor readings (16,) from any planar scan (m), +inf for no return.
@@ -93,9 +105,8 @@ def scan_to_sensors(angle_min: float, angle_increment: float, ranges: NDArray[np
     any other scan (a real robot's lidar) gives each sensor the nearest return within pi/16 of
     its direction. Readings outside [range_min, range_max] and NaN are no return (REP 117).
     """
-    r = np.asarray(ranges, dtype=np.float64)
-    valid = np.isfinite(r) & (r >= range_min) & (r <= range_max)
-    r = np.where(valid, r, np.inf)
+    r = _returns_kernel(np.ascontiguousarray(ranges, dtype=np.float64), float(range_min),
+                        float(range_max))
     if len(r) == 16 and abs(angle_min + 7 * np.pi / 8) < 1e-6 \
             and abs(angle_increment - np.pi / 8) < 1e-6:
         return r

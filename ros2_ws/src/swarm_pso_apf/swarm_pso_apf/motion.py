@@ -28,7 +28,7 @@ from numba import njit, prange
 from numpy.typing import NDArray
 from swarm_fusion.numpy_math import arctan2_into
 
-from swarm_pso_apf.apf import attraction_one, repulsion_one
+from swarm_pso_apf.apf import attraction_one, repulsion_one, scan_to_sensors
 from swarm_pso_apf.compiled import parallel_for, twins
 from swarm_pso_apf.control import finite_or_zero, steer_one
 from swarm_pso_apf.errors import MotionError
@@ -596,3 +596,4 @@ def warm_up() -> None:
     motion_step(initial_state(pose, pso), pose, np.full((1, 16), np.inf), pose[:, :2],
                 pose[:, :2], np.zeros(1, dtype=bool), pso, MotionParams(),
                 Body.one(0.3, 1.0, 2.0), 0, np.zeros(1, dtype=np.int64), 0)
+    scan_to_sensors(-7 * np.pi / 8, np.pi / 8, np.full(16, np.inf), 0.0, 1.0)  # its scans

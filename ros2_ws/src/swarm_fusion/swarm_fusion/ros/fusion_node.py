@@ -83,6 +83,10 @@ class _Counters:
     by_reason: dict[str, int] = field(default_factory=dict)
 
 
+#: sense()'s answer for a step it is not called in: no beacon to send
+_NO_BROADCAST = np.zeros(1, dtype=bool)
+
+
 class FusionNode(Node):
     """Signal fusion and election for one robot."""
 
@@ -147,6 +151,7 @@ class FusionNode(Node):
         self.w = weights(self.params)
 
         self.memory: FusionMemory | None = None
+        self.lapse = False  # the last step sensed: this step's bound and gas reading lapse
         self.steps: StepSlots[_Step] = StepSlots(_Step)
         self.latest_readings: tuple[float, float, float] | None = None
         self.range_buffer: list[Beacon] = []
@@ -275,8 +280,13 @@ class FusionNode(Node):
             and (sampling or not self.lockstep)
         if not self.lockstep:
             self.latest_readings = None
-        r = np.array([readings if readings is not None else (0.0, -math.inf, 0.0)])
-        self.memory, broadcast = sense(self.memory, r, pos, np.array([fresh]), self.params)
+        # As the batch engine: without a fresh reading sense() only lapses the step's bound
+        # and gas reading, which changes nothing when they lapsed at the step before.
+        broadcast = _NO_BROADCAST
+        if fresh or self.lapse:
+            r = np.array([readings if readings is not None else (0.0, -math.inf, 0.0)])
+            self.memory, broadcast = sense(self.memory, r, pos, np.array([fresh]), self.params)
+        self.lapse = fresh
         self.unanswered = None  # a new step: the world has everything of the last one
         if broadcast[0]:
             beacon = self._beacon(step, time_msg(step * self.dt))
@@ -285,11 +295,16 @@ class FusionNode(Node):
                 self.unanswered, self.unanswered_since = beacon, time.monotonic()
         good = [b for b in (slot.beacons or []) if self._accept(b)]
         m = len(good)
-        self.memory = hear(
-            self.memory, np.array([self.robot_id]),
-            np.array([[(b.personal_best.x, b.personal_best.y) for b in good]]).reshape(1, m, 2),
-            np.array([[b.personal_best_fusion for b in good]]).reshape(1, m),
-            np.array([[int(b.robot_id) for b in good]], dtype=np.int64).reshape(1, m))
+        # With no beacon and no fresh reading the election would change nothing: the own best,
+        # its only candidate, stood in the election of the step that last sensed (as the
+        # batch engine, which skips it then too).
+        if fresh or m:
+            self.memory = hear(
+                self.memory, np.array([self.robot_id]),
+                np.array([[(b.personal_best.x, b.personal_best.y) for b in good]]
+                         ).reshape(1, m, 2),
+                np.array([[b.personal_best_fusion for b in good]]).reshape(1, m),
+                np.array([[int(b.robot_id) for b in good]], dtype=np.int64).reshape(1, m))
         self.pub_state.publish(self._state(step, bool(broadcast[0]), m))
 
     # --- outputs --------------------------------------------------------------------------------

@@ -50,6 +50,7 @@ from swarm_pso_apf.explore import (
     explore_on_map,
     explore_step,
 )
+from swarm_pso_apf.keyed_random import key_array
 from swarm_pso_apf.motion import (
     Body,
     MotionParams,
@@ -90,6 +91,7 @@ class ControllerNode(Node):
         self.robot_id = int(declare(self, 'robot_id', 0, "this robot's unique ID", 0, 2**31 - 1))
         self.seed = int(declare(self, 'seed', 1, 'seed of the keyed randomness (r1, r2, '
                                 'random walk)', 0, 2**62))
+        self.seed_key = key_array(self.seed)  # as motion_step takes it (made once, not per step)
         self.lockstep = bool(declare(self, 'lockstep', True,
                                      "wait for all of a step's inputs before answering it"))
         self.frame_id = str(declare(self, 'frame_id', 'map', 'frame of the expected position'))
@@ -285,7 +287,7 @@ class ControllerNode(Node):
                       np.array([b.gas_concentration for b in beacons], dtype=np.float64)))
         # in place: the node keeps no old state (as the batch engine; the same numbers)
         out = motion_step(self.state, p, r, pb, nb, blind, self.pso, self.motion, self.body,
-                          self.seed, ids, step, goal=goal, in_place=True)
+                          self.seed_key, ids, step, goal=goal, in_place=True)
         self.state = out.state
         v, w = float(out.v[0]), float(out.omega[0])
         if math.isfinite(v) and math.isfinite(w):

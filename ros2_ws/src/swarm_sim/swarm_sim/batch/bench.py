@@ -358,16 +358,27 @@ def _graph_child(scenario: str, run_dir: str, mode: str, how: str) -> int:
     from swarm_sim.ros.launcher import RunOptions, run
     from swarm_sim.scenario.scenario import load_scenario
 
-    published: dict[str, int] = {}
+    calls: dict[Publisher, int] = {}  # by publisher: its topic's name costs a call into rclpy
     plain = Publisher.publish
 
     def counted(self: Publisher, msg: Any) -> None:
         plain(self, msg)
-        published[self.topic_name] = published.get(self.topic_name, 0) + 1
+        calls[self] = calls.get(self, 0) + 1
 
     Publisher.publish = counted  # type: ignore[method-assign]
+    names: dict[Publisher, str] = {}
+    plain_init = Publisher.__init__
+
+    def named(self: Publisher, *args: Any, **kwargs: Any) -> None:
+        plain_init(self, *args, **kwargs)
+        names[self] = self.topic_name  # asked while the publisher is alive
+
+    Publisher.__init__ = named  # type: ignore[method-assign]
     run(load_scenario(scenario), RunOptions(mode=mode, processes=how == 'processes',
                                            record=Path(run_dir), quiet=True))
+    published: dict[str, int] = {}
+    for pub, count in calls.items():
+        published[names[pub]] = published.get(names[pub], 0) + count
     Path(run_dir, 'published.json').write_text(json.dumps(published, indent=1))
     return 0
 

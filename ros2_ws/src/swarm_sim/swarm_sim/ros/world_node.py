@@ -84,6 +84,18 @@ ODOM_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'),
                ('twist.twist.linear.x', 'd'), ('twist.twist.angular.z', 'd'))
 
 
+#: The fields of the other messages sent every step that change from step to step: a robot's
+#: beacons when it heard none (else the message is built), its signal readings, /clock and the
+#: status (one template for each set of robots lost).
+STAMP_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'))
+NO_BEACONS_FIELDS = (*STAMP_FIELDS, ('step', 'I'))
+SIGNALS_FIELDS = (*STAMP_FIELDS, ('gas_concentration', 'd'), ('rf_rssi', 'd'),
+                  ('sound_energy', 'd'))
+CLOCK_FIELDS = (('clock.sec', 'i'), ('clock.nanosec', 'I'))
+STATUS_FIELDS = (*STAMP_FIELDS, ('step', 'I'), ('sim_time', 'd'), ('found', '?'),
+                 ('finder_id', 'i'), ('collisions', 'I'), ('wall_contacts', 'I'),
+                 ('robot_contacts', 'I'), ('total_distance', 'd'), ('finished', '?'))
+
 #: The fields of each transform of /tf that change from step to step.
 TF_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'),
              ('transform.translation.x', 'd'), ('transform.translation.y', 'd'),
@@ -92,13 +104,14 @@ TF_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'),
 
 @dataclass
 class _RobotMsgs:
-    """The messages the world sends one robot every step, made once and refilled (the scan
-    and the odometry as templates of their bytes)."""
+    """The messages the world sends one robot every step, made once: templates of their bytes
+    (the beacons it heard as a message refilled, a template when it heard none)."""
 
     scan: Template
     odom: Template
     neighbours: BeaconArray
-    signals: SignalReadings
+    no_neighbours: Template
+    signals: Template
 
 
 @dataclass
@@ -173,7 +186,7 @@ class WorldNode(Node):
             raise ValueError(str(err)) from err
         self.scenario = s
         self._kept: dict[int, _RobotMsgs] = {}
-        self.clock_msg = ClockMsg()
+        self.clock_bytes = Template(ClockMsg(), CLOCK_FIELDS)
         self.truth_msg = GroundTruth()
         self.truth_msg.header.frame_id = 'map'
         self.localised = uses_localiser(s)  # each robot has a localiser to wait for
@@ -193,7 +206,10 @@ class WorldNode(Node):
         self.last_tick = 0.0
         self.expected = np.full((self.n, 2), np.nan)
         self.bests: list[FusionState | None] = [None] * self.n
-        self.status_msg: SearchStatus | None = None
+        self.status_msg = SearchStatus(robots=self.n)
+        self.status_msg.header.frame_id = 'map'
+        self._status_bytes = Template(self.status_msg, STATUS_FIELDS)
+        self._status_lost: list[int] = []
         self._marker_msg: MarkerArray | None = None
 
         self.pub_clock = self.create_publisher(ClockMsg, '/clock', STEP)
@@ -443,8 +459,8 @@ class WorldNode(Node):
     def _publish_step(self) -> None:
         w, k = self.world, self.world.step
         stamp = time_msg(k * self.dt)
-        self.clock_msg.clock = stamp
-        self.pub_clock.publish(self.clock_msg)
+        sec, nanosec = stamp.sec, stamp.nanosec
+        self.pub_clock.publish(self.clock_bytes.fill(sec, nanosec))
         obs = w.observe()
         heard, inbox = obs.heard, obs.inbox or []
         # heard is sorted by receiver: robot i's beacons are one slice of it.
@@ -453,7 +469,6 @@ class WorldNode(Node):
         self.waiting = set(live.tolist())  # the robots whose answers to step k are due
         odometry, ranges, commands = (obs.odometry.tolist(), obs.ranges.tolist(),
                                       self.latest_cmd.tolist())
-        sec, nanosec = stamp.sec, stamp.nanosec
         qz, qw = quaternions_of(obs.odometry[:, 2])
         # The robots' messages first: each robot starts its step as soon as its odometry is
         # out, while the world goes on with the next robot's and then with what only the
@@ -462,17 +477,17 @@ class WorldNode(Node):
         # them anew costs more), its scan and odometry sent as bytes from their templates.
         for i in live.tolist():
             m = self._robot_msgs(i)
-            arr = m.neighbours
-            arr.step, arr.header.stamp = k, stamp
-            arr.beacons = [inbox[j] for j in heard[cut[i]:cut[i + 1], 1].tolist()]
-            self.pubs[i]['neighbours'].publish(arr)
+            if cut[i] == cut[i + 1]:
+                self.pubs[i]['neighbours'].publish(m.no_neighbours.fill(sec, nanosec, k))
+            else:
+                arr = m.neighbours
+                arr.step, arr.header.stamp = k, stamp
+                arr.beacons = [inbox[j] for j in heard[cut[i]:cut[i + 1], 1].tolist()]
+                self.pubs[i]['neighbours'].publish(arr)
             if obs.readings is not None:
                 # A dropped-out sensor still reports the period, with NaN: no reading.
                 r = obs.readings[i].tolist() if obs.reading_ok[i] else [math.nan] * 3
-                sig = m.signals
-                sig.header.stamp = stamp
-                sig.gas_concentration, sig.rf_rssi, sig.sound_energy = r
-                self.pubs[i]['signals'].publish(sig)
+                self.pubs[i]['signals'].publish(m.signals.fill(sec, nanosec, *r))
             self.pubs[i]['scan'].publish(m.scan.fill(sec, nanosec, ranges[i]))
             # odom last: a robot's nodes treat it as the step's trigger.
             self.pubs[i]['odom'].publish(m.odom.fill(
@@ -549,7 +564,8 @@ class WorldNode(Node):
             sig = SignalReadings(robot_id=i, sample_period=self.scenario.signals.sample_period)
             sig.header.frame_id = f'{ns}/base_link'
             self._kept[i] = _RobotMsgs(Template(scan, SCAN_FIELDS), Template(odom, ODOM_FIELDS),
-                                       arr, sig)
+                                       arr, Template(arr, NO_BEACONS_FIELDS),
+                                       Template(sig, SIGNALS_FIELDS))
         return self._kept[i]
 
     def _tf(self, live: np.ndarray, truth: np.ndarray, odometry: np.ndarray, stamp: Any
@@ -611,21 +627,19 @@ class WorldNode(Node):
                                       pose[:, 0].tolist(), pose[:, 1].tolist(),
                                       pose[:, 2].tolist())
 
-    def _status(self, stamp: Any) -> SearchStatus:
-        """The run's status, in the one message kept for it (refilled every step)."""
-        w, s = self.world, self.status_msg
-        if s is None:
-            s = self.status_msg = SearchStatus(robots=self.n)
-            s.header.frame_id = 'map'
-        s.header.stamp = stamp
-        s.step, s.sim_time, s.found, s.finder_id = w.step, w.sim_time, w.found, w.finder
+    def _status(self, stamp: Any) -> bytes:
+        """The run's status, as bytes from a template (a new one when a robot is lost: the
+        robots lost are a sequence of the layout)."""
+        w = self.world
         lost = np.flatnonzero(~w.alive).tolist()
-        if lost != list(s.robots_lost):
-            s.robots_lost = lost
-        s.collisions, s.wall_contacts = w.contacts.total, w.contacts.wall
-        s.robot_contacts = w.contacts.robot
-        s.total_distance, s.finished = float(w.distance.sum()), bool(w.done)
-        return s
+        if lost != self._status_lost:
+            self.status_msg.robots_lost = lost
+            self._status_bytes = Template(self.status_msg, STATUS_FIELDS)
+            self._status_lost = lost
+        return self._status_bytes.fill(
+            stamp.sec, stamp.nanosec, w.step, w.sim_time, bool(w.found), int(w.finder),
+            int(w.contacts.total), int(w.contacts.wall), int(w.contacts.robot),
+            float(w.distance.sum()), bool(w.done))
 
     def _map_msg(self) -> OccupancyGrid:
         g = self.scenario.grid

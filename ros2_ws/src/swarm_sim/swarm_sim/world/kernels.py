@@ -516,6 +516,7 @@ def warm_up() -> None:
     """Compile (or load from the cache) every kernel once, serial and parallel twins alike:
     ``scripts/setup`` calls this after a build, so that no run pays the compile."""
     from swarm_pso_apf import compiled
+    from swarm_pso_apf.motion import warm_up as controller_warm_up
 
     from swarm_sim.batch.engine import simulate, simulate_runs
     from swarm_sim.scenario.scenario import load_scenario
@@ -529,6 +530,7 @@ def warm_up() -> None:
             simulate_runs([scenario, other], [scenario.seed, other.seed])  # runs together
     finally:
         compiled.PARALLEL_MIN = least
+    controller_warm_up()  # what a controller node loads besides (its scans' returns)
     occ = np.zeros((2, 2), dtype=np.bool_)
     poses = np.array([[0.5, 0.5, 0.0], [1.5, 1.5, 1.0]])
     radii = np.array([0.2, 0.2])
