@@ -11,13 +11,29 @@ import pytest
 from geometry_msgs.msg import TransformStamped, Twist
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from swarm_fusion.ros.fusion_node import STATE_FIELDS as FUSION_FIELDS
 from swarm_fusion.ros.templates import Template
-from swarm_msgs.msg import ControllerState, FusionState, GroundTruth
+from swarm_msgs.msg import (
+    BeaconArray,
+    ControllerState,
+    FusionState,
+    GroundTruth,
+    SearchStatus,
+    SignalReadings,
+)
 from swarm_pso_apf.ros.controller_node import CMD_FIELDS
 from swarm_pso_apf.ros.controller_node import STATE_FIELDS as CONTROLLER_FIELDS
-from swarm_sim.ros.world_node import ODOM_FIELDS, SCAN_FIELDS, TF_FIELDS
+from swarm_sim.ros.world_node import (
+    CLOCK_FIELDS,
+    NO_BEACONS_FIELDS,
+    ODOM_FIELDS,
+    SCAN_FIELDS,
+    SIGNALS_FIELDS,
+    STATUS_FIELDS,
+    TF_FIELDS,
+)
 from tf2_msgs.msg import TFMessage
 
 RNG = np.random.default_rng(17)
@@ -87,6 +103,24 @@ def _truth() -> GroundTruth:
     return g
 
 
+def _status(lost: list[int]) -> SearchStatus:
+    s = SearchStatus(robots=12, robots_lost=lost)
+    s.header.frame_id = 'map'
+    return s
+
+
+def _signals() -> SignalReadings:
+    s = SignalReadings(robot_id=7, sample_period=0.4)
+    s.header.frame_id = 'robot_7/base_link'
+    return s
+
+
+def _no_beacons() -> BeaconArray:
+    a = BeaconArray()
+    a.header.frame_id = 'map'
+    return a
+
+
 TRUTH_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('step', 'I'),
                 ('x', '3d'), ('y', '3d'), ('yaw', '3d'))
 
@@ -97,6 +131,11 @@ CASES = [
     ('odometry', _odom, ODOM_FIELDS),
     ('scan', _scan, SCAN_FIELDS),
     ('cmd_vel', Twist, CMD_FIELDS),
+    ('clock', Clock, CLOCK_FIELDS),
+    ('signals', _signals, SIGNALS_FIELDS),
+    ('no beacons heard', _no_beacons, NO_BEACONS_FIELDS),
+    ('status', lambda: _status([]), STATUS_FIELDS),
+    ('status, robots lost', lambda: _status([3, 11]), STATUS_FIELDS),
     ('controller state', lambda: ControllerState(robot_id=9), CONTROLLER_FIELDS),
     ('fusion state', lambda: _fusion(()), FUSION_FIELDS),
     ('fusion state, rejections', lambda: _fusion(('unsigned', 'jump')),

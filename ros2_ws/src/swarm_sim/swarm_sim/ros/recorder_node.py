@@ -25,6 +25,26 @@ from swarm_sim.ros.topics import LATCHED_TOPICS, READY_TOPIC, message_class, run
 __all__ = ['RecorderNode', 'main']
 
 
+class _Connections(list):  # type: ignore[type-arg]
+    """rosbags' ``Writer`` keeps its connections in a list and checks each message's connection
+    against it (``connection not in self.connections``): a scan over every topic of the run
+    for each message (7.5 us a message at 50 robots, 400 connections). This list answers that
+    check for the connections the writer made (the very objects, which are what the recorder
+    writes with) by identity in O(1), any other by the list's own comparison; everything else
+    is the list."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._ids: set[int] = set()
+
+    def append(self, connection: Any) -> None:
+        super().append(connection)
+        self._ids.add(id(connection))  # kept alive by the list itself
+
+    def __contains__(self, connection: object) -> bool:
+        return id(connection) in self._ids or super().__contains__(connection)
+
+
 class RecorderNode(Node):
     """Records a run's topics into a rosbag2 MCAP directory."""
 
@@ -38,6 +58,8 @@ class RecorderNode(Node):
             raise ValueError(msg)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        if type(self.writer.connections) is list and not self.writer.connections:
+            self.writer.connections = _Connections()
         self.writer.open()
         self.closed = False
         store = swarm_typestore()
