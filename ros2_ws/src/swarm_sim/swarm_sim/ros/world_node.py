@@ -473,8 +473,8 @@ class WorldNode(Node):
         # The robots' messages first: each robot starts its step as soon as its odometry is
         # out, while the world goes on with the next robot's and then with what only the
         # recorder and the viewers take (ground truth, /tf, status, markers). Each robot's
-        # messages are kept and refilled (publishing serialises them there and then; building
-        # them anew costs more), its scan and odometry sent as bytes from their templates.
+        # messages are sent as bytes from their templates, but for the beacons it heard (a
+        # message kept and refilled: publishing serialises it there and then).
         for i in live.tolist():
             m = self._robot_msgs(i)
             if cut[i] == cut[i + 1]:
