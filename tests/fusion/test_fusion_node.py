@@ -17,8 +17,8 @@ from graph_helpers import fusion_inputs
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from swarm_fusion.fusion import FusionParams, weights
-from swarm_fusion.ros.fusion_node import FusionNode
+from swarm_fusion.fusion import FusionParams, hear, initial_memory, sense, weights
+from swarm_fusion.ros.fusion_node import FusionNode, _Step
 from swarm_fusion.ros.node_tools import time_msg
 from swarm_fusion.ros.qos import STEP
 from swarm_msgs.msg import Beacon, BeaconArray, FusionState, SignalReadings
@@ -197,3 +197,47 @@ def test_a_message_that_does_not_decode_is_dropped_and_counted() -> None:
             executor.spin_once(timeout_sec=0.05)
         assert [s.step for s in states] == [0]
         assert (states[0].personal_best.x, states[0].personal_best.y) == (1.0, 2.0)
+
+
+def test_skipped_sensing_and_election_leave_the_memory_as_every_step_would() -> None:
+    """Without a fresh reading the node calls sense() only to lapse the last step's bound, and
+    elects only after it sensed or heard a beacon: after every step its memory is the one that
+    sense() and the election called at every step give (the pure layer, nothing skipped), over
+    readings that detect, readings that do not, dropped-out sensors and steps between periods."""
+    rng = np.random.default_rng(11)
+    with _fusion_graph() as (node, _, _):
+        params, ref, bounded = node.params, None, 0
+        th = np.asarray(params.thresholds, dtype=np.float64)
+        for step in range(60):
+            sampling = step % node.samples_every == 0
+            pos = (1.0 + 0.05 * step, 2.0 + 0.02 * step)
+            missing = sampling and rng.random() < 0.2
+            readings = None
+            if sampling:
+                above = rng.random(3) < 0.5  # each signal detected or not, at random
+                readings = tuple(float(v) for v in np.where(
+                    above, th + np.abs(th) * rng.uniform(0.1, 2.0, 3) + 1.0,
+                    th - np.abs(th) * rng.uniform(0.1, 0.9, 3) - 1.0))
+                if missing:
+                    readings = (math.nan,) * 3
+            node._process(step, _Step(position=pos, readings=readings, missing=missing,
+                                      beacons=[]), sampling)
+            p = np.array([pos])
+            ref = initial_memory(p) if ref is None else ref
+            fresh = readings is not None and not missing
+            r = np.array([readings if fresh else (0.0, -math.inf, 0.0)])
+            ref, _ = sense(ref, r, p, np.array([fresh]), params)
+            ref = hear(ref, np.array([3]), np.zeros((1, 0, 2)), np.zeros((1, 0)),
+                       np.zeros((1, 0), dtype=np.int64))
+            got = node.memory
+            for name in ('code', 'normalised', 'fusion', 'position', 'personal_best',
+                         'personal_best_fusion', 'bound', 'gas'):
+                assert np.array_equal(getattr(got, name), getattr(ref, name), equal_nan=True), \
+                    (step, name)
+            for name in ('position', 'fusion', 'robot_id'):
+                assert np.array_equal(getattr(got.neighbourhood, name),
+                                      getattr(ref.neighbourhood, name), equal_nan=True), \
+                    (step, 'neighbourhood', name)
+            bounded += int(np.isfinite(ref.bound[0]))
+        # the run sensed (a best) and had bounds to lapse
+        assert node.memory.personal_best_fusion[0] > 0 and bounded > 0

@@ -152,6 +152,7 @@ class FusionNode(Node):
 
         self.memory: FusionMemory | None = None
         self.lapse = False  # the last step sensed: this step's bound and gas reading lapse
+        self.elect = False  # sensed since the last election (one that failed half-way too)
         self.steps: StepSlots[_Step] = StepSlots(_Step)
         self.latest_readings: tuple[float, float, float] | None = None
         self.range_buffer: list[Beacon] = []
@@ -287,6 +288,7 @@ class FusionNode(Node):
             r = np.array([readings if readings is not None else (0.0, -math.inf, 0.0)])
             self.memory, broadcast = sense(self.memory, r, pos, np.array([fresh]), self.params)
         self.lapse = fresh
+        self.elect = self.elect or fresh
         self.unanswered = None  # a new step: the world has everything of the last one
         if broadcast[0]:
             beacon = self._beacon(step, time_msg(step * self.dt))
@@ -295,16 +297,17 @@ class FusionNode(Node):
                 self.unanswered, self.unanswered_since = beacon, time.monotonic()
         good = [b for b in (slot.beacons or []) if self._accept(b)]
         m = len(good)
-        # With no beacon and no fresh reading the election would change nothing: the own best,
-        # its only candidate, stood in the election of the step that last sensed (as the
-        # batch engine, which skips it then too).
-        if fresh or m:
+        # With no beacon and nothing sensed since the last election it would change nothing:
+        # the own best, its only candidate, stood in that one (as the batch engine, which
+        # skips it then too).
+        if self.elect or m:
             self.memory = hear(
                 self.memory, np.array([self.robot_id]),
                 np.array([[(b.personal_best.x, b.personal_best.y) for b in good]]
                          ).reshape(1, m, 2),
                 np.array([[b.personal_best_fusion for b in good]]).reshape(1, m),
                 np.array([[int(b.robot_id) for b in good]], dtype=np.int64).reshape(1, m))
+            self.elect = False
         self.pub_state.publish(self._state(step, bool(broadcast[0]), m))
 
     # --- outputs --------------------------------------------------------------------------------
