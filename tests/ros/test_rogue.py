@@ -123,9 +123,9 @@ def test_a_rogue_changes_nothing_when_beacons_are_signed(tmp_path: Path, how: st
             rogue.kill()
     assert attacked.returncode == 0, attacked.stderr
     assert sent['flood_s'] >= 9.9 and sent['flood'] > 10_000, sent
-    # It spoofs and replays on every step it sees outside its flood window (step 30 on, 10 s
-    # of wall time, which is most of a 1,000-step run since the graph got faster): on every
-    # step before the flood at least.
+    # It spoofs and replays on every step it sees, during its flood window too (step 30 on,
+    # 10 s of wall time, which can be all the rest of a 1,000-step run since the graph got
+    # faster): on every step before the flood at least.
     assert sent['spoofed'] >= 30 - sent['first_step'] and sent['replayed'] > 30, sent
     # (d) the same run, byte for byte
     assert (tmp_path / 'attacked' / 'ground_truth.csv').read_bytes() == \

@@ -3,7 +3,9 @@
 It reads /swarm/status and, every step, publishes beacons that claim robot ``--victim``'s id
 (unsigned, and signed with a key of its own), replays genuine beacons it heard earlier, and,
 from step ``--flood-at`` on, floods /swarm/neighbourhood for ``--flood-seconds`` as fast as it
-can. Prints what it sent as one JSON line when the world leaves (or on SIGINT / SIGTERM).
+can (taking what came in between bursts, so that the spoofs and replays of each step go on
+during the flood). Prints what it sent as one JSON line when the world leaves (or on SIGINT /
+SIGTERM).
 
     python -m swarm_sim.ros.rogue --victim 1 --x 13.8 --y 1.8 --other-key K --flood-at 40
 
@@ -133,6 +135,10 @@ def main() -> int:
                             sent['flood'] += 2
                         except RCLError:  # the middleware refused: go on
                             sent['refused'] = sent.get('refused', 0) + 1
+                    # Between bursts, what came in: each new step's spoofs and replays go on
+                    # during the flood too (a run can end inside the flood window).
+                    for _ in range(2):
+                        executor.spin_once(timeout_sec=0)
                 sent['flood_s'] = round(time.monotonic() - t0, 2)
     finally:
         print(json.dumps(sent), flush=True)
