@@ -33,6 +33,7 @@ from swarm_sim.ros.world_node import (
     SIGNALS_FIELDS,
     STATUS_FIELDS,
     TF_FIELDS,
+    truth_fields,
 )
 from tf2_msgs.msg import TFMessage
 
@@ -121,12 +122,10 @@ def _no_beacons() -> BeaconArray:
     return a
 
 
-TRUTH_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('step', 'I'),
-                ('x', '3d'), ('y', '3d'), ('yaw', '3d'))
 
 CASES = [
     ('tf', _tf, [(f'transforms.{t}.{p}', c) for t in range(6) for p, c in TF_FIELDS]),
-    ('ground truth', _truth, TRUTH_FIELDS),
+    ('ground truth', _truth, truth_fields(3)),
     ('odometry, fields out of their order', _odom, ODOM_FIELDS[::-1]),
     ('odometry', _odom, ODOM_FIELDS),
     ('scan', _scan, SCAN_FIELDS),

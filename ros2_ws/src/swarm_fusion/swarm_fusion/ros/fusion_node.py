@@ -54,13 +54,13 @@ from swarm_fusion.ros.node_tools import (
     time_msg,
 )
 from swarm_fusion.ros.qos import ROBOT_LINK, STEP, pose_qos, sensor_qos
-from swarm_fusion.ros.templates import Template
+from swarm_fusion.ros.templates import STAMP_FIELDS, Template
 
 __all__ = ['FusionNode', 'main']
 
 #: The fields of the fusion state that change from step to step, in the order
 #: :meth:`FusionNode._state` gives them (then the rejected counts, when there are any).
-STATE_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('step', 'I'),
+STATE_FIELDS = (*STAMP_FIELDS, ('step', 'I'),
                 ('event_code', 'B'), ('normalised', '3d'), ('fusion', 'd'), ('position.x', 'd'),
                 ('position.y', 'd'), ('personal_best.x', 'd'), ('personal_best.y', 'd'),
                 ('personal_best_fusion', 'd'), ('neighbourhood_best.x', 'd'),

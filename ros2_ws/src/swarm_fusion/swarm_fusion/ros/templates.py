@@ -31,7 +31,10 @@ from typing import Any
 
 from rclpy.serialization import deserialize_message, serialize_message
 
-__all__ = ['Template']
+__all__ = ['STAMP_FIELDS', 'Template']
+
+#: The fields of a message's header stamp (sec, nanosec), in a field list of a template.
+STAMP_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'))
 
 #: struct codes of the fields a template writes, and their size in bytes
 _SIZES = {'d': 8, 'f': 4, 'i': 4, 'I': 4, 'B': 1, '?': 1}

@@ -38,7 +38,7 @@ from swarm_fusion.ros.node_tools import (
     step_of,
 )
 from swarm_fusion.ros.qos import LATCHED, STEP, pose_qos, sensor_qos
-from swarm_fusion.ros.templates import Template
+from swarm_fusion.ros.templates import STAMP_FIELDS, Template
 from swarm_msgs.msg import Beacon, BeaconArray, ControllerState, FusionState
 
 from swarm_pso_apf.control import clip_one
@@ -68,7 +68,7 @@ __all__ = ['ControllerNode', 'main']
 #: The fields of cmd_vel and controller_state that change from step to step, in the order
 #: :meth:`ControllerNode._answer` gives them (every other field is the same every step).
 CMD_FIELDS = (('linear.x', 'd'), ('angular.z', 'd'))
-STATE_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('step', 'I'),
+STATE_FIELDS = (*STAMP_FIELDS, ('step', 'I'),
                 ('expected_position.x', 'd'), ('expected_position.y', 'd'), ('mode', 'B'),
                 ('blind', '?'), ('generations', 'I'), ('pose_position.x', 'd'),
                 ('pose_position.y', 'd'), ('pose_yaw', 'd'))

@@ -37,7 +37,7 @@ from swarm_fusion.ros.beacons import BeaconSigner, key_of_parameter, parse_beaco
 from swarm_fusion.ros.cdr import subscribe_decoded
 from swarm_fusion.ros.node_tools import declare, run_nodes, time_msg
 from swarm_fusion.ros.qos import LATCHED, STEP, radio_qos
-from swarm_fusion.ros.templates import Template
+from swarm_fusion.ros.templates import STAMP_FIELDS, Template
 from swarm_msgs.msg import (
     Beacon,
     BeaconArray,
@@ -77,8 +77,8 @@ class _Answers:
 #: The rays of a scan (Table 1's 16 sensors) and the fields of the scan and the odometry that
 #: change from step to step, in the order :meth:`WorldNode._publish_step` gives them.
 N_RAYS = len(SENSOR_ANGLES)
-SCAN_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('ranges', f'{N_RAYS}f'))
-ODOM_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'),
+SCAN_FIELDS = (*STAMP_FIELDS, ('ranges', f'{N_RAYS}f'))
+ODOM_FIELDS = (*STAMP_FIELDS,
                ('pose.pose.position.x', 'd'), ('pose.pose.position.y', 'd'),
                ('pose.pose.orientation.z', 'd'), ('pose.pose.orientation.w', 'd'),
                ('twist.twist.linear.x', 'd'), ('twist.twist.angular.z', 'd'))
@@ -87,7 +87,6 @@ ODOM_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'),
 #: The fields of the other messages sent every step that change from step to step: a robot's
 #: beacons when it heard none (else the message is built), its signal readings, /clock and the
 #: status (one template for each set of robots lost).
-STAMP_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'))
 NO_BEACONS_FIELDS = (*STAMP_FIELDS, ('step', 'I'))
 SIGNALS_FIELDS = (*STAMP_FIELDS, ('gas_concentration', 'd'), ('rf_rssi', 'd'),
                   ('sound_energy', 'd'))
@@ -96,8 +95,13 @@ STATUS_FIELDS = (*STAMP_FIELDS, ('step', 'I'), ('sim_time', 'd'), ('found', '?')
                  ('finder_id', 'i'), ('collisions', 'I'), ('wall_contacts', 'I'),
                  ('robot_contacts', 'I'), ('total_distance', 'd'), ('finished', '?'))
 
+def truth_fields(n: int) -> tuple[tuple[str, str], ...]:
+    """The fields of the ground truth of ``n`` robots that change from step to step."""
+    return (*STAMP_FIELDS, ('step', 'I'), ('x', f'{n}d'), ('y', f'{n}d'), ('yaw', f'{n}d'))
+
+
 #: The fields of each transform of /tf that change from step to step.
-TF_FIELDS = (('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'),
+TF_FIELDS = (*STAMP_FIELDS,
              ('transform.translation.x', 'd'), ('transform.translation.y', 'd'),
              ('transform.rotation.z', 'd'), ('transform.rotation.w', 'd'))
 
@@ -606,9 +610,7 @@ class WorldNode(Node):
         n, truth = len(ids), self.truth_msg
         truth.robot_id, truth.x, truth.y, truth.yaw = list(ids), [0.0] * n, [0.0] * n, \
             [0.0] * n
-        self._truth_bytes = Template(truth, (
-            ('header.stamp.sec', 'i'), ('header.stamp.nanosec', 'I'), ('step', 'I'),
-            ('x', f'{n}d'), ('y', f'{n}d'), ('yaw', f'{n}d'))) if ids else None
+        self._truth_bytes = Template(truth, truth_fields(n)) if ids else None
         self._truth_ids = ids
 
     def _truth(self, live: np.ndarray, pose: np.ndarray, stamp: Any) -> bytes | GroundTruth:
