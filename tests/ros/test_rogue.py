@@ -133,7 +133,11 @@ def test_a_rogue_changes_nothing_when_beacons_are_signed(tmp_path: Path, how: st
     summary = json.loads((tmp_path / 'attacked' / 'summary.json').read_text())
     radio = summary['beacons_rejected_by_radio']
     assert radio.get('unsigned', 0) > 0 and radio.get('wrong key', 0) > 0, radio
-    assert radio.get('replayed', 0) > 0, radio
+    # A replay of a beacon its sender has since superseded is rejected as replayed (one of
+    # the sender's newest is a duplicate the radio already took; whether the rogue replayed a
+    # stale one depends on which beacons it heard before its flood swamped its own reader).
+    if sent['stale']:
+        assert radio.get('replayed', 0) > 0, (radio, sent)
     # The recorder lost none of the run's own beacons: every genuine one of the clean run is
     # in the attacked run's bag too (besides what the rogue sent).
     assert _genuine(tmp_path / 'attacked' / 'bag', key) == \

@@ -73,7 +73,9 @@ def main() -> int:
     flood = node.create_publisher(Beacon, '/swarm/neighbourhood', QoSProfile(
         history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE))
     heard: list[Beacon] = []
-    sent = {'spoofed': 0, 'replayed': 0, 'flood': 0, 'first_step': -1, 'flood_s': 0.0}
+    sent = {'spoofed': 0, 'replayed': 0, 'stale': 0, 'flood': 0, 'first_step': -1,
+            'flood_s': 0.0}
+    newest: dict[int, tuple[int, int]] = {}  # sender: (step, timestamp) of its newest heard
     state: dict[str, Any] = {'step': -1, 'flooded': False, 'stop': False, 'seen_world': False}
 
     def on_beacon(b: Beacon) -> None:
@@ -82,6 +84,9 @@ def main() -> int:
             (b.position.x, b.position.y) == (args.x, args.y)
         if not own and (b.robot_id == args.victim or len(heard) < 5000):
             heard.append(b)
+        if not own:
+            key = (int(b.step), int(b.timestamp_ns))
+            newest[int(b.robot_id)] = max(newest.get(int(b.robot_id), key), key)
 
     def on_status(msg: SearchStatus) -> None:
         k = int(msg.step)
@@ -97,6 +102,9 @@ def main() -> int:
             for old in heard[-3:]:  # genuine beacons again: the latest and two before
                 pub.publish(old)
                 sent['replayed'] += 1
+                # stale: its sender sent a newer one since (a radio must call it replayed)
+                sent['stale'] += int((int(old.step), int(old.timestamp_ns))
+                                     < newest[int(old.robot_id)])
         except RCLError:  # the middleware refused (its queue for the readers is full)
             sent['refused'] = sent.get('refused', 0) + 1
         if msg.finished:
