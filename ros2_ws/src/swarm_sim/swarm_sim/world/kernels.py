@@ -21,11 +21,11 @@ from numpy.typing import NDArray
 from swarm_pso_apf.compiled import twins
 from swarm_pso_apf.control import clip_one
 from swarm_pso_apf.geometry import wrap_one as _wrap
-from swarm_pso_apf.keyed_random import normal_kernel
+from swarm_pso_apf.keyed_random import key_of, normal_kernel, unit_of
 
 from swarm_sim.world.spatial import _pairs_kernel, grouped_pairs
 
-__all__ = ['advance_kernel', 'cast_rays_kernel', 'first_within', 'integrate_kernel',
+__all__ = ['advance_kernel', 'cast_rays_kernel', 'deliver_kernel', 'first_within', 'integrate_kernel',
            'move_kernel', 'move_parallel', 'move_robots_kernel', 'noisy_range_one',
            'observe_rays_kernel', 'odometry_one', 'sense_rays_kernel', 'sense_rays_parallel',
            'wall_distance_kernel', 'walls_crossed_kernel']
@@ -143,25 +143,74 @@ def walls_crossed_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: floa
     segment that starts in a blocked cell counts that run too."""
     out = np.zeros(start.shape[0], dtype=np.intp)
     for p in range(start.shape[0]):
-        x0, y0 = start[p, 0], start[p, 1]
-        length = math.hypot(end[p, 0] - x0, end[p, 1] - y0)
-        dx = (end[p, 0] - x0) / length if length > 0 else 1.0
-        dy = (end[p, 1] - y0) / length if length > 0 else 0.0
-        cx, cy, sx, sy, tdx, tdy, tx, ty = _traversal(ox, oy, res, x0, y0, dx, dy)
-        inside = _blocked(occ, cy, cx)
-        count = 1 if inside else 0
-        while min(tx, ty) <= length:
-            if tx < ty:
-                cx += sx
-                tx += tdx
-            else:
-                cy += sy
-                ty += tdy
-            now = _blocked(occ, cy, cx)
-            if now and not inside:
-                count += 1
-            inside = now
-        out[p] = count
+        out[p] = _walls_on(occ, ox, oy, res, start[p, 0], start[p, 1], end[p, 0], end[p, 1])
+    return out
+
+
+@njit(cache=True)
+def _walls_on(occ: NDArray[np.bool_], ox: float, oy: float, res: float, x0: float, y0: float,
+              x1: float, y1: float) -> int:
+    """The walls on the segment (x0, y0) -> (x1, y1), as :func:`walls_crossed_kernel` counts
+    them."""
+    length = math.hypot(x1 - x0, y1 - y0)
+    dx = (x1 - x0) / length if length > 0 else 1.0
+    dy = (y1 - y0) / length if length > 0 else 0.0
+    cx, cy, sx, sy, tdx, tdy, tx, ty = _traversal(ox, oy, res, x0, y0, dx, dy)
+    inside = _blocked(occ, cy, cx)
+    count = 1 if inside else 0
+    while min(tx, ty) <= length:
+        if tx < ty:
+            cx += sx
+            tx += tdx
+        else:
+            cy += sy
+            ty += tdy
+        now = _blocked(occ, cy, cx)
+        if now and not inside:
+            count += 1
+        inside = now
+    return count
+
+
+@njit(cache=True)
+def deliver_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                   truth: NDArray[np.float64], alive: NDArray[np.bool_],
+                   senders: NDArray[np.int64], origin: NDArray[np.float64], comm: float,
+                   runs: NDArray[np.intp], seed: NDArray[np.uint64],
+                   robots: NDArray[np.uint64], step: np.uint64, stream: np.uint64,
+                   loss: float, occlusion: bool) -> NDArray[np.intp]:
+    """(P, 2) (receiver, beacon) pairs of the beacons sent from ``origin`` (M, 2) by
+    ``senders`` (M,) (:meth:`swarm_sim.world.world.World.observe`): live receivers of the
+    sender's run (``runs[g]:runs[g + 1]``, senders ascending) within ``comm`` of where the
+    beacon was sent, not its sender; with ``loss`` > 0 each beacon misses each receiver with
+    that probability (the receiver's keyed draw of ``stream`` at the sender's id), and with
+    ``occlusion`` a wall between them blocks it. A NaN origin (a dead sender's) reaches
+    nobody. Sorted by receiver, then beacon."""
+    points = np.ascontiguousarray(truth[:, :2])
+    pairs = grouped_pairs(points, origin, comm * (1 + 1e-9), False, runs,
+                          np.searchsorted(senders, runs).astype(np.intp))
+    keep = np.zeros(len(pairs), dtype=np.bool_)
+    count = 0
+    for p in range(len(pairs)):
+        r, b = pairs[p, 0], pairs[p, 1]
+        if not (math.hypot(truth[r, 0] - origin[b, 0], truth[r, 1] - origin[b, 1]) <= comm
+                and r != senders[b] and alive[r]):
+            continue
+        if loss > 0:
+            key = key_of(seed[r % len(seed)], robots[r], step, stream)
+            if unit_of(key, robots[senders[b]]) < loss:
+                continue
+        if occlusion and _walls_on(occ, ox, oy, res, truth[r, 0], truth[r, 1], origin[b, 0],
+                                   origin[b, 1]) != 0:
+            continue
+        keep[p] = True
+        count += 1
+    out = np.empty((count, 2), dtype=np.intp)
+    k = 0
+    for p in range(len(pairs)):
+        if keep[p]:
+            out[k, 0], out[k, 1] = pairs[p, 0], pairs[p, 1]
+            k += 1
     return out
 
 

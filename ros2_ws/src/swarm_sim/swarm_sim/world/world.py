@@ -26,15 +26,15 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_pso_apf.compiled import MOTION_FACTOR, parallel_for
 from swarm_pso_apf.geometry import SENSOR_ANGLES
-from swarm_pso_apf.keyed_random import Stream, key_array, uniform, uniform_at
+from swarm_pso_apf.keyed_random import Stream, key_array, uniform
 from swarm_pso_apf.motion import Body
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
-from swarm_sim.world.kernels import advance_kernel, first_within, observe_rays_kernel
+from swarm_sim.world.kernels import (advance_kernel, deliver_kernel, first_within,
+                                     observe_rays_kernel)
 from swarm_sim.world.robots import TOLERANCE, Contacts
 from swarm_sim.world.signals import sample_readings, walls_crossed
-from swarm_sim.world.spatial import grouped_pairs, pairs_between
 from swarm_sim.world.timing import Phases
 
 __all__ = ['Faults', 'Observation', 'RunResult', 'World']
@@ -227,6 +227,11 @@ class World:
         self._sensor_range = float(s.robots.sensor_range)
         self._ray_noise_std = float(s.robots.ray_noise_std)
         self._parallel = parallel_for(n)
+        # The radio as the kernels take it: the range; the loss draws' stream, the loss, and
+        # the occlusion.
+        self._radio = (float(s.comm_range),)
+        self._faults_radio = (np.uint64(Stream.CHANNEL_LOSS), float(self.faults.beacon_loss),
+                              bool(self.faults.occlusion))
         self._target = (float(s.target.position[0]), float(s.target.position[1]),
                         float(s.target.capture_radius))
         self._check_found()
@@ -407,28 +412,9 @@ class World:
         beacon was sent, not its sender, not lost, not occluded (when occlusion is on)."""
         if len(senders) == 0:
             return _NO_PAIRS
-        comm = self.scenario.comm_range
-        # A beacon whose origin is NaN (its sender was not alive) is near nobody; a robot
-        # hears the beacons of its own run only.
-        if len(self.seeds) == 1:
-            pairs = pairs_between(self.truth[:, :2], origin, comm * (1 + 1e-9))
-        else:
-            pairs = grouped_pairs(np.ascontiguousarray(self.truth[:, :2]), origin,
-                                  comm * (1 + 1e-9), False, self.runs,
-                                  np.searchsorted(senders, self.runs).astype(np.intp))
-        r, b = pairs[:, 0], pairs[:, 1]
-        d = np.hypot(*(self.truth[r, :2] - origin[b]).T)
-        heard = (d <= comm) & (r != senders[b]) & self.alive[r]
-        if self.faults.beacon_loss > 0:
-            seed = self.seed if len(self.seeds) == 1 else self.robot_seeds[r]
-            u = uniform_at(seed, self.ids[r], self.step, Stream.CHANNEL_LOSS,
-                           self.ids[senders[b]])
-            heard &= u >= self.faults.beacon_loss
-        if self.faults.occlusion and heard.any():
-            k = np.flatnonzero(heard)
-            heard[k] = walls_crossed(self.scenario.grid, self.truth[r[k], :2],
-                                     origin[b[k]]) == 0
-        return np.asarray(pairs[heard])
+        return deliver_kernel(*self.scenario.grid.kernel_args, self.truth, self.alive, senders,
+                              origin, *self._radio, self.runs, self.seed_keys, self._robot_keys,
+                              np.uint64(self.step), *self._faults_radio)
 
     def _move(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
         s = self.scenario
