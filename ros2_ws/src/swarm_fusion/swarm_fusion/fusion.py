@@ -33,6 +33,7 @@ __all__ = [
     'FusionMemory',
     'FusionParams',
     'beacon_problem',
+    'blind_kernel',
     'code_string',
     'elect_from_pairs',
     'elect_neighbourhood_best',
@@ -41,6 +42,7 @@ __all__ = [
     'fuse',
     'fusion',
     'hear',
+    'hear_kernel',
     'hear_pairs',
     'initial_memory',
     'is_blind',
@@ -48,6 +50,8 @@ __all__ = [
     'poisson_entropy',
     'range_bound',
     'sense',
+    'sense_kernel',
+    'sense_settings',
     'update_personal_best',
     'warm_up',
     'weights',
@@ -396,21 +400,22 @@ def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArra
                             memory.personal_best, memory.personal_best_fusion,
                             memory.neighbourhood, np.full(n, np.inf), np.full(n, np.nan)), \
             np.zeros(n, dtype=bool)
-    code, v, f, pos, pb, pbf, nbf, bound, gas, broadcast = _sense_kernel(
+    code, v, f, pos, pb, pbf, nbf, bound, gas, broadcast = sense_kernel(
         memory.code, memory.normalised, memory.fusion, memory.position, memory.personal_best,
         memory.personal_best_fusion, memory.neighbourhood.fusion,
         np.ascontiguousarray(readings, dtype=np.float64),
         np.ascontiguousarray(positions, dtype=np.float64),
-        np.ascontiguousarray(fresh, dtype=np.bool_), *_sense_params(p))
+        np.ascontiguousarray(fresh, dtype=np.bool_), *sense_settings(p))
     nb = memory.neighbourhood
     return FusionMemory(code, v, f, pos, pb, pbf, Election(nb.position, nbf, nb.robot_id),
                         bound, gas), broadcast
 
 
 @functools.lru_cache(maxsize=64)
-def _sense_params(p: FusionParams) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                            NDArray[np.bool_], bool, float, bool, float,
-                                            float, float, float, float, float]:
+def sense_settings(p: FusionParams) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                             NDArray[np.bool_], bool, float, bool, float,
+                                             float, float, float, float, float]:
+    """The parameters of :func:`sense_kernel` after ``fresh``, from ``p``."""
     return (np.asarray(p.thresholds, dtype=np.float64), _weights(p),
             np.asarray(p.signals_used, dtype=np.bool_), all(p.signals_used), p.best_decay,
             p.broadcast_always, p.tag_power_d0, p.tag_loss_rate, p.rf_margin, p.call_energy,
@@ -418,7 +423,7 @@ def _sense_params(p: FusionParams) -> tuple[NDArray[np.float64], NDArray[np.floa
 
 
 @njit(cache=True, error_model='numpy')
-def _sense_kernel(code_m: NDArray[np.uint8], v_m: NDArray[np.float64],
+def sense_kernel(code_m: NDArray[np.uint8], v_m: NDArray[np.float64],
                   f_m: NDArray[np.float64], pos_m: NDArray[np.float64],
                   pb_m: NDArray[np.float64], pbf_m: NDArray[np.float64],
                   nbf_m: NDArray[np.float64], r: NDArray[np.float64],
@@ -505,7 +510,7 @@ def hear_pairs(memory: FusionMemory, robot_ids: NDArray[np.int64], receiver: NDA
         beacon_id: (P,) their senders.
     """
     nb = memory.neighbourhood
-    position, fusion_, robot_id = _hear_kernel(
+    position, fusion_, robot_id = hear_kernel(
         memory.personal_best, memory.personal_best_fusion, nb.position, nb.fusion, nb.robot_id,
         np.ascontiguousarray(robot_ids, dtype=np.int64),
         np.ascontiguousarray(receiver, dtype=np.intp),
@@ -519,7 +524,7 @@ def hear_pairs(memory: FusionMemory, robot_ids: NDArray[np.int64], receiver: NDA
 
 
 @njit(cache=True)
-def _hear_kernel(personal_best: NDArray[np.float64], personal_best_fusion: NDArray[np.float64],
+def hear_kernel(personal_best: NDArray[np.float64], personal_best_fusion: NDArray[np.float64],
                  position: NDArray[np.float64], fusion_: NDArray[np.float64],
                  robot_id: NDArray[np.int64], robot_ids: NDArray[np.int64],
                  receiver: NDArray[np.intp], beacon_best: NDArray[np.float64],
@@ -554,13 +559,14 @@ def is_blind(personal_best_fusion: NDArray[np.float64], neighbourhood_best_id: N
     A robot's personal best fusion is above 0 once it sensed anything (every Nm and weight is
     positive), and its neighbourhood best has a sender once it heard a beacon.
     """
-    return _blind_kernel(np.ascontiguousarray(personal_best_fusion, dtype=np.float64),
+    return blind_kernel(np.ascontiguousarray(personal_best_fusion, dtype=np.float64),
                          np.ascontiguousarray(neighbourhood_best_id, dtype=np.int64))
 
 
 @njit(cache=True)
-def _blind_kernel(personal_best_fusion: NDArray[np.float64],
+def blind_kernel(personal_best_fusion: NDArray[np.float64],
                   neighbourhood_best_id: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """:func:`is_blind` of contiguous arrays (compiled kernels call it)."""
     out = np.empty(len(personal_best_fusion), dtype=np.bool_)
     for i in range(len(out)):
         out[i] = personal_best_fusion[i] <= 0 and neighbourhood_best_id[i] < 0

@@ -36,8 +36,9 @@ from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_one
 from swarm_pso_apf.keyed_random import Stream, key_array, key_of, unit_of
 from swarm_pso_apf.pso import PsoParams, decay_one, pso_iteration_one
 
-__all__ = ['ESCAPE', 'PSO', 'Body', 'MotionParams', 'MotionState', 'StepResult', 'free_ahead_one',
-           'initial_state', 'motion_step', 'warm_up']
+__all__ = ['ESCAPE', 'PSO', 'STATE_FIELDS', 'Body', 'MotionParams', 'MotionState', 'StepResult',
+           'free_ahead_one', 'initial_state', 'motion_step', 'step_kernel', 'step_settings',
+           'warm_up']
 
 PSO, ESCAPE = 0, 1
 STREAM_PSO, STREAM_ESCAPE = np.uint64(Stream.PSO), np.uint64(Stream.ESCAPE)
@@ -211,7 +212,7 @@ class MotionState:
     generations: NDArray[np.int64]  # (N,) PSO iterations (Eq. 7) run so far
 
 
-_STATE_FIELDS = tuple(f.name for f in fields(MotionState))
+STATE_FIELDS = tuple(f.name for f in fields(MotionState))
 _NO_GOAL = np.zeros((0, 2))
 
 
@@ -485,7 +486,7 @@ def _finish_kernel(mode: _I, escape_left: _I, hit_distance: _F, window_count: _I
 
 
 @njit(cache=True)
-def _step_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode: _I,
+def step_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode: _I,
                  escape_left: _I, escape_side: _F, escape_heading: _F, hit_distance: _F,
                  window_start: _F, window_count: _I, spiral_centre: _F, spiral_angle: _F,
                  was_blind: _B, generations: _I, pose_in: _F, ranges_in: _F, personal_best: _F,
@@ -538,6 +539,14 @@ def _u64(value: int) -> np.uint64:
 
 
 @functools.lru_cache(maxsize=64)
+def step_settings(pso: PsoParams, m: MotionParams
+                  ) -> tuple[NDArray[np.float64], int, bool, bool, int, float, float, float]:
+    """The parameters of :func:`step_kernel` after ``step``: (params, search, use_apf,
+    wall_follow, escape_steps, escape_detour, margin, brake_time)."""
+    return (_params(pso, m), _SEARCH[m.search], m.use_apf, m.escape == 'wall_follow',
+            m.escape_steps, m.escape_detour, m.margin, m.brake_time)
+
+
 def _params(pso: PsoParams, m: MotionParams) -> NDArray[np.float64]:
     return np.array([m.dt, m.sensor_range, m.attraction_gain, m.repulsion_gain, m.stuck_window,
                      m.stuck_progress, m.min_force, m.escape_steps, m.follow_distance,
@@ -568,9 +577,9 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
             state, such as the batch engine; the same numbers either way).
     """
     new = state if in_place else MotionState(*[getattr(state, name).copy()
-                                               for name in _STATE_FIELDS])
+                                               for name in STATE_FIELDS])
     has_goal = goal is not None
-    v, omega = _step_kernel(
+    v, omega = step_kernel(
         new.velocity, new.inertia, new.target, new.since, new.last_best, new.mode,
         new.escape_left, new.escape_side, new.escape_heading, new.hit_distance,
         new.window_start, new.window_count, new.spiral_centre, new.spiral_angle,
@@ -582,8 +591,7 @@ def motion_step(state: MotionState, pose: NDArray[np.float64], ranges: NDArray[n
         np.ascontiguousarray(goal, dtype=np.float64) if has_goal else _NO_GOAL, has_goal,
         body.v_max, body.omega_max, body.radius, _seed_keys(seed),
         np.ascontiguousarray(robot_ids, dtype=np.int64).view(np.uint64), _u64(step),
-        _params(pso, m), _SEARCH[m.search], m.use_apf, m.escape == 'wall_follow',
-        m.escape_steps, m.escape_detour, m.margin, m.brake_time, parallel_for(len(pose)))
+        *step_settings(pso, m), parallel_for(len(pose)))
     return StepResult(v, omega, new.target.copy(), new)
 
 

@@ -14,18 +14,25 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
-from swarm_fusion.fusion import hear_pairs, initial_memory, is_blind, sense
+from swarm_fusion.fusion import (FusionMemory, blind_kernel, hear_kernel, hear_pairs,
+                                 initial_memory, is_blind, sense, sense_kernel, sense_settings)
+from swarm_pso_apf.compiled import MOTION_FACTOR, parallel_for
 from swarm_pso_apf.explore import Climb, explore_on_map, explore_step
-from swarm_pso_apf.geometry import through_quaternion, through_quaternion_kernel
+from swarm_pso_apf.geometry import SENSOR_ANGLES, through_quaternion, through_quaternion_kernel
+from swarm_pso_apf.keyed_random import Stream
 from swarm_pso_apf.localise import WallField, track
-from swarm_pso_apf.motion import initial_state, motion_step
+from swarm_pso_apf.motion import (STATE_FIELDS, MotionState, initial_state, motion_step,
+                                  step_kernel, step_settings)
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
+from swarm_sim.world.kernels import (advance_kernel, deliver_kernel, first_within,
+                                     observe_rays_kernel)
+from swarm_sim.world.robots import TOLERANCE
 from swarm_sim.world.timing import Phases
 from swarm_sim.world.world import Faults, RunResult, World
 
-__all__ = ['simulate', 'simulate_runs', 'transported']
+__all__ = ['lockstep_kernel', 'simulate', 'simulate_runs', 'transported']
 
 
 @njit(cache=True)
@@ -41,6 +48,140 @@ def transported(odometry: NDArray[np.float64], ranges: NDArray[np.float64]
         for j in range(ranges.shape[1]):
             out[i, j] = np.float64(np.float32(ranges[i, j]))
     return odom, out
+
+
+@njit(cache=True)
+def lockstep_kernel(  # type: ignore[no-untyped-def]
+        grid, truth, odometry, distance, alive, runs, rays, radio, air, memory, readings, fresh,
+        lapse, sensing, ids, robot_keys, seed_keys, step, step_key, state, control, body,
+        motion, target):
+    """One lockstep step of the whole swarm in one compiled call, the step of
+    :func:`simulate_runs` whose robots drive on their odometry (every strategy but
+    robust-fusion's exploration): the world's rays and delivery, each robot's fusion
+    (:func:`swarm_fusion.fusion.sense_kernel`, :func:`~swarm_fusion.fusion.hear_kernel`) and
+    controller (:func:`swarm_pso_apf.motion.step_kernel`), the beacons it sends, and the world's
+    motion, in the graph's order; the very kernels the world, fusion and controller nodes call,
+    with the same arguments (the observation as the messages carry it, :func:`transported`).
+
+    The arguments are the world's and the robots' arrays, grouped (see :func:`_Lockstep`);
+    ``memory`` (the fusion's) and ``air`` (the beacons in flight) come back new, ``state``
+    (the controller's) is updated in place. Returns (heard, memory, sensed, senders, origin,
+    payload, truth, odometry, distance, wall, robot, finder).
+    """
+    occ, ox, oy, res = grid
+    radii, sensor_range, angles, ray_stream, ray_std, parallel = rays
+    comm, loss_stream, loss, occlusion = radio
+    air_sender, air_origin, air_best, air_fusion, air_position, air_bound, air_gas = air
+    code, normalised, fusion, position, pb, pbf, nb_pos, nb_fusion, nb_id, bound, gas = memory
+    # World.observe: the rays (and the pairs of robots they test), the beacons delivered.
+    reach, pairs, ranges = observe_rays_kernel(occ, ox, oy, res, truth, radii, sensor_range,
+                                               angles, seed_keys, robot_keys, step_key,
+                                               ray_stream, ray_std, parallel, runs)
+    if len(air_sender) == 0:
+        heard = np.zeros((0, 2), dtype=np.intp)
+    else:
+        heard = deliver_kernel(occ, ox, oy, res, truth, alive, air_sender, air_origin, comm,
+                               runs, seed_keys, robot_keys, step, loss_stream, loss, occlusion)
+    pose, ranges = transported(odometry, ranges)
+    # The fusion: sense (when a reading came, or the step's bound and gas reading lapse), hear.
+    sensed = False
+    for i in range(len(fresh)):
+        sensed = sensed or fresh[i]
+    if sensed or lapse:
+        code, normalised, fusion, position, pb, pbf, nb_fusion, bound, gas, broadcast = \
+            sense_kernel(code, normalised, fusion, position, pb, pbf, nb_fusion, readings, pose,
+                         fresh, sensing[0], sensing[1], sensing[2], sensing[3], sensing[4],
+                         sensing[5], sensing[6], sensing[7], sensing[8], sensing[9],
+                         sensing[10], sensing[11])
+        broadcast &= alive
+    else:
+        broadcast = np.zeros(len(fresh), dtype=np.bool_)
+    if sensed or len(heard):
+        beacon = np.ascontiguousarray(heard[:, 1])
+        nb_pos, nb_fusion, nb_id = hear_kernel(
+            pb, pbf, nb_pos, nb_fusion, nb_id, ids, np.ascontiguousarray(heard[:, 0]),
+            air_best[beacon], air_fusion[beacon], ids[air_sender[beacon]])
+    # The beacons sent (World.transmit), from where their senders truly are.
+    senders = np.flatnonzero(broadcast).astype(np.int64)
+    origin = truth[senders, :2].copy()
+    for b in range(len(senders)):
+        if not alive[senders[b]]:
+            origin[b] = np.nan
+    payload = (pb[senders], pbf[senders], position[senders], bound[senders], gas[senders])
+    # The controller, then the world's motion.
+    v, omega = step_kernel(
+        state[0], state[1], state[2], state[3], state[4], state[5], state[6], state[7],
+        state[8], state[9], state[10], state[11], state[12], state[13], state[14], state[15],
+        pose, ranges, pb, nb_pos, blind_kernel(pbf, nb_id), np.zeros((0, 2)), False, body[1], body[2],
+        body[0], seed_keys, robot_keys, step, control[0], control[1], control[2], control[3],
+        control[4], control[5], control[6], control[7], parallel)
+    dt, tolerance, axle_length, odometry_stream, odometry_noise, parallel_coupled = motion
+    new_truth, new_odometry, new_distance, wall, robot = advance_kernel(
+        occ, ox, oy, res, truth, odometry, body[0], v, omega, body[1], body[2], alive, dt,
+        tolerance, reach, pairs, axle_length, seed_keys, robot_keys, step_key,
+        odometry_stream, odometry_noise, distance, parallel, parallel_coupled, runs)
+    finder = first_within(new_truth, alive, target[0], target[1], target[2], runs)
+    return (heard, (code, normalised, fusion, position, pb, pbf, nb_pos, nb_fusion, nb_id,
+                    bound, gas), sensed, senders, origin, payload, new_truth, new_odometry,
+            new_distance, wall, robot, finder)
+
+
+class _Lockstep:
+    """:func:`simulate_runs`'s step as one :func:`lockstep_kernel` call: the world's constants
+    and the robots' memories as the kernel takes them, and the world's bookkeeping after."""
+
+    def __init__(self, world: World, memory: FusionMemory, state: MotionState) -> None:
+        s = world.scenario
+        self.world = world
+        self.grid = s.grid.kernel_args
+        self.rays = (world._radii, float(s.robots.sensor_range), SENSOR_ANGLES,
+                     np.array([Stream.RAY_NOISE], dtype=np.uint64),
+                     float(s.robots.ray_noise_std), world._parallel)
+        self.radio = (float(s.comm_range), np.uint64(Stream.CHANNEL_LOSS),
+                      float(world.faults.beacon_loss), bool(world.faults.occlusion))
+        nb = memory.neighbourhood
+        self.memory = (memory.code, memory.normalised, memory.fusion, memory.position,
+                       memory.personal_best, memory.personal_best_fusion, nb.position,
+                       nb.fusion, nb.robot_id, memory.bound, memory.gas)
+        self.sensing = sense_settings(s.fusion)
+        self.state = tuple(getattr(state, name) for name in STATE_FIELDS)
+        self.control = step_settings(s.pso, s.motion)
+        body = world.body
+        self.body = (body.radius, body.v_max, body.omega_max)
+        self.motion = (float(s.run.dt), TOLERANCE, float(s.robots.axle_length),
+                       np.array([Stream.ODOMETRY], dtype=np.uint64),
+                       float(s.robots.odometry_noise), parallel_for(world.n, MOTION_FACTOR))
+        self.target = (float(s.target.position[0]), float(s.target.position[1]),
+                       float(s.target.capture_radius))
+        self.no_reading = np.zeros((world.n, 3))
+        self.no_fresh = np.zeros(world.n, dtype=bool)
+        self.lapse = False
+        self.step_key = np.zeros(1, dtype=np.uint64)
+        self.nothing = (np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros((0, 2)),
+                        np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+
+    def step(self) -> None:
+        """One step of the world and every robot (the world's step k to k + 1)."""
+        w = self.world
+        readings, ok = w.readings()
+        if readings is None:
+            readings, fresh = self.no_reading, self.no_fresh
+        else:
+            fresh = w.alive & ok
+        air = w.take_air()
+        flight = self.nothing if len(air.sender) == 0 else (air.sender, air.origin, *air.payload)
+        k = w.step
+        self.step_key[0] = k
+        (heard, self.memory, self.lapse, senders, origin, payload, truth, odometry, distance,
+         wall, robot, finder) = lockstep_kernel(
+            self.grid, w.truth, w.odometry, w.distance, w.alive, w.runs, self.rays, self.radio,
+            flight, self.memory, readings, fresh, self.lapse, self.sensing, w.ids,
+            w._robot_keys, w.seed_keys, np.uint64(k), self.step_key, self.state, self.control,
+            self.body, self.motion, self.target)
+        w.count_delivered(heard)
+        w.put_air(senders, origin, payload)
+        w.generations = self.state[15]
+        w.moved(truth, odometry, distance, wall, robot, finder)
 
 
 class _Explorer:
@@ -142,6 +283,13 @@ def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
         if scenario.motion.search == 'explore' else None
     if on_step is not None:
         on_step(world)
+    if explore is None and not phases.enabled:  # the whole step in one compiled call
+        lockstep = _Lockstep(world, memory, state)
+        while not world.done:
+            lockstep.step()
+            if on_step is not None:
+                on_step(world)
+        return world.results()
     while not world.done:
         obs = world.observe()
         odometry, ranges = transported(obs.odometry, obs.ranges)

@@ -288,14 +288,11 @@ class World:
                 SENSOR_ANGLES, self.seed_keys, self._robot_keys, self._step_key(k), _RAY_NOISE,
                 self._ray_noise_std, self._parallel, self.runs)
             self._near = (k, reach, pairs)
-        readings, ok = self._sample(k) if k % self.samples_every == 0 else (None, self._all_ok)
-        air, self._air = self._air, _NOTHING_IN_FLIGHT  # delivered once
+        readings, ok = self.readings()
+        air = self.take_air()
         with self.phases('radio'):
             heard = self._deliver(air.sender, air.origin)
-        if len(self.seeds) == 1:
-            self._delivered[0] += len(heard)
-        elif len(heard):
-            self._delivered += np.bincount(self.run_of[heard[:, 0]], minlength=len(self.seeds))
+        self.count_delivered(heard)
         return Observation(k, self.odometry.copy(), ranges, readings, ok, heard, air.sender,
                            air.payload)
 
@@ -317,6 +314,37 @@ class World:
         if len(self.seeds) > 1 and np.any(np.diff(senders) < 0):
             msg = 'transmit: the senders of runs stepped together must be in ascending order'
             raise SimError(msg)
+        origin = self.truth[senders, :2].copy()
+        # Beacons of dead senders stay in the payload's numbering but reach nobody.
+        origin[~self.alive[senders]] = np.nan
+        self.put_air(senders, origin, payload)
+
+    def readings(self) -> tuple[NDArray[np.float64] | None, NDArray[np.bool_]]:
+        """This step's signal readings (N, 3) and which of them arrived (sensor dropout); off
+        the sampling steps (None, all arrived)."""
+        k = self.step
+        return self._sample(k) if k % self.samples_every == 0 else (None, self._all_ok)
+
+    # The parts of a step that the compiled engine (:mod:`swarm_sim.batch.engine`) computes in
+    # one call are handed back to the world through these, as observe, transmit and advance
+    # hand them on: the same bookkeeping for both.
+
+    def take_air(self) -> _InFlight:
+        """The beacons in flight, handed over once (to be delivered at this step)."""
+        air, self._air = self._air, _NOTHING_IN_FLIGHT
+        return air
+
+    def count_delivered(self, heard: NDArray[np.intp]) -> None:
+        """Count the (receiver, beacon) pairs delivered at this step."""
+        if len(self.seeds) == 1:
+            self._delivered[0] += len(heard)
+        elif len(heard):
+            self._delivered += np.bincount(self.run_of[heard[:, 0]], minlength=len(self.seeds))
+
+    def put_air(self, senders: NDArray[np.int64], origin: NDArray[np.float64],
+                payload: Any) -> None:
+        """The beacons of :meth:`transmit`, checked, sent from ``origin`` (M, 2) (NaN: a dead
+        sender's, heard by nobody): counted, and in flight to the next step."""
         live = senders[self.alive[senders]]
         if len(self.seeds) == 1:  # one run: no array operations
             if len(live) and self._first_detection[0] < 0:
@@ -326,18 +354,30 @@ class World:
             sent = np.bincount(self.run_of[live], minlength=len(self.seeds))
             self._first_detection[(sent > 0) & (self._first_detection < 0)] = self.step
             self._sent += sent
-        origin = self.truth[senders, :2].copy()
-        # Beacons of dead senders stay in the payload's numbering but reach nobody.
-        origin[~self.alive[senders]] = np.nan
         self._air = _InFlight(senders, origin, payload)
 
     def advance(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
         """Move every live robot by its command for dt; step k + 1 begins (found, kills; with
         runs stepped together, a run that is over keeps its outcome and its robots stop)."""
         with self.phases('kinematics'):
-            self._move(v, omega)
+            moved = self._move(v, omega)
+        self.moved(*moved)
+
+    def moved(self, truth: NDArray[np.float64], odometry: NDArray[np.float64],
+              distance: NDArray[np.float64], wall: NDArray[np.bool_],
+              robot: NDArray[np.bool_], finder: NDArray[np.intp] | None = None) -> None:
+        """The motion of :meth:`advance` done: the new poses, odometry and distances, who was
+        stopped by a wall or a robot, and (when known) each run's first robot within the
+        capture radius (:func:`first_within` of the new poses); step k + 1 begins."""
+        self.truth, self.odometry, self.distance = truth, odometry, distance
+        if len(self.seeds) == 1:
+            self.contacts.add(wall, robot)
+        else:
+            for r, contacts in enumerate(self._contacts):
+                a, b = self.runs[r], self.runs[r + 1]
+                contacts.add(wall[a:b], robot[a:b])
         self.step += 1
-        self._check_found()
+        self._check_found(finder)
         self._apply_kills()
         if len(self.seeds) > 1:
             for r in np.flatnonzero(self._over()):
@@ -416,12 +456,14 @@ class World:
                               origin, *self._radio, self.runs, self.seed_keys, self._robot_keys,
                               np.uint64(self.step), *self._faults_radio)
 
-    def _move(self, v: NDArray[np.float64], omega: NDArray[np.float64]) -> None:
+    def _move(self, v: NDArray[np.float64], omega: NDArray[np.float64]
+              ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
+                         NDArray[np.bool_], NDArray[np.bool_]]:
         s = self.scenario
         body = self.body
         near_reach, near = (self._near[1], self._near[2]) \
             if self._near is not None and self._near[0] == self.step else (-1.0, _NO_PAIRS)
-        self.truth, self.odometry, self.distance, wall, robot = advance_kernel(
+        return advance_kernel(
             *s.grid.kernel_args, self.truth, self.odometry, body.radius,
             np.ascontiguousarray(v, dtype=np.float64).reshape(-1),
             np.ascontiguousarray(omega, dtype=np.float64).reshape(-1), body.v_max,
@@ -429,17 +471,12 @@ class World:
             s.robots.axle_length, self.seed_keys, self._robot_keys, self._step_key(self.step),
             _ODOMETRY, s.robots.odometry_noise, self.distance,
             self._parallel, parallel_for(self.n, MOTION_FACTOR), self.runs)
-        if len(self.seeds) == 1:
-            self.contacts.add(wall, robot)
-        else:
-            for r, contacts in enumerate(self._contacts):
-                a, b = self.runs[r], self.runs[r + 1]
-                contacts.add(wall[a:b], robot[a:b])
 
-    def _check_found(self) -> None:
+    def _check_found(self, finder: NDArray[np.intp] | None = None) -> None:
         if self._all_found:
             return
-        finder = first_within(self.truth, self.alive, *self._target, self.runs)
+        if finder is None:
+            finder = first_within(self.truth, self.alive, *self._target, self.runs)
         if len(finder) == 1:  # one run (the common case: no array operations)
             if finder[0] >= 0:
                 self._found[0], self._finder[0], self._all_found = True, finder[0], True
