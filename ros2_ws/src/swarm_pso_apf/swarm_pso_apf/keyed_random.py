@@ -22,7 +22,8 @@ from swarm_fusion.numpy_math import log_into
 
 from swarm_pso_apf.compiled import parallel_for, twins
 
-__all__ = ['SOURCE', 'Stream', 'key_array', 'key_of', 'normal', 'normal_kernel', 'normal_streams',
+__all__ = ['SOURCE', 'Stream', 'key_array', 'key_of', 'normal', 'normal_kernel',
+           'normal_picked_kernel', 'normal_streams',
            'uniform', 'uniform_at', 'uniform_streams', 'unit_of']
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -203,17 +204,49 @@ def uniform_at(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int,
     return _uniform_at_kernel(sd, rb, st, np.uint64(stream), ix).reshape(shape)
 
 
+@njit(cache=True)
+def _box_muller_one(log_u1: float, u2: float) -> float:
+    """sqrt(-2 ln u1) cos(2 pi u2), the logarithm given."""
+    return math.sqrt(-2.0 * log_u1) * math.cos(2.0 * math.pi * u2)
+
+
 def _box_muller(log_u1: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """sqrt(-2 ln u1) cos(2 pi u2) of rows ``u`` = [u1 | u2], the logarithms given."""
+    """:func:`_box_muller_one` of rows ``u`` = [u1 | u2], the logarithms given."""
     k_count, n = log_u1.shape
     out = np.empty((k_count, n))
     for k in prange(k_count):
         for j in range(n):
-            out[k, j] = math.sqrt(-2.0 * log_u1[k, j]) * math.cos(2.0 * math.pi * u[k, n + j])
+            out[k, j] = _box_muller_one(log_u1[k, j], u[k, n + j])
     return out
 
 
 _box_muller_serial, _box_muller_parallel = twins(_box_muller)
+
+
+def _picked_uniforms(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
+                     step: NDArray[np.uint64], stream: np.uint64, n: int,
+                     rows: NDArray[np.intp], cols: NDArray[np.intp]
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The two uniforms of each picked normal draw (see :func:`normal_picked_kernel`)."""
+    u1, u2 = np.empty(len(rows)), np.empty(len(rows))
+    for p in prange(len(rows)):
+        k = rows[p]
+        key = key_of(seed[k % len(seed)], robot[k % len(robot)], step[k % len(step)], stream)
+        u1[p] = unit_of(key, np.uint64(cols[p]))
+        u2[p] = unit_of(key, np.uint64(n + cols[p]))
+    return u1, u2
+
+
+def _picked_box_muller(log_u1: NDArray[np.float64], u2: NDArray[np.float64]
+                       ) -> NDArray[np.float64]:
+    out = np.empty(len(u2))
+    for p in prange(len(u2)):
+        out[p] = _box_muller_one(log_u1[p], u2[p])
+    return out
+
+
+_picked_uniforms_serial, _picked_uniforms_parallel = twins(_picked_uniforms)
+_picked_box_muller_serial, _picked_box_muller_parallel = twins(_picked_box_muller)
 
 
 @njit(cache=True)
@@ -234,6 +267,25 @@ def normal_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
     if parallel:
         return _box_muller_parallel(log_u1, u)
     return _box_muller_serial(log_u1, u)
+
+
+@njit(cache=True)
+def normal_picked_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
+                         step: NDArray[np.uint64], stream: np.uint64, n: int,
+                         rows: NDArray[np.intp], cols: NDArray[np.intp], parallel: bool
+                         ) -> NDArray[np.float64]:
+    """(P,) the draws ``normal_kernel(seed, robot, step, [stream], n)[rows[p], cols[p]]``
+    alone, without the others of their rows: the same numbers (each draw is a function of its
+    key and index; the logarithm is numpy's loop, each element on its own), for a model that
+    needs a few draws of many (the ray noise of the rays that return)."""
+    if parallel:
+        u1, u2 = _picked_uniforms_parallel(seed, robot, step, stream, n, rows, cols)
+    else:
+        u1, u2 = _picked_uniforms_serial(seed, robot, step, stream, n, rows, cols)
+    log_into(u1, u1)
+    if parallel:
+        return _picked_box_muller_parallel(u1, u2)
+    return _picked_box_muller_serial(u1, u2)
 
 
 def normal(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int, n: int = 1

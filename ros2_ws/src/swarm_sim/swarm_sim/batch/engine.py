@@ -9,6 +9,9 @@ The same scenario, seed and faults give the same run as ``swarm run`` in lockste
 
 from __future__ import annotations
 
+import ctypes
+import functools
+import platform
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -32,7 +35,7 @@ from swarm_sim.world.robots import TOLERANCE
 from swarm_sim.world.timing import Phases
 from swarm_sim.world.world import Faults, RunResult, World
 
-__all__ = ['lockstep_kernel', 'simulate', 'simulate_runs', 'transported']
+__all__ = ['keep_freed_memory', 'lockstep_kernel', 'simulate', 'simulate_runs', 'transported']
 
 
 @njit(cache=True)
@@ -228,6 +231,26 @@ class _Explorer:
         return out
 
 
+@functools.cache
+def keep_freed_memory() -> bool:
+    """Let this process's C allocator (glibc's malloc) keep the memory freed between steps.
+
+    A large swarm's step allocates and frees arrays of megabytes (its rays, its noise): by
+    default glibc hands each back to the system and the next step's touches fault its pages in
+    again (N = 10,000: about 700 page faults a step). Arrays up to 32 MiB then come from the
+    heap, and the heap is trimmed only beyond 256 MiB free. Once per process; False where the C
+    library is not glibc (nothing changed)."""
+    if platform.system() != 'Linux' or platform.libc_ver()[0] != 'glibc':
+        return False
+    try:
+        libc = ctypes.CDLL('libc.so.6')
+    except OSError:
+        return False
+    m_trim_threshold, m_mmap_threshold = -1, -3  # malloc.h
+    return bool(libc.mallopt(m_mmap_threshold, 32 << 20)) and \
+        bool(libc.mallopt(m_trim_threshold, 256 << 20))
+
+
 def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None = None,
              on_step: Callable[[World], None] | None = None,
              phases: Phases | None = None) -> RunResult:
@@ -266,6 +289,7 @@ def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
             msg = 'simulate_runs: runs stepped together must share their scenario'
             raise SimError(msg)
     phases = phases or Phases()
+    keep_freed_memory()
     starts = None if len(scenarios) == 1 else np.stack([s.start_poses for s in scenarios])
     world = World(scenario, int(seeds[0]), faults or Faults(), phases=phases,
                   seeds=tuple(int(v) for v in seeds), starts=starts)

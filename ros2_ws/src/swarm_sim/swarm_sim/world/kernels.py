@@ -21,13 +21,13 @@ from numpy.typing import NDArray
 from swarm_pso_apf.compiled import twins
 from swarm_pso_apf.control import clip_one
 from swarm_pso_apf.geometry import wrap_one as _wrap
-from swarm_pso_apf.keyed_random import key_of, normal_kernel, unit_of
+from swarm_pso_apf.keyed_random import key_of, normal_kernel, normal_picked_kernel, unit_of
 
 from swarm_sim.world.spatial import _pairs_kernel, grouped_pairs
 
-__all__ = ['advance_kernel', 'cast_rays_kernel', 'deliver_kernel', 'first_within', 'integrate_kernel',
-           'move_kernel', 'move_parallel', 'move_robots_kernel', 'noisy_range_one',
-           'observe_rays_kernel', 'odometry_one', 'sense_rays_kernel', 'sense_rays_parallel',
+__all__ = ['advance_kernel', 'cast_rays_kernel', 'deliver_kernel', 'first_within',
+           'integrate_kernel', 'move_kernel', 'move_parallel', 'move_robots_kernel',
+           'noisy_range_one', 'observe_rays_kernel', 'odometry_one', 'sense_rays_kernel',
            'wall_distance_kernel', 'walls_crossed_kernel']
 
 _EPS = 1e-12
@@ -425,13 +425,11 @@ def noisy_range_one(clean: float, noise: float, std: float, max_range: float) ->
     return min(max(clean + std * noise, 0.0), max_range)
 
 
-def _sense_rays(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
-                poses: NDArray[np.float64], radii: NDArray[np.float64], max_range: float,
-                angles: NDArray[np.float64], pairs: NDArray[np.intp], noise: NDArray[np.float64],
-                std: float) -> NDArray[np.float64]:
-    """Every robot's 16 noisy ranges (the world's sensing of a step): :func:`_cast_robot`
-    against the discs of ``pairs`` (sorted (i, j): robot i's rays test robot j), then
-    :func:`noisy_range_one` with the standard-normal ``noise`` (N, 16)."""
+def _cast_rays(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+               poses: NDArray[np.float64], radii: NDArray[np.float64], max_range: float,
+               angles: NDArray[np.float64], pairs: NDArray[np.intp]) -> NDArray[np.float64]:
+    """Every robot's 16 clean ranges: :func:`_cast_robot` against the discs of ``pairs``
+    (sorted (i, j): robot i's rays test robot j)."""
     n = poses.shape[0]
     first = np.zeros(n + 1, dtype=np.intp)
     for p in range(len(pairs)):
@@ -442,13 +440,48 @@ def _sense_rays(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
     out = np.empty((n, angles.shape[0]))
     for r in prange(n):
         _cast_robot(occ, ox, oy, res, poses, radii, max_range, angles, first, others, r, out)
-        for j in range(out.shape[1]):
-            out[r, j] = noisy_range_one(out[r, j], noise[r, j], std, max_range)
     return out
 
 
-#: :func:`_sense_rays` on one core and on all (:mod:`swarm_pso_apf.compiled`).
-sense_rays_kernel, sense_rays_parallel = twins(_sense_rays)
+#: :func:`_cast_rays` on one core and on all (:mod:`swarm_pso_apf.compiled`).
+cast_rays_serial, cast_rays_parallel = twins(_cast_rays)
+
+
+@njit(cache=True)
+def sense_rays_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                      poses: NDArray[np.float64], radii: NDArray[np.float64], max_range: float,
+                      angles: NDArray[np.float64], pairs: NDArray[np.intp],
+                      seed: NDArray[np.uint64], robots: NDArray[np.uint64],
+                      step: NDArray[np.uint64], stream: NDArray[np.uint64], std: float,
+                      parallel: bool) -> NDArray[np.float64]:
+    """Every robot's 16 noisy ranges (the world's sensing of a step): :func:`_cast_rays`,
+    then :func:`noisy_range_one` with the keyed standard-normal noise of each ray (``stream``,
+    draw j of robot i's key: ``normal_kernel(seed, robots, step, stream, 16)[i, j]``), drawn
+    for the rays that return only (a ray with no return has none)."""
+    if parallel:
+        out = cast_rays_parallel(occ, ox, oy, res, poses, radii, max_range, angles, pairs)
+    else:
+        out = cast_rays_serial(occ, ox, oy, res, poses, radii, max_range, angles, pairs)
+    n, m = out.shape
+    count = 0
+    for i in range(n):
+        for j in range(m):
+            if math.isfinite(out[i, j]):
+                count += 1
+            else:
+                out[i, j] = math.inf
+    rows, cols = np.empty(count, dtype=np.intp), np.empty(count, dtype=np.intp)
+    k = 0
+    for i in range(n):
+        for j in range(m):
+            if math.isfinite(out[i, j]):
+                rows[k], cols[k] = i, j
+                k += 1
+    noise = normal_picked_kernel(seed, robots, step, stream[0], m, rows, cols, parallel)
+    for p in range(count):
+        i, j = rows[p], cols[p]
+        out[i, j] = noisy_range_one(out[i, j], noise[p], std, max_range)
+    return out
 
 
 @njit(cache=True)
@@ -462,7 +495,7 @@ def observe_rays_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float
     """A step's rays in one call (:meth:`swarm_sim.world.world.World.observe`): the pairs of
     robots whose discs the rays can return (:func:`swarm_sim.world.rays.ray_pairs`: within
     ``max_range`` plus the largest radius, within each run ``runs[g]:runs[g + 1]``), the keyed
-    standard-normal noise of every ray (``stream``), and :func:`_sense_rays`. Returns (reach,
+    standard-normal noise of the rays (``stream``), and :func:`sense_rays_kernel`. Returns (reach,
     pairs, ranges)."""
     widest = 0.0  # np.max(radii, initial=0.0)
     for r in radii:
@@ -471,12 +504,8 @@ def observe_rays_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float
     reach = max_range + widest + 1e-9
     points = np.ascontiguousarray(poses[:, :2])
     pairs = grouped_pairs(points, points, reach, True, runs, runs)
-    noise = normal_kernel(seed, robots, step, stream, angles.shape[0], parallel)
-    if parallel:
-        return reach, pairs, sense_rays_parallel(occ, ox, oy, res, poses, radii, max_range,
-                                                 angles, pairs, noise, std)
     return reach, pairs, sense_rays_kernel(occ, ox, oy, res, poses, radii, max_range, angles,
-                                           pairs, noise, std)
+                                           pairs, seed, robots, step, stream, std, parallel)
 
 
 # Eq. 5: dead reckoning from encoder increments, with proportional noise on each wheel.
