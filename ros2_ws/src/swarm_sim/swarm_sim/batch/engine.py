@@ -17,20 +17,39 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
-from swarm_fusion.fusion import (FusionMemory, blind_kernel, hear_kernel, hear_pairs,
-                                 initial_memory, is_blind, sense, sense_kernel, sense_settings)
+from swarm_fusion.fusion import (
+    FusionMemory,
+    blind_kernel,
+    hear_kernel,
+    hear_pairs,
+    initial_memory,
+    is_blind,
+    sense,
+    sense_kernel,
+    sense_settings,
+)
 from swarm_pso_apf.compiled import MOTION_FACTOR, parallel_for
 from swarm_pso_apf.explore import Climb, explore_on_map, explore_step
 from swarm_pso_apf.geometry import SENSOR_ANGLES, through_quaternion, through_quaternion_kernel
 from swarm_pso_apf.keyed_random import Stream
 from swarm_pso_apf.localise import WallField, track
-from swarm_pso_apf.motion import (STATE_FIELDS, MotionState, initial_state, motion_step,
-                                  step_kernel, step_settings)
+from swarm_pso_apf.motion import (
+    STATE_FIELDS,
+    MotionState,
+    initial_state,
+    motion_step,
+    step_kernel,
+    step_settings,
+)
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
-from swarm_sim.world.kernels import (advance_kernel, deliver_kernel, first_within,
-                                     observe_rays_kernel)
+from swarm_sim.world.kernels import (
+    advance_kernel,
+    deliver_kernel,
+    first_within,
+    observe_rays_kernel,
+)
 from swarm_sim.world.robots import TOLERANCE
 from swarm_sim.world.timing import Phases
 from swarm_sim.world.world import Faults, RunResult, World
@@ -74,7 +93,7 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     occ, ox, oy, res = grid
     radii, sensor_range, angles, ray_stream, ray_std, parallel = rays
     comm, loss_stream, loss, occlusion = radio
-    air_sender, air_origin, air_best, air_fusion, air_position, air_bound, air_gas = air
+    air_sender, air_origin, air_best, air_fusion = air[0], air[1], air[2], air[3]
     code, normalised, fusion, position, pb, pbf, nb_pos, nb_fusion, nb_id, bound, gas = memory
     # World.observe: the rays (and the pairs of robots they test), the beacons delivered.
     reach, pairs, ranges = observe_rays_kernel(occ, ox, oy, res, truth, radii, sensor_range,
@@ -115,9 +134,9 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     v, omega = step_kernel(
         state[0], state[1], state[2], state[3], state[4], state[5], state[6], state[7],
         state[8], state[9], state[10], state[11], state[12], state[13], state[14], state[15],
-        pose, ranges, pb, nb_pos, blind_kernel(pbf, nb_id), np.zeros((0, 2)), False, body[1], body[2],
-        body[0], seed_keys, robot_keys, step, control[0], control[1], control[2], control[3],
-        control[4], control[5], control[6], control[7], parallel)
+        pose, ranges, pb, nb_pos, blind_kernel(pbf, nb_id), np.zeros((0, 2)), False, body[1],
+        body[2], body[0], seed_keys, robot_keys, step, control[0], control[1], control[2],
+        control[3], control[4], control[5], control[6], control[7], parallel)
     dt, tolerance, axle_length, odometry_stream, odometry_noise, parallel_coupled = motion
     new_truth, new_odometry, new_distance, wall, robot = advance_kernel(
         occ, ox, oy, res, truth, odometry, body[0], v, omega, body[1], body[2], alive, dt,

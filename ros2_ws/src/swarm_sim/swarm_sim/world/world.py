@@ -31,8 +31,12 @@ from swarm_pso_apf.motion import Body
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
-from swarm_sim.world.kernels import (advance_kernel, deliver_kernel, first_within,
-                                     observe_rays_kernel)
+from swarm_sim.world.kernels import (
+    advance_kernel,
+    deliver_kernel,
+    first_within,
+    observe_rays_kernel,
+)
 from swarm_sim.world.robots import TOLERANCE, Contacts
 from swarm_sim.world.signals import sample_readings, walls_crossed
 from swarm_sim.world.timing import Phases
@@ -229,7 +233,7 @@ class World:
         self._parallel = parallel_for(n)
         # The radio as the kernels take it: the range; the loss draws' stream, the loss, and
         # the occlusion.
-        self._radio = (float(s.comm_range),)
+        self._comm = float(s.comm_range)
         self._faults_radio = (np.uint64(Stream.CHANNEL_LOSS), float(self.faults.beacon_loss),
                               bool(self.faults.occlusion))
         self._target = (float(s.target.position[0]), float(s.target.position[1]),
@@ -380,10 +384,10 @@ class World:
         self._check_found(finder)
         self._apply_kills()
         if len(self.seeds) > 1:
-            for r in np.flatnonzero(self._over()):
-                if self._results[r] is None:
-                    self._results[r] = self._result(int(r))
-                    self.alive[self.runs[r]:self.runs[r + 1]] = False
+            for over in np.flatnonzero(self._over()):
+                if self._results[over] is None:
+                    self._results[over] = self._result(int(over))
+                    self.alive[self.runs[over]:self.runs[over + 1]] = False
 
     def mark_lost(self, robot: int) -> None:
         """A robot that stopped answering: it stops, and hears and moves no more."""
@@ -452,9 +456,10 @@ class World:
         beacon was sent, not its sender, not lost, not occluded (when occlusion is on)."""
         if len(senders) == 0:
             return _NO_PAIRS
+        stream, loss, occlusion = self._faults_radio
         return deliver_kernel(*self.scenario.grid.kernel_args, self.truth, self.alive, senders,
-                              origin, *self._radio, self.runs, self.seed_keys, self._robot_keys,
-                              np.uint64(self.step), *self._faults_radio)
+                              origin, self._comm, self.runs, self.seed_keys, self._robot_keys,
+                              np.uint64(self.step), stream, loss, occlusion)
 
     def _move(self, v: NDArray[np.float64], omega: NDArray[np.float64]
               ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
