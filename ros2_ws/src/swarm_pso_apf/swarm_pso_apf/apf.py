@@ -31,11 +31,55 @@ def attraction_one(ex: float, ey: float, x: float, y: float, gain: float, dt: fl
 def repulsion_one(ranges: NDArray[np.float64], heading: float, sensor_range: float,
                   gain: float) -> tuple[float, float]:
     """The repulsion of one robot's 16 readings (m/s per m of increment x gain); a reading that
-    is not finite (no return, NaN) adds nothing. Summed sensor by sensor, in order."""
+    is not finite (no return, NaN) adds nothing. Summed sensor by sensor, in order.
+
+    A sensor whose increment is 0 (no return, or none within range) adds a signed zero, which
+    leaves any other sum as it is: only the sensors with an increment are evaluated (most have
+    none), and with none the sum of the zeros is made as IEEE addition makes it (+0 once any
+    of them is +0), so that every bit, the sign of a zero force too, is that of the sum of all
+    16 terms."""
+    if not math.isfinite(heading):  # every term NaN: the plain sum
+        return _repulsion_sum(ranges, heading, sensor_range, gain)
+    fx = fy = 0.0
+    terms = 0
+    for j in range(len(ranges)):
+        increment = _increment(ranges[j], sensor_range)
+        if increment == 0.0:
+            continue
+        angle = heading + SENSOR_ANGLES[j]
+        ax, ay = increment * -math.cos(angle), increment * -math.sin(angle)
+        if terms == 0:
+            fx, fy = ax, ay
+        else:
+            fx, fy = fx + ax, fy + ay
+        terms += 1
+    if terms == 0:  # 16 zeros: -0 only if every one of them is -0
+        fx = fy = -0.0
+        for j in range(len(ranges)):
+            angle = heading + SENSOR_ANGLES[j]
+            increment = _increment(ranges[j], sensor_range)
+            if math.copysign(1.0, fx) < 0:
+                fx = fx + increment * -math.cos(angle)
+            if math.copysign(1.0, fy) < 0:
+                fy = fy + increment * -math.sin(angle)
+            if math.copysign(1.0, fx) > 0 and math.copysign(1.0, fy) > 0:
+                break
+    return gain * fx, gain * fy
+
+
+@njit(cache=True)
+def _increment(r: float, sensor_range: float) -> float:
+    """dS of one reading: S_R - S_ij, 0 for a reading that is not finite."""
+    return sensor_range - min(max(r, 0.0), sensor_range) if math.isfinite(r) else 0.0
+
+
+@njit(cache=True)
+def _repulsion_sum(ranges: NDArray[np.float64], heading: float, sensor_range: float,
+                   gain: float) -> tuple[float, float]:
+    """:func:`repulsion_one` as the plain sum of all 16 terms."""
     fx = fy = 0.0
     for j in range(len(ranges)):
-        r = ranges[j]
-        increment = sensor_range - min(max(r, 0.0), sensor_range) if math.isfinite(r) else 0.0
+        increment = _increment(ranges[j], sensor_range)
         angle = heading + SENSOR_ANGLES[j]
         ax, ay = increment * -math.cos(angle), increment * -math.sin(angle)
         if j == 0:
