@@ -86,9 +86,9 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     with the same arguments (the observation as the messages carry it, :func:`transported`).
 
     The arguments are the world's and the robots' arrays, grouped (see :func:`_Lockstep`);
-    ``memory`` (the fusion's) and ``air`` (the beacons in flight) come back new, ``state``
-    (the controller's) is updated in place. Returns (heard, memory, sensed, senders, origin,
-    payload, truth, odometry, distance, wall, robot, finder).
+    ``memory`` (the fusion's arrays) and ``state`` (the controller's) are updated in place.
+    Returns (heard, sensed, senders, origin, payload, truth, odometry, distance, wall, robot,
+    finder): the pairs delivered, whether any robot sensed, the beacons sent, the motion.
     """
     occ, ox, oy, res = grid
     radii, sensor_range, angles, ray_stream, ray_std, parallel = rays
@@ -109,20 +109,24 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     sensed = False
     for i in range(len(fresh)):
         sensed = sensed or fresh[i]
+    # (The memory's arrays are the engine's own: the new values are written into them.)
     if sensed or lapse:
-        code, normalised, fusion, position, pb, pbf, nb_fusion, bound, gas, broadcast = \
-            sense_kernel(code, normalised, fusion, position, pb, pbf, nb_fusion, readings, pose,
-                         fresh, sensing[0], sensing[1], sensing[2], sensing[3], sensing[4],
-                         sensing[5], sensing[6], sensing[7], sensing[8], sensing[9],
-                         sensing[10], sensing[11])
-        broadcast &= alive
+        new = sense_kernel(code, normalised, fusion, position, pb, pbf, nb_fusion, readings,
+                           pose, fresh, sensing[0], sensing[1], sensing[2], sensing[3],
+                           sensing[4], sensing[5], sensing[6], sensing[7], sensing[8],
+                           sensing[9], sensing[10], sensing[11])
+        code[:], normalised[:], fusion[:], position[:], pb[:] = new[0], new[1], new[2], new[3], \
+            new[4]
+        pbf[:], nb_fusion[:], bound[:], gas[:] = new[5], new[6], new[7], new[8]
+        broadcast = new[9] & alive
     else:
         broadcast = np.zeros(len(fresh), dtype=np.bool_)
     if sensed or len(heard):
         beacon = np.ascontiguousarray(heard[:, 1])
-        nb_pos, nb_fusion, nb_id = hear_kernel(
-            pb, pbf, nb_pos, nb_fusion, nb_id, ids, np.ascontiguousarray(heard[:, 0]),
-            air_best[beacon], air_fusion[beacon], ids[air_sender[beacon]])
+        elected = hear_kernel(pb, pbf, nb_pos, nb_fusion, nb_id, ids,
+                              np.ascontiguousarray(heard[:, 0]), air_best[beacon],
+                              air_fusion[beacon], ids[air_sender[beacon]])
+        nb_pos[:], nb_fusion[:], nb_id[:] = elected[0], elected[1], elected[2]
     # The beacons sent (World.transmit), from where their senders truly are.
     senders = np.flatnonzero(broadcast).astype(np.int64)
     origin = truth[senders, :2].copy()
@@ -143,9 +147,8 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
         tolerance, reach, pairs, axle_length, seed_keys, robot_keys, step_key,
         odometry_stream, odometry_noise, distance, parallel, parallel_coupled, runs)
     finder = first_within(new_truth, alive, target[0], target[1], target[2], runs)
-    return (heard, (code, normalised, fusion, position, pb, pbf, nb_pos, nb_fusion, nb_id,
-                    bound, gas), sensed, senders, origin, payload, new_truth, new_odometry,
-            new_distance, wall, robot, finder)
+    return (heard, sensed, senders, origin, payload, new_truth, new_odometry, new_distance, wall,
+            robot, finder)
 
 
 class _Lockstep:
@@ -162,9 +165,10 @@ class _Lockstep:
         self.radio = (float(s.comm_range), np.uint64(Stream.CHANNEL_LOSS),
                       float(world.faults.beacon_loss), bool(world.faults.occlusion))
         nb = memory.neighbourhood
-        self.memory = (memory.code, memory.normalised, memory.fusion, memory.position,
-                       memory.personal_best, memory.personal_best_fusion, nb.position,
-                       nb.fusion, nb.robot_id, memory.bound, memory.gas)
+        self.memory = tuple(a.copy() for a in (
+            memory.code, memory.normalised, memory.fusion, memory.position, memory.personal_best,
+            memory.personal_best_fusion, nb.position, nb.fusion, nb.robot_id, memory.bound,
+            memory.gas))  # the engine's own, written in place
         self.sensing = sense_settings(s.fusion)
         self.state = tuple(getattr(state, name) for name in STATE_FIELDS)
         self.control = step_settings(s.pso, s.motion)
@@ -194,8 +198,8 @@ class _Lockstep:
         flight = self.nothing if len(air.sender) == 0 else (air.sender, air.origin, *air.payload)
         k = w.step
         self.step_key[0] = k
-        (heard, self.memory, self.lapse, senders, origin, payload, truth, odometry, distance,
-         wall, robot, finder) = lockstep_kernel(
+        (heard, self.lapse, senders, origin, payload, truth, odometry, distance, wall, robot,
+         finder) = lockstep_kernel(
             self.grid, w.truth, w.odometry, w.distance, w.alive, w.runs, self.rays, self.radio,
             flight, self.memory, readings, fresh, self.lapse, self.sensing, w.ids,
             w._robot_keys, w.seed_keys, np.uint64(k), self.step_key, self.state, self.control,
