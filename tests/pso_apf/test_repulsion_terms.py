@@ -30,7 +30,7 @@ def _bits(x: float) -> bytes:
 def test_repulsion_equals_the_sum_of_every_term_bit_for_bit() -> None:
     rng = np.random.default_rng(17)
     headings = [0.0, -0.0, math.pi / 2, -math.pi / 2, math.pi, -math.pi, 3 * math.pi / 8,
-                math.nan, math.inf, 1e17] + rng.uniform(-math.pi, math.pi, 3000).tolist()
+                math.nan, math.inf, 1e17, *rng.uniform(-math.pi, math.pi, 3000).tolist()]
     zeros = 0
     for k, heading in enumerate(headings):
         kind = k % 4
