@@ -38,13 +38,12 @@ def repulsion_one(ranges: NDArray[np.float64], heading: float, sensor_range: flo
     none), and with none the sum of the zeros is made as IEEE addition makes it (+0 once any
     of them is +0), so that every bit, the sign of a zero force too, is that of the sum of all
     16 terms."""
-    if not math.isfinite(heading):  # every term NaN: the plain sum
-        return _repulsion_sum(ranges, heading, sensor_range, gain)
+    skip = math.isfinite(heading)  # else every term is NaN: the plain sum
     fx = fy = 0.0
     terms = 0
     for j in range(len(ranges)):
         increment = _increment(ranges[j], sensor_range)
-        if increment == 0.0:
+        if skip and increment == 0.0:
             continue
         angle = heading + SENSOR_ANGLES[j]
         ax, ay = increment * -math.cos(angle), increment * -math.sin(angle)
@@ -71,22 +70,6 @@ def repulsion_one(ranges: NDArray[np.float64], heading: float, sensor_range: flo
 def _increment(r: float, sensor_range: float) -> float:
     """dS of one reading: S_R - S_ij, 0 for a reading that is not finite."""
     return sensor_range - min(max(r, 0.0), sensor_range) if math.isfinite(r) else 0.0
-
-
-@njit(cache=True)
-def _repulsion_sum(ranges: NDArray[np.float64], heading: float, sensor_range: float,
-                   gain: float) -> tuple[float, float]:
-    """:func:`repulsion_one` as the plain sum of all 16 terms."""
-    fx = fy = 0.0
-    for j in range(len(ranges)):
-        increment = _increment(ranges[j], sensor_range)
-        angle = heading + SENSOR_ANGLES[j]
-        ax, ay = increment * -math.cos(angle), increment * -math.sin(angle)
-        if j == 0:
-            fx, fy = ax, ay
-        else:
-            fx, fy = fx + ax, fy + ay
-    return gain * fx, gain * fy
 
 
 @njit(cache=True)
