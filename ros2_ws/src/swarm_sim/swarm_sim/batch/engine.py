@@ -28,10 +28,8 @@ from swarm_fusion.fusion import (
     sense_kernel,
     sense_settings,
 )
-from swarm_pso_apf.compiled import MOTION_FACTOR, parallel_for
 from swarm_pso_apf.explore import Climb, explore_on_map, explore_step
-from swarm_pso_apf.geometry import SENSOR_ANGLES, through_quaternion, through_quaternion_kernel
-from swarm_pso_apf.keyed_random import Stream
+from swarm_pso_apf.geometry import through_quaternion, through_quaternion_kernel
 from swarm_pso_apf.localise import WallField, track
 from swarm_pso_apf.motion import (
     STATE_FIELDS,
@@ -44,13 +42,7 @@ from swarm_pso_apf.motion import (
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
-from swarm_sim.world.kernels import (
-    advance_kernel,
-    deliver_kernel,
-    first_within,
-    observe_rays_kernel,
-)
-from swarm_sim.world.robots import TOLERANCE
+from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
 from swarm_sim.world.timing import Phases
 from swarm_sim.world.world import Faults, RunResult, World
 
@@ -74,9 +66,8 @@ def transported(odometry: NDArray[np.float64], ranges: NDArray[np.float64]
 
 @njit(cache=True)
 def lockstep_kernel(  # type: ignore[no-untyped-def]
-        grid, truth, odometry, distance, alive, runs, rays, radio, air, memory, readings, fresh,
-        lapse, sensing, ids, robot_keys, seed_keys, step, step_key, state, control, body,
-        motion, target):
+        world, truth, odometry, distance, alive, runs, air, memory, readings, fresh, lapse,
+        sensing, ids, robot_keys, seed_keys, step, step_key, state, control):
     """One lockstep step of the whole swarm in one compiled call, the step of
     :func:`simulate_runs` whose robots drive on their odometry (every strategy but
     robust-fusion's exploration): the world's rays and delivery, each robot's fusion
@@ -85,25 +76,24 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     motion, in the graph's order; the very kernels the world, fusion and controller nodes call,
     with the same arguments (the observation as the messages carry it, :func:`transported`).
 
-    The arguments are the world's and the robots' arrays, grouped (see :func:`_Lockstep`);
+    ``world`` is the world's ``kernel_constants``; the world's parts are its own
+    (``kernels.world_rays``, ``world_deliver``, ``world_advance``). The other arguments are the
+    world's and the robots' arrays, grouped (see :class:`_Lockstep`);
     ``memory`` (the fusion's arrays) and ``state`` (the controller's) are updated in place.
     Returns (heard, sensed, senders, origin, payload, truth, odometry, distance, wall, robot,
     finder): the pairs delivered, whether any robot sensed, the beacons sent, the motion.
     """
-    occ, ox, oy, res = grid
-    radii, sensor_range, angles, ray_stream, ray_std, parallel = rays
-    comm, loss_stream, loss, occlusion = radio
+    grid, body = world[0], world[4]
     air_sender, air_origin, air_best, air_fusion = air[0], air[1], air[2], air[3]
     code, normalised, fusion, position, pb, pbf, nb_pos, nb_fusion, nb_id, bound, gas = memory
     # World.observe: the rays (and the pairs of robots they test), the beacons delivered.
-    reach, pairs, ranges = observe_rays_kernel(occ, ox, oy, res, truth, radii, sensor_range,
-                                               angles, seed_keys, robot_keys, step_key,
-                                               ray_stream, ray_std, parallel, runs)
+    reach, pairs, ranges = world_rays(grid, world[1], truth, seed_keys, robot_keys, step_key,
+                                      runs)
     if len(air_sender) == 0:
         heard = np.zeros((0, 2), dtype=np.intp)
     else:
-        heard = deliver_kernel(occ, ox, oy, res, truth, alive, air_sender, air_origin, comm,
-                               runs, seed_keys, robot_keys, step, loss_stream, loss, occlusion)
+        heard = world_deliver(grid, world[2], truth, alive, air_sender, air_origin, runs,
+                              seed_keys, robot_keys, step)
     pose, ranges = transported(odometry, ranges)
     # The fusion: sense (when a reading came, or the step's bound and gas reading lapse), hear.
     sensed = False
@@ -140,13 +130,10 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
         state[8], state[9], state[10], state[11], state[12], state[13], state[14], state[15],
         pose, ranges, pb, nb_pos, blind_kernel(pbf, nb_id), np.zeros((0, 2)), False, body[1],
         body[2], body[0], seed_keys, robot_keys, step, control[0], control[1], control[2],
-        control[3], control[4], control[5], control[6], control[7], parallel)
-    dt, tolerance, axle_length, odometry_stream, odometry_noise, parallel_coupled = motion
-    new_truth, new_odometry, new_distance, wall, robot = advance_kernel(
-        occ, ox, oy, res, truth, odometry, body[0], v, omega, body[1], body[2], alive, dt,
-        tolerance, reach, pairs, axle_length, seed_keys, robot_keys, step_key,
-        odometry_stream, odometry_noise, distance, parallel, parallel_coupled, runs)
-    finder = first_within(new_truth, alive, target[0], target[1], target[2], runs)
+        control[3], control[4], control[5], control[6], control[7], world[1][5])
+    new_truth, new_odometry, new_distance, wall, robot, finder = world_advance(
+        grid, world[3], body, world[5], truth, odometry, v, omega, alive, reach, pairs,
+        seed_keys, robot_keys, step_key, distance, runs)
     return (heard, sensed, senders, origin, payload, new_truth, new_odometry, new_distance, wall,
             robot, finder)
 
@@ -158,12 +145,8 @@ class _Lockstep:
     def __init__(self, world: World, memory: FusionMemory, state: MotionState) -> None:
         s = world.scenario
         self.world = world
-        self.grid = s.grid.kernel_args
-        self.rays = (world._radii, float(s.robots.sensor_range), SENSOR_ANGLES,
-                     np.array([Stream.RAY_NOISE], dtype=np.uint64),
-                     float(s.robots.ray_noise_std), world._parallel)
-        self.radio = (float(s.comm_range), np.uint64(Stream.CHANNEL_LOSS),
-                      float(world.faults.beacon_loss), bool(world.faults.occlusion))
+        # A plain tuple: numba types a named tuple argument in Python on every call (slow).
+        self.constants = tuple(world.kernel_constants)
         nb = memory.neighbourhood
         self.memory = tuple(a.copy() for a in (
             memory.code, memory.normalised, memory.fusion, memory.position, memory.personal_best,
@@ -172,13 +155,6 @@ class _Lockstep:
         self.sensing = sense_settings(s.fusion)
         self.state = tuple(getattr(state, name) for name in STATE_FIELDS)
         self.control = step_settings(s.pso, s.motion)
-        body = world.body
-        self.body = (body.radius, body.v_max, body.omega_max)
-        self.motion = (float(s.run.dt), TOLERANCE, float(s.robots.axle_length),
-                       np.array([Stream.ODOMETRY], dtype=np.uint64),
-                       float(s.robots.odometry_noise), parallel_for(world.n, MOTION_FACTOR))
-        self.target = (float(s.target.position[0]), float(s.target.position[1]),
-                       float(s.target.capture_radius))
         self.no_reading = np.zeros((world.n, 3))
         self.no_fresh = np.zeros(world.n, dtype=bool)
         self.lapse = False
@@ -200,10 +176,9 @@ class _Lockstep:
         self.step_key[0] = k
         (heard, self.lapse, senders, origin, payload, truth, odometry, distance, wall, robot,
          finder) = lockstep_kernel(
-            self.grid, w.truth, w.odometry, w.distance, w.alive, w.runs, self.rays, self.radio,
-            flight, self.memory, readings, fresh, self.lapse, self.sensing, w.ids,
-            w._robot_keys, w.seed_keys, np.uint64(k), self.step_key, self.state, self.control,
-            self.body, self.motion, self.target)
+            self.constants, w.truth, w.odometry, w.distance, w.alive, w.runs, flight,
+            self.memory, readings, fresh, self.lapse, self.sensing, w.ids, w._robot_keys,
+            w.seed_keys, np.uint64(k), self.step_key, self.state, self.control)
         w.count_delivered(heard)
         w.put_air(senders, origin, payload)
         w.generations = self.state[15]

@@ -28,7 +28,8 @@ from swarm_sim.world.spatial import _pairs_kernel, grouped_pairs
 __all__ = ['advance_kernel', 'cast_rays_kernel', 'deliver_kernel', 'first_within',
            'integrate_kernel', 'move_kernel', 'move_parallel', 'move_robots_kernel',
            'noisy_range_one', 'observe_rays_kernel', 'odometry_one', 'sense_rays_kernel',
-           'wall_distance_kernel', 'walls_crossed_kernel']
+           'wall_distance_kernel', 'walls_crossed_kernel', 'world_advance', 'world_deliver',
+           'world_rays']
 
 _EPS = 1e-12
 # Slack on the bounds that decide which robots and pairs the substeps test (m); far above any
@@ -590,6 +591,45 @@ def first_within(poses: NDArray[np.float64], alive: NDArray[np.bool_], x: float,
     return out
 
 
+# The world's three compiled parts of a step with the world's constants grouped as
+# :class:`swarm_sim.world.world.World` keeps them (``grid``: the map's ``kernel_args``; ``rays``,
+# ``radio``, ``motion``, ``body``, ``target``: see ``World.kernel_constants``), so that the
+# world's own methods and the batch engine's compiled step (``engine.lockstep_kernel``) call
+# them with the same arguments from one place.
+
+
+@njit(cache=True)
+def world_rays(grid, rays, truth, seed, robots, step_key, runs):  # type: ignore[no-untyped-def]
+    """:func:`observe_rays_kernel` of the world: (reach, pairs, ranges)."""
+    radii, max_range, angles, stream, std, parallel = rays
+    return observe_rays_kernel(grid[0], grid[1], grid[2], grid[3], truth, radii, max_range,
+                               angles, seed, robots, step_key, stream, std, parallel, runs)
+
+
+@njit(cache=True)
+def world_deliver(  # type: ignore[no-untyped-def]
+        grid, radio, truth, alive, senders, origin, runs, seed, robots, step):
+    """:func:`deliver_kernel` of the world."""
+    comm, stream, loss, occlusion = radio
+    return deliver_kernel(grid[0], grid[1], grid[2], grid[3], truth, alive, senders, origin,
+                          comm, runs, seed, robots, step, stream, loss, occlusion)
+
+
+@njit(cache=True)
+def world_advance(  # type: ignore[no-untyped-def]
+        grid, motion, body, target, truth, odometry, v, omega, alive, near_reach, near, seed,
+        robots, step_key, distance, runs):
+    """:func:`advance_kernel` of the world, and :func:`first_within` of the new poses:
+    (truth, odometry, distance, stopped by a wall, stopped by a robot, finder)."""
+    dt, tolerance, axle_length, stream, noise, parallel, parallel_coupled = motion
+    poses, odom, driven, wall, robot = advance_kernel(
+        grid[0], grid[1], grid[2], grid[3], truth, odometry, body[0], v, omega, body[1],
+        body[2], alive, dt, tolerance, near_reach, near, axle_length, seed, robots, step_key,
+        stream, noise, distance, parallel, parallel_coupled, runs)
+    return poses, odom, driven, wall, robot, first_within(poses, alive, target[0], target[1],
+                                                          target[2], runs)
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel once, serial and parallel twins alike:
     ``scripts/setup`` calls this after a build, so that no run pays the compile."""
@@ -598,6 +638,7 @@ def warm_up() -> None:
 
     from swarm_sim.batch.engine import simulate, simulate_runs
     from swarm_sim.scenario.scenario import load_scenario
+    from swarm_sim.world.timing import Phases
 
     scenario = load_scenario('fig10_mine').with_overrides(max_steps=12)
     other = scenario.with_overrides(seed=scenario.seed + 1)
@@ -605,6 +646,7 @@ def warm_up() -> None:
     try:
         for compiled.PARALLEL_MIN in (least, 0):  # a run on one core, and one on all
             simulate(scenario)
+            simulate(scenario, phases=Phases(enabled=True))  # part by part, as the world node
             simulate_runs([scenario, other], [scenario.seed, other.seed])  # runs together
     finally:
         compiled.PARALLEL_MIN = least

@@ -20,7 +20,7 @@ outcome, the one :class:`RunResult` that ``summary.json``, ``runs.csv`` and ever
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,12 +31,7 @@ from swarm_pso_apf.motion import Body
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
-from swarm_sim.world.kernels import (
-    advance_kernel,
-    deliver_kernel,
-    first_within,
-    observe_rays_kernel,
-)
+from swarm_sim.world.kernels import first_within, world_advance, world_deliver, world_rays
 from swarm_sim.world.robots import TOLERANCE, Contacts
 from swarm_sim.world.signals import sample_readings, walls_crossed
 from swarm_sim.world.timing import Phases
@@ -135,6 +130,18 @@ class RunResult:
         return out
 
 
+class KernelConstants(NamedTuple):
+    """A world's constants, grouped as its compiled parts take them (``kernels.world_rays``,
+    ``world_deliver``, ``world_advance``; the engine's compiled step too)."""
+
+    grid: tuple[NDArray[np.bool_], float, float, float]  # the map's kernel_args
+    rays: tuple[Any, ...]  # radii, sensor range, angles, noise stream, noise std, parallel
+    radio: tuple[Any, ...]  # comm range, loss stream, beacon loss, occlusion
+    motion: tuple[Any, ...]  # dt, tolerance, axle, odometry stream, its noise, the two parallels
+    body: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]  # r, v, omega
+    target: tuple[float, float, float]  # x, y, capture radius
+
+
 @dataclass
 class _InFlight:
     """Beacons sent at one step, delivered at the next."""
@@ -228,16 +235,20 @@ class World:
         self._results: list[RunResult | None] = [None] * count
         self.samples_every = max(1, round(s.signals.sample_period / s.run.dt))
         self._all_ok = np.ones(n, dtype=bool)  # every reading arrived (never written to)
-        self._sensor_range = float(s.robots.sensor_range)
-        self._ray_noise_std = float(s.robots.ray_noise_std)
         self._parallel = parallel_for(n)
-        # The radio as the kernels take it: the range; the loss draws' stream, the loss, and
-        # the occlusion.
-        self._comm = float(s.comm_range)
-        self._faults_radio = (np.uint64(Stream.CHANNEL_LOSS), float(self.faults.beacon_loss),
-                              bool(self.faults.occlusion))
         self._target = (float(s.target.position[0]), float(s.target.position[1]),
                         float(s.target.capture_radius))
+        # The world's constants as its compiled parts take them (kernels.world_rays, ...).
+        self.kernel_constants = KernelConstants(
+            grid=s.grid.kernel_args,
+            rays=(self._radii, float(s.robots.sensor_range), SENSOR_ANGLES, _RAY_NOISE,
+                  float(s.robots.ray_noise_std), self._parallel),
+            radio=(float(s.comm_range), np.uint64(Stream.CHANNEL_LOSS),
+                   float(self.faults.beacon_loss), bool(self.faults.occlusion)),
+            motion=(float(s.run.dt), TOLERANCE, float(s.robots.axle_length), _ODOMETRY,
+                    float(s.robots.odometry_noise), self._parallel,
+                    parallel_for(n, MOTION_FACTOR)),
+            body=(self.body.radius, self.body.v_max, self.body.omega_max), target=self._target)
         self._check_found()
         self._apply_kills()
 
@@ -284,13 +295,12 @@ class World:
 
     def observe(self) -> Observation:
         """Step k's sensors, and the beacons of step k - 1 each robot hears."""
-        s, k = self.scenario, self.step
+        c, k = self.kernel_constants, self.step
         with self.phases('rays'):
             # The pairs that the rays test serve the contacts of this step's motion too.
-            reach, pairs, ranges = observe_rays_kernel(
-                *s.grid.kernel_args, self.truth, self._radii, self._sensor_range,
-                SENSOR_ANGLES, self.seed_keys, self._robot_keys, self._step_key(k), _RAY_NOISE,
-                self._ray_noise_std, self._parallel, self.runs)
+            reach, pairs, ranges = world_rays(
+                c.grid, c.rays, self.truth, self.seed_keys, self._robot_keys, self._step_key(k),
+                self.runs)
             self._near = (k, reach, pairs)
         readings, ok = self.readings()
         air = self.take_air()
@@ -456,26 +466,23 @@ class World:
         beacon was sent, not its sender, not lost, not occluded (when occlusion is on)."""
         if len(senders) == 0:
             return _NO_PAIRS
-        stream, loss, occlusion = self._faults_radio
-        return deliver_kernel(*self.scenario.grid.kernel_args, self.truth, self.alive, senders,
-                              origin, self._comm, self.runs, self.seed_keys, self._robot_keys,
-                              np.uint64(self.step), stream, loss, occlusion)
+        c = self.kernel_constants
+        return world_deliver(  # type: ignore[no-any-return]
+            c.grid, c.radio, self.truth, self.alive, senders, origin, self.runs,
+            self.seed_keys, self._robot_keys, np.uint64(self.step))
 
     def _move(self, v: NDArray[np.float64], omega: NDArray[np.float64]
               ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
-                         NDArray[np.bool_], NDArray[np.bool_]]:
-        s = self.scenario
-        body = self.body
+                         NDArray[np.bool_], NDArray[np.bool_], NDArray[np.intp]]:
+        c = self.kernel_constants
         near_reach, near = (self._near[1], self._near[2]) \
             if self._near is not None and self._near[0] == self.step else (-1.0, _NO_PAIRS)
-        return advance_kernel(
-            *s.grid.kernel_args, self.truth, self.odometry, body.radius,
+        return world_advance(  # type: ignore[no-any-return]
+            c.grid, c.motion, c.body, c.target, self.truth, self.odometry,
             np.ascontiguousarray(v, dtype=np.float64).reshape(-1),
-            np.ascontiguousarray(omega, dtype=np.float64).reshape(-1), body.v_max,
-            body.omega_max, self.alive, s.run.dt, TOLERANCE, near_reach, near,
-            s.robots.axle_length, self.seed_keys, self._robot_keys, self._step_key(self.step),
-            _ODOMETRY, s.robots.odometry_noise, self.distance,
-            self._parallel, parallel_for(self.n, MOTION_FACTOR), self.runs)
+            np.ascontiguousarray(omega, dtype=np.float64).reshape(-1), self.alive, near_reach,
+            near, self.seed_keys, self._robot_keys, self._step_key(self.step), self.distance,
+            self.runs)
 
     def _check_found(self, finder: NDArray[np.intp] | None = None) -> None:
         if self._all_found:
