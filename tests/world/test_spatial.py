@@ -6,7 +6,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from swarm_fusion.fusion import Election, elect_from_pairs
+from swarm_pso_apf.geometry import hypot_against
+from swarm_sim.world.kernels import move_coupled_serial, move_kernel
 from swarm_sim.world.maps import grid_from_rows
 from swarm_sim.world.robots import move_robots
 from swarm_sim.world.spatial import near_pairs, pairs_between
@@ -92,3 +95,60 @@ def test_pairs_between_equal_brute_force_with_gaps_clusters_and_far_points() -> 
         assert np.array_equal(pairs_between(a, b, reach).reshape(-1, 2), brute), case
     assert len(pairs_between(np.zeros((2, 2)), np.zeros((2, 2)), math.nan)) == 0
     assert len(near_pairs(np.full((3, 2), np.inf), 1.0)) == 0
+
+
+def test_free_robots_step_as_they_would_among_the_coupled() -> None:
+    # move_kernel steps the robots that can touch another together and the others each on its
+    # own: every robot's pose, substeps and stops must be what stepping all of them together
+    # gives (the substep loop of before the split), in crowds with contacts and walls.
+    grid = grid_from_rows(['1' * 12] + ['1' + '0' * 10 + '1'] * 10 + ['1' * 12], 1.0)
+    rng = np.random.default_rng(21)
+    occ, ox, oy, res = grid.kernel_args
+    for _ in range(30):
+        n = int(rng.integers(2, 80))
+        poses = np.column_stack([rng.uniform(1.3, 10.7, n), rng.uniform(1.3, 10.7, n),
+                                 rng.uniform(-np.pi, np.pi, n)])
+        radii = rng.uniform(0.1, 0.3, n)
+        v, omega = rng.uniform(-1.0, 1.0, n), rng.uniform(-2.0, 2.0, n)
+        moving = rng.random(n) > 0.1
+        near_wall = moving & (rng.random(n) > 0.2)
+        pairs = near_pairs(poses[:, :2], 0.9)
+        first = np.zeros(n + 1, dtype=np.intp)
+        np.add.at(first, pairs[:, 0] + 1, 1)
+        first = np.cumsum(first).astype(np.intp)
+        others = pairs[:, 1].astype(np.intp)
+        substeps = 16
+        split = move_kernel(occ, ox, oy, res, poses, radii, v, omega, 0.1, substeps, moving,
+                            near_wall, first, others)
+        current, done = poses.copy(), np.zeros(n)
+        wall, robot = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        move_coupled_serial(occ, ox, oy, res, radii, v, omega, 0.1 / substeps, substeps,
+                            near_wall, first, others, np.flatnonzero(moving), moving.copy(),
+                            current, done, wall, robot)
+        assert np.array_equal(split[0], current)
+        assert np.array_equal(split[1], done / substeps)
+        assert np.array_equal(split[2], wall) and np.array_equal(split[3], robot)
+
+
+def test_hypot_against_compares_as_the_hypot() -> None:
+    # 3-4-5: the distance is exactly 5, one ulp either side of it the limit decides.
+    below, above = math.nextafter(5.0, 0.0), math.nextafter(5.0, 10.0)
+    for limit, lt, le in ((5.0, False, True), (below, False, False), (above, True, True)):
+        d = hypot_against(3.0, 4.0, limit)
+        assert (d < limit, d <= limit, d > limit, d >= limit) == (lt, le, not le, not lt)
+    # Clear cases stand in with 0 or inf; NaN, inf and extreme limits take the hypot itself.
+    assert hypot_against(0.3, 0.4, 1.0) == 0.0 and hypot_against(3.0, 4.0, 1.0) == math.inf
+    assert math.isnan(hypot_against(math.nan, 1.0, 1.0))
+    assert hypot_against(math.inf, math.nan, 1.0) > 1.0
+    assert hypot_against(1e-200, 0.0, 1e-200) == 1e-200
+    # Random distances within a few ulp of the limit, and far from it, against the hypot that
+    # compiled code calls (the C library's: Python's own math.hypot rounds differently).
+    compiled_hypot = njit(lambda x, y: math.hypot(x, y))
+    rng = np.random.default_rng(4)
+    for _ in range(20000):
+        dx, dy = rng.normal(size=2) * 10.0 ** rng.integers(-8, 8)
+        h = compiled_hypot(dx, dy)
+        limit = h * (1.0 + rng.choice([0.0, 1e-16, -1e-16, 3e-16, 1e-10, -1e-10, 0.5, -0.5]))
+        d = hypot_against(dx, dy, limit)
+        assert (d < limit, d <= limit, d > limit, d >= limit) == \
+            (h < limit, h <= limit, h > limit, h >= limit)

@@ -16,8 +16,8 @@ from numba import njit
 from numpy.typing import NDArray
 from swarm_fusion.numpy_math import arctan2_into
 
-__all__ = ['SENSOR_ANGLES', 'odom_in_map', 'quaternion_of', 'quaternions_of', 'through_quaternion',
-           'through_quaternion_kernel', 'wrap', 'wrap_angle', 'wrap_one', 'yaw_of']
+__all__ = ['SENSOR_ANGLES', 'hypot_against', 'odom_in_map', 'quaternion_of', 'quaternions_of',
+           'through_quaternion', 'through_quaternion_kernel', 'wrap', 'wrap_angle', 'wrap_one', 'yaw_of']
 
 #: Table 1: sensor j (1-based) at -7pi/8 + (j - 1) pi/8 relative to the heading (rad); sensor 8
 #: looks straight ahead.
@@ -34,6 +34,31 @@ def wrap(angle: A) -> A:
 
 #: :func:`wrap` compiled (numba), for the compiled kernels of every package: the one wrap.
 wrap_one = cast(Callable[[float], float], njit(cache=True)(wrap))
+
+# Far above the rounding of dx * dx + dy * dy, of limit * limit and of any C library's hypot
+# (1 ulp: 2.2e-16 relative), far below any difference between two distances that matters.
+_SQUARED_SLACK = 1e-9
+
+
+@njit(cache=True)
+def hypot_against(dx: float, dy: float, limit: float) -> float:
+    """A stand-in for ``math.hypot(dx, dy)`` in a comparison with ``limit`` (``<``, ``<=``,
+    ``>``, ``>=``): every comparison with ``limit`` comes out as it would with the hypot, but
+    most cost no hypot (a C library call, the dearest part of a contact or range test).
+
+    Where dx * dx + dy * dy is below limit * limit, or above it, by far more than their rounding
+    (a relative 1e-9), the distance is surely below or above ``limit``, and 0.0 or inf stand
+    for it; otherwise (near the limit, a NaN, a limit whose square is not a normal number) it
+    is the hypot itself. Only for comparisons: the value is not the
+    distance."""
+    squared = dx * dx + dy * dy
+    bound = limit * limit
+    if 1e-290 < bound < 1e290:
+        if squared < bound * (1.0 - _SQUARED_SLACK):
+            return 0.0
+        if squared > bound * (1.0 + _SQUARED_SLACK):
+            return math.inf
+    return math.hypot(dx, dy)
 
 
 def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:

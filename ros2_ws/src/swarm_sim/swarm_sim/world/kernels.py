@@ -20,13 +20,15 @@ from numba import njit, prange
 from numpy.typing import NDArray
 from swarm_pso_apf.compiled import twins
 from swarm_pso_apf.control import clip_one
+from swarm_pso_apf.geometry import hypot_against
 from swarm_pso_apf.geometry import wrap_one as _wrap
 from swarm_pso_apf.keyed_random import key_of, normal_kernel, normal_picked_kernel, unit_of
 
 from swarm_sim.world.spatial import _pairs_kernel, grouped_pairs
 
 __all__ = ['advance_kernel', 'cast_rays_kernel', 'deliver_kernel', 'first_within',
-           'integrate_kernel', 'move_kernel', 'move_parallel', 'move_robots_kernel',
+           'integrate_kernel', 'move_coupled_parallel', 'move_coupled_serial',
+           'move_free_parallel', 'move_free_serial', 'move_kernel', 'move_robots_kernel',
            'noisy_range_one', 'observe_rays_kernel', 'odometry_one', 'sense_rays_kernel',
            'wall_distance_kernel', 'walls_crossed_kernel', 'world_advance', 'world_deliver',
            'world_rays']
@@ -70,7 +72,8 @@ def _touches(occ: NDArray[np.bool_], ox: float, oy: float, res: float, px: float
              reach: float, limit: float) -> bool:
     """``_clearance(occ, ox, oy, res, px, py, reach) < limit`` for ``limit <= reach``, exactly
     (the same cells, the same distances), but done at the first cell nearer than ``limit``,
-    and a cell farther than ``limit`` along x or y alone costs no hypot."""
+    and a cell farther than ``limit`` along x or y alone, or clearly nearer or farther, costs no
+    hypot (:func:`~swarm_pso_apf.geometry.hypot_against`)."""
     cells = math.ceil(reach / res) + 1
     row0 = math.floor((py - oy) / res)
     col0 = math.floor((px - ox) / res)
@@ -84,7 +87,7 @@ def _touches(occ: NDArray[np.bool_], ox: float, oy: float, res: float, px: float
                 continue
             x0 = ox + col * res
             dx = max(max(x0 - px, 0.0), px - (x0 + res))
-            if dx < limit and math.hypot(dx, dy) < limit:
+            if dx < limit and hypot_against(dx, dy, limit) < limit:
                 return True
     return False
 
@@ -194,7 +197,8 @@ def deliver_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
     count = 0
     for p in range(len(pairs)):
         r, b = pairs[p, 0], pairs[p, 1]
-        if not (math.hypot(truth[r, 0] - origin[b, 0], truth[r, 1] - origin[b, 1]) <= comm
+        if not (hypot_against(truth[r, 0] - origin[b, 0], truth[r, 1] - origin[b, 1],
+                              comm) <= comm
                 and r != senders[b] and alive[r]):
             continue
         if loss > 0:
@@ -276,48 +280,53 @@ def integrate_kernel(poses: NDArray[np.float64], v: NDArray[np.float64],
     return out
 
 
-def _move(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
-                poses: NDArray[np.float64], radii: NDArray[np.float64], v: NDArray[np.float64],
-                omega: NDArray[np.float64], dt: float, substeps: int, moving: NDArray[np.bool_],
-                near_wall: NDArray[np.bool_], first: NDArray[np.intp], others: NDArray[np.intp]
-                ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_],
-                           NDArray[np.bool_]]:
-    """The substep loop of :func:`swarm_sim.world.robots.move_robots` (see there).
+def _move_free(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+               radii: NDArray[np.float64], v: NDArray[np.float64], omega: NDArray[np.float64],
+               tau: float, substeps: int, near_wall: NDArray[np.bool_],
+               robots: NDArray[np.intp], current: NDArray[np.float64],
+               done: NDArray[np.float64], wall: NDArray[np.bool_]) -> None:
+    """The substeps of ``robots``, moving robots that no robot can touch this period (nor they
+    one): each robot's depend on its own pose and the walls only, one robot at a time (and on
+    all cores, the threads started once). ``current``, ``done`` and ``wall`` are updated in
+    place (see :func:`_move_coupled`)."""
+    for q in prange(len(robots)):
+        i = robots[q]
+        for _ in range(substeps):
+            x, y, th = _arc(current[i, 0], current[i, 1], current[i, 2], v[i], omega[i], tau)
+            if near_wall[i] and _touches(occ, ox, oy, res, x, y, radii[i], radii[i]):
+                wall[i] = True
+                break
+            current[i, 0], current[i, 1], current[i, 2] = x, y, th
+            done[i] += 1.0
 
-    ``near_wall``: robots that can reach a wall this period (only they are tested);
-    ``others[first[i]:first[i + 1]]``: the robots that robot i can touch this period.
-    Returns (poses, fraction done, stopped by a wall, stopped by a robot).
-    """
-    n = poses.shape[0]
-    tau = dt / substeps
-    current = poses.copy()
-    candidate = poses.copy()
-    moving = moving.copy()
-    done = np.zeros(n)
-    wall = np.zeros(n, dtype=np.bool_)
-    robot = np.zeros(n, dtype=np.bool_)
-    if len(others) == 0:
-        # No robot can touch another this period (the usual case): each robot's substeps
-        # depend on its own pose and the walls only, the very steps of the loop below, one
-        # robot at a time (and on all cores, the threads started once).
-        for i in prange(n):
-            if not moving[i]:
-                continue
-            for _ in range(substeps):
-                x, y, th = _arc(current[i, 0], current[i, 1], current[i, 2], v[i], omega[i],
-                                tau)
-                if near_wall[i] and _touches(occ, ox, oy, res, x, y, radii[i], radii[i]):
-                    wall[i] = True
-                    break
-                current[i, 0], current[i, 1], current[i, 2] = x, y, th
-                done[i] += 1.0
-        return current, done / substeps, wall, robot
-    stop = np.zeros(n, dtype=np.bool_)
-    blame = np.zeros(n, dtype=np.bool_)
+
+def _move_coupled(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                  radii: NDArray[np.float64], v: NDArray[np.float64],
+                  omega: NDArray[np.float64], tau: float, substeps: int,
+                  near_wall: NDArray[np.bool_], first: NDArray[np.intp],
+                  others: NDArray[np.intp], robots: NDArray[np.intp],
+                  moving: NDArray[np.bool_], current: NDArray[np.float64],
+                  done: NDArray[np.float64], wall: NDArray[np.bool_],
+                  robot: NDArray[np.bool_]) -> None:
+    """The substeps of ``robots``, moving robots that can touch each other this period
+    (``others[first[i]:first[i + 1]]``: the robots robot i can touch; every moving one of them
+    is among ``robots``), substep by substep, all of them at once: each robot's candidate pose,
+    a wall stops it, then a robot whose candidate would overlap another's (its candidate, or its
+    pose if that one stopped) stops too. ``moving``, ``current``, ``done``, ``wall`` and
+    ``robot`` are updated in place: the pose reached, the substeps done, and whether a wall or
+    a robot stopped it."""
+    m = len(robots)
+    candidate = current.copy()
+    stop = np.zeros(len(current), dtype=np.bool_)
+    blame = np.zeros(len(current), dtype=np.bool_)
     for _ in range(substeps):
-        if not moving.any():
+        still = False
+        for q in range(m):
+            still = still or moving[robots[q]]
+        if not still:
             break
-        for i in prange(n):
+        for q in prange(m):
+            i = robots[q]
             stop[i] = False
             if moving[i]:
                 candidate[i, 0], candidate[i, 1], candidate[i, 2] = _arc(
@@ -331,7 +340,8 @@ def _move(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
         changed = True
         while changed:
             changed = False
-            for i in prange(n):
+            for q in prange(m):
+                i = robots[q]
                 blame[i] = False
                 if not moving[i] or stop[i]:
                     continue
@@ -344,12 +354,14 @@ def _move(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                     if qx * qx + qy * qy < reach * reach:
                         blame[i] = True
                         break
-            for i in range(n):
+            for q in range(m):
+                i = robots[q]
                 if blame[i]:
                     stop[i] = True
                     robot[i] = True
                     changed = True
-        for i in prange(n):
+        for q in prange(m):
+            i = robots[q]
             if moving[i]:
                 if stop[i]:
                     moving[i] = False
@@ -357,11 +369,65 @@ def _move(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
                     current[i, 0], current[i, 1], current[i, 2] = (
                         candidate[i, 0], candidate[i, 1], candidate[i, 2])
                     done[i] += 1.0
+
+
+#: :func:`_move_free` and :func:`_move_coupled` on one core and on all
+#: (:mod:`swarm_pso_apf.compiled`).
+move_free_serial, move_free_parallel = twins(_move_free)
+move_coupled_serial, move_coupled_parallel = twins(_move_coupled)
+
+
+@njit(cache=True)
+def move_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
+                poses: NDArray[np.float64], radii: NDArray[np.float64], v: NDArray[np.float64],
+                omega: NDArray[np.float64], dt: float, substeps: int, moving: NDArray[np.bool_],
+                near_wall: NDArray[np.bool_], first: NDArray[np.intp], others: NDArray[np.intp],
+                parallel: bool = False, parallel_coupled: bool = False
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_],
+                           NDArray[np.bool_]]:
+    """The substep loop of :func:`swarm_sim.world.robots.move_robots` (see there).
+
+    ``near_wall``: robots that can reach a wall this period (only they are tested);
+    ``others[first[i]:first[i + 1]]``: the robots that robot i can touch this period.
+    The moving robots that can touch another or be touched are stepped together
+    (:func:`_move_coupled`, on all cores with ``parallel_coupled``), the others each on its own
+    (:func:`_move_free`, on all cores with ``parallel``): each robot's steps are the same
+    either way, as they depend on the robots it can touch only.
+    Returns (poses, fraction done, stopped by a wall, stopped by a robot).
+    """
+    n = poses.shape[0]
+    tau = dt / substeps
+    current = poses.copy()
+    moving = moving.copy()
+    done = np.zeros(n)
+    wall = np.zeros(n, dtype=np.bool_)
+    robot = np.zeros(n, dtype=np.bool_)
+    coupled = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        if moving[i] and first[i + 1] > first[i]:
+            coupled[i] = True
+            for p in range(first[i], first[i + 1]):
+                coupled[others[p]] = coupled[others[p]] or moving[others[p]]
+    free = np.flatnonzero(moving & ~coupled)
+    if len(free):
+        if parallel:
+            move_free_parallel(occ, ox, oy, res, radii, v, omega, tau, substeps, near_wall,
+                               free, current, done, wall)
+        else:
+            move_free_serial(occ, ox, oy, res, radii, v, omega, tau, substeps, near_wall,
+                             free, current, done, wall)
+    group = np.flatnonzero(coupled)
+    # Robots that can touch each other make the substeps start their threads three times a
+    # substep: that pays off only for many of them (``parallel_coupled``).
+    if len(group):
+        if parallel_coupled:
+            move_coupled_parallel(occ, ox, oy, res, radii, v, omega, tau, substeps,
+                                  near_wall, first, others, group, moving, current, done,
+                                  wall, robot)
+        else:
+            move_coupled_serial(occ, ox, oy, res, radii, v, omega, tau, substeps, near_wall,
+                                first, others, group, moving, current, done, wall, robot)
     return current, done / substeps, wall, robot
-
-
-#: :func:`_move` on one core and on all (:mod:`swarm_pso_apf.compiled`).
-move_kernel, move_parallel = twins(_move)
 
 
 @njit(cache=True)
@@ -401,20 +467,16 @@ def move_robots_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
     k = 0
     for p in range(len(pairs)):
         i, j = pairs[p, 0], pairs[p, 1]
-        gap = math.hypot(poses[i, 0] - poses[j, 0], poses[i, 1] - poses[j, 1])
-        if moving[i] and gap < radii[i] + radii[j] + reach[i] + reach[j]:
+        contact = radii[i] + radii[j] + reach[i] + reach[j]
+        if moving[i] and hypot_against(poses[i, 0] - poses[j, 0], poses[i, 1] - poses[j, 1],
+                                       contact) < contact:
             others[k] = j
             first[i + 1] += 1
             k += 1
     for i in range(n):
         first[i + 1] += first[i]
-    # Robots that can touch each other make the substeps start their threads three times a
-    # substep: that pays off only for larger swarms (``parallel_coupled``).
-    if parallel if k == 0 else parallel_coupled:
-        return move_parallel(occ, ox, oy, res, poses, radii, v, omega, dt, substeps, moving,
-                             near_wall, first, others[:k])
     return move_kernel(occ, ox, oy, res, poses, radii, v, omega, dt, substeps, moving,
-                       near_wall, first, others[:k])
+                       near_wall, first, others[:k], parallel, parallel_coupled)
 
 
 @njit(cache=True)
@@ -585,7 +647,7 @@ def first_within(poses: NDArray[np.float64], alive: NDArray[np.bool_], x: float,
     out = np.full(len(runs) - 1, -1, dtype=np.intp)
     for g in range(len(runs) - 1):
         for i in range(runs[g], runs[g + 1]):
-            if alive[i] and math.hypot(poses[i, 0] - x, poses[i, 1] - y) <= radius:
+            if alive[i] and hypot_against(poses[i, 0] - x, poses[i, 1] - y, radius) <= radius:
                 out[g] = i - runs[g]
                 break
     return out

@@ -14,6 +14,7 @@ import math
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_pso_apf.geometry import hypot_against
 
 __all__ = ['grouped_pairs', 'near_pairs', 'pairs_between', 'row_starts']
 
@@ -69,8 +70,8 @@ def _pairs_kernel(a: NDArray[np.float64], b: NDArray[np.float64], reach: float,
                 c = col * rows + row
                 for t in range(start[c], start[c + 1]):
                     j = order[t]
-                    if (same and j == i) or math.hypot(a[i, 0] - b[j, 0],
-                                                       a[i, 1] - b[j, 1]) > reach:
+                    if (same and j == i) or hypot_against(a[i, 0] - b[j, 0],
+                                                          a[i, 1] - b[j, 1], reach) > reach:
                         continue
                     # insertion: found[:k] stays sorted
                     p = k
