@@ -17,7 +17,8 @@ from numpy.typing import NDArray
 from swarm_fusion.numpy_math import arctan2_into
 
 __all__ = ['SENSOR_ANGLES', 'hypot_against', 'odom_in_map', 'quaternion_of', 'quaternions_of',
-           'through_quaternion', 'through_quaternion_kernel', 'wrap', 'wrap_angle', 'wrap_one', 'yaw_of']
+           'through_quaternion', 'through_quaternion_kernel', 'wrap', 'wrap_angle', 'wrap_one',
+           'yaw_of']
 
 #: Table 1: sensor j (1-based) at -7pi/8 + (j - 1) pi/8 relative to the heading (rad); sensor 8
 #: looks straight ahead.
