@@ -43,6 +43,7 @@ from swarm_pso_apf.motion import (
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
+from swarm_sim.world.signals import world_readings
 from swarm_sim.world.timing import Phases
 from swarm_sim.world.world import Faults, RunResult, World
 
@@ -66,11 +67,13 @@ def transported(odometry: NDArray[np.float64], ranges: NDArray[np.float64]
 
 @njit(cache=True)
 def lockstep_kernel(  # type: ignore[no-untyped-def]
-        world, truth, odometry, distance, alive, runs, air, memory, readings, fresh, lapse,
-        sensing, ids, robot_keys, seed_keys, step, step_key, state, control):
+        world, truth, odometry, distance, alive, runs, air, memory, sampling, period_key,
+        roadway, lapse, sensing, ids, robot_keys, seed_keys, step, step_key, state, control):
     """One lockstep step of the whole swarm in one compiled call, the step of
     :func:`simulate_runs` whose robots drive on their odometry (every strategy but
-    robust-fusion's exploration): the world's rays and delivery, each robot's fusion
+    robust-fusion's exploration): the world's rays, readings (on a ``sampling`` step: the
+    sampling period ``period_key``, ``roadway`` the roadway models' inputs) and delivery,
+    each robot's fusion
     (:func:`swarm_fusion.fusion.sense_kernel`, :func:`~swarm_fusion.fusion.hear_kernel`) and
     controller (:func:`swarm_pso_apf.motion.step_kernel`), the beacons it sends, and the world's
     motion, in the graph's order; the very kernels the world, fusion and controller nodes call,
@@ -94,6 +97,12 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     else:
         heard = world_deliver(grid, world[2], truth, alive, air_sender, air_origin, runs,
                               seed_keys, robot_keys, step)
+    if sampling:
+        readings, arrived = world_readings(grid, world[6], truth, seed_keys, robot_keys,
+                                           period_key, step, roadway[0], roadway[1])
+        fresh = alive & arrived
+    else:
+        readings, fresh = np.zeros((len(truth), 3)), np.zeros(len(truth), dtype=np.bool_)
     pose, ranges = transported(odometry, ranges)
     # The fusion: sense (when a reading came, or the step's bound and gas reading lapse), hear.
     sensed = False
@@ -155,8 +164,7 @@ class _Lockstep:
         self.sensing = sense_settings(s.fusion)
         self.state = tuple(getattr(state, name) for name in STATE_FIELDS)
         self.control = step_settings(s.pso, s.motion)
-        self.no_reading = np.zeros((world.n, 3))
-        self.no_fresh = np.zeros(world.n, dtype=bool)
+        self.no_roadway = (np.zeros(0), np.zeros(0))
         self.lapse = False
         self.step_key = np.zeros(1, dtype=np.uint64)
         self.nothing = (np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros((0, 2)),
@@ -165,20 +173,17 @@ class _Lockstep:
     def step(self) -> None:
         """One step of the world and every robot (the world's step k to k + 1)."""
         w = self.world
-        readings, ok = w.readings()
-        if readings is None:
-            readings, fresh = self.no_reading, self.no_fresh
-        else:
-            fresh = w.alive & ok
+        k = w.step
+        sampling = w.is_sampling_step(k)
+        roadway = w.roadway_inputs() if sampling else self.no_roadway
         air = w.take_air()
         flight = self.nothing if len(air.sender) == 0 else (air.sender, air.origin, *air.payload)
-        k = w.step
         self.step_key[0] = k
         (heard, self.lapse, senders, origin, payload, truth, odometry, distance, wall, robot,
          finder) = lockstep_kernel(
             self.constants, w.truth, w.odometry, w.distance, w.alive, w.runs, flight,
-            self.memory, readings, fresh, self.lapse, self.sensing, w.ids, w._robot_keys,
-            w.seed_keys, np.uint64(k), self.step_key, self.state, self.control)
+            self.memory, sampling, w.period_key(k), roadway, self.lapse, self.sensing, w.ids,
+            w._robot_keys, w.seed_keys, np.uint64(k), self.step_key, self.state, self.control)
         w.count_delivered(heard)
         w.put_air(senders, origin, payload)
         w.generations = self.state[15]

@@ -17,7 +17,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numba import njit
@@ -43,11 +43,15 @@ __all__ = [
     'emissions',
     'gas_expected',
     'plume_expected',
+    'readings_kernel',
     'rf_expected',
+    'roadway_inputs',
     'sample_readings',
     'sample_signals',
+    'signal_constants',
     'sound_expected',
     'walls_crossed',
+    'world_readings',
 ]
 
 
@@ -462,21 +466,84 @@ def sample_readings(points: NDArray[np.float64], robots: NDArray[np.int64],
     periods = np.ascontiguousarray(np.asarray(period, dtype=np.int64).reshape(-1))
     if len(periods) not in (1, n):
         periods = np.ascontiguousarray(np.broadcast_to(periods, (n,)))
+    gas_road, road = roadway_inputs(pts, p, fields)
+    seeds = key_array(int(seed)) if isinstance(seed, int | np.integer) else \
+        np.ascontiguousarray(np.asarray(seed, dtype=np.int64).reshape(-1)).view(np.uint64)
+    return readings_kernel(
+        pts, seeds, np.ascontiguousarray(robots, dtype=np.int64).reshape(-1).view(np.uint64),
+        periods.view(np.uint64), signal_constants(p), gas_road, _walls(walls), road,
+        parallel_for(n))
+
+
+def roadway_inputs(points: NDArray[np.float64], p: SignalParams, fields: SignalFields | None
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """What the roadway models take from the scenario's solved fields at ``points`` (N, 2):
+    the gas concentration (N,) of the roadway gas model and the roadway distances (N,) of the
+    roadway call model, each (0,) when its model is another."""
     gas_road = _NO_WALLS
     if p.gas.model == 'roadway':
         if fields is None or fields.gas is None:
             msg = "the roadway gas model needs the scenario's solved fields"
             raise SimError(msg)
-        gas_road = np.ascontiguousarray(fields.gas_at(pts), dtype=np.float64)
-    seeds = key_array(int(seed)) if isinstance(seed, int | np.integer) else \
-        np.ascontiguousarray(np.asarray(seed, dtype=np.int64).reshape(-1)).view(np.uint64)
-    return _sample_kernel(
-        pts, seeds, np.ascontiguousarray(robots, dtype=np.int64).reshape(-1).view(
-            np.uint64), periods.view(np.uint64), _SIGNAL_NOISE, *_emission_odds(p),
-        gas_road, _plume_params(p), p.gas.noise_ratio, p.rf.power_d0, p.rf.loss_rate, p.rf.d0,
-        _walls(walls), p.rf.wall_loss, p.rf.shadowing_std, p.rf.sensitivity,
-        p.call.source_energy, p.call.decay, p.call.min_distance, p.call.wall_factor,
-        _road(pts, p, fields), p.call.detour_limit, p.call.noise_std, parallel_for(n))
+        gas_road = np.ascontiguousarray(fields.gas_at(points), dtype=np.float64)
+    return gas_road, _road(points, p, fields)
+
+
+@functools.lru_cache(maxsize=64)
+def signal_constants(p: SignalParams) -> tuple[Any, ...]:
+    """The scenario's signal parameters as :func:`readings_kernel` takes them: the noise
+    streams, the odds of an emission, the plume's parameters and the models' constants."""
+    return (_SIGNAL_NOISE, *_emission_odds(p), _plume_params(p), p.gas.noise_ratio,
+            p.rf.power_d0, p.rf.loss_rate, p.rf.d0, p.rf.wall_loss, p.rf.shadowing_std,
+            p.rf.sensitivity, p.call.source_energy, p.call.decay, p.call.min_distance,
+            p.call.wall_factor, p.call.detour_limit, p.call.noise_std)
+
+
+@njit(cache=True)
+def readings_kernel(points: NDArray[np.float64], seed: NDArray[np.uint64],  # type: ignore[no-untyped-def]
+                    robots: NDArray[np.uint64], periods: NDArray[np.uint64], constants,
+                    gas_road: NDArray[np.float64], walls: NDArray[np.float64],
+                    road: NDArray[np.float64], parallel: bool) -> NDArray[np.float64]:
+    """:func:`sample_readings` compiled: the readings (N, 3) of ``robots`` at ``points`` in
+    sampling ``periods`` (keys as :func:`_sample_kernel`'s), ``constants`` the scenario's
+    (:func:`signal_constants`), ``gas_road`` and ``road`` the roadway models' inputs
+    (:func:`roadway_inputs`), ``walls`` the walls crossed to the source ((0,): none)."""
+    (streams, rf_odds, call_odds, plume, noise_ratio, power_d0, loss_rate, d0, wall_loss,
+     shadowing_std, sensitivity, source_energy, decay, min_distance, wall_factor,
+     detour_limit, noise_std) = constants
+    return _sample_kernel(points, seed, robots, periods, streams, rf_odds, call_odds,
+                          gas_road, plume, noise_ratio, power_d0, loss_rate, d0, walls,
+                          wall_loss, shadowing_std, sensitivity, source_energy, decay,
+                          min_distance, wall_factor, road, detour_limit, noise_std, parallel)
+
+
+@njit(cache=True)
+def world_readings(grid, signals, truth, seed, robots, period, step,  # type: ignore[no-untyped-def]
+                   gas_road, road):
+    """The world's readings of a sampling step (``World.readings``): every robot's at its
+    true position (``truth`` (N, 3)), the walls between it and the source counted where the
+    models need them, and which readings arrived (sensor dropout: robot i's keyed draw of the
+    step, ``step``, below the dropout's probability loses it). ``grid``: the map's
+    ``kernel_args``; ``signals``: (constants (:func:`signal_constants`), source (2,), whether
+    the walls count, dropout probability, dropout stream, parallel); ``period``: (1,) the
+    sampling period. Returns (readings (N, 3), arrived (N,))."""
+    constants, source, count_walls, dropout, stream, parallel = signals
+    n = truth.shape[0]
+    points = np.ascontiguousarray(truth[:, :2])
+    walls = np.zeros(0)
+    if count_walls:
+        end = np.empty((n, 2))
+        end[:, 0], end[:, 1] = source[0], source[1]
+        walls = walls_crossed_kernel(grid[0], grid[1], grid[2], grid[3], points,
+                                     end).astype(np.float64)
+    readings = readings_kernel(points, seed, robots, period, constants, gas_road, walls, road,
+                               parallel)
+    ok = np.ones(n, dtype=np.bool_)
+    if dropout > 0:
+        for i in range(n):
+            ok[i] = unit_of(key_of(seed[i % len(seed)], robots[i], step, stream),
+                            np.uint64(0)) >= dropout
+    return readings, ok
 
 
 @njit(cache=True, error_model='numpy')

@@ -26,14 +26,14 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_pso_apf.compiled import MOTION_FACTOR, parallel_for
 from swarm_pso_apf.geometry import SENSOR_ANGLES
-from swarm_pso_apf.keyed_random import Stream, key_array, uniform
+from swarm_pso_apf.keyed_random import Stream, key_array
 from swarm_pso_apf.motion import Body
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.world.kernels import first_within, world_advance, world_deliver, world_rays
 from swarm_sim.world.robots import TOLERANCE, Contacts
-from swarm_sim.world.signals import sample_readings, walls_crossed
+from swarm_sim.world.signals import roadway_inputs, signal_constants, world_readings
 from swarm_sim.world.timing import Phases
 
 __all__ = ['Faults', 'Observation', 'RunResult', 'World']
@@ -140,6 +140,7 @@ class KernelConstants(NamedTuple):
     motion: tuple[Any, ...]  # dt, tolerance, axle, odometry stream, its noise, the two parallels
     body: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]  # r, v, omega
     target: tuple[float, float, float]  # x, y, capture radius
+    signals: tuple[Any, ...]  # the models' constants, source, walls, dropout, its stream, parallel
 
 
 @dataclass
@@ -248,7 +249,12 @@ class World:
             motion=(float(s.run.dt), TOLERANCE, float(s.robots.axle_length), _ODOMETRY,
                     float(s.robots.odometry_noise), self._parallel,
                     parallel_for(n, MOTION_FACTOR)),
-            body=(self.body.radius, self.body.v_max, self.body.omega_max), target=self._target)
+            body=(self.body.radius, self.body.v_max, self.body.omega_max), target=self._target,
+            signals=(signal_constants(s.signals), np.asarray(s.signals.target, dtype=np.float64),
+                     s.signals.rf.wall_loss > 0 or s.signals.call.wall_factor < 1,
+                     float(self.faults.sensor_dropout), np.uint64(Stream.SENSOR_DROPOUT),
+                     self._parallel))
+        self._period_array = np.zeros(1, dtype=np.uint64)
         self._check_found()
         self._apply_kills()
 
@@ -446,19 +452,25 @@ class World:
     # --- parts of the step ------------------------------------------------------------------
 
     def _sample(self, k: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        s = self.scenario
-        ok = np.ones(self.n, dtype=bool)
+        c = self.kernel_constants
         with self.phases('signals'):
-            period = k // self.samples_every
-            walls = None
-            if s.signals.rf.wall_loss > 0 or s.signals.call.wall_factor < 1:
-                walls = walls_crossed(s.grid, self.truth[:, :2], s.signals.target)
-            readings = sample_readings(self.truth[:, :2], self.ids, period, self._seed_arg(),
-                                       s.signals, walls, s.fields)
-            if self.faults.sensor_dropout > 0:
-                u = uniform(self._seed_arg(), self.ids, k, Stream.SENSOR_DROPOUT)[:, 0]
-                ok = u >= self.faults.sensor_dropout
-        return readings, ok
+            gas_road, road = self.roadway_inputs()
+            return world_readings(  # type: ignore[no-any-return]
+                c.grid, c.signals, self.truth, self.seed_keys, self._robot_keys,
+                self.period_key(k), np.uint64(k), gas_road, road)
+
+    def roadway_inputs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """What the roadway signal models take from the scenario's solved fields at the robots'
+        true positions (:func:`swarm_sim.world.signals.roadway_inputs`; (0,) each for the
+        other models)."""
+        s = self.scenario
+        return roadway_inputs(np.ascontiguousarray(self.truth[:, :2]), s.signals, s.fields)
+
+    def period_key(self, k: int) -> NDArray[np.uint64]:
+        """The sampling period of step ``k`` as the signal kernels' keys take it (one array,
+        rewritten: it is not kept)."""
+        self._period_array[0] = k // self.samples_every
+        return self._period_array
 
     def _deliver(self, senders: NDArray[np.int64], origin: NDArray[np.float64]
                  ) -> NDArray[np.intp]:
@@ -507,7 +519,3 @@ class World:
         """The step as the kernels' keys take it (one array, rewritten: it is not kept)."""
         self._step_array[0] = step
         return self._step_array
-
-    def _seed_arg(self) -> int | NDArray[np.int64]:
-        """The seed of the draws: the run's, or each robot's run's."""
-        return self.seed if len(self.seeds) == 1 else self.robot_seeds
