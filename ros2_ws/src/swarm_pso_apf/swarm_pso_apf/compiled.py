@@ -23,6 +23,13 @@ __all__ = ['MOTION_FACTOR', 'PARALLEL_MIN', 'parallel_for', 'twins']
 
 F = TypeVar('F', bound=Callable[..., Any])
 
+# numba's threading layer loaded now, before any kernel that calls a parallel twin is: such a
+# kernel, loaded from the cache in a process that had not loaded the layer (no parallel twin
+# called from Python yet, and parallel_for never asked numba for its threads), calls a null
+# function, even on its serial branch (found: keyed_random.normal of three robots as the
+# first thing a process computes died of a segmentation fault).
+numba.get_num_threads()
+
 #: The smallest swarm whose kernels run on all cores.
 PARALLEL_MIN = 100
 
