@@ -9,7 +9,7 @@ import numpy as np
 from numba import njit
 from swarm_fusion.fusion import Election, elect_from_pairs
 from swarm_pso_apf.geometry import hypot_against
-from swarm_sim.world.kernels import move_coupled_serial, move_kernel
+from swarm_sim.world.kernels import _arc, _arc_step, move_coupled_serial, move_kernel
 from swarm_sim.world.maps import grid_from_rows
 from swarm_sim.world.robots import move_robots
 from swarm_sim.world.spatial import near_pairs, pairs_between
@@ -152,3 +152,22 @@ def test_hypot_against_compares_as_the_hypot() -> None:
         d = hypot_against(dx, dy, limit)
         assert (d < limit, d <= limit, d > limit, d >= limit) == \
             (h < limit, h <= limit, h > limit, h >= limit)
+
+
+def test_substeps_reusing_the_last_arcs_trigonometry_give_the_same_poses() -> None:
+    # A robot's substeps reuse the sine and cosine of the end of the arc before where the
+    # wrap left the heading as it was: every pose must be the one the arc from scratch gives,
+    # across the wrap at +-pi, through headings of +0 and -0, and for straight lines.
+    rng = np.random.default_rng(12)
+    starts = [math.pi - 1e-3, -math.pi + 1e-3, 0.0, -0.0, 1e-300, *rng.uniform(-4, 4, 300)]
+    for th0 in starts:
+        for w in (2.0, -2.0, 0.0, 1e-12, float(rng.uniform(-3, 3))):
+            plain = reused = (1.0, 2.0, th0)
+            known, s, c = math.nan, 0.0, 0.0
+            for _ in range(16):
+                plain = _arc(*plain, 0.8, w, 0.1 / 16)
+                *pose, known, s, c = _arc_step(*reused, 0.8, w, 0.1 / 16, known, s, c)
+                reused = tuple(pose)
+                assert np.array_equal(np.array(plain), np.array(reused)), (th0, w)
+                assert [math.copysign(1.0, p) for p in plain] == \
+                    [math.copysign(1.0, p) for p in reused]

@@ -19,7 +19,7 @@ from typing import Any, TypeVar, cast
 import numba
 from numba import njit
 
-__all__ = ['MOTION_FACTOR', 'PARALLEL_MIN', 'parallel_for', 'twins']
+__all__ = ['MOTION_FACTOR', 'PARALLEL_DRAWS', 'PARALLEL_MIN', 'parallel_for', 'twins']
 
 F = TypeVar('F', bound=Callable[..., Any])
 
@@ -39,6 +39,13 @@ PARALLEL_MIN = 100
 #: (measured on two cores: 100 robots 2.5x slower on both than on one, 300 even, 1,000 1.35x
 #: faster).
 MOTION_FACTOR = 5
+
+
+#: A kernel of keyed draws (:mod:`swarm_pso_apf.keyed_random`) takes its parallel twins only for
+#: this many draws or more, whatever its caller's swarm: a draw costs tens of nanoseconds, the
+#: threads microseconds (measured on two cores: 200 normal draws 1.3x slower on both than on
+#: one, 600 1.1x faster).
+PARALLEL_DRAWS = 500
 
 
 def twins(fn: F) -> tuple[F, F]:

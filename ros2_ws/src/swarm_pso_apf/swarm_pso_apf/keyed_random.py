@@ -20,7 +20,7 @@ from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
 from swarm_fusion.numpy_math import log_into
 
-from swarm_pso_apf.compiled import parallel_for, twins
+from swarm_pso_apf.compiled import PARALLEL_DRAWS, parallel_for, twins
 
 __all__ = ['SOURCE', 'Stream', 'key_array', 'key_of', 'normal', 'normal_kernel',
            'normal_picked_kernel', 'normal_streams',
@@ -256,8 +256,11 @@ def normal_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
     """Standard normal draws (S K, n), rows as :func:`_uniform`'s: Box-Muller on the draws
     0..2n-1 of each key (compiled kernels call it; ``parallel``: on all cores). The logarithm
     is numpy's own loop (:mod:`swarm_fusion.numpy_math`): every published run was made with
-    numpy's, which rounds differently from the C library's in a few cases in a thousand."""
+    numpy's, which rounds differently from the C library's in a few cases in a thousand. Few
+    draws (below :data:`~swarm_pso_apf.compiled.PARALLEL_DRAWS`) stay on one core."""
     index = np.arange(2 * n).astype(np.uint64)
+    parallel = parallel and len(streams) * max(len(seed), len(robot), len(step)) * n >= \
+        PARALLEL_DRAWS
     if parallel:
         u = _uniform_parallel(seed, robot, step, streams, index)
     else:
@@ -277,7 +280,9 @@ def normal_picked_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
     """(P,) the draws ``normal_kernel(seed, robot, step, [stream], n)[rows[p], cols[p]]``
     alone, without the others of their rows: the same numbers (each draw is a function of its
     key and index; the logarithm is numpy's loop, each element on its own), for a model that
-    needs a few draws of many (the ray noise of the rays that return)."""
+    needs a few draws of many (the ray noise of the rays that return). Few draws (below
+    :data:`~swarm_pso_apf.compiled.PARALLEL_DRAWS`) stay on one core."""
+    parallel = parallel and len(rows) >= PARALLEL_DRAWS
     if parallel:
         u1, u2 = _picked_uniforms_parallel(seed, robot, step, stream, n, rows, cols)
     else:

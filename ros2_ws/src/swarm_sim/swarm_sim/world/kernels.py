@@ -261,12 +261,31 @@ def cast_rays_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
 def _arc(x: float, y: float, th: float, v: float, w: float, tau: float
          ) -> tuple[float, float, float]:
     """Eq. 1 integrated exactly for constant (v, w) over tau: an arc, or a line."""
+    return _arc_step(x, y, th, v, w, tau, math.nan, 0.0, 0.0)[:3]
+
+
+@njit(cache=True)
+def _arc_step(x: float, y: float, th: float, v: float, w: float, tau: float, known: float,
+              sin_known: float, cos_known: float
+              ) -> tuple[float, float, float, float, float, float]:
+    """:func:`_arc`, with the sine and cosine of the angle ``known`` given (NaN: none): a
+    robot's substeps follow one another, and where the wrap left the heading as it was, the
+    arc's start is the end of the one before, whose sine and cosine are known (the same
+    numbers, half the trigonometry). Returns the pose, and the arc's end angle (unwrapped)
+    with its sine and cosine."""
     dth = w * tau
     if abs(dth) < 1e-9:
         mid = th + 0.5 * dth
-        return x + v * tau * math.cos(mid), y + v * tau * math.sin(mid), _wrap(th + dth)
-    return (x + (math.sin(th + dth) - math.sin(th)) * v / w,
-            y + (math.cos(th) - math.cos(th + dth)) * v / w, _wrap(th + dth))
+        return (x + v * tau * math.cos(mid), y + v * tau * math.sin(mid), _wrap(th + dth),
+                known, sin_known, cos_known)
+    if th == known and math.copysign(1.0, th) == math.copysign(1.0, known):  # +-0 apart
+        sin_th, cos_th = sin_known, cos_known
+    else:
+        sin_th, cos_th = math.sin(th), math.cos(th)
+    end = th + dth
+    sin_end, cos_end = math.sin(end), math.cos(end)
+    return (x + (sin_end - sin_th) * v / w, y + (cos_th - cos_end) * v / w, _wrap(end), end,
+            sin_end, cos_end)
 
 
 @njit(cache=True)
@@ -291,8 +310,11 @@ def _move_free(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
     place (see :func:`_move_coupled`)."""
     for q in prange(len(robots)):
         i = robots[q]
+        known, sin_known, cos_known = math.nan, 0.0, 0.0
         for _ in range(substeps):
-            x, y, th = _arc(current[i, 0], current[i, 1], current[i, 2], v[i], omega[i], tau)
+            x, y, th, known, sin_known, cos_known = _arc_step(
+                current[i, 0], current[i, 1], current[i, 2], v[i], omega[i], tau, known,
+                sin_known, cos_known)
             if near_wall[i] and _touches(occ, ox, oy, res, x, y, radii[i], radii[i]):
                 wall[i] = True
                 break
@@ -319,6 +341,8 @@ def _move_coupled(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
     candidate = current.copy()
     stop = np.zeros(len(current), dtype=np.bool_)
     blame = np.zeros(len(current), dtype=np.bool_)
+    known = np.full(len(current), math.nan)  # each robot's last arc end, its sine, cosine
+    sin_known, cos_known = np.zeros(len(current)), np.zeros(len(current))
     for _ in range(substeps):
         still = False
         for q in range(m):
@@ -329,8 +353,10 @@ def _move_coupled(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
             i = robots[q]
             stop[i] = False
             if moving[i]:
-                candidate[i, 0], candidate[i, 1], candidate[i, 2] = _arc(
-                    current[i, 0], current[i, 1], current[i, 2], v[i], omega[i], tau)
+                (candidate[i, 0], candidate[i, 1], candidate[i, 2], known[i], sin_known[i],
+                 cos_known[i]) = _arc_step(current[i, 0], current[i, 1], current[i, 2], v[i],
+                                           omega[i], tau, known[i], sin_known[i],
+                                           cos_known[i])
                 if near_wall[i] and _touches(occ, ox, oy, res, candidate[i, 0],
                                              candidate[i, 1], radii[i], radii[i]):
                     stop[i] = True
