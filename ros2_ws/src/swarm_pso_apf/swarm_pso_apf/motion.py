@@ -257,7 +257,13 @@ _B: TypeAlias = NDArray[np.bool_]
 
 @njit(cache=True)
 def _unit_one(x: float, y: float) -> tuple[float, float]:
-    n = max(math.hypot(x, y), 1e-12)
+    return _unit_of_length(x, y, math.hypot(x, y))
+
+
+@njit(cache=True)
+def _unit_of_length(x: float, y: float, length: float) -> tuple[float, float]:
+    """:func:`_unit_one` of (x, y) whose hypot, ``length``, is known."""
+    n = max(length, 1e-12)
     return x / n, y / n
 
 
@@ -332,23 +338,28 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
         x, y, heading = pose[i, 0], pose[i, 1], pose[i, 2]
         r = ranges[i]
         # 1. The temporary target x' (section 4.4).
+        gap = math.nan  # the distance to x' while it stays where it was (else found below)
         if not has_goal:
             is_blind = blind[i] and search != 1  # the random walk ignores the signals
             if is_blind and not was_blind[i]:
                 spiral_centre[i, 0], spiral_centre[i, 1], spiral_angle[i] = x, y, 0.0
             angle = spiral_angle[i]
-            radius = spiral_spacing * angle / (2.0 * math.pi)
-            px = spiral_centre[i, 0] + radius * math.cos(angle)
-            py = spiral_centre[i, 1] + radius * math.sin(angle)
-            # Advance along the spiral at about v_max, but wait for a robot the walls hold back.
-            if is_blind and math.hypot(px - x, py - y) < 1.0:
-                angle = angle + v_max[i] * dt / max(radius, 0.5 * spiral_spacing)
+            px = py = 0.0  # the spiral's point: a blind robot's target
+            if is_blind:
                 radius = spiral_spacing * angle / (2.0 * math.pi)
                 px = spiral_centre[i, 0] + radius * math.cos(angle)
                 py = spiral_centre[i, 1] + radius * math.sin(angle)
+                # Advance along the spiral at about v_max, but wait for a robot the walls
+                # hold back.
+                if math.hypot(px - x, py - y) < 1.0:
+                    angle = angle + v_max[i] * dt / max(radius, 0.5 * spiral_spacing)
+                    radius = spiral_spacing * angle / (2.0 * math.pi)
+                    px = spiral_centre[i, 0] + radius * math.cos(angle)
+                    py = spiral_centre[i, 1] + radius * math.sin(angle)
             spiral_angle[i] = angle
             was_blind[i] = is_blind
-            reached = math.hypot(target[i, 0] - x, target[i, 1] - y) < reach
+            gap = math.hypot(target[i, 0] - x, target[i, 1] - y)
+            reached = gap < reach
             changed = (math.isnan(last_best[i, 0]) or math.isnan(last_best[i, 1])
                        or abs(neighbourhood_best[i, 0] - last_best[i, 0]) > 1e-9
                        or abs(neighbourhood_best[i, 1] - last_best[i, 1]) > 1e-9)
@@ -377,12 +388,16 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
                 velocity[i, 0] = velocity[i, 1] = 0.0
                 target[i, 0], target[i, 1] = px, py
             since[i] = 0 if iterate or is_blind else since[i] + 1
+            if iterate or is_blind:
+                gap = math.nan
         else:
             target[i, 0], target[i, 1] = goal[i, 0], goal[i, 1]
         # This control step's expected position: one step of at most v_max dt towards x'.
         gx, gy = target[i, 0] - x, target[i, 1] - y
-        reach_now = min(math.hypot(gx, gy), v_max[i] * dt)
-        ux, uy = _unit_one(gx, gy)
+        if math.isnan(gap):  # x' moved (or the distance to it is NaN: the same NaN again)
+            gap = math.hypot(gx, gy)
+        reach_now = min(gap, v_max[i] * dt)
+        ux, uy = _unit_of_length(gx, gy, gap)
         ex, ey = x + ux * reach_now, y + uy * reach_now
         # 2. Eq. 19: attraction to the expected position plus the rays' repulsion.
         ax, ay = attraction_one(ex, ey, x, y, attraction_gain, dt)
@@ -390,7 +405,7 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
             repel[i, 0], repel[i, 1] = repulsion_one(r, heading, sensor_range, repulsion_gain)
         fx, fy = ax + repel[i, 0], ay + repel[i, 1]
         # 3. Local minima: judge progress towards the attractor over a window.
-        to_attr[i] = math.hypot(target[i, 0] - x, target[i, 1] - y)
+        to_attr[i] = gap
         attracted = math.hypot(ax, ay) > min_force
         count = window_count[i] + 1
         if window_count[i] == 0:
