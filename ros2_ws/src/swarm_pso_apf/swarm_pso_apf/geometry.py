@@ -50,8 +50,7 @@ def hypot_against(dx: float, dy: float, limit: float) -> float:
     Where dx * dx + dy * dy is below limit * limit, or above it, by far more than their rounding
     (a relative 1e-9), the distance is surely below or above ``limit``, and 0.0 or inf stand
     for it; otherwise (near the limit, a NaN, a limit whose square is not a normal number) it
-    is the hypot itself. Only for comparisons: the value is not the
-    distance."""
+    is the hypot itself. Only for comparisons: the value is not the distance."""
     squared = dx * dx + dy * dy
     bound = limit * limit
     if 1e-290 < bound < 1e290:

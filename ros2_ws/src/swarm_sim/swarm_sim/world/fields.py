@@ -198,7 +198,7 @@ def expected_fields(grid: OccupancyMap, p: SignalParams, fields: SignalFields | 
     centres = grid.cell_centres().reshape(-1, 2)
     shape = grid.shape
     walls = None
-    if p.rf.wall_loss > 0 or p.call.wall_factor < 1:
+    if p.counts_walls:
         walls = walls_crossed(grid, centres, p.target)
     gas = np.where(grid.occupied, 0.0, gas_expected(centres, p, fields).reshape(shape))
     zero = np.zeros(shape)

@@ -219,6 +219,12 @@ class SignalParams:
             msg = 'signals.gas.model: roadway needs a signals.ventilation (intakes, returns)'
             raise SimError(msg)
 
+    @property
+    def counts_walls(self) -> bool:
+        """Whether a reading depends on the walls between the robot and the source (the RF's
+        wall loss or the call's wall factor)."""
+        return self.rf.wall_loss > 0 or self.call.wall_factor < 1
+
 
 def gas_expected(points: NDArray[np.float64], p: SignalParams,
                  fields: SignalFields | None = None) -> NDArray[np.float64]:

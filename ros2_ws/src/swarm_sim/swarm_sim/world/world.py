@@ -251,7 +251,7 @@ class World:
                     parallel_for(n, MOTION_FACTOR)),
             body=(self.body.radius, self.body.v_max, self.body.omega_max), target=self._target,
             signals=(signal_constants(s.signals), np.asarray(s.signals.target, dtype=np.float64),
-                     s.signals.rf.wall_loss > 0 or s.signals.call.wall_factor < 1,
+                     s.signals.counts_walls,
                      float(self.faults.sensor_dropout), np.uint64(Stream.SENSOR_DROPOUT),
                      self._parallel))
         self._period_array = np.zeros(1, dtype=np.uint64)
