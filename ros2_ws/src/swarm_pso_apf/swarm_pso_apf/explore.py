@@ -36,8 +36,11 @@ after each goal. Without a significant slope, near a sink, or once the bounds co
 to less than ``climb_area``, it covers. The way to every goal is planned on the map
 (:mod:`swarm_pso_apf.planner`); the potential field does the rest.
 
-Pure numpy and scipy, with a robot axis on every array; the per-robot searches run one robot at
-a time (a Dijkstra each), so a node calls it with one robot and the batch engine with all.
+One compiled kernel (:func:`explore_kernel`) with a robot axis on every array, the per-robot
+searches one robot at a time (a Dijkstra each, :mod:`swarm_pso_apf.planner`): the controller
+node calls it with one robot (through :func:`explore_step`), the batch engine's compiled step
+with all. Only the least-squares fit of the gas's slope (:func:`gas_slope`, numpy's linear
+algebra) is called back in Python, once per goal a climbing robot chooses.
 """
 
 from __future__ import annotations
@@ -49,11 +52,21 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from swarm_pso_apf.motion import MotionParams
-from swarm_pso_apf.planner import FreeGrid, distance_field, nearest_field, waypoint
+from numba import njit, objmode
 
-__all__ = ['Climb', 'Coverage', 'ExploreState', 'explore_on_map', 'explore_step',
-           'gas_slope', 'initial_explore', 'planning_grid', 'rule_out']
+from swarm_pso_apf.motion import MotionParams
+from swarm_pso_apf.planner import (
+    FreeGrid,
+    cell_kernel,
+    dijkstra_kernel,
+    field_kernel,
+    nearest_kernel,
+    waypoint_kernel,
+)
+
+__all__ = ['Climb', 'Coverage', 'ExploreMap', 'ExploreState', 'explore_kernel', 'explore_on_map',
+           'explore_settings', 'explore_step', 'gas_slope', 'initial_explore', 'planning_grid',
+           'rule_out']
 
 
 def planning_grid(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
@@ -101,26 +114,12 @@ class Coverage:
 
     def near(self, points: NDArray[np.float64], radius: float) -> NDArray[np.bool_]:
         """(C,) cells whose centre is within ``radius`` of any of ``points`` (P, 2)."""
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         out = np.zeros(len(self.centres), dtype=bool)
-        lookup = self.__dict__.get('_lookup')
-        if lookup is None:  # grid position -> cell number (-1: no cell there)
-            lookup = np.full(self.shape[0] * self.shape[1], -1, dtype=np.int64)
-            lookup[self.index] = np.arange(len(self.index))
-            object.__setattr__(self, '_lookup', lookup)
-        rows, cols = self.shape
-        reach = math.ceil(radius / self.cell) + 1
-        for p in pts[np.all(np.isfinite(pts), axis=1)]:
-            # Only the cells of the square round p can be within the radius.
-            c = math.floor((p[0] - self.origin[0]) / self.cell)
-            r = math.floor((p[1] - self.origin[1]) / self.cell)
-            cc = np.arange(max(c - reach, 0), min(c + reach + 1, cols))
-            rr = np.arange(max(r - reach, 0), min(r + reach + 1, rows))
-            if not len(cc) or not len(rr):
-                continue
-            k = lookup[(rr[:, None] * cols + cc[None, :]).ravel()]
-            k = k[k >= 0]
-            out[k[np.hypot(*(self.centres[k] - p).T) <= radius]] = True
+        emap = ExploreMap.of([FreeGrid(np.ones((1, 1), dtype=bool), self.origin, self.cell)],
+                             self)
+        for p in np.asarray(points, dtype=np.float64).reshape(-1, 2):
+            _cover_near(out, emap.centres, emap.lookup, emap.shape, emap.cover_frame,
+                        float(p[0]), float(p[1]), float(radius))
         return out
 
 
@@ -175,7 +174,7 @@ class ExploreState:
     goal: NDArray[np.float64]  # (N, 2) its current goal (m); NaN: none yet
     since: NDArray[np.int64]  # (N,) control steps since the goal was chosen
     others: NDArray[np.float64]  # (N, N_ids, 2) last known position of every other robot
-    fields: tuple[NDArray[np.float64] | None, ...]  # per robot, the distance field to its goal
+    field: NDArray[np.float64]  # (N, H * W) the distance field to its goal (inf: none yet)
     goals_chosen: NDArray[np.int64]  # (N,) goals chosen so far
     closest: NDArray[np.float64]  # (N,) the least distance to the goal along its path so far
     stalled: NDArray[np.int64]  # (N,) control steps since that distance last shrank
@@ -185,29 +184,69 @@ class ExploreState:
     sample_next: NDArray[np.int64]  # (N,) where the next one goes (a ring)
     sinks: NDArray[np.float64]  # (N, SINKS, 2) where the slope led into rock (a ring; NaN)
     sink_next: NDArray[np.int64]  # (N,) where the next one goes
+    goal_cell: NDArray[np.int64]  # (N,) the coverage cell nearest the goal (-1: no goal)
 
 
-def initial_explore(coverage: Coverage, n: int, ids: int) -> ExploreState:
-    """Nothing covered, no goal, no bound; ``ids``: how many robot ids can be heard of."""
+#: The fields of :class:`ExploreState` in the order :func:`explore_kernel` takes them.
+EXPLORE_FIELDS = ('covered', 'goal', 'since', 'others', 'field', 'goals_chosen', 'closest',
+                  'stalled', 'ruled_out', 'climbing', 'samples', 'sample_next', 'sinks',
+                  'sink_next', 'goal_cell')
+
+
+def initial_explore(coverage: Coverage, n: int, ids: int, cells: int = 0) -> ExploreState:
+    """Nothing covered, no goal, no bound; ``ids``: how many robot ids can be heard of;
+    ``cells``: the planning grid's cells (the fields are made at the first step otherwise)."""
     c = len(coverage.centres)
     return ExploreState(np.zeros((n, c), dtype=bool), np.full((n, 2), np.nan),
                         np.zeros(n, dtype=np.int64), np.full((n, ids, 2), np.nan),
-                        tuple(None for _ in range(n)), np.zeros(n, dtype=np.int64),
+                        np.full((n, cells), np.inf), np.zeros(n, dtype=np.int64),
                         np.full(n, np.inf), np.zeros(n, dtype=np.int64),
                         np.zeros((n, c), dtype=np.int64), np.zeros(n, dtype=bool),
                         np.full((n, SAMPLES, 4), np.nan), np.zeros(n, dtype=np.int64),
-                        np.full((n, SINKS, 2), np.nan), np.zeros(n, dtype=np.int64))
+                        np.full((n, SINKS, 2), np.nan), np.zeros(n, dtype=np.int64),
+                        np.full(n, -1, dtype=np.int64))
+
+
+@njit(cache=True)
+def _rule_out_one(counts: NDArray[np.int64], centres: NDArray[np.float64], x: float, y: float,
+                  bound: float, slack: float) -> None:
+    """One bound taken at (x, y) added to one robot's ``counts`` (C,), in place."""
+    if math.isfinite(bound) and bound > 0 and math.isfinite(x) and math.isfinite(y):
+        limit = bound + slack
+        for k in range(len(centres)):
+            if math.hypot(centres[k, 0] - x, centres[k, 1] - y) > limit:
+                counts[k] += 1
 
 
 def rule_out(ruled_out: NDArray[np.int64], coverage: Coverage, at: NDArray[np.float64],
              bound: NDArray[np.float64], slack: float) -> NDArray[np.int64]:
     """One robot's counts (C,) with the bounds ``bound`` (B,) taken at ``at`` (B, 2) added: a
     cell counts one more for each bound its centre lies farther than bound + slack from."""
-    out = ruled_out.copy()
-    for p, r in zip(np.asarray(at).reshape(-1, 2), np.asarray(bound).reshape(-1), strict=True):
-        if np.isfinite(r) and r > 0 and np.all(np.isfinite(p)):
-            out += np.hypot(*(coverage.centres - p).T) > r + slack
+    out = np.array(ruled_out, dtype=np.int64)
+    for p, r in zip(np.asarray(at, dtype=np.float64).reshape(-1, 2),
+                    np.asarray(bound, dtype=np.float64).reshape(-1), strict=True):
+        _rule_out_one(out, coverage.centres, float(p[0]), float(p[1]), float(r), slack)
     return out
+
+
+@njit(cache=True)
+def _cover_near(covered: NDArray[np.bool_], centres: NDArray[np.float64],
+                lookup: NDArray[np.int64], shape: tuple[int, int], frame: NDArray[np.float64],
+                x: float, y: float, radius: float) -> None:
+    """Mark the cells (of one robot's ``covered``, (C,)) whose centre is within ``radius`` of
+    (x, y); ``frame`` is the coverage grid's (origin x, origin y, cell)."""
+    if not (math.isfinite(x) and math.isfinite(y)):
+        return
+    rows, cols = shape
+    reach = math.ceil(radius / frame[2]) + 1
+    # Only the cells of the square round the point can be within the radius.
+    c = math.floor((x - frame[0]) / frame[2])
+    r = math.floor((y - frame[1]) / frame[2])
+    for rr in range(max(r - reach, 0), min(r + reach + 1, rows)):
+        for cc in range(max(c - reach, 0), min(c + reach + 1, cols)):
+            k = lookup[rr * cols + cc]
+            if k >= 0 and math.hypot(centres[k, 0] - x, centres[k, 1] - y) <= radius:
+                covered[k] = True
 
 
 def explore_on_map(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
@@ -220,45 +259,288 @@ def explore_on_map(free: NDArray[np.bool_], origin: tuple[float, float], resolut
     by_size = {float(r): planning_grid(free, origin, resolution, float(r))
                for r in sorted({float(r) for r in radii})}
     coverage = Coverage.of(FreeGrid(free, origin, resolution), cell)
-    return ([by_size[float(r)] for r in radii], coverage,
-            initial_explore(coverage, len(radii), ids))
+    grids = [by_size[float(r)] for r in radii]
+    return grids, coverage, initial_explore(coverage, len(radii), ids, grids[0].free.size)
 
 
-def _choose(grid: FreeGrid, coverage: Coverage, open_: NDArray[np.bool_],
-            position: NDArray[np.float64], others: NDArray[np.float64],
-            evidence: NDArray[np.float64] | None, p: MotionParams) -> NDArray[np.float64]:
-    """The next goal of one robot among the cells ``open_`` (C,): the uncovered ones the fewest
-    bounds rule out (see the module docstring)."""
+@dataclass(frozen=True)
+class ExploreMap:
+    """The map as :func:`explore_kernel` takes it: each robot's planning grid (stacked, the
+    robots of one size sharing theirs) and the coverage cells."""
+
+    free: NDArray[np.bool_]  # (G, H, W) the planning grids
+    grid_of: NDArray[np.int64]  # (N,) each robot's grid
+    frame: NDArray[np.float64]  # (5,) FreeGrid.frame of them all
+    centres: NDArray[np.float64]  # (C, 2) the coverage cells' centres (m)
+    lookup: NDArray[np.int64]  # (rows * cols,) coverage grid position -> cell (-1: none)
+    shape: tuple[int, int]  # (rows, cols) of the coverage grid
+    cover_frame: NDArray[np.float64]  # (3,) coverage grid's origin (m) and cell (m)
+    planned_cell: NDArray[np.int64]  # (C,) the planning grid's cell of each coverage centre
+
+    @classmethod
+    def of(cls, grids: Sequence[FreeGrid], coverage: Coverage) -> ExploreMap:
+        """The kernel's map of the robots' ``grids`` (N,) and the ``coverage``."""
+        distinct: list[FreeGrid] = []
+        grid_of = []
+        for g in grids:
+            k = next((j for j, d in enumerate(distinct) if d is g), -1)
+            if k < 0:
+                distinct.append(g)
+                k = len(distinct) - 1
+            grid_of.append(k)
+        first = distinct[0]
+        if any(g.free.shape != first.free.shape or g.frame.tolist() != first.frame.tolist()
+               for g in distinct):
+            msg = 'the robots\' planning grids must share their shape, origin and resolution'
+            raise ValueError(msg)
+        h, w = first.free.shape
+        res = first.resolution
+        mc = np.clip(np.floor((coverage.centres[:, 0] - first.origin[0]) / res)
+                     .astype(np.int64), 0, w - 1)
+        mr = np.clip(np.floor((coverage.centres[:, 1] - first.origin[1]) / res)
+                     .astype(np.int64), 0, h - 1)
+        rows, cols = coverage.shape
+        lookup = np.full(rows * cols, -1, dtype=np.int64)
+        lookup[coverage.index] = np.arange(len(coverage.index))
+        free = first.free[None] if len(distinct) == 1 else np.stack([g.free for g in distinct])
+        return cls(np.ascontiguousarray(free), np.array(grid_of, dtype=np.int64), first.frame,
+                   np.ascontiguousarray(coverage.centres, dtype=np.float64), lookup,
+                   (int(rows), int(cols)),
+                   np.array([coverage.origin[0], coverage.origin[1], coverage.cell]),
+                   mr * w + mc)
+
+
+def explore_settings(p: MotionParams) -> NDArray[np.float64]:
+    """The exploration's parameters as :func:`explore_kernel` takes them."""
+    return np.array([p.cover_radius, p.bound_slack, p.goal_steps, p.stuck_window,
+                     float(p.use_bounds), p.climb_area, p.goal_reach, p.climb_steps,
+                     p.sink_radius, p.climb_step, p.evidence_weight, p.goal_distance,
+                     p.lookahead])
+
+
+_COVER_RADIUS, _SLACK, _GOAL_STEPS, _STUCK, _USE_BOUNDS, _CLIMB_AREA, _REACH, _CLIMB_STEPS, \
+    _SINK_RADIUS, _CLIMB_STEP, _EVIDENCE, _GOAL_DISTANCE, _LOOKAHEAD = range(13)
+
+
+@njit(cache=True)
+def _first_least(values: NDArray[np.float64]) -> int:
+    """numpy.argmin: the first least value (the first NaN, if any)."""
+    best = 0
+    for k in range(len(values)):
+        if math.isnan(values[k]):
+            return k
+        if values[k] < values[best]:
+            best = k
+    return best
+
+
+@njit(cache=True)
+def _nearest_centre(centres: NDArray[np.float64], x: float, y: float) -> int:
+    """The coverage cell whose centre is nearest (x, y) (numpy.argmin of the distances)."""
+    d = np.empty(len(centres))
+    for k in range(len(centres)):
+        d[k] = math.hypot(centres[k, 0] - x, centres[k, 1] - y)
+    return _first_least(d)
+
+
+@njit(cache=True)
+def _choose(free: NDArray[np.bool_], frame: NDArray[np.float64],
+            centres: NDArray[np.float64], planned_cell: NDArray[np.int64],
+            open_: NDArray[np.bool_], x: float, y: float, mates: NDArray[np.float64],
+            evidence_x: float, evidence_y: float, has_evidence: bool,
+            evidence_weight: float, goal_distance: float) -> tuple[float, float]:
+    """The next goal of one robot at (x, y) among the cells ``open_`` (C,): the uncovered ones
+    the fewest bounds rule out (see the module docstring)."""
+    c_count = len(centres)
     if not open_.any():
-        return position.copy()
-    road = distance_field(grid, position)
-    h, w = grid.free.shape
-    mc = np.clip(np.floor((coverage.centres[:, 0] - grid.origin[0]) / grid.resolution)
-                 .astype(np.int64), 0, w - 1)
-    mr = np.clip(np.floor((coverage.centres[:, 1] - grid.origin[1]) / grid.resolution)
-                 .astype(np.int64), 0, h - 1)
+        return x, y
+    road = np.empty(free.size)
+    field_kernel(free, frame, x, y, road)
     mine = open_.copy()
-    known = others[np.all(np.isfinite(others), axis=1)]
-    if len(known):
+    known = np.empty((len(mates), 2))
+    n_known = 0
+    for k in range(len(mates)):
+        if math.isfinite(mates[k, 0]) and math.isfinite(mates[k, 1]):
+            known[n_known] = mates[k]
+            n_known += 1
+    aliased = False  # no cell of its own: all open cells count (``mine`` is ``open_``)
+    if n_known:
         # The work split by roadway distance: the cells nearer (along the roadways) to this
         # robot than to the last known place of every other robot it has heard of.
-        d_me = road[mr, mc]
-        d_other = nearest_field(grid, known)[mr, mc]
-        mine &= d_me <= d_other
+        other = np.empty(free.size)
+        nearest_kernel(free, frame, known[:n_known], other)
+        for k in range(c_count):
+            mine[k] = mine[k] and road[planned_cell[k]] <= other[planned_cell[k]]
         if not mine.any():
-            mine = open_
-    cost = road[mr, mc]
+            mine[:] = open_
+            aliased = True
     # Goals a stretch away: the robot covers what lies on the way instead of hopping from one
     # neighbouring cell to the next (unless only near cells are left).
-    far = cost >= p.goal_distance
-    if (mine & far & np.isfinite(cost)).any():
-        mine &= far
-    if evidence is not None:
-        cost = cost + p.evidence_weight * np.hypot(*(coverage.centres - evidence).T)
-    cost = np.where(mine & np.isfinite(cost), cost, np.inf)
+    any_far = False
+    for k in range(c_count):
+        d = road[planned_cell[k]]
+        if mine[k] and d >= goal_distance and math.isfinite(d):
+            any_far = True
+            break
+    cost = np.empty(c_count)
+    for k in range(c_count):
+        d = road[planned_cell[k]]
+        if any_far and not d >= goal_distance:
+            mine[k] = False
+        if has_evidence:
+            d = d + evidence_weight * math.hypot(centres[k, 0] - evidence_x,
+                                                 centres[k, 1] - evidence_y)
+        cost[k] = d if mine[k] and math.isfinite(d) else math.inf
     if not np.isfinite(cost).any():
-        cost = np.where(open_, np.hypot(*(coverage.centres - position).T), np.inf)
-    return np.asarray(coverage.centres[int(np.argmin(cost))], dtype=np.float64).copy()
+        for k in range(c_count):
+            # (Where all open cells counted, the far ones only: the open cells were narrowed too.)
+            keep = mine[k] if aliased and any_far else open_[k]
+            cost[k] = math.hypot(centres[k, 0] - x, centres[k, 1] - y) if keep else math.inf
+    k = _first_least(cost)
+    return centres[k, 0], centres[k, 1]
+
+
+@njit(cache=True)
+def _slope_of(samples: NDArray[np.float64], step: int) -> tuple[bool, float, float]:
+    """(found, direction) of the gas's slope from one robot's recent ``samples`` (SAMPLES, 4):
+    :func:`gas_slope` of those of the last ``SAMPLE_AGE`` steps, in ring order."""
+    keep = np.zeros(len(samples), dtype=np.bool_)
+    for k in range(len(samples)):
+        keep[k] = math.isfinite(samples[k, 3]) and samples[k, 3] > step - SAMPLE_AGE
+    recent = samples[keep]
+    with objmode(up='float64[:]'):
+        slope = gas_slope(recent[:, :2], recent[:, 2])
+        up = np.full(2, np.nan) if slope is None else slope
+    return math.isfinite(up[0]), up[0], up[1]
+
+
+@njit(cache=True)
+def explore_kernel(  # type: ignore[no-untyped-def]
+        free, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell,
+        covered, goal, since, others, field, chosen, closest, stalled, ruled_out, climbing,
+        samples, sample_next, sinks, sink_next, goal_cell,
+        position, robot_ids, heard_robot, heard_id, heard_position, evidence, has_evidence,
+        reading_at, own_bound, heard_bound, climb, step, gas, heard_gas, params):
+    """:func:`explore_step` compiled, the state updated in place: the map as
+    :class:`ExploreMap` has it (``free`` ... ``planned_cell``), the state's arrays in the order
+    of :data:`EXPLORE_FIELDS`, this step's inputs as :func:`explore_step` takes them (no
+    bound: +inf; ``climb`` False: no climbing), ``params`` from :func:`explore_settings`.
+    Returns the expected positions (N, 2)."""
+    n = len(position)
+    h, w = free.shape[1], free.shape[2]
+    c_count = len(centres)
+    out = np.empty((n, 2))
+    cover_radius, slack = params[_COVER_RADIUS], params[_SLACK]
+    use_bounds = params[_USE_BOUNDS] != 0.0
+    climb_step = params[_CLIMB_STEP]
+    for b in range(len(heard_robot)):
+        hid = heard_id[b]
+        if 0 <= hid < others.shape[1] and math.isfinite(heard_position[b, 0]) and \
+                math.isfinite(heard_position[b, 1]):
+            others[heard_robot[b], hid] = heard_position[b]
+    since += 1
+    stalled += 1
+    left = np.empty(c_count, dtype=np.bool_)
+    scratch = np.empty(h * w)
+    for i in range(n):
+        grid = free[grid_of[i]]
+        x, y = position[i, 0], position[i, 1]
+        # What it covered itself, and what the robots it heard from did.
+        _cover_near(covered[i], centres, lookup, shape, cover_frame, x, y, cover_radius)
+        for b in range(len(heard_robot)):
+            if heard_robot[b] == i:
+                _cover_near(covered[i], centres, lookup, shape, cover_frame,
+                            heard_position[b, 0], heard_position[b, 1], cover_radius)
+        _rule_out_one(ruled_out[i], centres, reading_at[i, 0], reading_at[i, 1], own_bound[i],
+                      slack)
+        for b in range(len(heard_robot)):
+            if heard_robot[b] == i:
+                _rule_out_one(ruled_out[i], centres, heard_position[b, 0],
+                              heard_position[b, 1], heard_bound[b], slack)
+        cell = goal_cell[i]
+        gx, gy = goal[i, 0], goal[i, 1]
+        if cell >= 0:  # progress along the planned path (held back by others, walls)
+            r, c = cell_kernel(frame, h, w, x, y)
+            d = field[i, r * w + c]
+            if d < closest[i] - 0.2:
+                closest[i], stalled[i] = d, 0
+        given_up = since[i] >= params[_GOAL_STEPS] or stalled[i] >= params[_STUCK] * 3
+        if cell >= 0 and given_up:
+            covered[i, cell] = True  # out of time, or no way on: not chosen again
+        # The cells left to search: uncovered, and (with bounds) the fewest bounds rule out.
+        least = -1
+        if use_bounds:
+            for k in range(c_count):
+                if not covered[i, k] and (least < 0 or ruled_out[i, k] < least):
+                    least = ruled_out[i, k]
+        n_left = 0
+        for k in range(c_count):
+            left[k] = not covered[i, k] and (least < 0 or ruled_out[i, k] == least)
+            n_left += left[k]
+        wide = climb and has_evidence[i] and \
+            float(n_left) * cover_frame[2] ** 2 > params[_CLIMB_AREA]
+        reached = math.hypot(gx - x, gy - y) < params[_REACH]
+        if climbing[i]:  # a step up the slope: the next when reached, or after its time
+            renew = reached or given_up or not wide or since[i] >= params[_CLIMB_STEPS]
+        else:
+            # A goal no longer left to search (covered, or ruled out by a bound heard since it
+            # was chosen) is chosen again. (A covering robot turns to climbing at its next
+            # goal, not mid-way.)
+            renew = cell < 0 or not left[cell] or given_up or reached
+        if climb:  # this step's gas readings, own and heard
+            for b in range(-1, len(heard_robot)):
+                if b < 0:
+                    qx, qy, v = reading_at[i, 0], reading_at[i, 1], gas[i]
+                elif heard_robot[b] == i:
+                    qx, qy, v = heard_position[b, 0], heard_position[b, 1], heard_gas[b]
+                else:
+                    continue
+                if math.isfinite(v) and v > 0 and math.isfinite(qx) and math.isfinite(qy):
+                    slot = samples[i, sample_next[i] % SAMPLES]
+                    slot[0], slot[1], slot[2], slot[3] = qx, qy, math.log(v), step
+                    sample_next[i] += 1
+        climbed = False
+        if renew and wide:
+            near_sink = False
+            for k in range(SINKS):
+                if math.hypot(sinks[i, k, 0] - x, sinks[i, k, 1] - y) < params[_SINK_RADIUS]:
+                    near_sink = True
+            found, ux, uy = (False, 0.0, 0.0) if near_sink else _slope_of(samples[i], step)
+            if found:  # straight up the gas's slope, where the roadways allow it
+                tx, ty = x + climb_step * ux, y + climb_step * uy
+                r, c = cell_kernel(frame, h, w, tx, ty)
+                hr, hc = cell_kernel(frame, h, w, x, y)
+                if grid[r, c]:
+                    field_kernel(grid, frame, tx, ty, scratch)
+                if grid[r, c] and scratch[hr * w + hc] <= 1.5 * climb_step + 1.0:
+                    goal[i, 0], goal[i, 1], climbed = tx, ty, True
+                    field[i] = scratch
+                else:  # the slope leads into rock here: climb no more round this place
+                    sinks[i, sink_next[i] % SINKS] = position[i]
+                    sink_next[i] += 1
+        climbing[i] = climbed or (climbing[i] and not renew)
+        if renew and not climbed:
+            rid = robot_ids[i]
+            mine = 0 <= rid < others.shape[1]
+            mates = np.empty((others.shape[1] - (1 if mine else 0), 2))
+            m = 0
+            for k in range(others.shape[1]):
+                if not (mine and k == rid):
+                    mates[m] = others[i, k]
+                    m += 1
+            goal[i, 0], goal[i, 1] = _choose(
+                grid, frame, centres, planned_cell, left, x, y, mates, evidence[i, 0],
+                evidence[i, 1], has_evidence[i], params[_EVIDENCE], params[_GOAL_DISTANCE])
+            field_kernel(grid, frame, goal[i, 0], goal[i, 1], field[i])
+        if renew:
+            since[i] = 0
+            closest[i], stalled[i] = math.inf, 0
+            chosen[i] += 1
+            goal_cell[i] = _nearest_centre(centres, goal[i, 0], goal[i, 1]) \
+                if math.isfinite(goal[i, 0]) and math.isfinite(goal[i, 1]) else -1
+        out[i, 0], out[i, 1] = waypoint_kernel(grid, frame, field[i].reshape(h, w), x, y,
+                                               goal[i, 0], goal[i, 1], params[_LOOKAHEAD])
+    return out
 
 
 def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Coverage,
@@ -269,7 +551,8 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
                  reading_at: NDArray[np.float64] | None = None,
                  own_bound: NDArray[np.float64] | None = None,
                  heard_bound: NDArray[np.float64] | None = None,
-                 climb: Climb | None = None
+                 climb: Climb | None = None, in_place: bool = False,
+                 explore_map: ExploreMap | None = None
                  ) -> tuple[NDArray[np.float64], ExploreState]:
     """One control step of every robot's exploration: (expected positions (N, 2), new state).
 
@@ -285,97 +568,35 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
             (N,) its range bound (+inf: none); heard_bound: (P,) the bounds in the heard beacons
             (taken at ``heard_position``). None: no bounds.
         climb: this step's gas readings, for climbing the gas's slope; None: no climbing.
+        in_place: update ``state``'s arrays themselves (a caller that keeps no old state).
+        explore_map: :meth:`ExploreMap.of` ``grids`` and ``coverage``, made once by a caller
+            that steps often (made here otherwise).
     """
-    n = len(position)
-    covered = state.covered.copy()
-    others = state.others.copy()
-    ok = (heard_id >= 0) & (heard_id < others.shape[1]) & np.all(np.isfinite(heard_position),
-                                                                   axis=1)
-    others[heard_robot[ok], heard_id[ok]] = heard_position[ok]
-    goal, since = state.goal.copy(), state.since + 1
-    fields = list(state.fields)
-    chosen = state.goals_chosen.copy()
-    closest, stalled = state.closest.copy(), state.stalled + 1
-    ruled_out = state.ruled_out.copy()
-    climbing = state.climbing.copy()
-    samples, sample_next = state.samples.copy(), state.sample_next.copy()
-    sinks, sink_next = state.sinks.copy(), state.sink_next.copy()
-    out = np.empty((n, 2))
-    for i in range(n):
-        seen = np.concatenate([position[i:i + 1], heard_position[heard_robot == i]])
-        covered[i] |= coverage.near(seen, p.cover_radius)
-        if own_bound is not None and reading_at is not None:
-            ruled_out[i] = rule_out(ruled_out[i], coverage, reading_at[i:i + 1],
-                                    own_bound[i:i + 1], p.bound_slack)
-        if heard_bound is not None:
-            mine = heard_robot == i
-            ruled_out[i] = rule_out(ruled_out[i], coverage, heard_position[mine],
-                                    heard_bound[mine], p.bound_slack)
-        g = goal[i]
-        cell = np.argmin(np.hypot(*(coverage.centres - g).T)) if np.isfinite(g).all() else -1
-        field = fields[i]
-        if field is not None:  # progress along the planned path (held back by others, walls)
-            r, c = grids[i].cell(position[i])
-            if field[r, c] < closest[i] - 0.2:
-                closest[i], stalled[i] = field[r, c], 0
-        given_up = since[i] >= p.goal_steps or stalled[i] >= p.stuck_window * 3
-        if cell >= 0 and given_up:
-            covered[i, cell] = True  # out of time, or no way on: not chosen again
-        # The cells left to search: uncovered, and (with bounds) the fewest bounds rule out.
-        left = ~covered[i]
-        if p.use_bounds and left.any():
-            left &= ruled_out[i] == ruled_out[i][left].min()
-        wide = climb is not None and bool(has_evidence[i]) and \
-            float(left.sum()) * coverage.cell ** 2 > p.climb_area
-        reached = bool(np.hypot(*(g - position[i])) < p.goal_reach)
-        if climbing[i]:  # a step up the slope: the next when reached, or after its time
-            renew = reached or given_up or not wide or since[i] >= p.climb_steps
-        else:
-            # A goal no longer left to search (covered, or ruled out by a bound heard since it
-            # was chosen) is chosen again. (A covering robot turns to climbing at its next
-            # goal, not mid-way.)
-            renew = cell < 0 or not left[cell] or given_up or reached
-        if climb is not None:  # this step's gas readings, own and heard
-            at = [reading_at[i:i + 1] if reading_at is not None else position[i:i + 1],
-                  heard_position[heard_robot == i]]
-            values = [climb.gas[i:i + 1], climb.heard_gas[heard_robot == i]]
-            for pts, vals in zip(at, values, strict=True):
-                for q, v in zip(pts.reshape(-1, 2), vals.reshape(-1), strict=False):
-                    if np.isfinite(v) and v > 0 and np.all(np.isfinite(q)):
-                        samples[i, sample_next[i] % SAMPLES] = (q[0], q[1], math.log(v),
-                                                                climb.step)
-                        sample_next[i] += 1
-        climbed = False
-        if renew and wide and climb is not None and not np.any(
-                np.hypot(*(sinks[i] - position[i]).T) < p.sink_radius):  # not near a sink
-            recent = samples[i][np.isfinite(samples[i, :, 3])
-                                & (samples[i, :, 3] > climb.step - SAMPLE_AGE)]
-            up = gas_slope(recent[:, :2], recent[:, 2])
-            if up is not None:  # straight up the gas's slope, where the roadways allow it
-                target = position[i] + p.climb_step * up
-                r, c = grids[i].cell(target)
-                field = distance_field(grids[i], target) if grids[i].free[r, c] else None
-                here = grids[i].cell(position[i])
-                if field is not None and field[here] <= 1.5 * p.climb_step + 1.0:
-                    goal[i], fields[i], climbed = target, field, True
-                else:  # the slope leads into rock here: climb no more round this place
-                    sinks[i, sink_next[i] % SINKS] = position[i]
-                    sink_next[i] += 1
-        climbing[i] = climbed or (climbing[i] and not renew)
-        if renew and not climbed:
-            mates = np.delete(others[i], int(robot_ids[i]), axis=0) \
-                if 0 <= robot_ids[i] < others.shape[1] else others[i]
-            goal[i] = _choose(grids[i], coverage, left, position[i], mates,
-                              evidence[i] if has_evidence[i] else None, p)
-            fields[i] = distance_field(grids[i], goal[i])
-        if renew:
-            since[i] = 0
-            closest[i], stalled[i] = np.inf, 0
-            chosen[i] += 1
-        field = fields[i]
-        assert field is not None
-        out[i] = waypoint(grids[i], field, position[i], goal[i], p.lookahead)
-    return out, replace(state, covered=covered, goal=goal, since=since, others=others,
-                        fields=tuple(fields), goals_chosen=chosen, closest=closest,
-                        stalled=stalled, ruled_out=ruled_out, climbing=climbing, samples=samples,
-                        sample_next=sample_next, sinks=sinks, sink_next=sink_next)
+    def f64(a: object, shape: tuple[int, ...]) -> NDArray[np.float64]:
+        return np.ascontiguousarray(np.asarray(a, dtype=np.float64).reshape(shape))
+
+    emap = explore_map or ExploreMap.of(grids, coverage)
+    n, m = len(position), len(heard_robot)
+    cells = emap.free.shape[1] * emap.free.shape[2]
+    if state.field.shape != (n, cells):  # no field yet (an initial state made without the map)
+        state = replace(state, field=np.full((n, cells), np.inf))
+    arrays = [getattr(state, name) for name in EXPLORE_FIELDS]
+    if not in_place:
+        arrays = [a.copy() for a in arrays]
+    pos = f64(position, (n, 2))
+    none = np.full(n, np.inf)
+    out = explore_kernel(
+        emap.free, emap.grid_of, emap.frame, emap.centres, emap.lookup, emap.shape,
+        emap.cover_frame, emap.planned_cell, *arrays, pos,
+        np.ascontiguousarray(robot_ids, dtype=np.int64),
+        np.ascontiguousarray(heard_robot, dtype=np.int64),
+        np.ascontiguousarray(heard_id, dtype=np.int64), f64(heard_position, (m, 2)),
+        f64(evidence, (n, 2)), np.ascontiguousarray(has_evidence, dtype=np.bool_),
+        pos if reading_at is None else f64(reading_at, (n, 2)),
+        none if own_bound is None or reading_at is None else f64(own_bound, (n,)),
+        np.full(m, np.inf) if heard_bound is None else f64(heard_bound, (m,)),
+        climb is not None, 0 if climb is None else int(climb.step),
+        np.full(n, np.nan) if climb is None else f64(climb.gas, (n,)),
+        np.full(m, np.nan) if climb is None else f64(climb.heard_gas, (m,)),
+        explore_settings(p))
+    return out, ExploreState(**dict(zip(EXPLORE_FIELDS, arrays, strict=True)))

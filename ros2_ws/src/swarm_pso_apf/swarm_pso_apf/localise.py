@@ -16,9 +16,9 @@ that see another robot, count nothing) and a damping that leaves directions the 
 see (along a straight roadway) to the odometry. Each correction is capped per step. A robot that
 sees no wall keeps dead reckoning.
 
-Pure numpy and scipy, with a robot axis on every array; sums over the rays run sensor by
-sensor and the 3 x 3 systems are solved in closed form, so that one robot (the controller node)
-and many (the batch engine) give the same estimate to the bit.
+One compiled kernel (:func:`track_kernel`) with a robot axis, which the localiser node calls
+with one robot and the batch engine's compiled step with all; sums over the rays run sensor by
+sensor and the 3 x 3 systems are solved in closed form (Cramer's rule).
 """
 
 from __future__ import annotations
@@ -27,11 +27,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
-from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_angle
+from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_one
 
-__all__ = ['WallField', 'track']
+__all__ = ['WallField', 'track', 'track_kernel']
 
 #: Rays whose end point lies farther than this from every mapped wall count nothing (m).
 OUTLIER = 0.5
@@ -90,27 +91,109 @@ class WallField:
         ddy = (high - low) / self.resolution
         return value, ddx, ddy
 
-
-def _relative(prev: NDArray[np.float64], now: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(N, 3) the motion from pose ``prev`` to ``now``, in the frame of ``prev``."""
-    dx, dy = now[:, 0] - prev[:, 0], now[:, 1] - prev[:, 1]
-    c, s = np.cos(prev[:, 2]), np.sin(prev[:, 2])
-    return np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(now[:, 2] - prev[:, 2])],
-                    axis=-1)
+    @property
+    def frame(self) -> NDArray[np.float64]:
+        """(origin x, origin y, resolution) as the kernels take them (m)."""
+        return np.array([self.origin[0], self.origin[1], self.resolution])
 
 
-def _compose(pose: NDArray[np.float64], rel: NDArray[np.float64]) -> NDArray[np.float64]:
-    c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-    return np.stack([pose[:, 0] + c * rel[:, 0] - s * rel[:, 1],
-                     pose[:, 1] + s * rel[:, 0] + c * rel[:, 1],
-                     wrap_angle(pose[:, 2] + rel[:, 2])], axis=-1)
+@njit(cache=True)
+def _wall_at(sdf: NDArray[np.float64], frame: NDArray[np.float64], x: float, y: float
+             ) -> tuple[float, float, float]:
+    """(distance, d/dx, d/dy) of :meth:`WallField.at` at one point; ``frame`` is (origin x,
+    origin y, resolution)."""
+    h, w = sdf.shape
+    u = (x - frame[0]) / frame[2] - 0.5
+    v = (y - frame[1]) / frame[2] - 0.5
+    u = min(max(u if math.isfinite(u) else 0.0, 0.0), w - 1.000001)
+    v = min(max(v if math.isfinite(v) else 0.0, 0.0), h - 1.000001)
+    c0, r0 = int(math.floor(u)), int(math.floor(v))
+    fu, fv = u - c0, v - r0
+    f00, f01 = sdf[r0, c0], sdf[r0, c0 + 1]
+    f10, f11 = sdf[r0 + 1, c0], sdf[r0 + 1, c0 + 1]
+    low = f00 + fu * (f01 - f00)
+    high = f10 + fu * (f11 - f10)
+    value = low + fv * (high - low)
+    ddx = ((f01 - f00) + fv * ((f11 - f10) - (f01 - f00))) / frame[2]
+    ddy = (high - low) / frame[2]
+    return value, ddx, ddy
 
 
-def _det3(c: list[list[NDArray[np.float64]]]) -> NDArray[np.float64]:
-    """The determinants (N,) of 3 x 3 matrices given entry by entry, (N,) each."""
-    return np.asarray(c[0][0] * (c[1][1] * c[2][2] - c[1][2] * c[2][1])
-                      - c[0][1] * (c[1][0] * c[2][2] - c[1][2] * c[2][0])
-                      + c[0][2] * (c[1][0] * c[2][1] - c[1][1] * c[2][0]))
+@njit(cache=True)
+def _det3(m: NDArray[np.float64]) -> float:
+    """The determinant of a 3 x 3 matrix, expanded along its first row."""
+    return (m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
+            - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
+            + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]))
+
+
+@njit(cache=True)
+def track_kernel(estimate: NDArray[np.float64], last_odometry: NDArray[np.float64],
+                 odometry: NDArray[np.float64], ranges: NDArray[np.float64],
+                 sdf: NDArray[np.float64], frame: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`track` compiled: the wall field as its ``sdf`` and ``frame`` (origin x, origin y,
+    resolution)."""
+    n = len(estimate)
+    out = np.empty((n, 3))
+    m = np.empty((3, 3))
+    b = np.empty(3)
+    rows = np.empty(3)
+    for i in range(n):
+        # The odometry's increment in the frame of the last odometry, composed onto the estimate.
+        prev, now = last_odometry[i], odometry[i]
+        dx, dy = now[0] - prev[0], now[1] - prev[1]
+        c, s = math.cos(prev[2]), math.sin(prev[2])
+        rel0, rel1 = c * dx + s * dy, -s * dx + c * dy
+        rel2 = wrap_one(now[2] - prev[2])
+        c, s = math.cos(estimate[i, 2]), math.sin(estimate[i, 2])
+        x = estimate[i, 0] + c * rel0 - s * rel1
+        y = estimate[i, 1] + s * rel0 + c * rel1
+        th = wrap_one(estimate[i, 2] + rel2)
+        m[:, :] = 0.0
+        b[:] = 0.0
+        for j in range(16):  # the sums ray by ray, in order
+            r = ranges[i, j] if math.isfinite(ranges[i, j]) else math.nan
+            angle = th + SENSOR_ANGLES[j]
+            ca, sa = math.cos(angle), math.sin(angle)
+            ex, ey = x + r * ca, y + r * sa
+            seen = math.isfinite(ex) and math.isfinite(ey)
+            d, gx, gy = _wall_at(sdf, frame, ex if seen else x, ey if seen else y)
+            use = seen and abs(d) < OUTLIER
+            a = abs(d)
+            weight = (1.0 if a <= HUBER else HUBER / max(a, 1e-12)) if use else 0.0
+            rr = r if seen else 0.0
+            # d(residual)/d(dx, dy, dtheta): the field's gradient times d(end point)/d(pose).
+            rows[0], rows[1], rows[2] = gx, gy, gx * (-rr * sa) + gy * (rr * ca)
+            res = d if use else 0.0
+            for p in range(3):
+                for q in range(3):
+                    term = weight * rows[p] * rows[q]
+                    m[p, q] = term if j == 0 else m[p, q] + term
+                term = weight * rows[p] * res
+                b[p] = term if j == 0 else b[p] + term
+        for p in range(3):
+            b[p] = -b[p]
+            m[p, p] = m[p, p] + DAMPING
+        # Cramer's rule for the 3 x 3 system.
+        det = _det3(m)
+        step = np.empty(3)
+        for k in range(3):
+            mk = m.copy()
+            mk[:, k] = b
+            step[k] = _det3(mk) / det
+        shift = math.hypot(step[0], step[1])
+        scale = math.nan if math.isnan(shift) else min(1.0, MAX_SHIFT / max(shift, 1e-12))
+        turn = step[2] if math.isnan(step[2]) else min(max(step[2], -MAX_TURN), MAX_TURN)
+        new = (x + step[0] * scale, y + step[1] * scale, wrap_one(th + turn))
+        predicted = (x, y, th)
+        finite = True
+        for k in range(3):
+            out[i, k] = new[k] if math.isfinite(new[k]) else predicted[k]
+            finite = finite and math.isfinite(out[i, k])
+        # An increment past float range (a corrupt odometry jump): start again from the odometry.
+        if not finite:
+            out[i] = odometry[i]
+    return out
 
 
 def track(estimate: NDArray[np.float64], last_odometry: NDArray[np.float64],
@@ -120,46 +203,8 @@ def track(estimate: NDArray[np.float64], last_odometry: NDArray[np.float64],
     ``last_odometry`` to ``odometry`` (N, 3 each), then corrected against ``walls`` with the
     rays' ``ranges`` (N, 16) (m; +inf or NaN: no return). A robot whose estimate would not be
     finite starts again from its ``odometry``."""
-    predicted = _compose(estimate, _relative(last_odometry, odometry))
-    x, y, th = predicted[:, 0], predicted[:, 1], predicted[:, 2]
-    r = np.where(np.isfinite(ranges), ranges, np.nan).T  # (16, N): sums run ray by ray
-    angle = th[None, :] + SENSOR_ANGLES[:, None]
-    ca, sa = np.cos(angle), np.sin(angle)
-    ex, ey = x[None, :] + r * ca, y[None, :] + r * sa
-    seen = np.isfinite(ex) & np.isfinite(ey)
-    d, gx, gy = walls.at(np.where(seen, ex, x[None, :]), np.where(seen, ey, y[None, :]))
-    use = seen & (np.abs(d) < OUTLIER)
-    a = np.abs(d)
-    weight = np.where(use, np.where(a <= HUBER, 1.0, HUBER / np.maximum(a, 1e-12)), 0.0)
-    rr = np.where(seen, r, 0.0)
-    # d(residual)/d(dx, dy, dtheta): the field's gradient times d(end point)/d(pose).
-    jt = gx * (-rr * sa) + gy * (rr * ca)
-    res = np.where(use, d, 0.0)
-    rows = (gx, gy, jt)
+    def arr(a: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.ascontiguousarray(a, dtype=np.float64)
 
-    def total(v: NDArray[np.float64]) -> NDArray[np.float64]:
-        acc = np.array(v[0], dtype=np.float64)  # ray by ray, in order: no pairwise summation
-        for j in range(1, len(v)):  # for a single robot
-            acc = acc + v[j]
-        return acc
-
-    m = [[total(weight * rows[i] * rows[j]) for j in range(3)] for i in range(3)]
-    b = [-total(weight * rows[i] * res) for i in range(3)]
-    for i in range(3):
-        m[i][i] = m[i][i] + DAMPING
-    # Cramer's rule for the 3 x 3 systems (the same arithmetic for one robot and for many).
-    det = _det3(m)
-
-    def replaced(col: int) -> NDArray[np.float64]:
-        return _det3([[b[i] if j == col else m[i][j] for j in range(3)] for i in range(3)])
-
-    step = np.stack([replaced(k) / det for k in range(3)], axis=-1)
-    shift = np.hypot(step[:, 0], step[:, 1])
-    scale = np.minimum(1.0, MAX_SHIFT / np.maximum(shift, 1e-12))
-    out = predicted.copy()
-    out[:, 0] += step[:, 0] * scale
-    out[:, 1] += step[:, 1] * scale
-    out[:, 2] = wrap_angle(th + np.clip(step[:, 2], -MAX_TURN, MAX_TURN))
-    out = np.where(np.isfinite(out), out, predicted)
-    # An increment past float range (a corrupt odometry jump): start again from the odometry.
-    return np.where(np.all(np.isfinite(out), axis=1, keepdims=True), out, odometry)
+    return track_kernel(arr(estimate), arr(last_odometry), arr(odometry), arr(ranges),
+                        walls.sdf, walls.frame)

@@ -8,9 +8,14 @@ and :func:`waypoint` the point a robot should head for: the farthest cell centre
 path's steepest descent that it sees in a straight, free line, at most ``lookahead`` away. The
 potential field still avoids other robots and whatever the map does not show.
 
-Pure numpy and scipy. The grid is given as ``free`` (H, W) bool with row 0 at the lowest y,
-its lower-left corner ``origin`` (m) and cell size ``resolution`` (m), as nav_msgs/OccupancyGrid
-(and :class:`swarm_sim.world.maps.OccupancyMap`) lay it out.
+Compiled (numba) kernels on flat arrays (``*_kernel``), which :mod:`swarm_pso_apf.explore` calls
+from its own compiled step, and plain wrappers of them on a :class:`FreeGrid`. The search is a
+binary-heap Dijkstra: with positive edge lengths every label-setting search ends at the same
+floating-point fixpoint, the least over the paths of their lengths summed from the source, so
+the order in which cells are settled does not change a single bit of the field. The grid is
+given as ``free`` (H, W) bool with row 0 at the lowest y, its lower-left corner ``origin`` (m)
+and cell size ``resolution`` (m), as nav_msgs/OccupancyGrid (and
+:class:`swarm_sim.world.maps.OccupancyMap`) lay it out.
 """
 
 from __future__ import annotations
@@ -19,14 +24,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
-from scipy import sparse
-from scipy.sparse import csgraph
 
-__all__ = ['FreeGrid', 'distance_field', 'nearest_field', 'waypoint']
+__all__ = ['FreeGrid', 'cell_kernel', 'centre_kernel', 'distance_field', 'field_kernel',
+           'line_free_kernel', 'nearest_field', 'nearest_kernel', 'waypoint', 'waypoint_kernel']
 
-# 8-connected moves, one of each opposite pair, and the cells a diagonal must not cut.
-_MOVES = ((0, 1, ()), (1, 0, ()), (1, 1, ((1, 0), (0, 1))), (1, -1, ((1, 0), (0, -1))))
+#: The length of a straight and of a diagonal move, in cells (as ``math.hypot`` gives them).
+STRAIGHT, DIAGONAL = math.hypot(1, 0), math.hypot(1, 1)
 
 
 @dataclass(frozen=True)
@@ -44,117 +49,264 @@ class FreeGrid:
         row = min(max(math.floor((float(xy[1]) - self.origin[1]) / self.resolution), 0), h - 1)
         return row, col
 
-    def graph(self) -> sparse.csr_matrix:
-        """The 8-connected graph of the free cells (built once per grid)."""
-        built = self.__dict__.get('_graph')
-        if built is None:
-            built = _graph(self.free, self.resolution)
-            object.__setattr__(self, '_graph', built)
-        return built
-
     def centre(self, row: int, col: int) -> NDArray[np.float64]:
         """The centre of a cell (m)."""
         return np.array([self.origin[0] + (col + 0.5) * self.resolution,
                          self.origin[1] + (row + 0.5) * self.resolution])
 
-
-def _graph(free: NDArray[np.bool_], res: float) -> sparse.csr_matrix:
-    h, w = free.shape
-    idx = np.arange(h * w).reshape(h, w)
-    rows, cols, lengths = [], [], []
-    for dr, dc, via in _MOVES:
-        r0, r1 = 0, h - dr
-        c0, c1 = max(0, -dc), w - max(0, dc)
-        ok = free[r0:r1, c0:c1] & free[r0 + dr:r1 + dr, c0 + dc:c1 + dc]
-        for vr, vc in via:
-            ok &= free[r0 + vr:r1 + vr, c0 + vc:c1 + vc]
-        a, b = idx[r0:r1, c0:c1][ok], idx[r0 + dr:r1 + dr, c0 + dc:c1 + dc][ok]
-        step = res * math.hypot(dr, dc)
-        rows += [a, b]
-        cols += [b, a]
-        lengths += [np.full(len(a), step)] * 2
-    return sparse.csr_matrix((np.concatenate(lengths), (np.concatenate(rows),
-                                                        np.concatenate(cols))),
-                             shape=(h * w, h * w))
+    @property
+    def frame(self) -> NDArray[np.float64]:
+        """(origin x, origin y, resolution, straight move, diagonal move) as the kernels take
+        them (m)."""
+        res = self.resolution
+        return np.array([self.origin[0], self.origin[1], res, res * STRAIGHT, res * DIAGONAL])
 
 
-def _free_cell(grid: FreeGrid, point: NDArray[np.float64]) -> tuple[int, int] | None:
-    """The cell of ``point``, or the nearest free cell when that one is blocked; None when no
-    cell is free."""
-    free = grid.free
-    row, col = grid.cell(point)
-    if not free[row, col]:
-        rr, cc = np.nonzero(free)
-        if len(rr) == 0:
-            return None
-        k = int(np.argmin((rr - row) ** 2 + (cc - col) ** 2))
-        row, col = int(rr[k]), int(cc[k])
+@njit(cache=True)
+def cell_kernel(frame: NDArray[np.float64], h: int, w: int, x: float, y: float
+                ) -> tuple[int, int]:
+    """(row, col) of the point (x, y) (clipped to the grid; a non-finite coordinate: 0)."""
+    u = (x - frame[0]) / frame[2]
+    v = (y - frame[1]) / frame[2]
+    col = min(max(math.floor(u), 0), w - 1) if math.isfinite(u) else 0
+    row = min(max(math.floor(v), 0), h - 1) if math.isfinite(v) else 0
     return row, col
+
+
+@njit(cache=True)
+def centre_kernel(frame: NDArray[np.float64], row: int, col: int) -> tuple[float, float]:
+    """The centre of a cell (m)."""
+    return frame[0] + (col + 0.5) * frame[2], frame[1] + (row + 0.5) * frame[2]
+
+
+@njit(cache=True)
+def _free_cell(free: NDArray[np.bool_], frame: NDArray[np.float64], x: float, y: float
+               ) -> int:
+    """The flat index of the cell of (x, y), or of the nearest free cell (in cells; the first in
+    row-major order among equals) when that one is blocked; -1 when no cell is free."""
+    h, w = free.shape
+    row, col = cell_kernel(frame, h, w, x, y)
+    if free[row, col]:
+        return row * w + col
+    best, where = -1, -1
+    for r in range(h):
+        for c in range(w):
+            if free[r, c]:
+                d = (r - row) ** 2 + (c - col) ** 2
+                if best < 0 or d < best:
+                    best, where = d, r * w + c
+    return where
+
+
+@njit(cache=True)
+def _push(heap_d: NDArray[np.float64], heap_n: NDArray[np.int64], size: int, d: float,
+          n: int) -> int:
+    """Push (d, n) on the binary min-heap of ``size`` entries; the new size."""
+    k = size
+    while k > 0:
+        parent = (k - 1) >> 1
+        if heap_d[parent] <= d:
+            break
+        heap_d[k], heap_n[k] = heap_d[parent], heap_n[parent]
+        k = parent
+    heap_d[k], heap_n[k] = d, n
+    return size + 1
+
+
+@njit(cache=True)
+def _pop(heap_d: NDArray[np.float64], heap_n: NDArray[np.int64], size: int
+         ) -> tuple[float, int, int]:
+    """(d, n, new size): the least entry taken off the heap."""
+    d, n = heap_d[0], heap_n[0]
+    size -= 1
+    last_d, last_n = heap_d[size], heap_n[size]
+    k = 0
+    while True:
+        child = 2 * k + 1
+        if child >= size:
+            break
+        if child + 1 < size and heap_d[child + 1] < heap_d[child]:
+            child += 1
+        if heap_d[child] >= last_d:
+            break
+        heap_d[k], heap_n[k] = heap_d[child], heap_n[child]
+        k = child
+    heap_d[k], heap_n[k] = last_d, last_n
+    return d, n, size
+
+
+@njit(cache=True)
+def dijkstra_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
+                    sources: NDArray[np.int64], out: NDArray[np.float64]) -> None:
+    """The shortest-path length (m) from the nearest of the cells ``sources`` (flat indices,
+    each at 0) to every free cell, written into ``out`` (H * W; inf: not reached or blocked),
+    over the 8-connected free cells, a diagonal only where both cells beside it are free."""
+    h, w = free.shape
+    out[:] = np.inf
+    size = 0
+    heap_d = np.empty(8 * h * w + len(sources) + 1)
+    heap_n = np.empty(8 * h * w + len(sources) + 1, dtype=np.int64)
+    for s in sources:
+        if out[s] > 0.0:
+            out[s] = 0.0
+            size = _push(heap_d, heap_n, size, 0.0, s)
+    done = np.zeros(h * w, dtype=np.bool_)
+    straight, diagonal = frame[3], frame[4]
+    while size > 0:
+        d, n, size = _pop(heap_d, heap_n, size)
+        if done[n]:
+            continue
+        done[n] = True
+        r, c = n // w, n % w
+        for dr in range(-1, 2):
+            rr = r + dr
+            if rr < 0 or rr >= h:
+                continue
+            for dc in range(-1, 2):
+                cc = c + dc
+                if (dr == 0 and dc == 0) or cc < 0 or cc >= w or not free[rr, cc]:
+                    continue
+                if dr != 0 and dc != 0:
+                    if not (free[rr, c] and free[r, cc]):
+                        continue
+                    nd = d + diagonal
+                else:
+                    nd = d + straight
+                m = rr * w + cc
+                if nd < out[m]:
+                    out[m] = nd
+                    size = _push(heap_d, heap_n, size, nd, m)
+
+
+@njit(cache=True)
+def field_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64], x: float, y: float,
+                 out: NDArray[np.float64]) -> None:
+    """:func:`distance_field` to the goal (x, y) written into ``out`` (H * W)."""
+    h, w = free.shape
+    cell = _free_cell(free, frame, x, y)
+    if cell < 0:
+        out[:] = np.inf
+        return
+    dijkstra_kernel(free, frame, np.array([cell], dtype=np.int64), out)
+    cx, cy = centre_kernel(frame, cell // w, cell % w)
+    # The goal's own cell: the straight step from its centre to the goal itself.
+    offset = math.hypot(cx - x, cy - y)
+    for k in range(h * w):
+        if math.isfinite(out[k]):
+            out[k] = out[k] + offset
+
+
+@njit(cache=True)
+def nearest_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
+                   points: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+    """:func:`nearest_field` of ``points`` (P, 2) written into ``out`` (H * W)."""
+    cells = np.empty(len(points), dtype=np.int64)
+    n = 0
+    for k in range(len(points)):
+        cell = _free_cell(free, frame, points[k, 0], points[k, 1])
+        if cell >= 0:
+            cells[n] = cell
+            n += 1
+    if n == 0:
+        out[:] = np.inf
+        return
+    dijkstra_kernel(free, frame, cells[:n], out)
 
 
 def distance_field(grid: FreeGrid, goal: NDArray[np.float64]) -> NDArray[np.float64]:
     """(H, W) shortest-path length from every free cell centre to ``goal`` (m), inf where the
     goal cannot be reached (and in blocked cells). A goal in a blocked cell is moved to the
     nearest free cell centre."""
-    free = grid.free
-    h, w = free.shape
-    cell = _free_cell(grid, goal)
-    if cell is None:
-        return np.full((h, w), np.inf)
-    row, col = cell
-    dist = csgraph.dijkstra(grid.graph(), directed=False, indices=row * w + col)
-    out = np.asarray(dist).reshape(h, w)
-    # The goal's own cell: the straight step from its centre to the goal itself.
-    out = out + float(np.hypot(*(grid.centre(row, col) - goal))) * np.isfinite(out)
-    return np.where(free, out, np.inf)
+    out = np.empty(grid.free.size)
+    field_kernel(np.ascontiguousarray(grid.free), grid.frame, float(goal[0]), float(goal[1]),
+                 out)
+    return out.reshape(grid.free.shape)
 
 
 def nearest_field(grid: FreeGrid, points: NDArray[np.float64]) -> NDArray[np.float64]:
     """(H, W) shortest-path length from every free cell centre to the nearest of the cells of
     ``points`` (P, 2) (m; each point's cell as for :func:`distance_field`, from its centre):
     one search from all of them at once."""
-    free = grid.free
-    h, w = free.shape
-    cells = [c for c in (_free_cell(grid, p) for p in np.asarray(points).reshape(-1, 2))
-             if c is not None]
-    if not cells:
-        return np.full((h, w), np.inf)
-    dist = csgraph.dijkstra(grid.graph(), directed=False,
-                            indices=[r * w + c for r, c in cells], min_only=True)
-    return np.where(free, np.asarray(dist).reshape(h, w), np.inf)
+    out = np.empty(grid.free.size)
+    nearest_kernel(np.ascontiguousarray(grid.free), grid.frame,
+                   np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2)),
+                   out)
+    return out.reshape(grid.free.shape)
 
 
-def _line_free(grid: FreeGrid, a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
+@njit(cache=True)
+def line_free_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64], ax: float,
+                     ay: float, bx: float, by: float) -> bool:
     """True when the segment a-b crosses free cells only (sampled every quarter cell); the
     cell ``a`` lies in does not count (a robot may stand closer to a wall than the grid's
     free cells reach)."""
-    start = grid.cell(a)
-    n = max(2, math.ceil(float(np.hypot(*(b - a))) / (0.25 * grid.resolution)) + 1)
-    pts = a[None, :] + np.linspace(0.0, 1.0, n)[:, None] * (b - a)[None, :]
-    h, w = grid.free.shape
-    cols = np.clip(np.floor((pts[:, 0] - grid.origin[0]) / grid.resolution), 0, w - 1)
-    rows = np.clip(np.floor((pts[:, 1] - grid.origin[1]) / grid.resolution), 0, h - 1)
-    rows_i, cols_i = rows.astype(np.int64), cols.astype(np.int64)
-    own = (rows_i == start[0]) & (cols_i == start[1])
-    return bool(np.all(own | grid.free[rows_i, cols_i]))
+    h, w = free.shape
+    start_r, start_c = cell_kernel(frame, h, w, ax, ay)
+    dx, dy = bx - ax, by - ay
+    n = max(2, math.ceil(math.hypot(dx, dy) / (0.25 * frame[2])) + 1)
+    step = 1.0 / (n - 1)  # the samples as numpy.linspace(0, 1, n) places them
+    for i in range(n):
+        t = 1.0 if i == n - 1 else i * step
+        r, c = cell_kernel(frame, h, w, ax + t * dx, ay + t * dy)
+        if not free[r, c] and not (r == start_r and c == start_c):
+            return False
+    return True
 
 
-def _start_cell(grid: FreeGrid, field: NDArray[np.float64], position: NDArray[np.float64]
-                ) -> tuple[int, int] | None:
+@njit(cache=True)
+def _start_cell(frame: NDArray[np.float64], field: NDArray[np.float64], x: float, y: float
+                ) -> tuple[int, int]:
     """The robot's cell, or where it stands off the grid's free cells (against a wall), the
-    nearest cell within two that has a way to the goal."""
+    nearest cell within two that has a way to the goal; (-1, -1): none."""
     h, w = field.shape
-    r, c = grid.cell(position)
-    if np.isfinite(field[r, c]):
+    r, c = cell_kernel(frame, h, w, x, y)
+    if math.isfinite(field[r, c]):
         return r, c
-    best, where = math.inf, None
+    best, where_r, where_c = math.inf, -1, -1
     for rr in range(max(r - 2, 0), min(r + 3, h)):
         for cc in range(max(c - 2, 0), min(c + 3, w)):
-            if np.isfinite(field[rr, cc]):
-                d = float(np.hypot(*(grid.centre(rr, cc) - position)))
+            if math.isfinite(field[rr, cc]):
+                px, py = centre_kernel(frame, rr, cc)
+                d = math.hypot(px - x, py - y)
                 if d < best:
-                    best, where = d, (rr, cc)
-    return where
+                    best, where_r, where_c = d, rr, cc
+    return where_r, where_c
+
+
+@njit(cache=True)
+def waypoint_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
+                    field: NDArray[np.float64], x: float, y: float, gx: float, gy: float,
+                    lookahead: float) -> tuple[float, float]:
+    """:func:`waypoint` of a robot at (x, y) to the goal (gx, gy); ``field`` (H, W)."""
+    if math.hypot(gx - x, gy - y) <= lookahead and line_free_kernel(free, frame, x, y, gx, gy):
+        return gx, gy
+    r, c = _start_cell(frame, field, x, y)
+    if r < 0:
+        return gx, gy
+    h, w = field.shape
+    own_r, own_c = cell_kernel(frame, h, w, x, y)
+    out_x, out_y = centre_kernel(frame, r, c)
+    moved = r != own_r or c != own_c
+    for _ in range(int(2 * lookahead / frame[2]) + 2):
+        # The lowest neighbour the grid's own moves reach (no cutting of a wall's corner).
+        nr, nc = r, c
+        for dr in range(-1, 2):
+            for dc in range(-1, 2):
+                rr, cc = r + dr, c + dc
+                if not (0 <= rr < h and 0 <= cc < w) or not free[rr, cc]:
+                    continue
+                if dr != 0 and dc != 0 and not (free[r + dr, c] and free[r, c + dc]):
+                    continue
+                if field[rr, cc] < field[nr, nc]:
+                    nr, nc = rr, cc
+        if nr == r and nc == c:
+            break  # the goal's cell: nowhere lower
+        px, py = centre_kernel(frame, nr, nc)
+        if moved and (math.hypot(px - x, py - y) > lookahead
+                      or not line_free_kernel(free, frame, x, y, px, py)):
+            break
+        out_x, out_y, r, c, moved = px, py, nr, nc, True
+    return out_x, out_y
 
 
 def waypoint(grid: FreeGrid, field: NDArray[np.float64], position: NDArray[np.float64],
@@ -167,34 +319,7 @@ def waypoint(grid: FreeGrid, field: NDArray[np.float64], position: NDArray[np.fl
     goal itself when that is near and in sight. Where no cell near the robot has a way to the
     goal, the goal itself.
     """
-    goal = np.asarray(goal, dtype=np.float64)
-    if np.hypot(*(goal - position)) <= lookahead and _line_free(grid, position, goal):
-        return goal
-    start = _start_cell(grid, field, position)
-    if start is None:
-        return goal
-    h, w = field.shape
-    r, c = start
-    out = grid.centre(r, c)
-    moved = start != grid.cell(position)
-    free = grid.free
-    for _ in range(int(2 * lookahead / grid.resolution) + 2):
-        # The lowest neighbour the grid's own moves reach (no cutting of a wall's corner).
-        nr, nc = r, c
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
-                rr, cc = r + dr, c + dc
-                if not (0 <= rr < h and 0 <= cc < w) or not free[rr, cc]:
-                    continue
-                if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
-                    continue
-                if field[rr, cc] < field[nr, nc]:
-                    nr, nc = rr, cc
-        if (nr, nc) == (r, c):
-            break  # the goal's cell: nowhere lower
-        p = grid.centre(nr, nc)
-        if moved and (np.hypot(*(p - position)) > lookahead
-                      or not _line_free(grid, position, p)):
-            break
-        out, r, c, moved = p, nr, nc, True
-    return out
+    return np.array(waypoint_kernel(np.ascontiguousarray(grid.free), grid.frame,
+                                    np.ascontiguousarray(field, dtype=np.float64),
+                                    float(position[0]), float(position[1]), float(goal[0]),
+                                    float(goal[1]), float(lookahead)))
