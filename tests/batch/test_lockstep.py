@@ -76,11 +76,21 @@ def test_compiled_step_of_runs_stepped_together(monkeypatch: pytest.MonkeyPatch)
           Faults(beacon_loss=0.2, occlusion=True))
 
 
-def test_compiled_step_is_not_used_for_the_exploration(monkeypatch: pytest.MonkeyPatch) -> None:
-    calls = []
-    monkeypatch.setattr(engine._Lockstep, 'step', lambda self: calls.append(1))
-    s = apply_strategy(load_scenario('fig10_mine').with_overrides(max_steps=20), 'robust-fusion')
-    assert simulate(s).steps == 20 and not calls
+@pytest.mark.parametrize('strategy', ['robust-fusion', 'robust-fusion-no-localise'])
+def test_compiled_step_of_the_exploration_equals_the_step_part_by_part(
+        monkeypatch: pytest.MonkeyPatch, strategy: str) -> None:
+    s = apply_strategy(load_scenario('fig10_mine').with_overrides(max_steps=400), strategy)
+    _both(monkeypatch, [s], [s.seed], Faults())
+
+
+def test_compiled_exploration_of_runs_stepped_together_with_faults(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    base = apply_strategy(load_scenario('mine_panel').with_overrides(max_steps=300),
+                          'robust-fusion')
+    seeds = [2, 3]
+    _both(monkeypatch, [base.with_overrides(seed=v) for v in seeds], seeds,
+          Faults(beacon_loss=0.2, occlusion=True, sensor_dropout=0.1, kill=(1,),
+                 kill_at_step=100))
 
 
 def test_picked_normal_draws_are_those_of_the_full_table() -> None:

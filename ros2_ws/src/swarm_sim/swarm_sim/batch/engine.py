@@ -28,9 +28,17 @@ from swarm_fusion.fusion import (
     sense_kernel,
     sense_settings,
 )
-from swarm_pso_apf.explore import Climb, explore_on_map, explore_step
+from swarm_pso_apf.explore import (
+    EXPLORE_FIELDS,
+    Climb,
+    ExploreMap,
+    explore_kernel,
+    explore_on_map,
+    explore_settings,
+    explore_step,
+)
 from swarm_pso_apf.geometry import through_quaternion, through_quaternion_kernel
-from swarm_pso_apf.localise import WallField, track
+from swarm_pso_apf.localise import WallField, track, track_kernel
 from swarm_pso_apf.motion import (
     STATE_FIELDS,
     MotionState,
@@ -68,16 +76,20 @@ def transported(odometry: NDArray[np.float64], ranges: NDArray[np.float64]
 @njit(cache=True)
 def lockstep_kernel(  # type: ignore[no-untyped-def]
         world, truth, odometry, distance, alive, runs, air, memory, sampling, period_key,
-        roadway, lapse, sensing, ids, robot_keys, seed_keys, step, step_key, state, control):
+        roadway, lapse, sensing, ids, robot_keys, seed_keys, step, step_key, state, control,
+        exploring, explorer):
     """One lockstep step of the whole swarm in one compiled call, the step of
-    :func:`simulate_runs` whose robots drive on their odometry (every strategy but
-    robust-fusion's exploration): the world's rays, readings (on a ``sampling`` step: the
+    :func:`simulate_runs`: the world's rays, readings (on a ``sampling`` step: the
     sampling period ``period_key``, ``roadway`` the roadway models' inputs) and delivery,
-    each robot's fusion
-    (:func:`swarm_fusion.fusion.sense_kernel`, :func:`~swarm_fusion.fusion.hear_kernel`) and
+    with ``exploring`` (robust-fusion) each robot's localiser
+    (:func:`swarm_pso_apf.localise.track_kernel`), each robot's fusion
+    (:func:`swarm_fusion.fusion.sense_kernel`, :func:`~swarm_fusion.fusion.hear_kernel`), with
+    ``exploring`` its exploration (:func:`swarm_pso_apf.explore.explore_kernel`), its
     controller (:func:`swarm_pso_apf.motion.step_kernel`), the beacons it sends, and the world's
-    motion, in the graph's order; the very kernels the world, fusion and controller nodes call,
-    with the same arguments (the observation as the messages carry it, :func:`transported`).
+    motion, in the graph's order; the very kernels the world, localiser, fusion and controller
+    nodes call, with the same arguments (the observation as the messages carry it,
+    :func:`transported`). ``explorer`` is :meth:`_Explorer.kernel_args` (a stand-in of the
+    same types when not exploring), its arrays updated in place.
 
     ``world`` is the world's ``kernel_constants``; the world's parts are its own
     (``kernels.world_rays``, ``world_deliver``, ``world_advance``). The other arguments are the
@@ -104,6 +116,15 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     else:
         readings, fresh = np.zeros((len(truth), 3)), np.zeros(len(truth), dtype=np.bool_)
     pose, ranges = transported(odometry, ranges)
+    (free, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, covered, goal,
+     since, others, field, chosen, closest, stalled, ruled_out, climbing, samples, sample_next,
+     sinks, sink_next, goal_cell, explore_params, estimate, last_odometry, sdf, wall_frame,
+     localising) = explorer
+    if exploring and localising:  # the localiser node's pose: odometry corrected on the map
+        estimate[:] = track_kernel(estimate, last_odometry, pose, ranges, sdf, wall_frame)
+        last_odometry[:] = pose
+        pose = estimate.copy()
+        pose[:, 2] = through_quaternion_kernel(np.ascontiguousarray(estimate[:, 2]))
     # The fusion: sense (when a reading came, or the step's bound and gas reading lapse), hear.
     sensed = False
     for i in range(len(fresh)):
@@ -133,11 +154,22 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
         if not alive[senders[b]]:
             origin[b] = np.nan
     payload = (pb[senders], pbf[senders], position[senders], bound[senders], gas[senders])
-    # The controller, then the world's motion.
+    # The exploration's goals (robust-fusion), the controller, then the world's motion.
+    if exploring:
+        beacon = np.ascontiguousarray(heard[:, 1])
+        goals = explore_kernel(
+            free, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, covered,
+            goal, since, others, field, chosen, closest, stalled, ruled_out, climbing, samples,
+            sample_next, sinks, sink_next, goal_cell, np.ascontiguousarray(pose[:, :2]), ids,
+            np.ascontiguousarray(heard[:, 0]).astype(np.int64), ids[air_sender[beacon]],
+            air[4][beacon], nb_pos, nb_fusion > 0, position, bound, air[5][beacon], True,
+            np.int64(step), gas, air[6][beacon], explore_params)
+    else:
+        goals = np.zeros((0, 2))
     v, omega = step_kernel(
         state[0], state[1], state[2], state[3], state[4], state[5], state[6], state[7],
         state[8], state[9], state[10], state[11], state[12], state[13], state[14], state[15],
-        pose, ranges, pb, nb_pos, blind_kernel(pbf, nb_id), np.zeros((0, 2)), False, body[1],
+        pose, ranges, pb, nb_pos, blind_kernel(pbf, nb_id), goals, exploring, body[1],
         body[2], body[0], seed_keys, robot_keys, step, control[0], control[1], control[2],
         control[3], control[4], control[5], control[6], control[7], world[1][5])
     new_truth, new_odometry, new_distance, wall, robot, finder = world_advance(
@@ -151,9 +183,12 @@ class _Lockstep:
     """:func:`simulate_runs`'s step as one :func:`lockstep_kernel` call: the world's constants
     and the robots' memories as the kernel takes them, and the world's bookkeeping after."""
 
-    def __init__(self, world: World, memory: FusionMemory, state: MotionState) -> None:
+    def __init__(self, world: World, memory: FusionMemory, state: MotionState,
+                 explore: _Explorer | None = None) -> None:
         s = world.scenario
         self.world = world
+        self.explore = explore
+        self.explorer = _NOT_EXPLORING if explore is None else explore.kernel_args()
         # A plain tuple: numba types a named tuple argument in Python on every call (slow).
         self.constants = tuple(world.kernel_constants)
         nb = memory.neighbourhood
@@ -183,10 +218,11 @@ class _Lockstep:
          finder) = lockstep_kernel(
             self.constants, w.truth, w.odometry, w.distance, w.alive, w.runs, flight,
             self.memory, sampling, w.period_key(k), roadway, self.lapse, self.sensing, w.ids,
-            w._robot_keys, w.seed_keys, np.uint64(k), self.step_key, self.state, self.control)
+            w._robot_keys, w.seed_keys, np.uint64(k), self.step_key, self.state, self.control,
+            self.explore is not None, self.explorer)
         w.count_delivered(heard)
         w.put_air(senders, origin, payload)
-        w.generations = self.state[15]
+        w.generations = self.state[15] if self.explore is None else self.explore.generations
         w.moved(truth, odometry, distance, wall, robot, finder)
 
 
@@ -199,10 +235,21 @@ class _Explorer:
         self.grids, self.coverage, self.state = explore_on_map(
             ~s.grid.occupied, s.grid.origin, s.grid.resolution, radius,
             s.motion.explore_cell, s.robots.count)
+        self.map = ExploreMap.of(self.grids, self.coverage)
         self.motion = s.motion
         self.walls = WallField.of(~s.grid.occupied, s.grid.origin, s.grid.resolution) \
             if s.motion.localise else None
         self.pose, self.odometry = odometry.copy(), odometry.copy()
+
+    def kernel_args(self) -> tuple[object, ...]:
+        """The exploration's map, state (its own arrays, updated in place by the kernel) and
+        parameters, and the localiser's, as :func:`lockstep_kernel` takes them."""
+        m = self.map
+        walls = self.walls or _NO_WALLS
+        return (m.free, m.grid_of, m.frame, m.centres, m.lookup, m.shape, m.cover_frame,
+                m.planned_cell, *(getattr(self.state, name) for name in EXPLORE_FIELDS),
+                explore_settings(self.motion), self.pose, self.odometry, walls.sdf, walls.frame,
+                self.walls is not None)
 
     def localise(self, odometry: NDArray[np.float64], ranges: NDArray[np.float64]
                  ) -> NDArray[np.float64]:
@@ -211,8 +258,8 @@ class _Explorer:
         it (its heading through the message's quaternion)."""
         if self.walls is None:
             return odometry
-        self.pose = track(self.pose, self.odometry, odometry, ranges, self.walls)
-        self.odometry = odometry.copy()
+        self.pose[:] = track(self.pose, self.odometry, odometry, ranges, self.walls)
+        self.odometry[:] = odometry
         out = self.pose.copy()
         out[:, 2] = through_quaternion(out[:, 2])
         return out
@@ -230,8 +277,30 @@ class _Explorer:
              ) -> NDArray[np.float64]:
         out, self.state = explore_step(self.state, self.grids, self.coverage, position, ids,
                                        receiver, sender, sent_at, evidence, has_evidence,
-                                       self.motion, bound_at, bound, heard_bound, climb)
+                                       self.motion, bound_at, bound, heard_bound, climb,
+                                       in_place=True, explore_map=self.map)
         return out
+
+
+_NO_WALLS = WallField(np.zeros((2, 2)), (0.0, 0.0), 1.0)
+
+
+def _stand_in() -> tuple[object, ...]:
+    """:meth:`_Explorer.kernel_args` of nobody, of the same types (one compilation of
+    :func:`lockstep_kernel` serves both)."""
+    from swarm_pso_apf.explore import Coverage, initial_explore
+    from swarm_pso_apf.planner import FreeGrid
+
+    grid = FreeGrid(np.ones((1, 1), dtype=bool), (0.0, 0.0), 1.0)
+    coverage = Coverage.of(grid, 1.0)
+    m, state = ExploreMap.of([grid], coverage), initial_explore(coverage, 0, 0, 1)
+    return (m.free, m.grid_of, m.frame, m.centres, m.lookup, m.shape, m.cover_frame,
+            m.planned_cell, *(getattr(state, name) for name in EXPLORE_FIELDS),
+            np.zeros(13), np.zeros((0, 3)), np.zeros((0, 3)), _NO_WALLS.sdf, _NO_WALLS.frame,
+            False)
+
+
+_NOT_EXPLORING = _stand_in()
 
 
 @functools.cache
@@ -310,8 +379,8 @@ def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
         if scenario.motion.search == 'explore' else None
     if on_step is not None:
         on_step(world)
-    if explore is None and not phases.enabled:  # the whole step in one compiled call
-        lockstep = _Lockstep(world, memory, state)
+    if not phases.enabled:  # the whole step in one compiled call
+        lockstep = _Lockstep(world, memory, state, explore)
         while not world.done:
             lockstep.step()
             if on_step is not None:
