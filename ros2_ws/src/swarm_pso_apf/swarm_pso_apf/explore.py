@@ -54,6 +54,7 @@ from numpy.typing import NDArray
 
 from numba import njit, objmode
 
+from swarm_pso_apf.geometry import hypot_against
 from swarm_pso_apf.motion import MotionParams
 from swarm_pso_apf.planner import (
     FreeGrid,
@@ -214,7 +215,7 @@ def _rule_out_one(counts: NDArray[np.int64], centres: NDArray[np.float64], x: fl
     if math.isfinite(bound) and bound > 0 and math.isfinite(x) and math.isfinite(y):
         limit = bound + slack
         for k in range(len(centres)):
-            if math.hypot(centres[k, 0] - x, centres[k, 1] - y) > limit:
+            if hypot_against(centres[k, 0] - x, centres[k, 1] - y, limit) > limit:
                 counts[k] += 1
 
 
@@ -245,7 +246,8 @@ def _cover_near(covered: NDArray[np.bool_], centres: NDArray[np.float64],
     for rr in range(max(r - reach, 0), min(r + reach + 1, rows)):
         for cc in range(max(c - reach, 0), min(c + reach + 1, cols)):
             k = lookup[rr * cols + cc]
-            if k >= 0 and math.hypot(centres[k, 0] - x, centres[k, 1] - y) <= radius:
+            if k >= 0 and hypot_against(centres[k, 0] - x, centres[k, 1] - y,
+                                        radius) <= radius:
                 covered[k] = True
 
 

@@ -99,26 +99,30 @@ def _free_cell(free: NDArray[np.bool_], frame: NDArray[np.float64], x: float, y:
 
 
 @njit(cache=True)
-def _push(heap_d: NDArray[np.float64], heap_n: NDArray[np.int64], size: int, d: float,
-          n: int) -> int:
-    """Push (d, n) on the binary min-heap of ``size`` entries; the new size."""
-    k = size
+def _sift_up(heap_d: NDArray[np.float64], heap_n: NDArray[np.int64], slot: NDArray[np.int64],
+             k: int, d: float, n: int) -> None:
+    """Place (d, n) at heap position ``k`` or above, keeping ``slot`` (each cell's position in
+    the heap) up to date."""
     while k > 0:
         parent = (k - 1) >> 1
         if heap_d[parent] <= d:
             break
         heap_d[k], heap_n[k] = heap_d[parent], heap_n[parent]
+        slot[heap_n[k]] = k
         k = parent
     heap_d[k], heap_n[k] = d, n
-    return size + 1
+    slot[n] = k
 
 
 @njit(cache=True)
-def _pop(heap_d: NDArray[np.float64], heap_n: NDArray[np.int64], size: int
-         ) -> tuple[float, int, int]:
-    """(d, n, new size): the least entry taken off the heap."""
+def _pop(heap_d: NDArray[np.float64], heap_n: NDArray[np.int64], slot: NDArray[np.int64],
+         size: int) -> tuple[float, int, int]:
+    """(d, n, new size): the least entry taken off the heap (its cell's slot: -2, done)."""
     d, n = heap_d[0], heap_n[0]
+    slot[n] = -2
     size -= 1
+    if size == 0:
+        return d, n, 0
     last_d, last_n = heap_d[size], heap_n[size]
     k = 0
     while True:
@@ -130,8 +134,10 @@ def _pop(heap_d: NDArray[np.float64], heap_n: NDArray[np.int64], size: int
         if heap_d[child] >= last_d:
             break
         heap_d[k], heap_n[k] = heap_d[child], heap_n[child]
+        slot[heap_n[k]] = k
         k = child
     heap_d[k], heap_n[k] = last_d, last_n
+    slot[last_n] = k
     return d, n, size
 
 
@@ -143,20 +149,18 @@ def dijkstra_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
     over the 8-connected free cells, a diagonal only where both cells beside it are free."""
     h, w = free.shape
     out[:] = np.inf
+    heap_d = np.empty(h * w)
+    heap_n = np.empty(h * w, dtype=np.int64)
+    slot = np.full(h * w, -1, dtype=np.int64)  # -1: not reached, -2: settled
     size = 0
-    heap_d = np.empty(8 * h * w + len(sources) + 1)
-    heap_n = np.empty(8 * h * w + len(sources) + 1, dtype=np.int64)
     for s in sources:
-        if out[s] > 0.0:
+        if slot[s] == -1:
             out[s] = 0.0
-            size = _push(heap_d, heap_n, size, 0.0, s)
-    done = np.zeros(h * w, dtype=np.bool_)
+            _sift_up(heap_d, heap_n, slot, size, 0.0, s)
+            size += 1
     straight, diagonal = frame[3], frame[4]
     while size > 0:
-        d, n, size = _pop(heap_d, heap_n, size)
-        if done[n]:
-            continue
-        done[n] = True
+        d, n, size = _pop(heap_d, heap_n, slot, size)
         r, c = n // w, n % w
         for dr in range(-1, 2):
             rr = r + dr
@@ -166,16 +170,22 @@ def dijkstra_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
                 cc = c + dc
                 if (dr == 0 and dc == 0) or cc < 0 or cc >= w or not free[rr, cc]:
                     continue
+                m = rr * w + cc
+                if slot[m] == -2:
+                    continue
                 if dr != 0 and dc != 0:
                     if not (free[rr, c] and free[r, cc]):
                         continue
                     nd = d + diagonal
                 else:
                     nd = d + straight
-                m = rr * w + cc
                 if nd < out[m]:
                     out[m] = nd
-                    size = _push(heap_d, heap_n, size, nd, m)
+                    if slot[m] == -1:
+                        _sift_up(heap_d, heap_n, slot, size, nd, m)
+                        size += 1
+                    else:
+                        _sift_up(heap_d, heap_n, slot, slot[m], nd, m)
 
 
 @njit(cache=True)

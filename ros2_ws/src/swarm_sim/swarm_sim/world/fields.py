@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from swarm_sim.world.maps import OccupancyMap
@@ -64,45 +66,69 @@ class SignalFields:
         cells around the point of (their distance + the straight step to the point)."""
         assert self.distance is not None
         g = self.grid
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        col = np.floor((pts[:, 0] - g.origin[0]) / g.resolution).astype(np.int64)
-        row = np.floor((pts[:, 1] - g.origin[1]) / g.resolution).astype(np.int64)
-        h, w = g.shape
-        best = np.full(len(pts), np.inf)
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
+        return _distance_kernel(self.distance, g.origin[0], g.origin[1], g.resolution,
+                                _points(points))
+
+
+def _points(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+
+
+@njit(cache=True)
+def _distance_kernel(distance: NDArray[np.float64], ox: float, oy: float, res: float,
+                     pts: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:meth:`SignalFields.distance_at` compiled (the nine cells round each point, in order)."""
+    h, w = distance.shape
+    out = np.empty(len(pts))
+    for k in range(len(pts)):
+        x, y = pts[k, 0], pts[k, 1]
+        col = math.floor((x - ox) / res)
+        row = math.floor((y - oy) / res)
+        best = math.inf
+        for dr in range(-1, 2):
+            for dc in range(-1, 2):
                 r, c = row + dr, col + dc
-                ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-                rr, cc = np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)
-                cx = g.origin[0] + (cc + 0.5) * g.resolution
-                cy = g.origin[1] + (rr + 0.5) * g.resolution
-                d = self.distance[rr, cc] + np.hypot(pts[:, 0] - cx, pts[:, 1] - cy)
-                best = np.where(ok, np.minimum(best, d), best)
-        return best
+                if not (0 <= r < h and 0 <= c < w):
+                    continue
+                cx = ox + (c + 0.5) * res
+                cy = oy + (r + 0.5) * res
+                d = distance[r, c] + math.hypot(x - cx, y - cy)
+                best = math.nan if math.isnan(best) or math.isnan(d) else min(best, d)
+        out[k] = best
+    return out
 
 
 def _bilinear(grid: OccupancyMap, field: NDArray[np.float64], points: NDArray[np.float64]
               ) -> NDArray[np.float64]:
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    fx = (pts[:, 0] - grid.origin[0]) / grid.resolution - 0.5
-    fy = (pts[:, 1] - grid.origin[1]) / grid.resolution - 0.5
-    c0, r0 = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
-    tx, ty = fx - c0, fy - r0
-    h, w = grid.shape
-    free = ~grid.occupied
-    total = np.zeros(len(pts))
-    weight = np.zeros(len(pts))
-    for dr, wr in ((0, 1.0 - ty), (1, ty)):
-        for dc, wc in ((0, 1.0 - tx), (1, tx)):
-            r, c = r0 + dr, c0 + dc
-            ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-            rr, cc = np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)
-            ok &= free[rr, cc]
-            wgt = np.where(ok, wr * wc, 0.0)
-            total += wgt * np.where(ok, field[rr, cc], 0.0)
-            weight += wgt
-    # A point whose four neighbouring centres are all solid (it is inside a wall) reads 0.
-    return np.where(weight > 0, total / np.maximum(weight, 1e-300), 0.0)
+    return _bilinear_kernel(field, ~grid.occupied, grid.origin[0], grid.origin[1],
+                            grid.resolution, _points(points))
+
+
+@njit(cache=True)
+def _bilinear_kernel(field: NDArray[np.float64], free: NDArray[np.bool_], ox: float, oy: float,
+                     res: float, pts: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Bilinear between the centres of the free cells round each point (solid cells take no
+    part), 0 in a wall."""
+    h, w = field.shape
+    out = np.empty(len(pts))
+    for k in range(len(pts)):
+        fx = (pts[k, 0] - ox) / res - 0.5
+        fy = (pts[k, 1] - oy) / res - 0.5
+        c0, r0 = math.floor(fx), math.floor(fy)
+        tx, ty = fx - c0, fy - r0
+        total, weight = 0.0, 0.0
+        for dr in range(2):
+            wr = ty if dr else 1.0 - ty
+            for dc in range(2):
+                wc = tx if dc else 1.0 - tx
+                r, c = r0 + dr, c0 + dc
+                if 0 <= r < h and 0 <= c < w and free[r, c]:
+                    wgt = wr * wc
+                    total += wgt * field[r, c]
+                    weight += wgt
+        # A point whose four neighbouring centres are all solid (it is inside a wall) reads 0.
+        out[k] = total / max(weight, 1e-300) if weight > 0 else 0.0
+    return out
 
 
 def cache_dir() -> Path:
