@@ -166,6 +166,60 @@ def _keygen(args: argparse.Namespace) -> int:
     return 0
 
 
+def _range(text: str) -> tuple[float, float]:
+    """LO-HI (m), or one number for both."""
+    parts = text.split('-') if '-' in text.strip('-') else [text, text]
+    try:
+        lo, hi = (float(v) for v in parts)
+    except ValueError:
+        msg = f'expected LO-HI in metres (e.g. 4-5), got {text!r}'
+        raise argparse.ArgumentTypeError(msg) from None
+    return lo, hi
+
+
+def _mine_arguments(p: argparse.ArgumentParser) -> None:
+    from swarm_sim.scenario.mines import FAMILIES, MineParams
+
+    d = MineParams()
+    p.add_argument('family', choices=sorted(FAMILIES), metavar='FAMILY',
+                   help=f'the kind of mine: {", ".join(sorted(FAMILIES))}')
+    p.add_argument('--seed', type=at_least(0), required=True,
+                   help='the layout\'s seed (the same seed, the same bytes)')
+    p.add_argument('--out', type=Path, required=True, metavar='DIR', help='output folder')
+    p.add_argument('--width', type=float, default=d.width, help=f'm (default {d.width:g})')
+    p.add_argument('--height', type=float, default=d.height, help=f'm (default {d.height:g})')
+    p.add_argument('--road', type=_range, default=d.road, metavar='LO-HI',
+                   help=f'roadway widths (m, default {d.road[0]:g}-{d.road[1]:g})')
+    p.add_argument('--pillar', type=_range, default=d.pillar, metavar='LO-HI',
+                   help=f'pillar sides (m, default {d.pillar[0]:g}-{d.pillar[1]:g})')
+    p.add_argument('--blocked', type=float, default=d.blocked,
+                   help=f'share of crosscuts stopped (default {d.blocked:g})')
+    p.add_argument('--miner-distance', type=float, default=d.miner_distance,
+                   help='least distance of the miner from the portal along the roadways (m, '
+                        f'default {d.miner_distance:g})')
+    p.add_argument('--signals', choices=('roadway', 'open'), default='roadway',
+                   help='roadway signal models with ventilation (default), or the paper\'s '
+                        'open-space models')
+    p.add_argument('--robots', type=at_least(1), default=5, help='robots (default 5)')
+    p.add_argument('--max-steps', type=at_least(1), default=6000,
+                   help='step limit of the scenario (default 6000)')
+
+
+def _mine(args: argparse.Namespace) -> int:
+    from swarm_sim.scenario.mines import MineParams, write_mine
+
+    p = MineParams(args.width, args.height, args.road, args.pillar, args.blocked,
+                   args.miner_distance)
+    made = write_mine(args.family, args.seed, args.out, p, args.signals, args.robots,
+                      args.max_steps)
+    h, w = made['cells']
+    print(f'wrote {made["scenario"]} and {made["map"]}: {w} x {h} cells of 0.5 m, '
+          f'{made["free_cells"]:,} free; miner at ({made["miner"][0]:.1f}, '
+          f'{made["miner"][1]:.1f}), {made["miner_distance_m"]:.1f} m along the roadways from '
+          'the portal')
+    return 0
+
+
 COMMANDS = (
     Command('check', 'validate a scenario (and its map) without running it',
             'Load and validate a scenario: exit 0 and a short description when it is valid, '
@@ -185,6 +239,12 @@ COMMANDS = (
             'fleet with --key: their beacons are then signed (HMAC-SHA256) and unsigned, '
             'forged, wrong-key and replayed beacons are rejected.',
             _keygen_arguments, _keygen),
+    Command('mine', 'generate a mine layout and its scenario from a seed',
+            'Write a map_server map (YAML + PGM) and a scenario YAML of a generated mine: the '
+            'robots at the west portal, the miner at a random place at least --miner-distance '
+            'along the roadways from it, ventilated from the portal to a return far from it. '
+            'The same family, parameters and seed give the same bytes.',
+            _mine_arguments, _mine),
     Command('bench', 'benchmark the batch engine and the ROS graph',
             'Measure the batch engine (N = 10 ... 10,000), the ray kernel, the lockstep graph '
             '(composed and --processes), realtime deadlines and the recorder; write '
