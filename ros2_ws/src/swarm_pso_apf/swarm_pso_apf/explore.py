@@ -48,6 +48,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,10 +60,14 @@ from swarm_pso_apf.motion import MotionParams
 from swarm_pso_apf.planner import (
     FreeGrid,
     cell_kernel,
-    dijkstra_kernel,
-    field_kernel,
-    nearest_kernel,
+    centre_kernel,
+    free_cell_kernel,
+    search_frontier,
+    search_reset,
+    search_run,
+    search_source,
     waypoint_kernel,
+    workspace,
 )
 
 __all__ = ['Climb', 'Coverage', 'ExploreMap', 'ExploreState', 'explore_kernel', 'explore_on_map',
@@ -116,11 +121,15 @@ class Coverage:
     def near(self, points: NDArray[np.float64], radius: float) -> NDArray[np.bool_]:
         """(C,) cells whose centre is within ``radius`` of any of ``points`` (P, 2)."""
         out = np.zeros(len(self.centres), dtype=bool)
-        emap = ExploreMap.of([FreeGrid(np.ones((1, 1), dtype=bool), self.origin, self.cell)],
-                             self)
+        rows, cols = self.shape
+        lookup = np.full(rows * cols, -1, dtype=np.int64)
+        lookup[self.index] = np.arange(len(self.index))
+        uncounted = np.array([0, 0, -1], dtype=np.int64)
+        frame = np.array([self.origin[0], self.origin[1], self.cell])
+        centres = np.ascontiguousarray(self.centres, dtype=np.float64)
         for p in np.asarray(points, dtype=np.float64).reshape(-1, 2):
-            _cover_near(out, emap.centres, emap.lookup, emap.shape, emap.cover_frame,
-                        float(p[0]), float(p[1]), float(radius))
+            _cover_near(out, np.zeros(len(out), dtype=np.int64), uncounted, centres, lookup,
+                        (int(rows), int(cols)), frame, float(p[0]), float(p[1]), float(radius))
         return out
 
 
@@ -169,7 +178,13 @@ def gas_slope(points: NDArray[np.float64], log_gas: NDArray[np.float64]
 
 @dataclass(frozen=True)
 class ExploreState:
-    """Each robot's exploration memory, (N, ...) each."""
+    """Each robot's exploration memory, (N, ...) each.
+
+    A robot's distance field to its goal is kept as far as it has been searched: the cells
+    within ``field_limit`` (m along the roadways) of the goal's cell hold their distance, the
+    others inf until the robot needs them (it then searches farther, :func:`_ensure`).
+    ``least``, ``n_least`` and ``n_uncovered`` count the cells left to search as the kernel
+    goes (``n_uncovered`` -1: to be counted at the next step)."""
 
     covered: NDArray[np.bool_]  # (N, C) the cells each robot knows to be covered
     goal: NDArray[np.float64]  # (N, 2) its current goal (m); NaN: none yet
@@ -186,12 +201,19 @@ class ExploreState:
     sinks: NDArray[np.float64]  # (N, SINKS, 2) where the slope led into rock (a ring; NaN)
     sink_next: NDArray[np.int64]  # (N,) where the next one goes
     goal_cell: NDArray[np.int64]  # (N,) the coverage cell nearest the goal (-1: no goal)
+    field_limit: NDArray[np.float64]  # (N,) how far the field is searched (m; inf: all)
+    field_source: NDArray[np.int64]  # (N,) the field's source cell (-1: none)
+    field_box: NDArray[np.int64]  # (N, 4) rows and columns [r0, r1) x [c0, c1) it wrote
+    least: NDArray[np.int64]  # (N,) the fewest bounds that rule out an uncovered cell
+    n_least: NDArray[np.int64]  # (N,) uncovered cells ruled out by that few
+    n_uncovered: NDArray[np.int64]  # (N,) uncovered cells (-1: count them)
 
 
 #: The fields of :class:`ExploreState` in the order :func:`explore_kernel` takes them.
 EXPLORE_FIELDS = ('covered', 'goal', 'since', 'others', 'field', 'goals_chosen', 'closest',
                   'stalled', 'ruled_out', 'climbing', 'samples', 'sample_next', 'sinks',
-                  'sink_next', 'goal_cell')
+                  'sink_next', 'goal_cell', 'field_limit', 'field_source', 'field_box', 'least',
+                  'n_least', 'n_uncovered')
 
 
 def initial_explore(coverage: Coverage, n: int, ids: int, cells: int = 0) -> ExploreState:
@@ -205,18 +227,24 @@ def initial_explore(coverage: Coverage, n: int, ids: int, cells: int = 0) -> Exp
                         np.zeros((n, c), dtype=np.int64), np.zeros(n, dtype=bool),
                         np.full((n, SAMPLES, 4), np.nan), np.zeros(n, dtype=np.int64),
                         np.full((n, SINKS, 2), np.nan), np.zeros(n, dtype=np.int64),
+                        np.full(n, -1, dtype=np.int64), np.full(n, np.inf),
+                        np.full(n, -1, dtype=np.int64), np.zeros((n, 4), dtype=np.int64),
+                        np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64),
                         np.full(n, -1, dtype=np.int64))
 
 
 @njit(cache=True)
 def _rule_out_one(counts: NDArray[np.int64], centres: NDArray[np.float64], x: float, y: float,
-                  bound: float, slack: float) -> None:
-    """One bound taken at (x, y) added to one robot's ``counts`` (C,), in place."""
+                  bound: float, slack: float) -> bool:
+    """One bound taken at (x, y) added to one robot's ``counts`` (C,), in place; whether it
+    counted (a finite, positive bound at a finite place)."""
     if math.isfinite(bound) and bound > 0 and math.isfinite(x) and math.isfinite(y):
         limit = bound + slack
         for k in range(len(centres)):
             if hypot_against(centres[k, 0] - x, centres[k, 1] - y, limit) > limit:
                 counts[k] += 1
+        return True
+    return False
 
 
 def rule_out(ruled_out: NDArray[np.int64], coverage: Coverage, at: NDArray[np.float64],
@@ -231,11 +259,13 @@ def rule_out(ruled_out: NDArray[np.int64], coverage: Coverage, at: NDArray[np.fl
 
 
 @njit(cache=True)
-def _cover_near(covered: NDArray[np.bool_], centres: NDArray[np.float64],
+def _cover_near(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64],
+                counts: NDArray[np.int64], centres: NDArray[np.float64],
                 lookup: NDArray[np.int64], shape: tuple[int, int], frame: NDArray[np.float64],
                 x: float, y: float, radius: float) -> None:
     """Mark the cells (of one robot's ``covered``, (C,)) whose centre is within ``radius`` of
-    (x, y); ``frame`` is the coverage grid's (origin x, origin y, cell)."""
+    (x, y); ``frame`` is the coverage grid's (origin x, origin y, cell). ``counts`` (least,
+    n_least, n_uncovered) follow (see :func:`_cover`)."""
     if not (math.isfinite(x) and math.isfinite(y)):
         return
     rows, cols = shape
@@ -248,7 +278,41 @@ def _cover_near(covered: NDArray[np.bool_], centres: NDArray[np.float64],
             k = lookup[rr * cols + cc]
             if k >= 0 and hypot_against(centres[k, 0] - x, centres[k, 1] - y,
                                         radius) <= radius:
-                covered[k] = True
+                _cover(covered, ruled_out, counts, k)
+
+
+@njit(cache=True)
+def _cover(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDArray[np.int64],
+           k: int) -> None:
+    """Cell ``k`` covered, and the counts of the cells left (least, n_least, n_uncovered)
+    with it (n_least 0 with cells still uncovered: the least is counted again, n_uncovered
+    -1)."""
+    if covered[k]:
+        return
+    covered[k] = True
+    if counts[2] < 0:
+        return
+    counts[2] -= 1
+    if ruled_out[k] == counts[0]:
+        counts[1] -= 1
+        if counts[1] == 0 and counts[2] > 0:
+            counts[2] = -1
+
+
+@njit(cache=True)
+def _count_left(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64],
+                counts: NDArray[np.int64]) -> None:
+    """(least, n_least, n_uncovered) of one robot counted anew."""
+    least, n_least, n_uncovered = -1, 0, 0
+    for k in range(len(covered)):
+        if covered[k]:
+            continue
+        n_uncovered += 1
+        if least < 0 or ruled_out[k] < least:
+            least, n_least = ruled_out[k], 1
+        elif ruled_out[k] == least:
+            n_least += 1
+    counts[0], counts[1], counts[2] = max(least, 0), n_least, n_uncovered
 
 
 def explore_on_map(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
@@ -268,7 +332,8 @@ def explore_on_map(free: NDArray[np.bool_], origin: tuple[float, float], resolut
 @dataclass(frozen=True)
 class ExploreMap:
     """The map as :func:`explore_kernel` takes it: each robot's planning grid (stacked, the
-    robots of one size sharing theirs) and the coverage cells."""
+    robots of one size sharing theirs), its connected parts, the coverage cells, and the
+    arrays of two searches (reused from step to step: a search costs the cells it reaches)."""
 
     free: NDArray[np.bool_]  # (G, H, W) the planning grids
     grid_of: NDArray[np.int64]  # (N,) each robot's grid
@@ -278,10 +343,17 @@ class ExploreMap:
     shape: tuple[int, int]  # (rows, cols) of the coverage grid
     cover_frame: NDArray[np.float64]  # (3,) coverage grid's origin (m) and cell (m)
     planned_cell: NDArray[np.int64]  # (C,) the planning grid's cell of each coverage centre
+    part: NDArray[np.int32]  # (G, H * W) the connected part of each free cell (0: blocked)
+    cover_start: NDArray[np.int64]  # (H * W + 1,) the coverage cells of planning cell m are
+    cover_of: NDArray[np.int64]  # cover_of[cover_start[m]:cover_start[m + 1]]
+    search_a: tuple[Any, ...]  # planner.workspace of the grid's cells, twice
+    search_b: tuple[Any, ...]
 
     @classmethod
     def of(cls, grids: Sequence[FreeGrid], coverage: Coverage) -> ExploreMap:
         """The kernel's map of the robots' ``grids`` (N,) and the ``coverage``."""
+        from scipy import ndimage
+
         distinct: list[FreeGrid] = []
         grid_of = []
         for g in grids:
@@ -301,15 +373,28 @@ class ExploreMap:
                      .astype(np.int64), 0, w - 1)
         mr = np.clip(np.floor((coverage.centres[:, 1] - first.origin[1]) / res)
                      .astype(np.int64), 0, h - 1)
+        planned = mr * w + mc
         rows, cols = coverage.shape
         lookup = np.full(rows * cols, -1, dtype=np.int64)
         lookup[coverage.index] = np.arange(len(coverage.index))
         free = first.free[None] if len(distinct) == 1 else np.stack([g.free for g in distinct])
+        # A diagonal move needs both cells beside it free: the parts are 4-connected.
+        part = np.stack([ndimage.label(g)[0].reshape(-1) for g in free]).astype(np.int32)
+        order = np.argsort(planned, kind='stable')
+        start = np.searchsorted(planned[order], np.arange(h * w + 1)).astype(np.int64)
         return cls(np.ascontiguousarray(free), np.array(grid_of, dtype=np.int64), first.frame,
                    np.ascontiguousarray(coverage.centres, dtype=np.float64), lookup,
                    (int(rows), int(cols)),
                    np.array([coverage.origin[0], coverage.origin[1], coverage.cell]),
-                   mr * w + mc)
+                   planned, part, start, order.astype(np.int64), workspace(h * w),
+                   workspace(h * w))
+
+
+    def kernel_args(self) -> tuple[Any, ...]:
+        """The map as :func:`explore_kernel` takes it, in its order."""
+        return (self.free, self.grid_of, self.frame, self.centres, self.lookup, self.shape,
+                self.cover_frame, self.planned_cell, self.part, self.cover_start, self.cover_of,
+                self.search_a, self.search_b)
 
 
 def explore_settings(p: MotionParams) -> NDArray[np.float64]:
@@ -322,6 +407,10 @@ def explore_settings(p: MotionParams) -> NDArray[np.float64]:
 
 _COVER_RADIUS, _SLACK, _GOAL_STEPS, _STUCK, _USE_BOUNDS, _CLIMB_AREA, _REACH, _CLIMB_STEPS, \
     _SINK_RADIUS, _CLIMB_STEP, _EVIDENCE, _GOAL_DISTANCE, _LOOKAHEAD = range(13)
+#: The first radius (m beyond ``goal_distance``) a goal's search reaches; it doubles.
+FIRST_REACH = 10.0
+#: How much farther than the robot a goal's field is searched at first (m).
+FIELD_MARGIN = 10.0
 
 
 @njit(cache=True)
@@ -337,56 +426,264 @@ def _first_least(values: NDArray[np.float64]) -> int:
 
 
 @njit(cache=True)
-def _nearest_centre(centres: NDArray[np.float64], x: float, y: float) -> int:
-    """The coverage cell whose centre is nearest (x, y) (numpy.argmin of the distances)."""
-    d = np.empty(len(centres))
-    for k in range(len(centres)):
-        d[k] = math.hypot(centres[k, 0] - x, centres[k, 1] - y)
-    return _first_least(d)
+def _nearest_centre(centres: NDArray[np.float64], lookup: NDArray[np.int64],
+                    shape: tuple[int, int], frame: NDArray[np.float64], x: float, y: float
+                    ) -> int:
+    """The coverage cell whose centre is nearest (x, y) (numpy.argmin of the distances: the
+    first of equals), searched ring by ring round the point's coverage cell."""
+    rows, cols = shape
+    c0 = math.floor((x - frame[0]) / frame[2])
+    r0 = math.floor((y - frame[1]) / frame[2])
+    if not (0 <= r0 < rows and 0 <= c0 < cols):  # off the coverage grid: every cell
+        d = np.empty(len(centres))
+        for k in range(len(centres)):
+            d[k] = math.hypot(centres[k, 0] - x, centres[k, 1] - y)
+        return _first_least(d)
+    best, where = math.inf, -1
+    for ring in range(max(rows, cols)):
+        # A centre of this ring is at least (ring - 1/2) cells from the point.
+        if where >= 0 and (ring - 0.5 - 1e-6) * frame[2] > best:
+            break
+        for r in range(max(r0 - ring, 0), min(r0 + ring + 1, rows)):
+            edge = r == r0 - ring or r == r0 + ring
+            step = 1 if edge or ring == 0 else 2 * ring
+            for c in range(c0 - ring, c0 + ring + 1, step):
+                if c < 0 or c >= cols:
+                    continue
+                k = lookup[r * cols + c]
+                if k < 0:
+                    continue
+                d = math.hypot(centres[k, 0] - x, centres[k, 1] - y)
+                if d < best or (d == best and k < where):
+                    best, where = d, k
+    return where
 
 
 @njit(cache=True)
-def _choose(free: NDArray[np.bool_], frame: NDArray[np.float64],
-            centres: NDArray[np.float64], planned_cell: NDArray[np.int64],
-            open_: NDArray[np.bool_], x: float, y: float, mates: NDArray[np.float64],
-            evidence_x: float, evidence_y: float, has_evidence: bool,
-            evidence_weight: float, goal_distance: float) -> tuple[float, float]:
-    """The next goal of one robot at (x, y) among the cells ``open_`` (C,): the uncovered ones
-    the fewest bounds rule out (see the module docstring)."""
-    c_count = len(centres)
-    if not open_.any():
-        return x, y
-    road = np.empty(free.size)
-    field_kernel(free, frame, x, y, road)
-    mine = open_.copy()
-    known = np.empty((len(mates), 2))
-    n_known = 0
+def _set_field(field: NDArray[np.float64], limit_of: NDArray[np.float64],
+               source_of: NDArray[np.int64], box: NDArray[np.int64], i: int,
+               grid: NDArray[np.bool_], frame: NDArray[np.float64], ws: Any, gx: float,
+               gy: float, limit: float) -> None:
+    """Robot ``i``'s field to the goal (gx, gy), searched as far as ``limit`` (m from the goal's
+    cell; inf: all of it): :func:`swarm_pso_apf.planner.distance_field`'s values there."""
+    h, w = grid.shape
+    row = field[i]
+    for r in range(box[i, 0], box[i, 1]):
+        for c in range(box[i, 2], box[i, 3]):
+            row[r * w + c] = np.inf
+    box[i, :] = 0
+    cell = free_cell_kernel(grid, frame, gx, gy)
+    source_of[i] = cell
+    limit_of[i] = np.inf
+    if cell < 0:
+        return
+    cx, cy = centre_kernel(frame, cell // w, cell % w)
+    # The goal's own cell: the straight step from its centre to the goal itself.
+    offset = math.hypot(cx - gx, cy - gy)
+    search_reset(ws)
+    search_source(ws, cell)
+    search_run(ws, grid, frame, limit)
+    dist, settled, count = ws[0], ws[5], ws[6]
+    r0, r1, c0, c1 = h, 0, w, 0
+    for t in range(count[2]):
+        m = settled[t]
+        row[m] = dist[m] + offset
+        r, c = m // w, m % w
+        r0, r1, c0, c1 = min(r0, r), max(r1, r + 1), min(c0, c), max(c1, c + 1)
+    box[i, 0], box[i, 1], box[i, 2], box[i, 3] = r0, r1, c0, c1
+    if search_frontier(ws) < np.inf:
+        limit_of[i] = limit
+    search_reset(ws)
+
+
+@njit(cache=True)
+def _within(grid: NDArray[np.bool_], frame: NDArray[np.float64], ws: Any, gx: float, gy: float,
+            m: int, reach: float) -> bool:
+    """Whether cell ``m``'s value in the distance field to (gx, gy) is at most ``reach`` (m),
+    searching no farther."""
+    w = grid.shape[1]
+    cell = free_cell_kernel(grid, frame, gx, gy)
+    if cell < 0:
+        return False
+    cx, cy = centre_kernel(frame, cell // w, cell % w)
+    offset = math.hypot(cx - gx, cy - gy)
+    search_reset(ws)
+    search_source(ws, cell)
+    search_run(ws, grid, frame, reach)
+    # (A cell the search did not settle is farther than the reach, offset or not.)
+    ok = ws[1][m] == -2 and ws[0][m] + offset <= reach
+    search_reset(ws)
+    return ok
+
+
+@njit(cache=True)
+def _ensure(field: NDArray[np.float64], limit_of: NDArray[np.float64],
+            source_of: NDArray[np.int64], box: NDArray[np.int64], i: int,
+            grid: NDArray[np.bool_], part: NDArray[np.int32], frame: NDArray[np.float64],
+            ws: Any, gx: float, gy: float, m: int) -> None:
+    """Robot ``i``'s field searched far enough that cell ``m`` holds its final value: a free
+    cell of the goal's part that the search has not reached yet makes it search twice as far
+    (and 10 m more), from the start."""
+    w = grid.shape[1]
+    while field[i, m] == np.inf and limit_of[i] < np.inf and source_of[i] >= 0 and \
+            grid[m // w, m % w] and part[m] == part[source_of[i]]:
+        _set_field(field, limit_of, source_of, box, i, grid, frame, ws, gx, gy,
+                   2.0 * limit_of[i] + FIELD_MARGIN)
+
+
+@njit(cache=True)
+def _ensure_around(field: NDArray[np.float64], limit_of: NDArray[np.float64],
+                   source_of: NDArray[np.int64], box: NDArray[np.int64], i: int,
+                   grid: NDArray[np.bool_], part: NDArray[np.int32],
+                   frame: NDArray[np.float64], ws: Any, gx: float, gy: float, x: float,
+                   y: float) -> None:
+    """What :func:`~swarm_pso_apf.planner.waypoint_kernel` reads of the field at (x, y) made
+    final: the robot's cell, and where that has no way to the goal, the cells within two of it
+    (the steepest descent reads only cells below one it has, which are final)."""
+    h, w = grid.shape
+    r, c = cell_kernel(frame, h, w, x, y)
+    _ensure(field, limit_of, source_of, box, i, grid, part, frame, ws, gx, gy, r * w + c)
+    if math.isfinite(field[i, r * w + c]):
+        return
+    for rr in range(max(r - 2, 0), min(r + 3, h)):
+        for cc in range(max(c - 2, 0), min(c + 3, w)):
+            _ensure(field, limit_of, source_of, box, i, grid, part, frame, ws, gx, gy,
+                    rr * w + cc)
+
+
+@njit(cache=True)
+def _is_left(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], least: int,
+             use_bounds: bool, k: int) -> bool:
+    """Whether cell ``k`` is left to search: uncovered, and (with bounds) ruled out by the
+    fewest bounds."""
+    return not covered[k] and (not use_bounds or ruled_out[k] == least)
+
+
+@njit(cache=True)
+def _choose(grid: NDArray[np.bool_], frame: NDArray[np.float64], centres: NDArray[np.float64],
+            planned_cell: NDArray[np.int64], cover_start: NDArray[np.int64],
+            cover_of: NDArray[np.int64], covered: NDArray[np.bool_],
+            ruled_out: NDArray[np.int64], least: int, use_bounds: bool, x: float, y: float,
+            mates: NDArray[np.float64], evidence_x: float, evidence_y: float,
+            has_evidence: bool, evidence_weight: float, goal_distance: float, wa: Any,
+            wb: Any) -> tuple[float, float, float]:
+    """The next goal of one robot at (x, y) among the cells left to search (see the module
+    docstring), and its distance along the roadways (inf: not known).
+
+    The roadways are searched outward from the robot only as far as the best goal found can
+    be beaten (a goal costs at least its distance), and the other robots' distances only as far
+    and only from the robots near enough to matter; where no goal far enough is found before
+    the search ends, every cell is weighed as the plain rule says (:func:`_choose_everywhere`).
+    The same goal as the plain rule's, first of equals included."""
+    h, w = grid.shape
+    src = free_cell_kernel(grid, frame, x, y)
+    # The other robots heard of, and their cells as nearest_field takes them (-1: none).
+    known = 0
+    cells = np.empty(len(mates), dtype=np.int64)
     for k in range(len(mates)):
         if math.isfinite(mates[k, 0]) and math.isfinite(mates[k, 1]):
-            known[n_known] = mates[k]
-            n_known += 1
+            cells[known] = free_cell_kernel(grid, frame, mates[k, 0], mates[k, 1])
+            known += 1
+    search_reset(wa)
+    search_reset(wb)
+    offset = 0.0
+    if src >= 0:
+        sx, sy = centre_kernel(frame, src // w, src % w)
+        offset = math.hypot(sx - x, sy - y)
+        search_source(wa, src)
+        reach = goal_distance + FIRST_REACH
+        best, best_k, scanned = math.inf, -1, 0
+        while True:
+            search_run(wa, grid, frame, reach)
+            limit = reach + offset
+            if known:
+                # Only a robot within twice the reach (straight) can be nearer a cell in reach.
+                search_reset(wb)
+                for k in range(known):
+                    if cells[k] >= 0:
+                        ox, oy = centre_kernel(frame, cells[k] // w, cells[k] % w)
+                        if math.hypot(ox - x, oy - y) <= 2.0 * limit + 2.0:
+                            search_source(wb, cells[k])
+                search_run(wb, grid, frame, limit)
+            dist, settled, n_settled = wa[0], wa[5], wa[6][2]
+            for t in range(scanned, n_settled):
+                m = settled[t]
+                road = dist[m] + offset
+                if not road >= goal_distance:
+                    continue
+                if known and wb[1][m] == -2 and wb[0][m] < road:
+                    continue  # nearer another robot: its part of the work
+                for q in range(cover_start[m], cover_start[m + 1]):
+                    k = cover_of[q]
+                    if not _is_left(covered, ruled_out, least, use_bounds, k):
+                        continue
+                    cost = road
+                    if has_evidence:
+                        cost = cost + evidence_weight * math.hypot(
+                            centres[k, 0] - evidence_x, centres[k, 1] - evidence_y)
+                    if cost < best or (cost == best and k < best_k):
+                        best, best_k = cost, k
+            scanned = n_settled
+            frontier = search_frontier(wa)
+            if best_k >= 0 and frontier + offset > best:
+                search_reset(wa)
+                search_reset(wb)
+                return centres[best_k, 0], centres[best_k, 1], \
+                    dist[planned_cell[best_k]] + offset
+            if frontier == np.inf:
+                break
+            reach = 2.0 * reach
+    # The search reached all it can: every cell weighed, against every robot.
+    search_reset(wb)
+    for k in range(known):
+        if cells[k] >= 0:
+            search_source(wb, cells[k])
+    search_run(wb, grid, frame, np.inf)
+    gx, gy, road = _choose_everywhere(
+        wa[0], wa[1], offset, wb[0], known > 0, centres, planned_cell, covered, ruled_out, least,
+        use_bounds, x, y, evidence_x, evidence_y, has_evidence, evidence_weight, goal_distance)
+    search_reset(wa)
+    search_reset(wb)
+    return gx, gy, road
+
+
+@njit(cache=True)
+def _choose_everywhere(dist: NDArray[np.float64], slot: NDArray[np.int64], offset: float,
+                       other: NDArray[np.float64], any_known: bool,
+                       centres: NDArray[np.float64], planned_cell: NDArray[np.int64],
+                       covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], least: int,
+                       use_bounds: bool, x: float, y: float, evidence_x: float,
+                       evidence_y: float, has_evidence: bool, evidence_weight: float,
+                       goal_distance: float) -> tuple[float, float, float]:
+    """The goal rule over every cell, with the robot's whole roadway field (``dist`` + offset
+    where settled) and the other robots' (``other``)."""
+    n = len(centres)
+    road = np.empty(n)
+    open_ = np.empty(n, dtype=np.bool_)
+    for k in range(n):
+        m = planned_cell[k]
+        road[k] = dist[m] + offset if slot[m] == -2 else math.inf
+        open_[k] = _is_left(covered, ruled_out, least, use_bounds, k)
+    mine = open_.copy()
     aliased = False  # no cell of its own: all open cells count (``mine`` is ``open_``)
-    if n_known:
+    if any_known:
         # The work split by roadway distance: the cells nearer (along the roadways) to this
         # robot than to the last known place of every other robot it has heard of.
-        other = np.empty(free.size)
-        nearest_kernel(free, frame, known[:n_known], other)
-        for k in range(c_count):
-            mine[k] = mine[k] and road[planned_cell[k]] <= other[planned_cell[k]]
+        for k in range(n):
+            mine[k] = mine[k] and road[k] <= other[planned_cell[k]]
         if not mine.any():
             mine[:] = open_
             aliased = True
     # Goals a stretch away: the robot covers what lies on the way instead of hopping from one
     # neighbouring cell to the next (unless only near cells are left).
     any_far = False
-    for k in range(c_count):
-        d = road[planned_cell[k]]
-        if mine[k] and d >= goal_distance and math.isfinite(d):
+    for k in range(n):
+        if mine[k] and road[k] >= goal_distance and math.isfinite(road[k]):
             any_far = True
             break
-    cost = np.empty(c_count)
-    for k in range(c_count):
-        d = road[planned_cell[k]]
+    cost = np.empty(n)
+    for k in range(n):
+        d = road[k]
         if any_far and not d >= goal_distance:
             mine[k] = False
         if has_evidence:
@@ -394,12 +691,12 @@ def _choose(free: NDArray[np.bool_], frame: NDArray[np.float64],
                                                  centres[k, 1] - evidence_y)
         cost[k] = d if mine[k] and math.isfinite(d) else math.inf
     if not np.isfinite(cost).any():
-        for k in range(c_count):
+        for k in range(n):
             # (Where all open cells counted, the far ones only: the open cells were narrowed too.)
             keep = mine[k] if aliased and any_far else open_[k]
             cost[k] = math.hypot(centres[k, 0] - x, centres[k, 1] - y) if keep else math.inf
     k = _first_least(cost)
-    return centres[k, 0], centres[k, 1]
+    return centres[k, 0], centres[k, 1], road[k]
 
 
 @njit(cache=True)
@@ -418,23 +715,25 @@ def _slope_of(samples: NDArray[np.float64], step: int) -> tuple[bool, float, flo
 
 @njit(cache=True)
 def explore_kernel(  # type: ignore[no-untyped-def]
-        free, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell,
+        free, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, part,
+        cover_start, cover_of, wa, wb,
         covered, goal, since, others, field, chosen, closest, stalled, ruled_out, climbing,
-        samples, sample_next, sinks, sink_next, goal_cell,
+        samples, sample_next, sinks, sink_next, goal_cell, field_limit, field_source,
+        field_box, least, n_least, n_uncovered,
         position, robot_ids, heard_robot, heard_id, heard_position, evidence, has_evidence,
         reading_at, own_bound, heard_bound, climb, step, gas, heard_gas, params):
     """:func:`explore_step` compiled, the state updated in place: the map as
-    :class:`ExploreMap` has it (``free`` ... ``planned_cell``), the state's arrays in the order
-    of :data:`EXPLORE_FIELDS`, this step's inputs as :func:`explore_step` takes them (no
-    bound: +inf; ``climb`` False: no climbing), ``params`` from :func:`explore_settings`.
-    Returns the expected positions (N, 2)."""
+    :class:`ExploreMap` has it (``free`` ... ``search_b``), the state's arrays in the order of
+    :data:`EXPLORE_FIELDS`, this step's inputs as :func:`explore_step` takes them (no bound:
+    +inf; ``climb`` False: no climbing), ``params`` from :func:`explore_settings`. Returns the
+    expected positions (N, 2)."""
     n = len(position)
     h, w = free.shape[1], free.shape[2]
-    c_count = len(centres)
     out = np.empty((n, 2))
     cover_radius, slack = params[_COVER_RADIUS], params[_SLACK]
     use_bounds = params[_USE_BOUNDS] != 0.0
     climb_step = params[_CLIMB_STEP]
+    counts = np.empty(3, dtype=np.int64)
     for b in range(len(heard_robot)):
         hid = heard_id[b]
         if 0 <= hid < others.shape[1] and math.isfinite(heard_position[b, 0]) and \
@@ -442,43 +741,43 @@ def explore_kernel(  # type: ignore[no-untyped-def]
             others[heard_robot[b], hid] = heard_position[b]
     since += 1
     stalled += 1
-    left = np.empty(c_count, dtype=np.bool_)
-    scratch = np.empty(h * w)
     for i in range(n):
         grid = free[grid_of[i]]
+        parts = part[grid_of[i]]
         x, y = position[i, 0], position[i, 1]
+        counts[0], counts[1], counts[2] = least[i], n_least[i], n_uncovered[i]
         # What it covered itself, and what the robots it heard from did.
-        _cover_near(covered[i], centres, lookup, shape, cover_frame, x, y, cover_radius)
+        _cover_near(covered[i], ruled_out[i], counts, centres, lookup, shape, cover_frame, x,
+                    y, cover_radius)
         for b in range(len(heard_robot)):
             if heard_robot[b] == i:
-                _cover_near(covered[i], centres, lookup, shape, cover_frame,
-                            heard_position[b, 0], heard_position[b, 1], cover_radius)
-        _rule_out_one(ruled_out[i], centres, reading_at[i, 0], reading_at[i, 1], own_bound[i],
-                      slack)
+                _cover_near(covered[i], ruled_out[i], counts, centres, lookup, shape,
+                            cover_frame, heard_position[b, 0], heard_position[b, 1],
+                            cover_radius)
+        if _rule_out_one(ruled_out[i], centres, reading_at[i, 0], reading_at[i, 1],
+                         own_bound[i], slack):
+            counts[2] = -1
         for b in range(len(heard_robot)):
-            if heard_robot[b] == i:
-                _rule_out_one(ruled_out[i], centres, heard_position[b, 0],
-                              heard_position[b, 1], heard_bound[b], slack)
+            if heard_robot[b] == i and _rule_out_one(
+                    ruled_out[i], centres, heard_position[b, 0], heard_position[b, 1],
+                    heard_bound[b], slack):
+                counts[2] = -1
         cell = goal_cell[i]
         gx, gy = goal[i, 0], goal[i, 1]
         if cell >= 0:  # progress along the planned path (held back by others, walls)
             r, c = cell_kernel(frame, h, w, x, y)
+            _ensure(field, field_limit, field_source, field_box, i, grid, parts, frame, wa, gx,
+                    gy, r * w + c)
             d = field[i, r * w + c]
             if d < closest[i] - 0.2:
                 closest[i], stalled[i] = d, 0
         given_up = since[i] >= params[_GOAL_STEPS] or stalled[i] >= params[_STUCK] * 3
         if cell >= 0 and given_up:
-            covered[i, cell] = True  # out of time, or no way on: not chosen again
+            _cover(covered[i], ruled_out[i], counts, cell)  # out of time, or no way on
         # The cells left to search: uncovered, and (with bounds) the fewest bounds rule out.
-        least = -1
-        if use_bounds:
-            for k in range(c_count):
-                if not covered[i, k] and (least < 0 or ruled_out[i, k] < least):
-                    least = ruled_out[i, k]
-        n_left = 0
-        for k in range(c_count):
-            left[k] = not covered[i, k] and (least < 0 or ruled_out[i, k] == least)
-            n_left += left[k]
+        if counts[2] < 0:
+            _count_left(covered[i], ruled_out[i], counts)
+        n_left = counts[1] if use_bounds else counts[2]
         wide = climb and has_evidence[i] and \
             float(n_left) * cover_frame[2] ** 2 > params[_CLIMB_AREA]
         reached = math.hypot(gx - x, gy - y) < params[_REACH]
@@ -488,7 +787,8 @@ def explore_kernel(  # type: ignore[no-untyped-def]
             # A goal no longer left to search (covered, or ruled out by a bound heard since it
             # was chosen) is chosen again. (A covering robot turns to climbing at its next
             # goal, not mid-way.)
-            renew = cell < 0 or not left[cell] or given_up or reached
+            renew = cell < 0 or given_up or reached or \
+                not _is_left(covered[i], ruled_out[i], counts[0], use_bounds, cell)
         if climb:  # this step's gas readings, own and heard
             for b in range(-1, len(heard_robot)):
                 if b < 0:
@@ -511,37 +811,48 @@ def explore_kernel(  # type: ignore[no-untyped-def]
             if found:  # straight up the gas's slope, where the roadways allow it
                 tx, ty = x + climb_step * ux, y + climb_step * uy
                 r, c = cell_kernel(frame, h, w, tx, ty)
+                reach = 1.5 * climb_step + 1.0
                 hr, hc = cell_kernel(frame, h, w, x, y)
-                if grid[r, c]:
-                    field_kernel(grid, frame, tx, ty, scratch)
-                if grid[r, c] and scratch[hr * w + hc] <= 1.5 * climb_step + 1.0:
+                if grid[r, c] and _within(grid, frame, wa, tx, ty, hr * w + hc, reach):
                     goal[i, 0], goal[i, 1], climbed = tx, ty, True
-                    field[i] = scratch
+                    _set_field(field, field_limit, field_source, field_box, i, grid, frame, wa,
+                               tx, ty, reach)
                 else:  # the slope leads into rock here: climb no more round this place
                     sinks[i, sink_next[i] % SINKS] = position[i]
                     sink_next[i] += 1
         climbing[i] = climbed or (climbing[i] and not renew)
         if renew and not climbed:
             rid = robot_ids[i]
-            mine = 0 <= rid < others.shape[1]
-            mates = np.empty((others.shape[1] - (1 if mine else 0), 2))
+            own = 0 <= rid < others.shape[1]
+            mates = np.empty((others.shape[1] - (1 if own else 0), 2))
             m = 0
             for k in range(others.shape[1]):
-                if not (mine and k == rid):
+                if not (own and k == rid):
                     mates[m] = others[i, k]
                     m += 1
-            goal[i, 0], goal[i, 1] = _choose(
-                grid, frame, centres, planned_cell, left, x, y, mates, evidence[i, 0],
-                evidence[i, 1], has_evidence[i], params[_EVIDENCE], params[_GOAL_DISTANCE])
-            field_kernel(grid, frame, goal[i, 0], goal[i, 1], field[i])
+            if n_left == 0:
+                goal[i, 0], goal[i, 1], road = x, y, 0.0
+            else:
+                goal[i, 0], goal[i, 1], road = _choose(
+                    grid, frame, centres, planned_cell, cover_start, cover_of, covered[i],
+                    ruled_out[i], counts[0], use_bounds, x, y, mates, evidence[i, 0],
+                    evidence[i, 1], has_evidence[i], params[_EVIDENCE], params[_GOAL_DISTANCE],
+                    wa, wb)
+            _set_field(field, field_limit, field_source, field_box, i, grid, frame, wa,
+                       goal[i, 0], goal[i, 1], road + FIELD_MARGIN)
         if renew:
             since[i] = 0
             closest[i], stalled[i] = math.inf, 0
             chosen[i] += 1
-            goal_cell[i] = _nearest_centre(centres, goal[i, 0], goal[i, 1]) \
+            goal_cell[i] = _nearest_centre(centres, lookup, shape, cover_frame, goal[i, 0],
+                                           goal[i, 1]) \
                 if math.isfinite(goal[i, 0]) and math.isfinite(goal[i, 1]) else -1
-        out[i, 0], out[i, 1] = waypoint_kernel(grid, frame, field[i].reshape(h, w), x, y,
-                                               goal[i, 0], goal[i, 1], params[_LOOKAHEAD])
+        gx, gy = goal[i, 0], goal[i, 1]
+        _ensure_around(field, field_limit, field_source, field_box, i, grid, parts, frame, wa,
+                       gx, gy, x, y)
+        out[i, 0], out[i, 1] = waypoint_kernel(grid, frame, field[i].reshape(h, w), x, y, gx,
+                                               gy, params[_LOOKAHEAD])
+        least[i], n_least[i], n_uncovered[i] = counts[0], counts[1], counts[2]
     return out
 
 
@@ -581,15 +892,15 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
     n, m = len(position), len(heard_robot)
     cells = emap.free.shape[1] * emap.free.shape[2]
     if state.field.shape != (n, cells):  # no field yet (an initial state made without the map)
-        state = replace(state, field=np.full((n, cells), np.inf))
+        state = replace(state, field=np.full((n, cells), np.inf),
+                        field_box=np.zeros((n, 4), dtype=np.int64))
     arrays = [getattr(state, name) for name in EXPLORE_FIELDS]
     if not in_place:
         arrays = [a.copy() for a in arrays]
     pos = f64(position, (n, 2))
     none = np.full(n, np.inf)
     out = explore_kernel(
-        emap.free, emap.grid_of, emap.frame, emap.centres, emap.lookup, emap.shape,
-        emap.cover_frame, emap.planned_cell, *arrays, pos,
+        *emap.kernel_args(), *arrays, pos,
         np.ascontiguousarray(robot_ids, dtype=np.int64),
         np.ascontiguousarray(heard_robot, dtype=np.int64),
         np.ascontiguousarray(heard_id, dtype=np.int64), f64(heard_position, (m, 2)),

@@ -27,8 +27,10 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ['FreeGrid', 'cell_kernel', 'centre_kernel', 'distance_field', 'field_kernel',
-           'line_free_kernel', 'nearest_field', 'nearest_kernel', 'waypoint', 'waypoint_kernel']
+__all__ = ['FreeGrid', 'cell_kernel', 'centre_kernel', 'dijkstra_kernel', 'distance_field',
+           'field_kernel', 'free_cell_kernel', 'line_free_kernel', 'nearest_field', 'nearest_kernel',
+           'search_frontier', 'search_reset', 'search_run', 'search_source', 'start_cell_kernel',
+           'waypoint', 'waypoint_kernel', 'workspace']
 
 #: The length of a straight and of a diagonal move, in cells (as ``math.hypot`` gives them).
 STRAIGHT, DIAGONAL = math.hypot(1, 0), math.hypot(1, 1)
@@ -80,21 +82,29 @@ def centre_kernel(frame: NDArray[np.float64], row: int, col: int) -> tuple[float
 
 
 @njit(cache=True)
-def _free_cell(free: NDArray[np.bool_], frame: NDArray[np.float64], x: float, y: float
+def free_cell_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64], x: float, y: float
                ) -> int:
     """The flat index of the cell of (x, y), or of the nearest free cell (in cells; the first in
-    row-major order among equals) when that one is blocked; -1 when no cell is free."""
+    row-major order among equals) when that one is blocked; -1 when no cell is free. Searched
+    ring by ring round the cell, as far as a nearer cell can be."""
     h, w = free.shape
     row, col = cell_kernel(frame, h, w, x, y)
     if free[row, col]:
         return row * w + col
     best, where = -1, -1
-    for r in range(h):
-        for c in range(w):
-            if free[r, c]:
+    for ring in range(1, max(h, w)):
+        if best >= 0 and ring * ring > best:
+            break  # every cell of this ring and beyond is farther
+        for r in range(max(row - ring, 0), min(row + ring + 1, h)):
+            edge = r == row - ring or r == row + ring
+            step = 1 if edge else 2 * ring
+            for c in range(col - ring, col + ring + 1, step):
+                if c < 0 or c >= w or not free[r, c]:
+                    continue
                 d = (r - row) ** 2 + (c - col) ** 2
-                if best < 0 or d < best:
-                    best, where = d, r * w + c
+                k = r * w + c
+                if best < 0 or d < best or (d == best and k < where):
+                    best, where = d, k
     return where
 
 
@@ -141,26 +151,62 @@ def _pop(heap_d: NDArray[np.float64], heap_n: NDArray[np.int64], slot: NDArray[n
     return d, n, size
 
 
+def workspace(cells: int) -> tuple[NDArray[np.float64], NDArray[np.int64],
+                                     NDArray[np.float64], NDArray[np.int64],
+                                     NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """The arrays of one bounded search over ``cells`` cells (:func:`search_run`): distances
+    (inf), slots (-1: not reached, -2: settled), the heap's distances and cells, the cells
+    touched, the cells settled in order, and (heap size, touched, settled)."""
+    return (np.full(cells, np.inf), np.full(cells, -1, dtype=np.int64), np.empty(cells),
+            np.empty(cells, dtype=np.int64), np.empty(cells, dtype=np.int64),
+            np.empty(cells, dtype=np.int64), np.zeros(3, dtype=np.int64))
+
+
+_SIZE, _TOUCHED, _SETTLED = 0, 1, 2
+
+
 @njit(cache=True)
-def dijkstra_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
-                    sources: NDArray[np.int64], out: NDArray[np.float64]) -> None:
-    """The shortest-path length (m) from the nearest of the cells ``sources`` (flat indices,
-    each at 0) to every free cell, written into ``out`` (H * W; inf: not reached or blocked),
-    over the 8-connected free cells, a diagonal only where both cells beside it are free."""
+def search_reset(ws) -> None:  # type: ignore[no-untyped-def]
+    """Make a workspace as new, in the time of the cells its last search touched."""
+    dist, slot, _, _, touched, _, count = ws
+    for t in range(count[_TOUCHED]):
+        dist[touched[t]] = np.inf
+        slot[touched[t]] = -1
+    count[:] = 0
+
+
+@njit(cache=True)
+def search_source(ws, cell: int) -> None:  # type: ignore[no-untyped-def]
+    """Add a source (distance 0) to a search that has not run yet."""
+    dist, slot, heap_d, heap_n, touched, _, count = ws
+    if slot[cell] == -1:
+        dist[cell] = 0.0
+        touched[count[_TOUCHED]] = cell
+        count[_TOUCHED] += 1
+        _sift_up(heap_d, heap_n, slot, count[_SIZE], 0.0, cell)
+        count[_SIZE] += 1
+
+
+@njit(cache=True)
+def search_frontier(ws) -> float:  # type: ignore[no-untyped-def]
+    """The least distance not settled yet (inf: the search is exhausted)."""
+    return ws[2][0] if ws[6][_SIZE] > 0 else np.inf
+
+
+@njit(cache=True)
+def search_run(ws, free: NDArray[np.bool_], frame: NDArray[np.float64],  # type: ignore[no-untyped-def]
+               limit: float) -> None:
+    """Settle every cell of the search whose distance is at most ``limit`` (m) (inf: all it
+    reaches). A settled cell's distance is final; one not settled is farther than ``limit``
+    (and at least :func:`search_frontier`). It can go on later with a larger limit."""
+    dist, slot, heap_d, heap_n, touched, settled, count = ws
     h, w = free.shape
-    out[:] = np.inf
-    heap_d = np.empty(h * w)
-    heap_n = np.empty(h * w, dtype=np.int64)
-    slot = np.full(h * w, -1, dtype=np.int64)  # -1: not reached, -2: settled
-    size = 0
-    for s in sources:
-        if slot[s] == -1:
-            out[s] = 0.0
-            _sift_up(heap_d, heap_n, slot, size, 0.0, s)
-            size += 1
     straight, diagonal = frame[3], frame[4]
-    while size > 0:
+    size, n_touched, n_settled = count[_SIZE], count[_TOUCHED], count[_SETTLED]
+    while size > 0 and heap_d[0] <= limit:
         d, n, size = _pop(heap_d, heap_n, slot, size)
+        settled[n_settled] = n
+        n_settled += 1
         r, c = n // w, n % w
         for dr in range(-1, 2):
             rr = r + dr
@@ -179,13 +225,31 @@ def dijkstra_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
                     nd = d + diagonal
                 else:
                     nd = d + straight
-                if nd < out[m]:
-                    out[m] = nd
+                if nd < dist[m]:
+                    dist[m] = nd
                     if slot[m] == -1:
+                        touched[n_touched] = m
+                        n_touched += 1
                         _sift_up(heap_d, heap_n, slot, size, nd, m)
                         size += 1
                     else:
                         _sift_up(heap_d, heap_n, slot, slot[m], nd, m)
+    count[_SIZE], count[_TOUCHED], count[_SETTLED] = size, n_touched, n_settled
+
+
+@njit(cache=True)
+def dijkstra_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
+                    sources: NDArray[np.int64], out: NDArray[np.float64]) -> None:
+    """The shortest-path length (m) from the nearest of the cells ``sources`` (flat indices,
+    each at 0) to every free cell, written into ``out`` (H * W; inf: not reached or blocked),
+    over the 8-connected free cells, a diagonal only where both cells beside it are free."""
+    n = free.size
+    ws = (out, np.full(n, -1, dtype=np.int64), np.empty(n), np.empty(n, dtype=np.int64),
+          np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.zeros(3, dtype=np.int64))
+    out[:] = np.inf
+    for s in sources:
+        search_source(ws, s)
+    search_run(ws, free, frame, np.inf)
 
 
 @njit(cache=True)
@@ -193,7 +257,7 @@ def field_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64], x: float, 
                  out: NDArray[np.float64]) -> None:
     """:func:`distance_field` to the goal (x, y) written into ``out`` (H * W)."""
     h, w = free.shape
-    cell = _free_cell(free, frame, x, y)
+    cell = free_cell_kernel(free, frame, x, y)
     if cell < 0:
         out[:] = np.inf
         return
@@ -213,7 +277,7 @@ def nearest_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
     cells = np.empty(len(points), dtype=np.int64)
     n = 0
     for k in range(len(points)):
-        cell = _free_cell(free, frame, points[k, 0], points[k, 1])
+        cell = free_cell_kernel(free, frame, points[k, 0], points[k, 1])
         if cell >= 0:
             cells[n] = cell
             n += 1
@@ -264,7 +328,7 @@ def line_free_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64], ax: fl
 
 
 @njit(cache=True)
-def _start_cell(frame: NDArray[np.float64], field: NDArray[np.float64], x: float, y: float
+def start_cell_kernel(frame: NDArray[np.float64], field: NDArray[np.float64], x: float, y: float
                 ) -> tuple[int, int]:
     """The robot's cell, or where it stands off the grid's free cells (against a wall), the
     nearest cell within two that has a way to the goal; (-1, -1): none."""
@@ -290,7 +354,7 @@ def waypoint_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
     """:func:`waypoint` of a robot at (x, y) to the goal (gx, gy); ``field`` (H, W)."""
     if math.hypot(gx - x, gy - y) <= lookahead and line_free_kernel(free, frame, x, y, gx, gy):
         return gx, gy
-    r, c = _start_cell(frame, field, x, y)
+    r, c = start_cell_kernel(frame, field, x, y)
     if r < 0:
         return gx, gy
     h, w = field.shape

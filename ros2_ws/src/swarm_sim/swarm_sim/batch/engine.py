@@ -116,10 +116,11 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     else:
         readings, fresh = np.zeros((len(truth), 3)), np.zeros(len(truth), dtype=np.bool_)
     pose, ranges = transported(odometry, ranges)
-    (free, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, covered, goal,
-     since, others, field, chosen, closest, stalled, ruled_out, climbing, samples, sample_next,
-     sinks, sink_next, goal_cell, explore_params, estimate, last_odometry, sdf, wall_frame,
-     localising) = explorer
+    (free, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, part, cover_start,
+     cover_of, search_a, search_b, covered, goal, since, others, field, chosen, closest, stalled,
+     ruled_out, climbing, samples, sample_next, sinks, sink_next, goal_cell, field_limit,
+     field_source, field_box, least, n_least, n_uncovered, explore_params, estimate,
+     last_odometry, sdf, wall_frame, localising) = explorer
     if exploring and localising:  # the localiser node's pose: odometry corrected on the map
         estimate[:] = track_kernel(estimate, last_odometry, pose, ranges, sdf, wall_frame)
         last_odometry[:] = pose
@@ -158,9 +159,11 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     if exploring:
         beacon = np.ascontiguousarray(heard[:, 1])
         goals = explore_kernel(
-            free, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, covered,
-            goal, since, others, field, chosen, closest, stalled, ruled_out, climbing, samples,
-            sample_next, sinks, sink_next, goal_cell, np.ascontiguousarray(pose[:, :2]), ids,
+            free, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, part,
+            cover_start, cover_of, search_a, search_b, covered, goal, since, others, field,
+            chosen, closest, stalled, ruled_out, climbing, samples, sample_next, sinks,
+            sink_next, goal_cell, field_limit, field_source, field_box, least, n_least,
+            n_uncovered, np.ascontiguousarray(pose[:, :2]), ids,
             np.ascontiguousarray(heard[:, 0]).astype(np.int64), ids[air_sender[beacon]],
             air[4][beacon], nb_pos, nb_fusion > 0, position, bound, air[5][beacon], True,
             np.int64(step), gas, air[6][beacon], explore_params)
@@ -244,10 +247,8 @@ class _Explorer:
     def kernel_args(self) -> tuple[object, ...]:
         """The exploration's map, state (its own arrays, updated in place by the kernel) and
         parameters, and the localiser's, as :func:`lockstep_kernel` takes them."""
-        m = self.map
         walls = self.walls or _NO_WALLS
-        return (m.free, m.grid_of, m.frame, m.centres, m.lookup, m.shape, m.cover_frame,
-                m.planned_cell, *(getattr(self.state, name) for name in EXPLORE_FIELDS),
+        return (*self.map.kernel_args(), *(getattr(self.state, name) for name in EXPLORE_FIELDS),
                 explore_settings(self.motion), self.pose, self.odometry, walls.sdf, walls.frame,
                 self.walls is not None)
 
@@ -294,8 +295,7 @@ def _stand_in() -> tuple[object, ...]:
     grid = FreeGrid(np.ones((1, 1), dtype=bool), (0.0, 0.0), 1.0)
     coverage = Coverage.of(grid, 1.0)
     m, state = ExploreMap.of([grid], coverage), initial_explore(coverage, 0, 0, 1)
-    return (m.free, m.grid_of, m.frame, m.centres, m.lookup, m.shape, m.cover_frame,
-            m.planned_cell, *(getattr(state, name) for name in EXPLORE_FIELDS),
+    return (*m.kernel_args(), *(getattr(state, name) for name in EXPLORE_FIELDS),
             np.zeros(13), np.zeros((0, 3)), np.zeros((0, 3)), _NO_WALLS.sdf, _NO_WALLS.frame,
             False)
 
