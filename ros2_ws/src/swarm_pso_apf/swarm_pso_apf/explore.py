@@ -591,19 +591,30 @@ def _choose(grid: NDArray[np.bool_], frame: NDArray[np.float64], centres: NDArra
         sx, sy = centre_kernel(frame, src // w, src % w)
         offset = math.hypot(sx - x, sy - y)
         search_source(wa, src)
+    sources = -1
+    if src >= 0:
         reach = goal_distance + FIRST_REACH
-        best, best_k, scanned = math.inf, -1, 0
+        best, best_k, scanned = math.inf, -1, 0  # (sources: the robots wb started from)
         while True:
             search_run(wa, grid, frame, reach)
             limit = reach + offset
             if known:
-                # Only a robot within twice the reach (straight) can be nearer a cell in reach.
-                search_reset(wb)
+                # Only a robot within twice the reach (straight) can be nearer a cell in reach;
+                # the search of their distances goes on from where it was while no robot
+                # comes into that range, and starts again when one does.
+                near = 0
                 for k in range(known):
                     if cells[k] >= 0:
                         ox, oy = centre_kernel(frame, cells[k] // w, cells[k] % w)
-                        if math.hypot(ox - x, oy - y) <= 2.0 * limit + 2.0:
-                            search_source(wb, cells[k])
+                        near += math.hypot(ox - x, oy - y) <= 2.0 * limit + 2.0
+                if near != sources:
+                    search_reset(wb)
+                    for k in range(known):
+                        if cells[k] >= 0:
+                            ox, oy = centre_kernel(frame, cells[k] // w, cells[k] % w)
+                            if math.hypot(ox - x, oy - y) <= 2.0 * limit + 2.0:
+                                search_source(wb, cells[k])
+                    sources = near
                 search_run(wb, grid, frame, limit)
             dist, settled, n_settled = wa[0], wa[5], wa[6][2]
             for t in range(scanned, n_settled):
@@ -634,10 +645,14 @@ def _choose(grid: NDArray[np.bool_], frame: NDArray[np.float64], centres: NDArra
                 break
             reach = 2.0 * reach
     # The search reached all it can: every cell weighed, against every robot.
-    search_reset(wb)
+    every = 0
     for k in range(known):
-        if cells[k] >= 0:
-            search_source(wb, cells[k])
+        every += cells[k] >= 0
+    if every != sources:
+        search_reset(wb)
+        for k in range(known):
+            if cells[k] >= 0:
+                search_source(wb, cells[k])
     search_run(wb, grid, frame, np.inf)
     gx, gy, road = _choose_everywhere(
         wa[0], wa[1], offset, wb[0], known > 0, centres, planned_cell, covered, ruled_out, least,
