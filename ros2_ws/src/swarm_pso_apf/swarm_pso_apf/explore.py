@@ -62,6 +62,7 @@ from swarm_pso_apf.planner import (
     cell_kernel,
     centre_kernel,
     free_cell_kernel,
+    moves_kernel,
     search_frontier,
     search_reset,
     search_run,
@@ -336,6 +337,7 @@ class ExploreMap:
     arrays of two searches (reused from step to step: a search costs the cells it reaches)."""
 
     free: NDArray[np.bool_]  # (G, H, W) the planning grids
+    moves: NDArray[np.uint8]  # (G, H * W) planner.moves_kernel of each
     grid_of: NDArray[np.int64]  # (N,) each robot's grid
     frame: NDArray[np.float64]  # (5,) FreeGrid.frame of them all
     centres: NDArray[np.float64]  # (C, 2) the coverage cells' centres (m)
@@ -382,7 +384,9 @@ class ExploreMap:
         part = np.stack([ndimage.label(g)[0].reshape(-1) for g in free]).astype(np.int32)
         order = np.argsort(planned, kind='stable')
         start = np.searchsorted(planned[order], np.arange(h * w + 1)).astype(np.int64)
-        return cls(np.ascontiguousarray(free), np.array(grid_of, dtype=np.int64), first.frame,
+        free = np.ascontiguousarray(free)
+        moves = np.stack([moves_kernel(g) for g in free])
+        return cls(free, moves, np.array(grid_of, dtype=np.int64), first.frame,
                    np.ascontiguousarray(coverage.centres, dtype=np.float64), lookup,
                    (int(rows), int(cols)),
                    np.array([coverage.origin[0], coverage.origin[1], coverage.cell]),
@@ -392,7 +396,7 @@ class ExploreMap:
 
     def kernel_args(self) -> tuple[Any, ...]:
         """The map as :func:`explore_kernel` takes it, in its order."""
-        return (self.free, self.grid_of, self.frame, self.centres, self.lookup, self.shape,
+        return (self.free, self.moves, self.grid_of, self.frame, self.centres, self.lookup, self.shape,
                 self.cover_frame, self.planned_cell, self.part, self.cover_start, self.cover_of,
                 self.search_a, self.search_b)
 
@@ -462,7 +466,7 @@ def _nearest_centre(centres: NDArray[np.float64], lookup: NDArray[np.int64],
 @njit(cache=True)
 def _set_field(field: NDArray[np.float64], limit_of: NDArray[np.float64],
                source_of: NDArray[np.int64], box: NDArray[np.int64], i: int,
-               grid: NDArray[np.bool_], frame: NDArray[np.float64], ws: Any, gx: float,
+               grid: NDArray[np.bool_], moves: NDArray[np.uint8], frame: NDArray[np.float64], ws: Any, gx: float,
                gy: float, limit: float) -> None:
     """Robot ``i``'s field to the goal (gx, gy), searched as far as ``limit`` (m from the goal's
     cell; inf: all of it): :func:`swarm_pso_apf.planner.distance_field`'s values there."""
@@ -482,7 +486,7 @@ def _set_field(field: NDArray[np.float64], limit_of: NDArray[np.float64],
     offset = math.hypot(cx - gx, cy - gy)
     search_reset(ws)
     search_source(ws, cell)
-    search_run(ws, grid, frame, limit)
+    search_run(ws, moves, w, frame, limit)
     dist, settled, count = ws[0], ws[5], ws[6]
     r0, r1, c0, c1 = h, 0, w, 0
     for t in range(count[2]):
@@ -497,7 +501,7 @@ def _set_field(field: NDArray[np.float64], limit_of: NDArray[np.float64],
 
 
 @njit(cache=True)
-def _within(grid: NDArray[np.bool_], frame: NDArray[np.float64], ws: Any, gx: float, gy: float,
+def _within(grid: NDArray[np.bool_], moves: NDArray[np.uint8], frame: NDArray[np.float64], ws: Any, gx: float, gy: float,
             m: int, reach: float) -> bool:
     """Whether cell ``m``'s value in the distance field to (gx, gy) is at most ``reach`` (m),
     searching no farther."""
@@ -509,7 +513,7 @@ def _within(grid: NDArray[np.bool_], frame: NDArray[np.float64], ws: Any, gx: fl
     offset = math.hypot(cx - gx, cy - gy)
     search_reset(ws)
     search_source(ws, cell)
-    search_run(ws, grid, frame, reach)
+    search_run(ws, moves, w, frame, reach)
     # (A cell the search did not settle is farther than the reach, offset or not.)
     ok = ws[1][m] == -2 and ws[0][m] + offset <= reach
     search_reset(ws)
@@ -519,7 +523,7 @@ def _within(grid: NDArray[np.bool_], frame: NDArray[np.float64], ws: Any, gx: fl
 @njit(cache=True)
 def _ensure(field: NDArray[np.float64], limit_of: NDArray[np.float64],
             source_of: NDArray[np.int64], box: NDArray[np.int64], i: int,
-            grid: NDArray[np.bool_], part: NDArray[np.int32], frame: NDArray[np.float64],
+            grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.int32], frame: NDArray[np.float64],
             ws: Any, gx: float, gy: float, m: int) -> None:
     """Robot ``i``'s field searched far enough that cell ``m`` holds its final value: a free
     cell of the goal's part that the search has not reached yet makes it search twice as far
@@ -527,14 +531,14 @@ def _ensure(field: NDArray[np.float64], limit_of: NDArray[np.float64],
     w = grid.shape[1]
     while field[i, m] == np.inf and limit_of[i] < np.inf and source_of[i] >= 0 and \
             grid[m // w, m % w] and part[m] == part[source_of[i]]:
-        _set_field(field, limit_of, source_of, box, i, grid, frame, ws, gx, gy,
+        _set_field(field, limit_of, source_of, box, i, grid, moves, frame, ws, gx, gy,
                    2.0 * limit_of[i] + FIELD_MARGIN)
 
 
 @njit(cache=True)
 def _ensure_around(field: NDArray[np.float64], limit_of: NDArray[np.float64],
                    source_of: NDArray[np.int64], box: NDArray[np.int64], i: int,
-                   grid: NDArray[np.bool_], part: NDArray[np.int32],
+                   grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.int32],
                    frame: NDArray[np.float64], ws: Any, gx: float, gy: float, x: float,
                    y: float) -> None:
     """What :func:`~swarm_pso_apf.planner.waypoint_kernel` reads of the field at (x, y) made
@@ -542,12 +546,12 @@ def _ensure_around(field: NDArray[np.float64], limit_of: NDArray[np.float64],
     (the steepest descent reads only cells below one it has, which are final)."""
     h, w = grid.shape
     r, c = cell_kernel(frame, h, w, x, y)
-    _ensure(field, limit_of, source_of, box, i, grid, part, frame, ws, gx, gy, r * w + c)
+    _ensure(field, limit_of, source_of, box, i, grid, moves, part, frame, ws, gx, gy, r * w + c)
     if math.isfinite(field[i, r * w + c]):
         return
     for rr in range(max(r - 2, 0), min(r + 3, h)):
         for cc in range(max(c - 2, 0), min(c + 3, w)):
-            _ensure(field, limit_of, source_of, box, i, grid, part, frame, ws, gx, gy,
+            _ensure(field, limit_of, source_of, box, i, grid, moves, part, frame, ws, gx, gy,
                     rr * w + cc)
 
 
@@ -560,7 +564,7 @@ def _is_left(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], least: in
 
 
 @njit(cache=True)
-def _choose(grid: NDArray[np.bool_], frame: NDArray[np.float64], centres: NDArray[np.float64],
+def _choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], frame: NDArray[np.float64], centres: NDArray[np.float64],
             planned_cell: NDArray[np.int64], cover_start: NDArray[np.int64],
             cover_of: NDArray[np.int64], covered: NDArray[np.bool_],
             ruled_out: NDArray[np.int64], least: int, use_bounds: bool, x: float, y: float,
@@ -596,7 +600,7 @@ def _choose(grid: NDArray[np.bool_], frame: NDArray[np.float64], centres: NDArra
         reach = goal_distance + FIRST_REACH
         best, best_k, scanned = math.inf, -1, 0  # (sources: the robots wb started from)
         while True:
-            search_run(wa, grid, frame, reach)
+            search_run(wa, moves, w, frame, reach)
             limit = reach + offset
             if known:
                 # Only a robot within twice the reach (straight) can be nearer a cell in reach;
@@ -615,7 +619,7 @@ def _choose(grid: NDArray[np.bool_], frame: NDArray[np.float64], centres: NDArra
                             if math.hypot(ox - x, oy - y) <= 2.0 * limit + 2.0:
                                 search_source(wb, cells[k])
                     sources = near
-                search_run(wb, grid, frame, limit)
+                search_run(wb, moves, w, frame, limit)
             dist, settled, n_settled = wa[0], wa[5], wa[6][2]
             for t in range(scanned, n_settled):
                 m = settled[t]
@@ -653,7 +657,7 @@ def _choose(grid: NDArray[np.bool_], frame: NDArray[np.float64], centres: NDArra
         for k in range(known):
             if cells[k] >= 0:
                 search_source(wb, cells[k])
-    search_run(wb, grid, frame, np.inf)
+    search_run(wb, moves, w, frame, np.inf)
     gx, gy, road = _choose_everywhere(
         wa[0], wa[1], offset, wb[0], known > 0, centres, planned_cell, covered, ruled_out, least,
         use_bounds, x, y, evidence_x, evidence_y, has_evidence, evidence_weight, goal_distance)
@@ -730,8 +734,8 @@ def _slope_of(samples: NDArray[np.float64], step: int) -> tuple[bool, float, flo
 
 @njit(cache=True)
 def explore_kernel(  # type: ignore[no-untyped-def]
-        free, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, part,
-        cover_start, cover_of, wa, wb,
+        free, move_masks, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell,
+        part, cover_start, cover_of, wa, wb,
         covered, goal, since, others, field, chosen, closest, stalled, ruled_out, climbing,
         samples, sample_next, sinks, sink_next, goal_cell, field_limit, field_source,
         field_box, least, n_least, n_uncovered,
@@ -758,6 +762,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
     stalled += 1
     for i in range(n):
         grid = free[grid_of[i]]
+        moves = move_masks[grid_of[i]]
         parts = part[grid_of[i]]
         x, y = position[i, 0], position[i, 1]
         counts[0], counts[1], counts[2] = least[i], n_least[i], n_uncovered[i]
@@ -781,7 +786,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
         gx, gy = goal[i, 0], goal[i, 1]
         if cell >= 0:  # progress along the planned path (held back by others, walls)
             r, c = cell_kernel(frame, h, w, x, y)
-            _ensure(field, field_limit, field_source, field_box, i, grid, parts, frame, wa, gx,
+            _ensure(field, field_limit, field_source, field_box, i, grid, moves, parts, frame, wa, gx,
                     gy, r * w + c)
             d = field[i, r * w + c]
             if d < closest[i] - 0.2:
@@ -828,9 +833,9 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                 r, c = cell_kernel(frame, h, w, tx, ty)
                 reach = 1.5 * climb_step + 1.0
                 hr, hc = cell_kernel(frame, h, w, x, y)
-                if grid[r, c] and _within(grid, frame, wa, tx, ty, hr * w + hc, reach):
+                if grid[r, c] and _within(grid, moves, frame, wa, tx, ty, hr * w + hc, reach):
                     goal[i, 0], goal[i, 1], climbed = tx, ty, True
-                    _set_field(field, field_limit, field_source, field_box, i, grid, frame, wa,
+                    _set_field(field, field_limit, field_source, field_box, i, grid, moves, frame, wa,
                                tx, ty, reach)
                 else:  # the slope leads into rock here: climb no more round this place
                     sinks[i, sink_next[i] % SINKS] = position[i]
@@ -849,11 +854,11 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                 goal[i, 0], goal[i, 1], road = x, y, 0.0
             else:
                 goal[i, 0], goal[i, 1], road = _choose(
-                    grid, frame, centres, planned_cell, cover_start, cover_of, covered[i],
+                    grid, moves, frame, centres, planned_cell, cover_start, cover_of, covered[i],
                     ruled_out[i], counts[0], use_bounds, x, y, mates, evidence[i, 0],
                     evidence[i, 1], has_evidence[i], params[_EVIDENCE], params[_GOAL_DISTANCE],
                     wa, wb)
-            _set_field(field, field_limit, field_source, field_box, i, grid, frame, wa,
+            _set_field(field, field_limit, field_source, field_box, i, grid, moves, frame, wa,
                        goal[i, 0], goal[i, 1], road + FIELD_MARGIN)
         if renew:
             since[i] = 0
@@ -863,7 +868,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                                            goal[i, 1]) \
                 if math.isfinite(goal[i, 0]) and math.isfinite(goal[i, 1]) else -1
         gx, gy = goal[i, 0], goal[i, 1]
-        _ensure_around(field, field_limit, field_source, field_box, i, grid, parts, frame, wa,
+        _ensure_around(field, field_limit, field_source, field_box, i, grid, moves, parts, frame, wa,
                        gx, gy, x, y)
         out[i, 0], out[i, 1] = waypoint_kernel(grid, frame, field[i].reshape(h, w), x, y, gx,
                                                gy, params[_LOOKAHEAD])

@@ -28,7 +28,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 __all__ = ['FreeGrid', 'cell_kernel', 'centre_kernel', 'dijkstra_kernel', 'distance_field',
-           'field_kernel', 'free_cell_kernel', 'line_free_kernel', 'nearest_field', 'nearest_kernel',
+           'field_kernel', 'free_cell_kernel', 'line_free_kernel', 'moves_kernel', 'nearest_field', 'nearest_kernel',
            'search_frontier', 'search_reset', 'search_run', 'search_source', 'start_cell_kernel',
            'waypoint', 'waypoint_kernel', 'workspace']
 
@@ -193,47 +193,70 @@ def search_frontier(ws) -> float:  # type: ignore[no-untyped-def]
     return ws[2][0] if ws[6][_SIZE] > 0 else np.inf
 
 
+#: The eight moves of the grid, (row, column) steps; a cell's moves are a bit each.
+MOVES = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)],
+                 dtype=np.int64)
+
+
 @njit(cache=True)
-def search_run(ws, free: NDArray[np.bool_], frame: NDArray[np.float64],  # type: ignore[no-untyped-def]
+def moves_kernel(free: NDArray[np.bool_]) -> NDArray[np.uint8]:
+    """(H * W,) the moves each free cell has (bit k: ``MOVES[k]`` leads to a free cell, and a
+    diagonal has both cells beside it free); blocked cells have none."""
+    h, w = free.shape
+    out = np.zeros(h * w, dtype=np.uint8)
+    for r in range(h):
+        for c in range(w):
+            if not free[r, c]:
+                continue
+            bits = 0
+            for k in range(8):
+                dr, dc = MOVES[k, 0], MOVES[k, 1]
+                rr, cc = r + dr, c + dc
+                if not (0 <= rr < h and 0 <= cc < w) or not free[rr, cc]:
+                    continue
+                if dr != 0 and dc != 0 and not (free[rr, c] and free[r, cc]):
+                    continue
+                bits |= 1 << k
+            out[r * w + c] = bits
+    return out
+
+
+@njit(cache=True)
+def search_run(ws, moves: NDArray[np.uint8], w: int, frame: NDArray[np.float64],  # type: ignore[no-untyped-def]
                limit: float) -> None:
     """Settle every cell of the search whose distance is at most ``limit`` (m) (inf: all it
-    reaches). A settled cell's distance is final; one not settled is farther than ``limit``
-    (and at least :func:`search_frontier`). It can go on later with a larger limit."""
+    reaches), over the grid of width ``w`` whose cells have ``moves`` (:func:`moves_kernel`).
+    A settled cell's distance is final; one not settled is farther than ``limit`` (and at least
+    :func:`search_frontier`). It can go on later with a larger limit."""
     dist, slot, heap_d, heap_n, touched, settled, count = ws
-    h, w = free.shape
     straight, diagonal = frame[3], frame[4]
+    step = np.empty(8, dtype=np.int64)
+    length = np.empty(8)
+    for k in range(8):
+        step[k] = MOVES[k, 0] * w + MOVES[k, 1]
+        length[k] = diagonal if MOVES[k, 0] != 0 and MOVES[k, 1] != 0 else straight
     size, n_touched, n_settled = count[_SIZE], count[_TOUCHED], count[_SETTLED]
     while size > 0 and heap_d[0] <= limit:
         d, n, size = _pop(heap_d, heap_n, slot, size)
         settled[n_settled] = n
         n_settled += 1
-        r, c = n // w, n % w
-        for dr in range(-1, 2):
-            rr = r + dr
-            if rr < 0 or rr >= h:
+        bits = moves[n]
+        for k in range(8):
+            if not (bits >> k) & 1:
                 continue
-            for dc in range(-1, 2):
-                cc = c + dc
-                if (dr == 0 and dc == 0) or cc < 0 or cc >= w or not free[rr, cc]:
-                    continue
-                m = rr * w + cc
-                if slot[m] == -2:
-                    continue
-                if dr != 0 and dc != 0:
-                    if not (free[rr, c] and free[r, cc]):
-                        continue
-                    nd = d + diagonal
+            m = n + step[k]
+            if slot[m] == -2:
+                continue
+            nd = d + length[k]
+            if nd < dist[m]:
+                dist[m] = nd
+                if slot[m] == -1:
+                    touched[n_touched] = m
+                    n_touched += 1
+                    _sift_up(heap_d, heap_n, slot, size, nd, m)
+                    size += 1
                 else:
-                    nd = d + straight
-                if nd < dist[m]:
-                    dist[m] = nd
-                    if slot[m] == -1:
-                        touched[n_touched] = m
-                        n_touched += 1
-                        _sift_up(heap_d, heap_n, slot, size, nd, m)
-                        size += 1
-                    else:
-                        _sift_up(heap_d, heap_n, slot, slot[m], nd, m)
+                    _sift_up(heap_d, heap_n, slot, slot[m], nd, m)
     count[_SIZE], count[_TOUCHED], count[_SETTLED] = size, n_touched, n_settled
 
 
@@ -249,7 +272,7 @@ def dijkstra_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
     out[:] = np.inf
     for s in sources:
         search_source(ws, s)
-    search_run(ws, free, frame, np.inf)
+    search_run(ws, moves_kernel(free), free.shape[1], frame, np.inf)
 
 
 @njit(cache=True)

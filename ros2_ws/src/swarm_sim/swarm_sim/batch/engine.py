@@ -116,8 +116,8 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     else:
         readings, fresh = np.zeros((len(truth), 3)), np.zeros(len(truth), dtype=np.bool_)
     pose, ranges = transported(odometry, ranges)
-    (free, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, part, cover_start,
-     cover_of, search_a, search_b, covered, goal, since, others, field, chosen, closest, stalled,
+    (free, move_masks, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, part,
+     cover_start, cover_of, search_a, search_b, covered, goal, since, others, field, chosen, closest, stalled,
      ruled_out, climbing, samples, sample_next, sinks, sink_next, goal_cell, field_limit,
      field_source, field_box, least, n_least, n_uncovered, explore_params, estimate,
      last_odometry, sdf, wall_frame, localising) = explorer
@@ -159,8 +159,8 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     if exploring:
         beacon = np.ascontiguousarray(heard[:, 1])
         goals = explore_kernel(
-            free, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, part,
-            cover_start, cover_of, search_a, search_b, covered, goal, since, others, field,
+            free, move_masks, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell,
+            part, cover_start, cover_of, search_a, search_b, covered, goal, since, others, field,
             chosen, closest, stalled, ruled_out, climbing, samples, sample_next, sinks,
             sink_next, goal_cell, field_limit, field_source, field_box, least, n_least,
             n_uncovered, np.ascontiguousarray(pose[:, :2]), ids,
