@@ -156,10 +156,11 @@ def workspace(cells: int) -> tuple[NDArray[np.float64], NDArray[np.int64],
                                      NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
     """The arrays of one bounded search over ``cells`` cells (:func:`search_run`): distances
     (inf), slots (-1: not reached, -2: settled), the heap's distances and cells, the cells
-    touched, the cells settled in order, and (heap size, touched, settled)."""
+    touched, the cells settled in order, and (heap size, touched, settled; searches and cells
+    settled since the workspace was made, for the benchmark)."""
     return (np.full(cells, np.inf), np.full(cells, -1, dtype=np.int64), np.empty(cells),
             np.empty(cells, dtype=np.int64), np.empty(cells, dtype=np.int64),
-            np.empty(cells, dtype=np.int64), np.zeros(3, dtype=np.int64))
+            np.empty(cells, dtype=np.int64), np.zeros(5, dtype=np.int64))
 
 
 _SIZE, _TOUCHED, _SETTLED = 0, 1, 2
@@ -172,7 +173,9 @@ def search_reset(ws) -> None:  # type: ignore[no-untyped-def]
     for t in range(count[_TOUCHED]):
         dist[touched[t]] = np.inf
         slot[touched[t]] = -1
-    count[:] = 0
+    count[4] += count[_SETTLED]
+    count[3] += count[_TOUCHED] > 0
+    count[:3] = 0
 
 
 @njit(cache=True)
@@ -268,7 +271,7 @@ def dijkstra_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
     over the 8-connected free cells, a diagonal only where both cells beside it are free."""
     n = free.size
     ws = (out, np.full(n, -1, dtype=np.int64), np.empty(n), np.empty(n, dtype=np.int64),
-          np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.zeros(3, dtype=np.int64))
+          np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.zeros(5, dtype=np.int64))
     out[:] = np.inf
     for s in sources:
         search_source(ws, s)
