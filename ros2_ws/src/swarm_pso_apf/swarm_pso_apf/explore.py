@@ -414,7 +414,7 @@ _COVER_RADIUS, _SLACK, _GOAL_STEPS, _STUCK, _USE_BOUNDS, _CLIMB_AREA, _REACH, _C
 #: The first radius (m beyond ``goal_distance``) a goal's search reaches; it doubles.
 FIRST_REACH = 10.0
 #: How much farther than the robot a goal's field is searched at first (m).
-FIELD_MARGIN = 10.0
+FIELD_MARGIN = 3.0
 
 
 @njit(cache=True)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import hashlib
 import platform
 from collections.abc import Callable, Sequence
 
@@ -31,12 +32,15 @@ from swarm_fusion.fusion import (
 from swarm_pso_apf.explore import (
     EXPLORE_FIELDS,
     Climb,
+    Coverage,
     ExploreMap,
     explore_kernel,
     explore_on_map,
     explore_settings,
     explore_step,
+    initial_explore,
 )
+from swarm_pso_apf.planner import FreeGrid
 from swarm_pso_apf.geometry import through_quaternion, through_quaternion_kernel
 from swarm_pso_apf.localise import WallField, track, track_kernel
 from swarm_pso_apf.motion import (
@@ -53,6 +57,7 @@ from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
 from swarm_sim.world.signals import world_readings
 from swarm_sim.world.timing import Phases
+from swarm_sim.world.maps import OccupancyMap
 from swarm_sim.world.world import Faults, RunResult, World
 
 __all__ = ['keep_freed_memory', 'lockstep_kernel', 'simulate', 'simulate_runs', 'transported']
@@ -235,13 +240,12 @@ class _Explorer:
 
     def __init__(self, s: Scenario, odometry: NDArray[np.float64],
                  radius: NDArray[np.float64]) -> None:
-        self.grids, self.coverage, self.state = explore_on_map(
-            ~s.grid.occupied, s.grid.origin, s.grid.resolution, radius,
-            s.motion.explore_cell, s.robots.count)
-        self.map = ExploreMap.of(self.grids, self.coverage)
+        self.grids, self.coverage, self.map, walls = _map_of(
+            s.grid, tuple(float(r) for r in radius), s.motion.explore_cell)
+        self.state = initial_explore(self.coverage, len(radius), s.robots.count,
+                                     self.grids[0].free.size)
         self.motion = s.motion
-        self.walls = WallField.of(~s.grid.occupied, s.grid.origin, s.grid.resolution) \
-            if s.motion.localise else None
+        self.walls = walls if s.motion.localise else None
         self.pose, self.odometry = odometry.copy(), odometry.copy()
 
     def kernel_args(self) -> tuple[object, ...]:
@@ -286,12 +290,32 @@ class _Explorer:
 _NO_WALLS = WallField(np.zeros((2, 2)), (0.0, 0.0), 1.0)
 
 
+_MAPS: dict[tuple[object, ...], tuple[list[FreeGrid], Coverage, ExploreMap, WallField]] = {}
+
+
+def _map_of(grid: OccupancyMap, radii: tuple[float, ...], cell: float
+            ) -> tuple[list[FreeGrid], Coverage, ExploreMap, WallField]:
+    """What the exploration and the localisation make of a map, once per process for the runs
+    of one map (a batch's runs share it; the searches' workspaces are left as new after every
+    use; the last four maps are kept)."""
+    key = (hashlib.sha256(np.ascontiguousarray(grid.occupied).tobytes()).hexdigest(),
+           grid.origin, grid.resolution, radii, cell)
+    made = _MAPS.get(key)
+    if made is None:
+        free = ~grid.occupied
+        grids, coverage, _ = explore_on_map(free, grid.origin, grid.resolution,
+                                            np.asarray(radii), cell, 0)
+        made = (grids, coverage, ExploreMap.of(grids, coverage),
+                WallField.of(free, grid.origin, grid.resolution))
+        while len(_MAPS) >= 4:
+            del _MAPS[next(iter(_MAPS))]
+        _MAPS[key] = made
+    return made
+
+
 def _stand_in() -> tuple[object, ...]:
     """:meth:`_Explorer.kernel_args` of nobody, of the same types (one compilation of
     :func:`lockstep_kernel` serves both)."""
-    from swarm_pso_apf.explore import Coverage, initial_explore
-    from swarm_pso_apf.planner import FreeGrid
-
     grid = FreeGrid(np.ones((1, 1), dtype=bool), (0.0, 0.0), 1.0)
     coverage = Coverage.of(grid, 1.0)
     m, state = ExploreMap.of([grid], coverage), initial_explore(coverage, 0, 0, 1)
