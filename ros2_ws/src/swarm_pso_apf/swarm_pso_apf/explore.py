@@ -66,6 +66,7 @@ from swarm_pso_apf.planner import (
     search_frontier,
     search_reset,
     search_run,
+    search_run_within,
     search_source,
     waypoint_kernel,
     workspace,
@@ -564,7 +565,8 @@ def _is_left(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], least: in
 
 
 @njit(cache=True)
-def _choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], frame: NDArray[np.float64], centres: NDArray[np.float64],
+def _choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.int32],
+            frame: NDArray[np.float64], centres: NDArray[np.float64],
             planned_cell: NDArray[np.int64], cover_start: NDArray[np.int64],
             cover_of: NDArray[np.int64], covered: NDArray[np.bool_],
             ruled_out: NDArray[np.int64], least: int, use_bounds: bool, x: float, y: float,
@@ -574,11 +576,13 @@ def _choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], frame: NDArray[np
     """The next goal of one robot at (x, y) among the cells left to search (see the module
     docstring), and its distance along the roadways (inf: not known).
 
-    The roadways are searched outward from the robot only as far as the best goal found can
-    be beaten (a goal costs at least its distance), and the other robots' distances only as far
-    and only from the robots near enough to matter; where no goal far enough is found before
-    the search ends, every cell is weighed as the plain rule says (:func:`_choose_everywhere`).
-    The same goal as the plain rule's, first of equals included."""
+    The same goal as the plain rule's (:func:`_choose_everywhere` over every cell with whole
+    fields), first of equals included, with less searching: the roadways are searched outward
+    from the robot (``wa``) only as far as the best goal found can be beaten (a goal costs at
+    least its distance), and not beyond cells clearly nearer another robot (whatever lies
+    beyond them is nearer that robot too: not this robot's part); the other robots' distances
+    (``wb``) only as far, and from the robots near enough to matter. Where no goal far enough
+    turns up, every cell is weighed as the plain rule says."""
     h, w = grid.shape
     src = free_cell_kernel(grid, frame, x, y)
     # The other robots heard of, and their cells as nearest_field takes them (-1: none).
@@ -591,16 +595,14 @@ def _choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], frame: NDArray[np
     search_reset(wa)
     search_reset(wb)
     offset = 0.0
+    limit = math.inf
     if src >= 0:
         sx, sy = centre_kernel(frame, src // w, src % w)
         offset = math.hypot(sx - x, sy - y)
         search_source(wa, src)
-    sources = -1
-    if src >= 0:
         reach = goal_distance + FIRST_REACH
-        best, best_k, scanned = math.inf, -1, 0  # (sources: the robots wb started from)
+        best, best_k, scanned, sources = math.inf, -1, 0, -1
         while True:
-            search_run(wa, moves, w, frame, reach)
             limit = reach + offset
             if known:
                 # Only a robot within twice the reach (straight) can be nearer a cell in reach;
@@ -620,6 +622,9 @@ def _choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], frame: NDArray[np
                                 search_source(wb, cells[k])
                     sources = near
                 search_run(wb, moves, w, frame, limit)
+                search_run_within(wa, moves, w, frame, reach, wb, offset)
+            else:
+                search_run(wa, moves, w, frame, reach)
             dist, settled, n_settled = wa[0], wa[5], wa[6][2]
             for t in range(scanned, n_settled):
                 m = settled[t]
@@ -648,51 +653,65 @@ def _choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], frame: NDArray[np
             if frontier == np.inf:
                 break
             reach = 2.0 * reach
-    # The search reached all it can: every cell weighed, against every robot.
-    every = 0
+    # No goal far enough in this robot's part: every cell weighed as the plain rule does. The
+    # cells the search settled have their distances (within ``limit``, where the other
+    # robots' search has theirs); a cell it did not reach is nearer another robot, or no
+    # robot reaches it (its part holds no robot, or its planning cell is blocked).
+    n = len(centres)
+    road = np.empty(n)
+    mine = np.empty(n, dtype=np.bool_)
+    open_ = np.empty(n, dtype=np.bool_)
+    peopled = np.zeros(int(part.max()) + 1, dtype=np.bool_)  # parts some other robot is in
     for k in range(known):
-        every += cells[k] >= 0
-    if every != sources:
-        search_reset(wb)
-        for k in range(known):
-            if cells[k] >= 0:
-                search_source(wb, cells[k])
-    search_run(wb, moves, w, frame, np.inf)
-    gx, gy, road = _choose_everywhere(
-        wa[0], wa[1], offset, wb[0], known > 0, centres, planned_cell, covered, ruled_out, least,
-        use_bounds, x, y, evidence_x, evidence_y, has_evidence, evidence_weight, goal_distance)
+        if cells[k] >= 0:
+            peopled[part[cells[k]]] = True
+    for k in range(n):
+        m = planned_cell[k]
+        open_[k] = _is_left(covered, ruled_out, least, use_bounds, k)
+        if wa[1][m] == -2:
+            road[k] = wa[0][m] + offset
+            mine[k] = not (known and wb[1][m] == -2 and wb[0][m] < road[k])
+        else:
+            road[k] = math.inf
+            # inf <= the other robots' distance: only where none of them reaches it either.
+            mine[k] = not (known and part[m] > 0 and peopled[part[m]])
+    if not known:
+        mine[:] = True
+    for k in range(n):
+        mine[k] = mine[k] and open_[k]
+    if known and not mine.any():
+        # No cell of its own: all open cells count, at their whole distances (no robot's part
+        # bounds the search now).
+        search_reset(wa)
+        if src >= 0:
+            search_source(wa, src)
+            search_run(wa, moves, w, frame, np.inf)
+        for k in range(n):
+            m = planned_cell[k]
+            road[k] = wa[0][m] + offset if wa[1][m] == -2 else math.inf
+    gx, gy, goal_road = _choose_everywhere(
+        road, mine, open_, known > 0, centres, x, y, evidence_x, evidence_y, has_evidence,
+        evidence_weight, goal_distance)
     search_reset(wa)
     search_reset(wb)
-    return gx, gy, road
+    return gx, gy, goal_road
 
 
 @njit(cache=True)
-def _choose_everywhere(dist: NDArray[np.float64], slot: NDArray[np.int64], offset: float,
-                       other: NDArray[np.float64], any_known: bool,
-                       centres: NDArray[np.float64], planned_cell: NDArray[np.int64],
-                       covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], least: int,
-                       use_bounds: bool, x: float, y: float, evidence_x: float,
+def _choose_everywhere(road: NDArray[np.float64], mine: NDArray[np.bool_],
+                       open_: NDArray[np.bool_], any_known: bool,
+                       centres: NDArray[np.float64], x: float, y: float, evidence_x: float,
                        evidence_y: float, has_evidence: bool, evidence_weight: float,
                        goal_distance: float) -> tuple[float, float, float]:
-    """The goal rule over every cell, with the robot's whole roadway field (``dist`` + offset
-    where settled) and the other robots' (``other``)."""
+    """The goal rule over every cell: ``road`` (C,) each cell's distance from the robot along
+    the roadways (inf: none), ``mine`` whether it is open and nearer this robot than every
+    other robot it knows of (``any_known``: there is one), ``open_`` whether it is left to
+    search."""
     n = len(centres)
-    road = np.empty(n)
-    open_ = np.empty(n, dtype=np.bool_)
-    for k in range(n):
-        m = planned_cell[k]
-        road[k] = dist[m] + offset if slot[m] == -2 else math.inf
-        open_[k] = _is_left(covered, ruled_out, least, use_bounds, k)
-    mine = open_.copy()
     aliased = False  # no cell of its own: all open cells count (``mine`` is ``open_``)
-    if any_known:
-        # The work split by roadway distance: the cells nearer (along the roadways) to this
-        # robot than to the last known place of every other robot it has heard of.
-        for k in range(n):
-            mine[k] = mine[k] and road[k] <= other[planned_cell[k]]
-        if not mine.any():
-            mine[:] = open_
-            aliased = True
+    if any_known and not mine.any():
+        mine = open_.copy()
+        aliased = True
     # Goals a stretch away: the robot covers what lies on the way instead of hopping from one
     # neighbouring cell to the next (unless only near cells are left).
     any_far = False
@@ -854,7 +873,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                 goal[i, 0], goal[i, 1], road = x, y, 0.0
             else:
                 goal[i, 0], goal[i, 1], road = _choose(
-                    grid, moves, frame, centres, planned_cell, cover_start, cover_of, covered[i],
+                    grid, moves, parts, frame, centres, planned_cell, cover_start, cover_of, covered[i],
                     ruled_out[i], counts[0], use_bounds, x, y, mates, evidence[i, 0],
                     evidence[i, 1], has_evidence[i], params[_EVIDENCE], params[_GOAL_DISTANCE],
                     wa, wb)

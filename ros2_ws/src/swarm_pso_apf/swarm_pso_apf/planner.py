@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 __all__ = ['FreeGrid', 'cell_kernel', 'centre_kernel', 'dijkstra_kernel', 'distance_field',
            'field_kernel', 'free_cell_kernel', 'line_free_kernel', 'moves_kernel', 'nearest_field', 'nearest_kernel',
-           'search_frontier', 'search_reset', 'search_run', 'search_source', 'start_cell_kernel',
+           'search_frontier', 'search_reset', 'search_run', 'search_run_within', 'search_source', 'start_cell_kernel',
            'waypoint', 'waypoint_kernel', 'workspace']
 
 #: The length of a straight and of a diagonal move, in cells (as ``math.hypot`` gives them).
@@ -196,6 +196,11 @@ def search_frontier(ws) -> float:  # type: ignore[no-untyped-def]
     return ws[2][0] if ws[6][_SIZE] > 0 else np.inf
 
 
+#: How much nearer (relative to 1 m + the distance) a rival search must have a cell for
+#: :func:`search_run_within` to go no farther there: far above the rounding a path's sum of
+#: steps gathers (a few ulps a step), far below any real difference.
+RIVAL_MARGIN = 1e-9
+
 #: The eight moves of the grid, (row, column) steps; a cell's moves are a bit each.
 MOVES = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)],
                  dtype=np.int64)
@@ -231,6 +236,17 @@ def search_run(ws, moves: NDArray[np.uint8], w: int, frame: NDArray[np.float64],
     reaches), over the grid of width ``w`` whose cells have ``moves`` (:func:`moves_kernel`).
     A settled cell's distance is final; one not settled is farther than ``limit`` (and at least
     :func:`search_frontier`). It can go on later with a larger limit."""
+    search_run_within(ws, moves, w, frame, limit, ws, -np.inf)
+
+
+@njit(cache=True)
+def search_run_within(ws, moves: NDArray[np.uint8], w: int, frame: NDArray[np.float64],  # type: ignore[no-untyped-def]
+                      limit: float, rival, offset: float) -> None:
+    """:func:`search_run` that goes no farther than the cells ``rival`` (another search, run
+    as far) has settled clearly nearer to its sources: a cell whose distance + ``offset``
+    exceeds the rival's by more than a micrometre is settled, but its moves are not followed
+    (every cell beyond it is nearer the rival's sources too). With ``offset`` -inf, none is."""
+    rival_dist, rival_slot = rival[0], rival[1]
     dist, slot, heap_d, heap_n, touched, settled, count = ws
     straight, diagonal = frame[3], frame[4]
     step = np.empty(8, dtype=np.int64)
@@ -243,6 +259,10 @@ def search_run(ws, moves: NDArray[np.uint8], w: int, frame: NDArray[np.float64],
         d, n, size = _pop(heap_d, heap_n, slot, size)
         settled[n_settled] = n
         n_settled += 1
+        if rival_slot[n] == -2:
+            own = d + offset
+            if rival_dist[n] < own - RIVAL_MARGIN * (1.0 + own):
+                continue
         bits = moves[n]
         for k in range(8):
             if not (bits >> k) & 1:
