@@ -432,19 +432,23 @@ def _first_least(values: NDArray[np.float64]) -> int:
 
 @njit(cache=True)
 def _nearest_centre(centres: NDArray[np.float64], lookup: NDArray[np.int64],
-                    shape: tuple[int, int], frame: NDArray[np.float64], x: float, y: float
-                    ) -> int:
+                    shape: tuple[int, int], frame: NDArray[np.float64], x: float, y: float,
+                    covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], least: int,
+                    use_bounds: bool, every: bool) -> int:
     """The coverage cell whose centre is nearest (x, y) (numpy.argmin of the distances: the
-    first of equals), searched ring by ring round the point's coverage cell."""
+    first of equals) among all (``every``) or those left to search (:func:`_is_left`),
+    searched ring by ring round the point's coverage cell; -1: none."""
     rows, cols = shape
     c0 = math.floor((x - frame[0]) / frame[2])
     r0 = math.floor((y - frame[1]) / frame[2])
+    best, where = math.inf, -1
     if not (0 <= r0 < rows and 0 <= c0 < cols):  # off the coverage grid: every cell
         d = np.empty(len(centres))
         for k in range(len(centres)):
-            d[k] = math.hypot(centres[k, 0] - x, centres[k, 1] - y)
-        return _first_least(d)
-    best, where = math.inf, -1
+            keep = every or _is_left(covered, ruled_out, least, use_bounds, k)
+            d[k] = math.hypot(centres[k, 0] - x, centres[k, 1] - y) if keep else math.inf
+        k = _first_least(d)
+        return k if every or _is_left(covered, ruled_out, least, use_bounds, k) else -1
     for ring in range(max(rows, cols)):
         # A centre of this ring is at least (ring - 1/2) cells from the point.
         if where >= 0 and (ring - 0.5 - 1e-6) * frame[2] > best:
@@ -456,7 +460,7 @@ def _nearest_centre(centres: NDArray[np.float64], lookup: NDArray[np.int64],
                 if c < 0 or c >= cols:
                     continue
                 k = lookup[r * cols + c]
-                if k < 0:
+                if k < 0 or not (every or _is_left(covered, ruled_out, least, use_bounds, k)):
                     continue
                 d = math.hypot(centres[k, 0] - x, centres[k, 1] - y)
                 if d < best or (d == best and k < where):
@@ -566,7 +570,8 @@ def _is_left(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], least: in
 
 @njit(cache=True)
 def _choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.int32],
-            frame: NDArray[np.float64], centres: NDArray[np.float64],
+            frame: NDArray[np.float64], centres: NDArray[np.float64], lookup: NDArray[np.int64],
+            shape: tuple[int, int], cover_frame: NDArray[np.float64],
             planned_cell: NDArray[np.int64], cover_start: NDArray[np.int64],
             cover_of: NDArray[np.int64], covered: NDArray[np.bool_],
             ruled_out: NDArray[np.int64], least: int, use_bounds: bool, x: float, y: float,
@@ -653,65 +658,85 @@ def _choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.
             if frontier == np.inf:
                 break
             reach = 2.0 * reach
-    # No goal far enough in this robot's part: every cell weighed as the plain rule does. The
-    # cells the search settled have their distances (within ``limit``, where the other
-    # robots' search has theirs); a cell it did not reach is nearer another robot, or no
-    # robot reaches it (its part holds no robot, or its planning cell is blocked).
-    n = len(centres)
-    road = np.empty(n)
-    mine = np.empty(n, dtype=np.bool_)
-    open_ = np.empty(n, dtype=np.bool_)
-    peopled = np.zeros(int(part.max()) + 1, dtype=np.bool_)  # parts some other robot is in
-    for k in range(known):
-        if cells[k] >= 0:
-            peopled[part[cells[k]]] = True
-    for k in range(n):
-        m = planned_cell[k]
-        open_[k] = _is_left(covered, ruled_out, least, use_bounds, k)
-        if wa[1][m] == -2:
-            road[k] = wa[0][m] + offset
-            mine[k] = not (known and wb[1][m] == -2 and wb[0][m] < road[k])
-        else:
-            road[k] = math.inf
-            # inf <= the other robots' distance: only where none of them reaches it either.
-            mine[k] = not (known and part[m] > 0 and peopled[part[m]])
-    if not known:
-        mine[:] = True
-    for k in range(n):
-        mine[k] = mine[k] and open_[k]
-    if known and not mine.any():
-        # No cell of its own: all open cells count, at their whole distances (no robot's part
-        # bounds the search now).
+    # No goal far enough in this robot's part: the plain rule over every cell, from the cells
+    # the search settled (their distances, and whether another robot is nearer, are known
+    # within ``limit``); a cell it did not reach is another robot's part, or no robot's (its
+    # connected part holds no other robot, or its planning cell is blocked: inf <= inf).
+    dist, slot, settled, n_settled = wa[0], wa[1], wa[5], wa[6][2]
+    any_mine, best_far, far_k, best_near, near_k = False, math.inf, -1, math.inf, -1
+    for t in range(n_settled):
+        m = settled[t]
+        road = dist[m] + offset
+        if known and wb[1][m] == -2 and wb[0][m] < road:
+            continue
+        for q in range(cover_start[m], cover_start[m + 1]):
+            k = cover_of[q]
+            if not _is_left(covered, ruled_out, least, use_bounds, k):
+                continue
+            any_mine = True
+            cost = road
+            if has_evidence:
+                cost = cost + evidence_weight * math.hypot(centres[k, 0] - evidence_x,
+                                                           centres[k, 1] - evidence_y)
+            if not math.isfinite(cost):
+                continue
+            if road >= goal_distance:
+                if cost < best_far or (cost == best_far and k < far_k):
+                    best_far, far_k = cost, k
+            elif cost < best_near or (cost == best_near and k < near_k):
+                best_near, near_k = cost, k
+    for k in (far_k, near_k):  # a goal a stretch away if there is one, else a near one
+        if k >= 0:
+            search_reset(wa)
+            search_reset(wb)
+            return centres[k, 0], centres[k, 1], dist[planned_cell[k]] + offset
+    if known and not any_mine:
+        # Whether any open cell is no robot's (then it is this robot's too): if none, the
+        # robot has no cell of its own and all open cells count at their whole distances.
+        peopled = np.empty(known, dtype=np.int64)  # the parts the other robots are in
+        for k in range(known):
+            peopled[k] = part[cells[k]] if cells[k] >= 0 else -1
+        for k in range(len(centres)):
+            m = planned_cell[k]
+            if slot[m] == -2 or not _is_left(covered, ruled_out, least, use_bounds, k):
+                continue
+            if part[m] == 0 or not (peopled == part[m]).any():
+                any_mine = True
+                break
+    if known and not any_mine:
         search_reset(wa)
         if src >= 0:
             search_source(wa, src)
             search_run(wa, moves, w, frame, np.inf)
+        n = len(centres)
+        road_all = np.empty(n)
+        open_ = np.empty(n, dtype=np.bool_)
         for k in range(n):
             m = planned_cell[k]
-            road[k] = wa[0][m] + offset if wa[1][m] == -2 else math.inf
-    gx, gy, goal_road = _choose_everywhere(
-        road, mine, open_, known > 0, centres, x, y, evidence_x, evidence_y, has_evidence,
-        evidence_weight, goal_distance)
+            road_all[k] = dist[m] + offset if slot[m] == -2 else math.inf
+            open_[k] = _is_left(covered, ruled_out, least, use_bounds, k)
+        gx, gy, goal_road = _choose_everywhere(road_all, open_, centres, x, y, evidence_x,
+                                               evidence_y, has_evidence, evidence_weight,
+                                               goal_distance)
+    else:
+        # No cell of its own with a finite cost: the nearest open cell in a straight line.
+        k = _nearest_centre(centres, lookup, shape, cover_frame, x, y, covered, ruled_out, least,
+                            use_bounds, False)
+        gx, gy, goal_road = centres[k, 0], centres[k, 1], math.inf
     search_reset(wa)
     search_reset(wb)
     return gx, gy, goal_road
 
 
 @njit(cache=True)
-def _choose_everywhere(road: NDArray[np.float64], mine: NDArray[np.bool_],
-                       open_: NDArray[np.bool_], any_known: bool,
+def _choose_everywhere(road: NDArray[np.float64], open_: NDArray[np.bool_],
                        centres: NDArray[np.float64], x: float, y: float, evidence_x: float,
                        evidence_y: float, has_evidence: bool, evidence_weight: float,
                        goal_distance: float) -> tuple[float, float, float]:
-    """The goal rule over every cell: ``road`` (C,) each cell's distance from the robot along
-    the roadways (inf: none), ``mine`` whether it is open and nearer this robot than every
-    other robot it knows of (``any_known``: there is one), ``open_`` whether it is left to
-    search."""
+    """The goal rule of a robot with no cell of its own: every open cell (``open_``, C) counts,
+    at its distance ``road`` from the robot along the roadways (inf: none)."""
     n = len(centres)
-    aliased = False  # no cell of its own: all open cells count (``mine`` is ``open_``)
-    if any_known and not mine.any():
-        mine = open_.copy()
-        aliased = True
+    mine = open_.copy()
     # Goals a stretch away: the robot covers what lies on the way instead of hopping from one
     # neighbouring cell to the next (unless only near cells are left).
     any_far = False
@@ -730,8 +755,8 @@ def _choose_everywhere(road: NDArray[np.float64], mine: NDArray[np.bool_],
         cost[k] = d if mine[k] and math.isfinite(d) else math.inf
     if not np.isfinite(cost).any():
         for k in range(n):
-            # (Where all open cells counted, the far ones only: the open cells were narrowed too.)
-            keep = mine[k] if aliased and any_far else open_[k]
+            # (The open cells were narrowed to the far ones too: ``mine`` is ``open_``.)
+            keep = mine[k] if any_far else open_[k]
             cost[k] = math.hypot(centres[k, 0] - x, centres[k, 1] - y) if keep else math.inf
     k = _first_least(cost)
     return centres[k, 0], centres[k, 1], road[k]
@@ -873,10 +898,12 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                 goal[i, 0], goal[i, 1], road = x, y, 0.0
             else:
                 goal[i, 0], goal[i, 1], road = _choose(
-                    grid, moves, parts, frame, centres, planned_cell, cover_start, cover_of, covered[i],
+                    grid, moves, parts, frame, centres, lookup, shape, cover_frame, planned_cell, cover_start, cover_of, covered[i],
                     ruled_out[i], counts[0], use_bounds, x, y, mates, evidence[i, 0],
                     evidence[i, 1], has_evidence[i], params[_EVIDENCE], params[_GOAL_DISTANCE],
                     wa, wb)
+            if not math.isfinite(road):  # at least the straight way: more when the robot reads it
+                road = math.hypot(goal[i, 0] - x, goal[i, 1] - y)
             _set_field(field, field_limit, field_source, field_box, i, grid, moves, frame, wa,
                        goal[i, 0], goal[i, 1], road + FIELD_MARGIN)
         if renew:
@@ -884,7 +911,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
             closest[i], stalled[i] = math.inf, 0
             chosen[i] += 1
             goal_cell[i] = _nearest_centre(centres, lookup, shape, cover_frame, goal[i, 0],
-                                           goal[i, 1]) \
+                                           goal[i, 1], covered[i], ruled_out[i], 0, False, True) \
                 if math.isfinite(goal[i, 0]) and math.isfinite(goal[i, 1]) else -1
         gx, gy = goal[i, 0], goal[i, 1]
         _ensure_around(field, field_limit, field_source, field_box, i, grid, moves, parts, frame, wa,

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_one
 
-__all__ = ['WallField', 'track', 'track_kernel']
+__all__ = ['WallField', 'signed_distance_kernel', 'track', 'track_kernel']
 
 #: Rays whose end point lies farther than this from every mapped wall count nothing (m).
 OUTLIER = 0.5
@@ -58,18 +58,11 @@ class WallField:
            finest: float = 0.1) -> WallField:
         """The field of an occupancy grid (row 0 at the lowest y), on cells of at most
         ``finest`` metres, with one blocked cell of border around the map."""
-        from scipy import ndimage
-
         k = max(1, math.ceil(resolution / finest - 1e-9))
         fine = np.repeat(np.repeat(np.asarray(free, dtype=bool), k, axis=0), k, axis=1)
         fine = np.pad(fine, 1, constant_values=False)
         res = resolution / k
-        outside = ndimage.distance_transform_edt(fine)  # free cells: to the nearest blocked
-        inside = ndimage.distance_transform_edt(~fine)  # blocked cells: to the nearest free
-        # Cell centres to the boundary between the two: half a cell less on either side.
-        sdf = np.where(fine, outside - 0.5, -(inside - 0.5)) * res
-        return cls(np.asarray(sdf, dtype=np.float64),
-                   (origin[0] - res, origin[1] - res), res)
+        return cls(signed_distance_kernel(fine, res), (origin[0] - res, origin[1] - res), res)
 
     def at(self, x: NDArray[np.float64], y: NDArray[np.float64]
            ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
@@ -95,6 +88,83 @@ class WallField:
     def frame(self) -> NDArray[np.float64]:
         """(origin x, origin y, resolution) as the kernels take them (m)."""
         return np.array([self.origin[0], self.origin[1], self.resolution])
+
+
+@njit(cache=True)
+def _lower_envelope(f: NDArray[np.float64], out: NDArray[np.float64], v: NDArray[np.int64],
+                    z: NDArray[np.float64]) -> None:
+    """The squared distance transform of one line: ``out[q]`` = min over p of (q - p)^2 + f[p]
+    (f: squared distances so far, inf where none), by the lower envelope of the parabolas
+    (Felzenszwalb and Huttenlocher, 2012). Every value is a sum of squares of integers, so exact."""
+    n = len(f)
+    k = -1
+    for q in range(n):
+        if f[q] == np.inf:
+            continue
+        if k < 0:
+            k = 0
+            v[0], z[0], z[1] = q, -np.inf, np.inf
+            continue
+        while True:
+            p = v[k]
+            s = ((f[q] + q * q) - (f[p] + p * p)) / (2.0 * (q - p))
+            if s <= z[k] and k > 0:
+                k -= 1
+                continue
+            if s <= z[k]:  # (k == 0: the first parabola is beaten everywhere)
+                v[0], z[0], z[1] = q, -np.inf, np.inf
+                break
+            k += 1
+            v[k], z[k], z[k + 1] = q, s, np.inf
+            break
+    if k < 0:
+        out[:] = np.inf
+        return
+    j = 0
+    for q in range(n):
+        while z[j + 1] < q:
+            j += 1
+        p = v[j]
+        out[q] = (q - p) * (q - p) + f[p]
+
+
+@njit(cache=True)
+def _distance_to(grid: NDArray[np.bool_], target: bool) -> NDArray[np.float64]:
+    """(H, W) the Euclidean distance (in cells) from each cell to the nearest cell whose value
+    is ``target`` (0 on those), as scipy.ndimage.distance_transform_edt gives it: the square
+    root of an exact sum of squares."""
+    h, w = grid.shape
+    d2 = np.empty((h, w))
+    line = np.empty(max(h, w))
+    out = np.empty(max(h, w))
+    v = np.empty(max(h, w), dtype=np.int64)
+    z = np.empty(max(h, w) + 1)
+    for c in range(w):  # along each column
+        for r in range(h):
+            line[r] = 0.0 if grid[r, c] == target else np.inf
+        _lower_envelope(line[:h], out[:h], v, z)
+        d2[:, c] = out[:h]
+    for r in range(h):  # then along each row
+        _lower_envelope(d2[r].copy(), out[:w], v, z)
+        for c in range(w):
+            d2[r, c] = math.sqrt(out[c])
+    return d2
+
+
+@njit(cache=True)
+def signed_distance_kernel(fine: NDArray[np.bool_], res: float) -> NDArray[np.float64]:
+    """The signed distance (m) of every cell centre of ``fine`` (True: free) to the boundary
+    between free and blocked cells: half a cell less than the distance to the nearest cell of
+    the other kind, positive in free cells."""
+    outside = _distance_to(fine, False)  # free cells: to the nearest blocked
+    inside = _distance_to(fine, True)  # blocked cells: to the nearest free
+    h, w = fine.shape
+    sdf = np.empty((h, w))
+    for r in range(h):
+        for c in range(w):
+            # Cell centres to the boundary between the two: half a cell less on either side.
+            sdf[r, c] = (outside[r, c] - 0.5 if fine[r, c] else -(inside[r, c] - 0.5)) * res
+    return sdf
 
 
 @njit(cache=True)
