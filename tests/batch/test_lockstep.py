@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from swarm_pso_apf.keyed_random import Stream, normal, normal_picked_kernel
 from swarm_sim.batch import engine
-from swarm_sim.batch.engine import simulate, simulate_runs
+from swarm_sim.batch.engine import simulate_runs
 from swarm_sim.scenario.scenario import Scenario, load_scenario
 from swarm_sim.scenario.strategies import apply_strategy
 from swarm_sim.world.timing import Phases

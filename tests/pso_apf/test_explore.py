@@ -188,3 +188,115 @@ def test_where_the_slope_points_into_rock_a_robot_remembers_it_and_climbs_no_mor
     again = renew_at(renew_at(initial_explore(cov, 1, 2), np.array([10.0, 10.0])),
                      np.array([11.0, 10.0]))
     assert again.sink_next.tolist() == [2]
+
+
+def _plain_goal(grid: FreeGrid, cov: Coverage, left: np.ndarray, position: np.ndarray,
+                mates: np.ndarray, evidence: np.ndarray | None, p: MotionParams) -> np.ndarray:
+    """The goal rule written out with whole fields (the module docstring's rule, as numpy)."""
+    from swarm_pso_apf.planner import distance_field, nearest_field
+
+    if not left.any():
+        return position
+    road = distance_field(grid, position)
+    h, w = grid.free.shape
+    mc = np.clip(np.floor((cov.centres[:, 0] - grid.origin[0]) / grid.resolution)
+                 .astype(np.int64), 0, w - 1)
+    mr = np.clip(np.floor((cov.centres[:, 1] - grid.origin[1]) / grid.resolution)
+                 .astype(np.int64), 0, h - 1)
+    open_ = left.copy()
+    mine = open_.copy()
+    known = mates[np.all(np.isfinite(mates), axis=1)]
+    if len(known):
+        mine &= road[mr, mc] <= nearest_field(grid, known)[mr, mc]
+        if not mine.any():
+            mine = open_  # (the same array: narrowing one narrows both)
+    cost = road[mr, mc]
+    far = cost >= p.goal_distance
+    if (mine & far & np.isfinite(cost)).any():
+        mine &= far
+    if evidence is not None:
+        cost = cost + p.evidence_weight * np.hypot(*(cov.centres - evidence).T)
+    cost = np.where(mine & np.isfinite(cost), cost, np.inf)
+    if not np.isfinite(cost).any():
+        cost = np.where(open_, np.hypot(*(cov.centres - position).T), np.inf)
+    return cov.centres[int(np.argmin(cost))]
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_goals_and_ways_are_the_plain_rules_with_whole_fields(seed: int) -> None:
+    from dataclasses import replace
+
+    from swarm_pso_apf.planner import distance_field, waypoint
+
+    rng = np.random.default_rng(100 + seed)
+    for trial in range(60):
+        # A district of 0.5 m cells (up to 40 m x 30 m) with random pillars.
+        h, w = (30, 40) if trial % 2 else (60, 80)
+        free = np.ones((h, w), dtype=bool)
+        for _ in range(int(rng.integers(0, h // 2))):
+            r, c = rng.integers(0, h), rng.integers(0, w)
+            free[r:r + int(rng.integers(2, 8)), c:c + int(rng.integers(2, 8))] = False
+        origin = (float(rng.uniform(-5, 5)), float(rng.uniform(-5, 5)))
+        grid = planning_grid(free, origin, 0.5, 0.3)
+        cov = Coverage.of(FreeGrid(free, origin, 0.5), 1.0)
+        cells = np.argwhere(grid.free)
+        if len(cells) < 3:
+            continue
+        centred = trial % 3 == 0  # robots on cell centres: many distances tie exactly
+
+        def anywhere(cells: np.ndarray = cells, grid: FreeGrid = grid,
+                     centred: bool = centred) -> np.ndarray:
+            r, c = cells[rng.integers(len(cells))]
+            jitter = 0.0 if centred else rng.uniform(-0.25, 0.25, 2)
+            return grid.centre(int(r), int(c)) + jitter
+
+        position = anywhere() if trial % 7 else origin + rng.uniform(0, 20, 2)  # off, at times
+        ids = 6
+        others = np.full((1, ids, 2), np.nan)
+        for k in range(1, ids):
+            if rng.random() < 0.7:
+                others[0, k] = anywhere() if rng.random() < 0.8 else position + rng.normal(0, 2, 2)
+        p = MotionParams(explore_cell=1.0, cover_radius=0.05,
+                         goal_distance=float(rng.choice([0.5, 3.0, 6.0])), lookahead=2.0,
+                         use_bounds=bool(rng.random() < 0.5),
+                         evidence_weight=float(rng.choice([0.0, 2.0, 2.0, 5.0])))
+        covered = rng.random((1, len(cov.centres))) < rng.choice([0.0, 0.5, 0.9, 0.99])
+        ruled = rng.integers(0, 3, (1, len(cov.centres)))
+        state = replace(initial_explore(cov, 1, ids, grid.free.size), covered=covered.copy(),
+                        ruled_out=ruled.copy(), others=others.copy())
+        has_evidence = bool(rng.random() < 0.7)
+        evidence = anywhere()
+        out, new = explore_step(state, [grid], cov, position[None, :], np.array([0]),
+                                np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64),
+                                np.zeros((0, 2)), evidence[None, :], np.array([has_evidence]), p)
+        # The reference: the same cells covered, the same cells left, the rule on whole fields.
+        seen = covered[0] | cov.near(position[None, :], p.cover_radius)
+        left = ~seen
+        if p.use_bounds and left.any():
+            left &= ruled[0] == ruled[0][left].min()
+        goal = _plain_goal(grid, cov, left, position, np.delete(others[0], 0, axis=0),
+                           evidence if has_evidence else None, p)
+        assert new.goal[0].tolist() == goal.tolist(), (seed, trial)
+        field = distance_field(grid, goal)
+        assert out[0].tolist() == waypoint(grid, field, position, goal, p.lookahead).tolist()
+        assert new.goal_cell[0] == int(np.argmin(np.hypot(*(cov.centres - goal).T)))
+
+
+def test_a_goal_far_beyond_the_first_reach_is_found_as_the_plain_rule_finds_it() -> None:
+    # A corridor 200 m long of 0.5 m cells: alone at x = 1 (its cell's centre 1.25) with
+    # evidence at x = 45.2, the cheapest uncovered cell (distance + 2 x distance to the
+    # evidence) is x = 44.5: its planning cell's centre 44.75 is 43.5 m along from 1.25, plus
+    # 0.25 m to the robot, plus 2 x 0.7 = 45.15 (x = 45.5: 44.75 + 0.6 = 45.35). The search
+    # finds it only after doubling its reach twice (16 m, 32 m, 64 m).
+    free = np.ones((2, 400), dtype=bool)
+    grid = FreeGrid(free, (0.0, 0.0), 0.5)
+    cov = Coverage.of(grid, 1.0)
+    p = MotionParams(explore_cell=1.0, cover_radius=0.05, goal_distance=6.0, lookahead=2.0)
+    _, state = explore_step(initial_explore(cov, 1, 1), [grid], cov, np.array([[1.0, 0.5]]),
+                            np.array([0]), np.zeros(0, dtype=np.intp),
+                            np.zeros(0, dtype=np.int64), np.zeros((0, 2)),
+                            np.array([[45.2, 0.5]]), np.array([True]), p)
+    left = ~cov.near(np.array([[1.0, 0.5]]), 0.05)
+    want = _plain_goal(grid, cov, left, np.array([1.0, 0.5]), np.zeros((0, 2)),
+                       np.array([45.2, 0.5]), p)
+    assert state.goal[0].tolist() == want.tolist() == [44.5, 0.5]

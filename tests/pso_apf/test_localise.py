@@ -77,3 +77,22 @@ def test_an_increment_past_float_range_restarts_from_the_odometry() -> None:
     out = track(est, last, now, np.full((2, 16), np.inf), ROOM)
     assert out[0].tolist() == [1e308, 1.5, 0.0]
     assert out[1] == pytest.approx([1.1, 1.5, 0.0], abs=1e-12)
+
+
+def test_the_wall_field_has_scipys_distances_on_any_grid_with_free_cells() -> None:
+    from scipy import ndimage
+
+    rng = np.random.default_rng(8)
+    for _ in range(150):
+        free = rng.random((int(rng.integers(1, 40)), int(rng.integers(1, 40)))) > \
+            rng.uniform(0.0, 0.9)
+        if not free.any():
+            continue
+        k = int(rng.integers(1, 5))
+        field = WallField.of(free, (1.0, -2.0), 0.5, finest=0.5 / k)
+        fine = np.pad(np.repeat(np.repeat(free, k, axis=0), k, axis=1), 1)
+        res = 0.5 / k
+        want = np.where(fine, ndimage.distance_transform_edt(fine) - 0.5,
+                        -(ndimage.distance_transform_edt(~fine) - 0.5)) * res
+        assert np.array_equal(field.sdf, want)
+        assert field.origin == (1.0 - res, -2.0 - res)

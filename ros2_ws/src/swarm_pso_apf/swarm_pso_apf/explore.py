@@ -51,11 +51,11 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+from numba import njit, objmode
 from numpy.typing import NDArray
 
-from numba import njit, objmode
-
 from swarm_pso_apf.geometry import hypot_against
+from swarm_pso_apf.map_cache import map_cached
 from swarm_pso_apf.motion import MotionParams
 from swarm_pso_apf.planner import (
     FreeGrid,
@@ -72,9 +72,9 @@ from swarm_pso_apf.planner import (
     workspace,
 )
 
-__all__ = ['Climb', 'Coverage', 'ExploreMap', 'ExploreState', 'explore_kernel', 'explore_on_map',
-           'explore_settings', 'explore_step', 'gas_slope', 'initial_explore', 'planning_grid',
-           'rule_out']
+__all__ = ['EXPLORE_FIELDS', 'Climb', 'Coverage', 'ExploreMap', 'ExploreState', 'explore_kernel',
+           'explore_on_map', 'explore_settings', 'explore_step', 'gas_slope', 'initial_explore',
+           'planning_grid', 'rule_out', 'shared_map']
 
 
 def planning_grid(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
@@ -331,6 +331,19 @@ def explore_on_map(free: NDArray[np.bool_], origin: tuple[float, float], resolut
     return grids, coverage, initial_explore(coverage, len(radii), ids, grids[0].free.size)
 
 
+def shared_map(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
+               radii: NDArray[np.float64], cell: float
+               ) -> tuple[list[FreeGrid], Coverage, ExploreMap]:
+    """:func:`explore_on_map`'s grids and coverage, and their :class:`ExploreMap`, made once
+    per process for a map and robots of ``radii`` (:mod:`swarm_pso_apf.map_cache`)."""
+    def make() -> tuple[list[FreeGrid], Coverage, ExploreMap]:
+        grids, coverage, _ = explore_on_map(free, origin, resolution, radii, cell, 0)
+        return grids, coverage, ExploreMap.of(grids, coverage)
+
+    return map_cached('explore', free, (tuple(origin), float(resolution),
+                                        tuple(float(r) for r in radii), float(cell)), make)
+
+
 @dataclass(frozen=True)
 class ExploreMap:
     """The map as :func:`explore_kernel` takes it: each robot's planning grid (stacked, the
@@ -368,7 +381,7 @@ class ExploreMap:
         first = distinct[0]
         if any(g.free.shape != first.free.shape or g.frame.tolist() != first.frame.tolist()
                for g in distinct):
-            msg = 'the robots\' planning grids must share their shape, origin and resolution'
+            msg = "the robots' planning grids must share their shape, origin and resolution"
             raise ValueError(msg)
         h, w = first.free.shape
         res = first.resolution
@@ -397,9 +410,9 @@ class ExploreMap:
 
     def kernel_args(self) -> tuple[Any, ...]:
         """The map as :func:`explore_kernel` takes it, in its order."""
-        return (self.free, self.moves, self.grid_of, self.frame, self.centres, self.lookup, self.shape,
-                self.cover_frame, self.planned_cell, self.part, self.cover_start, self.cover_of,
-                self.search_a, self.search_b)
+        return (self.free, self.moves, self.grid_of, self.frame, self.centres, self.lookup,
+                self.shape, self.cover_frame, self.planned_cell, self.part, self.cover_start,
+                self.cover_of, self.search_a, self.search_b)
 
 
 def explore_settings(p: MotionParams) -> NDArray[np.float64]:
@@ -443,11 +456,11 @@ def _nearest_centre(centres: NDArray[np.float64], lookup: NDArray[np.int64],
     r0 = math.floor((y - frame[1]) / frame[2])
     best, where = math.inf, -1
     if not (0 <= r0 < rows and 0 <= c0 < cols):  # off the coverage grid: every cell
-        d = np.empty(len(centres))
+        dists = np.empty(len(centres))
         for k in range(len(centres)):
             keep = every or _is_left(covered, ruled_out, least, use_bounds, k)
-            d[k] = math.hypot(centres[k, 0] - x, centres[k, 1] - y) if keep else math.inf
-        k = _first_least(d)
+            dists[k] = math.hypot(centres[k, 0] - x, centres[k, 1] - y) if keep else math.inf
+        k = _first_least(dists)
         return k if every or _is_left(covered, ruled_out, least, use_bounds, k) else -1
     for ring in range(max(rows, cols)):
         # A centre of this ring is at least (ring - 1/2) cells from the point.
@@ -469,12 +482,14 @@ def _nearest_centre(centres: NDArray[np.float64], lookup: NDArray[np.int64],
 
 
 @njit(cache=True)
-def _set_field(field: NDArray[np.float64], limit_of: NDArray[np.float64],
-               source_of: NDArray[np.int64], box: NDArray[np.int64], i: int,
-               grid: NDArray[np.bool_], moves: NDArray[np.uint8], frame: NDArray[np.float64], ws: Any, gx: float,
-               gy: float, limit: float) -> None:
+def _set_field(fields: Any, i: int, plan: Any, ws: Any, gx: float, gy: float, limit: float
+               ) -> None:
     """Robot ``i``'s field to the goal (gx, gy), searched as far as ``limit`` (m from the goal's
-    cell; inf: all of it): :func:`swarm_pso_apf.planner.distance_field`'s values there."""
+    cell; inf: all of it): :func:`swarm_pso_apf.planner.distance_field`'s values there.
+    ``fields`` is (field, limit_of, source_of, box) of the state, ``plan`` (grid, moves, part,
+    frame) of the robot's planning grid."""
+    field, limit_of, source_of, box = fields
+    grid, moves, _, frame = plan
     h, w = grid.shape
     row = field[i]
     for r in range(box[i, 0], box[i, 1]):
@@ -506,10 +521,10 @@ def _set_field(field: NDArray[np.float64], limit_of: NDArray[np.float64],
 
 
 @njit(cache=True)
-def _within(grid: NDArray[np.bool_], moves: NDArray[np.uint8], frame: NDArray[np.float64], ws: Any, gx: float, gy: float,
-            m: int, reach: float) -> bool:
+def _within(plan: Any, ws: Any, gx: float, gy: float, m: int, reach: float) -> bool:
     """Whether cell ``m``'s value in the distance field to (gx, gy) is at most ``reach`` (m),
     searching no farther."""
+    grid, moves, _, frame = plan
     w = grid.shape[1]
     cell = free_cell_kernel(grid, frame, gx, gy)
     if cell < 0:
@@ -522,42 +537,37 @@ def _within(grid: NDArray[np.bool_], moves: NDArray[np.uint8], frame: NDArray[np
     # (A cell the search did not settle is farther than the reach, offset or not.)
     ok = ws[1][m] == -2 and ws[0][m] + offset <= reach
     search_reset(ws)
-    return ok
+    return bool(ok)
 
 
 @njit(cache=True)
-def _ensure(field: NDArray[np.float64], limit_of: NDArray[np.float64],
-            source_of: NDArray[np.int64], box: NDArray[np.int64], i: int,
-            grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.int32], frame: NDArray[np.float64],
-            ws: Any, gx: float, gy: float, m: int) -> None:
+def _ensure(fields: Any, i: int, plan: Any, ws: Any, gx: float, gy: float, m: int) -> None:
     """Robot ``i``'s field searched far enough that cell ``m`` holds its final value: a free
     cell of the goal's part that the search has not reached yet makes it search twice as far
-    (and 10 m more), from the start."""
+    (and a margin more), from the start."""
+    field, limit_of, source_of, _ = fields
+    grid, _, part, _ = plan
     w = grid.shape[1]
     while field[i, m] == np.inf and limit_of[i] < np.inf and source_of[i] >= 0 and \
             grid[m // w, m % w] and part[m] == part[source_of[i]]:
-        _set_field(field, limit_of, source_of, box, i, grid, moves, frame, ws, gx, gy,
-                   2.0 * limit_of[i] + FIELD_MARGIN)
+        _set_field(fields, i, plan, ws, gx, gy, 2.0 * limit_of[i] + FIELD_MARGIN)
 
 
 @njit(cache=True)
-def _ensure_around(field: NDArray[np.float64], limit_of: NDArray[np.float64],
-                   source_of: NDArray[np.int64], box: NDArray[np.int64], i: int,
-                   grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.int32],
-                   frame: NDArray[np.float64], ws: Any, gx: float, gy: float, x: float,
+def _ensure_around(fields: Any, i: int, plan: Any, ws: Any, gx: float, gy: float, x: float,
                    y: float) -> None:
     """What :func:`~swarm_pso_apf.planner.waypoint_kernel` reads of the field at (x, y) made
     final: the robot's cell, and where that has no way to the goal, the cells within two of it
     (the steepest descent reads only cells below one it has, which are final)."""
+    grid, frame = plan[0], plan[3]
     h, w = grid.shape
     r, c = cell_kernel(frame, h, w, x, y)
-    _ensure(field, limit_of, source_of, box, i, grid, moves, part, frame, ws, gx, gy, r * w + c)
-    if math.isfinite(field[i, r * w + c]):
+    _ensure(fields, i, plan, ws, gx, gy, r * w + c)
+    if math.isfinite(fields[0][i, r * w + c]):
         return
     for rr in range(max(r - 2, 0), min(r + 3, h)):
         for cc in range(max(c - 2, 0), min(c + 3, w)):
-            _ensure(field, limit_of, source_of, box, i, grid, moves, part, frame, ws, gx, gy,
-                    rr * w + cc)
+            _ensure(fields, i, plan, ws, gx, gy, rr * w + cc)
 
 
 @njit(cache=True)
@@ -588,7 +598,7 @@ def _choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.
     beyond them is nearer that robot too: not this robot's part); the other robots' distances
     (``wb``) only as far, and from the robots near enough to matter. Where no goal far enough
     turns up, every cell is weighed as the plain rule says."""
-    h, w = grid.shape
+    w = grid.shape[1]
     src = free_cell_kernel(grid, frame, x, y)
     # The other robots heard of, and their cells as nearest_field takes them (-1: none).
     known = 0
@@ -797,6 +807,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
     use_bounds = params[_USE_BOUNDS] != 0.0
     climb_step = params[_CLIMB_STEP]
     counts = np.empty(3, dtype=np.int64)
+    fields = (field, field_limit, field_source, field_box)
     for b in range(len(heard_robot)):
         hid = heard_id[b]
         if 0 <= hid < others.shape[1] and math.isfinite(heard_position[b, 0]) and \
@@ -808,6 +819,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
         grid = free[grid_of[i]]
         moves = move_masks[grid_of[i]]
         parts = part[grid_of[i]]
+        plan = (grid, moves, parts, frame)
         x, y = position[i, 0], position[i, 1]
         counts[0], counts[1], counts[2] = least[i], n_least[i], n_uncovered[i]
         # What it covered itself, and what the robots it heard from did.
@@ -830,8 +842,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
         gx, gy = goal[i, 0], goal[i, 1]
         if cell >= 0:  # progress along the planned path (held back by others, walls)
             r, c = cell_kernel(frame, h, w, x, y)
-            _ensure(field, field_limit, field_source, field_box, i, grid, moves, parts, frame, wa, gx,
-                    gy, r * w + c)
+            _ensure(fields, i, plan, wa, gx, gy, r * w + c)
             d = field[i, r * w + c]
             if d < closest[i] - 0.2:
                 closest[i], stalled[i] = d, 0
@@ -877,10 +888,9 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                 r, c = cell_kernel(frame, h, w, tx, ty)
                 reach = 1.5 * climb_step + 1.0
                 hr, hc = cell_kernel(frame, h, w, x, y)
-                if grid[r, c] and _within(grid, moves, frame, wa, tx, ty, hr * w + hc, reach):
+                if grid[r, c] and _within(plan, wa, tx, ty, hr * w + hc, reach):
                     goal[i, 0], goal[i, 1], climbed = tx, ty, True
-                    _set_field(field, field_limit, field_source, field_box, i, grid, moves, frame, wa,
-                               tx, ty, reach)
+                    _set_field(fields, i, plan, wa, tx, ty, reach)
                 else:  # the slope leads into rock here: climb no more round this place
                     sinks[i, sink_next[i] % SINKS] = position[i]
                     sink_next[i] += 1
@@ -898,14 +908,14 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                 goal[i, 0], goal[i, 1], road = x, y, 0.0
             else:
                 goal[i, 0], goal[i, 1], road = _choose(
-                    grid, moves, parts, frame, centres, lookup, shape, cover_frame, planned_cell, cover_start, cover_of, covered[i],
-                    ruled_out[i], counts[0], use_bounds, x, y, mates, evidence[i, 0],
+                    grid, moves, parts, frame, centres, lookup, shape, cover_frame, planned_cell,
+                    cover_start, cover_of, covered[i], ruled_out[i], counts[0], use_bounds, x, y,
+                    mates, evidence[i, 0],
                     evidence[i, 1], has_evidence[i], params[_EVIDENCE], params[_GOAL_DISTANCE],
                     wa, wb)
             if not math.isfinite(road):  # at least the straight way: more when the robot reads it
                 road = math.hypot(goal[i, 0] - x, goal[i, 1] - y)
-            _set_field(field, field_limit, field_source, field_box, i, grid, moves, frame, wa,
-                       goal[i, 0], goal[i, 1], road + FIELD_MARGIN)
+            _set_field(fields, i, plan, wa, goal[i, 0], goal[i, 1], road + FIELD_MARGIN)
         if renew:
             since[i] = 0
             closest[i], stalled[i] = math.inf, 0
@@ -914,8 +924,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                                            goal[i, 1], covered[i], ruled_out[i], 0, False, True) \
                 if math.isfinite(goal[i, 0]) and math.isfinite(goal[i, 1]) else -1
         gx, gy = goal[i, 0], goal[i, 1]
-        _ensure_around(field, field_limit, field_source, field_box, i, grid, moves, parts, frame, wa,
-                       gx, gy, x, y)
+        _ensure_around(fields, i, plan, wa, gx, gy, x, y)
         out[i, 0], out[i, 1] = waypoint_kernel(grid, frame, field[i].reshape(h, w), x, y, gx,
                                                gy, params[_LOOKAHEAD])
         least[i], n_least[i], n_uncovered[i] = counts[0], counts[1], counts[2]
@@ -965,7 +974,7 @@ def explore_step(state: ExploreState, grids: Sequence[FreeGrid], coverage: Cover
         arrays = [a.copy() for a in arrays]
     pos = f64(position, (n, 2))
     none = np.full(n, np.inf)
-    out = explore_kernel(
+    out = explore_kernel(  # type: ignore[call-arg]
         *emap.kernel_args(), *arrays, pos,
         np.ascontiguousarray(robot_ids, dtype=np.int64),
         np.ascontiguousarray(heard_robot, dtype=np.int64),

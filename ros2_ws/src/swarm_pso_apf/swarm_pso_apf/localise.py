@@ -31,6 +31,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_one
+from swarm_pso_apf.map_cache import map_cached
 
 __all__ = ['WallField', 'signed_distance_kernel', 'track', 'track_kernel']
 
@@ -64,6 +65,13 @@ class WallField:
         res = resolution / k
         return cls(signed_distance_kernel(fine, res), (origin[0] - res, origin[1] - res), res)
 
+    @classmethod
+    def shared(cls, free: NDArray[np.bool_], origin: tuple[float, float], resolution: float
+               ) -> WallField:
+        """:meth:`of`, made once per process for a map (:mod:`swarm_pso_apf.map_cache`)."""
+        return map_cached('walls', free, (tuple(origin), float(resolution)),
+                          lambda: cls.of(free, origin, resolution))
+
     def at(self, x: NDArray[np.float64], y: NDArray[np.float64]
            ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """(distance, d/dx, d/dy) at points (any shape), bilinear between cell centres; points
@@ -95,7 +103,7 @@ def _lower_envelope(f: NDArray[np.float64], out: NDArray[np.float64], v: NDArray
                     z: NDArray[np.float64]) -> None:
     """The squared distance transform of one line: ``out[q]`` = min over p of (q - p)^2 + f[p]
     (f: squared distances so far, inf where none), by the lower envelope of the parabolas
-    (Felzenszwalb and Huttenlocher, 2012). Every value is a sum of squares of integers, so exact."""
+    (Felzenszwalb and Huttenlocher, 2012). Every value is a sum of squares of integers: exact."""
     n = len(f)
     k = -1
     for q in range(n):
@@ -177,7 +185,7 @@ def _wall_at(sdf: NDArray[np.float64], frame: NDArray[np.float64], x: float, y: 
     v = (y - frame[1]) / frame[2] - 0.5
     u = min(max(u if math.isfinite(u) else 0.0, 0.0), w - 1.000001)
     v = min(max(v if math.isfinite(v) else 0.0, 0.0), h - 1.000001)
-    c0, r0 = int(math.floor(u)), int(math.floor(v))
+    c0, r0 = math.floor(u), math.floor(v)
     fu, fv = u - c0, v - r0
     f00, f01 = sdf[r0, c0], sdf[r0, c0 + 1]
     f10, f11 = sdf[r0 + 1, c0], sdf[r0 + 1, c0 + 1]
@@ -192,7 +200,7 @@ def _wall_at(sdf: NDArray[np.float64], frame: NDArray[np.float64], x: float, y: 
 @njit(cache=True)
 def _det3(m: NDArray[np.float64]) -> float:
     """The determinant of a 3 x 3 matrix, expanded along its first row."""
-    return (m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
+    return float(m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
             - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
             + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]))
 

@@ -28,9 +28,9 @@ from numba import njit
 from numpy.typing import NDArray
 
 __all__ = ['FreeGrid', 'cell_kernel', 'centre_kernel', 'dijkstra_kernel', 'distance_field',
-           'field_kernel', 'free_cell_kernel', 'line_free_kernel', 'moves_kernel', 'nearest_field', 'nearest_kernel',
-           'search_frontier', 'search_reset', 'search_run', 'search_run_within', 'search_source', 'start_cell_kernel',
-           'waypoint', 'waypoint_kernel', 'workspace']
+           'field_kernel', 'free_cell_kernel', 'line_free_kernel', 'moves_kernel', 'nearest_field',
+           'nearest_kernel', 'search_frontier', 'search_reset', 'search_run', 'search_run_within',
+           'search_source', 'start_cell_kernel', 'waypoint', 'waypoint_kernel', 'workspace']
 
 #: The length of a straight and of a diagonal move, in cells (as ``math.hypot`` gives them).
 STRAIGHT, DIAGONAL = math.hypot(1, 0), math.hypot(1, 1)
@@ -90,7 +90,7 @@ def free_cell_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64], x: flo
     h, w = free.shape
     row, col = cell_kernel(frame, h, w, x, y)
     if free[row, col]:
-        return row * w + col
+        return int(row * w + col)
     best, where = -1, -1
     for ring in range(1, max(h, w)):
         if best >= 0 and ring * ring > best:

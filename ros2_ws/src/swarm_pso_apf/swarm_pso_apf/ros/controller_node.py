@@ -46,9 +46,11 @@ from swarm_pso_apf.errors import MotionError
 from swarm_pso_apf.explore import (
     Climb,
     Coverage,
+    ExploreMap,
     ExploreState,
-    explore_on_map,
     explore_step,
+    initial_explore,
+    shared_map,
 )
 from swarm_pso_apf.keyed_random import key_array
 from swarm_pso_apf.motion import (
@@ -149,6 +151,7 @@ class ControllerNode(Node):
         self.explore: ExploreState | None = None
         self.grids: list[FreeGrid] | None = None
         self.coverage: Coverage | None = None
+        self.explore_map: ExploreMap | None = None
         self.steps: StepSlots[_Step] = StepSlots(_Step)
         self.latest_ranges: np.ndarray | None = None
         self.latest_fusion: FusionState | None = None
@@ -216,9 +219,11 @@ class ControllerNode(Node):
     def _on_map(self, msg: OccupancyGrid) -> None:
         try:
             free, origin, resolution = free_of(msg)
-            self.grids, self.coverage, self.explore = explore_on_map(
-                free, origin, resolution, self.body.radius,
-                self.motion.explore_cell, self.swarm_size)
+            # (The robots of one process share what they make of one map.)
+            self.grids, self.coverage, self.explore_map = shared_map(
+                free, origin, resolution, self.body.radius, self.motion.explore_cell)
+            self.explore = initial_explore(self.coverage, 1, self.swarm_size,
+                                           self.grids[0].free.size)
         except (ValueError, MotionError) as err:
             self.get_logger().error(f'map not usable for planning: {err}')
             return
@@ -284,7 +289,8 @@ class ControllerNode(Node):
                 np.array([b.range_bound for b in beacons], dtype=np.float64),
                 Climb(step, np.array([fusion.gas_concentration if fusion is not None
                                       and fusion.step == step else math.nan]),
-                      np.array([b.gas_concentration for b in beacons], dtype=np.float64)))
+                      np.array([b.gas_concentration for b in beacons], dtype=np.float64)),
+                in_place=True, explore_map=self.explore_map)
         # in place: the node keeps no old state (as the batch engine; the same numbers)
         out = motion_step(self.state, p, r, pb, nb, blind, self.pso, self.motion, self.body,
                           self.seed_key, ids, step, goal=goal, in_place=True)

@@ -67,7 +67,7 @@ class LocaliserNode(Node):
 
     def _on_map(self, msg: OccupancyGrid) -> None:
         try:
-            self.walls = WallField.of(*free_of(msg))
+            self.walls = WallField.shared(*free_of(msg))  # (one per map in a process)
         except ValueError as err:
             self.get_logger().error(f'map not usable for localisation: {err}')
             return

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import hashlib
 import platform
 from collections.abc import Callable, Sequence
 
@@ -35,12 +34,11 @@ from swarm_pso_apf.explore import (
     Coverage,
     ExploreMap,
     explore_kernel,
-    explore_on_map,
     explore_settings,
     explore_step,
     initial_explore,
+    shared_map,
 )
-from swarm_pso_apf.planner import FreeGrid
 from swarm_pso_apf.geometry import through_quaternion, through_quaternion_kernel
 from swarm_pso_apf.localise import WallField, track, track_kernel
 from swarm_pso_apf.motion import (
@@ -51,13 +49,13 @@ from swarm_pso_apf.motion import (
     step_kernel,
     step_settings,
 )
+from swarm_pso_apf.planner import FreeGrid
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
 from swarm_sim.world.signals import world_readings
 from swarm_sim.world.timing import Phases
-from swarm_sim.world.maps import OccupancyMap
 from swarm_sim.world.world import Faults, RunResult, World
 
 __all__ = ['keep_freed_memory', 'lockstep_kernel', 'simulate', 'simulate_runs', 'transported']
@@ -122,9 +120,9 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
         readings, fresh = np.zeros((len(truth), 3)), np.zeros(len(truth), dtype=np.bool_)
     pose, ranges = transported(odometry, ranges)
     (free, move_masks, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, part,
-     cover_start, cover_of, search_a, search_b, covered, goal, since, others, field, chosen, closest, stalled,
-     ruled_out, climbing, samples, sample_next, sinks, sink_next, goal_cell, field_limit,
-     field_source, field_box, least, n_least, n_uncovered, explore_params, estimate,
+     cover_start, cover_of, search_a, search_b, covered, goal, since, others, field, chosen,
+     closest, stalled, ruled_out, climbing, samples, sample_next, sinks, sink_next, goal_cell,
+     field_limit, field_source, field_box, least, n_least, n_uncovered, explore_params, estimate,
      last_odometry, sdf, wall_frame, localising) = explorer
     if exploring and localising:  # the localiser node's pose: odometry corrected on the map
         estimate[:] = track_kernel(estimate, last_odometry, pose, ranges, sdf, wall_frame)
@@ -240,12 +238,14 @@ class _Explorer:
 
     def __init__(self, s: Scenario, odometry: NDArray[np.float64],
                  radius: NDArray[np.float64]) -> None:
-        self.grids, self.coverage, self.map, walls = _map_of(
-            s.grid, tuple(float(r) for r in radius), s.motion.explore_cell)
+        free = ~s.grid.occupied
+        self.grids, self.coverage, self.map = shared_map(free, s.grid.origin, s.grid.resolution,
+                                                         radius, s.motion.explore_cell)
         self.state = initial_explore(self.coverage, len(radius), s.robots.count,
                                      self.grids[0].free.size)
         self.motion = s.motion
-        self.walls = walls if s.motion.localise else None
+        self.walls = WallField.shared(free, s.grid.origin, s.grid.resolution) \
+            if s.motion.localise else None
         self.pose, self.odometry = odometry.copy(), odometry.copy()
 
     def kernel_args(self) -> tuple[object, ...]:
@@ -288,29 +288,6 @@ class _Explorer:
 
 
 _NO_WALLS = WallField(np.zeros((2, 2)), (0.0, 0.0), 1.0)
-
-
-_MAPS: dict[tuple[object, ...], tuple[list[FreeGrid], Coverage, ExploreMap, WallField]] = {}
-
-
-def _map_of(grid: OccupancyMap, radii: tuple[float, ...], cell: float
-            ) -> tuple[list[FreeGrid], Coverage, ExploreMap, WallField]:
-    """What the exploration and the localisation make of a map, once per process for the runs
-    of one map (a batch's runs share it; the searches' workspaces are left as new after every
-    use; the last four maps are kept)."""
-    key = (hashlib.sha256(np.ascontiguousarray(grid.occupied).tobytes()).hexdigest(),
-           grid.origin, grid.resolution, radii, cell)
-    made = _MAPS.get(key)
-    if made is None:
-        free = ~grid.occupied
-        grids, coverage, _ = explore_on_map(free, grid.origin, grid.resolution,
-                                            np.asarray(radii), cell, 0)
-        made = (grids, coverage, ExploreMap.of(grids, coverage),
-                WallField.of(free, grid.origin, grid.resolution))
-        while len(_MAPS) >= 4:
-            del _MAPS[next(iter(_MAPS))]
-        _MAPS[key] = made
-    return made
 
 
 def _stand_in() -> tuple[object, ...]:

@@ -184,7 +184,7 @@ def _mine_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('family', choices=sorted(FAMILIES), metavar='FAMILY',
                    help=f'the kind of mine: {", ".join(sorted(FAMILIES))}')
     p.add_argument('--seed', type=at_least(0), required=True,
-                   help='the layout\'s seed (the same seed, the same bytes)')
+                   help="the layout's seed (the same seed, the same bytes)")
     p.add_argument('--out', type=Path, required=True, metavar='DIR', help='output folder')
     p.add_argument('--width', type=float, default=d.width, help=f'm (default {d.width:g})')
     p.add_argument('--height', type=float, default=d.height, help=f'm (default {d.height:g})')
@@ -198,7 +198,7 @@ def _mine_arguments(p: argparse.ArgumentParser) -> None:
                    help='least distance of the miner from the portal along the roadways (m, '
                         f'default {d.miner_distance:g})')
     p.add_argument('--signals', choices=('roadway', 'open'), default='roadway',
-                   help='roadway signal models with ventilation (default), or the paper\'s '
+                   help="roadway signal models with ventilation (default), or the paper's "
                         'open-space models')
     p.add_argument('--robots', type=at_least(1), default=5, help='robots (default 5)')
     p.add_argument('--max-steps', type=at_least(1), default=6000,
