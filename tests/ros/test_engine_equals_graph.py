@@ -3,7 +3,8 @@
 configures: unequal robots, a robot killed at step 0, beacon loss with sensor dropout, another
 scenario, the roadway signals (ventilated gas, calls along the roadways, RF wall loss), the
 robust-fusion strategy (range bounds, gas slopes, localisation against the map) on the paper's
-map and on mine_panel, and one process per robot (with robust-fusion's localisers too)."""
+map, on mine_panel and on a generated district of real size (800 m x 500 m), and one process
+per robot (with robust-fusion's localisers too)."""
 
 from __future__ import annotations
 
@@ -26,8 +27,18 @@ def _unequal_robots(tmp_path: Path) -> str:
     return str(path)
 
 
+def _district(tmp_path: Path) -> str:
+    """A generated room-and-pillar district of 800 m x 500 m (1,600 x 1,000 cells of 0.5 m)."""
+    made = swarm('mine', 'room-and-pillar', '--seed', '1', '--width', '800', '--height', '500',
+                 '--pillar', '8-16', '--out', str(tmp_path / 'district'))
+    assert made.returncode == 0, made.stderr
+    return str(tmp_path / 'district' / 'room_and_pillar_1_scenario.yaml')
+
+
+MAKERS = {'unequal': _unequal_robots, 'district': _district}
+
 CASES = {
-    'unequal radii': (None, ['--robots', '3', '--seed', '4']),
+    'unequal radii': ('unequal', ['--robots', '3', '--seed', '4']),
     'killed at step 0': ('fig10_mine', ['--robots', '5', '--seed', '1', '--kill', '1',
                                         '--kill-at-step', '0']),
     'loss and dropout': ('fig10_mine', ['--robots', '5', '--seed', '2', '--beacon-loss', '0.3',
@@ -38,7 +49,9 @@ CASES = {
                                      'robust-fusion']),
     'robust-fusion, mine_panel': ('mine_panel', ['--robots', '4', '--seed', '5', '--strategy',
                                                  'robust-fusion']),
-    'unequal radii, processes': (None, ['--robots', '3', '--seed', '4', '--processes']),
+    'unequal radii, processes': ('unequal', ['--robots', '3', '--seed', '4', '--processes']),
+    'robust-fusion, 800 m x 500 m district': ('district', ['--robots', '5', '--seed', '2',
+                                                           '--strategy', 'robust-fusion']),
     'robust-fusion, processes': ('fig10_mine', ['--robots', '3', '--seed', '6', '--strategy',
                                                 'robust-fusion', '--processes']),
 }
@@ -47,7 +60,7 @@ CASES = {
 @pytest.mark.parametrize('case', CASES)
 def test_graph_and_engine_write_the_same_ground_truth(tmp_path: Path, case: str) -> None:
     scenario, options = CASES[case]
-    scenario = scenario or _unequal_robots(tmp_path)
+    scenario = MAKERS[scenario](tmp_path) if scenario in MAKERS else scenario
     common = [scenario, *[o for o in options if o != '--processes'], '--max-steps', STEPS,
               '--no-plot']
     graph = swarm('run', *common, *(['--processes'] if '--processes' in options else []),

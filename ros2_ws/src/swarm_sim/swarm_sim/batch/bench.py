@@ -282,17 +282,24 @@ def _sampled(argv: list[str], env: dict[str, str]) -> tuple[subprocess.Popen[byt
 
 
 def bench_graph(n: int, steps: int, work: Path, processes: bool = False,
-                mode: str = 'lockstep') -> dict[str, Any]:
-    """One ``swarm run`` of the tiled mine in its own domain, measured from outside."""
+                mode: str = 'lockstep', scenario: str | None = None,
+                strategy: str = 'fusion-pso') -> dict[str, Any]:
+    """One ``swarm run`` in its own domain, measured from outside: of the tiled mine, or of a
+    shipped ``scenario`` with ``n`` robots for ``steps`` steps, with ``strategy``."""
     label = f'{mode}-{"processes" if processes else "composed"}-{n}'
     run_dir = work / label
     work.mkdir(parents=True, exist_ok=True)
-    scenario = work / f'tiled_mine_{n}_{steps}.yaml'
-    scenario.write_text(yaml.safe_dump(tiled_mine_mapping(n, steps), sort_keys=False))
+    if scenario is None:
+        path = work / f'tiled_mine_{n}_{steps}.yaml'
+        path.write_text(yaml.safe_dump(tiled_mine_mapping(n, steps), sort_keys=False))
+    else:
+        from swarm_sim.scenario.scenario import find_scenario
+
+        path = find_scenario(scenario)
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.SystemRandom().randint(101, 200)),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    argv = [sys.executable, '-m', 'swarm_sim.batch.bench', '_graph', str(scenario), str(run_dir),
-            mode, 'processes' if processes else 'composed']
+    argv = [sys.executable, '-m', 'swarm_sim.batch.bench', '_graph', str(path), str(run_dir),
+            mode, 'processes' if processes else 'composed', strategy, str(n), str(steps)]
     host = host_ms()
     t0 = time.perf_counter()
     proc, err, sampler = _sampled(argv, env)
@@ -351,7 +358,8 @@ def _representative(runs: list[dict[str, Any]], mode: str) -> dict[str, Any]:
     return out
 
 
-def _graph_child(scenario: str, run_dir: str, mode: str, how: str) -> int:
+def _graph_child(scenario: str, run_dir: str, mode: str, how: str, strategy: str,
+                 robots: str, steps: str) -> int:
     """The measured process: ``swarm run`` with every ``publish`` call counted per topic."""
     from rclpy.publisher import Publisher
 
@@ -374,8 +382,12 @@ def _graph_child(scenario: str, run_dir: str, mode: str, how: str) -> int:
         names[self] = self.topic_name  # asked while the publisher is alive
 
     Publisher.__init__ = named  # type: ignore[method-assign]
-    run(load_scenario(scenario), RunOptions(mode=mode, processes=how == 'processes',
-                                           record=Path(run_dir), quiet=True))
+    from swarm_sim.scenario.strategies import apply_strategy
+
+    s = apply_strategy(load_scenario(scenario), strategy).with_overrides(
+        robots=int(robots), max_steps=int(steps))
+    run(s, RunOptions(mode=mode, processes=how == 'processes', record=Path(run_dir),
+                      quiet=True))
     published: dict[str, int] = {}
     for pub, count in calls.items():
         published[names[pub]] = published.get(names[pub], 0) + count
@@ -573,7 +585,7 @@ def bench_table4(work: Path, jobs: int) -> float:
 
 
 #: The parts of the benchmark, for ``swarm bench --only``.
-PARTS = ('engine', 'rays', 'fields', 'graph', 'realtime', 'sweep', 'flood')
+PARTS = ('engine', 'rays', 'fields', 'graph', 'realtime', 'sweep', 'flood', 'robust')
 
 
 def run_benchmarks(quick: bool, out: Path, say: Any = print,
@@ -640,6 +652,10 @@ def run_benchmarks(quick: bool, out: Path, say: Any = print,
     if 'flood' in only and repeats:
         results['flood'] = [bench_flood(how, repeats, steps, work, say)
                             for how in ('composed', 'processes')]
+    if 'robust' in only:
+        from swarm_sim.batch.bench_robust import bench_robust
+
+        results['robust_fusion'] = bench_robust(work / 'robust', quick, say)
     composed = [r for r in results.get('graph_composed', []) if 'messages_per_s' in r]
     if composed and 'graph' in only:
         top = max(composed, key=lambda r: r['messages_per_s'])
@@ -735,8 +751,12 @@ def format_table(r: dict[str, Any]) -> str:
                      f"{int(np.median(f['flood_beacons'])):,} | {cpu['clean']:g} / "
                      f"{cpu['burn']:g} / {cpu['flood']:g} | {rss['clean']:g} / "
                      f"{rss['flood']:g} | {'yes' if f['ground_truth_equal'] else 'NO'} |")
+    if 'robust_fusion' in r:
+        from swarm_sim.batch.bench_robust import format_robust
+
+        lines += ['', *format_robust(r['robust_fusion'])]
     return '\n'.join(lines)
 
 
-if __name__ == '__main__' and len(sys.argv) == 6 and sys.argv[1] == '_graph':
-    sys.exit(_graph_child(*sys.argv[2:6]))
+if __name__ == '__main__' and len(sys.argv) == 9 and sys.argv[1] == '_graph':
+    sys.exit(_graph_child(*sys.argv[2:9]))
