@@ -37,8 +37,9 @@ def test_a_generated_mine_is_a_valid_scenario_with_the_miner_far_along_the_roadw
     free = ~s.grid.occupied
     # Every free cell is reachable from the portal (the west edge), and the miner is at least
     # 60 m from it along the roadways, in free space.
+    region = s.source['robots']['start_region']  # x0, y0, x1, y1 at the portal
     road = nearest_field(FreeGrid(free, (0.0, 0.0), 0.5),
-                         np.array([[0.25, float(s.start_poses[0, 1])]]))
+                         np.array([[0.25, (region[1] + region[3]) / 2]]))
     assert np.isfinite(road[free]).all()
     r, c = int(s.target.position[1] / 0.5), int(s.target.position[0] / 0.5)
     assert free[r, c] and road[r, c] >= 60.0
