@@ -13,25 +13,30 @@ from swarm_sim.scenario.mines import MineParams, generate, write_mine
 from swarm_sim.scenario.scenario import load_scenario
 
 
+FAMILIES = ('room-and-pillar', 'longwall', 'drift')
+
+
+@pytest.mark.parametrize('family', FAMILIES)
 def test_the_same_seed_gives_the_same_bytes_and_another_seed_another_mine(
-        tmp_path: Path) -> None:
-    p = MineParams(120.0, 80.0)
-    a = write_mine('room-and-pillar', 3, tmp_path / 'a', p)
-    b = write_mine('room-and-pillar', 3, tmp_path / 'b', p)
-    c = write_mine('room-and-pillar', 4, tmp_path / 'c', p)
-    for name in ('room_and_pillar_3.pgm', 'room_and_pillar_3.yaml',
-                 'room_and_pillar_3_scenario.yaml'):
+        tmp_path: Path, family: str) -> None:
+    p = MineParams(200.0, 150.0)
+    a = write_mine(family, 3, tmp_path / 'a', p)
+    b = write_mine(family, 3, tmp_path / 'b', p)
+    c = write_mine(family, 4, tmp_path / 'c', p)
+    stem = family.replace('-', '_')
+    for name in (f'{stem}_3.pgm', f'{stem}_3.yaml', f'{stem}_3_scenario.yaml', f'{stem}_3.png'):
         assert (tmp_path / 'a' / name).read_bytes() == (tmp_path / 'b' / name).read_bytes()
-    assert (tmp_path / 'a' / 'room_and_pillar_3.pgm').read_bytes() != \
-        (tmp_path / 'c' / 'room_and_pillar_4.pgm').read_bytes()
+    assert (tmp_path / 'a' / f'{stem}_3.pgm').read_bytes() != \
+        (tmp_path / 'c' / f'{stem}_4.pgm').read_bytes()
     assert a['free_cells'] == b['free_cells']
-    assert c['scenario'].name == 'room_and_pillar_4_scenario.yaml'
+    assert c['scenario'].name == f'{stem}_4_scenario.yaml'
 
 
+@pytest.mark.parametrize('family', FAMILIES)
 def test_a_generated_mine_is_a_valid_scenario_with_the_miner_far_along_the_roadways(
-        tmp_path: Path) -> None:
+        tmp_path: Path, family: str) -> None:
     p = MineParams(150.0, 100.0, miner_distance=60.0)
-    made = write_mine('room-and-pillar', 7, tmp_path, p, robots=6)
+    made = write_mine(family, 7, tmp_path, p, robots=6)
     s = load_scenario(made['scenario'])
     assert s.robots.count == 6 and s.grid.shape == (200, 300)
     free = ~s.grid.occupied

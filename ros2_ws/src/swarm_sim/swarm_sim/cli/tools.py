@@ -213,7 +213,8 @@ def _mine(args: argparse.Namespace) -> int:
     made = write_mine(args.family, args.seed, args.out, p, args.signals, args.robots,
                       args.max_steps)
     h, w = made['cells']
-    print(f'wrote {made["scenario"]} and {made["map"]}: {w} x {h} cells of 0.5 m, '
+    print(f'wrote {made["scenario"]}, {made["map"]} and {made["preview"]}: {w} x {h} cells of '
+          '0.5 m, '
           f'{made["free_cells"]:,} free; miner at ({made["miner"][0]:.1f}, '
           f'{made["miner"][1]:.1f}), {made["miner_distance_m"]:.1f} m along the roadways from '
           'the portal')
@@ -240,7 +241,8 @@ COMMANDS = (
             'forged, wrong-key and replayed beacons are rejected.',
             _keygen_arguments, _keygen),
     Command('mine', 'generate a mine layout and its scenario from a seed',
-            'Write a map_server map (YAML + PGM) and a scenario YAML of a generated mine: the '
+            'Write a map_server map (YAML + PGM), a scenario YAML and a picture (PNG) of a '
+            'generated mine (families: room-and-pillar, longwall, drift): the '
             'robots at the west portal, the miner at a random place at least --miner-distance '
             'along the roadways from it, ventilated from the portal to a return far from it. '
             'The same family, parameters and seed give the same bytes.',

@@ -12,7 +12,15 @@ Families:
 * ``room-and-pillar``: a district of pillars of irregular sizes (``pillar`` metres a side,
   each row and column its own) between roadways ``road`` metres wide, a share ``blocked`` of
   the crosscuts between two pillars stopped (filled), the portal at the west end of a roadway
-  near the middle. Parts that the stoppings cut off from the portal are rock.
+  near the middle.
+* ``longwall``: three main entries near the portal and longwall panels off them, each a solid
+  block between two pairs of gate roads joined by crosscuts (``blocked`` of them stopped) and,
+  at the far end, by the set-up room.
+* ``drift``: tunnels at arbitrary angles from the portal, ``road`` wide: a main drift that
+  turns as it goes, branches off it at 30-80 degrees (``blocked`` of them short dead-end
+  headings instead), and a few loops where two tunnel ends come near each other.
+
+In every family the parts the portal cannot reach are rock.
 """
 
 from __future__ import annotations
@@ -137,9 +145,153 @@ def _reachable(layout: Layout) -> Layout:
     return Layout(np.isfinite(road), layout.portal, layout.portal_point)
 
 
+def _cells(m: float) -> int:
+    return max(1, round(m / RESOLUTION))
+
+
+def longwall(rng: np.random.Generator, p: MineParams) -> Layout:
+    """Longwall panels off a set of mains: three parallel main entries run north-south near
+    the portal; from them, panels run east, each between two gate roads (a roadway ``road``
+    wide on either side of the solid block the face takes out, three to six times the least
+    ``pillar`` wide and at most 40 % of the height), joined every 25-40 m to a second gate entry by crosscuts (``blocked`` of them
+    stopped), and at the far end by the set-up room. The portal is the west end of the
+    middle main's cross entry."""
+    h, w = _cells(p.height), _cells(p.width)
+    free = np.zeros((h, w), dtype=bool)
+    road = [max(4, _cells(rng.uniform(*p.road))) for _ in range(3)]
+    x0 = _cells(8.0)
+    pillar = max(4, _cells(rng.uniform(*p.pillar)))
+    # The mains: three entries, north-south.
+    mains = []
+    x = x0
+    for width in road:
+        mains.append((x, x + width))
+        free[2:h - 2, x:x + width] = True
+        x += width + pillar
+    east = x  # the panels start here
+    # Cross entries of the mains, where each panel's gate roads leave them.
+    y = 2 + _cells(4.0)
+    panels = []
+    while True:
+        gate = max(4, _cells(rng.uniform(*p.road)))
+        block = _cells(min(rng.uniform(3.0, 6.0) * p.pillar[0], 0.4 * p.height))
+        chain = max(4, _cells(rng.uniform(*p.pillar)))
+        top = y + 2 * gate + chain + block + 2 * gate + chain
+        if top > h - 2 - _cells(4.0):
+            break
+        panels.append((y, gate, chain, block))
+        y = top + max(4, _cells(rng.uniform(*p.pillar)))
+    if not panels:
+        msg = (f'size {p.width:g} m x {p.height:g} m holds no longwall panel with pillars of '
+               f'{p.pillar[0]:g}-{p.pillar[1]:g} m')
+        raise SimError(msg)
+    for y, gate, chain, block in panels:
+        length = _cells(rng.uniform(0.6, 0.95) * (p.width - (east - 2) * RESOLUTION))
+        end = min(w - 2, east + length)
+        # Gate entries on either side of the block: two roads and a chain pillar between.
+        rows = (y, y + gate + chain, y + 2 * gate + chain + block,
+                y + 3 * gate + 2 * chain + block)
+        for r in rows:
+            free[r:r + gate, mains[0][0]:end] = True
+        # Crosscuts through the chain pillars, the set-up room at the far end.
+        for lo, hi in ((rows[0] + gate, rows[1]), (rows[2] + gate, rows[3])):
+            x = east + _cells(rng.uniform(10.0, 25.0))
+            while x + gate < end:
+                if rng.random() >= p.blocked:
+                    free[lo:hi, x:x + gate] = True
+                x += _cells(rng.uniform(25.0, 40.0))
+        free[rows[0]:rows[3] + gate, end - gate:end] = True
+    middle = mains[1]
+    portal_row = panels[len(panels) // 2][0]
+    gate = panels[len(panels) // 2][1]
+    free[portal_row:portal_row + gate, 0:middle[1]] = True
+    lo, hi = portal_row * RESOLUTION, (portal_row + gate) * RESOLUTION
+    return _reachable(Layout(free, (0.5, float(lo) + 0.5, 5.0, float(hi) - 0.5),
+                             (0.25, float(lo + hi) / 2)))
+
+
+def _draw_segment(free: NDArray[np.bool_], a: tuple[float, float], b: tuple[float, float],
+                  width: float) -> None:
+    """Mark the cells whose centres lie within ``width`` / 2 of the segment a-b (m)."""
+    h, w = free.shape
+    half = width / 2
+    lo_c = max(0, int((min(a[0], b[0]) - half) / RESOLUTION))
+    hi_c = min(w, int((max(a[0], b[0]) + half) / RESOLUTION) + 2)
+    lo_r = max(0, int((min(a[1], b[1]) - half) / RESOLUTION))
+    hi_r = min(h, int((max(a[1], b[1]) + half) / RESOLUTION) + 2)
+    if lo_c >= hi_c or lo_r >= hi_r:
+        return
+    cx = (np.arange(lo_c, hi_c) + 0.5) * RESOLUTION
+    cy = (np.arange(lo_r, hi_r) + 0.5) * RESOLUTION
+    px, py = np.meshgrid(cx, cy)
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    length2 = dx * dx + dy * dy
+    t = np.clip(((px - a[0]) * dx + (py - a[1]) * dy) / length2, 0.0, 1.0) if length2 > 0 \
+        else np.zeros_like(px)
+    d2 = (px - a[0] - t * dx) ** 2 + (py - a[1] - t * dy) ** 2
+    free[lo_r:hi_r, lo_c:hi_c] |= d2 <= half * half
+
+
+def drift(rng: np.random.Generator, p: MineParams) -> Layout:
+    """A drift mine: tunnels at arbitrary angles from a portal on the west edge. A main drift
+    heads east (its heading turning by up to 25 degrees a stretch of 20-60 m); branches leave
+    it and each other at 30-80 degrees, some of them ending in dead-end headings; a few loops
+    join the ends of two branches that come near each other. Tunnels are ``road`` wide
+    (3-5 m by default for this family); ``blocked`` is the share of branches that end at once
+    in a heading."""
+    h, w = _cells(p.height), _cells(p.width)
+    free = np.zeros((h, w), dtype=bool)
+    margin = 3.0
+    ends: list[tuple[float, float]] = []
+
+    def inside(q: tuple[float, float]) -> bool:
+        return margin < q[0] < p.width - margin and margin < q[1] < p.height - margin
+
+    def tunnel(start: tuple[float, float], heading: float, budget: float, depth: int) -> None:
+        at, left = start, budget
+        width = rng.uniform(*p.road)
+        while left > 0:
+            step = min(left, rng.uniform(20.0, 60.0))
+            heading += math.radians(rng.uniform(-25.0, 25.0))
+            nxt = (at[0] + step * math.cos(heading), at[1] + step * math.sin(heading))
+            if not inside(nxt):
+                break
+            _draw_segment(free, at, nxt, width)
+            left -= step
+            if depth < 3 and rng.random() < 0.55:
+                turn = math.radians(rng.uniform(30.0, 80.0)) * (1 if rng.random() < 0.5 else -1)
+                if rng.random() >= p.blocked:
+                    tunnel(nxt, heading + turn, budget * rng.uniform(0.3, 0.6), depth + 1)
+                else:  # a short dead-end heading
+                    stub = (nxt[0] + 8.0 * math.cos(heading + turn),
+                            nxt[1] + 8.0 * math.sin(heading + turn))
+                    if inside(stub):
+                        _draw_segment(free, nxt, stub, width)
+            at = nxt
+        ends.append(at)
+
+    y0 = rng.uniform(0.35, 0.65) * p.height
+    width0 = rng.uniform(*p.road)
+    _draw_segment(free, (0.0, y0), (margin + 2.0, y0), width0)  # the portal
+    tunnel((margin + 2.0, y0), math.radians(rng.uniform(-15.0, 15.0)), 1.6 * p.width, 0)
+    # A few loops: the ends of two tunnels that came within 40 m of each other, joined.
+    joined = 0
+    for i in range(len(ends)):
+        for j in range(i + 1, len(ends)):
+            a, b = ends[i], ends[j]
+            if joined < 3 and 5.0 < math.hypot(a[0] - b[0], a[1] - b[1]) < 40.0:
+                _draw_segment(free, a, b, rng.uniform(*p.road))
+                joined += 1
+    half = width0 / 2
+    return _reachable(Layout(free, (0.5, y0 - half + 0.5, 5.0, y0 + half - 0.5),
+                             (0.25, y0)))
+
+
 #: The families, by the name ``swarm mine`` takes.
 FAMILIES: dict[str, Callable[[np.random.Generator, MineParams], Layout]] = {
     'room-and-pillar': room_and_pillar,
+    'longwall': longwall,
+    'drift': drift,
 }
 
 
@@ -190,10 +342,33 @@ def _start_region(layout: Layout, robots: int) -> list[float]:
     return [round(v, 3) for v in (x0, y0, x0 + length, y1)]
 
 
+def _preview(path: Path, free: NDArray[np.bool_], region: list[float],
+             miner: tuple[float, float]) -> None:
+    """A picture of the layout (at most 900 pixels wide): roadways white, rock dark, the start
+    region blue, the miner red."""
+    from PIL import Image, ImageDraw
+
+    image = Image.fromarray(np.where(free[::-1], 235, 40).astype(np.uint8), mode='L')
+    image = image.convert('RGB')
+    h = free.shape[0]
+    draw = ImageDraw.Draw(image)
+    x0, y0, x1, y1 = (v / RESOLUTION for v in region)
+    draw.rectangle([x0, h - y1, x1, h - y0], fill=(30, 140, 255))
+    mx, my = miner[0] / RESOLUTION, h - miner[1] / RESOLUTION
+    size = max(4.0, free.shape[1] / 150)
+    draw.ellipse([mx - size, my - size, mx + size, my + size], fill=(230, 30, 30))
+    scale = min(1.0, 900 / free.shape[1])
+    if scale < 1.0:
+        image = image.resize((round(free.shape[1] * scale), round(h * scale)),
+                             Image.Resampling.LANCZOS)
+    image.save(path)
+
+
 def write_mine(family: str, seed: int, out: Path, p: MineParams, signals: str = 'roadway',
                robots: int = 5, max_steps: int = 6000) -> dict[str, Any]:
-    """Write ``out/<name>.pgm``, ``out/<name>.yaml`` (map_server) and ``out/<name>_scenario.yaml``;
-    returns what was written (paths, sizes, the miner's place)."""
+    """Write ``out/<name>.pgm``, ``out/<name>.yaml`` (map_server), ``out/<name>_scenario.yaml``
+    and a picture ``out/<name>.png``; returns what was written (paths, sizes, the miner's
+    place)."""
     from PIL import Image
 
     if signals not in ('roadway', 'open'):
@@ -236,6 +411,8 @@ def write_mine(family: str, seed: int, out: Path, p: MineParams, signals: str = 
     })
     path = out / f'{name}_scenario.yaml'
     path.write_text(yaml.safe_dump(scenario, sort_keys=False))
-    return {'scenario': path, 'map': out / f'{name}.yaml', 'cells': layout.free.shape,
+    _preview(out / f'{name}.png', layout.free, scenario['robots']['start_region'], miner)
+    return {'scenario': path, 'map': out / f'{name}.yaml', 'preview': out / f'{name}.png',
+            'cells': layout.free.shape,
             'free_cells': int(layout.free.sum()), 'miner': miner,
             'miner_distance_m': distance}
