@@ -12,7 +12,6 @@ from swarm_pso_apf.planner import FreeGrid, nearest_field
 from swarm_sim.scenario.mines import MineParams, generate, write_mine
 from swarm_sim.scenario.scenario import load_scenario
 
-
 FAMILIES = ('room-and-pillar', 'longwall', 'drift')
 
 

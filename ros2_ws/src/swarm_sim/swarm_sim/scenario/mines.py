@@ -153,9 +153,9 @@ def longwall(rng: np.random.Generator, p: MineParams) -> Layout:
     """Longwall panels off a set of mains: three parallel main entries run north-south near
     the portal; from them, panels run east, each between two gate roads (a roadway ``road``
     wide on either side of the solid block the face takes out, three to six times the least
-    ``pillar`` wide and at most 40 % of the height), joined every 25-40 m to a second gate entry by crosscuts (``blocked`` of them
-    stopped), and at the far end by the set-up room. The portal is the west end of the
-    middle main's cross entry."""
+    ``pillar`` wide and at most 40 % of the height), joined every 25-40 m to a second gate
+    entry by crosscuts (``blocked`` of them stopped), and at the far end by the set-up room.
+    The portal is the west end of the middle panel's first gate road."""
     h, w = _cells(p.height), _cells(p.width)
     free = np.zeros((h, w), dtype=bool)
     road = [max(4, _cells(rng.uniform(*p.road))) for _ in range(3)]
@@ -205,9 +205,9 @@ def longwall(rng: np.random.Generator, p: MineParams) -> Layout:
     portal_row = panels[len(panels) // 2][0]
     gate = panels[len(panels) // 2][1]
     free[portal_row:portal_row + gate, 0:middle[1]] = True
-    lo, hi = portal_row * RESOLUTION, (portal_row + gate) * RESOLUTION
-    return _reachable(Layout(free, (0.5, float(lo) + 0.5, 5.0, float(hi) - 0.5),
-                             (0.25, float(lo + hi) / 2)))
+    south, north = float(portal_row * RESOLUTION), float((portal_row + gate) * RESOLUTION)
+    return _reachable(Layout(free, (0.5, south + 0.5, 5.0, north - 0.5),
+                             (0.25, (south + north) / 2)))
 
 
 def _draw_segment(free: NDArray[np.bool_], a: tuple[float, float], b: tuple[float, float],
