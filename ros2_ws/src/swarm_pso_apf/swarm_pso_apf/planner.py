@@ -28,9 +28,10 @@ from numba import njit
 from numpy.typing import NDArray
 
 __all__ = ['FreeGrid', 'cell_kernel', 'centre_kernel', 'dijkstra_kernel', 'distance_field',
-           'field_kernel', 'free_cell_kernel', 'line_free_kernel', 'moves_kernel', 'nearest_field',
-           'nearest_kernel', 'search_frontier', 'search_reset', 'search_run', 'search_run_within',
-           'search_source', 'start_cell_kernel', 'waypoint', 'waypoint_kernel', 'workspace']
+           'field_kernel', 'free_cell_kernel', 'heap_pop', 'heap_sift_up', 'line_free_kernel',
+           'moves_kernel', 'nearest_field', 'nearest_kernel', 'search_frontier', 'search_reset',
+           'search_run', 'search_run_within', 'search_source', 'start_cell_kernel', 'waypoint',
+           'waypoint_kernel', 'workspace']
 
 #: The length of a straight and of a diagonal move, in cells (as ``math.hypot`` gives them).
 STRAIGHT, DIAGONAL = math.hypot(1, 0), math.hypot(1, 1)
@@ -109,8 +110,8 @@ def free_cell_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64], x: flo
 
 
 @njit(cache=True)
-def _sift_up(heap_d: NDArray[np.float64], heap_n: NDArray[np.int64], slot: NDArray[np.int64],
-             k: int, d: float, n: int) -> None:
+def heap_sift_up(heap_d: NDArray[np.float64], heap_n: NDArray[np.int64],
+                 slot: NDArray[np.int64], k: int, d: float, n: int) -> None:
     """Place (d, n) at heap position ``k`` or above, keeping ``slot`` (each cell's position in
     the heap) up to date."""
     while k > 0:
@@ -125,8 +126,8 @@ def _sift_up(heap_d: NDArray[np.float64], heap_n: NDArray[np.int64], slot: NDArr
 
 
 @njit(cache=True)
-def _pop(heap_d: NDArray[np.float64], heap_n: NDArray[np.int64], slot: NDArray[np.int64],
-         size: int) -> tuple[float, int, int]:
+def heap_pop(heap_d: NDArray[np.float64], heap_n: NDArray[np.int64], slot: NDArray[np.int64],
+             size: int) -> tuple[float, int, int]:
     """(d, n, new size): the least entry taken off the heap (its cell's slot: -2, done)."""
     d, n = heap_d[0], heap_n[0]
     slot[n] = -2
@@ -186,7 +187,7 @@ def search_source(ws, cell: int) -> None:  # type: ignore[no-untyped-def]
         dist[cell] = 0.0
         touched[count[_TOUCHED]] = cell
         count[_TOUCHED] += 1
-        _sift_up(heap_d, heap_n, slot, count[_SIZE], 0.0, cell)
+        heap_sift_up(heap_d, heap_n, slot, count[_SIZE], 0.0, cell)
         count[_SIZE] += 1
 
 
@@ -256,7 +257,7 @@ def search_run_within(ws, moves: NDArray[np.uint8], w: int, frame: NDArray[np.fl
         length[k] = diagonal if MOVES[k, 0] != 0 and MOVES[k, 1] != 0 else straight
     size, n_touched, n_settled = count[_SIZE], count[_TOUCHED], count[_SETTLED]
     while size > 0 and heap_d[0] <= limit:
-        d, n, size = _pop(heap_d, heap_n, slot, size)
+        d, n, size = heap_pop(heap_d, heap_n, slot, size)
         settled[n_settled] = n
         n_settled += 1
         if rival_slot[n] == -2:
@@ -276,10 +277,10 @@ def search_run_within(ws, moves: NDArray[np.uint8], w: int, frame: NDArray[np.fl
                 if slot[m] == -1:
                     touched[n_touched] = m
                     n_touched += 1
-                    _sift_up(heap_d, heap_n, slot, size, nd, m)
+                    heap_sift_up(heap_d, heap_n, slot, size, nd, m)
                     size += 1
                 else:
-                    _sift_up(heap_d, heap_n, slot, slot[m], nd, m)
+                    heap_sift_up(heap_d, heap_n, slot, slot[m], nd, m)
     count[_SIZE], count[_TOUCHED], count[_SETTLED] = size, n_touched, n_settled
 
 

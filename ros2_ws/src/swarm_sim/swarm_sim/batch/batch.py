@@ -24,13 +24,15 @@ from swarm_sim.scenario.scenario import Scenario, load_scenario
 from swarm_sim.scenario.strategies import apply_strategy
 from swarm_sim.world.world import Faults, RunResult
 
-__all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'job_scenario', 'plot_fig14', 'read_runs',
-           'result_row', 'run_batch', 'summarise', 'table', 'write_csv']
+__all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'efficiency_stats', 'job_scenario',
+           'plot_fig14', 'read_runs', 'result_row', 'run_batch', 'summarise', 'table',
+           'write_csv']
 
 #: runs.csv: one row per run, the fields of :class:`RunResult` (robots_lost as "1 3").
 RUN_COLUMNS = [f.name for f in fields(RunResult)]
 SUMMARY_COLUMNS = ['strategy', 'robots', 'runs', 'success_rate', 'mean_steps', 'median_steps',
-                   'mean_generations', 'mean_total_distance_m']
+                   'median_efficiency', 'p90_efficiency', 'mean_generations',
+                   'mean_total_distance_m']
 
 
 @dataclass(frozen=True)
@@ -195,6 +197,19 @@ def read_runs(path: Path) -> list[dict[str, Any]]:
     return out
 
 
+def efficiency_stats(rows: Sequence[dict[str, Any]]) -> dict[str, float | str]:
+    """``median_efficiency`` and ``p90_efficiency`` of runs (steps / T*, a miss counted at
+    the step limit; the 90th percentile interpolated between the runs on either side of it),
+    over every run whose T* exists ('' when none has)."""
+    import numpy as np
+
+    ratios = [float(r['efficiency']) for r in rows if float(r.get('efficiency', -1)) >= 0]
+    if not ratios:
+        return {'median_efficiency': '', 'p90_efficiency': ''}
+    return {'median_efficiency': round(float(np.median(ratios)), 2),
+            'p90_efficiency': round(float(np.percentile(ratios, 90)), 2)}
+
+
 def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """One summary row per (strategy, robots): success rate, steps, distance of found runs."""
     groups: dict[tuple[str, int], list[dict[str, Any]]] = {}
@@ -211,6 +226,7 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             'success_rate': round(len(found) / len(rs), 4),
             'mean_steps': round(statistics.mean(steps), 1) if steps else '',
             'median_steps': round(statistics.median(steps), 1) if steps else '',
+            **efficiency_stats(rs),
             'mean_generations': round(statistics.mean(gens), 1) if gens else '',
             'mean_total_distance_m': round(statistics.mean(dist), 1) if dist else '',
         })

@@ -98,6 +98,18 @@ def _launch(args: argparse.Namespace, part: str) -> int:
     return 130 if summary.get('interrupted') else 0
 
 
+def _oracle(summary: dict[str, Any]) -> str:
+    """T* and the run's efficiency, as the summary line shows them."""
+    oracle, efficiency = summary.get('oracle_steps'), summary.get('efficiency')
+    if oracle is None:
+        return 'unknown'
+    if oracle < 0:
+        return 'no robot can reach the miner'
+    ratio = '' if efficiency is None else (
+        f"; efficiency {efficiency:.2f}{'' if summary.get('found') else ' (a miss: the limit)'}")
+    return f'{oracle:g} steps{ratio}'
+
+
 def print_summary(summary: dict[str, Any]) -> None:
     """The end-of-run summary on the terminal: what the run has, and only that."""
     interrupted = bool(summary.get('interrupted'))
@@ -121,6 +133,7 @@ def print_summary(summary: dict[str, Any]) -> None:
     lines = [
         f"found:          {'yes, by robot ' + shown('finder') if found else 'no'}",
         f"steps:          {shown('steps')}",
+        f'T* (shortest):  {_oracle(summary)}',
         f"sim time:       {shown('sim_time_s', '{} s')}",
         f"total distance: {shown('total_distance_m', '{:.1f} m')}",
         f"contacts:       {shown('contacts')} (wall {shown('wall_contacts')}, "

@@ -98,8 +98,13 @@ def _suite_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--seed', type=at_least(0), default=1, help='first seed (default 1)')
     p.add_argument('--max-steps', type=at_least(1),
                    help="step limit (default: each scenario's)")
+    p.add_argument('--split', choices=('v1', 'dev', 'eval'), default='v1',
+                   help='v1: the eight hand-made scenarios only (default); dev: those and '
+                        'the generated layouts for choosing parameters (seeds 1001-1020 of '
+                        'each family); eval: those and the held-out layouts (seeds 1-20), '
+                        'for reporting only')
     p.add_argument('--scenarios', type=lambda v: v.split(','), metavar='NAME[,NAME...]',
-                   help='only these suite scenarios (default: all eight)')
+                   help='only these suite scenarios (default: all of the split)')
     p.add_argument('--resume', action='store_true',
                    help='keep the runs already in DIR/runs.csv (an interrupted suite, or other '
                         'strategies of the same settings) and run only the others')
@@ -119,7 +124,7 @@ def _suite(args: argparse.Namespace) -> int:
         raise SimError(msg)
     rows = run_suite(args.strategy, args.repeats, args.robots, args.seed, args.jobs, args.out,
                      args.max_steps, resume=args.resume, scenarios=args.scenarios,
-                     scheduler=args.scheduler)
+                     scheduler=args.scheduler, split=args.split)
     print(table(rows, SUITE_COLUMNS))
     print(f'wrote {args.out}/runs.csv, suite.csv, suite.md, suite.png, scenarios/')
     return 0
@@ -134,10 +139,12 @@ COMMANDS = (
             'Run the same seeds with no fault, 30 %% and 60 %% beacon loss, and 1 and 3 robots '
             'killed mid-run (batch engine); write DIR/runs.csv, faults.md, faults.png.',
             _faults_arguments, _faults),
-    Command('suite', 'every strategy on the fixed scenario suite (v1: 8 scenarios)',
-            "Run the strategies on the versioned suite of scenarios (the paper's map and three "
-            'harder variants, the open field from afar, two mine layouts with roadway signals '
-            'and one with open-space signals), run r with seed --seed + r; write DIR/runs.csv, '
-            'DIR/suite.csv, DIR/suite.md, DIR/suite.png and the scenarios in DIR/scenarios/.',
+    Command('suite', 'every strategy on the versioned scenario suite (v2)',
+            "Run the strategies on the versioned suite of scenarios (v1's eight: the paper's "
+            'map and three harder variants, the open field from afar, two mine layouts with '
+            'roadway signals and one with open-space signals; with --split dev or eval, also '
+            '20 generated layouts of each mine family, each with roadway and with open-space '
+            'signals), run r with seed --seed + r; write DIR/runs.csv, DIR/suite.csv, '
+            'DIR/suite.md, DIR/suite.png and the scenarios in DIR/scenarios/.',
             _suite_arguments, _suite),
 )

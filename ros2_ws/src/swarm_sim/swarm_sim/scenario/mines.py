@@ -153,7 +153,8 @@ def longwall(rng: np.random.Generator, p: MineParams) -> Layout:
     """Longwall panels off a set of mains: three parallel main entries run north-south near
     the portal; from them, panels run east, each between two gate roads (a roadway ``road``
     wide on either side of the solid block the face takes out, three to six times the least
-    ``pillar`` wide and at most 40 % of the height), joined every 25-40 m to a second gate
+    ``pillar`` wide and at most 40 % of the height; the first panel narrower, down to 10 m,
+    where the district is too low for that), joined every 25-40 m to a second gate
     entry by crosscuts (``blocked`` of them stopped), and at the far end by the set-up room.
     The portal is the west end of the middle panel's first gate road."""
     h, w = _cells(p.height), _cells(p.width)
@@ -178,6 +179,9 @@ def longwall(rng: np.random.Generator, p: MineParams) -> Layout:
         chain = max(4, _cells(rng.uniform(*p.pillar)))
         top = y + 2 * gate + chain + block + 2 * gate + chain
         if top > h - 2 - _cells(4.0):
+            room = block - (top - (h - 2 - _cells(4.0)))
+            if not panels and room >= _cells(10.0):  # the first panel, narrowed to fit
+                panels.append((y, gate, chain, room))
             break
         panels.append((y, gate, chain, block))
         y = top + max(4, _cells(rng.uniform(*p.pillar)))

@@ -32,6 +32,7 @@ from swarm_pso_apf.motion import Body
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.world.kernels import first_within, world_advance, world_deliver, world_rays
+from swarm_sim.world.oracle import oracle_distances, oracle_steps
 from swarm_sim.world.robots import TOLERANCE, Contacts
 from swarm_sim.world.signals import roadway_inputs, signal_constants, world_readings
 from swarm_sim.world.timing import Phases
@@ -122,6 +123,8 @@ class RunResult:
     beacons_delivered: int
     robots_lost: tuple[int, ...]
     generations: float  # PSO iterations (the paper's "iterative generations") per robot, mean
+    oracle_steps: float  # T*: the fewest steps any robot could reach the miner in (-1: none)
+    efficiency: float  # steps / T* (a miss: the step limit / T*); -1 when T* is -1
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data (JSON): tuples as lists."""
@@ -208,6 +211,8 @@ class World:
             msg = f'World: {count} runs of {per_run} robots need {count * per_run} start poses'
             raise SimError(msg)
         self.truth = poses.copy()
+        self.starts = poses.copy()
+        self._oracle: list[float] | None = None
         self.odometry = poses.copy()  # odom starts aligned with map at deployment (REP 105)
         n = len(poses)
         self.runs = np.arange(count + 1, dtype=np.intp) * per_run
@@ -447,7 +452,23 @@ class World:
             first_detection_step=int(self._first_detection[r]), beacons_sent=int(self._sent[r]),
             beacons_delivered=int(self._delivered[r]),
             robots_lost=tuple(int(i) for i in np.flatnonzero(~self.alive[a:b])),
-            generations=round(float(self.generations[a:b].mean()), 3))
+            generations=round(float(self.generations[a:b].mean()), 3),
+            oracle_steps=(oracle := self.oracle_steps()[r]),
+            efficiency=-1.0 if oracle < 0 else round(
+                (self.step if self._found[r] else s.run.max_steps) / max(oracle, 1.0), 3))
+
+    def oracle_steps(self) -> list[float]:
+        """Each run's T*: the fewest steps in which one of its robots, driving at full speed
+        along the shortest free path from its start, could come within the capture radius of
+        the miner (:mod:`swarm_sim.world.oracle`); -1 when none can."""
+        if self._oracle is None:
+            s = self.scenario
+            x, y, capture = self._target
+            dist = oracle_distances(~s.grid.occupied, s.grid.origin, s.grid.resolution,
+                                    self._radii, self.starts, (x, y), capture)
+            self._oracle = [oracle_steps(dist[a:b], self.body.v_max[a:b], s.run.dt)
+                            for a, b in zip(self.runs[:-1], self.runs[1:], strict=True)]
+        return self._oracle
 
     # --- parts of the step ------------------------------------------------------------------
 
