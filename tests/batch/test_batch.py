@@ -60,11 +60,12 @@ def test_batch_jobs_1_and_2_write_identical_runs(tmp_path: Path) -> None:
     assert lines[0] == ('scenario,strategy,seed,robots,found,finder,steps,sim_time_s,'
                         'total_distance_m,contacts,wall_contacts,robot_contacts,'
                         'first_detection_step,beacons_sent,beacons_delivered,robots_lost,'
-                        'generations')
+                        'generations,oracle_steps,efficiency')
     assert len(lines) == 1 + 2 * 2 * 2
     summary = (tmp_path / '1' / 'summary.csv').read_text().splitlines()
     assert summary[0] == ('strategy,robots,runs,success_rate,mean_steps,median_steps,'
-                          'mean_generations,mean_total_distance_m')
+                          'median_efficiency,p90_efficiency,mean_generations,'
+                          'mean_total_distance_m')
     assert len(summary) == 1 + 4
     assert (tmp_path / '1' / 'fig14.png').stat().st_size > 10_000
 

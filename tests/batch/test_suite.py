@@ -7,6 +7,7 @@ import math
 import subprocess
 from pathlib import Path
 
+import numpy as np
 from swarm_sim.scenario.scenario import load_scenario
 
 
@@ -17,9 +18,11 @@ def test_the_suite_writes_its_scenarios_table_and_picture(tmp_path: Path) -> Non
     assert out.returncode == 0, out.stderr
     rows = list(csv.DictReader((tmp_path / 'suite.csv').open()))
     assert list(rows[0]) == ['scenario', 'strategy', 'robots', 'runs', 'success_rate',
-                             'median_steps', 'mean_generations', 'mean_total_distance_m',
-                             'contacts']
+                             'median_steps', 'median_efficiency', 'p90_efficiency',
+                             'mean_generations', 'mean_total_distance_m', 'contacts']
     names = [r['scenario'] for r in rows]
+    assert names[-1] == 'all' and int(rows[-1]['runs']) == 8
+    names = names[:-1]
     assert len(names) == len(set(names)) == 8
     assert all(int(r['runs']) == 1 and r['robots'] == '5' for r in rows)
     assert (tmp_path / 'suite.png').stat().st_size > 20_000
@@ -69,3 +72,27 @@ def test_a_resumed_suite_keeps_the_runs_it_has_and_runs_only_the_others(tmp_path
     bad = suite('--strategy', 'random-walk', '--resume', '--max-steps', '11')
     assert bad.returncode == 2
     assert bad.stderr.count('\n') == 1 and 'cannot resume' in bad.stderr
+
+
+def test_the_eval_split_holds_twenty_held_out_layouts_of_each_family(tmp_path: Path) -> None:
+    from swarm_sim.batch.suite import FAMILIES, SPLITS, entries, write_scenarios
+
+    dev, held_out = entries('dev'), entries('eval')
+    assert len(held_out) == len(dev) == 8 + 3 * 20 * 2
+    assert not set(SPLITS['dev']) & set(SPLITS['eval'])  # no layout in both
+    layouts = {(e.family, e.layout) for e in held_out if e.family}
+    assert len(layouts) == 60 and {f for f, _ in layouts} == set(FAMILIES)
+    # A family's layout of one seed, with each kind of signals, as swarm mine writes it.
+    chosen = [e for e in held_out if e.family == 'drift' and e.layout == 3]
+    paths = write_scenarios(tmp_path, chosen)
+    roadway, open_ = (load_scenario(paths[f'drift_3_{k}']) for k in ('roadway', 'open'))
+    assert roadway.signals.gas.model == 'roadway' and open_.signals.gas.model == 'plume'
+    assert np.array_equal(roadway.grid.occupied, open_.grid.occupied)
+    assert roadway.target.position == open_.target.position
+
+
+def test_a_split_that_does_not_exist_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    out = subprocess.run(['swarm', 'suite', '--split', 'test', '--out', str(tmp_path)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert out.stderr.count('\n') <= 2 and 'invalid choice' in out.stderr

@@ -3,12 +3,14 @@
 configures: unequal robots, a robot killed at step 0, beacon loss with sensor dropout, another
 scenario, the roadway signals (ventilated gas, calls along the roadways, RF wall loss), the
 robust-fusion strategy (range bounds, gas slopes, localisation against the map) on the paper's
-map, on mine_panel and on a generated district of real size (800 m x 500 m), and one process
-per robot (with robust-fusion's localisers too)."""
+map, on mine_panel and on a generated district of real size (800 m x 500 m), one process
+per robot (with robust-fusion's localisers too), and robust-fusion-v2 (the tag's silence) on a
+generated layout of each mine family."""
 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -35,7 +37,21 @@ def _district(tmp_path: Path) -> str:
     return str(tmp_path / 'district' / 'room_and_pillar_1_scenario.yaml')
 
 
-MAKERS = {'unequal': _unequal_robots, 'district': _district}
+def _mine(family: str, signals: str) -> Callable[[Path], str]:
+    """A generated layout of ``family`` (its default size), with ``signals``."""
+    def make(tmp_path: Path) -> str:
+        made = swarm('mine', family, '--seed', '2', '--signals', signals, '--out',
+                     str(tmp_path / 'mine'))
+        assert made.returncode == 0, made.stderr
+        return str(tmp_path / 'mine' / f'{family.replace("-", "_")}_2_scenario.yaml')
+    return make
+
+
+MAKERS = {'unequal': _unequal_robots, 'district': _district,
+          'room-and-pillar': _mine('room-and-pillar', 'roadway'),
+          'longwall': _mine('longwall', 'roadway'), 'drift, open signals': _mine('drift', 'open')}
+#: robust-fusion-v2 long enough for the silence to cover cells (133 silent periods of 0.4 s).
+V2 = ['--robots', '5', '--seed', '1', '--strategy', 'robust-fusion-v2', '--max-steps', '800']
 
 CASES = {
     'unequal radii': ('unequal', ['--robots', '3', '--seed', '4']),
@@ -54,6 +70,9 @@ CASES = {
                                                            '--strategy', 'robust-fusion']),
     'robust-fusion, processes': ('fig10_mine', ['--robots', '3', '--seed', '6', '--strategy',
                                                 'robust-fusion', '--processes']),
+    'robust-fusion-v2, room-and-pillar': ('room-and-pillar', V2),
+    'robust-fusion-v2, longwall': ('longwall', V2),
+    'robust-fusion-v2, drift, open signals': ('drift, open signals', V2),
 }
 
 
@@ -61,8 +80,8 @@ CASES = {
 def test_graph_and_engine_write_the_same_ground_truth(tmp_path: Path, case: str) -> None:
     scenario, options = CASES[case]
     scenario = MAKERS[scenario](tmp_path) if scenario in MAKERS else scenario
-    common = [scenario, *[o for o in options if o != '--processes'], '--max-steps', STEPS,
-              '--no-plot']
+    steps = [] if '--max-steps' in options else ['--max-steps', STEPS]
+    common = [scenario, *[o for o in options if o != '--processes'], *steps, '--no-plot']
     graph = swarm('run', *common, *(['--processes'] if '--processes' in options else []),
                   '--record', str(tmp_path / 'graph'))
     assert graph.returncode == 0, graph.stderr

@@ -72,9 +72,9 @@ from swarm_pso_apf.planner import (
     workspace,
 )
 
-__all__ = ['EXPLORE_FIELDS', 'Climb', 'Coverage', 'ExploreMap', 'ExploreState', 'explore_kernel',
-           'explore_on_map', 'explore_settings', 'explore_step', 'gas_slope', 'initial_explore',
-           'planning_grid', 'rule_out', 'shared_map']
+__all__ = ['EXPLORE_FIELDS', 'N_SETTINGS', 'Climb', 'Coverage', 'ExploreMap', 'ExploreState',
+           'explore_kernel', 'explore_on_map', 'explore_settings', 'explore_step', 'gas_slope',
+           'initial_explore', 'planning_grid', 'rule_out', 'shared_map']
 
 
 def planning_grid(free: NDArray[np.bool_], origin: tuple[float, float], resolution: float,
@@ -209,13 +209,15 @@ class ExploreState:
     least: NDArray[np.int64]  # (N,) the fewest bounds that rule out an uncovered cell
     n_least: NDArray[np.int64]  # (N,) uncovered cells ruled out by that few
     n_uncovered: NDArray[np.int64]  # (N,) uncovered cells (-1: count them)
+    exposure: NDArray[np.float64]  # (N, C) evidence of the tag's silence (nats, sight_range)
+    seen_step: NDArray[np.int64]  # (N, C) the step of the last view that gave it (-1: none)
 
 
 #: The fields of :class:`ExploreState` in the order :func:`explore_kernel` takes them.
 EXPLORE_FIELDS = ('covered', 'goal', 'since', 'others', 'field', 'goals_chosen', 'closest',
                   'stalled', 'ruled_out', 'climbing', 'samples', 'sample_next', 'sinks',
                   'sink_next', 'goal_cell', 'field_limit', 'field_source', 'field_box', 'least',
-                  'n_least', 'n_uncovered')
+                  'n_least', 'n_uncovered', 'exposure', 'seen_step')
 
 
 def initial_explore(coverage: Coverage, n: int, ids: int, cells: int = 0) -> ExploreState:
@@ -232,7 +234,8 @@ def initial_explore(coverage: Coverage, n: int, ids: int, cells: int = 0) -> Exp
                         np.full(n, -1, dtype=np.int64), np.full(n, np.inf),
                         np.full(n, -1, dtype=np.int64), np.zeros((n, 4), dtype=np.int64),
                         np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64),
-                        np.full(n, -1, dtype=np.int64))
+                        np.full(n, -1, dtype=np.int64), np.zeros((n, c)),
+                        np.full((n, c), -1, dtype=np.int64))
 
 
 @njit(cache=True)
@@ -299,6 +302,122 @@ def _cover(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
         counts[1] -= 1
         if counts[1] == 0 and counts[2] > 0:
             counts[2] = -1
+
+
+@njit(cache=True)
+def _credit(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDArray[np.int64],
+            exposure: NDArray[np.float64], seen_step: NDArray[np.int64], k: int, view: int,
+            evidence: float, needed: float) -> None:
+    """Cell ``k`` in sight: with ``evidence`` > 0, one view's silence credited to it (once per
+    view, whichever robots saw it: ``view`` is the step the readings were taken), covering it
+    at ``needed``; with ``evidence`` 0, a detection in sight of it: its silence explains nothing
+    any more (the miner may be there, and emits), so it starts again from nothing, and it is
+    uncovered if silence had covered it (the caller counts the cells left anew)."""
+    if evidence == 0.0:
+        if exposure[k] >= needed:
+            covered[k] = False
+        exposure[k] = min(exposure[k], 0.0)  # (-inf stays: searched again by going there)
+        return
+    if seen_step[k] == view:
+        return
+    seen_step[k] = view
+    exposure[k] += evidence
+    if exposure[k] >= needed:
+        _cover(covered, ruled_out, counts, k)
+
+
+@njit(cache=True)
+def _look_again(covered: NDArray[np.bool_], exposure: NDArray[np.float64], needed: float
+                ) -> bool:
+    """Everything is covered and the miner not found: the cells that silence alone covered
+    are searched again, by going there (their evidence -inf: silence covers them no more).
+    Whether there were any."""
+    again = False
+    for k in range(len(covered)):
+        if exposure[k] >= needed:
+            covered[k] = False
+            exposure[k] = -math.inf
+            again = True
+    return again
+
+
+@njit(cache=True)
+def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDArray[np.int64],
+           exposure: NDArray[np.float64], seen_step: NDArray[np.int64],
+           lookup: NDArray[np.int64], shape: tuple[int, int], frame: NDArray[np.float64],
+           grid: NDArray[np.bool_], plan_frame: NDArray[np.float64], x: float, y: float,
+           view: int, radius: float, evidence: float, params: NDArray[np.float64]) -> None:
+    """:func:`_credit` (``evidence``) to every coverage cell (grid ``frame``) whose centre is
+    within ``radius`` of (x, y), the place of a reading of step ``view``; with walls only those
+    in a straight line of sight through the robot's planning ``grid`` (the free cells shrunk by
+    its radius, so that a line that grazes a corner does not count): rays half a coverage cell
+    of arc apart at the range, sampled every half planning cell, each stopping at the first
+    blocked sample beyond the robot's own half metre."""
+    if radius <= 0 or not (math.isfinite(x) and math.isfinite(y)):
+        return
+    rows, cols = shape
+    cell = frame[2]
+    needed = params[_SIGHT_NEEDED]
+    if params[_SIGHT_WALLS] == 0.0:  # the signal passes rock: the disc
+        reach = math.ceil(radius / cell) + 1
+        c0 = math.floor((x - frame[0]) / cell)
+        r0 = math.floor((y - frame[1]) / cell)
+        for rr in range(max(r0 - reach, 0), min(r0 + reach + 1, rows)):
+            for cc in range(max(c0 - reach, 0), min(c0 + reach + 1, cols)):
+                k = lookup[rr * cols + cc]
+                if k >= 0 and math.hypot(frame[0] + (cc + 0.5) * cell - x,
+                                         frame[1] + (rr + 0.5) * cell - y) <= radius:
+                    _credit(covered, ruled_out, counts, exposure, seen_step, k, view, evidence,
+                            needed)
+        return
+    h, w = grid.shape
+    step = 0.5 * plan_frame[2]
+    n_rays = max(8, math.ceil(2.0 * math.pi * radius / (0.5 * cell)))
+    n_steps = math.floor(radius / step)
+    for a in range(n_rays):
+        angle = 2.0 * math.pi * a / n_rays
+        dx, dy = step * math.cos(angle), step * math.sin(angle)
+        for t in range(n_steps + 1):
+            px, py = x + t * dx, y + t * dy
+            pc = math.floor((px - plan_frame[0]) / plan_frame[2])
+            pr = math.floor((py - plan_frame[1]) / plan_frame[2])
+            if not (0 <= pr < h and 0 <= pc < w):
+                break
+            if not grid[pr, pc]:
+                if t * step > 0.5:
+                    break
+                continue
+            c = math.floor((px - frame[0]) / cell)
+            r = math.floor((py - frame[1]) / cell)
+            if 0 <= r < rows and 0 <= c < cols and lookup[r * cols + c] >= 0 and \
+                    math.hypot(frame[0] + (c + 0.5) * cell - x,
+                               frame[1] + (r + 0.5) * cell - y) <= radius:
+                _credit(covered, ruled_out, counts, exposure, seen_step, lookup[r * cols + c],
+                        view, evidence, needed)
+
+
+@njit(cache=True)
+def _heard_at(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64],
+              counts: NDArray[np.int64], exposure: NDArray[np.float64],
+              seen_step: NDArray[np.int64], lookup: NDArray[np.int64], shape: tuple[int, int],
+              frame: NDArray[np.float64], grid: NDArray[np.bool_],
+              plan_frame: NDArray[np.float64], x: float, y: float, view: int, bound: float,
+              params: NDArray[np.float64]) -> None:
+    """A reading of step ``view`` taken at (x, y) with range ``bound`` (+inf: it detected
+    neither a burst nor a call): silence over what is in sight within the sight range, once
+    every ``sight_every`` steps; a detection over what is in sight within the range a burst can
+    be detected from (and the bound)."""
+    if bound == math.inf:
+        every = max(1, int(params[_SIGHT_EVERY]))
+        if view % every == 0:
+            _sight(covered, ruled_out, counts, exposure, seen_step, lookup, shape, frame, grid,
+                   plan_frame, x, y, view, params[_SIGHT_RANGE], params[_SIGHT_EVIDENCE],
+                   params)
+    elif math.isfinite(bound):
+        counts[2] = -1
+        _sight(covered, ruled_out, counts, exposure, seen_step, lookup, shape, frame, grid,
+               plan_frame, x, y, view, min(bound + params[_SLACK], params[_SIGHT_DETECTED]),
+               0.0, params)
 
 
 @njit(cache=True)
@@ -420,11 +539,15 @@ def explore_settings(p: MotionParams) -> NDArray[np.float64]:
     return np.array([p.cover_radius, p.bound_slack, p.goal_steps, p.stuck_window,
                      float(p.use_bounds), p.climb_area, p.goal_reach, p.climb_steps,
                      p.sink_radius, p.climb_step, p.evidence_weight, p.goal_distance,
-                     p.lookahead])
+                     p.lookahead, p.sight_range, float(p.sight_walls), p.sight_evidence,
+                     p.sight_needed, p.sight_every, p.sight_detected])
 
 
 _COVER_RADIUS, _SLACK, _GOAL_STEPS, _STUCK, _USE_BOUNDS, _CLIMB_AREA, _REACH, _CLIMB_STEPS, \
-    _SINK_RADIUS, _CLIMB_STEP, _EVIDENCE, _GOAL_DISTANCE, _LOOKAHEAD = range(13)
+    _SINK_RADIUS, _CLIMB_STEP, _EVIDENCE, _GOAL_DISTANCE, _LOOKAHEAD, _SIGHT_RANGE, \
+    _SIGHT_WALLS, _SIGHT_EVIDENCE, _SIGHT_NEEDED, _SIGHT_EVERY, _SIGHT_DETECTED = range(19)
+#: How many parameters :func:`explore_settings` gives.
+N_SETTINGS = 19
 #: The first radius (m beyond ``goal_distance``) a goal's search reaches; it doubles.
 FIRST_REACH = 10.0
 #: How much farther than the robot a goal's field is searched at first (m).
@@ -792,7 +915,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
         part, cover_start, cover_of, wa, wb,
         covered, goal, since, others, field, chosen, closest, stalled, ruled_out, climbing,
         samples, sample_next, sinks, sink_next, goal_cell, field_limit, field_source,
-        field_box, least, n_least, n_uncovered,
+        field_box, least, n_least, n_uncovered, exposure, seen_step,
         position, robot_ids, heard_robot, heard_id, heard_position, evidence, has_evidence,
         reading_at, own_bound, heard_bound, climb, step, gas, heard_gas, params):
     """:func:`explore_step` compiled, the state updated in place: the map as
@@ -830,6 +953,17 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                 _cover_near(covered[i], ruled_out[i], counts, centres, lookup, shape,
                             cover_frame, heard_position[b, 0], heard_position[b, 1],
                             cover_radius)
+        sight = params[_SIGHT_RANGE] > 0
+        if sight:  # what its own reading and those it heard of say of the cells in sight
+            if math.isfinite(gas[i]):
+                _heard_at(covered[i], ruled_out[i], counts, exposure[i], seen_step[i], lookup,
+                          shape, cover_frame, grid, frame, reading_at[i, 0], reading_at[i, 1],
+                          step, own_bound[i], params)
+            for b in range(len(heard_robot)):
+                if heard_robot[b] == i and math.isfinite(heard_gas[b]):
+                    _heard_at(covered[i], ruled_out[i], counts, exposure[i], seen_step[i],
+                              lookup, shape, cover_frame, grid, frame, heard_position[b, 0],
+                              heard_position[b, 1], step - 1, heard_bound[b], params)
         if _rule_out_one(ruled_out[i], centres, reading_at[i, 0], reading_at[i, 1],
                          own_bound[i], slack):
             counts[2] = -1
@@ -853,6 +987,10 @@ def explore_kernel(  # type: ignore[no-untyped-def]
         if counts[2] < 0:
             _count_left(covered[i], ruled_out[i], counts)
         n_left = counts[1] if use_bounds else counts[2]
+        if n_left == 0 and sight and _look_again(covered[i], exposure[i],
+                                                 params[_SIGHT_NEEDED]):
+            _count_left(covered[i], ruled_out[i], counts)
+            n_left = counts[1] if use_bounds else counts[2]
         wide = climb and has_evidence[i] and \
             float(n_left) * cover_frame[2] ** 2 > params[_CLIMB_AREA]
         reached = math.hypot(gx - x, gy - y) < params[_REACH]

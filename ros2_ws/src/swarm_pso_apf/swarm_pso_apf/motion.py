@@ -86,6 +86,16 @@ class MotionParams:
             ``climb_steps`` control steps (:mod:`swarm_pso_apf.explore`).
         sink_radius: where the slope pointed into rock (no step up it along the roadways), a
             robot climbs no more within this distance (m; 0: it always tries).
+        sight_range, sight_walls, sight_evidence, sight_needed, sight_every, sight_detected:
+            the silence of the miner's RF tag as evidence (``sight_range`` 0: not used). Every
+            ``sight_every`` control steps, for each reading (its own, and those in the beacons
+            it hears) that detected neither a burst nor a call, every coverage cell within
+            ``sight_range`` of where it was taken (and in its line of sight, with
+            ``sight_walls``: the tag's signal does not pass rock) gains ``sight_evidence``
+            (nats: -log of the chance that a miner there would have gone unheard that long);
+            a cell with ``sight_needed`` is covered, as if a robot had been there. A reading
+            that detected one starts the cells in its sight within ``sight_detected`` (and
+            its bound) again from nothing (:mod:`swarm_pso_apf.explore`).
         localise: each robot takes its pose from odometry corrected against the known map
             with the rays (:mod:`swarm_pso_apf.localise`; in the graph a localiser node per
             robot), for its fusion (the places of its readings, beacons and range bounds) and
@@ -121,6 +131,12 @@ class MotionParams:
     climb_step: float = 6.0
     climb_steps: int = 40
     sink_radius: float = 15.0
+    sight_range: float = 0.0
+    sight_walls: bool = True
+    sight_evidence: float = 0.05
+    sight_needed: float = 6.9
+    sight_every: int = 1
+    sight_detected: float = 70.0
     localise: bool = False
 
     def __post_init__(self) -> None:
@@ -152,6 +168,12 @@ class MotionParams:
         if not (math.isfinite(self.evidence_weight) and self.evidence_weight >= 0) \
                 or self.goal_steps < 1:
             msg = 'motion.evidence_weight must be >= 0 and motion.goal_steps >= 1'
+            raise MotionError(msg)
+        if not all(math.isfinite(v) and v >= 0 for v in (
+                self.sight_range, self.sight_evidence, self.sight_needed, self.sight_detected)) \
+                or self.sight_every < 1:
+            msg = ('motion.sight_range, sight_evidence, sight_needed and sight_detected must be '
+                   '>= 0, sight_every >= 1')
             raise MotionError(msg)
         if self.climb_steps < 1:
             msg = f'motion.climb_steps must be >= 1, got {self.climb_steps}'

@@ -123,6 +123,14 @@ class ControllerNode(Node):
             'climb_steps': 'explore: the most control steps one climbing step may take',
             'sink_radius': "explore: no climbing within this of where the gas's slope pointed "
                            'into rock (m)',
+            'sight_range': 'explore: cells this near a robot that hears no RF burst gain '
+                           'evidence that the miner is not there (m; 0: off)',
+            'sight_walls': 'explore: that needs a line of sight (the RF does not pass rock)',
+            'sight_evidence': 'explore: evidence a cell gains per view in sight (nats)',
+            'sight_needed': 'explore: evidence that covers a cell (nats)',
+            'sight_every': 'explore: control steps between two views of the silence',
+            'sight_detected': 'explore: a detection starts the evidence of the cells in its '
+                              'sight within this again (m)',
             'localise': 'explore: the strategy localises: a localiser node corrects the '
                         'odometry against /map and this node drives on its pose (odom_topic: '
                         'localised; the node corrects nothing itself)',

@@ -30,6 +30,7 @@ from swarm_fusion.fusion import (
 )
 from swarm_pso_apf.explore import (
     EXPLORE_FIELDS,
+    N_SETTINGS,
     Climb,
     Coverage,
     ExploreMap,
@@ -122,8 +123,8 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     (free, move_masks, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, part,
      cover_start, cover_of, search_a, search_b, covered, goal, since, others, field, chosen,
      closest, stalled, ruled_out, climbing, samples, sample_next, sinks, sink_next, goal_cell,
-     field_limit, field_source, field_box, least, n_least, n_uncovered, explore_params, estimate,
-     last_odometry, sdf, wall_frame, localising) = explorer
+     field_limit, field_source, field_box, least, n_least, n_uncovered, exposure, seen_step,
+     explore_params, estimate, last_odometry, sdf, wall_frame, localising) = explorer
     if exploring and localising:  # the localiser node's pose: odometry corrected on the map
         estimate[:] = track_kernel(estimate, last_odometry, pose, ranges, sdf, wall_frame)
         last_odometry[:] = pose
@@ -166,7 +167,7 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
             part, cover_start, cover_of, search_a, search_b, covered, goal, since, others, field,
             chosen, closest, stalled, ruled_out, climbing, samples, sample_next, sinks,
             sink_next, goal_cell, field_limit, field_source, field_box, least, n_least,
-            n_uncovered, np.ascontiguousarray(pose[:, :2]), ids,
+            n_uncovered, exposure, seen_step, np.ascontiguousarray(pose[:, :2]), ids,
             np.ascontiguousarray(heard[:, 0]).astype(np.int64), ids[air_sender[beacon]],
             air[4][beacon], nb_pos, nb_fusion > 0, position, bound, air[5][beacon], True,
             np.int64(step), gas, air[6][beacon], explore_params)
@@ -297,8 +298,8 @@ def _stand_in() -> tuple[object, ...]:
     coverage = Coverage.of(grid, 1.0)
     m, state = ExploreMap.of([grid], coverage), initial_explore(coverage, 0, 0, 1)
     return (*m.kernel_args(), *(getattr(state, name) for name in EXPLORE_FIELDS),
-            np.zeros(13), np.zeros((0, 3)), np.zeros((0, 3)), _NO_WALLS.sdf, _NO_WALLS.frame,
-            False)
+            np.zeros(N_SETTINGS), np.zeros((0, 3)), np.zeros((0, 3)), _NO_WALLS.sdf,
+            _NO_WALLS.frame, False)
 
 
 _NOT_EXPLORING = _stand_in()

@@ -91,8 +91,8 @@ def _faults(args: argparse.Namespace) -> int:
 
 def _suite_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--strategy', type=lambda v: v.split(','), metavar='NAME[,NAME...]',
-                   default=['robust-fusion', 'fusion-pso', 'gas-only-pso', 'rf-only-pso',
-                            'random-walk', 'no-apf'],
+                   default=['robust-fusion-v2', 'robust-fusion', 'fusion-pso', 'gas-only-pso',
+                            'rf-only-pso', 'random-walk', 'no-apf'],
                    help='strategies (default: all of them)')
     p.add_argument('--robots', type=at_least(1), default=5, help='swarm size (default 5)')
     p.add_argument('--seed', type=at_least(0), default=1, help='first seed (default 1)')

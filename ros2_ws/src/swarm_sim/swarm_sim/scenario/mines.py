@@ -172,7 +172,7 @@ def longwall(rng: np.random.Generator, p: MineParams) -> Layout:
     east = x  # the panels start here
     # Cross entries of the mains, where each panel's gate roads leave them.
     y = 2 + _cells(4.0)
-    panels = []
+    panels: list[tuple[int, int, int, int]] = []
     while True:
         gate = max(4, _cells(rng.uniform(*p.road)))
         block = _cells(min(rng.uniform(3.0, 6.0) * p.pillar[0], 0.4 * p.height))

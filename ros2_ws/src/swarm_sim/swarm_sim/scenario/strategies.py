@@ -13,34 +13,61 @@ Each strategy is the paper's system with one thing changed, as parameters of the
   evidence and confined by the bounds, along planned paths, with the APF
   (:mod:`swarm_pso_apf.explore`), on odometry corrected against the map
   (:mod:`swarm_pso_apf.localise`).
+* ``robust-fusion-v2``: robust-fusion that also takes the tag's silence as evidence: a cell
+  that stayed in sight of the swarm's robots for long enough without a burst heard is
+  covered without a robot going there (:func:`sight_settings`).
 
 And ``robust-fusion-no-bounds``, ``-no-localise``, ``-no-climb`` (never up the gas's slope),
 ``-no-evidence`` (no pull towards the neighbourhood best) and ``-paper-beacons`` (beacons only
 on a detection, as the paper's): one part of robust-fusion taken out each, to measure what it
-contributes.
+contributes. ``robust-fusion-no-signals`` takes out every use of the signals (no bounds, no
+evidence, no climbing): the coordinated coverage of the known map alone, the frontier-style
+baseline a search must beat to show that its signals help.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
 
-__all__ = ['ABLATIONS', 'STRATEGIES', 'apply_strategy']
+__all__ = ['ABLATIONS', 'SIGHT_DETECTION', 'SIGHT_PERIODS', 'STRATEGIES', 'apply_strategy',
+           'sight_settings']
 
 STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-walk',
-              'robust-fusion')
-#: robust-fusion with one of its parts taken out (the README's ablation rows).
-ABLATIONS: dict[str, dict[str, dict[str, object]]] = {
-    'robust-fusion-no-bounds': {'motion': {'use_bounds': False}},
-    'robust-fusion-no-localise': {'motion': {'localise': False}},
-    'robust-fusion-no-climb': {'motion': {'climb_area': math.inf}},
-    'robust-fusion-no-sink': {'motion': {'sink_radius': 0.0}},
-    'robust-fusion-no-evidence': {'motion': {'evidence_weight': 0.0}},
-    'robust-fusion-paper-beacons': {'fusion': {'broadcast_always': False}},
-}
+              'robust-fusion', 'robust-fusion-v2')
+
+#: The chance that the tag's burst is detected at the sight range (2 standard deviations of
+#: the shadowing above the threshold: the normal distribution's 97.7 %).
+SIGHT_DETECTION = 0.9772
+#: Sampling periods between two views of the silence (each worth as many periods).
+SIGHT_PERIODS = 4
+
+
+def sight_settings(s: Scenario) -> dict[str, Any]:
+    """robust-fusion-v2's sight parameters from the scenario's RF model: the range at which
+    the expected RSSI is two shadowing deviations above the threshold (a burst from there is
+    detected 97.7 % of the time), a line of sight where walls attenuate the signal, a view
+    every :data:`SIGHT_PERIODS` sampling periods, the evidence such a view's silence gives a
+    cell in sight (-log(1 - P(a burst in a period) x 0.977) a period), and the range at which
+    the RSSI is two deviations below the threshold (the farthest a detection can come from,
+    all but 2.3 % of the time)."""
+    rf = s.signals.rf
+
+    def at(margin: float) -> float:  # the distance where the expected RSSI is threshold + margin
+        return float(rf.d0 * 10.0 ** ((rf.power_d0 - rf.threshold - margin)
+                                      / (10.0 * rf.loss_rate)))
+
+    burst = -math.expm1(-rf.intensity * s.signals.sample_period)
+    period_steps = max(1, round(s.signals.sample_period / s.run.dt))
+    return {'sight_range': at(2.0 * rf.shadowing_std),
+            'sight_walls': rf.wall_loss > 0.0,
+            'sight_every': SIGHT_PERIODS * period_steps,
+            'sight_evidence': -SIGHT_PERIODS * math.log1p(-burst * SIGHT_DETECTION),
+            'sight_detected': at(-2.0 * rf.shadowing_std)}
 
 
 def apply_strategy(s: Scenario, name: str) -> Scenario:
@@ -64,8 +91,9 @@ def apply_strategy(s: Scenario, name: str) -> Scenario:
         s = dataclasses.replace(s, motion=dataclasses.replace(s.motion, use_apf=False))
     elif name == 'random-walk':
         s = dataclasses.replace(s, motion=dataclasses.replace(s.motion, search='random_walk'))
-    elif name == 'robust-fusion':
+    elif name in ('robust-fusion', 'robust-fusion-v2'):
+        sight = sight_settings(s) if name == 'robust-fusion-v2' else {}
         s = dataclasses.replace(
-            s, motion=dataclasses.replace(s.motion, search='explore', localise=True),
+            s, motion=dataclasses.replace(s.motion, search='explore', localise=True, **sight),
             fusion=dataclasses.replace(s.fusion, broadcast_always=True))
     return dataclasses.replace(s, strategy=name)

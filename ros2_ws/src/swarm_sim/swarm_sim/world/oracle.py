@@ -44,11 +44,11 @@ def _move_free(free: NDArray[np.bool_], r: int, c: int, dr: int, dc: int) -> boo
     if not (0 <= rr < h and 0 <= cc < w) or not free[rr, cc]:
         return False
     if abs(dr) == 1 and abs(dc) == 1:
-        return free[rr, c] and free[r, cc]
+        return bool(free[rr, c] and free[r, cc])
     if abs(dr) == 2:  # crosses (r + dr/2, c) and (r + dr/2, c + dc)
-        return free[r + dr // 2, c] and free[r + dr // 2, cc]
+        return bool(free[r + dr // 2, c] and free[r + dr // 2, cc])
     if abs(dc) == 2:  # crosses (r, c + dc/2) and (r + dr, c + dc/2)
-        return free[r, c + dc // 2] and free[rr, c + dc // 2]
+        return bool(free[r, c + dc // 2] and free[rr, c + dc // 2])
     return True
 
 

@@ -211,7 +211,7 @@ class World:
             msg = f'World: {count} runs of {per_run} robots need {count * per_run} start poses'
             raise SimError(msg)
         self.truth = poses.copy()
-        self.starts = poses.copy()
+        self._start_poses = poses.copy()
         self._oracle: list[float] | None = None
         self.odometry = poses.copy()  # odom starts aligned with map at deployment (REP 105)
         n = len(poses)
@@ -465,7 +465,8 @@ class World:
             s = self.scenario
             x, y, capture = self._target
             dist = oracle_distances(~s.grid.occupied, s.grid.origin, s.grid.resolution,
-                                    self._radii, self.starts, (x, y), capture)
+                                    self._radii, self._start_poses, (x, y),
+                                    capture)
             self._oracle = [oracle_steps(dist[a:b], self.body.v_max[a:b], s.run.dt)
                             for a, b in zip(self.runs[:-1], self.runs[1:], strict=True)]
         return self._oracle

@@ -1,0 +1,101 @@
+"""robust-fusion-v2: the tag's silence as evidence, cell by cell, worked by hand."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from swarm_pso_apf.explore import Climb, Coverage, explore_step, initial_explore, planning_grid
+from swarm_pso_apf.motion import MotionParams
+from swarm_pso_apf.planner import FreeGrid
+
+# An L of corridors 1 m wide on 1 m cells: x 0-20 m along y 0-1, then up x 19-20 to y = 10.
+FREE = np.zeros((10, 20), dtype=bool)
+FREE[0, :] = True
+FREE[:, 19] = True
+GRID = FreeGrid(FREE, (0.0, 0.0), 1.0)
+# Evidence 1 nat a silent period, 3 to cover a cell: three silent periods cover what is in sight.
+P = MotionParams(explore_cell=1.0, cover_radius=0.5, goal_distance=1.0, sight_range=12.0,
+                 sight_evidence=1.0, sight_needed=3.0)
+
+
+def _listen(periods: int, p: MotionParams = P, bound: float = math.inf,
+            at: tuple[float, float] = (2.5, 0.5)) -> tuple[Coverage, np.ndarray, np.ndarray]:
+    """A robot standing at ``at`` through ``periods`` sampling steps, its reading (a gas
+    reading: it took one) with no detection; at the last, one with the range ``bound``."""
+    cov = Coverage.of(GRID, 1.0)
+    state = initial_explore(cov, 1, 1)
+    grids = [planning_grid(FREE, (0.0, 0.0), 1.0, 0.0)]
+    here = np.array([at])
+    for k in range(periods):
+        own = np.array([bound if k == periods - 1 else math.inf])
+        _, state = explore_step(state, grids, cov, here, np.array([0]),
+                                np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64),
+                                np.zeros((0, 2)), here, np.array([False]), p, here, own,
+                                np.zeros(0), Climb(4 * k, np.array([0.0]), np.zeros(0)))
+    return cov, state.exposure[0], state.covered[0]
+
+
+def test_silence_covers_what_is_in_sight_within_the_range_and_nothing_round_the_corner() -> None:
+    cov, exposure, covered = _listen(3)
+    x, y = cov.centres[:, 0], cov.centres[:, 1]
+    along = y == 0.5
+    # From x = 2.5 along the bottom corridor: the centres within 12 m (x <= 14.5) are in
+    # sight; 15.5 and on are beyond the range.
+    assert exposure[along & (x <= 14.5)].tolist() == [3.0] * 15
+    assert not exposure[along & (x >= 15.5)].any()
+    assert covered[along & (x <= 14.5)].all() and not covered[along & (x >= 15.5)].any()
+    # From x = 14.5 the vertical corridor (x = 19.5, y >= 1.5) is within the range (its
+    # nine centres 5.1-10.3 m away) but round the corner: never in sight.
+    cov, exposure, _ = _listen(3, at=(14.5, 0.5))
+    up = cov.centres[:, 1] >= 1.5
+    assert (np.hypot(cov.centres[up, 0] - 14.5, cov.centres[up, 1] - 0.5) <= 12.0).sum() == 9
+    assert not exposure[up].any()
+    assert exposure[~up & (np.abs(cov.centres[:, 0] - 14.5) <= 12.0)].all()  # x 2.5 ... 19.5
+
+
+def test_without_walls_the_silence_covers_the_disc_through_the_rock() -> None:
+    from dataclasses import replace
+
+    cov, exposure, _ = _listen(1, replace(P, sight_walls=False), at=(18.5, 0.5))
+    x, y = cov.centres[:, 0], cov.centres[:, 1]
+    up = x == 19.5
+    # Straight-line distance from (18.5, 0.5): the vertical corridor's centres up to y = 9.5
+    # are within hypot(1, 9) = 9.06 m, all in the disc.
+    assert exposure[up].tolist() == [1.0] * 10
+    assert (np.hypot(x - 18.5, y - 0.5)[exposure > 0] <= 12.0).all()
+
+
+def test_one_view_a_period_whatever_the_number_of_robots_that_saw_it() -> None:
+    cov = Coverage.of(GRID, 1.0)
+    state = initial_explore(cov, 1, 2)
+    grids = [planning_grid(FREE, (0.0, 0.0), 1.0, 0.0)]
+    here = np.array([[2.5, 0.5]])
+    # Robot 0 reads at step 0; at step 1 it hears robot 1's beacon of step 0 from x = 4.5.
+    for step, heard in ((0, np.zeros((0, 2))), (1, np.array([[4.5, 0.5]]))):
+        m = len(heard)
+        _, state = explore_step(state, grids, cov, here, np.array([0]),
+                                np.zeros(m, dtype=np.intp), np.ones(m, dtype=np.int64), heard,
+                                here, np.array([False]), P, here,
+                                np.array([math.inf]), np.full(m, math.inf),
+                                Climb(step, np.array([0.0 if step == 0 else math.nan]),
+                                      np.zeros(m)))
+    x = cov.centres[:, 0]
+    along = cov.centres[:, 1] == 0.5
+    # The two views are of one sampling period: a cell both saw counts once; robot 1 (at
+    # 4.5) sees as far as 16.5, one cell beyond robot 0's range.
+    assert state.exposure[0][along & (x <= 16.5)].tolist() == [1.0] * 17
+    assert state.seen_step[0][along & (x <= 16.5)].tolist() == [0] * 17
+
+
+def test_a_detection_restarts_the_evidence_within_its_bound_and_uncovers_it() -> None:
+    cov, exposure, covered = _listen(4, bound=3.0)
+    x = cov.centres[:, 0]
+    along = cov.centres[:, 1] == 0.5
+    # Three silent periods covered x <= 14.5; the fourth heard the miner within 3 m of x = 2.5
+    # (slack 1.5: 4.5 m): the cells within it start again from nothing and are uncovered,
+    # those beyond keep their 3 nats (the detection's own period gives no silence).
+    near = along & (np.abs(x - 2.5) <= 4.5)
+    assert not exposure[near].any() and not covered[near].any()
+    far = along & (x > 7.0) & (x <= 14.5)
+    assert exposure[far].tolist() == [3.0] * int(far.sum()) and covered[far].all()
