@@ -70,6 +70,20 @@ def sight_settings(s: Scenario) -> dict[str, Any]:
             'sight_detected': at(-2.0 * rf.shadowing_std)}
 
 
+#: robust-fusion with one of its parts taken out (the README's ablation rows); v2's part, the
+#: silence, is robust-fusion itself taken from v2.
+ABLATIONS: dict[str, dict[str, dict[str, object]]] = {
+    'robust-fusion-no-bounds': {'motion': {'use_bounds': False}},
+    'robust-fusion-no-localise': {'motion': {'localise': False}},
+    'robust-fusion-no-climb': {'motion': {'climb_area': math.inf}},
+    'robust-fusion-no-sink': {'motion': {'sink_radius': 0.0}},
+    'robust-fusion-no-evidence': {'motion': {'evidence_weight': 0.0}},
+    'robust-fusion-paper-beacons': {'fusion': {'broadcast_always': False}},
+    'robust-fusion-no-signals': {'motion': {'use_bounds': False, 'evidence_weight': 0.0,
+                                            'climb_area': math.inf}},
+}
+
+
 def apply_strategy(s: Scenario, name: str) -> Scenario:
     """The scenario with the strategy's parameters (and its name in ``strategy``)."""
     if name in ABLATIONS:
