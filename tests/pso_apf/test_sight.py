@@ -99,3 +99,19 @@ def test_a_detection_restarts_the_evidence_within_its_bound_and_uncovers_it() ->
     assert not exposure[near].any() and not covered[near].any()
     far = along & (x > 7.0) & (x <= 14.5)
     assert exposure[far].tolist() == [3.0] * int(far.sum()) and covered[far].all()
+
+
+def test_a_detection_restarts_only_the_distances_its_level_allows() -> None:
+    from dataclasses import replace
+
+    # A detection with a 10 m bound, sight_near 0.8, slack 1.5: the miner is between 6.5 m
+    # and 11.5 m from x = 2.5. The cells in sight at those distances (x 9.5 ... 13.5) start
+    # again; nearer and farther ones keep their 3 nats (the detection's own period adds none).
+    cov, exposure, covered = _listen(4, replace(P, sight_near=0.8), bound=10.0)
+    x = cov.centres[:, 0]
+    along = cov.centres[:, 1] == 0.5
+    ring = along & (np.abs(x - 2.5) >= 6.5) & (np.abs(x - 2.5) <= 11.5)
+    assert x[ring].tolist() == [9.5, 10.5, 11.5, 12.5, 13.5]
+    assert not exposure[ring].any() and not covered[ring].any()
+    kept = along & (x <= 14.5) & ~ring
+    assert exposure[kept].tolist() == [3.0] * 10 and covered[kept].all()

@@ -346,13 +346,16 @@ def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
            exposure: NDArray[np.float64], seen_step: NDArray[np.int64],
            lookup: NDArray[np.int64], shape: tuple[int, int], frame: NDArray[np.float64],
            grid: NDArray[np.bool_], plan_frame: NDArray[np.float64], x: float, y: float,
-           view: int, radius: float, evidence: float, params: NDArray[np.float64]) -> None:
+           view: int, radius: float, evidence: float, params: NDArray[np.float64],
+           inner: float = 0.0) -> None:
     """:func:`_credit` (``evidence``) to every coverage cell (grid ``frame``) whose centre is
-    within ``radius`` of (x, y), the place of a reading of step ``view``; with walls only those
+    within ``radius`` of (x, y) (and no nearer than ``inner``), the place of a reading of step
+    ``view``; with walls only those
     in a straight line of sight through the robot's planning ``grid`` (the free cells shrunk by
     its radius, so that a line that grazes a corner does not count): rays half a coverage cell
-    of arc apart at the range, sampled every half planning cell, each stopping at the first
-    blocked sample beyond the robot's own half metre."""
+    of arc apart at the range, each through every planning cell it touches (an exact
+    traversal) up to the first blocked one beyond the robot's own half metre; a coverage cell
+    counts where a free planning cell on the ray has its centre in it."""
     if radius <= 0 or not (math.isfinite(x) and math.isfinite(y)):
         return
     rows, cols = shape
@@ -365,35 +368,47 @@ def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
         for rr in range(max(r0 - reach, 0), min(r0 + reach + 1, rows)):
             for cc in range(max(c0 - reach, 0), min(c0 + reach + 1, cols)):
                 k = lookup[rr * cols + cc]
-                if k >= 0 and math.hypot(frame[0] + (cc + 0.5) * cell - x,
-                                         frame[1] + (rr + 0.5) * cell - y) <= radius:
+                d = math.hypot(frame[0] + (cc + 0.5) * cell - x, frame[1] + (rr + 0.5) * cell - y)
+                if k >= 0 and inner <= d <= radius:
                     _credit(covered, ruled_out, counts, exposure, seen_step, k, view, evidence,
                             needed)
         return
     h, w = grid.shape
-    step = 0.5 * plan_frame[2]
+    res = plan_frame[2]
     n_rays = max(8, math.ceil(2.0 * math.pi * radius / (0.5 * cell)))
-    n_steps = math.floor(radius / step)
+    u0, v0 = (x - plan_frame[0]) / res, (y - plan_frame[1]) / res  # in planning cells
     for a in range(n_rays):
         angle = 2.0 * math.pi * a / n_rays
-        dx, dy = step * math.cos(angle), step * math.sin(angle)
-        for t in range(n_steps + 1):
-            px, py = x + t * dx, y + t * dy
-            pc = math.floor((px - plan_frame[0]) / plan_frame[2])
-            pr = math.floor((py - plan_frame[1]) / plan_frame[2])
+        dx, dy = math.cos(angle), math.sin(angle)
+        # Every planning cell the ray touches, in order (an exact traversal of the grid).
+        pc, pr = math.floor(u0), math.floor(v0)
+        sx = 1 if dx > 0 else -1
+        sy = 1 if dy > 0 else -1
+        tdx = abs(res / dx) if dx != 0 else math.inf
+        tdy = abs(res / dy) if dy != 0 else math.inf
+        tx = ((pc + (sx > 0)) - u0) * res / dx if dx != 0 else math.inf
+        ty = ((pr + (sy > 0)) - v0) * res / dy if dy != 0 else math.inf
+        t = 0.0
+        while t <= radius:
             if not (0 <= pr < h and 0 <= pc < w):
                 break
             if not grid[pr, pc]:
-                if t * step > 0.5:
+                if t > 0.5:
                     break
-                continue
-            c = math.floor((px - frame[0]) / cell)
-            r = math.floor((py - frame[1]) / cell)
-            if 0 <= r < rows and 0 <= c < cols and lookup[r * cols + c] >= 0 and \
-                    math.hypot(frame[0] + (c + 0.5) * cell - x,
-                               frame[1] + (r + 0.5) * cell - y) <= radius:
-                _credit(covered, ruled_out, counts, exposure, seen_step, lookup[r * cols + c],
-                        view, evidence, needed)
+            else:
+                qx = plan_frame[0] + (pc + 0.5) * res
+                qy = plan_frame[1] + (pr + 0.5) * res
+                c = math.floor((qx - frame[0]) / cell)
+                r = math.floor((qy - frame[1]) / cell)
+                if 0 <= r < rows and 0 <= c < cols and lookup[r * cols + c] >= 0 and \
+                        inner <= math.hypot(frame[0] + (c + 0.5) * cell - x,
+                                            frame[1] + (r + 0.5) * cell - y) <= radius:
+                    _credit(covered, ruled_out, counts, exposure, seen_step,
+                            lookup[r * cols + c], view, evidence, needed)
+            if tx < ty:
+                t, tx, pc = tx, tx + tdx, pc + sx
+            else:
+                t, ty, pr = ty, ty + tdy, pr + sy
 
 
 @njit(cache=True)
@@ -405,19 +420,23 @@ def _heard_at(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64],
               params: NDArray[np.float64]) -> None:
     """A reading of step ``view`` taken at (x, y) with range ``bound`` (+inf: it detected
     neither a burst nor a call): silence over what is in sight within the sight range, once
-    every ``sight_every`` steps; a detection over what is in sight within the range a burst can
-    be detected from (and the bound)."""
+    every ``sight_every`` steps. A detection whose bound (and slack) lies within
+    ``sight_detected`` puts the miner in the sight range, between ``sight_near`` times its
+    bound and the bound (the bound allows for a margin of shadowing above the level heard, the
+    near end for as much below it; a cell in sight has no wall between): the cells in sight at
+    those distances start again from nothing. A weaker one leaves the evidence as it is: a
+    burst from within the sight range is heard 97.7 % of the time, whatever else is heard."""
     if bound == math.inf:
         every = max(1, int(params[_SIGHT_EVERY]))
         if view % every == 0:
             _sight(covered, ruled_out, counts, exposure, seen_step, lookup, shape, frame, grid,
                    plan_frame, x, y, view, params[_SIGHT_RANGE], params[_SIGHT_EVIDENCE],
                    params)
-    elif math.isfinite(bound):
+    elif math.isfinite(bound) and bound + params[_SLACK] <= params[_SIGHT_DETECTED]:
         counts[2] = -1
         _sight(covered, ruled_out, counts, exposure, seen_step, lookup, shape, frame, grid,
-               plan_frame, x, y, view, min(bound + params[_SLACK], params[_SIGHT_DETECTED]),
-               0.0, params)
+               plan_frame, x, y, view, bound + params[_SLACK], 0.0, params,
+               bound * params[_SIGHT_NEAR] - params[_SLACK])
 
 
 @njit(cache=True)
@@ -540,14 +559,15 @@ def explore_settings(p: MotionParams) -> NDArray[np.float64]:
                      float(p.use_bounds), p.climb_area, p.goal_reach, p.climb_steps,
                      p.sink_radius, p.climb_step, p.evidence_weight, p.goal_distance,
                      p.lookahead, p.sight_range, float(p.sight_walls), p.sight_evidence,
-                     p.sight_needed, p.sight_every, p.sight_detected])
+                     p.sight_needed, p.sight_every, p.sight_detected, p.sight_near])
 
 
 _COVER_RADIUS, _SLACK, _GOAL_STEPS, _STUCK, _USE_BOUNDS, _CLIMB_AREA, _REACH, _CLIMB_STEPS, \
     _SINK_RADIUS, _CLIMB_STEP, _EVIDENCE, _GOAL_DISTANCE, _LOOKAHEAD, _SIGHT_RANGE, \
-    _SIGHT_WALLS, _SIGHT_EVIDENCE, _SIGHT_NEEDED, _SIGHT_EVERY, _SIGHT_DETECTED = range(19)
+    _SIGHT_WALLS, _SIGHT_EVIDENCE, _SIGHT_NEEDED, _SIGHT_EVERY, _SIGHT_DETECTED, \
+    _SIGHT_NEAR = range(20)
 #: How many parameters :func:`explore_settings` gives.
-N_SETTINGS = 19
+N_SETTINGS = 20
 #: The first radius (m beyond ``goal_distance``) a goal's search reaches; it doubles.
 FIRST_REACH = 10.0
 #: How much farther than the robot a goal's field is searched at first (m).

@@ -94,8 +94,9 @@ class MotionParams:
             ``sight_walls``: the tag's signal does not pass rock) gains ``sight_evidence``
             (nats: -log of the chance that a miner there would have gone unheard that long);
             a cell with ``sight_needed`` is covered, as if a robot had been there. A reading
-            that detected one starts the cells in its sight within ``sight_detected`` (and
-            its bound) again from nothing (:mod:`swarm_pso_apf.explore`).
+            that detected one, with range bound b (and slack) within ``sight_detected``,
+            starts the cells in its sight between ``sight_near`` x b and b again from nothing
+            (:mod:`swarm_pso_apf.explore`).
         localise: each robot takes its pose from odometry corrected against the known map
             with the rays (:mod:`swarm_pso_apf.localise`; in the graph a localiser node per
             robot), for its fusion (the places of its readings, beacons and range bounds) and
@@ -137,6 +138,7 @@ class MotionParams:
     sight_needed: float = 6.9
     sight_every: int = 1
     sight_detected: float = 70.0
+    sight_near: float = 0.0
     localise: bool = False
 
     def __post_init__(self) -> None:
@@ -170,10 +172,11 @@ class MotionParams:
             msg = 'motion.evidence_weight must be >= 0 and motion.goal_steps >= 1'
             raise MotionError(msg)
         if not all(math.isfinite(v) and v >= 0 for v in (
-                self.sight_range, self.sight_evidence, self.sight_needed, self.sight_detected)) \
+                self.sight_range, self.sight_evidence, self.sight_needed, self.sight_detected,
+                self.sight_near)) \
                 or self.sight_every < 1:
-            msg = ('motion.sight_range, sight_evidence, sight_needed and sight_detected must be '
-                   '>= 0, sight_every >= 1')
+            msg = ('motion.sight_range, sight_evidence, sight_needed, sight_detected and '
+                   'sight_near must be >= 0, sight_every >= 1')
             raise MotionError(msg)
         if self.climb_steps < 1:
             msg = f'motion.climb_steps must be >= 1, got {self.climb_steps}'

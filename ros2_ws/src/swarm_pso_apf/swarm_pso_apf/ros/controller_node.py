@@ -130,7 +130,8 @@ class ControllerNode(Node):
             'sight_needed': 'explore: evidence that covers a cell (nats)',
             'sight_every': 'explore: control steps between two views of the silence',
             'sight_detected': 'explore: a detection starts the evidence of the cells in its '
-                              'sight within this again (m)',
+                              'sight within its bound and this again (m)',
+            'sight_near': 'explore: ... and no nearer than this times its bound (-)',
             'localise': 'explore: the strategy localises: a localiser node corrects the '
                         'odometry against /map and this node drives on its pose (odom_topic: '
                         'localised; the node corrects nothing itself)',

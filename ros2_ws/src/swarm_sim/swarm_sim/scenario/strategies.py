@@ -52,9 +52,10 @@ def sight_settings(s: Scenario) -> dict[str, Any]:
     the expected RSSI is two shadowing deviations above the threshold (a burst from there is
     detected 97.7 % of the time), a line of sight where walls attenuate the signal, a view
     every :data:`SIGHT_PERIODS` sampling periods, the evidence such a view's silence gives a
-    cell in sight (-log(1 - P(a burst in a period) x 0.977) a period), and the range at which
-    the RSSI is two deviations below the threshold (the farthest a detection can come from,
-    all but 2.3 % of the time)."""
+    cell in sight (-log(1 - P(a burst in a period) x 0.977) a period). A detection whose
+    bound lies within the same range restarts the cells in its sight that the level heard
+    allows: no farther than its bound (the fusion's margin of shadowing above the level), no
+    nearer than the bound less twice that margin."""
     rf = s.signals.rf
 
     def at(margin: float) -> float:  # the distance where the expected RSSI is threshold + margin
@@ -67,7 +68,8 @@ def sight_settings(s: Scenario) -> dict[str, Any]:
             'sight_walls': rf.wall_loss > 0.0,
             'sight_every': SIGHT_PERIODS * period_steps,
             'sight_evidence': -SIGHT_PERIODS * math.log1p(-burst * SIGHT_DETECTION),
-            'sight_detected': at(-2.0 * rf.shadowing_std)}
+            'sight_detected': at(2.0 * rf.shadowing_std),
+            'sight_near': 10.0 ** (-2.0 * s.fusion.rf_margin / (10.0 * s.fusion.tag_loss_rate))}
 
 
 #: robust-fusion with one of its parts taken out (the README's ablation rows); v2's part, the
