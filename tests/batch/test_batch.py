@@ -117,7 +117,34 @@ def test_each_ablation_is_robust_fusion_with_one_part_taken_out() -> None:
         changed = {k for k in ('use_bounds', 'localise', 'climb_area', 'evidence_weight',
                                'sink_radius') if getattr(s.motion, k) != getattr(full.motion, k)}
         changed |= {'broadcast_always'} if s.fusion != full.fusion else set()
-        assert len(changed) == 1, (name, changed)
+        if name == 'robust-fusion-no-signals':  # every use of the signals, coverage alone
+            assert changed == {'use_bounds', 'evidence_weight', 'climb_area'}, changed
+        else:
+            assert len(changed) == 1, (name, changed)
+
+
+def test_robust_fusion_v2_takes_its_sight_from_the_scenarios_rf_model() -> None:
+    import dataclasses
+    import math
+
+    v1 = apply_strategy(load_scenario('mine_roadway'), 'robust-fusion')
+    v2 = apply_strategy(load_scenario('mine_roadway'), 'robust-fusion-v2')
+    m = v2.motion
+    # By hand, the tag's defaults: RSSI -56.9357 dBm at 1 m, exponent 2, threshold -90 dBm,
+    # 2 dB of shadowing: two deviations above the threshold at 10^((33.0643 - 4) / 20) m.
+    assert m.sight_range == pytest.approx(28.3932, abs=1e-4)
+    assert m.sight_walls  # mine_roadway's RF loses 40 dB a wall: a line of sight
+    assert not apply_strategy(load_scenario('fig10_mine'), 'robust-fusion-v2').motion.sight_walls
+    # A burst in a 0.4 s period: 1 - exp(-0.4 / 7.5) = 0.051936; heard 97.72 % of the time;
+    # a view every 4 periods (16 steps of 0.1 s) worth 4 x -ln(1 - 0.050752) = 0.20835 nats.
+    assert m.sight_every == 16
+    assert m.sight_evidence == pytest.approx(0.20835, abs=1e-5)
+    # The near end of a detection's distances: the bound less twice the 8 dB margin.
+    assert m.sight_near == pytest.approx(10 ** (-16 / 20))
+    # Nothing else differs from robust-fusion.
+    sight = {f.name for f in dataclasses.fields(m) if f.name.startswith('sight_')}
+    assert dataclasses.replace(m, **{k: getattr(v1.motion, k) for k in sight}) == v1.motion
+    assert v2.fusion == v1.fusion and math.isclose(m.sight_detected, m.sight_range)
 
 
 def test_fig14_compares_generations_with_the_papers_time(tmp_path: Path,

@@ -24,7 +24,7 @@ def test_the_suite_writes_its_scenarios_table_and_picture(tmp_path: Path) -> Non
     assert names[-1] == 'all' and int(rows[-1]['runs']) == 8
     names = names[:-1]
     assert len(names) == len(set(names)) == 8
-    assert all(int(r['runs']) == 1 and r['robots'] == '5' for r in rows)
+    assert all(int(r['runs']) == 1 and r['robots'] == '5' for r in rows[:-1])
     assert (tmp_path / 'suite.png').stat().st_size > 20_000
     assert '| mine_panel |' in (tmp_path / 'suite.md').read_text()
     # The variants are what they say, and every one loads on its own.
