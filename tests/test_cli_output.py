@@ -31,7 +31,17 @@ def test_a_finished_run_prints_its_outcome(capsys: pytest.CaptureFixture[str]) -
     assert out.splitlines()[:5] == ['found:          yes, by robot 2', 'steps:          442',
                                     'sim time:       44.2 s', 'total distance: 81.2 m',
                                     'contacts:       1 (wall 1, robot 0)']
-    assert 'interrupted' not in out
+    assert 'interrupted' not in out and 'T*' not in out  # a summary without T*: no line
+    # With T*: its steps and the run's efficiency (442 / 233.3), a miss marked as one.
+    print_summary({**_DONE, 'oracle_steps': 233.3, 'efficiency': 1.895})
+    assert capsys.readouterr().out.splitlines()[2] == \
+        'T* (shortest):  233.3 steps; efficiency 1.90'
+    print_summary({**_DONE, 'found': False, 'oracle_steps': 233.3, 'efficiency': 21.43})
+    assert capsys.readouterr().out.splitlines()[2] == \
+        'T* (shortest):  233.3 steps; efficiency 21.43 (a miss: the limit)'
+    print_summary({**_DONE, 'oracle_steps': -1.0, 'efficiency': -1.0})
+    assert capsys.readouterr().out.splitlines()[2] == \
+        'T* (shortest):  no robot can reach the miner'
     print_summary({**_DONE, 'signing': 'HMAC-SHA256, key id 0a1b2c3d',
                    'beacons_rejected_by_radio': {'unsigned': 3, 'replayed': 1}})
     assert ('signing:        HMAC-SHA256, key id 0a1b2c3d; rejected by the radio: 3 unsigned, '

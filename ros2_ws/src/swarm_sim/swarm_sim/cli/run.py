@@ -133,7 +133,7 @@ def print_summary(summary: dict[str, Any]) -> None:
     lines = [
         f"found:          {'yes, by robot ' + shown('finder') if found else 'no'}",
         f"steps:          {shown('steps')}",
-        f'T* (shortest):  {_oracle(summary)}',
+        *([f'T* (shortest):  {_oracle(summary)}'] if 'oracle_steps' in summary else []),
         f"sim time:       {shown('sim_time_s', '{} s')}",
         f"total distance: {shown('total_distance_m', '{:.1f} m')}",
         f"contacts:       {shown('contacts')} (wall {shown('wall_contacts')}, "
