@@ -307,13 +307,13 @@ def _cover(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
 @njit(cache=True)
 def _credit(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDArray[np.int64],
             exposure: NDArray[np.float64], seen_step: NDArray[np.int64], k: int, view: int,
-            evidence: float, needed: float) -> None:
-    """Cell ``k`` in sight: with ``evidence`` > 0, one view's silence credited to it (once per
-    view, whichever robots saw it: ``view`` is the step the readings were taken), covering it
-    at ``needed``; with ``evidence`` 0, a detection in sight of it: its silence explains nothing
-    any more (the miner may be there, and emits), so it starts again from nothing, and it is
+            evidence: float, needed: float, restart: bool) -> None:
+    """Cell ``k`` in sight: one view's silence (``evidence``) credited to it (once per view,
+    whichever robots saw it: ``view`` is the step the readings were taken), covering it at
+    ``needed``; with ``restart``, a detection in sight of it: its silence explains nothing any
+    more (the miner may be there, and emits), so it starts again from nothing, and it is
     uncovered if silence had covered it (the caller counts the cells left anew)."""
-    if evidence == 0.0:
+    if restart:
         if exposure[k] >= needed:
             covered[k] = False
         exposure[k] = min(exposure[k], 0.0)  # (-inf stays: searched again by going there)
@@ -347,15 +347,15 @@ def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
            lookup: NDArray[np.int64], shape: tuple[int, int], frame: NDArray[np.float64],
            grid: NDArray[np.bool_], plan_frame: NDArray[np.float64], x: float, y: float,
            view: int, radius: float, evidence: float, params: NDArray[np.float64],
-           inner: float = 0.0) -> None:
-    """:func:`_credit` (``evidence``) to every coverage cell (grid ``frame``) whose centre is
-    within ``radius`` of (x, y) (and no nearer than ``inner``), the place of a reading of step
-    ``view``; with walls only those
-    in a straight line of sight through the robot's planning ``grid`` (the free cells shrunk by
-    its radius, so that a line that grazes a corner does not count): rays half a coverage cell
-    of arc apart at the range, each through every planning cell it touches (an exact
-    traversal) up to the first blocked one beyond the robot's own half metre; a coverage cell
-    counts where a free planning cell on the ray has its centre in it."""
+           inner: float = 0.0, restart: bool = False) -> None:
+    """:func:`_credit` (``evidence``, or ``restart``) to every coverage cell (grid ``frame``)
+    whose centre is within ``radius`` of (x, y) (and no nearer than ``inner``), the place of a
+    reading of step ``view``; with walls only those in a straight line of sight through the
+    robot's planning ``grid`` (the free cells shrunk by its radius, so that a line that grazes
+    a corner does not count): rays half a coverage cell of arc apart at the range, each through
+    every planning cell it touches (an exact traversal) up to the first blocked one beyond the
+    robot's own half metre; a coverage cell counts where a free planning cell on the ray has
+    its centre in it."""
     if radius <= 0 or not (math.isfinite(x) and math.isfinite(y)):
         return
     rows, cols = shape
@@ -371,7 +371,7 @@ def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
                 d = math.hypot(frame[0] + (cc + 0.5) * cell - x, frame[1] + (rr + 0.5) * cell - y)
                 if k >= 0 and inner <= d <= radius:
                     _credit(covered, ruled_out, counts, exposure, seen_step, k, view, evidence,
-                            needed)
+                            needed, restart)
         return
     h, w = grid.shape
     res = plan_frame[2]
@@ -404,7 +404,7 @@ def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
                         inner <= math.hypot(frame[0] + (c + 0.5) * cell - x,
                                             frame[1] + (r + 0.5) * cell - y) <= radius:
                     _credit(covered, ruled_out, counts, exposure, seen_step,
-                            lookup[r * cols + c], view, evidence, needed)
+                            lookup[r * cols + c], view, evidence, needed, restart)
             if tx < ty:
                 t, tx, pc = tx, tx + tdx, pc + sx
             else:
@@ -436,7 +436,7 @@ def _heard_at(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64],
         counts[2] = -1
         _sight(covered, ruled_out, counts, exposure, seen_step, lookup, shape, frame, grid,
                plan_frame, x, y, view, bound + params[_SLACK], 0.0, params,
-               bound * params[_SIGHT_NEAR] - params[_SLACK])
+               bound * params[_SIGHT_NEAR] - params[_SLACK], True)
 
 
 @njit(cache=True)
@@ -948,6 +948,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
     out = np.empty((n, 2))
     cover_radius, slack = params[_COVER_RADIUS], params[_SLACK]
     use_bounds = params[_USE_BOUNDS] != 0.0
+    sight = params[_SIGHT_RANGE] > 0
     climb_step = params[_CLIMB_STEP]
     counts = np.empty(3, dtype=np.int64)
     fields = (field, field_limit, field_source, field_box)
@@ -973,7 +974,6 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                 _cover_near(covered[i], ruled_out[i], counts, centres, lookup, shape,
                             cover_frame, heard_position[b, 0], heard_position[b, 1],
                             cover_radius)
-        sight = params[_SIGHT_RANGE] > 0
         if sight:  # what its own reading and those it heard of say of the cells in sight
             if math.isfinite(gas[i]):
                 _heard_at(covered[i], ruled_out[i], counts, exposure[i], seen_step[i], lookup,

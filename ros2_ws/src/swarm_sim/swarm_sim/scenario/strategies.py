@@ -57,18 +57,14 @@ def sight_settings(s: Scenario) -> dict[str, Any]:
     allows: no farther than its bound (the fusion's margin of shadowing above the level), no
     nearer than the bound less twice that margin."""
     rf = s.signals.rf
-
-    def at(margin: float) -> float:  # the distance where the expected RSSI is threshold + margin
-        return float(rf.d0 * 10.0 ** ((rf.power_d0 - rf.threshold - margin)
-                                      / (10.0 * rf.loss_rate)))
-
+    sight = rf.range_at(2.0 * rf.shadowing_std)
     burst = -math.expm1(-rf.intensity * s.signals.sample_period)
     period_steps = max(1, round(s.signals.sample_period / s.run.dt))
-    return {'sight_range': at(2.0 * rf.shadowing_std),
+    return {'sight_range': sight,
             'sight_walls': rf.wall_loss > 0.0,
             'sight_every': SIGHT_PERIODS * period_steps,
             'sight_evidence': -SIGHT_PERIODS * math.log1p(-burst * SIGHT_DETECTION),
-            'sight_detected': at(2.0 * rf.shadowing_std),
+            'sight_detected': sight,
             'sight_near': 10.0 ** (-2.0 * s.fusion.rf_margin / (10.0 * s.fusion.tag_loss_rate))}
 
 

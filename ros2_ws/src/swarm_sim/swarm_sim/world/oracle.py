@@ -129,10 +129,12 @@ def oracle_distances(free: NDArray[np.bool_], origin: tuple[float, float], resol
     A start whose cell is closer to a wall than the radius is taken at the nearest cell that
     is not."""
     out = np.empty(len(starts))
-    for i in range(len(starts)):
-        grid, field = oracle_field(free, origin, resolution, float(radii[i]), target, capture)
-        cell = free_cell_kernel(grid.free, grid.frame, float(starts[i, 0]), float(starts[i, 1]))
-        out[i] = field.flat[cell] if cell >= 0 else np.inf
+    for radius in np.unique(radii):  # one field per size of robot
+        grid, field = oracle_field(free, origin, resolution, float(radius), target, capture)
+        for i in np.flatnonzero(radii == radius):
+            cell = free_cell_kernel(grid.free, grid.frame, float(starts[i, 0]),
+                                    float(starts[i, 1]))
+            out[i] = field.flat[cell] if cell >= 0 else np.inf
     return out
 
 

@@ -123,7 +123,11 @@ class RfParams:
     @property
     def detection_range(self) -> float:
         """Distance at which the expected RSSI equals the threshold (m)."""
-        exponent = (self.power_d0 - self.threshold) / (10.0 * self.loss_rate)
+        return self.range_at(0.0)
+
+    def range_at(self, margin: float) -> float:
+        """Distance at which the expected RSSI is ``margin`` dB above the threshold (m)."""
+        exponent = (self.power_d0 - self.threshold - margin) / (10.0 * self.loss_rate)
         return float(self.d0 * 10.0**exponent)
 
 

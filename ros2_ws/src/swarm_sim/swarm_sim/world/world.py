@@ -453,11 +453,11 @@ class World:
             beacons_delivered=int(self._delivered[r]),
             robots_lost=tuple(int(i) for i in np.flatnonzero(~self.alive[a:b])),
             generations=round(float(self.generations[a:b].mean()), 3),
-            oracle_steps=(oracle := self.oracle_steps()[r]),
+            oracle_steps=(oracle := self.t_star()[r]),
             efficiency=-1.0 if oracle < 0 else round(
                 (self.step if self._found[r] else s.run.max_steps) / max(oracle, 1.0), 3))
 
-    def oracle_steps(self) -> list[float]:
+    def t_star(self) -> list[float]:
         """Each run's T*: the fewest steps in which one of its robots, driving at full speed
         along the shortest free path from its start, could come within the capture radius of
         the miner (:mod:`swarm_sim.world.oracle`); -1 when none can."""
