@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 from graph_helpers import swarm
 from swarm_sim.batch.engine import simulate
-from swarm_sim.scenario.scenario import load_scenario
-from swarm_sim.scenario.strategies import STRATEGIES, apply_strategy
+from swarm_sim.scenario.scenario import apply_strategy, load_scenario
+from swarm_sim.scenario.strategies import STRATEGIES
 
 
 def test_batch_engine_and_recorded_graph_give_the_same_run(tmp_path: Path) -> None:
@@ -99,6 +99,7 @@ def test_each_strategy_finds_the_target_in_the_open(tmp_path: Path, strategy: st
 def test_each_ablation_is_robust_fusion_with_one_part_taken_out() -> None:
     import math
 
+    from swarm_sim.scenario.scenario import apply_strategy
     from swarm_sim.scenario.strategies import ABLATIONS
 
     base = load_scenario('fig10_mine')

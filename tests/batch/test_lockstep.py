@@ -12,8 +12,7 @@ import pytest
 from swarm_pso_apf.keyed_random import Stream, normal, normal_picked_kernel
 from swarm_sim.batch import engine
 from swarm_sim.batch.engine import simulate_runs
-from swarm_sim.scenario.scenario import Scenario, load_scenario
-from swarm_sim.scenario.strategies import apply_strategy
+from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario
 from swarm_sim.world.timing import Phases
 from swarm_sim.world.world import Faults, World
 

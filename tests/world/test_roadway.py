@@ -127,7 +127,7 @@ def test_a_call_behind_a_pillar_follows_the_roadway_not_the_straight_line() -> N
     assert by_hand <= dist[row, col] <= 1.05 * by_hand
     straight = math.dist(miner, listener)
     assert by_hand > straight + 2.0
-    from swarm_sim.world.fields import SignalFields
+    from swarm_sim.world.cell_fields import SignalFields
 
     fields = SignalFields(grid, None, dist, None, None, 0.0, int((v == 0).sum()), 0.0, 'solved')
     call = CallParams(model='roadway', wall_factor=0.001, detour_limit=60.0)

@@ -20,8 +20,7 @@ from typing import Any
 from swarm_sim.batch.engine import simulate_runs
 from swarm_sim.errors import SimError
 from swarm_sim.progress import progress
-from swarm_sim.scenario.scenario import Scenario, load_scenario
-from swarm_sim.scenario.strategies import apply_strategy
+from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario
 from swarm_sim.world.world import Faults, RunResult
 
 __all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'efficiency_stats', 'job_scenario',

@@ -382,7 +382,7 @@ def _graph_child(scenario: str, run_dir: str, mode: str, how: str, strategy: str
         names[self] = self.topic_name  # asked while the publisher is alive
 
     Publisher.__init__ = named  # type: ignore[method-assign]
-    from swarm_sim.scenario.strategies import apply_strategy
+    from swarm_sim.scenario.scenario import apply_strategy
 
     s = apply_strategy(load_scenario(scenario), strategy).with_overrides(
         robots=int(robots), max_steps=int(steps))

@@ -48,8 +48,7 @@ def _layout(work: Path, width: float, height: float, pillar: tuple[float, float]
 def bench_engine_rf(repeats: int = 3) -> dict[str, Any]:
     """robust-fusion, 5 robots on mine_roadway, seed 1, to the find: the median of three."""
     from swarm_sim.batch.engine import simulate
-    from swarm_sim.scenario.scenario import load_scenario
-    from swarm_sim.scenario.strategies import apply_strategy
+    from swarm_sim.scenario.scenario import apply_strategy, load_scenario
 
     s = apply_strategy(load_scenario('mine_roadway'), 'robust-fusion')
     simulate(s.with_overrides(max_steps=30))  # the kernels, the map's grids and fields
@@ -74,8 +73,7 @@ def district_child(scenario: str, steps: int) -> int:
     from swarm_pso_apf.localise import WallField
 
     from swarm_sim.batch.engine import simulate
-    from swarm_sim.scenario.scenario import load_scenario
-    from swarm_sim.scenario.strategies import apply_strategy
+    from swarm_sim.scenario.scenario import apply_strategy, load_scenario
 
     simulate(apply_strategy(load_scenario('fig10_mine'), 'robust-fusion')
              .with_overrides(max_steps=5))  # the compiled kernels, from numba's cache

@@ -15,8 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NoReturn
 
-from swarm_sim.scenario.scenario import Scenario, load_scenario
-from swarm_sim.scenario.strategies import STRATEGIES, apply_strategy
+from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario
+from swarm_sim.scenario.strategies import STRATEGIES
 from swarm_sim.world.world import Faults
 
 __all__ = ['Command', 'OneLineParser', 'add_fault_options', 'add_scenario', 'add_scheduler',

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from swarm_sim.cli.options import Command, add_scenario, at_least, scenario_of
+from swarm_sim.errors import SwarmError
 
 __all__ = ['COMMANDS']
 
@@ -124,6 +125,9 @@ def _bench_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--only', type=_parts, metavar='PARTS', default=None,
                    help='comma-separated parts to run (engine, rays, fields, graph, realtime, '
                    "sweep, flood); the others' figures in the output's results.json are kept")
+    p.add_argument('--table', type=Path, metavar='JSON', default=None,
+                   help='print the markdown table of an existing results.json and exit '
+                   '(runs nothing)')
 
 
 def _parts(text: str) -> tuple[str, ...]:
@@ -140,6 +144,15 @@ def _parts(text: str) -> tuple[str, ...]:
 def _bench(args: argparse.Namespace) -> int:
     from swarm_sim.batch.bench import PARTS, format_table, run_benchmarks
 
+    if args.table is not None:
+        try:
+            saved = json.loads(args.table.read_text())
+        except (OSError, ValueError) as exc:
+            raise SwarmError(f'cannot read {args.table}: {exc}') from None
+        if not isinstance(saved, dict) or 'machine' not in saved:
+            raise SwarmError(f'{args.table} is not a results.json of swarm bench')
+        print(format_table(saved))
+        return 0
     if args.out is None:
         args.out = Path('bench/quick') if args.quick else Path('bench')
     results = run_benchmarks(args.quick, args.out,

@@ -339,8 +339,7 @@ def _manifest(bag: Path) -> dict[str, Any]:
 def _scenario_of_manifest(bag: Path) -> Any:
     import yaml
 
-    from swarm_sim.scenario.scenario import scenario_from_mapping
-    from swarm_sim.scenario.strategies import apply_strategy
+    from swarm_sim.scenario.scenario import apply_strategy, scenario_from_mapping
 
     m = _manifest(bag)
     try:

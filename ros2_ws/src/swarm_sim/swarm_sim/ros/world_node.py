@@ -54,8 +54,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from swarm_sim.errors import SimError
 from swarm_sim.ros.topics import READY_TOPIC, robot_ns
 from swarm_sim.scenario.manifest import manifest
-from swarm_sim.scenario.scenario import Scenario, load_scenario, uses_localiser
-from swarm_sim.scenario.strategies import apply_strategy
+from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario, uses_localiser
 from swarm_sim.world.spatial import row_starts
 from swarm_sim.world.world import Faults, World
 

@@ -23,14 +23,17 @@ from swarm_pso_apf.pso import PsoParams
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.config import from_mapping, read_yaml_mapping
-from swarm_sim.world.fields import SignalFields, signal_fields
+from swarm_sim.scenario.strategies import strategy_changes
+from swarm_sim.world.cell_fields import SignalFields
+from swarm_sim.world.fields import signal_fields
 from swarm_sim.world.maps import FIG10_GRID, OccupancyMap, grid_from_rows, load_map_yaml
 from swarm_sim.world.robots import disc_hits_wall
 from swarm_sim.world.signals import SignalParams
 from swarm_sim.world.spatial import near_pairs
 
-__all__ = ['PER_ROBOT', 'RobotParams', 'Scenario', 'find_scenario', 'load_scenario',
-           'robot_node_parameters', 'scenario_from_mapping', 'scenario_names', 'uses_localiser']
+__all__ = ['PER_ROBOT', 'RobotParams', 'Scenario', 'apply_strategy', 'find_scenario',
+           'load_scenario', 'robot_node_parameters', 'scenario_from_mapping',
+           'scenario_names', 'uses_localiser']
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / 'scenarios'
 _TOP_KEYS = ('name', 'description', 'seed', 'map', 'target', 'signals', 'robots', 'comm_range',
@@ -197,9 +200,15 @@ class Scenario:
             data['seed'] = seed
         if max_steps is not None:
             data['run'] = {**(data.get('run') or {}), 'max_steps': max_steps}
-        from swarm_sim.scenario.strategies import apply_strategy  # it imports this module
-
         return apply_strategy(_build(data, self.path), self.strategy)
+
+
+def apply_strategy(s: Scenario, name: str) -> Scenario:
+    """The scenario with the strategy's parameters (and its name in ``strategy``): see
+    :mod:`swarm_sim.scenario.strategies`."""
+    for part, values in strategy_changes(name, s.signals, s.fusion, s.run.dt):
+        s = dataclasses.replace(s, **{part: dataclasses.replace(getattr(s, part), **values)})
+    return dataclasses.replace(s, strategy=name)
 
 
 def scenario_names() -> list[str]:

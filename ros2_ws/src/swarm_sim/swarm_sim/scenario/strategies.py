@@ -23,19 +23,22 @@ on a detection, as the paper's): one part of robust-fusion taken out each, to me
 contributes. ``robust-fusion-no-signals`` takes out every use of the signals (no bounds, no
 evidence, no climbing): the coordinated coverage of the known map alone, the frontier-style
 baseline a search must beat to show that its signals help.
+
+A strategy here is data: :func:`strategy_changes` says which parameters of which part of a
+scenario it sets; :func:`swarm_sim.scenario.scenario.apply_strategy` applies them.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from typing import Any
+
+from swarm_fusion.fusion import FusionParams
 
 from swarm_sim.errors import SimError
-from swarm_sim.scenario.scenario import Scenario
+from swarm_sim.world.signals import SignalParams
 
-__all__ = ['ABLATIONS', 'SIGHT_DETECTION', 'SIGHT_PERIODS', 'STRATEGIES', 'apply_strategy',
-           'sight_settings']
+__all__ = ['ABLATIONS', 'SIGHT_DETECTION', 'SIGHT_PERIODS', 'STRATEGIES', 'Changes',
+           'sight_settings', 'strategy_changes']
 
 STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-walk',
               'robust-fusion', 'robust-fusion-v2')
@@ -46,8 +49,11 @@ SIGHT_DETECTION = 0.9772
 #: Sampling periods between two views of the silence (each worth as many periods).
 SIGHT_PERIODS = 4
 
+#: What a strategy changes, in order: (part of the scenario, its fields and their values).
+Changes = list[tuple[str, dict[str, object]]]
 
-def sight_settings(s: Scenario) -> dict[str, Any]:
+
+def sight_settings(signals: SignalParams, fusion: FusionParams, dt: float) -> dict[str, object]:
     """robust-fusion-v2's sight parameters from the scenario's RF model: the range at which
     the expected RSSI is two shadowing deviations above the threshold (a burst from there is
     detected 97.7 % of the time), a line of sight where walls attenuate the signal, a view
@@ -55,17 +61,17 @@ def sight_settings(s: Scenario) -> dict[str, Any]:
     cell in sight (-log(1 - P(a burst in a period) x 0.977) a period). A detection whose
     bound lies within the same range restarts the cells in its sight that the level heard
     allows: no farther than its bound (the fusion's margin of shadowing above the level), no
-    nearer than the bound less twice that margin."""
-    rf = s.signals.rf
+    nearer than the bound less twice that margin. ``dt`` is the run's time step (s)."""
+    rf = signals.rf
     sight = rf.range_at(2.0 * rf.shadowing_std)
-    burst = -math.expm1(-rf.intensity * s.signals.sample_period)
-    period_steps = max(1, round(s.signals.sample_period / s.run.dt))
+    burst = -math.expm1(-rf.intensity * signals.sample_period)
+    period_steps = max(1, round(signals.sample_period / dt))
     return {'sight_range': sight,
             'sight_walls': rf.wall_loss > 0.0,
             'sight_every': SIGHT_PERIODS * period_steps,
             'sight_evidence': -SIGHT_PERIODS * math.log1p(-burst * SIGHT_DETECTION),
             'sight_detected': sight,
-            'sight_near': 10.0 ** (-2.0 * s.fusion.rf_margin / (10.0 * s.fusion.tag_loss_rate))}
+            'sight_near': 10.0 ** (-2.0 * fusion.rf_margin / (10.0 * fusion.tag_loss_rate))}
 
 
 #: robust-fusion with one of its parts taken out (the README's ablation rows); v2's part, the
@@ -82,30 +88,26 @@ ABLATIONS: dict[str, dict[str, dict[str, object]]] = {
 }
 
 
-def apply_strategy(s: Scenario, name: str) -> Scenario:
-    """The scenario with the strategy's parameters (and its name in ``strategy``)."""
+def strategy_changes(name: str, signals: SignalParams, fusion: FusionParams,
+                     dt: float) -> Changes:
+    """The parameters the strategy ``name`` sets, part by part, for a scenario of these
+    signals, fusion parameters and time step; a :class:`SimError` for an unknown name."""
     if name in ABLATIONS:
-        s = apply_strategy(s, 'robust-fusion')
-        for part, values in ABLATIONS[name].items():
-            s = dataclasses.replace(s, **{part: dataclasses.replace(getattr(s, part), **values)})
-        return dataclasses.replace(s, strategy=name)
+        return [*strategy_changes('robust-fusion', signals, fusion, dt),
+                *ABLATIONS[name].items()]
     if name not in STRATEGIES:
         known = ', '.join((*STRATEGIES, *ABLATIONS))
         msg = f'unknown strategy {name!r} (known: {known})'
         raise SimError(msg)
-    if name == 'gas-only-pso':
-        s = dataclasses.replace(s, fusion=dataclasses.replace(
-            s.fusion, signals_used=(True, False, False)))
-    elif name == 'rf-only-pso':
-        s = dataclasses.replace(s, fusion=dataclasses.replace(
-            s.fusion, signals_used=(False, True, False)))
-    elif name == 'no-apf':
-        s = dataclasses.replace(s, motion=dataclasses.replace(s.motion, use_apf=False))
-    elif name == 'random-walk':
-        s = dataclasses.replace(s, motion=dataclasses.replace(s.motion, search='random_walk'))
-    elif name in ('robust-fusion', 'robust-fusion-v2'):
-        sight = sight_settings(s) if name == 'robust-fusion-v2' else {}
-        s = dataclasses.replace(
-            s, motion=dataclasses.replace(s.motion, search='explore', localise=True, **sight),
-            fusion=dataclasses.replace(s.fusion, broadcast_always=True))
-    return dataclasses.replace(s, strategy=name)
+    simple: dict[str, Changes] = {
+        'fusion-pso': [],
+        'gas-only-pso': [('fusion', {'signals_used': (True, False, False)})],
+        'rf-only-pso': [('fusion', {'signals_used': (False, True, False)})],
+        'no-apf': [('motion', {'use_apf': False})],
+        'random-walk': [('motion', {'search': 'random_walk'})],
+    }
+    if name in simple:
+        return simple[name]
+    sight = sight_settings(signals, fusion, dt) if name == 'robust-fusion-v2' else {}
+    return [('motion', {'search': 'explore', 'localise': True, **sight}),
+            ('fusion', {'broadcast_always': True})]

@@ -17,7 +17,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -27,11 +27,9 @@ from swarm_pso_apf.compiled import parallel_for
 from swarm_pso_apf.keyed_random import SOURCE, Stream, key_array, key_of, normal_kernel, unit_of
 
 from swarm_sim.errors import SimError
+from swarm_sim.world.cell_fields import SignalFields
 from swarm_sim.world.kernels import walls_crossed_kernel
 from swarm_sim.world.maps import OccupancyMap
-
-if TYPE_CHECKING:
-    from swarm_sim.world.fields import SignalFields
 
 __all__ = [
     'CallParams',
