@@ -13,8 +13,9 @@ from swarm_pso_apf.keyed_random import Stream, normal, normal_picked_kernel
 from swarm_sim.batch import engine
 from swarm_sim.batch.engine import simulate_runs
 from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario
+from swarm_sim.sim.world import World
+from swarm_sim.world.outcome import Faults
 from swarm_sim.world.timing import Phases
-from swarm_sim.world.world import Faults, World
 
 
 def _trace() -> tuple[Callable[[World], None], list[bytes]]:

@@ -10,7 +10,7 @@ from swarm_sim.batch import batch
 from swarm_sim.batch.batch import Job, job_scenario, run_batch
 from swarm_sim.batch.engine import simulate, simulate_runs
 from swarm_sim.errors import SimError
-from swarm_sim.world.world import Faults
+from swarm_sim.world.outcome import Faults
 
 FAULTS = Faults(beacon_loss=0.3, occlusion=True, sensor_dropout=0.1, kill=(1,),
                 kill_at_step=150)

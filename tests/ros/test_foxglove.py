@@ -114,7 +114,7 @@ def test_a_run_is_served_to_foxglove(tmp_path: Path, how: str) -> None:
 
 def test_the_shipped_layout_is_the_generated_one_and_names_run_topics(root: Path) -> None:
     from swarm_sim.ros.foxglove_layout import layout_json, layout_topics
-    from swarm_sim.ros.topics import run_topics
+    from swarm_sim.topics import run_topics
 
     shipped = (root / 'docs' / 'foxglove' / 'swarm-search.json').read_text()
     assert shipped == layout_json(5), 'regenerate: swarm view --write-layout ' \

@@ -20,8 +20,8 @@ from swarm_msgs.msg import Beacon
 from swarm_pso_apf.apf import scan_to_sensors
 from swarm_sim.ros.world_node import WorldNode
 from swarm_sim.scenario.scenario import load_scenario
+from swarm_sim.sim.world import World
 from swarm_sim.world.robots import disc_hits_wall
-from swarm_sim.world.world import World
 
 anything = st.floats(allow_nan=True, allow_infinity=True, width=64)
 SCENARIO = load_scenario('fig10_mine')

@@ -17,7 +17,7 @@ from rosbags.interfaces import Connection
 from rosbags.rosbag2 import WriterError
 from std_msgs.msg import String
 from swarm_sim.ros.recorder_node import RecorderNode, _Connections
-from swarm_sim.ros.topics import run_topics
+from swarm_sim.topics import run_topics
 
 
 def _connection(i: int) -> Connection:

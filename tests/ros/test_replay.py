@@ -14,7 +14,7 @@ from conftest import DOMAIN
 from graph_helpers import our_processes, swarm
 from rclpy.executors import SingleThreadedExecutor
 from rosbags.rosbag2 import Reader
-from swarm_sim.ros.bagtypes import swarm_typestore
+from swarm_fusion.typestore import swarm_typestore
 
 
 @pytest.fixture(scope='module')

@@ -9,9 +9,9 @@ from typing import Any
 
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
+from swarm_fusion.typestore import swarm_typestore
 from swarm_sim.analysis.bag import read_bag
 from swarm_sim.analysis.ground_truth import ground_truth_of_bag
-from swarm_sim.ros.bagtypes import swarm_typestore
 
 # (step, robot, x, y, yaw): robot 1 is gone from step 1 on (lost).
 ROWS = [(0, 0, 1.0, 2.0, 0.5), (0, 1, 4.0, -1.0, -3.0), (1, 0, 1.25, 2.5, 0.75)]

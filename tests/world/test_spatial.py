@@ -9,8 +9,8 @@ import numpy as np
 from numba import njit
 from swarm_fusion.fusion import Election, elect_from_pairs
 from swarm_pso_apf.geometry import hypot_against
-from swarm_sim.world.kernels import _arc, _arc_step, move_coupled_serial, move_kernel
 from swarm_sim.world.maps import grid_from_rows
+from swarm_sim.world.motion_kernels import _arc, _arc_step, move_coupled_serial, move_kernel
 from swarm_sim.world.robots import move_robots
 from swarm_sim.world.spatial import near_pairs, pairs_between
 

@@ -323,8 +323,9 @@ def test_walls_crossed_counts_each_wall_on_the_segment_exactly() -> None:
 
 
 def test_occlusion_stops_beacons_through_walls_only() -> None:
+    from swarm_sim.sim.world import World
+    from swarm_sim.world.outcome import Faults
     from swarm_sim.world.signals import walls_crossed
-    from swarm_sim.world.world import Faults, World
 
     s = load_scenario('fig10_mine').with_overrides(robots=3)
     grid = s.grid

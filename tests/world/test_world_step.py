@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import load_scenario
-from swarm_sim.world.world import Faults, World
+from swarm_sim.sim.world import World
+from swarm_sim.world.outcome import Faults
 
 
 def _world(faults: Faults | None = None) -> World:

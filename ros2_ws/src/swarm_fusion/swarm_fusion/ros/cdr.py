@@ -15,36 +15,15 @@ Node layer (rclpy); the pure modules never import this.
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import lru_cache
-from pathlib import Path
 from typing import Any
 
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.subscription import Subscription
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-from rosbags.typesys.store import Typestore
 
-__all__ = ['subscribe_decoded', 'swarm_typestore', 'type_name']
+from swarm_fusion.typestore import swarm_typestore
 
-
-def _msg_dir() -> Path:
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        return Path(get_package_share_directory('swarm_msgs')) / 'msg'
-    except Exception:  # no ament index: the source tree next to this package
-        return Path(__file__).resolve().parents[3] / 'swarm_msgs' / 'msg'
-
-
-@lru_cache(maxsize=1)
-def swarm_typestore() -> Typestore:
-    """Jazzy's message types and every swarm_msgs type, for writing and reading bags."""
-    store = get_typestore(Stores.ROS2_JAZZY)
-    types = {}
-    for path in sorted(_msg_dir().glob('*.msg')):
-        types.update(get_types_from_msg(path.read_text(), f'swarm_msgs/msg/{path.stem}'))
-    store.register(types)
-    return store
+__all__ = ['subscribe_decoded', 'type_name']
 
 
 def type_name(cls: type) -> str:

@@ -53,7 +53,7 @@ def read_bag(path: Path, fusion: bool = False) -> BagRun:
     if not (path / 'metadata.yaml').exists():
         msg = f'{path}: not a rosbag2 directory (no metadata.yaml)'
         raise SimError(msg)
-    from swarm_sim.ros.bagtypes import swarm_typestore
+    from swarm_fusion.typestore import swarm_typestore
     truth: dict[int, list[tuple[float, float, float, float]]] = {}
     run = BagRun(topics={}, truth={})
     with AnyReader([path], default_typestore=swarm_typestore()) as reader:

@@ -20,8 +20,8 @@ from numpy.typing import NDArray
 from swarm_pso_apf.geometry import yaw_of
 
 from swarm_sim.errors import SimError
-from swarm_sim.ros.topics import LEGACY_GROUND_TRUTH
-from swarm_sim.world.world import World
+from swarm_sim.sim.world import World
+from swarm_sim.topics import LEGACY_GROUND_TRUTH
 
 __all__ = ['COLUMNS', 'FILE', 'TRUTH_TOPIC', 'GroundTruthLog', 'by_robot', 'ground_truth_of_bag',
            'ground_truth_text', 'is_truth_topic', 'read_ground_truth', 'truth_of',
@@ -85,8 +85,7 @@ def ground_truth_of_bag(bag: Path, dt: float) -> list[Row]:
     """The rows of a recorded run: its ground-truth messages (steps from their sim-time
     stamps, ``dt`` apart)."""
     from rosbags.highlevel import AnyReader
-
-    from swarm_sim.ros.bagtypes import swarm_typestore
+    from swarm_fusion.typestore import swarm_typestore
 
     if not (bag / 'metadata.yaml').exists():
         msg = f'{bag}: not a rosbag2 directory (no metadata.yaml)'

@@ -8,6 +8,7 @@ runs of one configuration step a few at a time in one world that keeps them apar
 
 from __future__ import annotations
 
+import argparse
 import csv
 import math
 import multiprocessing
@@ -21,11 +22,11 @@ from swarm_sim.batch.engine import simulate_runs
 from swarm_sim.errors import SimError
 from swarm_sim.progress import progress
 from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario
-from swarm_sim.world.world import Faults, RunResult
+from swarm_sim.world.outcome import Faults, RunResult
 
-__all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'efficiency_stats', 'job_scenario',
-           'plot_fig14', 'read_runs', 'result_row', 'run_batch', 'summarise', 'table',
-           'write_csv']
+__all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'add_scheduler', 'efficiency_stats',
+           'job_scenario', 'plot_fig14', 'read_runs', 'result_row', 'run_batch', 'summarise',
+           'table', 'write_csv']
 
 #: runs.csv: one row per run, the fields of :class:`RunResult` (robots_lost as "1 3").
 RUN_COLUMNS = [f.name for f in fields(RunResult)]
@@ -44,6 +45,14 @@ class Job:
     seed: int
     faults: Faults = field(default_factory=Faults)
     max_steps: int | None = None
+
+
+def add_scheduler(p: argparse.ArgumentParser) -> None:
+    """``--scheduler ADDRESS``: run on a Dask distributed cluster instead of local processes."""
+    p.add_argument('--scheduler', metavar='ADDRESS',
+                   help='run on the Dask cluster of this scheduler (tcp://host:8786) instead of '
+                        '--jobs local processes; the same results (README: "Sweeps on a '
+                        'cluster")')
 
 
 def job_scenario(job: Job) -> Scenario:

@@ -1,6 +1,6 @@
 """The headless batch engine: one run of the whole swarm, stepped without ROS.
 
-A thin driver of :class:`swarm_sim.world.world.World`: every robot's answers are computed
+A thin driver of :class:`swarm_sim.sim.world.World`: every robot's answers are computed
 in-process with the functions the nodes call, :mod:`swarm_fusion.fusion` (what each ``fusion``
 node runs) and :func:`swarm_pso_apf.motion.motion_step` (what each ``controller`` node runs),
 for all robots at once, in the lockstep graph's order: observe, sense, hear, transmit, move.
@@ -54,10 +54,11 @@ from swarm_pso_apf.planner import FreeGrid
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
+from swarm_sim.sim.world import World
 from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
+from swarm_sim.world.outcome import Faults, RunResult
 from swarm_sim.world.signals import world_readings
 from swarm_sim.world.timing import Phases
-from swarm_sim.world.world import Faults, RunResult, World
 
 __all__ = ['keep_freed_memory', 'lockstep_kernel', 'simulate', 'simulate_runs', 'transported']
 

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from swarm_sim.batch.batch import RUN_COLUMNS, Job, run_batch, write_csv
-from swarm_sim.world.world import Faults
+from swarm_sim.world.outcome import Faults
 
 __all__ = ['Condition', 'conditions', 'report']
 

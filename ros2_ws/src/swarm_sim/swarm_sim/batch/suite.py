@@ -47,7 +47,7 @@ from swarm_sim.batch.batch import (
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.config import apply_changes
 from swarm_sim.scenario.scenario import find_scenario
-from swarm_sim.world.world import Faults
+from swarm_sim.world.outcome import Faults
 
 __all__ = ['FAMILIES', 'SPLITS', 'SUITE', 'SUITE_COLUMNS', 'VERSION', 'Entry', 'entries',
            'run_suite', 'write_scenarios']

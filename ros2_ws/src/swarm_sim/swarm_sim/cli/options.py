@@ -17,10 +17,9 @@ from typing import NoReturn
 
 from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario
 from swarm_sim.scenario.strategies import STRATEGIES
-from swarm_sim.world.world import Faults
+from swarm_sim.world.outcome import Faults
 
-__all__ = ['Command', 'OneLineParser', 'add_fault_options', 'add_scenario', 'add_scheduler',
-           'add_swarm_options',
+__all__ = ['Command', 'OneLineParser', 'add_fault_options', 'add_scenario', 'add_swarm_options',
            'at_least', 'faults_of', 'finite_number', 'int_list', 'port_number', 'scenario_of']
 
 
@@ -42,14 +41,6 @@ class OneLineParser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         print(f'{self.prog}: error: {message}', file=sys.stderr)
         raise SystemExit(2)
-
-
-def add_scheduler(p: argparse.ArgumentParser) -> None:
-    """``--scheduler ADDRESS``: run on a Dask distributed cluster instead of local processes."""
-    p.add_argument('--scheduler', metavar='ADDRESS',
-                   help='run on the Dask cluster of this scheduler (tcp://host:8786) instead of '
-                        '--jobs local processes; the same results (README: "Sweeps on a '
-                        'cluster")')
 
 
 def at_least(low: int, high: int | None = None, what: str = 'an integer'

@@ -83,11 +83,12 @@ def _options(args: argparse.Namespace, part: str) -> Any:
 
 
 def _launch(args: argparse.Namespace, part: str) -> int:
+    from swarm_sim.batch.engine_run import run_engine
     from swarm_sim.ros.launcher import run
 
     opts = _options(args, part)  # every value is checked before anything starts
     s = scenario_of(args)
-    summary = run(s, opts)
+    summary = run_engine(s, opts) if opts.engine else run(s, opts)
     if part == 'robot':
         state = ('interrupted' if summary['interrupted'] else 'marked lost' if summary['lost']
                  else 'found' if summary['found'] else 'the world is gone'

@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from swarm_sim.batch.batch import add_scheduler
 from swarm_sim.cli.options import (
     Command,
     add_fault_options,
     add_scenario,
-    add_scheduler,
     add_swarm_options,
     at_least,
     faults_of,

@@ -131,7 +131,7 @@ def _bench_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _parts(text: str) -> tuple[str, ...]:
-    from swarm_sim.batch.bench import PARTS
+    from swarm_sim.bench.run import PARTS
 
     parts = tuple(p.strip() for p in text.split(',') if p.strip())
     bad = [p for p in parts if p not in PARTS]
@@ -142,7 +142,8 @@ def _parts(text: str) -> tuple[str, ...]:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from swarm_sim.batch.bench import PARTS, format_table, run_benchmarks
+    from swarm_sim.bench.run import PARTS, run_benchmarks
+    from swarm_sim.bench.table import format_table
 
     if args.table is not None:
         try:

@@ -11,14 +11,14 @@ from swarm_sim.batch.batch import (
     RUN_COLUMNS,
     SUMMARY_COLUMNS,
     Job,
+    add_scheduler,
     plot_fig14,
     run_batch,
     summarise,
     write_csv,
 )
-from swarm_sim.cli.options import add_scheduler
 from swarm_sim.scenario.scenario import load_scenario
-from swarm_sim.world.world import Faults
+from swarm_sim.world.outcome import Faults
 
 NAME = 'table4'
 HELP = 'ten runs at N = 3, 5, 8, 10 on fig10_mine (Table 4, Fig. 14)'

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 
-from swarm_sim.ros.topics import robot_ns
+from swarm_sim.topics import robot_ns
 
 __all__ = ['layout_json', 'layout_topics']
 

@@ -19,7 +19,7 @@ import time
 from typing import Any
 
 from swarm_sim.errors import SimError
-from swarm_sim.ros.topics import LATCHED_TOPICS, READY_TOPIC
+from swarm_sim.topics import LATCHED_TOPICS, READY_TOPIC
 
 __all__ = ['DEFAULT_PORT', 'FoxgloveView', 'definition_of']
 
@@ -33,7 +33,7 @@ def definition_of(kind: str) -> str | None:
     """The ROS 2 message definition (``ros2msg``: the type's own fields, then every type it
     uses) of a type name such as ``nav_msgs/msg/Odometry``, as the recorder writes it into
     MCAP files; None for a type this workspace does not know."""
-    from swarm_sim.ros.bagtypes import swarm_typestore
+    from swarm_fusion.typestore import swarm_typestore
 
     store = swarm_typestore()
     if kind not in store.fielddefs:
@@ -120,7 +120,7 @@ class FoxgloveView:
     def _apply_requests(self) -> None:
         from swarm_fusion.ros.qos import LATCHED, SENSOR_BEST_EFFORT
 
-        from swarm_sim.ros.topics import message_class
+        from swarm_sim.topics import message_class
 
         while True:
             try:

@@ -32,17 +32,16 @@ from swarm_sim.analysis.ground_truth import (
     FILE as GROUND_TRUTH,
 )
 from swarm_sim.analysis.ground_truth import (
-    GroundTruthLog,
     ground_truth_of_bag,
     write_ground_truth,
 )
 from swarm_sim.errors import SimError
 from swarm_sim.progress import progress
-from swarm_sim.ros.topics import robot_ns
 from swarm_sim.scenario.scenario import Scenario, robot_node_parameters
-from swarm_sim.world.world import Faults, World
+from swarm_sim.topics import robot_ns
+from swarm_sim.world.outcome import Faults
 
-__all__ = ['RunOptions', 'node_parameters', 'run']
+__all__ = ['RunOptions', 'node_parameters', 'prepare_run', 'run']
 
 
 @dataclasses.dataclass(frozen=True)
@@ -124,23 +123,16 @@ def _overrides(params: dict[str, Any]) -> list[Any]:
     return [Parameter(k, value=v) for k, v in params.items()]
 
 
-def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
-    """Run the graph (or with ``opts.engine`` the batch engine) to the end; returns the
-    summary, also in ``<run>/summary.json``, beside ``ground_truth.csv`` and ``params.yaml``.
-
-    ``opts.part`` 'world' runs the world and the recorder only (the robots run elsewhere:
-    ``swarm robot``); 'robot' runs one robot's fusion and controller and returns when the run
-    is over. Both take the domain and discovery settings from the environment, as any ROS
-    process does, instead of picking a private domain.
-    """
+def prepare_run(s: Scenario, opts: RunOptions) -> tuple[Path, RunOptions,
+                                                        dict[str, dict[str, Any]]]:
+    """The run folder of a run (``opts.record``, or ``runs/<scenario>-<time>``), made and
+    holding ``params.yaml``, with the options that name it and every node's parameters; a
+    :class:`SimError` when it holds a run already."""
     opts.faults.check(s.robots.count)
     if opts.key is not None:
         from swarm_fusion.signing import load_key
 
         load_key(opts.key)  # a bad key file is one line before anything starts
-    if opts.part == 'robot':
-        with batch_scheduling(opts.mode == 'lockstep'):
-            return _run_robot(s, opts)
     run_dir = opts.record or Path('runs') / f'{s.name}-{time.strftime("%Y%m%d-%H%M%S")}'
     for name in ('bag', GROUND_TRUTH):
         if (run_dir / name).exists():
@@ -152,8 +144,31 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     (run_dir / 'params.yaml').write_text(yaml.dump(
         {name: {'ros__parameters': p} for name, p in params.items()}, Dumper=_NoAliases,
         sort_keys=False))
+    return run_dir, opts, params
+
+
+def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
+    """Run the graph to the end; returns the summary, also in ``<run>/summary.json``, beside
+    ``ground_truth.csv`` and ``params.yaml``. (``opts.engine``: see
+    :func:`swarm_sim.batch.engine_run.run_engine`.)
+
+    ``opts.part`` 'world' runs the world and the recorder only (the robots run elsewhere:
+    ``swarm robot``); 'robot' runs one robot's fusion and controller and returns when the run
+    is over. Both take the domain and discovery settings from the environment, as any ROS
+    process does, instead of picking a private domain.
+    """
     if opts.engine:
-        return _run_engine(s, opts, run_dir)
+        msg = 'the engine runs through swarm_sim.batch.engine_run.run_engine, not the launcher'
+        raise SimError(msg)
+    if opts.part == 'robot':
+        opts.faults.check(s.robots.count)
+        if opts.key is not None:
+            from swarm_fusion.signing import load_key
+
+            load_key(opts.key)
+        with batch_scheduling(opts.mode == 'lockstep'):
+            return _run_robot(s, opts)
+    run_dir, opts, params = prepare_run(s, opts)
     if opts.part == 'all':
         _pick_domain()
     else:
@@ -216,44 +231,6 @@ def batch_scheduling(enabled: bool) -> Iterator[bool]:
         os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
-def _run_engine(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, Any]:
-    """The same run through the batch engine (no ROS), into the same run-folder layout."""
-    from swarm_sim.batch.engine import simulate
-
-    if not opts.quiet:
-        print(f'swarm run: {s.name}, {s.robots.count} robots, seed {s.seed}, lockstep, '
-              f'engine (no ROS), writing to {run_dir}', flush=True)
-    log = GroundTruthLog()
-    last: list[World] = []
-    interrupted = False
-    with progress(total=s.run.max_steps, desc='steps', unit='step',
-                  disable=opts.quiet or not sys.stderr.isatty()) as bar:
-        def on_step(world: World) -> None:
-            log(world)
-            last[:] = [world]
-            bar.update(world.step - bar.n)
-
-        try:
-            result = simulate(s, s.seed, opts.faults, on_step=on_step)
-        except KeyboardInterrupt:  # what ran so far is kept
-            if not last:  # interrupted before the first step: nothing to keep
-                raise
-            interrupted = True
-            result = last[0].result()
-    write_ground_truth(run_dir / GROUND_TRUTH, log.rows)
-    summary = {**result.as_dict(), 'mode': 'lockstep', 'driver': 'engine',
-               'interrupted': interrupted}
-    (run_dir / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
-    if opts.plot:
-        from swarm_sim.analysis.plots import plot_trajectories, run_title
-
-        plot_trajectories(run_dir / 'trajectories.png', s.grid, log.trajectories(),
-                          s.target.position, run_title(
-                              s.name, result.found, result.steps, result.sim_time_s,
-                              result.total_distance_m, result.contacts), result.finder)
-    return summary
-
-
 def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any]]) -> bool:
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -299,7 +276,7 @@ def _run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any
         nodes.append(world)
         if opts.foxglove is not None:
             from swarm_sim.ros.foxglove_view import FoxgloveView
-            from swarm_sim.ros.topics import run_topics
+            from swarm_sim.topics import run_topics
 
             nodes.append(rclpy.create_node('swarm_view', context=context))
             view = FoxgloveView(nodes[-1], opts.foxglove, opts.foxglove_host,

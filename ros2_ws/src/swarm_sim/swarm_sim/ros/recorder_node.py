@@ -18,9 +18,9 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from std_msgs.msg import Empty
 from swarm_fusion.ros.node_tools import declare, run_nodes
 from swarm_fusion.ros.qos import LATCHED, STEP
+from swarm_fusion.typestore import swarm_typestore
 
-from swarm_sim.ros.bagtypes import swarm_typestore
-from swarm_sim.ros.topics import LATCHED_TOPICS, READY_TOPIC, message_class, run_topics
+from swarm_sim.topics import LATCHED_TOPICS, READY_TOPIC, message_class, run_topics
 
 __all__ = ['RecorderNode', 'main']
 

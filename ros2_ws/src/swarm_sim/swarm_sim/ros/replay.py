@@ -21,7 +21,7 @@ from typing import Any
 
 from swarm_sim.errors import SimError
 from swarm_sim.progress import progress
-from swarm_sim.ros.topics import LATCHED_TOPICS
+from swarm_sim.topics import LATCHED_TOPICS
 
 __all__ = ['PlayOptions', 'PlayResult', 'play']
 
@@ -130,7 +130,7 @@ def play(bag: Path, opts: PlayOptions, on_start: Callable[[], None] | None = Non
     from rosgraph_msgs.msg import Clock
     from swarm_fusion.ros.qos import STEP
 
-    from swarm_sim.ros.topics import message_class
+    from swarm_sim.topics import message_class
 
     reader = open_bag(bag)
     try:
@@ -278,8 +278,8 @@ def node_parameters_of(bag: Path, node: str, robot: int, params_file: Path | Non
     """The parameters robot ``robot``'s ``node`` ran with: from the run folder's params.yaml
     beside the bag, or rebuilt from the bag's manifest; then ``params_file``'s values over
     them (a flat mapping, or a ROS parameters file naming the node or ``/**``)."""
-    from swarm_sim.scenario.config import read_yaml_mapping
     from swarm_sim.scenario.scenario import robot_node_parameters
+    from swarm_sim.yaml_files import read_yaml_mapping
 
     name = f'/robot_{robot}/{node}'
     beside = bag.parent / 'params.yaml'
@@ -322,7 +322,7 @@ def node_parameters_of(bag: Path, node: str, robot: int, params_file: Path | Non
 def _manifest(bag: Path) -> dict[str, Any]:
     import json
 
-    from swarm_sim.ros.bagtypes import swarm_typestore
+    from swarm_fusion.typestore import swarm_typestore
 
     reader = open_bag(bag)
     try:
@@ -370,7 +370,7 @@ def _recorded(bag: Path, node: str, robot: int, dt: float
                          bytes | None]:
     """Robot ``robot``'s recorded inputs of ``node`` by step (in the bag's order within a
     step), its recorded outputs in order (topic, step, bytes), and the /map's bytes."""
-    from swarm_sim.ros.bagtypes import swarm_typestore
+    from swarm_fusion.typestore import swarm_typestore
 
     store = swarm_typestore()
     ns = f'/robot_{robot}'
@@ -412,7 +412,7 @@ def rerun(bag: Path, node: str, robot: int, params_file: Path | None = None,
     from rclpy.parameter import Parameter
     from swarm_fusion.ros.qos import LATCHED, STEP
 
-    from swarm_sim.ros.topics import ROBOT_TOPICS, message_class
+    from swarm_sim.topics import ROBOT_TOPICS, message_class
 
     if node not in RERUN_INPUTS:
         msg = f"--node must be 'fusion' or 'controller', got {node!r}"
@@ -574,8 +574,9 @@ def _compare(recorded: list[tuple[str, int | None, bytes]], got: dict[str, list[
 def _field_difference(topic: str, recorded: bytes, rerun: bytes) -> str | None:
     """The first field in which two serialized messages of ``topic`` differ, with both values
     (None: every field is equal, the bytes differ only in padding)."""
-    from swarm_sim.ros.bagtypes import swarm_typestore
-    from swarm_sim.ros.topics import ROBOT_TOPICS
+    from swarm_fusion.typestore import swarm_typestore
+
+    from swarm_sim.topics import ROBOT_TOPICS
 
     store = swarm_typestore()
     kind = 'swarm_msgs/msg/Beacon' if topic == '/swarm/neighbourhood' else \

@@ -1,4 +1,4 @@
-"""The ``world`` node: physics, sensors and the radio of one run (swarm_sim.world.world.World).
+"""The ``world`` node: physics, sensors and the radio of one run (swarm_sim.sim.world.World).
 
 Publishes ``/clock``, ``/map`` (transient local), ``/swarm/status``, ``/swarm/markers``,
 ``/swarm/manifest`` (transient local), ``/swarm/ground_truth`` (every live robot's true pose,
@@ -52,11 +52,12 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_sim.errors import SimError
-from swarm_sim.ros.topics import READY_TOPIC, robot_ns
 from swarm_sim.scenario.manifest import manifest
 from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario, uses_localiser
+from swarm_sim.sim.world import World
+from swarm_sim.topics import READY_TOPIC, robot_ns
+from swarm_sim.world.outcome import Faults
 from swarm_sim.world.spatial import row_starts
-from swarm_sim.world.world import Faults, World
 
 __all__ = ['WorldNode', 'main']
 

@@ -12,15 +12,13 @@ import dataclasses
 import math
 import types
 import typing
-from pathlib import Path
 from typing import Any, TypeVar
 
-import yaml
 from swarm_fusion.errors import SwarmError
 
 from swarm_sim.errors import SimError
 
-__all__ = ['apply_changes', 'from_mapping', 'read_yaml_mapping']
+__all__ = ['apply_changes', 'from_mapping']
 
 T = TypeVar('T')
 
@@ -103,28 +101,6 @@ def from_mapping(cls: type[T], data: Any, where: str, **fixed: Any) -> T:
         # The checks of swarm_fusion / swarm_pso_apf raise their package errors, whose messages
         # name the field in full (e.g. 'fusion.a must be in (0, 1]').
         raise SimError(str(err)) from err
-
-
-def read_yaml_mapping(path: Path, what: str) -> dict[str, Any]:
-    """The YAML mapping in ``path``; SimError naming the file when it cannot be had."""
-    try:
-        text = path.read_text()
-    except OSError as err:
-        msg = f'{path}: cannot read {what} file ({err.strerror})'
-        raise SimError(msg) from err
-    except UnicodeDecodeError as err:
-        msg = f'{path}: not a text file ({err.reason})'
-        raise SimError(msg) from err
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        first = ' '.join(str(err).split())
-        msg = f'{path}: invalid YAML ({first})'
-        raise SimError(msg) from err
-    if not isinstance(data, dict):
-        msg = f'{path}: a {what} file must be a YAML mapping'
-        raise SimError(msg)
-    return data
 
 
 def apply_changes(data: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:

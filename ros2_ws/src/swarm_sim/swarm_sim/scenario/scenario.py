@@ -22,7 +22,7 @@ from swarm_pso_apf.motion import Body, MotionParams
 from swarm_pso_apf.pso import PsoParams
 
 from swarm_sim.errors import SimError
-from swarm_sim.scenario.config import from_mapping, read_yaml_mapping
+from swarm_sim.scenario.config import from_mapping
 from swarm_sim.scenario.strategies import strategy_changes
 from swarm_sim.world.cell_fields import SignalFields
 from swarm_sim.world.fields import signal_fields
@@ -30,6 +30,7 @@ from swarm_sim.world.maps import FIG10_GRID, OccupancyMap, grid_from_rows, load_
 from swarm_sim.world.robots import disc_hits_wall
 from swarm_sim.world.signals import SignalParams
 from swarm_sim.world.spatial import near_pairs
+from swarm_sim.yaml_files import read_yaml_mapping
 
 __all__ = ['PER_ROBOT', 'RobotParams', 'Scenario', 'apply_strategy', 'find_scenario',
            'load_scenario', 'robot_node_parameters', 'scenario_from_mapping',

@@ -1,2 +1,3 @@
-"""The world of a run, pure numpy (no ROS): maps, robots, rays, signals, the spatial index, the
-compiled kernels, and :class:`swarm_sim.world.world.World`, which owns a whole step."""
+"""The models of the world, pure numpy (no ROS): maps, robots, rays, signals and their fields,
+the spatial index, the compiled kernels, the shortest path (T*), and a run's faults and outcome.
+The mutable state of a run that steps them is :class:`swarm_sim.sim.world.World`."""

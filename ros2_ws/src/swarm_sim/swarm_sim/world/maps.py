@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarm_sim.errors import SimError
-from swarm_sim.scenario.config import read_yaml_mapping
+from swarm_sim.yaml_files import read_yaml_mapping
 
 __all__ = ['FIG10_GRID', 'OccupancyMap', 'grid_from_rows', 'load_map_yaml', 'occupancy_values']
 

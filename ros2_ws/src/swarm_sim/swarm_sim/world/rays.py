@@ -19,8 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 from swarm_pso_apf.geometry import SENSOR_ANGLES
 
-from swarm_sim.world.kernels import cast_rays_kernel
 from swarm_sim.world.maps import OccupancyMap
+from swarm_sim.world.ray_kernels import cast_rays_kernel
 from swarm_sim.world.spatial import near_pairs, row_starts
 
 __all__ = ['cast_rays', 'cast_rays_loop', 'ray_pairs']
@@ -51,8 +51,8 @@ def cast_rays(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArray[np.
             radius; no disc farther away can return a range, so the result is the same as
             testing every pair.
 
-    Compiled (:func:`swarm_sim.world.kernels.cast_rays_kernel`): per ray, an exact grid traversal
-    and an exact ray-circle test against the nearby discs.
+    Compiled (:func:`swarm_sim.world.ray_kernels.cast_rays_kernel`): per ray, an exact grid
+    traversal and an exact ray-circle test against the nearby discs.
     """
     poses = np.ascontiguousarray(poses, dtype=np.float64)
     n = len(poses)

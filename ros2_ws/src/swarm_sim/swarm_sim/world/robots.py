@@ -14,13 +14,9 @@ from numba import njit
 from numpy.typing import NDArray
 from swarm_pso_apf.control import clip_one
 
-from swarm_sim.world.kernels import (
-    integrate_kernel,
-    move_robots_kernel,
-    odometry_one,
-    wall_distance_kernel,
-)
+from swarm_sim.world.grid_kernels import wall_distance_kernel
 from swarm_sim.world.maps import OccupancyMap
+from swarm_sim.world.motion_kernels import integrate_kernel, move_robots_kernel, odometry_one
 
 __all__ = [
     'TOLERANCE',
@@ -190,7 +186,7 @@ def odometry_update(estimate: NDArray[np.float64], distance: NDArray[np.float64]
                     rotation: NDArray[np.float64], axle_length: float,
                     noise: NDArray[np.float64], noise_ratio: float) -> NDArray[np.float64]:
     """The robot's own pose estimate (N, 3) after one period
-    (:func:`swarm_sim.world.kernels.odometry_one` for every robot).
+    (:func:`swarm_sim.world.motion_kernels.odometry_one` for every robot).
 
     Args:
         estimate: (N, 3) the estimate at t.

@@ -28,7 +28,7 @@ from swarm_pso_apf.keyed_random import SOURCE, Stream, key_array, key_of, normal
 
 from swarm_sim.errors import SimError
 from swarm_sim.world.cell_fields import SignalFields
-from swarm_sim.world.kernels import walls_crossed_kernel
+from swarm_sim.world.grid_kernels import walls_crossed_kernel
 from swarm_sim.world.maps import OccupancyMap
 
 __all__ = [

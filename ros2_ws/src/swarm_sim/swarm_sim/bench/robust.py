@@ -10,7 +10,7 @@ real size, in a sweep, and in the composed graph.
   generated 200 m x 120 m room-and-pillar layout, up to 6,000 steps each) through
   :func:`run_batch` on two processes.
 * graph: ``swarm run`` lockstep composed, 5 robots on ``mine_roadway``
-  (:func:`swarm_sim.batch.bench.bench_graph`).
+  (:func:`swarm_sim.bench.graph.bench_graph`).
 * scaling: how a step's cost grows with the map's free cells and the robot count: generated
   layouts of about 10^4, 10^5 and 10^6 free cells, 5, 20 and 50 robots.
 """
@@ -104,7 +104,7 @@ def _district(scenario: Path, steps: int, work: Path) -> dict[str, Any]:
     """:func:`district_child` in a fresh process whose field cache is empty."""
     cache = work / f'cache_{scenario.stem}'
     env = dict(os.environ, SWARM_CACHE=str(cache))
-    out = subprocess.run([sys.executable, '-m', 'swarm_sim.batch.bench_robust', '_district',
+    out = subprocess.run([sys.executable, '-m', 'swarm_sim.bench.robust', '_district',
                           str(scenario), str(steps)], env=env, capture_output=True, text=True,
                          check=False)
     if out.returncode != 0:
@@ -133,11 +133,11 @@ def bench_sweep_rf(work: Path, runs_each: int = 100, jobs: int = 2) -> dict[str,
 
 def bench_graph_rf(work: Path, steps: int = 600, repeats: int = 3) -> dict[str, Any]:
     """Composed lockstep ``swarm run`` of robust-fusion, 5 robots on mine_roadway."""
-    from swarm_sim.batch.bench import _representative, bench_graph
+    from swarm_sim.bench.graph import bench_graph, representative
 
     runs = [bench_graph(5, steps, work / f'rf{r}', scenario='mine_roadway',
                         strategy='robust-fusion') for r in range(repeats)]
-    return _representative(runs, 'lockstep')
+    return representative(runs, 'lockstep')
 
 
 def bench_robust(work: Path, quick: bool, say: Any = print) -> dict[str, Any]:

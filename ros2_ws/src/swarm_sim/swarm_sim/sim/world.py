@@ -19,7 +19,7 @@ outcome, the one :class:`RunResult` that ``summary.json``, ``runs.csv`` and ever
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -31,106 +31,15 @@ from swarm_pso_apf.motion import Body
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
-from swarm_sim.world.kernels import first_within, world_advance, world_deliver, world_rays
+from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
+from swarm_sim.world.motion_kernels import first_within
 from swarm_sim.world.oracle import oracle_distances, oracle_steps
+from swarm_sim.world.outcome import Faults, Observation, RunResult
 from swarm_sim.world.robots import TOLERANCE, Contacts
 from swarm_sim.world.signals import roadway_inputs, signal_constants, world_readings
 from swarm_sim.world.timing import Phases
 
-__all__ = ['Faults', 'Observation', 'RunResult', 'World']
-
-
-@dataclass(frozen=True)
-class Faults:
-    """Injected faults: beacon loss, occlusion, dropped-out sensors, robots that die.
-
-    Attributes:
-        beacon_loss: probability that one beacon misses one receiver (-).
-        occlusion: walls between sender and receiver block beacons.
-        sensor_dropout: probability that a robot's signal reading is missing (-).
-        kill: robots that die (stop, hear and send nothing) at ``kill_at_step``.
-        kill_at_step: the first step the killed robots do not take part in (0: never start).
-    """
-
-    beacon_loss: float = 0.0
-    occlusion: bool = False
-    sensor_dropout: float = 0.0
-    kill: tuple[int, ...] = ()
-    kill_at_step: int = 0
-
-    def __post_init__(self) -> None:
-        for name in ('beacon_loss', 'sensor_dropout'):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and 0.0 <= value <= 1.0):
-                msg = f'{name} must be in [0, 1], got {value}'
-                raise SimError(msg)
-        object.__setattr__(self, 'kill', tuple(int(k) for k in self.kill))
-        if any(k < 0 for k in self.kill):
-            msg = f'kill: robot ids are >= 0, got {list(self.kill)}'
-            raise SimError(msg)
-        if self.kill_at_step < 0:
-            msg = f'kill_at_step must be >= 0, got {self.kill_at_step}'
-            raise SimError(msg)
-
-    def check(self, robots: int) -> None:
-        """Raise SimError unless every robot to kill is one of ``robots`` robots."""
-        bad = [k for k in self.kill if k >= robots]
-        if bad:
-            msg = f'kill: no robot {bad[0]} in a swarm of {robots} (ids 0..{robots - 1})'
-            raise SimError(msg)
-
-
-@dataclass(frozen=True)
-class Observation:
-    """What every robot senses at one step, (N, ...) each, and the beacons it hears.
-
-    Attributes:
-        heard: (P, 2) pairs (receiver, beacon): beacon ``b`` of ``inbox`` (sent at the step
-            before) reaches robot ``receiver``; sorted by receiver, then beacon.
-        sender: (M,) the sender of each beacon in ``inbox``.
-        inbox: the beacons sent at the step before, as the driver gave them to
-            :meth:`World.transmit` (None when none were sent).
-    """
-
-    step: int
-    odometry: NDArray[np.float64]  # (N, 3) each robot's own pose estimate
-    ranges: NDArray[np.float64]  # (N, 16) proximity readings (m), +inf for no return
-    readings: NDArray[np.float64] | None  # (N, 3) gas, RSSI, sound; None off sampling steps
-    reading_ok: NDArray[np.bool_]  # (N,) the robot's reading arrived (sensor dropout)
-    heard: NDArray[np.intp]
-    sender: NDArray[np.int64]
-    inbox: Any
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """The outcome of one run, whichever driver ran it (``summary.json``, ``runs.csv``)."""
-
-    scenario: str
-    strategy: str
-    seed: int
-    robots: int
-    found: bool
-    finder: int  # -1 if not found
-    steps: int
-    sim_time_s: float
-    total_distance_m: float
-    contacts: int
-    wall_contacts: int
-    robot_contacts: int
-    first_detection_step: int  # -1 if no robot ever sent a beacon (sensed anything)
-    beacons_sent: int
-    beacons_delivered: int
-    robots_lost: tuple[int, ...]
-    generations: float  # PSO iterations (the paper's "iterative generations") per robot, mean
-    oracle_steps: float  # T*: the fewest steps any robot could reach the miner in (-1: none)
-    efficiency: float  # steps / T* (a miss: the step limit / T*); -1 when T* is -1
-
-    def as_dict(self) -> dict[str, Any]:
-        """Plain data (JSON): tuples as lists."""
-        out = asdict(self)
-        out['robots_lost'] = list(self.robots_lost)
-        return out
+__all__ = ['World']
 
 
 class KernelConstants(NamedTuple):
@@ -145,7 +54,6 @@ class KernelConstants(NamedTuple):
     target: tuple[float, float, float]  # x, y, capture radius
     signals: tuple[Any, ...]  # the models' constants, source, walls, dropout, its stream, parallel
 
-
 @dataclass
 class _InFlight:
     """Beacons sent at one step, delivered at the next."""
@@ -154,21 +62,20 @@ class _InFlight:
     origin: NDArray[np.float64]  # (M, 2) the senders' true positions when they sent (m)
     payload: Any = None
 
-
 _NO_PAIRS = np.zeros((0, 2), dtype=np.intp)
-_RAY_NOISE = np.array([Stream.RAY_NOISE], dtype=np.uint64)
-_ODOMETRY = np.array([Stream.ODOMETRY], dtype=np.uint64)
-_NO_ORIGINS = np.zeros((0, 2))
 
+_RAY_NOISE = np.array([Stream.RAY_NOISE], dtype=np.uint64)
+
+_ODOMETRY = np.array([Stream.ODOMETRY], dtype=np.uint64)
+
+_NO_ORIGINS = np.zeros((0, 2))
 
 def _nothing_in_flight() -> _InFlight:
     return _InFlight(np.zeros(0, dtype=np.int64), np.zeros((0, 2)))
 
-
 # Shared by every run, never written to (not flagged read-only: the compiled kernels would
 # compile a second time for read-only arrays).
 _NOTHING_IN_FLIGHT = _nothing_in_flight()
-
 
 @dataclass
 class World:

@@ -1,0 +1,42 @@
+"""Compile (or load from numba's cache) every kernel once: ``scripts/setup`` runs
+:func:`warm_up` after a build, so that no run pays the compile."""
+
+from __future__ import annotations
+
+import numpy as np
+from swarm_pso_apf import compiled
+from swarm_pso_apf.motion import warm_up as controller_warm_up
+
+from swarm_sim.batch.engine import simulate, simulate_runs
+from swarm_sim.scenario.scenario import load_scenario
+from swarm_sim.world.grid_kernels import wall_distance_kernel, walls_crossed_kernel
+from swarm_sim.world.motion_kernels import integrate_kernel
+from swarm_sim.world.ray_kernels import cast_rays_kernel
+from swarm_sim.world.timing import Phases
+
+__all__ = ['warm_up']
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel once, serial and parallel twins alike:
+    ``scripts/setup`` calls this after a build, so that no run pays the compile."""
+    scenario = load_scenario('fig10_mine').with_overrides(max_steps=12)
+    other = scenario.with_overrides(seed=scenario.seed + 1)
+    least = compiled.PARALLEL_MIN
+    try:
+        for compiled.PARALLEL_MIN in (least, 0):  # a run on one core, and one on all
+            simulate(scenario)
+            simulate(scenario, phases=Phases(enabled=True))  # part by part, as the world node
+            simulate_runs([scenario, other], [scenario.seed, other.seed])  # runs together
+    finally:
+        compiled.PARALLEL_MIN = least
+    controller_warm_up()  # what a controller node loads besides (its scans' returns)
+    occ = np.zeros((2, 2), dtype=np.bool_)
+    poses = np.array([[0.5, 0.5, 0.0], [1.5, 1.5, 1.0]])
+    radii = np.array([0.2, 0.2])
+    idx = np.zeros(0, dtype=np.intp)
+    first = np.zeros(3, dtype=np.intp)
+    wall_distance_kernel(occ, 0.0, 0.0, 1.0, poses[:, :2].copy(), 0.5)
+    cast_rays_kernel(occ, 0.0, 0.0, 1.0, poses, radii, 1.0, np.zeros(16), first, idx)
+    integrate_kernel(poses, np.ones(2), np.ones(2), 0.1)
+    walls_crossed_kernel(occ, 0.0, 0.0, 1.0, poses[:, :2].copy(), poses[::-1, :2].copy())
