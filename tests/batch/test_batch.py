@@ -88,7 +88,7 @@ run: {max_steps: 3000}
 def test_each_strategy_finds_the_target_in_the_open(tmp_path: Path, strategy: str) -> None:
     # An open field with three robots starting 2.5-4.5 m downwind of the miner. (On the
     # shipped open_field, 4-7 m away, no-apf jams: its robots push against each other at the
-    # best position found; the README reports that comparison.)
+    # best position found; docs/robust-fusion.md reports that comparison.)
     path = tmp_path / 'near_open.yaml'
     path.write_text(NEAR_OPEN)
     r = simulate(apply_strategy(load_scenario(path), strategy), 1)

@@ -78,7 +78,7 @@ def test_spoofed_beacons_never_become_a_neighbourhood_best(tmp_path: Path) -> No
     ]
     # Not here: a spoof with a plausible fusion and position in the map, claiming a real
     # robot's id before that robot's first genuine beacon. The speed check has nothing to
-    # compare it with then, and it gets in (a known gap, see the README).
+    # compare it with then, and it gets in (a known gap, see the README, Known gaps).
 
     def on_status(msg: SearchStatus) -> None:
         nonlocal sent

@@ -64,7 +64,7 @@ BIT: tuple[int, int, int] = (4, 2, 1)
 
 @dataclass(frozen=True)
 class FusionParams:
-    """Parameters of the fusion; defaults from Table 3 and section 5.3 (see the README).
+    """Parameters of the fusion; defaults from Table 3 and section 5.3 (docs/modelling.md, Fusion).
 
     Attributes:
         thresholds: detection thresholds (GAS kg/m^3, RF dBm, CALL sensor units).
@@ -76,7 +76,7 @@ class FusionParams:
         tau: localisation accuracy per signal (m), Table 3.
         best_decay: each sampling period the remembered best fusions (personal and
             neighbourhood) are multiplied by this, so that old readings give way to new ones
-            (1: the paper's plain maximum; see the README).
+            (1: the paper's plain maximum; docs/modelling.md).
         signals_used: which signals count in the fitness (GAS, RF, CALL); the single-signal
             baselines keep one. A signal not used has weight 0.
         broadcast_always: send a beacon every sampling period, also with nothing sensed

@@ -3,7 +3,7 @@
 A draw is named by ``(seed, robot, step, stream, index)``; a 64-bit mixing hash (the SplitMix64
 finaliser) turns the key into a uniform number. Nothing is stateful, so a node handling one
 robot and the batch engine handling all robots at once get the very same numbers for the same
-key (the README, "The ROS graph", Randomness), and the order in which draws are made never
+key (docs/ros-graph.md, Randomness), and the order in which draws are made never
 matters.
 
 All functions broadcast ``robot`` and ``step`` against each other and append a trailing axis of

@@ -51,8 +51,7 @@ def add_scheduler(p: argparse.ArgumentParser) -> None:
     """``--scheduler ADDRESS``: run on a Dask distributed cluster instead of local processes."""
     p.add_argument('--scheduler', metavar='ADDRESS',
                    help='run on the Dask cluster of this scheduler (tcp://host:8786) instead of '
-                        '--jobs local processes; the same results (README: "Sweeps on a '
-                        'cluster")')
+                        '--jobs local processes; the same results (docs/cluster.md)')
 
 
 def job_scenario(job: Job) -> Scenario:

@@ -70,8 +70,8 @@ def run(args: argparse.Namespace) -> int:
         'Means are over the runs that found the target; time is in control steps of '
         f"{s.run.dt} s and in generations: the PSO iterations (Eq. 7) per robot, the paper's "
         '"iterative generations" (Algorithm 2 counts iterations k; one iteration here is one '
-        'expected position, driven to over several control steps, README); total distance is '
-        'summed over the robots.',
+        'expected position, driven to over several control steps, docs/modelling.md); total '
+        'distance is summed over the robots.',
         '',
         'What the paper leaves unspecified and this scenario assumes: the scale of Fig. 10 (here '
         f'{s.grid.resolution} m a cell, a {s.grid.size[0]:.0f} m x {s.grid.size[1]:.0f} m mine '
@@ -79,8 +79,8 @@ def run(args: argparse.Namespace) -> int:
         f'{s.robots.v_max[0]} m/s, omega_max {s.robots.omega_max[0]} rad/s), start positions '
         f'(random in {list(s.robots.start_region or [])}), the target '
         f'({list(s.target.position)}) and the capture radius ({s.target.capture_radius} m), '
-        'the plume, path-loss and sound constants (README), noise levels, the PSO and APF '
-        f'constants and the comm range ({s.comm_range} m), and the step limit '
+        'the plume, path-loss and sound constants (docs/modelling.md), noise levels, the PSO and '
+        f'APF constants and the comm range ({s.comm_range} m), and the step limit '
         f'({s.run.max_steps}; a run that reaches it counts as not found).',
         '',
     ]

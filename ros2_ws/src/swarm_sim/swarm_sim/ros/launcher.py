@@ -211,7 +211,7 @@ def batch_scheduling(enabled: bool) -> Iterator[bool]:
     and under the default policy each woken reader preempts the sender (the world, half-way
     through its step's messages) for a few microseconds of work. ``SCHED_BATCH`` lets each
     run on until it waits, which on two cores gave 10-robot ``--processes`` runs some 20 %
-    more steps a second (README, Performance). The composed graph (one process) gains
+    more steps a second (docs/performance.md). The composed graph (one process) gains
     nothing from it (no consistent effect in repeated pairs) and does not use it; nor do
     realtime runs (deadlines). Only a thread on the normal policy is moved, and it is moved
     back at the end. A user starting the nodes by hand gets the same with

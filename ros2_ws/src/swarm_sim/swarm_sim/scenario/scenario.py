@@ -1,7 +1,7 @@
 """Scenarios: one YAML file each, loaded into frozen dataclasses and validated field by field.
 
 A scenario names the map, the target and its signals, the robots and their limits, the fusion
-parameters and the run's length (the README, "Commands", scenarios). Every problem raises
+parameters and the run's length (docs/scenarios.md). Every problem raises
 :class:`SimError` as ``<file>: <field>: <what is wrong>``. The shipped scenarios are in
 ``swarm_sim/scenarios``; :func:`find_scenario` takes a name or a path.
 """

@@ -74,8 +74,8 @@ def sight_settings(signals: SignalParams, fusion: FusionParams, dt: float) -> di
             'sight_near': 10.0 ** (-2.0 * fusion.rf_margin / (10.0 * fusion.tag_loss_rate))}
 
 
-#: robust-fusion with one of its parts taken out (the README's ablation rows); v2's part, the
-#: silence, is robust-fusion itself taken from v2.
+#: robust-fusion with one of its parts taken out (the ablation rows of docs/robust-fusion.md);
+#: v2's part, the silence, is robust-fusion itself taken from v2.
 ABLATIONS: dict[str, dict[str, dict[str, object]]] = {
     'robust-fusion-no-bounds': {'motion': {'use_bounds': False}},
     'robust-fusion-no-localise': {'motion': {'localise': False}},

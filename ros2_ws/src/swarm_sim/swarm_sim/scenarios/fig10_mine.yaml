@@ -1,6 +1,6 @@
 # The paper's working space (Fig. 10) scaled to a mine section: the 10 x 10 grid at 3 m a cell,
 # 30 m x 30 m of roadways 3 m wide between rock. The paper gives no scale, robot size or
-# speeds (reference/paper-notes.md, "Left to the scenario"); these are this scenario's choices.
+# speeds (docs/paper-notes.md, "Left open by the paper"); these are this scenario's choices.
 name: fig10_mine
 description: >-
   Fig. 10 grid at 3 m per cell; miner in the upper right, robots enter along the bottom

@@ -2,7 +2,7 @@
 # main roadways, crosscuts, dead ends and pillars. The miner is trapped in a dead end; robots
 # enter at the west portal with the intake air.
 #
-# Signals follow the roadways (README, "Signals that follow the roadways"): the ventilation
+# Signals follow the roadways (docs/signals.md): the ventilation
 # takes the air in at the west portal and out at a return shaft at the south-east corner; the
 # gas is carried with it (and diffuses into the dead ends), a call is heard along the
 # roadways, and the RF tag's bursts lose 40 dB in every pillar they cross.
@@ -26,7 +26,7 @@ signals:
     release_rate: 0.05        # kg/s
     diffusivity: 1.0          # turbulent diffusivity (m^2/s)
   rf:
-    wall_loss: 40.0           # dB per pillar crossed (README: coal and rock at UHF)
+    wall_loss: 40.0           # dB per pillar crossed (docs/signals.md: coal and rock at UHF)
   call:
     wall_factor: 0.001        # -30 dB per pillar where no roadway path is within the detour
     detour_limit: 60.0

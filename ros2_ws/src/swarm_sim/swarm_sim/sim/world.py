@@ -1,7 +1,7 @@
 """The world of one run: ground truth, sensors, the radio, faults, contacts and the outcome.
 
 One object owns a whole step, and the batch engine and the ``world`` node are two thin drivers
-of it (the README, "The ROS graph", One step, two drivers)::
+of it (docs/design.md, "One step, two drivers")::
 
     obs = world.observe()              # step k: every robot's odometry, 16 rays, (every
                                        # sampling period) signal readings, and the beacons of

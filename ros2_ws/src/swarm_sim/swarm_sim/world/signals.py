@@ -134,7 +134,8 @@ class CallParams:
     """Acoustic energy of a call for help (Eq. 10): y = g s / d^alpha + eps.
 
     ``source_energy`` is g s (sensor units times m^alpha). The defaults put the threshold at
-    30 m (section 3.2); lambda_C = 0.00548 /s gives the entropy 0.0156 of Table 3 (README).
+    30 m (section 3.2); lambda_C = 0.00548 /s gives the entropy 0.0156 of Table 3
+    (docs/paper-notes.md).
     ``model: open``: d is the straight-line distance, times ``wall_factor`` per wall crossed.
     ``model: roadway``: d is the distance along the roadways wherever that is at most
     ``detour_limit`` longer than the straight line; elsewhere the open model with its walls.
