@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from numba import njit
 from swarm_fusion import numpy_math as nm
+from swarm_fusion.fitness import bound_of as _bound
 from swarm_fusion.fusion import (
     FusionParams,
-    _bound,
     event_code,
     fusion,
     initial_memory,

@@ -25,7 +25,7 @@ from swarm_msgs.msg import (
 )
 from swarm_pso_apf.ros.controller_node import CMD_FIELDS
 from swarm_pso_apf.ros.controller_node import STATE_FIELDS as CONTROLLER_FIELDS
-from swarm_sim.ros.world_node import (
+from swarm_sim.ros.world_messages import (
     CLOCK_FIELDS,
     NO_BEACONS_FIELDS,
     ODOM_FIELDS,

@@ -68,6 +68,30 @@ STATE_FIELDS = (*STAMP_FIELDS, ('step', 'I'),
                 ('neighbourhood_best_id', 'i'), ('broadcast', '?'), ('beacons_heard', 'I'),
                 ('beacons_rejected', 'I'), ('range_bound', 'd'), ('gas_concentration', 'd'))
 
+#: The description of each parameter of :class:`FusionParams` (``declare_from``).
+FUSION_DESCRIPTIONS = {
+    'thresholds': 'detection thresholds [gas kg/m^3, RF dBm, call sensor units]',
+    'rf_intensity': 'lambda_RF (1/s), Eq. 14',
+    'call_intensity': 'lambda_C (1/s), Eq. 15',
+    'sample_period': 'signal sampling period dt of Eq. 13-15 (s)',
+    'a': 'Eq. 16 entropy coefficient, (0, 1]',
+    'b': 'Eq. 16 localisation-type coefficient, (0, 1]',
+    'c': 'Eq. 16 accuracy coefficient, (0, 1]',
+    'kappa': 'localisation type [gas, RF, call]: 0 indirect, 1 direct',
+    'tau': 'localisation accuracy [gas, RF, call] (m), Table 3',
+    'best_decay': 'remembered best fusions are multiplied by this every sampling '
+                  'period, (0, 1]',
+    'signals_used': 'signals in the fitness [gas, RF, call] (baselines use one)',
+    'broadcast_always': 'send a beacon every sampling period, also with nothing '
+                        'sensed (robust-fusion)',
+    'tag_power_d0': "range bounds: the miner's tag's RSSI at 1 m (dBm)",
+    'tag_loss_rate': "range bounds: the tag's path-loss exponent (free space: 2)",
+    'rf_margin': 'range bounds: shadowing allowed for (dB)',
+    'call_energy': "range bounds: the call's source energy g s (sensor units m^alpha)",
+    'call_decay': "range bounds: the call's decay exponent alpha",
+    'call_margin': "range bounds: the sound sensor's noise allowance (sensor units)",
+}
+
 
 @dataclass
 class _Step:
@@ -97,28 +121,7 @@ class FusionNode(Node):
         self.dt = float(declare(self, 'dt', 0.1, 'control period (s)', 1e-3, 10.0))
         self.lockstep = bool(declare(self, 'lockstep', True,
                                      "wait for all of a step's inputs before fusing it"))
-        self.params = declare_from(self, FusionParams, {
-            'thresholds': 'detection thresholds [gas kg/m^3, RF dBm, call sensor units]',
-            'rf_intensity': 'lambda_RF (1/s), Eq. 14',
-            'call_intensity': 'lambda_C (1/s), Eq. 15',
-            'sample_period': 'signal sampling period dt of Eq. 13-15 (s)',
-            'a': 'Eq. 16 entropy coefficient, (0, 1]',
-            'b': 'Eq. 16 localisation-type coefficient, (0, 1]',
-            'c': 'Eq. 16 accuracy coefficient, (0, 1]',
-            'kappa': 'localisation type [gas, RF, call]: 0 indirect, 1 direct',
-            'tau': 'localisation accuracy [gas, RF, call] (m), Table 3',
-            'best_decay': 'remembered best fusions are multiplied by this every sampling '
-                          'period, (0, 1]',
-            'signals_used': 'signals in the fitness [gas, RF, call] (baselines use one)',
-            'broadcast_always': 'send a beacon every sampling period, also with nothing '
-                                'sensed (robust-fusion)',
-            'tag_power_d0': "range bounds: the miner's tag's RSSI at 1 m (dBm)",
-            'tag_loss_rate': "range bounds: the tag's path-loss exponent (free space: 2)",
-            'rf_margin': 'range bounds: shadowing allowed for (dB)',
-            'call_energy': "range bounds: the call's source energy g s (sensor units m^alpha)",
-            'call_decay': "range bounds: the call's decay exponent alpha",
-            'call_margin': "range bounds: the sound sensor's noise allowance (sensor units)",
-        }, error=FusionError)
+        self.params = declare_from(self, FusionParams, FUSION_DESCRIPTIONS, error=FusionError)
         self.comm_range = float(declare(
             self, 'comm_range', 0.0, 'take beacons from /swarm/neighbourhood within this range '
             '(m); 0: the world delivers them on neighbours', 0.0, 1e6))

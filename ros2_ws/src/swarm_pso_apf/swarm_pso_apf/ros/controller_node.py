@@ -75,6 +75,55 @@ STATE_FIELDS = (*STAMP_FIELDS, ('step', 'I'),
                 ('blind', '?'), ('generations', 'I'), ('pose_position.x', 'd'),
                 ('pose_position.y', 'd'), ('pose_yaw', 'd'))
 
+#: The description of each parameter of :class:`MotionParams` (``declare_from``).
+MOTION_DESCRIPTIONS = {
+    'dt': 'control period (s)',
+    'sensor_range': 'S_R of the proximity sensors (m)',
+    'attraction_gain': "gain of (x' - x) / dt in Eq. 19",
+    'repulsion_gain': "gain of the rays' increments in Eq. 19 (1/s)",
+    'escape': 'local-minimum escape: wall_follow or random_walk',
+    'use_apf': 'use the potential field (false: the no-apf baseline)',
+    'search': 'pso (the paper), random_walk, or explore (robust-fusion: coverage of '
+              'the known map, needs /map and neighbours)',
+    'explore_cell': 'explore: side of a coverage cell (m)',
+    'cover_radius': 'explore: a robot this near a cell centre covers it (m)',
+    'evidence_weight': 'explore: pull of the neighbourhood best on goals (-)',
+    'goal_steps': 'explore: the most control steps one goal may take',
+    'lookahead': 'explore: distance along the planned path to the expected position (m)',
+    'goal_reach': 'explore: a goal this near counts as reached (m)',
+    'goal_distance': 'explore: how far along the roadways a new goal is at least (m)',
+    'use_bounds': 'explore: goals among the cells the fewest range bounds rule out',
+    'bound_slack': 'explore: a cell farther than a bound plus this is ruled out (m)',
+    'climb_area': "explore: climb the gas's slope while the cells the bounds leave "
+                  'cover more than this (m^2; .inf: never)',
+    'climb_step': "explore: length of one step up the gas's slope (m)",
+    'climb_steps': 'explore: the most control steps one climbing step may take',
+    'sink_radius': "explore: no climbing within this of where the gas's slope pointed "
+                   'into rock (m)',
+    'sight_range': 'explore: cells this near a robot that hears no RF burst gain '
+                   'evidence that the miner is not there (m; 0: off)',
+    'sight_walls': 'explore: that needs a line of sight (the RF does not pass rock)',
+    'sight_evidence': 'explore: evidence a cell gains per view in sight (nats)',
+    'sight_needed': 'explore: evidence that covers a cell (nats)',
+    'sight_every': 'explore: control steps between two views of the silence',
+    'sight_detected': 'explore: a detection starts the evidence of the cells in its '
+                      'sight within its bound and this again (m)',
+    'sight_near': 'explore: ... and no nearer than this times its bound (-)',
+    'localise': 'explore: the strategy localises: a localiser node corrects the '
+                'odometry against /map and this node drives on its pose (odom_topic: '
+                'localised; the node corrects nothing itself)',
+}
+
+#: The description of each parameter of :class:`PsoParams` (``declare_from``).
+PSO_DESCRIPTIONS = {
+    'inertia': 'zeta_0 of Eq. 7', 'inertia_decay': 'c3 of Algorithm 2 line 27',
+    'inertia_floor': 'lowest zeta', 'c1': 'cognitive constant', 'c2': 'social constant',
+    'gain': 'local controller gain K of Eq. 7',
+    'max_step': 'longest displacement of one PSO iteration (m)',
+    'iteration_steps': 'most control steps one PSO iteration may take',
+    'reach': 'an expected position this near counts as reached (m)',
+}
+
 
 @dataclass
 class _Step:
@@ -99,43 +148,7 @@ class ControllerNode(Node):
         self.frame_id = str(declare(self, 'frame_id', 'map', 'frame of the expected position'))
         qos_name = str(declare(self, 'sensor_qos', 'reliable',
                                'QoS of the odom and scan subscriptions: reliable|best_effort'))
-        self.motion = declare_from(self, MotionParams, {
-            'dt': 'control period (s)',
-            'sensor_range': 'S_R of the proximity sensors (m)',
-            'attraction_gain': "gain of (x' - x) / dt in Eq. 19",
-            'repulsion_gain': "gain of the rays' increments in Eq. 19 (1/s)",
-            'escape': 'local-minimum escape: wall_follow or random_walk',
-            'use_apf': 'use the potential field (false: the no-apf baseline)',
-            'search': 'pso (the paper), random_walk, or explore (robust-fusion: coverage of '
-                      'the known map, needs /map and neighbours)',
-            'explore_cell': 'explore: side of a coverage cell (m)',
-            'cover_radius': 'explore: a robot this near a cell centre covers it (m)',
-            'evidence_weight': 'explore: pull of the neighbourhood best on goals (-)',
-            'goal_steps': 'explore: the most control steps one goal may take',
-            'lookahead': 'explore: distance along the planned path to the expected position (m)',
-            'goal_reach': 'explore: a goal this near counts as reached (m)',
-            'goal_distance': 'explore: how far along the roadways a new goal is at least (m)',
-            'use_bounds': 'explore: goals among the cells the fewest range bounds rule out',
-            'bound_slack': 'explore: a cell farther than a bound plus this is ruled out (m)',
-            'climb_area': "explore: climb the gas's slope while the cells the bounds leave "
-                          'cover more than this (m^2; .inf: never)',
-            'climb_step': "explore: length of one step up the gas's slope (m)",
-            'climb_steps': 'explore: the most control steps one climbing step may take',
-            'sink_radius': "explore: no climbing within this of where the gas's slope pointed "
-                           'into rock (m)',
-            'sight_range': 'explore: cells this near a robot that hears no RF burst gain '
-                           'evidence that the miner is not there (m; 0: off)',
-            'sight_walls': 'explore: that needs a line of sight (the RF does not pass rock)',
-            'sight_evidence': 'explore: evidence a cell gains per view in sight (nats)',
-            'sight_needed': 'explore: evidence that covers a cell (nats)',
-            'sight_every': 'explore: control steps between two views of the silence',
-            'sight_detected': 'explore: a detection starts the evidence of the cells in its '
-                              'sight within its bound and this again (m)',
-            'sight_near': 'explore: ... and no nearer than this times its bound (-)',
-            'localise': 'explore: the strategy localises: a localiser node corrects the '
-                        'odometry against /map and this node drives on its pose (odom_topic: '
-                        'localised; the node corrects nothing itself)',
-        }, error=MotionError)
+        self.motion = declare_from(self, MotionParams, MOTION_DESCRIPTIONS, error=MotionError)
         try:
             self.body = Body.one(
                 float(declare(self, 'radius', 0.3, "this robot's radius (m)", 1e-3, 100.0)),
@@ -144,14 +157,7 @@ class ControllerNode(Node):
                               1e-3, 100.0)))
         except MotionError as err:
             raise ValueError(str(err)) from err
-        self.pso = declare_from(self, PsoParams, {
-            'inertia': 'zeta_0 of Eq. 7', 'inertia_decay': 'c3 of Algorithm 2 line 27',
-            'inertia_floor': 'lowest zeta', 'c1': 'cognitive constant', 'c2': 'social constant',
-            'gain': 'local controller gain K of Eq. 7',
-            'max_step': 'longest displacement of one PSO iteration (m)',
-            'iteration_steps': 'most control steps one PSO iteration may take',
-            'reach': 'an expected position this near counts as reached (m)',
-        }, error=MotionError)
+        self.pso = declare_from(self, PsoParams, PSO_DESCRIPTIONS, error=MotionError)
 
         self.swarm_size = int(declare(self, 'swarm_size', 64, 'explore: how many robot ids the '
                                       'swarm has (beacons from higher ids are ignored)',

@@ -37,7 +37,7 @@ def _play(args: argparse.Namespace) -> int:
     import os
     import sys
 
-    from swarm_sim.ros.replay import PlayOptions, play
+    from swarm_sim.ros.play import PlayOptions, play
 
     opts = PlayOptions(rate=args.rate, start=args.start, topics=args.topics, loop=args.loop,
                        delay=args.delay, wait_for=args.wait_for,
@@ -71,7 +71,7 @@ def _rerun_arguments(p: argparse.ArgumentParser) -> None:
 def _rerun(args: argparse.Namespace) -> int:
     import sys
 
-    from swarm_sim.ros.replay import rerun
+    from swarm_sim.ros.rerun import rerun
 
     result = rerun(args.bag, args.node, args.robot, args.params, args.timeout,
                    quiet=not sys.stderr.isatty())

@@ -51,7 +51,8 @@ def _spoof(victim: int, step: int, x: float, y: float, signer: BeaconSigner) -> 
     return b
 
 
-def main() -> int:
+def _arguments() -> argparse.Namespace:
+    """The rogue's options (what each does: the module's docstring)."""
     p = argparse.ArgumentParser()
     p.add_argument('--victim', type=int, default=1)
     p.add_argument('--x', type=float, required=True)
@@ -61,7 +62,40 @@ def main() -> int:
     p.add_argument('--flood-seconds', type=float, default=10.0)
     p.add_argument('--burn', action='store_true', help='in the flood window only burn CPU (for '
                    'comparison: what one busy process costs the run)')
-    args = p.parse_args()
+    return p.parse_args()
+
+
+def _flood(executor: SingleThreadedExecutor, flood: Any, args: argparse.Namespace,
+           state: dict[str, Any], sent: dict[str, Any], other: BeaconSigner,
+           unsigned: BeaconSigner) -> None:
+    """Flood /swarm/neighbourhood with ``flood`` for ``args.flood_seconds`` (or with
+    ``--burn`` only burn CPU that long), as fast as it can: a spoof signed with the other key
+    and a forged one, over and over, taking what came in between bursts."""
+    t0 = time.monotonic()
+    b = _spoof(args.victim, state['step'], args.x, args.y, other)
+    forged = _spoof(args.victim, state['step'], args.x, args.y, unsigned)
+    while args.burn and time.monotonic() - t0 < args.flood_seconds:
+        sum(range(10_000))
+    while not args.burn and time.monotonic() - t0 < args.flood_seconds \
+            and not state['stop']:
+        for _ in range(100):
+            try:
+                flood.publish(b)
+                flood.publish(forged)
+                sent['flood'] += 2
+            except RCLError:  # the middleware refused: go on
+                sent['refused'] = sent.get('refused', 0) + 1
+        # Between bursts, what came in: each new step's spoofs and replays go on
+        # during the flood too (a run can end inside the flood window).
+        for _ in range(2):
+            executor.spin_once(timeout_sec=0)
+    sent['flood_s'] = round(time.monotonic() - t0, 2)
+
+
+def main() -> int:
+    """Entry point of ``python -m swarm_sim.ros.rogue``: runs until the world leaves (or
+    SIGINT / SIGTERM), then prints what it sent as one JSON line."""
+    args = _arguments()
     unsigned, other = BeaconSigner(None), BeaconSigner(load_key(args.other_key))
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')),
@@ -129,25 +163,7 @@ def main() -> int:
                 break
             if args.flood_at >= 0 and not state['flooded'] and state['step'] >= args.flood_at:
                 state['flooded'] = True
-                t0 = time.monotonic()
-                b = _spoof(args.victim, state['step'], args.x, args.y, other)
-                forged = _spoof(args.victim, state['step'], args.x, args.y, unsigned)
-                while args.burn and time.monotonic() - t0 < args.flood_seconds:
-                    sum(range(10_000))
-                while not args.burn and time.monotonic() - t0 < args.flood_seconds \
-                        and not state['stop']:
-                    for _ in range(100):
-                        try:
-                            flood.publish(b)
-                            flood.publish(forged)
-                            sent['flood'] += 2
-                        except RCLError:  # the middleware refused: go on
-                            sent['refused'] = sent.get('refused', 0) + 1
-                    # Between bursts, what came in: each new step's spoofs and replays go on
-                    # during the flood too (a run can end inside the flood window).
-                    for _ in range(2):
-                        executor.spin_once(timeout_sec=0)
-                sent['flood_s'] = round(time.monotonic() - t0, 2)
+                _flood(executor, flood, args, state, sent, other, unsigned)
     finally:
         print(json.dumps(sent), flush=True)
         node.destroy_node()

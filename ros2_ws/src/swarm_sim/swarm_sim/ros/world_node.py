@@ -20,24 +20,22 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import Point, TransformStamped, Twist
+from geometry_msgs.msg import Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
-from std_msgs.msg import ColorRGBA, Empty, String
-from swarm_fusion.ros.beacons import BeaconSigner, key_of_parameter, parse_beacon
+from std_msgs.msg import Empty, String
 from swarm_fusion.ros.cdr import subscribe_decoded
-from swarm_fusion.ros.node_tools import declare, run_nodes, time_msg
+from swarm_fusion.ros.node_tools import run_nodes, time_msg
 from swarm_fusion.ros.qos import LATCHED, STEP, radio_qos
-from swarm_fusion.ros.templates import STAMP_FIELDS, Template
 from swarm_msgs.msg import (
     Beacon,
     BeaconArray,
@@ -47,14 +45,19 @@ from swarm_msgs.msg import (
     SearchStatus,
     SignalReadings,
 )
-from swarm_pso_apf.geometry import SENSOR_ANGLES, odom_in_map, quaternions_of
+from swarm_pso_apf.geometry import quaternions_of
 from tf2_msgs.msg import TFMessage
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
 from swarm_sim.errors import SimError
+from swarm_sim.ros.world_markers import first_markers, refill_markers
+from swarm_sim.ros.world_messages import StepMessages, map_msg
+from swarm_sim.ros.world_params import declare_faults, declare_signer, declare_world, make_world
+from swarm_sim.ros.world_radio import Radio
+from swarm_sim.ros.world_start import recorder_missing, robots_missing
+from swarm_sim.ros.world_summary import Counters, run_summary
 from swarm_sim.scenario.manifest import manifest
-from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario, uses_localiser
-from swarm_sim.sim.world import World
+from swarm_sim.scenario.scenario import Scenario, uses_localiser
 from swarm_sim.topics import READY_TOPIC, robot_ns
 from swarm_sim.world.outcome import Faults
 from swarm_sim.world.spatial import row_starts
@@ -74,129 +77,27 @@ class _Answers:
         return not self.fusion.broadcast or self.beacon is not None
 
 
-#: The rays of a scan (Table 1's 16 sensors) and the fields of the scan and the odometry that
-#: change from step to step, in the order :meth:`WorldNode._publish_step` gives them.
-N_RAYS = len(SENSOR_ANGLES)
-SCAN_FIELDS = (*STAMP_FIELDS, ('ranges', f'{N_RAYS}f'))
-ODOM_FIELDS = (*STAMP_FIELDS,
-               ('pose.pose.position.x', 'd'), ('pose.pose.position.y', 'd'),
-               ('pose.pose.orientation.z', 'd'), ('pose.pose.orientation.w', 'd'),
-               ('twist.twist.linear.x', 'd'), ('twist.twist.angular.z', 'd'))
-
-
-#: The fields of the other messages sent every step that change from step to step: a robot's
-#: beacons when it heard none (else the message is built), its signal readings, /clock and the
-#: status (one template for each set of robots lost).
-NO_BEACONS_FIELDS = (*STAMP_FIELDS, ('step', 'I'))
-SIGNALS_FIELDS = (*STAMP_FIELDS, ('gas_concentration', 'd'), ('rf_rssi', 'd'),
-                  ('sound_energy', 'd'))
-CLOCK_FIELDS = (('clock.sec', 'i'), ('clock.nanosec', 'I'))
-STATUS_FIELDS = (*STAMP_FIELDS, ('step', 'I'), ('sim_time', 'd'), ('found', '?'),
-                 ('finder_id', 'i'), ('collisions', 'I'), ('wall_contacts', 'I'),
-                 ('robot_contacts', 'I'), ('total_distance', 'd'), ('finished', '?'))
-
-def truth_fields(n: int) -> tuple[tuple[str, str], ...]:
-    """The fields of the ground truth of ``n`` robots that change from step to step."""
-    return (*STAMP_FIELDS, ('step', 'I'), ('x', f'{n}d'), ('y', f'{n}d'), ('yaw', f'{n}d'))
-
-
-#: The fields of each transform of /tf that change from step to step.
-TF_FIELDS = (*STAMP_FIELDS,
-             ('transform.translation.x', 'd'), ('transform.translation.y', 'd'),
-             ('transform.rotation.z', 'd'), ('transform.rotation.w', 'd'))
-
-
-@dataclass
-class _RobotMsgs:
-    """The messages the world sends one robot every step, made once: templates of their bytes
-    (the beacons it heard as a message refilled, a template when it heard none)."""
-
-    scan: Template
-    odom: Template
-    neighbours: BeaconArray
-    no_neighbours: Template
-    signals: Template
-
-
-@dataclass
-class _Counters:
-    cmd_rejected: int = 0
-    beacons_late: int = 0
-    beacons_duplicate: int = 0  # copies of a beacon already taken (a robot's resend)
-    beacons_unknown: int = 0
-    radio_rejected: dict[str, int] = field(default_factory=dict)  # by signing reason
-    extra: dict[str, int] = field(default_factory=dict)
-    # realtime mode: steps whose 100 ms (dt) deadline was missed
-    ticks: int = 0
-    ticks_late: int = 0  # the world itself fell behind: a tick came more than dt / 2 late
-    stale_commands: int = 0  # a live robot's command for the step had not arrived at the tick
-    steps_missed: int = 0  # steps with a late tick or at least one stale command
-
-
 class WorldNode(Node):
     """One run's world, stepped in lockstep or in real time."""
 
     def __init__(self, scenario: Scenario | None = None, **kwargs: Any) -> None:
         super().__init__('world', **kwargs)
-        path = str(declare(self, 'scenario', 'fig10_mine', 'scenario name or YAML file'))
-        robots = int(declare(self, 'robots', 0, "robot count (0: the scenario's)", 0, 100000))
-        seed = int(declare(self, 'seed', -1, "seed (-1: the scenario's)", -1, 2**62))
-        max_steps = int(declare(self, 'max_steps', 0, "step limit (0: the scenario's)",
-                                0, 10**9))
-        strategy = str(declare(self, 'strategy', 'fusion-pso', "the robots' strategy (named in "
-                               'the summary)'))
-        self.mode = str(declare(self, 'mode', 'lockstep', 'lockstep or realtime'))
-        if self.mode not in ('lockstep', 'realtime'):
-            msg = f"mode must be 'lockstep' or 'realtime', got {self.mode!r}"
-            raise ValueError(msg)
-        self.lost_timeout = float(declare(self, 'lost_timeout', 5.0, 'a robot silent this '
-                                          'long (wall s) is marked lost (from step 1)', 0.1,
-                                          3600.0))
-        self.start_timeout = float(declare(self, 'start_timeout', 60.0, 'how long to wait for '
-                                           'the robots (and recorder) to appear, and for '
-                                           'their answers to step 0 (s)', 0.1, 3600.0))
-        self.wait_recorder = bool(declare(self, 'wait_for_recorder', False,
-                                          'do not start before a recorder listens'))
-        self.markers_every = int(declare(self, 'markers_every', 5, 'publish markers every N '
-                                         'steps (0: never)', 0, 10**6))
-        self.summary_file = str(declare(self, 'summary_file', '', 'write the run summary here '
-                                        '(JSON) when the run ends'))
-        kills = declare(self, 'kill', [-1], 'robot ids to stop answering ([-1]: none)')
-        self.signer = BeaconSigner(key_of_parameter(str(declare(
-            self, 'key_file', '', "the fleet's key file: relay only signed beacons, and only "
-            "those count as a robot's answer ('': unsigned)"))))
-        self.get_logger().info(f'beacon signing: {self.signer.describe()}')
+        p = declare_world(self)
+        self.mode, self.lost_timeout, self.start_timeout = p.mode, p.lost_timeout, \
+            p.start_timeout
+        self.wait_recorder, self.markers_every = p.wait_recorder, p.markers_every
+        self.summary_file = p.summary_file
+        self.signer = declare_signer(self)
         try:
-            faults = Faults(
-                beacon_loss=float(declare(self, 'beacon_loss', 0.0, 'probability a beacon '
-                                          'misses a receiver', 0.0, 1.0)),
-                occlusion=bool(declare(self, 'occlusion', False, 'walls block beacons')),
-                sensor_dropout=float(declare(self, 'sensor_dropout', 0.0, 'probability a '
-                                             'signal reading is missing', 0.0, 1.0)),
-                kill=tuple(int(k) for k in kills if int(k) != -1),
-                kill_at_step=int(declare(self, 'kill_at_step', 0, 'first step the killed '
-                                         'robots do not take part in', 0, 10**9)))
-            s = scenario if scenario is not None else load_scenario(path)
-            s = apply_strategy(s, strategy).with_overrides(
-                robots=robots or None, seed=None if seed < 0 else seed,
-                max_steps=max_steps or None)
-            self.world = World(s, s.seed, faults)
-            # A step's kernels load (numba's cache) on their first call, some 0.1 s: a
-            # throwaway copy of the world takes one step now, so that step 0 does not wait.
-            spare = World(s, s.seed, faults)
-            spare.observe()
-            spare.advance(np.zeros(spare.n), np.zeros(spare.n))
+            faults = declare_faults(self, p.kill)
+            s, self.world = make_world(scenario, p, faults)
         except SimError as err:
             raise ValueError(str(err)) from err
         self.scenario = s
-        self._kept: dict[int, _RobotMsgs] = {}
-        self.clock_bytes = Template(ClockMsg(), CLOCK_FIELDS)
-        self.truth_msg = GroundTruth()
-        self.truth_msg.header.frame_id = 'map'
         self.localised = uses_localiser(s)  # each robot has a localiser to wait for
         self.dt = s.run.dt
         self.n = self.world.n
-        self.counters = _Counters()
+        self.counters = Counters()
         self.undecodable = 0  # robot answers that were no message of their type (cdr.py)
         self.finished = False
         self.started = False
@@ -204,18 +105,29 @@ class WorldNode(Node):
         self.waiting: set[int] = set()  # live robots that have not answered the step yet
         self.last_heard = np.full(self.n, time.monotonic())
         self.outbox: list[Beacon] = []  # beacons of the current step, delivered at the next
-        self.taken: dict[int, tuple[int, int]] = {}  # sender: (step, timestamp) last taken
+        self.radio = Radio(self.n, self.signer, self.counters)
         self.latest_cmd = np.zeros((self.n, 2))
         self.fresh_cmd = np.zeros(self.n, dtype=bool)
         self.last_tick = 0.0
         self.expected = np.full((self.n, 2), np.nan)
         self.bests: list[FusionState | None] = [None] * self.n
-        self.status_msg = SearchStatus(robots=self.n)
-        self.status_msg.header.frame_id = 'map'
-        self._status_bytes = Template(self.status_msg, STATUS_FIELDS)
-        self._status_lost: list[int] = []
         self._marker_msg: MarkerArray | None = None
 
+        self._advertise()
+        self._connect_robots()
+        # Every template made now, not in step 0 (some 40 ms for 30 robots: a realtime run's
+        # first ticks would be late).
+        self.msgs = StepMessages(s, self.n)
+        self._listen()
+        self._publish_static(faults)
+        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.t_start = time.monotonic()
+        self.graph_timer = self.create_timer(0.05, self._wait_for_graph, clock=self.wall)
+        self.step_timer = None
+        self.ready_since: float | None = None
+
+    def _advertise(self) -> None:
+        """The world's own topics."""
         self.pub_clock = self.create_publisher(ClockMsg, '/clock', STEP)
         self.pub_map = self.create_publisher(OccupancyGrid, '/map', LATCHED)
         self.pub_manifest = self.create_publisher(String, '/swarm/manifest', LATCHED)
@@ -223,10 +135,9 @@ class WorldNode(Node):
         self.pub_markers = self.create_publisher(MarkerArray, '/swarm/markers', STEP)
         self.pub_truth = self.create_publisher(GroundTruth, '/swarm/ground_truth', STEP)
         self.pub_tf = self.create_publisher(TFMessage, '/tf', STEP)
-        self._tf_bytes: Template | None = None
-        self._tf_ids: tuple[int, ...] = ()
-        self._truth_bytes: Template | None = None
-        self._truth_ids: tuple[int, ...] = ()
+
+    def _connect_robots(self) -> None:
+        """Each robot's topics: what the world gives it and what it answers with."""
         self.pubs: list[dict[str, Any]] = []
         for i in range(self.n):
             ns = robot_ns(i)
@@ -243,13 +154,9 @@ class WorldNode(Node):
                               lambda m, i=i: self._on_fusion(i, m), STEP)
             subscribe_decoded(self, ControllerState, f'{ns}/controller_state',
                               lambda m, i=i: self._on_controller(i, m), STEP)
-        # Every template made now, not in step 0 (some 40 ms for 30 robots: a realtime run's
-        # first ticks would be late).
-        for i in range(self.n):
-            self._robot_msgs(i)
-        everyone = tuple(range(self.n))
-        self._tf_template(everyone)
-        self._truth_template(everyone)
+
+    def _listen(self) -> None:
+        """The robots' beacons (the radio) and the recorder's word that it listens."""
         # Raw: a beacon is read and checked without building the message first (a flood of
         # bad beacons then costs microseconds each); only the ones that pass are decoded.
         self.create_subscription(Beacon, '/swarm/neighbourhood', self._on_raw_beacon,
@@ -257,46 +164,26 @@ class WorldNode(Node):
         self.recorder_ready = False
         self.create_subscription(Empty, READY_TOPIC, self._on_recorder_ready, LATCHED)
 
-        self.pub_map.publish(self._map_msg())
+    def _publish_static(self, faults: Faults) -> None:
+        """/map and /swarm/manifest, once (latched)."""
+        s = self.scenario
+        self.pub_map.publish(map_msg(s.grid))
         self.manifest_text = manifest(
             s.path, s.seed, self.mode, self.n, s.run.max_steps,
             {'beacon_loss': faults.beacon_loss, 'occlusion': faults.occlusion,
              'sensor_dropout': faults.sensor_dropout, 'kill': list(faults.kill),
              'kill_at_step': faults.kill_at_step}, strategy=s.strategy)
         self.pub_manifest.publish(String(data=self.manifest_text))
-        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.t_start = time.monotonic()
-        self.graph_timer = self.create_timer(0.05, self._wait_for_graph, clock=self.wall)
-        self.step_timer = None
-        self.ready_since: float | None = None
 
     # --- start-up: wait until every robot (and the recorder) is there ---------------------------
 
     def missing(self) -> list[str]:
         """What the world still waits for before step 0 (in realtime: only the recorder)."""
-        out = []
-        for i in range(self.n if self.mode == 'lockstep' else 0):
-            ns = robot_ns(i)
-            if (self.count_publishers(f'{ns}/cmd_vel') < 1
-                    or self.count_publishers(f'{ns}/fusion') < 1
-                    or self.count_subscribers(f'{ns}/odom') < 1
-                    or (self.localised and (
-                        self.count_publishers(f'{ns}/localised') < 1
-                        # the robot's fusion and controller take the localiser's pose: a
-                        # step-0 pose sent before they are matched is lost, and the robot
-                        # never answers step 0 (seen now and then with --processes)
-                        or self.count_subscribers(f'{ns}/localised') < 2))):
-                out.append(f'robot_{i}')
+        out = robots_missing(self, self.n if self.mode == 'lockstep' else 0, self.localised)
         if self.wait_recorder:
-            # The recorder must be matched to everything, or the first steps go unrecorded:
-            # it says when it has matched every publisher (recorder_ready), and the world
-            # sees it among the subscribers of its own and the robots' topics.
             mine = [self.pub_clock, self.pub_status, self.pub_markers, self.pub_truth, self.pub_tf,
                     *(p for pubs in self.pubs for p in pubs.values())]
-            theirs = [f'{robot_ns(i)}/{t}' for i in range(self.n)
-                      for t in ('cmd_vel', 'fusion', 'controller_state')]
-            if not self.recorder_ready or any(p.get_subscription_count() < 1 for p in mine) \
-                    or any(self.count_subscribers(t) < 2 for t in theirs):
+            if recorder_missing(self, self.n, mine, self.recorder_ready):
                 out.append('recorder')
         return out
 
@@ -366,28 +253,8 @@ class WorldNode(Node):
         self.world.generations[i] = max(int(self.world.generations[i]), int(msg.generations))
 
     def _on_raw_beacon(self, raw: bytes) -> None:
-        b = parse_beacon(raw)
-        c = self.counters
-        if b is None:
-            c.radio_rejected['malformed'] = c.radio_rejected.get('malformed', 0) + 1
-            return
-        if not 0 <= b.robot_id < self.n:
-            c.beacons_unknown += 1
-            return
-        reason = self.signer.raw_rejection(b)
-        if reason in (None, 'replayed') and self.taken.get(b.robot_id) == (b.step, b.timestamp_ns):
-            # The beacon this radio already took from that sender, again (a resend: the robot
-            # had not seen the world step yet): relayed once, answered once.
-            c.beacons_duplicate += 1
-            return
-        if reason is not None:  # the radio relays genuine beacons only
-            c.radio_rejected[reason] = c.radio_rejected.get(reason, 0) + 1
-            return
-        if self.mode == 'lockstep' and b.step != self.world.step:
-            c.beacons_late += 1
-            return
-        self.taken[b.robot_id] = (b.step, b.timestamp_ns)
-        self._on_beacon(deserialize_message(raw, Beacon))
+        if self.radio.takes(raw, self.world.step if self.mode == 'lockstep' else None):
+            self._on_beacon(deserialize_message(raw, Beacon))
 
     def _on_beacon(self, msg: Beacon) -> None:
         """A beacon that passed :meth:`_on_raw_beacon`'s checks: this step's answer of its
@@ -464,7 +331,7 @@ class WorldNode(Node):
         w, k = self.world, self.world.step
         stamp = time_msg(k * self.dt)
         sec, nanosec = stamp.sec, stamp.nanosec
-        self.pub_clock.publish(self.clock_bytes.fill(sec, nanosec))
+        self.pub_clock.publish(self.msgs.clock_bytes.fill(sec, nanosec))
         obs = w.observe()
         heard, inbox = obs.heard, obs.inbox or []
         # heard is sorted by receiver: robot i's beacons are one slice of it.
@@ -480,7 +347,7 @@ class WorldNode(Node):
         # messages are sent as bytes from their templates, but for the beacons it heard (a
         # message kept and refilled: publishing serialises it there and then).
         for i in live.tolist():
-            m = self._robot_msgs(i)
+            m = self.msgs.robot(i)
             if cut[i] == cut[i + 1]:
                 self.pubs[i]['neighbours'].publish(m.no_neighbours.fill(sec, nanosec, k))
             else:
@@ -497,9 +364,9 @@ class WorldNode(Node):
             self.pubs[i]['odom'].publish(m.odom.fill(
                 sec, nanosec, odometry[i][0], odometry[i][1], qz[i], qw[i], *commands[i]))
         pose = w.truth[live]
-        self.pub_truth.publish(self._truth(live, pose, stamp))
-        self.pub_tf.publish(self._tf(live, pose, obs.odometry[live], stamp))
-        self.pub_status.publish(self._status(stamp))
+        self.pub_truth.publish(self.msgs.truth(live, pose, stamp, w.step))
+        self.pub_tf.publish(self.msgs.tf(live, pose, obs.odometry[live], stamp))
+        self.pub_status.publish(self.msgs.status(w, stamp))
         if self.markers_every and k % self.markers_every == 0:
             self.pub_markers.publish(self._markers(stamp))
         if w.done:
@@ -529,194 +396,18 @@ class WorldNode(Node):
 
     def summary(self) -> dict[str, Any]:
         """The run's outcome (:class:`RunResult`) and what only the graph knows."""
-        c = self.counters
         # A run stopped before step 0 (still waiting for its nodes) has run nothing: say so.
-        waiting = {} if self.started else {'waiting_for': self.missing()}
-        return {
-            **self.world.result().as_dict(), 'mode': self.mode, 'started': self.started,
-            **waiting,
-            'cmd_vel_rejected': c.cmd_rejected, 'beacons_late': c.beacons_late,
-            'beacons_duplicate': c.beacons_duplicate,
-            'beacons_unknown_sender': c.beacons_unknown,
-            'answers_undecodable': self.undecodable,
-            'signing': self.signer.describe(),
-            'beacons_rejected_by_radio': dict(c.radio_rejected),
-            'wall_time_s': round(time.monotonic() - self.t_start, 3),
-            **({'deadline': {
-                'steps': c.ticks, 'steps_missed': c.steps_missed, 'ticks_late': c.ticks_late,
-                'stale_commands': c.stale_commands,
-                'missed_fraction': round(c.steps_missed / max(1, c.ticks), 4),
-            }} if self.mode == 'realtime' else {}),
-        }
-
-    # --- messages --------------------------------------------------------------------------------
-
-    def _robot_msgs(self, i: int) -> _RobotMsgs:
-        """Robot i's messages, their constant fields set (made once)."""
-        if i not in self._kept:
-            ns = f'robot_{i}'
-            scan = LaserScan(angle_min=-7 * math.pi / 8, angle_max=math.pi,
-                             angle_increment=math.pi / 8, time_increment=0.0,
-                             scan_time=self.dt, range_min=0.0,
-                             range_max=float(self.scenario.robots.sensor_range),
-                             ranges=[0.0] * N_RAYS)
-            scan.header.frame_id = f'{ns}/base_link'
-            odom = Odometry()
-            odom.header.frame_id, odom.child_frame_id = f'{ns}/odom', f'{ns}/base_link'
-            arr = BeaconArray()
-            arr.header.frame_id = 'map'
-            sig = SignalReadings(robot_id=i, sample_period=self.scenario.signals.sample_period)
-            sig.header.frame_id = f'{ns}/base_link'
-            self._kept[i] = _RobotMsgs(Template(scan, SCAN_FIELDS), Template(odom, ODOM_FIELDS),
-                                       arr, Template(arr, NO_BEACONS_FIELDS),
-                                       Template(sig, SIGNALS_FIELDS))
-        return self._kept[i]
-
-    def _tf(self, live: np.ndarray, truth: np.ndarray, odometry: np.ndarray, stamp: Any
-            ) -> bytes | TFMessage:
-        """/tf of one step: each live robot's map -> odom (the drift) and odom -> base_link
-        (its odometry), as bytes from a template made once (again when a robot is lost)."""
-        ids = tuple(live.tolist())
-        if not ids:
-            return TFMessage()
-        if self._tf_bytes is None or self._tf_ids != ids:
-            self._tf_template(ids)
-        assert self._tf_bytes is not None
-        # rows: robot 0's map -> odom, robot 0's odom -> base_link, robot 1's ...
-        poses = np.stack([odom_in_map(truth, odometry), odometry], axis=1).reshape(-1, 3)
-        qz, qw = quaternions_of(poses[:, 2])
-        values: list[Any] = []
-        for (x, y, _), z, w in zip(poses.tolist(), qz, qw, strict=True):
-            values += (stamp.sec, stamp.nanosec, x, y, z, w)
-        return self._tf_bytes.fill(*values)
-
-    def _tf_template(self, ids: tuple[int, ...]) -> None:
-        """The template of /tf with the robots ``ids`` (none: no template)."""
-        msg = TFMessage()
-        for i in ids:
-            ns = f'robot_{i}'
-            frames = (TransformStamped(), TransformStamped())
-            frames[0].header.frame_id, frames[0].child_frame_id = 'map', f'{ns}/odom'
-            frames[1].header.frame_id, frames[1].child_frame_id = f'{ns}/odom', \
-                f'{ns}/base_link'
-            msg.transforms.extend(frames)
-        self._tf_bytes = Template(msg, [(f'transforms.{t}.{path}', code)
-                                        for t in range(2 * len(ids)) for path, code in TF_FIELDS]
-                                  ) if ids else None
-        self._tf_ids = ids
-
-    def _truth_template(self, ids: tuple[int, ...]) -> None:
-        """The template of the ground truth with the robots ``ids`` (none: no template)."""
-        n, truth = len(ids), self.truth_msg
-        truth.robot_id, truth.x, truth.y, truth.yaw = list(ids), [0.0] * n, [0.0] * n, \
-            [0.0] * n
-        self._truth_bytes = Template(truth, truth_fields(n)) if ids else None
-        self._truth_ids = ids
-
-    def _truth(self, live: np.ndarray, pose: np.ndarray, stamp: Any) -> bytes | GroundTruth:
-        """/swarm/ground_truth of one step, as bytes from a template made once (again when a
-        robot is lost)."""
-        ids = tuple(live.tolist())
-        truth = self.truth_msg
-        if not ids:
-            truth.header.stamp, truth.step = stamp, self.world.step
-            truth.robot_id, truth.x, truth.y, truth.yaw = [], [], [], []
-            return truth
-        if self._truth_bytes is None or self._truth_ids != ids:
-            self._truth_template(ids)
-        assert self._truth_bytes is not None
-        return self._truth_bytes.fill(stamp.sec, stamp.nanosec, self.world.step,
-                                      pose[:, 0].tolist(), pose[:, 1].tolist(),
-                                      pose[:, 2].tolist())
-
-    def _status(self, stamp: Any) -> bytes:
-        """The run's status, as bytes from a template (a new one when a robot is lost: the
-        robots lost are a sequence of the layout)."""
-        w = self.world
-        lost = np.flatnonzero(~w.alive).tolist()
-        if lost != self._status_lost:
-            self.status_msg.robots_lost = lost
-            self._status_bytes = Template(self.status_msg, STATUS_FIELDS)
-            self._status_lost = lost
-        return self._status_bytes.fill(
-            stamp.sec, stamp.nanosec, w.step, w.sim_time, bool(w.found), int(w.finder),
-            int(w.contacts.total), int(w.contacts.wall), int(w.contacts.robot),
-            float(w.distance.sum()), bool(w.done))
-
-    def _map_msg(self) -> OccupancyGrid:
-        g = self.scenario.grid
-        m = OccupancyGrid()
-        m.header.frame_id = 'map'
-        m.info.resolution = float(g.resolution)
-        m.info.height, m.info.width = g.shape
-        m.info.origin.position.x, m.info.origin.position.y = g.origin
-        m.info.origin.orientation.w = 1.0
-        m.data = g.values.astype(np.int8).ravel().tolist()
-        return m
+        return run_summary(self.world, self.mode, self.started,
+                           [] if self.started else self.missing(), self.counters,
+                           self.undecodable, self.signer.describe(), self.t_start)
 
     def _markers(self, stamp: Any) -> MarkerArray:
         """The run for a viewer: robots, target, its detection ranges, and each robot's
         expected position and bests. Made once and refilled (a Marker costs tens of
         microseconds to build): the target and its rings do not move."""
         if self._marker_msg is None:
-            self._marker_msg = self._first_markers()
-        out, w = self._marker_msg, self.world
-        robots, exp, best, nbest = out.markers[:self.n], *out.markers[-3:]
-        for i, mk in enumerate(robots):
-            mk.pose.position.x, mk.pose.position.y = float(w.truth[i, 0]), float(w.truth[i, 1])
-            mk.color.r, mk.color.g, mk.color.b = (0.1, 0.4, 0.9) if w.alive[i] else \
-                (0.5, 0.5, 0.5)
-        exp.points = [Point(x=float(e[0]), y=float(e[1])) for e in self.expected
-                      if np.isfinite(e).all()]
-        bests = [f for f in self.bests if f is not None]
-        best.points = [Point(x=f.personal_best.x, y=f.personal_best.y) for f in bests]
-        nbest.points = [Point(x=f.neighbourhood_best.x, y=f.neighbourhood_best.y)
-                        for f in bests]
-        for mk in out.markers:
-            mk.header.stamp = stamp
-        return out
-
-    def _first_markers(self) -> MarkerArray:
-        out = MarkerArray()
-        s = self.scenario
-
-        def marker(ns: str, mid: int, kind: int, colour: tuple[float, float, float, float]
-                   ) -> Marker:
-            mk = Marker(ns=ns, id=mid, type=kind, action=Marker.ADD)
-            mk.header.frame_id = 'map'
-            mk.color = ColorRGBA(r=colour[0], g=colour[1], b=colour[2], a=colour[3])
-            mk.pose.orientation.w = 1.0
-            return mk
-
-        for i in range(self.n):
-            r = float(s.radii[i])
-            mk = marker('robots', i, Marker.CYLINDER, (0.1, 0.4, 0.9, 1.0))
-            mk.pose.position.z = 0.1
-            mk.scale.x = mk.scale.y = 2 * r
-            mk.scale.z = 0.2
-            out.markers.append(mk)
-        tgt = marker('target', 0, Marker.SPHERE, (0.9, 0.1, 0.1, 1.0))
-        tgt.pose.position = Point(x=s.target.position[0], y=s.target.position[1], z=0.3)
-        tgt.scale.x = tgt.scale.y = tgt.scale.z = 0.6
-        out.markers.append(tgt)
-        for mid, (radius, colour) in enumerate(((s.target.capture_radius, (0.9, 0.1, 0.1, 0.8)),
-                                                (s.signals.rf.detection_range,
-                                                 (0.2, 0.7, 0.2, 0.5)),
-                                                (s.signals.call.detection_range,
-                                                 (0.9, 0.6, 0.1, 0.5)))):
-            ring = marker('ranges', mid, Marker.LINE_STRIP, colour)
-            ring.scale.x = 0.1
-            for a in np.linspace(0, 2 * np.pi, 73):
-                ring.points.append(Point(x=s.target.position[0] + radius * math.cos(a),
-                                         y=s.target.position[1] + radius * math.sin(a)))
-            out.markers.append(ring)
-        for ns, colour in (('expected_positions', (0.1, 0.8, 0.9, 0.9)),
-                           ('personal_bests', (0.9, 0.8, 0.1, 0.9)),
-                           ('neighbourhood_bests', (0.9, 0.2, 0.8, 0.9))):
-            mk = marker(ns, 0, Marker.SPHERE_LIST, colour)
-            mk.scale.x = mk.scale.y = mk.scale.z = 0.3
-            out.markers.append(mk)
-        return out
+            self._marker_msg = first_markers(self.scenario, self.n)
+        return refill_markers(self._marker_msg, self.world, self.expected, self.bests, stamp)
 
 
 def main(args: list[str] | None = None) -> int:

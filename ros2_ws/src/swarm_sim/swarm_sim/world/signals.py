@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -30,203 +30,18 @@ from swarm_sim.errors import SimError
 from swarm_sim.world.cell_fields import SignalFields
 from swarm_sim.world.grid_kernels import walls_crossed_kernel
 from swarm_sim.world.maps import OccupancyMap
+from swarm_sim.world.signal_params import (
+    CallParams,
+    GasParams,
+    RfParams,
+    SignalParams,
+    VentilationParams,
+)
 
-__all__ = [
-    'CallParams',
-    'GasParams',
-    'RfParams',
-    'SignalParams',
-    'SignalSample',
-    'VentilationParams',
-    'emissions',
-    'gas_expected',
-    'plume_expected',
-    'readings_kernel',
-    'rf_expected',
-    'roadway_inputs',
-    'sample_readings',
-    'sample_signals',
-    'signal_constants',
-    'sound_expected',
-    'walls_crossed',
-    'world_readings',
-]
-
-
-def _positive(where: str, **values: float) -> None:
-    for name, value in values.items():
-        if not (math.isfinite(value) and value > 0):
-            msg = f'{where}.{name} must be positive, got {value}'
-            raise SimError(msg)
-
-
-@dataclass(frozen=True)
-class GasParams:
-    """The gas: a Gaussian plume on the ground (Eq. 12, ``model: plume``), or carried by the
-    ventilation along the roadways (``model: roadway``, needs ``signals.ventilation``).
-
-    Plume: w(x) = width0 + width_rate x and h(x) = height0 + height_rate x (m) at downwind
-    distance x; sigma_y = w / sqrt(2 pi), sigma_z = h / sqrt(2 pi); zero upwind (x <= 0).
-    The defaults put the 0.0016 kg/m^3 threshold at 200 m downwind on the centre line (3.1.4)
-    and make the six measuring points of section 5.2 fall one in each of Areas 1-6.
-    Roadway: the steady advection-diffusion of ``release_rate`` in the ventilation's flow, with
-    the turbulent ``diffusivity`` (m^2/s). ``model`` defaults to ``roadway`` when the scenario
-    declares a ventilation, else ``plume``.
-    """
-
-    model: str | None = None  # 'plume' or 'roadway' (None: by the ventilation, see above)
-    release_rate: float = 3.3936  # Q (kg/s)
-    diffusivity: float = 1.0  # D of the roadway model (m^2/s)
-    width0: float = 1.0  # (m)
-    width_rate: float = 0.5  # (m/m)
-    height0: float = 1.0  # (m)
-    height_rate: float = 0.1  # (m/m)
-    centre_offset: float = 0.0  # y_0: crosswind offset of the plume centre line (m)
-    threshold: float = 0.0016  # detection threshold (kg/m^3), section 3.1.4
-    noise_ratio: float = 0.05  # std of the multiplicative sensor noise (-)
-
-    def __post_init__(self) -> None:
-        if self.model not in (None, 'plume', 'roadway'):
-            msg = f"signals.gas.model must be 'plume' or 'roadway', got {self.model!r}"
-            raise SimError(msg)
-        _positive('signals.gas', release_rate=self.release_rate, width0=self.width0,
-                  height0=self.height0, threshold=self.threshold, diffusivity=self.diffusivity)
-        if self.width_rate < 0 or self.height_rate < 0 or self.noise_ratio < 0:
-            msg = 'signals.gas: width_rate, height_rate and noise_ratio must be >= 0'
-            raise SimError(msg)
-
-
-@dataclass(frozen=True)
-class RfParams:
-    """Log-distance path loss with log-normal shadowing (Eq. 11) of the miner's RFID tag.
-
-    The defaults (alpha = 2, P(d0) = -56.94 dBm at 1 m) put the -90 dBm threshold at 45 m.
-    """
-
-    power_d0: float = -56.9357  # P(d0) (dBm)
-    d0: float = 1.0  # reference distance (m)
-    loss_rate: float = 2.0  # alpha, path-loss exponent (-)
-    shadowing_std: float = 2.0  # std of eta (dB)
-    threshold: float = -90.0  # detection threshold (dBm), section 3.1.4
-    sensitivity: float = -100.0  # below this the receiver decodes no packet: reading -inf (dBm)
-    intensity: float = 1.0 / 7.5  # lambda_RF: the tag bursts every 7.5 s on average (1/s)
-    wall_loss: float = 0.0  # attenuation per wall crossed (dB); 0: walls ignored (default)
-
-    def __post_init__(self) -> None:
-        _positive('signals.rf', d0=self.d0, loss_rate=self.loss_rate, intensity=self.intensity)
-        if self.shadowing_std < 0 or self.wall_loss < 0:
-            msg = 'signals.rf: shadowing_std and wall_loss must be >= 0'
-            raise SimError(msg)
-
-    @property
-    def detection_range(self) -> float:
-        """Distance at which the expected RSSI equals the threshold (m)."""
-        return self.range_at(0.0)
-
-    def range_at(self, margin: float) -> float:
-        """Distance at which the expected RSSI is ``margin`` dB above the threshold (m)."""
-        exponent = (self.power_d0 - self.threshold - margin) / (10.0 * self.loss_rate)
-        return float(self.d0 * 10.0**exponent)
-
-
-@dataclass(frozen=True)
-class CallParams:
-    """Acoustic energy of a call for help (Eq. 10): y = g s / d^alpha + eps.
-
-    ``source_energy`` is g s (sensor units times m^alpha). The defaults put the threshold at
-    30 m (section 3.2); lambda_C = 0.00548 /s gives the entropy 0.0156 of Table 3
-    (docs/paper-notes.md).
-    ``model: open``: d is the straight-line distance, times ``wall_factor`` per wall crossed.
-    ``model: roadway``: d is the distance along the roadways wherever that is at most
-    ``detour_limit`` longer than the straight line; elsewhere the open model with its walls.
-    ``model`` defaults to ``roadway`` when the scenario declares a ventilation, else ``open``.
-    """
-
-    model: str | None = None  # 'open' or 'roadway' (None: by the ventilation, see above)
-
-    source_energy: float = 0.9  # g s (sensor units m^alpha)
-    decay: float = 2.0  # alpha, energy decay factor (about 2)
-    noise_std: float = 5e-5  # std of the additive noise eps (sensor units)
-    threshold: float = 1e-3  # detection threshold (sensor units)
-    intensity: float = 0.00548  # lambda_C (1/s), inside the (0.001, 0.01) of section 5.1
-    min_distance: float = 0.1  # distances below this count as this (m): no singularity
-    wall_factor: float = 1.0  # energy multiplied by this per wall crossed; 1: walls ignored
-    detour_limit: float = 60.0  # longest detour along the roadways a call is heard by (m)
-
-    def __post_init__(self) -> None:
-        if self.model not in (None, 'open', 'roadway'):
-            msg = f"signals.call.model must be 'open' or 'roadway', got {self.model!r}"
-            raise SimError(msg)
-        if not (math.isfinite(self.detour_limit) and self.detour_limit >= 0):
-            msg = f'signals.call.detour_limit must be >= 0, got {self.detour_limit}'
-            raise SimError(msg)
-        _positive('signals.call', source_energy=self.source_energy, decay=self.decay,
-                  threshold=self.threshold, intensity=self.intensity,
-                  min_distance=self.min_distance, wall_factor=self.wall_factor)
-        if self.noise_std < 0 or self.wall_factor > 1:
-            msg = 'signals.call: noise_std must be >= 0 and wall_factor in (0, 1]'
-            raise SimError(msg)
-
-    @property
-    def detection_range(self) -> float:
-        """Distance at which the expected energy equals the threshold (m)."""
-        return float(math.pow(self.source_energy / self.threshold, 1.0 / self.decay))
-
-
-@dataclass(frozen=True)
-class VentilationParams:
-    """The mine's ventilation: where the air comes in and goes out, and how fast it moves.
-
-    ``intakes`` and ``returns`` are map edges (``west``, ``east``, ``south``, ``north``: the
-    free cells on that border) or points [x, y] (the free cell there).
-    """
-
-    intakes: tuple[str | tuple[float, float], ...] = ('west',)
-    returns: tuple[str | tuple[float, float], ...] = ('east',)
-    air_speed: float = 1.0  # mean air speed in the ventilated roadways (m/s), typical 0.5-2
-    height: float = 3.0  # roadway height: the depth of the 2-D flow (m)
-
-    def __post_init__(self) -> None:
-        _positive('signals.ventilation', air_speed=self.air_speed, height=self.height)
-        if not self.intakes or not self.returns:
-            msg = 'signals.ventilation: needs at least one intake and one return'
-            raise SimError(msg)
-
-
-@dataclass(frozen=True)
-class SignalParams:
-    """Where the miner is and how the signals spread.
-
-    ``wind_direction`` is the direction the wind blows towards (rad, map frame): the gas
-    plume's x axis (downwind) of Eq. 12. ``ventilation`` drives the roadway gas model.
-    """
-
-    target: tuple[float, float] = (0.0, 0.0)
-    wind_direction: float = 0.0
-    sample_period: float = 0.4  # (s), section 3.2.2
-    gas: GasParams = field(default_factory=GasParams)
-    rf: RfParams = field(default_factory=RfParams)
-    call: CallParams = field(default_factory=CallParams)
-    ventilation: VentilationParams | None = None
-
-    def __post_init__(self) -> None:
-        _positive('signals', sample_period=self.sample_period)
-        vent = self.ventilation is not None
-        if self.gas.model is None:
-            object.__setattr__(self, 'gas', replace(self.gas,
-                                                    model='roadway' if vent else 'plume'))
-        if self.call.model is None:
-            object.__setattr__(self, 'call', replace(self.call,
-                                                     model='roadway' if vent else 'open'))
-        if self.gas.model == 'roadway' and not vent:
-            msg = 'signals.gas.model: roadway needs a signals.ventilation (intakes, returns)'
-            raise SimError(msg)
-
-    @property
-    def counts_walls(self) -> bool:
-        """Whether a reading depends on the walls between the robot and the source (the RF's
-        wall loss or the call's wall factor)."""
-        return self.rf.wall_loss > 0 or self.call.wall_factor < 1
+__all__ = ['CallParams', 'GasParams', 'RfParams', 'SignalParams', 'SignalSample',
+           'VentilationParams', 'emissions', 'gas_expected', 'plume_expected', 'readings_kernel',
+           'rf_expected', 'roadway_inputs', 'sample_readings', 'sample_signals',
+           'signal_constants', 'sound_expected', 'walls_crossed', 'world_readings']
 
 
 def gas_expected(points: NDArray[np.float64], p: SignalParams,
@@ -239,16 +54,13 @@ def gas_expected(points: NDArray[np.float64], p: SignalParams,
         return fields.gas_at(points)
     return plume_expected(points, p)
 
-
 # Eq. 12 on the ground plane (z = 0), in the plume frame: x downwind, y crosswind.
 def plume_expected(points: NDArray[np.float64], p: SignalParams) -> NDArray[np.float64]:
     """Noise-free plume concentration (kg/m^3) at points (N, 2); 0 upwind of the source."""
     return _plume_kernel(_points(points), *_plume_params(p))
 
-
 def _points(points: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
-
 
 @functools.lru_cache(maxsize=64)
 def _plume_params(p: SignalParams) -> tuple[float, ...]:
@@ -256,7 +68,6 @@ def _plume_params(p: SignalParams) -> tuple[float, ...]:
     return (float(p.target[0]), float(p.target[1]), math.cos(p.wind_direction),
             math.sin(p.wind_direction), g.release_rate, g.width0, g.width_rate, g.height0,
             g.height_rate, g.centre_offset)
-
 
 @njit(cache=True, error_model='numpy')
 def _plume_kernel(points: NDArray[np.float64], tx: float, ty: float, c: float, s: float,
@@ -286,12 +97,10 @@ def _plume_kernel(points: NDArray[np.float64], tx: float, ty: float, c: float, s
         out[i] = factor[i] * exponent[i] if downwind[i] > 0.0 else 0.0
     return out
 
-
 @njit(cache=True)
 def maximum_one(a: float, b: float) -> float:
     """np.maximum of two numbers: ``a`` when a >= b or a is NaN, else ``b``."""
     return a if a >= b or math.isnan(a) else b
-
 
 # Eq. 11 without the shadowing term: P(d) = P(d0) - 10 alpha lg(d / d0).
 def rf_expected(points: NDArray[np.float64], p: SignalParams,
@@ -300,16 +109,13 @@ def rf_expected(points: NDArray[np.float64], p: SignalParams,
     return _rf_kernel(_points(points), float(p.target[0]), float(p.target[1]), p.rf.power_d0,
                       p.rf.loss_rate, p.rf.d0, _walls(walls), p.rf.wall_loss)
 
-
 def _walls(walls: NDArray[np.float64] | None) -> NDArray[np.float64]:
     """Walls crossed as the kernels take them: (N,) float64, or (0,) for none given."""
     if walls is None:
         return _NO_WALLS
     return np.ascontiguousarray(walls, dtype=np.float64).reshape(-1)
 
-
 _NO_WALLS = np.zeros(0)
-
 
 @njit(cache=True, error_model='numpy')
 def _rf_kernel(points: NDArray[np.float64], tx: float, ty: float, power_d0: float,
@@ -331,7 +137,6 @@ def _rf_kernel(points: NDArray[np.float64], tx: float, ty: float, power_d0: floa
             out[i] = out[i] - wall_loss * walls[i]
     return out
 
-
 # Eq. 10 without the noise term: y = g s / d^alpha.
 def sound_expected(points: NDArray[np.float64], p: SignalParams,
                    walls: NDArray[np.float64] | None = None,
@@ -347,7 +152,6 @@ def sound_expected(points: NDArray[np.float64], p: SignalParams,
                          p.call.decay, p.call.min_distance, _walls(walls), p.call.wall_factor,
                          _road(pts, p, fields), p.call.detour_limit)
 
-
 def _road(points: NDArray[np.float64], p: SignalParams, fields: SignalFields | None
           ) -> NDArray[np.float64]:
     """The roadway distances the roadway call model needs (N,), else (0,)."""
@@ -357,7 +161,6 @@ def _road(points: NDArray[np.float64], p: SignalParams, fields: SignalFields | N
         msg = "the roadway call model needs the scenario's solved fields"
         raise SimError(msg)
     return np.ascontiguousarray(fields.distance_at(points), dtype=np.float64)
-
 
 @njit(cache=True, error_model='numpy')
 def _sound_kernel(points: NDArray[np.float64], tx: float, ty: float, source_energy: float,
@@ -384,7 +187,6 @@ def _sound_kernel(points: NDArray[np.float64], tx: float, ty: float, source_ener
         out[i] = energy
     return out
 
-
 def emissions(seed: int, period: int | NDArray[np.int64], p: SignalParams
               ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     """Whether the source emitted an RF burst and a call in sampling period(s) ``period``.
@@ -397,19 +199,18 @@ def emissions(seed: int, period: int | NDArray[np.int64], p: SignalParams
                                  *_emission_odds(p))
     return rf.reshape(periods.shape), call.reshape(periods.shape)
 
-
 @functools.lru_cache(maxsize=64)
 def _emission_odds(p: SignalParams) -> tuple[float, float]:
     """The probability of a burst and of a call in one sampling period."""
     t = p.sample_period
     return -math.expm1(-p.rf.intensity * t), -math.expm1(-p.call.intensity * t)
 
-
 _SOURCE_KEY = np.uint64(SOURCE)
+
 _RF_EMISSION, _CALL_EMISSION = np.uint64(Stream.RF_EMISSION), np.uint64(Stream.CALL_EMISSION)
+
 _SIGNAL_NOISE = np.array([Stream.GAS_NOISE, Stream.RF_SHADOWING, Stream.SOUND_NOISE],
                          dtype=np.uint64)
-
 
 @njit(cache=True)
 def _emissions_kernel(seed: NDArray[np.uint64], periods: NDArray[np.uint64], rf_odds: float,
@@ -426,7 +227,6 @@ def _emissions_kernel(seed: NDArray[np.uint64], periods: NDArray[np.uint64], rf_
                           np.uint64(0)) < call_odds
     return rf, call
 
-
 def walls_crossed(grid: OccupancyMap, points: NDArray[np.float64],
                   target: tuple[float, float] | NDArray[np.float64]) -> NDArray[np.float64]:
     """Number of walls (runs of blocked cells) on the segment from each point (N, 2) to the
@@ -441,7 +241,6 @@ def walls_crossed(grid: OccupancyMap, points: NDArray[np.float64],
                                                start.shape))
     return walls_crossed_kernel(*grid.kernel_args, start, end).astype(np.float64)
 
-
 @dataclass(frozen=True)
 class SignalSample:
     """Raw readings of one sampling period, (N,) each; see swarm_msgs/SignalReadings."""
@@ -449,7 +248,6 @@ class SignalSample:
     gas: NDArray[np.float64]  # (kg/m^3)
     rf_rssi: NDArray[np.float64]  # (dBm), -inf when no burst was decoded
     sound: NDArray[np.float64]  # (sensor units)
-
 
 def sample_signals(points: NDArray[np.float64], robots: NDArray[np.int64],
                    period: int | NDArray[np.int64], seed: int | NDArray[np.int64],
@@ -463,7 +261,6 @@ def sample_signals(points: NDArray[np.float64], robots: NDArray[np.int64],
     """
     readings = sample_readings(points, robots, period, seed, p, walls, fields)
     return SignalSample(readings[:, 0].copy(), readings[:, 1].copy(), readings[:, 2].copy())
-
 
 def sample_readings(points: NDArray[np.float64], robots: NDArray[np.int64],
                     period: int | NDArray[np.int64], seed: int | NDArray[np.int64],
@@ -483,7 +280,6 @@ def sample_readings(points: NDArray[np.float64], robots: NDArray[np.int64],
         periods.view(np.uint64), signal_constants(p), gas_road, _walls(walls), road,
         parallel_for(n))
 
-
 def roadway_inputs(points: NDArray[np.float64], p: SignalParams, fields: SignalFields | None
                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """What the roadway models take from the scenario's solved fields at ``points`` (N, 2):
@@ -497,7 +293,6 @@ def roadway_inputs(points: NDArray[np.float64], p: SignalParams, fields: SignalF
         gas_road = np.ascontiguousarray(fields.gas_at(points), dtype=np.float64)
     return gas_road, _road(points, p, fields)
 
-
 @functools.lru_cache(maxsize=64)
 def signal_constants(p: SignalParams) -> tuple[Any, ...]:
     """The scenario's signal parameters as :func:`readings_kernel` takes them: the noise
@@ -506,7 +301,6 @@ def signal_constants(p: SignalParams) -> tuple[Any, ...]:
             p.rf.power_d0, p.rf.loss_rate, p.rf.d0, p.rf.wall_loss, p.rf.shadowing_std,
             p.rf.sensitivity, p.call.source_energy, p.call.decay, p.call.min_distance,
             p.call.wall_factor, p.call.detour_limit, p.call.noise_std)
-
 
 @njit(cache=True)
 def readings_kernel(points: NDArray[np.float64], seed: NDArray[np.uint64],  # type: ignore[no-untyped-def]
@@ -524,7 +318,6 @@ def readings_kernel(points: NDArray[np.float64], seed: NDArray[np.uint64],  # ty
                           gas_road, plume, noise_ratio, power_d0, loss_rate, d0, walls,
                           wall_loss, shadowing_std, sensitivity, source_energy, decay,
                           min_distance, wall_factor, road, detour_limit, noise_std, parallel)
-
 
 @njit(cache=True)
 def world_readings(grid, signals, truth, seed, robots, period, step,  # type: ignore[no-untyped-def]
@@ -553,7 +346,6 @@ def world_readings(grid, signals, truth, seed, robots, period, step,  # type: ig
             ok[i] = unit_of(key_of(seed[i % len(seed)], robots[i], step, stream),
                             np.uint64(0)) >= dropout
     return readings, ok
-
 
 @njit(cache=True, error_model='numpy')
 def _sample_kernel(points: NDArray[np.float64], seed: NDArray[np.uint64],

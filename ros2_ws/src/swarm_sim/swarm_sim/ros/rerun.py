@@ -1,9 +1,9 @@
-"""Bags back into a graph: ``swarm play`` (republish a recorded run) and ``swarm rerun`` (feed a
-fresh fusion or controller node one robot's recorded inputs and compare its outputs).
+"""``swarm rerun``: feed a fresh fusion or controller node one robot's recorded inputs and
+compare its outputs with the recorded ones, message by message.
 
-rosbag2 and its ``ros2 bag play`` are not on the package registry; these do what a user of a
-run's bag needs of them, with rclpy and rosbags. Both publish the recorded bytes as they are
-(serialized publishing): nothing is decoded and encoded again on the way.
+The inputs are published as the recorded bytes (serialized publishing), step by step in
+lockstep order, in a private ROS domain; rosbag2 is not on the package registry, the bag is
+read with rosbags.
 """
 
 from __future__ import annotations
@@ -11,8 +11,6 @@ from __future__ import annotations
 import math
 import os
 import random
-import re
-import signal
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -21,238 +19,10 @@ from typing import Any
 
 from swarm_sim.errors import SimError
 from swarm_sim.progress import progress
-from swarm_sim.topics import LATCHED_TOPICS
+from swarm_sim.ros.bags import open_bag
 
-__all__ = ['PlayOptions', 'PlayResult', 'play']
+__all__ = ['RERUN_INPUTS', 'RERUN_OUTPUTS', 'RerunResult', 'node_parameters_of', 'rerun']
 
-
-@dataclass(frozen=True)
-class PlayOptions:
-    """What ``swarm play`` was asked for."""
-
-    rate: float = 1.0  # sim seconds per wall second
-    start: float = 0.0  # skip what was recorded before this sim time (s); latched data kept
-    topics: str | None = None  # a regular expression; only matching topics are played
-    loop: bool = False
-    delay: float = 1.0  # wall seconds between advertising and the first message (discovery)
-    wait_for: tuple[str, ...] = ()  # topics that must have a subscriber before the first message
-    wait_timeout: float = 60.0
-    quiet: bool = False
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.rate) and self.rate > 0):
-            msg = f'--rate must be a positive number, got {self.rate}'
-            raise SimError(msg)
-        if not (math.isfinite(self.start) and self.start >= 0):
-            msg = f'--start must be a non-negative number of seconds, got {self.start}'
-            raise SimError(msg)
-        if not (math.isfinite(self.delay) and self.delay >= 0):
-            msg = f'--delay must be a non-negative number of seconds, got {self.delay}'
-            raise SimError(msg)
-        if self.topics is not None:
-            try:
-                re.compile(self.topics)
-            except re.error as err:
-                msg = f'--topics: not a regular expression: {self.topics!r} ({err})'
-                raise SimError(msg) from None
-
-
-@dataclass
-class PlayResult:
-    """What a play published."""
-
-    published: dict[str, int] = field(default_factory=dict)
-    passes: int = 0  # complete passes through the bag
-    interrupted: bool = False
-    sim_span_s: float = 0.0
-
-
-def open_bag(path: Path) -> Any:
-    """A rosbags reader of the rosbag2 directory ``path`` (opened), or one clear error."""
-    from rosbags.rosbag2 import Reader
-
-    if not (path / 'metadata.yaml').exists():
-        msg = f'{path}: not a rosbag2 directory (no metadata.yaml)'
-        raise SimError(msg)
-    reader = Reader(path)
-    try:
-        reader.open()
-    except Exception as err:  # rosbags raises its own errors for damaged bags
-        msg = f'{path}: cannot read the bag: {err}'
-        raise SimError(msg) from None
-    return reader
-
-
-def _qos_of(connection: Any) -> Any:
-    """The profile a topic is republished with: latched (transient local) for the run's
-    static data or what the bag says was offered transient local, else the per-step profile
-    (reliable, keep all)."""
-    from swarm_fusion.ros.qos import LATCHED, STEP
-
-    if connection.topic in LATCHED_TOPICS:
-        return LATCHED
-    offered = getattr(getattr(connection, 'ext', None), 'offered_qos_profiles', '') or ''
-    return LATCHED if 'transient_local' in str(offered).lower() else STEP
-
-
-def _sim_times(reader: Any, connections: list[Any]) -> Iterator[tuple[Any, int, bytes, float]]:
-    """Every message of ``connections`` in the bag's order with the sim time it belongs to:
-    the last /clock at or before it (the world publishes /clock first in each step), or its
-    log time from the first message on in a bag without /clock."""
-    from rosbags.typesys import Stores, get_typestore
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    has_clock = any(c.topic == '/clock' for c in reader.connections)
-    wanted = {c.id for c in connections}
-    clock_conns = [c for c in reader.connections if c.topic == '/clock']
-    conns = list({c.id: c for c in [*connections, *clock_conns]}.values())
-    sim = 0.0
-    first_log: int | None = None
-    for conn, log_time, raw in reader.messages(connections=conns):
-        if first_log is None:
-            first_log = log_time
-        if conn.topic == '/clock':
-            stamp = store.deserialize_cdr(raw, 'rosgraph_msgs/msg/Clock').clock
-            sim = stamp.sec + stamp.nanosec * 1e-9
-        elif not has_clock:
-            sim = (log_time - first_log) * 1e-9
-        if conn.id in wanted:
-            yield conn, log_time, raw, sim
-
-
-def play(bag: Path, opts: PlayOptions, on_start: Callable[[], None] | None = None
-         ) -> PlayResult:
-    """Republish ``bag`` into the ROS domain of the environment, paced by its sim time at
-    ``opts.rate``, with its /clock (made from the log time for a bag that has none), topic
-    names, types and QoS. Ctrl-C or SIGTERM stops it cleanly (``interrupted``)."""
-    import rclpy
-    from rclpy.duration import Duration
-    from rosgraph_msgs.msg import Clock
-    from swarm_fusion.ros.qos import STEP
-
-    from swarm_sim.topics import message_class
-
-    reader = open_bag(bag)
-    try:
-        pattern = re.compile(opts.topics) if opts.topics is not None else None
-        chosen = [c for c in reader.connections
-                  if pattern is None or pattern.search(c.topic) or c.topic == '/clock']
-        if pattern is not None and not any(pattern.search(c.topic) for c in chosen):
-            msg = f'--topics {opts.topics!r} matches no topic of {bag}'
-            raise SimError(msg)
-        has_clock = any(c.topic == '/clock' for c in reader.connections)
-        total = sum(c.msgcount for c in chosen)
-        os.environ.setdefault('ROS_DOMAIN_ID', '0')
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']),
-                   signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-        result = PlayResult()
-        stop = {'flag': False}
-
-        def on_signal(signum: int, frame: Any) -> None:
-            stop['flag'] = True
-
-        old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-        node = rclpy.create_node(f'swarm_play_{random.SystemRandom().randint(0, 99999)}',
-                                 context=context)
-        try:
-            pubs: dict[int, Any] = {}
-            by_topic: dict[str, Any] = {}
-            for c in chosen:
-                if c.topic not in by_topic:
-                    try:
-                        kind = message_class(c.msgtype)
-                    except (ImportError, AttributeError, ValueError):
-                        msg = (f'{bag}: type {c.msgtype} of {c.topic} is not available here '
-                               '(source the workspace of the run: scripts/env)')
-                        raise SimError(msg) from None
-                    by_topic[c.topic] = node.create_publisher(kind, c.topic, _qos_of(c))
-                pubs[c.id] = by_topic[c.topic]
-            clock_pub = by_topic.get('/clock') or node.create_publisher(Clock, '/clock', STEP)
-            if on_start is not None:
-                on_start()
-            _wait(opts.delay, stop)
-            _wait_for_subscribers(by_topic, opts, stop)
-            with progress(total=total * (1 if not opts.loop else 0) or None, desc='play',
-                          unit='msg', disable=opts.quiet) as bar:
-                while not stop['flag']:
-                    _one_pass(reader, chosen, pubs, clock_pub, has_clock, opts, stop, result,
-                              bar)
-                    result.passes += not stop['flag']
-                    if not opts.loop:
-                        break
-            for pub in by_topic.values():  # the last messages reach every reader
-                pub.wait_for_all_acked(Duration(seconds=2.0))
-            result.interrupted = stop['flag']
-        finally:
-            node.destroy_node()
-            rclpy.try_shutdown(context=context)
-            for sig, handler in old.items():
-                signal.signal(sig, handler)
-    finally:
-        reader.close()
-    return result
-
-
-def _wait_for_subscribers(by_topic: dict[str, Any], opts: PlayOptions,
-                          stop: dict[str, bool]) -> None:
-    """Block until every topic of ``opts.wait_for`` has a matched subscriber (discovery on a
-    busy machine can take seconds; a volatile reader matched late misses what came before)."""
-    missing = [t for t in opts.wait_for if t not in by_topic]
-    if missing:
-        msg = f'--wait-for: {", ".join(missing)} is not a played topic'
-        raise SimError(msg)
-    end = time.monotonic() + opts.wait_timeout
-    while not stop['flag']:
-        waiting = [t for t in opts.wait_for if by_topic[t].get_subscription_count() < 1]
-        if not waiting:
-            return
-        if time.monotonic() > end:
-            msg = (f'--wait-for: no subscriber of {", ".join(waiting)} after '
-                   f'{opts.wait_timeout:g} s')
-            raise SimError(msg)
-        time.sleep(0.05)
-
-
-def _wait(seconds: float, stop: dict[str, bool]) -> None:
-    end = time.monotonic() + seconds
-    while not stop['flag'] and (left := end - time.monotonic()) > 0:
-        time.sleep(min(left, 0.05))
-
-
-def _one_pass(reader: Any, chosen: list[Any], pubs: dict[int, Any], clock_pub: Any,
-              has_clock: bool, opts: PlayOptions, stop: dict[str, bool], result: PlayResult,
-              bar: Any) -> None:
-    from rosgraph_msgs.msg import Clock
-    from swarm_fusion.ros.node_tools import time_msg
-
-    t0_wall: float | None = None
-    sim0 = opts.start
-    last_sim = -math.inf
-    for conn, _, raw, sim in _sim_times(reader, chosen):
-        if stop['flag']:
-            return
-        if sim < opts.start and conn.topic not in LATCHED_TOPICS:
-            continue
-        if t0_wall is None:
-            t0_wall = time.monotonic()
-            sim0 = max(opts.start, sim)
-        if sim > last_sim:
-            # Pace by sim time: this message's time comes (sim - sim0) / rate after the start.
-            _wait(t0_wall + (sim - sim0) / opts.rate - time.monotonic(), stop)
-            if stop['flag']:
-                return
-            if not has_clock:
-                clock_pub.publish(Clock(clock=time_msg(sim)))
-                result.published['/clock'] = result.published.get('/clock', 0) + 1
-            last_sim = sim
-        pubs[conn.id].publish(raw)
-        result.published[conn.topic] = result.published.get(conn.topic, 0) + 1
-        result.sim_span_s = max(result.sim_span_s, sim - sim0)
-        bar.update(1)
-
-
-# --- swarm rerun ----------------------------------------------------------------------------
 
 #: What a node of each kind takes (robot-namespace topics; odom last: the step's trigger) and
 #: what it answers with. The fusion's beacons go on /swarm/neighbourhood (its own only).
@@ -409,15 +179,58 @@ def rerun(bag: Path, node: str, robot: int, params_file: Path | None = None,
     step by step in lockstep order, in a private ROS domain; compare what it publishes with
     what was recorded, message by message."""
     import rclpy
-    from rclpy.parameter import Parameter
-    from swarm_fusion.ros.qos import LATCHED, STEP
-
-    from swarm_sim.topics import ROBOT_TOPICS, message_class
+    from swarm_fusion.ros.node_tools import make_executor
 
     if node not in RERUN_INPUTS:
         msg = f"--node must be 'fusion' or 'controller', got {node!r}"
         raise SimError(msg)
     params = node_parameters_of(bag, node, robot, params_file)
+    _check_rerunnable(params, node, robot)
+    dt = float(params.get('dt', 0.1))
+    by_step, recorded, grid = _recorded(bag, node, robot, dt)
+    wanted = max((k for _, _, k in _stepped(recorded)), default=-1)
+    if not recorded:
+        msg = f'{bag}: robot {robot} recorded no {node} output to compare with'
+        raise SimError(msg)
+    kind = _node_class(node)
+
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    domain = random.SystemRandom().randint(101, 200)  # private: nothing else of a run hears it
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain,
+               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    ns = f'robot_{robot}'
+    made: Any = None
+    feeder: Any = None
+    result = RerunResult()
+    try:
+        made = _node_under_test(kind, context, ns, node, params)
+        feeder = rclpy.create_node('swarm_rerun', namespace=ns, context=context)
+        pubs, got = _connect_feeder(feeder, node, ns, grid)
+        executor = make_executor(context)
+        executor.add_node(made)
+        executor.add_node(feeder)
+        _spin_until(executor, lambda: all(p.get_subscription_count() > 0
+                                          for t, p in pubs.items()
+                                          if t in _used_inputs(made, node))
+                    and all(s.get_publisher_count() > 0 for s in feeder.subscriptions),
+                    answer_timeout, 'the node under test did not connect')
+        steps = sorted(k for k in by_step if k <= wanted)
+        _feed(executor, steps, by_step, pubs, got, _answers_expected(recorded),
+              answer_timeout, quiet)
+        result.steps = len(steps)
+        _compare(recorded, got, result)
+    finally:
+        for n in (made, feeder):
+            if n is not None:
+                n.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return result
+
+
+def _check_rerunnable(params: dict[str, Any], node: str, robot: int) -> None:
+    """Raise SimError unless a node that ran with ``params`` can be rerun from the bag: on the
+    odometry, fed by the world's radio, in lockstep."""
     if params.get('odom_topic', 'odom') != 'odom':
         msg = (f"robot {robot}'s {node} drives on its localiser's pose "
                f"({params['odom_topic']}), which the bag does not hold: rerun it with the "
@@ -430,82 +243,78 @@ def rerun(bag: Path, node: str, robot: int, params_file: Path | None = None,
     if not bool(params.get('lockstep', True)):
         msg = 'a realtime run cannot be rerun step by step (its nodes took the latest inputs)'
         raise SimError(msg)
-    dt = float(params.get('dt', 0.1))
-    by_step, recorded, grid = _recorded(bag, node, robot, dt)
-    wanted = max((k for _, _, k in _stepped(recorded)), default=-1)
-    if not recorded:
-        msg = f'{bag}: robot {robot} recorded no {node} output to compare with'
-        raise SimError(msg)
 
+
+def _node_class(node: str) -> Any:
+    """The class of the node ``node`` ('fusion' or 'controller')."""
     if node == 'fusion':
         from swarm_fusion.ros.fusion_node import FusionNode as Made
     else:
         from swarm_pso_apf.ros.controller_node import ControllerNode as Made  # type: ignore[assignment]
+    return Made
 
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    domain = random.SystemRandom().randint(101, 200)  # private: nothing else of a run hears it
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain,
-               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    ns = f'robot_{robot}'
-    made: Any = None
-    feeder: Any = None
-    result = RerunResult()
+
+def _node_under_test(kind: Any, context: Any, ns: str, node: str, params: dict[str, Any]
+                     ) -> Any:
+    """A fresh node of class ``kind`` in namespace ``ns`` with the parameters ``params``,
+    every one of which it must have (else SimError)."""
+    from rclpy.exceptions import ParameterException
+    from rclpy.parameter import Parameter
+
     try:
-        from rclpy.exceptions import ParameterException
-        try:
-            made = Made(context=context, namespace=ns,
-                        parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
-        except (ValueError, TypeError, ParameterException) as err:
-            msg = f'/{ns}/{node}: bad parameter: {err}'
-            raise SimError(msg) from None
-        unknown = sorted(k for k in params if not made.has_parameter(k))
-        if unknown:
-            msg = f'/{ns}/{node} has no parameter {", ".join(unknown)}'
-            raise SimError(msg)
-        feeder = rclpy.create_node('swarm_rerun', namespace=ns, context=context)
-        kinds = {**ROBOT_TOPICS}
-        pubs = {t: feeder.create_publisher(message_class(kinds[t]), t, STEP)
-                for t in RERUN_INPUTS[node]}
-        if grid is not None and node == 'controller':
-            map_pub = feeder.create_publisher(message_class('nav_msgs/msg/OccupancyGrid'),
-                                              '/map', LATCHED)
-            map_pub.publish(grid)
-        got: dict[str, list[bytes]] = {}
-        for t in RERUN_OUTPUTS[node]:
-            topic = t if t.startswith('/') else f'/{ns}/{t}'
-            kind = 'swarm_msgs/msg/Beacon' if topic == '/swarm/neighbourhood' else kinds[t]
-            feeder.create_subscription(message_class(kind), topic,
-                                       lambda raw, topic=topic: got.setdefault(
-                                           topic, []).append(bytes(raw)), STEP, raw=True)
-        from swarm_fusion.ros.node_tools import make_executor
-        executor = make_executor(context)
-        executor.add_node(made)
-        executor.add_node(feeder)
-        _spin_until(executor, lambda: all(p.get_subscription_count() > 0
-                                          for t, p in pubs.items()
-                                          if t in _used_inputs(made, node))
-                    and all(s.get_publisher_count() > 0 for s in feeder.subscriptions),
-                    answer_timeout, 'the node under test did not connect')
-        expected = _answers_expected(recorded)
-        steps = sorted(k for k in by_step if k <= wanted)
-        with progress(total=len(steps), desc='rerun', unit='step', disable=quiet) as bar:
-            for k in steps:
-                for topic, raw in by_step[k]:
-                    pubs[topic].publish(raw)
-                need = expected.get(k, {})
-                _spin_until(executor, lambda need=need: all(
-                    sum(1 for _ in got.get(t, ())) >= n for t, n in need.items()),
-                    answer_timeout, f'no answer to step {k}')
-                bar.update(1)
-        result.steps = len(steps)
-        _compare(recorded, got, result)
-    finally:
-        for n in (made, feeder):
-            if n is not None:
-                n.destroy_node()
-        rclpy.try_shutdown(context=context)
-    return result
+        made = kind(context=context, namespace=ns,
+                    parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+    except (ValueError, TypeError, ParameterException) as err:
+        msg = f'/{ns}/{node}: bad parameter: {err}'
+        raise SimError(msg) from None
+    unknown = sorted(k for k in params if not made.has_parameter(k))
+    if unknown:
+        made.destroy_node()  # (the caller has no node to destroy yet)
+        msg = f'/{ns}/{node} has no parameter {", ".join(unknown)}'
+        raise SimError(msg)
+    return made
+
+
+def _connect_feeder(feeder: Any, node: str, ns: str, grid: bytes | None
+                    ) -> tuple[dict[str, Any], dict[str, list[bytes]]]:
+    """The feeder's publishers of the inputs of ``node`` (and, for the controller, the
+    recorded /map, latched), and what it receives of the node's outputs, by topic (filled as
+    they come)."""
+    from swarm_fusion.ros.qos import LATCHED, STEP
+
+    from swarm_sim.topics import ROBOT_TOPICS, message_class
+
+    kinds = {**ROBOT_TOPICS}
+    pubs = {t: feeder.create_publisher(message_class(kinds[t]), t, STEP)
+            for t in RERUN_INPUTS[node]}
+    if grid is not None and node == 'controller':
+        map_pub = feeder.create_publisher(message_class('nav_msgs/msg/OccupancyGrid'),
+                                          '/map', LATCHED)
+        map_pub.publish(grid)
+    got: dict[str, list[bytes]] = {}
+    for t in RERUN_OUTPUTS[node]:
+        topic = t if t.startswith('/') else f'/{ns}/{t}'
+        kind = 'swarm_msgs/msg/Beacon' if topic == '/swarm/neighbourhood' else kinds[t]
+        feeder.create_subscription(message_class(kind), topic,
+                                   lambda raw, topic=topic: got.setdefault(
+                                       topic, []).append(bytes(raw)), STEP, raw=True)
+    return pubs, got
+
+
+def _feed(executor: Any, steps: list[int], by_step: dict[int, list[tuple[str, bytes]]],
+          pubs: dict[str, Any], got: dict[str, list[bytes]],
+          expected: dict[int, dict[str, int]], answer_timeout: float, quiet: bool) -> None:
+    """Publish each step's recorded inputs and spin until the node's answers to it (as many as
+    ``expected``) have come."""
+    with progress(total=len(steps), desc='rerun', unit='step', disable=quiet) as bar:
+        for k in steps:
+            for topic, raw in by_step[k]:
+                pubs[topic].publish(raw)
+            need = expected.get(k, {})
+            _spin_until(executor, lambda need=need: all(
+                sum(1 for _ in got.get(t, ())) >= n for t, n in need.items()),
+                answer_timeout, f'no answer to step {k}')
+            bar.update(1)
 
 
 def _used_inputs(node: Any, kind: str) -> set[str]:
