@@ -13,6 +13,7 @@ import ctypes
 import functools
 import platform
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -56,7 +57,7 @@ from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.sim.world import World
 from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
-from swarm_sim.world.outcome import Faults, RunResult
+from swarm_sim.world.outcome import Faults, Observation, RunResult
 from swarm_sim.world.signals import world_readings
 from swarm_sim.world.timing import Phases
 
@@ -103,20 +104,21 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     Returns (heard, sensed, senders, origin, payload, truth, odometry, distance, wall, robot,
     finder): the pairs delivered, whether any robot sensed, the beacons sent, the motion.
     """
-    grid, body = world[0], world[4]
-    air_sender, air_origin, air_best, air_fusion = air[0], air[1], air[2], air[3]
+    grid, rays, radio, motion, body, target, signals = world  # World.kernel_constants
+    air_sender, air_origin, air_best, air_fusion, air_position, air_bound, air_gas = air
     code, normalised, fusion, position, pb, pbf, nb_pos, nb_fusion, nb_id, bound, gas = memory
     # World.observe: the rays (and the pairs of robots they test), the beacons delivered.
-    reach, pairs, ranges = world_rays(grid, world[1], truth, seed_keys, robot_keys, step_key,
+    reach, pairs, ranges = world_rays(grid, rays, truth, seed_keys, robot_keys, step_key,
                                       runs)
     if len(air_sender) == 0:
         heard = np.zeros((0, 2), dtype=np.intp)
     else:
-        heard = world_deliver(grid, world[2], truth, alive, air_sender, air_origin, runs,
+        heard = world_deliver(grid, radio, truth, alive, air_sender, air_origin, runs,
                               seed_keys, robot_keys, step)
     if sampling:
-        readings, arrived = world_readings(grid, world[6], truth, seed_keys, robot_keys,
-                                           period_key, step, roadway[0], roadway[1])
+        road_points, road_values = roadway
+        readings, arrived = world_readings(grid, signals, truth, seed_keys, robot_keys,
+                                           period_key, step, road_points, road_values)
         fresh = alive & arrived
     else:
         readings, fresh = np.zeros((len(truth), 3)), np.zeros(len(truth), dtype=np.bool_)
@@ -137,22 +139,26 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
         sensed = sensed or fresh[i]
     # (The memory's arrays are the engine's own: the new values are written into them.)
     if sensed or lapse:
-        new = sense_kernel(code, normalised, fusion, position, pb, pbf, nb_fusion, readings,
-                           pose, fresh, sensing[0], sensing[1], sensing[2], sensing[3],
-                           sensing[4], sensing[5], sensing[6], sensing[7], sensing[8],
-                           sensing[9], sensing[10], sensing[11])
-        code[:], normalised[:], fusion[:], position[:], pb[:] = new[0], new[1], new[2], new[3], \
-            new[4]
-        pbf[:], nb_fusion[:], bound[:], gas[:] = new[5], new[6], new[7], new[8]
-        broadcast = new[9] & alive
+        (thresholds, weights, used, all_used, best_decay, broadcast_always, tag_power_d0,
+         tag_loss_rate, rf_margin, call_energy, call_exponent, call_margin) = sensing
+        (new_code, new_normalised, new_fusion, new_position, new_pb, new_pbf, new_nb_fusion,
+         new_bound, new_gas, sends) = sense_kernel(
+            code, normalised, fusion, position, pb, pbf, nb_fusion, readings, pose, fresh,
+            thresholds, weights, used, all_used, best_decay, broadcast_always, tag_power_d0,
+            tag_loss_rate, rf_margin, call_energy, call_exponent, call_margin)
+        code[:], normalised[:], fusion[:], position[:] = (new_code, new_normalised, new_fusion,
+                                                          new_position)
+        pb[:], pbf[:], nb_fusion[:], bound[:], gas[:] = (new_pb, new_pbf, new_nb_fusion,
+                                                         new_bound, new_gas)
+        broadcast = sends & alive
     else:
         broadcast = np.zeros(len(fresh), dtype=np.bool_)
     if sensed or len(heard):
         beacon = np.ascontiguousarray(heard[:, 1])
-        elected = hear_kernel(pb, pbf, nb_pos, nb_fusion, nb_id, ids,
-                              np.ascontiguousarray(heard[:, 0]), air_best[beacon],
-                              air_fusion[beacon], ids[air_sender[beacon]])
-        nb_pos[:], nb_fusion[:], nb_id[:] = elected[0], elected[1], elected[2]
+        elected_pos, elected_fusion, elected_id = hear_kernel(
+            pb, pbf, nb_pos, nb_fusion, nb_id, ids, np.ascontiguousarray(heard[:, 0]),
+            air_best[beacon], air_fusion[beacon], ids[air_sender[beacon]])
+        nb_pos[:], nb_fusion[:], nb_id[:] = elected_pos, elected_fusion, elected_id
     # The beacons sent (World.transmit), from where their senders truly are.
     senders = np.flatnonzero(broadcast).astype(np.int64)
     origin = truth[senders, :2].copy()
@@ -170,18 +176,25 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
             sink_next, goal_cell, field_limit, field_source, field_box, least, n_least,
             n_uncovered, exposure, seen_step, np.ascontiguousarray(pose[:, :2]), ids,
             np.ascontiguousarray(heard[:, 0]).astype(np.int64), ids[air_sender[beacon]],
-            air[4][beacon], nb_pos, nb_fusion > 0, position, bound, air[5][beacon], True,
-            np.int64(step), gas, air[6][beacon], explore_params)
+            air_position[beacon], nb_pos, nb_fusion > 0, position, bound, air_bound[beacon],
+            True, np.int64(step), gas, air_gas[beacon], explore_params)
     else:
         goals = np.zeros((0, 2))
+    (velocity, inertia, pso_target, since, last_best, mode, escape_left, escape_side,
+     escape_heading, hit_distance, window_start, window_count, spiral_centre, spiral_angle,
+     was_blind, generations) = state  # MotionState, in STATE_FIELDS' order
+    radius, v_max, omega_max = body
+    (params, search, use_apf, wall_follow, escape_steps, escape_detour, margin,
+     brake_time) = control
+    _radii, _range, _angles, _stream, _std, parallel = rays  # parallel: also the controller's
     v, omega = step_kernel(
-        state[0], state[1], state[2], state[3], state[4], state[5], state[6], state[7],
-        state[8], state[9], state[10], state[11], state[12], state[13], state[14], state[15],
-        pose, ranges, pb, nb_pos, blind_kernel(pbf, nb_id), goals, exploring, body[1],
-        body[2], body[0], seed_keys, robot_keys, step, control[0], control[1], control[2],
-        control[3], control[4], control[5], control[6], control[7], world[1][5])
+        velocity, inertia, pso_target, since, last_best, mode, escape_left, escape_side,
+        escape_heading, hit_distance, window_start, window_count, spiral_centre, spiral_angle,
+        was_blind, generations, pose, ranges, pb, nb_pos, blind_kernel(pbf, nb_id), goals,
+        exploring, v_max, omega_max, radius, seed_keys, robot_keys, step, params, search,
+        use_apf, wall_follow, escape_steps, escape_detour, margin, brake_time, parallel)
     new_truth, new_odometry, new_distance, wall, robot, finder = world_advance(
-        grid, world[3], body, world[5], truth, odometry, v, omega, alive, reach, pairs,
+        grid, motion, body, target, truth, odometry, v, omega, alive, reach, pairs,
         seed_keys, robot_keys, step_key, distance, runs)
     return (heard, sensed, senders, origin, payload, new_truth, new_odometry, new_distance, wall,
             robot, finder)
@@ -343,16 +356,8 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
     return simulate_runs([scenario], [seed], faults, on_step, phases)[0]
 
 
-def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
-                  faults: Faults | None = None,
-                  on_step: Callable[[World], None] | None = None,
-                  phases: Phases | None = None) -> list[RunResult]:
-    """Several runs of one scenario stepped together, in one world whose runs cannot see each
-    other (:class:`World`): each run's outcome, each the one :func:`simulate` gives it alone.
-
-    ``scenarios`` differ in their seed (and so their start poses) only: one per run, with
-    ``seeds`` the runs' seeds.
-    """
+def _shared_scenario(scenarios: Sequence[Scenario], seeds: Sequence[int]) -> Scenario:
+    """The one scenario of runs to step together (they may differ in their seed only)."""
     if len(scenarios) != len(seeds) or not scenarios:
         msg = 'simulate_runs: one scenario per seed, at least one'
         raise SimError(msg)
@@ -363,90 +368,136 @@ def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
                 other.strategy != scenario.strategy:
             msg = 'simulate_runs: runs stepped together must share their scenario'
             raise SimError(msg)
+    return scenario
+
+
+def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
+                  faults: Faults | None = None,
+                  on_step: Callable[[World], None] | None = None,
+                  phases: Phases | None = None) -> list[RunResult]:
+    """Several runs of one scenario stepped together, in one world whose runs cannot see each
+    other (:class:`World`): each run's outcome, each the one :func:`simulate` gives it alone.
+
+    ``scenarios`` differ in their seed (and so their start poses) only: one per run, with
+    ``seeds`` the runs' seeds. With ``phases`` enabled the step is taken part by part
+    (:class:`_Phased`, each part timed), else in one compiled call (:class:`_Lockstep`).
+    """
+    scenario = _shared_scenario(scenarios, seeds)
     phases = phases or Phases()
     keep_freed_memory()
     starts = None if len(scenarios) == 1 else np.stack([s.start_poses for s in scenarios])
     world = World(scenario, int(seeds[0]), faults or Faults(), phases=phases,
                   seeds=tuple(int(v) for v in seeds), starts=starts)
-    n, ids, body = world.n, world.ids, world.body
-    seed_keys = world.seed_keys  # the draws' seed: the run's, or each robot's run's
     memory = initial_memory(world.odometry)
     state = initial_state(world.odometry, scenario.pso)
-    no_reading, no_fresh = np.zeros((n, 3)), np.zeros(n, dtype=bool)
-    nobody = np.zeros(0, dtype=np.int64)
-    lapse = False  # the last step sensed: this step's bound and gas reading lapse
-    nothing_heard = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
     start = world.odometry.copy()
     start[:, 2] = through_quaternion(start[:, 2])  # as the first odom message has it
-    explore = _Explorer(scenario, start, body.radius) \
+    explore = _Explorer(scenario, start, world.body.radius) \
         if scenario.motion.search == 'explore' else None
     if on_step is not None:
         on_step(world)
-    if not phases.enabled:  # the whole step in one compiled call
-        lockstep = _Lockstep(world, memory, state, explore)
-        while not world.done:
-            lockstep.step()
-            if on_step is not None:
-                on_step(world)
-        return world.results()
+    stepper: _Lockstep | _Phased = _Lockstep(world, memory, state, explore) \
+        if not phases.enabled else _Phased(world, memory, state, explore, phases)
     while not world.done:
-        obs = world.observe()
-        odometry, ranges = transported(obs.odometry, obs.ranges)
-        with phases('fusion'):
-            if obs.readings is None:  # not a sampling step
-                fresh, readings = no_fresh, no_reading
-            else:
-                fresh, readings = world.alive & obs.reading_ok, obs.readings
-            # Where each robot is as it knows it (robust-fusion: the localiser's pose): the
-            # place of its reading, its beacon and its range bound, and what it drives on.
-            pose = odometry if explore is None else explore.localise(odometry, ranges)
-            sensed = bool(np.count_nonzero(fresh))
-            # Without a fresh reading sense() only lapses the step's bound and gas reading:
-            # when they lapsed at the step before, it would change nothing.
-            if sensed or lapse:
-                memory, broadcast = sense(memory, readings, pose, fresh, scenario.fusion)
-                broadcast &= world.alive
-            else:
-                broadcast = no_fresh
-            lapse = sensed
-        with phases('radio'):
-            # Every robot elects, whether it heard a beacon or not (its own best counts).
-            receiver, beacon = obs.heard[:, 0], obs.heard[:, 1]
-            if obs.inbox is None or len(beacon) == 0:
-                best, fusion, sent_at, bound, gas = nothing_heard
-                sender = nobody
-            else:
-                best, fusion, sent_at, bound, gas = (part[beacon] for part in obs.inbox)
-                sender = ids[obs.sender[beacon]]  # the senders' ids within their runs
-            # With no beacon heard and no fresh reading nothing can change the election: the
-            # own best, its only candidate, stood in the election of the step before (every
-            # step elects after it senses), and nothing has changed either since.
-            if sensed or len(beacon):
-                memory = hear_pairs(memory, ids, receiver, best, fusion, sender)
-            if np.count_nonzero(broadcast):
-                world.transmit(np.flatnonzero(broadcast), (memory.personal_best[broadcast],
-                                                memory.personal_best_fusion[broadcast],
-                                                memory.position[broadcast],
-                                                memory.bound[broadcast],
-                                                memory.gas[broadcast]))
-            else:
-                world.transmit(ids[:0])
-        with phases('pso_apf'):
-            blind = is_blind(memory.personal_best_fusion, memory.neighbourhood.robot_id)
-            goal = None
-            if explore is not None:
-                goal = explore.step(pose[:, :2], ids, receiver, sender, sent_at,
-                                    memory.neighbourhood.position,
-                                    memory.neighbourhood.fusion > 0, memory.position,
-                                    memory.bound, bound, Climb(world.step, memory.gas, gas))
-            out = motion_step(state, pose, ranges, memory.personal_best,
-                              memory.neighbourhood.position, blind, scenario.pso,
-                              scenario.motion, body, seed_keys, ids, world.step, goal=goal,
-                              in_place=True)
-        state = out.state
-        # The robots' count of iterations, as the graph's controllers report it.
-        world.generations = state.generations if explore is None else explore.generations
-        world.advance(out.v, out.omega)
+        stepper.step()
         if on_step is not None:
             on_step(world)
     return world.results()
+
+
+class _Phased:
+    """:func:`simulate_runs`'s step part by part, each part timed (``phases``): the world's
+    methods and the robots' functions one after the other, as the nodes call them."""
+
+    def __init__(self, world: World, memory: FusionMemory, state: MotionState,
+                 explore: _Explorer | None, phases: Phases) -> None:
+        n = world.n
+        self.world, self.memory, self.state, self.explore = world, memory, state, explore
+        self.phases = phases
+        self.no_reading, self.no_fresh = np.zeros((n, 3)), np.zeros(n, dtype=bool)
+        self.nobody = np.zeros(0, dtype=np.int64)
+        self.lapse = False  # the last step sensed: this step's bound and gas reading lapse
+        self.nothing_heard = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0),
+                              np.zeros(0))
+
+    def step(self) -> None:
+        """One step of the world and every robot (the world's step k to k + 1)."""
+        world, phases = self.world, self.phases
+        obs = world.observe()
+        odometry, ranges = transported(obs.odometry, obs.ranges)
+        with phases('fusion'):
+            pose, sensed, broadcast = self._sense(obs, odometry, ranges)
+        with phases('radio'):
+            receiver, sender, sent_at, bound, gas = self._hear(obs, sensed, broadcast)
+        with phases('pso_apf'):
+            memory, explore = self.memory, self.explore
+            blind = is_blind(memory.personal_best_fusion, memory.neighbourhood.robot_id)
+            goal = None
+            if explore is not None:
+                goal = explore.step(pose[:, :2], world.ids, receiver, sender, sent_at,
+                                    memory.neighbourhood.position,
+                                    memory.neighbourhood.fusion > 0, memory.position,
+                                    memory.bound, bound, Climb(world.step, memory.gas, gas))
+            s = world.scenario
+            out = motion_step(self.state, pose, ranges, memory.personal_best,
+                              memory.neighbourhood.position, blind, s.pso, s.motion,
+                              world.body, world.seed_keys, world.ids, world.step, goal=goal,
+                              in_place=True)
+        self.state = out.state
+        # The robots' count of iterations, as the graph's controllers report it.
+        world.generations = self.state.generations if explore is None \
+            else explore.generations
+        world.advance(out.v, out.omega)
+
+    def _sense(self, obs: Observation, odometry: NDArray[np.float64],
+               ranges: NDArray[np.float64]
+               ) -> tuple[NDArray[np.float64], bool, NDArray[np.bool_]]:
+        """The fusion's sense: (the pose each robot knows, whether any sensed, who sends)."""
+        world = self.world
+        if obs.readings is None:  # not a sampling step
+            fresh, readings = self.no_fresh, self.no_reading
+        else:
+            fresh, readings = world.alive & obs.reading_ok, obs.readings
+        # Where each robot is as it knows it (robust-fusion: the localiser's pose): the
+        # place of its reading, its beacon and its range bound, and what it drives on.
+        pose = odometry if self.explore is None else self.explore.localise(odometry, ranges)
+        sensed = bool(np.count_nonzero(fresh))
+        # Without a fresh reading sense() only lapses the step's bound and gas reading:
+        # when they lapsed at the step before, it would change nothing.
+        if sensed or self.lapse:
+            self.memory, broadcast = sense(self.memory, readings, pose, fresh,
+                                           world.scenario.fusion)
+            broadcast &= world.alive
+        else:
+            broadcast = self.no_fresh
+        self.lapse = sensed
+        return pose, sensed, broadcast
+
+    def _hear(self, obs: Observation, sensed: bool, broadcast: NDArray[np.bool_]
+              ) -> tuple[Any, ...]:
+        """The election of the beacons heard, and the beacons sent: (receiver, sender,
+        sent_at, bound, gas) of the beacons heard, as the exploration takes them."""
+        world, ids = self.world, self.world.ids
+        # Every robot elects, whether it heard a beacon or not (its own best counts).
+        receiver, beacon = obs.heard[:, 0], obs.heard[:, 1]
+        if obs.inbox is None or len(beacon) == 0:
+            best, fusion, sent_at, bound, gas = self.nothing_heard
+            sender = self.nobody
+        else:
+            best, fusion, sent_at, bound, gas = (part[beacon] for part in obs.inbox)
+            sender = ids[obs.sender[beacon]]  # the senders' ids within their runs
+        # With no beacon heard and no fresh reading nothing can change the election: the
+        # own best, its only candidate, stood in the election of the step before (every
+        # step elects after it senses), and nothing has changed either since.
+        if sensed or len(beacon):
+            self.memory = hear_pairs(self.memory, ids, receiver, best, fusion, sender)
+        memory = self.memory
+        if np.count_nonzero(broadcast):
+            world.transmit(np.flatnonzero(broadcast), (memory.personal_best[broadcast],
+                                            memory.personal_best_fusion[broadcast],
+                                            memory.position[broadcast],
+                                            memory.bound[broadcast],
+                                            memory.gas[broadcast]))
+        else:
+            world.transmit(ids[:0])
+        return receiver, sender, sent_at, bound, gas

@@ -32,7 +32,8 @@ __all__ = ['world_advance', 'world_deliver', 'world_rays']
 def world_rays(grid, rays, truth, seed, robots, step_key, runs):  # type: ignore[no-untyped-def]
     """:func:`observe_rays_kernel` of the world: (reach, pairs, ranges)."""
     radii, max_range, angles, stream, std, parallel = rays
-    return observe_rays_kernel(grid[0], grid[1], grid[2], grid[3], truth, radii, max_range,
+    occ, ox, oy, res = grid
+    return observe_rays_kernel(occ, ox, oy, res, truth, radii, max_range,
                                angles, seed, robots, step_key, stream, std, parallel, runs)
 
 
@@ -41,7 +42,8 @@ def world_deliver(  # type: ignore[no-untyped-def]
         grid, radio, truth, alive, senders, origin, runs, seed, robots, step):
     """:func:`deliver_kernel` of the world."""
     comm, stream, loss, occlusion = radio
-    return deliver_kernel(grid[0], grid[1], grid[2], grid[3], truth, alive, senders, origin,
+    occ, ox, oy, res = grid
+    return deliver_kernel(occ, ox, oy, res, truth, alive, senders, origin,
                           comm, runs, seed, robots, step, stream, loss, occlusion)
 
 
@@ -52,9 +54,12 @@ def world_advance(  # type: ignore[no-untyped-def]
     """:func:`advance_kernel` of the world, and :func:`first_within` of the new poses:
     (truth, odometry, distance, stopped by a wall, stopped by a robot, finder)."""
     dt, tolerance, axle_length, stream, noise, parallel, parallel_coupled = motion
+    occ, ox, oy, res = grid
+    radius, v_max, omega_max = body
+    target_x, target_y, capture_radius = target
     poses, odom, driven, wall, robot = advance_kernel(
-        grid[0], grid[1], grid[2], grid[3], truth, odometry, body[0], v, omega, body[1],
-        body[2], alive, dt, tolerance, near_reach, near, axle_length, seed, robots, step_key,
-        stream, noise, distance, parallel, parallel_coupled, runs)
-    return poses, odom, driven, wall, robot, first_within(poses, alive, target[0], target[1],
-                                                          target[2], runs)
+        occ, ox, oy, res, truth, odometry, radius, v, omega, v_max, omega_max, alive, dt,
+        tolerance, near_reach, near, axle_length, seed, robots, step_key, stream, noise,
+        distance, parallel, parallel_coupled, runs)
+    return poses, odom, driven, wall, robot, first_within(poses, alive, target_x, target_y,
+                                                          capture_radius, runs)
