@@ -30,19 +30,11 @@ from swarm_fusion.fusion import (
     sense_settings,
 )
 from swarm_pso_apf.explore import (
-    EXPLORE_FIELDS,
-    N_SETTINGS,
     Climb,
-    Coverage,
-    ExploreMap,
     explore_kernel,
-    explore_settings,
-    explore_step,
-    initial_explore,
-    shared_map,
 )
 from swarm_pso_apf.geometry import through_quaternion, through_quaternion_kernel
-from swarm_pso_apf.localise import WallField, track, track_kernel
+from swarm_pso_apf.localise import track_kernel
 from swarm_pso_apf.motion import (
     STATE_FIELDS,
     MotionState,
@@ -51,8 +43,8 @@ from swarm_pso_apf.motion import (
     step_kernel,
     step_settings,
 )
-from swarm_pso_apf.planner import FreeGrid
 
+from swarm_sim.batch.explorer import NOT_EXPLORING, Explorer
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.sim.world import World
@@ -78,7 +70,6 @@ def transported(odometry: NDArray[np.float64], ranges: NDArray[np.float64]
             out[i, j] = np.float64(np.float32(ranges[i, j]))
     return odom, out
 
-
 @njit(cache=True)
 def lockstep_kernel(  # type: ignore[no-untyped-def]
         world, truth, odometry, distance, alive, runs, air, memory, sampling, period_key,
@@ -94,7 +85,7 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     controller (:func:`swarm_pso_apf.motion.step_kernel`), the beacons it sends, and the world's
     motion, in the graph's order; the very kernels the world, localiser, fusion and controller
     nodes call, with the same arguments (the observation as the messages carry it,
-    :func:`transported`). ``explorer`` is :meth:`_Explorer.kernel_args` (a stand-in of the
+    :func:`transported`). ``explorer`` is :meth:`Explorer.kernel_args` (a stand-in of the
     same types when not exploring), its arrays updated in place.
 
     ``world`` is the world's ``kernel_constants``; the world's parts are its own
@@ -199,17 +190,16 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     return (heard, sensed, senders, origin, payload, new_truth, new_odometry, new_distance, wall,
             robot, finder)
 
-
 class _Lockstep:
     """:func:`simulate_runs`'s step as one :func:`lockstep_kernel` call: the world's constants
     and the robots' memories as the kernel takes them, and the world's bookkeeping after."""
 
     def __init__(self, world: World, memory: FusionMemory, state: MotionState,
-                 explore: _Explorer | None = None) -> None:
+                 explore: Explorer | None = None) -> None:
         s = world.scenario
         self.world = world
         self.explore = explore
-        self.explorer = _NOT_EXPLORING if explore is None else explore.kernel_args()
+        self.explorer = NOT_EXPLORING if explore is None else explore.kernel_args()
         # A plain tuple: numba types a named tuple argument in Python on every call (slow).
         self.constants = tuple(world.kernel_constants)
         nb = memory.neighbourhood
@@ -246,79 +236,6 @@ class _Lockstep:
         w.generations = self.state[15] if self.explore is None else self.explore.generations
         w.moved(truth, odometry, distance, wall, robot, finder)
 
-
-class _Explorer:
-    """The robust-fusion strategy's exploration (:mod:`swarm_pso_apf.explore`) for all robots,
-    on the scenario's map as the controller nodes have it (from /map)."""
-
-    def __init__(self, s: Scenario, odometry: NDArray[np.float64],
-                 radius: NDArray[np.float64]) -> None:
-        free = ~s.grid.occupied
-        self.grids, self.coverage, self.map = shared_map(free, s.grid.origin, s.grid.resolution,
-                                                         radius, s.motion.explore_cell)
-        self.state = initial_explore(self.coverage, len(radius), s.robots.count,
-                                     self.grids[0].free.size)
-        self.motion = s.motion
-        self.walls = WallField.shared(free, s.grid.origin, s.grid.resolution) \
-            if s.motion.localise else None
-        self.pose, self.odometry = odometry.copy(), odometry.copy()
-
-    def kernel_args(self) -> tuple[object, ...]:
-        """The exploration's map, state (its own arrays, updated in place by the kernel) and
-        parameters, and the localiser's, as :func:`lockstep_kernel` takes them."""
-        walls = self.walls or _NO_WALLS
-        return (*self.map.kernel_args(), *(getattr(self.state, name) for name in EXPLORE_FIELDS),
-                explore_settings(self.motion), self.pose, self.odometry, walls.sdf, walls.frame,
-                self.walls is not None)
-
-    def localise(self, odometry: NDArray[np.float64], ranges: NDArray[np.float64]
-                 ) -> NDArray[np.float64]:
-        """Each robot's pose as its fusion and controller take it: the odometry, or with
-        ``localise`` the odometry corrected against the map, as the localiser node publishes
-        it (its heading through the message's quaternion)."""
-        if self.walls is None:
-            return odometry
-        self.pose[:] = track(self.pose, self.odometry, odometry, ranges, self.walls)
-        self.odometry[:] = odometry
-        out = self.pose.copy()
-        out[:, 2] = through_quaternion(out[:, 2])
-        return out
-
-    @property
-    def generations(self) -> NDArray[np.int64]:
-        """(N,) goals chosen so far: the strategy's iterations."""
-        return self.state.goals_chosen
-
-    def step(self, position: NDArray[np.float64], ids: NDArray[np.int64],
-             receiver: NDArray[np.intp], sender: NDArray[np.int64],
-             sent_at: NDArray[np.float64], evidence: NDArray[np.float64],
-             has_evidence: NDArray[np.bool_], bound_at: NDArray[np.float64],
-             bound: NDArray[np.float64], heard_bound: NDArray[np.float64], climb: Climb
-             ) -> NDArray[np.float64]:
-        out, self.state = explore_step(self.state, self.grids, self.coverage, position, ids,
-                                       receiver, sender, sent_at, evidence, has_evidence,
-                                       self.motion, bound_at, bound, heard_bound, climb,
-                                       in_place=True, explore_map=self.map)
-        return out
-
-
-_NO_WALLS = WallField(np.zeros((2, 2)), (0.0, 0.0), 1.0)
-
-
-def _stand_in() -> tuple[object, ...]:
-    """:meth:`_Explorer.kernel_args` of nobody, of the same types (one compilation of
-    :func:`lockstep_kernel` serves both)."""
-    grid = FreeGrid(np.ones((1, 1), dtype=bool), (0.0, 0.0), 1.0)
-    coverage = Coverage.of(grid, 1.0)
-    m, state = ExploreMap.of([grid], coverage), initial_explore(coverage, 0, 0, 1)
-    return (*m.kernel_args(), *(getattr(state, name) for name in EXPLORE_FIELDS),
-            np.zeros(N_SETTINGS), np.zeros((0, 3)), np.zeros((0, 3)), _NO_WALLS.sdf,
-            _NO_WALLS.frame, False)
-
-
-_NOT_EXPLORING = _stand_in()
-
-
 @functools.cache
 def keep_freed_memory() -> bool:
     """Let this process's C allocator (glibc's malloc) keep the memory freed between steps.
@@ -338,7 +255,6 @@ def keep_freed_memory() -> bool:
     return bool(libc.mallopt(m_mmap_threshold, 32 << 20)) and \
         bool(libc.mallopt(m_trim_threshold, 256 << 20))
 
-
 def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None = None,
              on_step: Callable[[World], None] | None = None,
              phases: Phases | None = None) -> RunResult:
@@ -355,7 +271,6 @@ def simulate(scenario: Scenario, seed: int | None = None, faults: Faults | None 
     seed = scenario.seed if seed is None else seed
     return simulate_runs([scenario], [seed], faults, on_step, phases)[0]
 
-
 def _shared_scenario(scenarios: Sequence[Scenario], seeds: Sequence[int]) -> Scenario:
     """The one scenario of runs to step together (they may differ in their seed only)."""
     if len(scenarios) != len(seeds) or not scenarios:
@@ -369,7 +284,6 @@ def _shared_scenario(scenarios: Sequence[Scenario], seeds: Sequence[int]) -> Sce
             msg = 'simulate_runs: runs stepped together must share their scenario'
             raise SimError(msg)
     return scenario
-
 
 def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
                   faults: Faults | None = None,
@@ -392,7 +306,7 @@ def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
     state = initial_state(world.odometry, scenario.pso)
     start = world.odometry.copy()
     start[:, 2] = through_quaternion(start[:, 2])  # as the first odom message has it
-    explore = _Explorer(scenario, start, world.body.radius) \
+    explore = Explorer(scenario, start, world.body.radius) \
         if scenario.motion.search == 'explore' else None
     if on_step is not None:
         on_step(world)
@@ -404,13 +318,12 @@ def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
             on_step(world)
     return world.results()
 
-
 class _Phased:
     """:func:`simulate_runs`'s step part by part, each part timed (``phases``): the world's
     methods and the robots' functions one after the other, as the nodes call them."""
 
     def __init__(self, world: World, memory: FusionMemory, state: MotionState,
-                 explore: _Explorer | None, phases: Phases) -> None:
+                 explore: Explorer | None, phases: Phases) -> None:
         n = world.n
         self.world, self.memory, self.state, self.explore = world, memory, state, explore
         self.phases = phases

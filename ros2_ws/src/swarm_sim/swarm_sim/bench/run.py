@@ -79,6 +79,32 @@ def plan(quick: bool) -> Plan:
 #: The parts of the benchmark, for ``swarm bench --only``.
 PARTS = ('engine', 'rays', 'fields', 'graph', 'realtime', 'sweep', 'flood', 'robust')
 
+def _graph_parts(p: Plan, only: tuple[str, ...], work: Path, say: Any) -> dict[str, Any]:
+    """The graph's parts of the plan (composed, processes, realtime), each configuration
+    run ``p.graph_repeats`` times and the representative run of each kept."""
+    results: dict[str, Any] = {}
+    every = (('graph_composed', p.composed, False, 'lockstep'),
+             ('graph_processes', p.processes, True, 'lockstep'),
+             ('realtime', p.realtime, False, 'realtime'))
+    parts = [part for part in every
+             if ('realtime' if part[3] == 'realtime' else 'graph') in only]
+    configs = [(key, n, steps, processes, mode) for key, sizes, processes, mode in parts
+               for n, steps in sizes]
+    repeated: dict[tuple[str, int], list[dict[str, Any]]] = {}
+    # Round by round, every configuration once a round: a slow spell of a shared host then
+    # falls on all of them alike, not on the three runs of one.
+    for r in range(p.graph_repeats):
+        for key, n, steps, processes, mode in configs:
+            say(f'bench: graph {mode} {"processes" if processes else "composed"}, {n} '
+                f'robots, {steps} steps (round {r + 1} of {p.graph_repeats})')
+            repeated.setdefault((key, n), []).append(
+                bench_graph(n, steps, work / f'run{r}', processes, mode))
+    for key, *_ in parts:
+        results[key] = [representative(repeated[(key, n)], mode)
+                        for k, n, _steps, _processes, mode in configs if k == key]
+    return results
+
+
 def run_benchmarks(quick: bool, out: Path, say: Any = print,
                    only: tuple[str, ...] = PARTS) -> dict[str, Any]:
     """Run the plan (the parts in ``only``), write ``out/results.json``; returns the results.
@@ -109,25 +135,7 @@ def run_benchmarks(quick: bool, out: Path, say: Any = print,
     if 'fields' in only:
         say('bench: roadway fields of mine_roadway')
         results['fields'] = bench_fields()
-    every = (('graph_composed', p.composed, False, 'lockstep'),
-             ('graph_processes', p.processes, True, 'lockstep'),
-             ('realtime', p.realtime, False, 'realtime'))
-    parts = [part for part in every
-             if ('realtime' if part[3] == 'realtime' else 'graph') in only]
-    configs = [(key, n, steps, processes, mode) for key, sizes, processes, mode in parts
-               for n, steps in sizes]
-    repeated: dict[tuple[str, int], list[dict[str, Any]]] = {}
-    # Round by round, every configuration once a round: a slow spell of a shared host then
-    # falls on all of them alike, not on the three runs of one.
-    for r in range(p.graph_repeats):
-        for key, n, steps, processes, mode in configs:
-            say(f'bench: graph {mode} {"processes" if processes else "composed"}, {n} '
-                f'robots, {steps} steps (round {r + 1} of {p.graph_repeats})')
-            repeated.setdefault((key, n), []).append(
-                bench_graph(n, steps, work / f'run{r}', processes, mode))
-    for key, *_ in parts:
-        results[key] = [representative(repeated[(key, n)], mode)
-                        for k, n, _steps, _processes, mode in configs if k == key]
+    results.update(_graph_parts(p, only, work, say))
     if 'sweep' in only:
         runs, n, steps = p.sweep
         jobs = os.cpu_count() or 1

@@ -10,8 +10,8 @@ import numpy as np
 __all__ = ['format_table']
 
 
-def format_table(r: dict[str, Any]) -> str:
-    """The results as markdown."""
+def _engine_lines(r: dict[str, Any]) -> list[str]:
+    """The machine and the engine's table."""
     m = r['machine']
     lines = [f"Machine: {m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB, Python "
              f"{m['python']}, numpy {m['numpy']}; {m['date']}{' (quick)' if r['quick'] else ''}"
@@ -30,6 +30,12 @@ def format_table(r: dict[str, Any]) -> str:
                          f'{ph.get(k, 0.0):.2f}' for k in
                          ('rays', 'signals', 'radio', 'fusion', 'pso_apf', 'kinematics',
                           'other')) + ' |')
+    return lines
+
+
+def _graph_lines(r: dict[str, Any]) -> list[str]:
+    """The rays, the fields and the graph's table."""
+    lines: list[str] = []
     ray = r.get('rays')
     lines += ['', f"Rays ({ray['rays']} rays, {ray['robots']} robots): vectorised "
               f"{ray['vectorised_rays_per_s']:,} rays/s, per-ray loop {ray['loop_rays_per_s']:,}"
@@ -56,6 +62,12 @@ def format_table(r: dict[str, Any]) -> str:
                          f"{g['cpu_s_per_sim_s']:g} | {g['peak_rss_mib']:g} | "
                          f"{g['messages_per_s']:,} | {rec} | "
                          f"{', '.join(f'{v:g}' for v in g.get('host_ms_runs', ())) or '-'} |")
+    return lines
+
+
+def _other_lines(r: dict[str, Any]) -> list[str]:
+    """The sweep, realtime, flood and robust-fusion tables."""
+    lines: list[str] = []
     sw = r.get('sweep')
     if sw is not None:
         lines += ['', f"Sweep ({sw['jobs']} processes): {sw['runs']} runs of {sw['robots']} "
@@ -94,4 +106,9 @@ def format_table(r: dict[str, Any]) -> str:
         from swarm_sim.bench.robust import format_robust
 
         lines += ['', *format_robust(r['robust_fusion'])]
-    return '\n'.join(lines)
+    return lines
+
+
+def format_table(r: dict[str, Any]) -> str:
+    """The results as markdown."""
+    return '\n'.join([*_engine_lines(r), *_graph_lines(r), *_other_lines(r)])
