@@ -39,12 +39,40 @@ from swarm_fusion.fitness import (
 )
 from swarm_fusion.numpy_math import power_by_float_one, power_into
 
-__all__ = ['BIT', 'CALL', 'GAS', 'REASONS', 'RF', 'Election', 'FusionMemory', 'FusionParams',
-           'beacon_problem', 'blind_kernel', 'code_string', 'elect_from_pairs',
-           'elect_neighbourhood_best', 'entropies', 'event_code', 'fuse', 'fusion', 'hear',
-           'hear_kernel', 'hear_pairs', 'initial_memory', 'is_blind', 'normalise',
-           'poisson_entropy', 'range_bound', 'sense', 'sense_kernel', 'sense_settings',
-           'update_personal_best', 'warm_up', 'weights']
+__all__ = [
+    'BIT',
+    'CALL',
+    'GAS',
+    'REASONS',
+    'RF',
+    'Election',
+    'FusionMemory',
+    'FusionParams',
+    'beacon_problem',
+    'blind_kernel',
+    'code_string',
+    'elect_from_pairs',
+    'elect_neighbourhood_best',
+    'entropies',
+    'event_code',
+    'fuse',
+    'fusion',
+    'hear',
+    'hear_kernel',
+    'hear_pairs',
+    'initial_memory',
+    'is_blind',
+    'must_sense',
+    'normalise',
+    'poisson_entropy',
+    'range_bound',
+    'sense',
+    'sense_kernel',
+    'sense_settings',
+    'update_personal_best',
+    'warm_up',
+    'weights',
+]
 
 
 # Algorithm 1 lines 15-19: a robot that senses something elects its personal best.
@@ -193,6 +221,15 @@ def sense(memory: FusionMemory, readings: NDArray[np.float64], positions: NDArra
     nb = memory.neighbourhood
     return FusionMemory(code, v, f, pos, pb, pbf, Election(nb.position, nbf, nb.robot_id),
                         bound, gas), broadcast
+
+@njit(cache=True)
+def must_sense(sensed: bool, sensed_before: bool) -> bool:
+    """Whether a step needs :func:`sense`: a fresh reading came, or one came at the step before
+    (its range bound and gas reading lapse now). Without either, sense() would only lapse a
+    bound and a reading that lapsed already, and changes nothing: the engine's two loops and
+    the fusion node skip it then."""
+    return sensed or sensed_before
+
 
 @functools.lru_cache(maxsize=64)
 def sense_settings(p: FusionParams) -> tuple[NDArray[np.float64], NDArray[np.float64],

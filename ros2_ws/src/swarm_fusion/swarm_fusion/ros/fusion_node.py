@@ -38,6 +38,7 @@ from swarm_fusion.fusion import (
     beacon_problem,
     hear,
     initial_memory,
+    must_sense,
     sense,
     warm_up,
     weights,
@@ -284,10 +285,8 @@ class FusionNode(Node):
             and (sampling or not self.lockstep)
         if not self.lockstep:
             self.latest_readings = None
-        # As the batch engine: without a fresh reading sense() only lapses the step's bound
-        # and gas reading, which changes nothing when they lapsed at the step before.
         broadcast = _NO_BROADCAST
-        if fresh or self.lapse:
+        if must_sense(fresh, self.lapse):
             r = np.array([readings if readings is not None else (0.0, -math.inf, 0.0)])
             self.memory, broadcast = sense(self.memory, r, pos, np.array([fresh]), self.params)
         self.lapse = fresh

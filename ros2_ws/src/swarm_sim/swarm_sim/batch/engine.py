@@ -25,6 +25,7 @@ from swarm_fusion.fusion import (
     hear_pairs,
     initial_memory,
     is_blind,
+    must_sense,
     sense,
     sense_kernel,
     sense_settings,
@@ -47,9 +48,10 @@ from swarm_pso_apf.motion import (
 from swarm_sim.batch.explorer import NOT_EXPLORING, Explorer
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
-from swarm_sim.sim.world import World
+from swarm_sim.sim.world import StepInputs, StepOutputs, World
 from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
 from swarm_sim.world.outcome import Faults, Observation, RunResult
+from swarm_sim.world.radio_kernels import beacon_origins
 from swarm_sim.world.signals import world_readings
 from swarm_sim.world.timing import Phases
 
@@ -129,7 +131,7 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     for i in range(len(fresh)):
         sensed = sensed or fresh[i]
     # (The memory's arrays are the engine's own: the new values are written into them.)
-    if sensed or lapse:
+    if must_sense(sensed, lapse):
         (thresholds, weights, used, all_used, best_decay, broadcast_always, tag_power_d0,
          tag_loss_rate, rf_margin, call_energy, call_exponent, call_margin) = sensing
         (new_code, new_normalised, new_fusion, new_position, new_pb, new_pbf, new_nb_fusion,
@@ -152,10 +154,7 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
         nb_pos[:], nb_fusion[:], nb_id[:] = elected_pos, elected_fusion, elected_id
     # The beacons sent (World.transmit), from where their senders truly are.
     senders = np.flatnonzero(broadcast).astype(np.int64)
-    origin = truth[senders, :2].copy()
-    for b in range(len(senders)):
-        if not alive[senders[b]]:
-            origin[b] = np.nan
+    origin = beacon_origins(truth, alive, senders)
     payload = (pb[senders], pbf[senders], position[senders], bound[senders], gas[senders])
     # The exploration's goals (robust-fusion), the controller, then the world's motion.
     if exploring:
@@ -200,8 +199,6 @@ class _Lockstep:
         self.world = world
         self.explore = explore
         self.explorer = NOT_EXPLORING if explore is None else explore.kernel_args()
-        # A plain tuple: numba types a named tuple argument in Python on every call (slow).
-        self.constants = tuple(world.kernel_constants)
         nb = memory.neighbourhood
         self.memory = tuple(a.copy() for a in (
             memory.code, memory.normalised, memory.fusion, memory.position, memory.personal_best,
@@ -209,32 +206,26 @@ class _Lockstep:
             memory.gas))  # the engine's own, written in place
         self.sensing = sense_settings(s.fusion)
         self.state = tuple(getattr(state, name) for name in STATE_FIELDS)
+        self.generations = state.generations  # the state's own array, updated in place
         self.control = step_settings(s.pso, s.motion)
-        self.no_roadway = (np.zeros(0), np.zeros(0))
         self.lapse = False
-        self.step_key = np.zeros(1, dtype=np.uint64)
-        self.nothing = (np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros((0, 2)),
-                        np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
 
     def step(self) -> None:
         """One step of the world and every robot (the world's step k to k + 1)."""
-        w = self.world
-        k = w.step
-        sampling = w.is_sampling_step(k)
-        roadway = w.roadway_inputs() if sampling else self.no_roadway
-        air = w.take_air()
-        flight = self.nothing if len(air.sender) == 0 else (air.sender, air.origin, *air.payload)
-        self.step_key[0] = k
+        self.world.step_whole(self._compute)
+
+    def _compute(self, i: StepInputs) -> StepOutputs:
         (heard, self.lapse, senders, origin, payload, truth, odometry, distance, wall, robot,
          finder) = lockstep_kernel(
-            self.constants, w.truth, w.odometry, w.distance, w.alive, w.runs, flight,
-            self.memory, sampling, w.period_key(k), roadway, self.lapse, self.sensing, w.ids,
-            w._robot_keys, w.seed_keys, np.uint64(k), self.step_key, self.state, self.control,
+            i.constants, i.truth, i.odometry, i.distance, i.alive, i.runs, i.flight,
+            self.memory, i.sampling, i.period_key, i.roadway, self.lapse, self.sensing, i.ids,
+            i.robot_keys, i.seed_keys, i.step, i.step_key, self.state, self.control,
             self.explore is not None, self.explorer)
-        w.count_delivered(heard)
-        w.put_air(senders, origin, payload)
-        w.generations = self.state[15] if self.explore is None else self.explore.generations
-        w.moved(truth, odometry, distance, wall, robot, finder)
+        self.world.generations = self.generations if self.explore is None \
+            else self.explore.generations
+        return StepOutputs(heard, senders, origin, payload, truth, odometry, distance, wall,
+                           robot, finder)
+
 
 @functools.cache
 def keep_freed_memory() -> bool:
@@ -375,9 +366,7 @@ class _Phased:
         # place of its reading, its beacon and its range bound, and what it drives on.
         pose = odometry if self.explore is None else self.explore.localise(odometry, ranges)
         sensed = bool(np.count_nonzero(fresh))
-        # Without a fresh reading sense() only lapses the step's bound and gas reading:
-        # when they lapsed at the step before, it would change nothing.
-        if sensed or self.lapse:
+        if must_sense(sensed, self.lapse):
             self.memory, broadcast = sense(self.memory, readings, pose, fresh,
                                            world.scenario.fusion)
             broadcast &= world.alive

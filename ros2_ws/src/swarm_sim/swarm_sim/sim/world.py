@@ -19,6 +19,7 @@ outcome, the one :class:`RunResult` that ``summary.json``, ``runs.csv`` and ever
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -35,11 +36,12 @@ from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
 from swarm_sim.world.motion_kernels import first_within
 from swarm_sim.world.oracle import oracle_distances, oracle_steps
 from swarm_sim.world.outcome import Faults, Observation, RunResult
+from swarm_sim.world.radio_kernels import beacon_origins
 from swarm_sim.world.robots import TOLERANCE, Contacts
 from swarm_sim.world.signals import roadway_inputs, signal_constants, world_readings
 from swarm_sim.world.timing import Phases
 
-__all__ = ['World']
+__all__ = ['StepInputs', 'StepOutputs', 'World']
 
 
 class KernelConstants(NamedTuple):
@@ -53,6 +55,41 @@ class KernelConstants(NamedTuple):
     body: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]  # r, v, omega
     target: tuple[float, float, float]  # x, y, capture radius
     signals: tuple[Any, ...]  # the models' constants, source, walls, dropout, its stream, parallel
+
+class StepInputs(NamedTuple):
+    """What a step computed in one call (:meth:`World.step_whole`) takes from the world."""
+
+    constants: tuple[Any, ...]  # the world's KernelConstants, as a plain tuple
+    truth: NDArray[np.float64]  # (N, 3) true poses
+    odometry: NDArray[np.float64]  # (N, 3)
+    distance: NDArray[np.float64]  # (N,) driven so far (m)
+    alive: NDArray[np.bool_]  # (N,)
+    runs: NDArray[np.intp]  # (R + 1,) the runs' first robots
+    flight: tuple[Any, ...]  # the beacons in flight: sender, origin, then the payload's parts
+    sampling: bool  # a sampling step: signal readings are taken
+    period_key: NDArray[np.uint64]  # the sampling period's key
+    roadway: tuple[NDArray[np.float64], NDArray[np.float64]]  # the roadway models' inputs
+    ids: NDArray[np.int64]  # (N,) the robots' ids within their runs
+    robot_keys: NDArray[np.uint64]  # (N,) the ids as the draws' keys
+    seed_keys: NDArray[np.uint64]  # the run's seed, or each robot's run's
+    step: np.uint64
+    step_key: NDArray[np.uint64]  # (1,) the step, as the draws' key
+
+
+class StepOutputs(NamedTuple):
+    """What a step computed in one call gives back (:meth:`World.step_whole`)."""
+
+    heard: NDArray[np.intp]  # (P, 2) (receiver, beacon) pairs delivered
+    senders: NDArray[np.int64]  # (M,) the beacons sent at this step
+    origin: NDArray[np.float64]  # (M, 2) where from (NaN: a dead sender's)
+    payload: Any  # the beacons' contents
+    truth: NDArray[np.float64]  # (N, 3) the new poses
+    odometry: NDArray[np.float64]
+    distance: NDArray[np.float64]
+    wall: NDArray[np.bool_]  # (N,) stopped by a wall
+    robot: NDArray[np.bool_]  # (N,) stopped by a robot
+    finder: NDArray[np.intp] | None  # each run's first robot within the capture radius
+
 
 @dataclass
 class _InFlight:
@@ -69,6 +106,11 @@ _RAY_NOISE = np.array([Stream.RAY_NOISE], dtype=np.uint64)
 _ODOMETRY = np.array([Stream.ODOMETRY], dtype=np.uint64)
 
 _NO_ORIGINS = np.zeros((0, 2))
+
+#: No beacon in flight, and no roadway inputs, as a compiled step takes them.
+_NO_FLIGHT = (np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0),
+              np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+_NO_ROADWAY = (np.zeros(0), np.zeros(0))
 
 def _nothing_in_flight() -> _InFlight:
     return _InFlight(np.zeros(0, dtype=np.int64), np.zeros((0, 2)))
@@ -166,6 +208,9 @@ class World:
                      s.signals.counts_walls,
                      float(self.faults.sensor_dropout), np.uint64(Stream.SENSOR_DROPOUT),
                      self._parallel))
+        # A plain tuple for the compiled step: numba types a named tuple argument on every
+        # call (slow).
+        self._constants = tuple(self.kernel_constants)
         self._period_array = np.zeros(1, dtype=np.uint64)
         self._check_found()
         self._apply_kills()
@@ -221,10 +266,10 @@ class World:
                 self.runs)
             self._near = (k, reach, pairs)
         readings, ok = self.readings()
-        air = self.take_air()
+        air = self._take_air()
         with self.phases('radio'):
             heard = self._deliver(air.sender, air.origin)
-        self.count_delivered(heard)
+        self._count_delivered(heard)
         return Observation(k, self.odometry.copy(), ranges, readings, ok, heard, air.sender,
                            air.payload)
 
@@ -246,10 +291,7 @@ class World:
         if len(self.seeds) > 1 and np.any(np.diff(senders) < 0):
             msg = 'transmit: the senders of runs stepped together must be in ascending order'
             raise SimError(msg)
-        origin = self.truth[senders, :2].copy()
-        # Beacons of dead senders stay in the payload's numbering but reach nobody.
-        origin[~self.alive[senders]] = np.nan
-        self.put_air(senders, origin, payload)
+        self._put_air(senders, beacon_origins(self.truth, self.alive, senders), payload)
 
     def readings(self) -> tuple[NDArray[np.float64] | None, NDArray[np.bool_]]:
         """This step's signal readings (N, 3) and which of them arrived (sensor dropout); off
@@ -257,23 +299,40 @@ class World:
         k = self.step
         return self._sample(k) if k % self.samples_every == 0 else (None, self._all_ok)
 
-    # The parts of a step that the compiled engine (:mod:`swarm_sim.batch.engine`) computes in
-    # one call are handed back to the world through these, as observe, transmit and advance
-    # hand them on: the same bookkeeping for both.
+    def step_whole(self, compute: Callable[[StepInputs], StepOutputs]) -> None:
+        """A whole step computed in one call (the batch engine's compiled step,
+        :func:`swarm_sim.batch.engine.lockstep_kernel`): ``compute`` takes this step's inputs
+        (:class:`StepInputs`) and returns what :meth:`observe`, :meth:`transmit` and
+        :meth:`advance` would have made of them (:class:`StepOutputs`); the world keeps its
+        books as those three do (beacons delivered and sent, contacts, found, kills)."""
+        k = self.step
+        sampling = self.is_sampling_step(k)
+        air = self._take_air()
+        flight = _NO_FLIGHT if len(air.sender) == 0 else (air.sender, air.origin, *air.payload)
+        out = compute(StepInputs(
+            self._constants, self.truth, self.odometry, self.distance, self.alive, self.runs,
+            flight, sampling, self.period_key(k), self.roadway_inputs() if sampling
+            else _NO_ROADWAY, self.ids, self._robot_keys, self.seed_keys, np.uint64(k),
+            self._step_key(k)))
+        self._count_delivered(out.heard)
+        self._put_air(out.senders, out.origin, out.payload)
+        self._moved(out.truth, out.odometry, out.distance, out.wall, out.robot, out.finder)
 
-    def take_air(self) -> _InFlight:
+    # The world's books of a step, as observe, transmit, advance and step_whole keep them.
+
+    def _take_air(self) -> _InFlight:
         """The beacons in flight, handed over once (to be delivered at this step)."""
         air, self._air = self._air, _NOTHING_IN_FLIGHT
         return air
 
-    def count_delivered(self, heard: NDArray[np.intp]) -> None:
+    def _count_delivered(self, heard: NDArray[np.intp]) -> None:
         """Count the (receiver, beacon) pairs delivered at this step."""
         if len(self.seeds) == 1:
             self._delivered[0] += len(heard)
         elif len(heard):
             self._delivered += np.bincount(self.run_of[heard[:, 0]], minlength=len(self.seeds))
 
-    def put_air(self, senders: NDArray[np.int64], origin: NDArray[np.float64],
+    def _put_air(self, senders: NDArray[np.int64], origin: NDArray[np.float64],
                 payload: Any) -> None:
         """The beacons of :meth:`transmit`, checked, sent from ``origin`` (M, 2) (NaN: a dead
         sender's, heard by nobody): counted, and in flight to the next step."""
@@ -293,9 +352,9 @@ class World:
         runs stepped together, a run that is over keeps its outcome and its robots stop)."""
         with self.phases('kinematics'):
             moved = self._move(v, omega)
-        self.moved(*moved)
+        self._moved(*moved)
 
-    def moved(self, truth: NDArray[np.float64], odometry: NDArray[np.float64],
+    def _moved(self, truth: NDArray[np.float64], odometry: NDArray[np.float64],
               distance: NDArray[np.float64], wall: NDArray[np.bool_],
               robot: NDArray[np.bool_], finder: NDArray[np.intp] | None = None) -> None:
         """The motion of :meth:`advance` done: the new poses, odometry and distances, who was

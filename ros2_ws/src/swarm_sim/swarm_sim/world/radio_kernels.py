@@ -12,7 +12,7 @@ from swarm_pso_apf.keyed_random import key_of, unit_of
 from swarm_sim.world.grid_kernels import walls_on
 from swarm_sim.world.spatial import grouped_pairs
 
-__all__ = ['deliver_kernel']
+__all__ = ['beacon_origins', 'deliver_kernel']
 
 
 @njit(cache=True)
@@ -56,3 +56,16 @@ def deliver_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
             out[k, 0], out[k, 1] = pairs[p, 0], pairs[p, 1]
             k += 1
     return out
+
+
+@njit(cache=True)
+def beacon_origins(truth: NDArray[np.float64], alive: NDArray[np.bool_],
+                   senders: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Where the beacons of ``senders`` (M,) are sent from: their senders' true positions
+    (M, 2), NaN for a sender that is not alive (its beacon keeps its place in the payload's
+    numbering and reaches nobody)."""
+    origin = truth[senders, :2].copy()
+    for b in range(len(senders)):
+        if not alive[senders[b]]:
+            origin[b] = np.nan
+    return origin
