@@ -36,13 +36,13 @@ def _trace() -> tuple[Callable[[World], None], list[bytes]]:
 def _both(monkeypatch: pytest.MonkeyPatch, scenarios: list[Scenario], seeds: list[int],
           faults: Faults) -> None:
     calls = []
-    step = engine._Lockstep.step
+    step = engine._Robots.step_whole
 
-    def counted(self: engine._Lockstep) -> None:
+    def counted(self: engine._Robots) -> None:
         calls.append(1)
         step(self)
 
-    monkeypatch.setattr(engine._Lockstep, 'step', counted)
+    monkeypatch.setattr(engine._Robots, 'step_whole', counted)
     fused, fused_steps = _trace()
     a = simulate_runs(scenarios, seeds, faults, on_step=fused)
     assert len(calls) == len(fused_steps) - 1 > 0  # the compiled step did run every step

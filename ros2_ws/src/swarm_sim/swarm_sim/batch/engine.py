@@ -1,10 +1,11 @@
 """The headless batch engine: one run of the whole swarm, stepped without ROS.
 
 A thin driver of :class:`swarm_sim.sim.world.World`: every robot's answers are computed
-in-process with the functions the nodes call, :mod:`swarm_fusion.fusion` (what each ``fusion``
-node runs) and :func:`swarm_pso_apf.motion.motion_step` (what each ``controller`` node runs),
-for all robots at once, in the lockstep graph's order: observe, sense, hear, transmit, move.
-The same scenario, seed and faults give the same run as ``swarm run`` in lockstep.
+in-process with the kernels the nodes call (:mod:`swarm_sim.batch.robot_step`: the fusion
+node's :mod:`swarm_fusion.fusion`, the controller's :func:`swarm_pso_apf.motion.step_kernel`,
+robust-fusion's localiser and exploration), for all robots at once, in the lockstep graph's
+order: observe, sense, hear, transmit, move. The same scenario, seed and faults give the same
+run as ``swarm run`` in lockstep.
 """
 
 from __future__ import annotations
@@ -13,93 +14,49 @@ import ctypes
 import functools
 import platform
 from collections.abc import Callable, Sequence
-from typing import Any
 
 import numpy as np
 from numba import njit
-from numpy.typing import NDArray
-from swarm_fusion.fusion import (
-    FusionMemory,
-    blind_kernel,
-    hear_kernel,
-    hear_pairs,
-    initial_memory,
-    is_blind,
-    must_sense,
-    sense,
-    sense_kernel,
-    sense_settings,
-)
-from swarm_pso_apf.explore import (
-    Climb,
-    explore_kernel,
-)
-from swarm_pso_apf.geometry import through_quaternion, through_quaternion_kernel
-from swarm_pso_apf.localise import track_kernel
-from swarm_pso_apf.motion import (
-    STATE_FIELDS,
-    MotionState,
-    initial_state,
-    motion_step,
-    step_kernel,
-    step_settings,
-)
+from swarm_fusion.fusion import FusionMemory, initial_memory, sense_settings
+from swarm_pso_apf.geometry import through_quaternion
+from swarm_pso_apf.motion import STATE_FIELDS, MotionState, initial_state, step_settings
 
 from swarm_sim.batch.explorer import NOT_EXPLORING, Explorer
+from swarm_sim.batch.robot_step import robots_hear, robots_move, robots_sense
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.sim.world import StepInputs, StepOutputs, World
 from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
-from swarm_sim.world.outcome import Faults, Observation, RunResult
+from swarm_sim.world.outcome import Faults, RunResult
 from swarm_sim.world.radio_kernels import beacon_origins
 from swarm_sim.world.signals import world_readings
 from swarm_sim.world.timing import Phases
 
-__all__ = ['keep_freed_memory', 'lockstep_kernel', 'simulate', 'simulate_runs', 'transported']
+__all__ = ['keep_freed_memory', 'lockstep_kernel', 'simulate', 'simulate_runs']
 
+#: No beacon in flight: the payload's parts (personal best, its fusion, position, bound, gas).
+_NO_PAYLOAD = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
 
-@njit(cache=True)
-def transported(odometry: NDArray[np.float64], ranges: NDArray[np.float64]
-                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The odometry (N, 3) and ranges (N, 16) of an observation as the robots' nodes receive
-    them, so that batch and graph runs agree exactly: the headings through the Odometry
-    quaternion, the ranges through LaserScan's float32 (IEEE rounding, as numpy's astype)."""
-    odom = odometry.copy()
-    odom[:, 2] = through_quaternion_kernel(np.ascontiguousarray(odometry[:, 2]))
-    out = np.empty_like(ranges)
-    for i in range(ranges.shape[0]):
-        for j in range(ranges.shape[1]):
-            out[i, j] = np.float64(np.float32(ranges[i, j]))
-    return odom, out
 
 @njit(cache=True)
 def lockstep_kernel(  # type: ignore[no-untyped-def]
         world, truth, odometry, distance, alive, runs, air, memory, sampling, period_key,
         roadway, lapse, sensing, ids, robot_keys, seed_keys, step, step_key, state, control,
         exploring, explorer):
-    """One lockstep step of the whole swarm in one compiled call, the step of
-    :func:`simulate_runs`: the world's rays, readings (on a ``sampling`` step: the
-    sampling period ``period_key``, ``roadway`` the roadway models' inputs) and delivery,
-    with ``exploring`` (robust-fusion) each robot's localiser
-    (:func:`swarm_pso_apf.localise.track_kernel`), each robot's fusion
-    (:func:`swarm_fusion.fusion.sense_kernel`, :func:`~swarm_fusion.fusion.hear_kernel`), with
-    ``exploring`` its exploration (:func:`swarm_pso_apf.explore.explore_kernel`), its
-    controller (:func:`swarm_pso_apf.motion.step_kernel`), the beacons it sends, and the world's
-    motion, in the graph's order; the very kernels the world, localiser, fusion and controller
-    nodes call, with the same arguments (the observation as the messages carry it,
-    :func:`transported`). ``explorer`` is :meth:`Explorer.kernel_args` (a stand-in of the
-    same types when not exploring), its arrays updated in place.
+    """One lockstep step of the whole swarm in one compiled call: the world's rays, readings
+    (on a ``sampling`` step: the sampling period ``period_key``, ``roadway`` the roadway
+    models' inputs) and delivery, the robots' step (:mod:`swarm_sim.batch.robot_step`: sense,
+    hear, move), the beacons sent, and the world's motion, in the graph's order.
 
-    ``world`` is the world's ``kernel_constants``; the world's parts are its own
-    (``kernels.world_rays``, ``world_deliver``, ``world_advance``). The other arguments are the
-    world's and the robots' arrays, grouped (see :class:`_Lockstep`);
-    ``memory`` (the fusion's arrays) and ``state`` (the controller's) are updated in place.
-    Returns (heard, sensed, senders, origin, payload, truth, odometry, distance, wall, robot,
-    finder): the pairs delivered, whether any robot sensed, the beacons sent, the motion.
+    ``world`` is the world's ``kernel_constants`` and ``air`` its beacons in flight (sender,
+    origin, payload), as :meth:`World.step_whole` gives them; the world's parts are its own
+    (``kernels.world_rays``, ``world_deliver``, ``world_advance``). The robots' bundles are
+    :class:`_Robots`' (``memory`` and ``state`` updated in place). Returns (heard, sensed,
+    senders, origin, payload, truth, odometry, distance, wall, robot, finder): the pairs
+    delivered, whether any robot sensed, the beacons sent, the motion.
     """
     grid, rays, radio, motion, body, target, signals = world  # World.kernel_constants
-    air_sender, air_origin, air_best, air_fusion, air_position, air_bound, air_gas = air
-    code, normalised, fusion, position, pb, pbf, nb_pos, nb_fusion, nb_id, bound, gas = memory
+    air_sender, air_origin, payload = air
     # World.observe: the rays (and the pairs of robots they test), the beacons delivered.
     reach, pairs, ranges = world_rays(grid, rays, truth, seed_keys, robot_keys, step_key,
                                       runs)
@@ -115,83 +72,26 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
         fresh = alive & arrived
     else:
         readings, fresh = np.zeros((len(truth), 3)), np.zeros(len(truth), dtype=np.bool_)
-    pose, ranges = transported(odometry, ranges)
-    (free, move_masks, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell, part,
-     cover_start, cover_of, search_a, search_b, covered, goal, since, others, field, chosen,
-     closest, stalled, ruled_out, climbing, samples, sample_next, sinks, sink_next, goal_cell,
-     field_limit, field_source, field_box, least, n_least, n_uncovered, exposure, seen_step,
-     explore_params, estimate, last_odometry, sdf, wall_frame, localising) = explorer
-    if exploring and localising:  # the localiser node's pose: odometry corrected on the map
-        estimate[:] = track_kernel(estimate, last_odometry, pose, ranges, sdf, wall_frame)
-        last_odometry[:] = pose
-        pose = estimate.copy()
-        pose[:, 2] = through_quaternion_kernel(np.ascontiguousarray(estimate[:, 2]))
-    # The fusion: sense (when a reading came, or the step's bound and gas reading lapse), hear.
-    sensed = False
-    for i in range(len(fresh)):
-        sensed = sensed or fresh[i]
-    # (The memory's arrays are the engine's own: the new values are written into them.)
-    if must_sense(sensed, lapse):
-        (thresholds, weights, used, all_used, best_decay, broadcast_always, tag_power_d0,
-         tag_loss_rate, rf_margin, call_energy, call_exponent, call_margin) = sensing
-        (new_code, new_normalised, new_fusion, new_position, new_pb, new_pbf, new_nb_fusion,
-         new_bound, new_gas, sends) = sense_kernel(
-            code, normalised, fusion, position, pb, pbf, nb_fusion, readings, pose, fresh,
-            thresholds, weights, used, all_used, best_decay, broadcast_always, tag_power_d0,
-            tag_loss_rate, rf_margin, call_energy, call_exponent, call_margin)
-        code[:], normalised[:], fusion[:], position[:] = (new_code, new_normalised, new_fusion,
-                                                          new_position)
-        pb[:], pbf[:], nb_fusion[:], bound[:], gas[:] = (new_pb, new_pbf, new_nb_fusion,
-                                                         new_bound, new_gas)
-        broadcast = sends & alive
-    else:
-        broadcast = np.zeros(len(fresh), dtype=np.bool_)
-    if sensed or len(heard):
-        beacon = np.ascontiguousarray(heard[:, 1])
-        elected_pos, elected_fusion, elected_id = hear_kernel(
-            pb, pbf, nb_pos, nb_fusion, nb_id, ids, np.ascontiguousarray(heard[:, 0]),
-            air_best[beacon], air_fusion[beacon], ids[air_sender[beacon]])
-        nb_pos[:], nb_fusion[:], nb_id[:] = elected_pos, elected_fusion, elected_id
-    # The beacons sent (World.transmit), from where their senders truly are.
-    senders = np.flatnonzero(broadcast).astype(np.int64)
-    origin = beacon_origins(truth, alive, senders)
-    payload = (pb[senders], pbf[senders], position[senders], bound[senders], gas[senders])
-    # The exploration's goals (robust-fusion), the controller, then the world's motion.
-    if exploring:
-        beacon = np.ascontiguousarray(heard[:, 1])
-        goals = explore_kernel(
-            free, move_masks, grid_of, frame, centres, lookup, shape, cover_frame, planned_cell,
-            part, cover_start, cover_of, search_a, search_b, covered, goal, since, others, field,
-            chosen, closest, stalled, ruled_out, climbing, samples, sample_next, sinks,
-            sink_next, goal_cell, field_limit, field_source, field_box, least, n_least,
-            n_uncovered, exposure, seen_step, np.ascontiguousarray(pose[:, :2]), ids,
-            np.ascontiguousarray(heard[:, 0]).astype(np.int64), ids[air_sender[beacon]],
-            air_position[beacon], nb_pos, nb_fusion > 0, position, bound, air_bound[beacon],
-            True, np.int64(step), gas, air_gas[beacon], explore_params)
-    else:
-        goals = np.zeros((0, 2))
-    (velocity, inertia, pso_target, since, last_best, mode, escape_left, escape_side,
-     escape_heading, hit_distance, window_start, window_count, spiral_centre, spiral_angle,
-     was_blind, generations) = state  # MotionState, in STATE_FIELDS' order
-    radius, v_max, omega_max = body
-    (params, search, use_apf, wall_follow, escape_steps, escape_detour, margin,
-     brake_time) = control
+    pose, ranges, sensed, broadcast = robots_sense(odometry, ranges, readings, fresh, alive,
+                                                   lapse, memory, sensing, exploring, explorer)
+    senders, sent = robots_hear(heard, sensed, broadcast, air_sender, payload, ids, memory)
+    origin = beacon_origins(truth, alive, senders)  # World.transmit
     _radii, _range, _angles, _stream, _std, parallel = rays  # parallel: also the controller's
-    v, omega = step_kernel(
-        velocity, inertia, pso_target, since, last_best, mode, escape_left, escape_side,
-        escape_heading, hit_distance, window_start, window_count, spiral_centre, spiral_angle,
-        was_blind, generations, pose, ranges, pb, nb_pos, blind_kernel(pbf, nb_id), goals,
-        exploring, v_max, omega_max, radius, seed_keys, robot_keys, step, params, search,
-        use_apf, wall_follow, escape_steps, escape_detour, margin, brake_time, parallel)
+    v, omega = robots_move(pose, ranges, heard, air_sender, payload, ids, memory, state,
+                           control, body, parallel, exploring, explorer, seed_keys, robot_keys,
+                           step)
     new_truth, new_odometry, new_distance, wall, robot, finder = world_advance(
         grid, motion, body, target, truth, odometry, v, omega, alive, reach, pairs,
         seed_keys, robot_keys, step_key, distance, runs)
-    return (heard, sensed, senders, origin, payload, new_truth, new_odometry, new_distance, wall,
+    return (heard, sensed, senders, origin, sent, new_truth, new_odometry, new_distance, wall,
             robot, finder)
 
-class _Lockstep:
-    """:func:`simulate_runs`'s step as one :func:`lockstep_kernel` call: the world's constants
-    and the robots' memories as the kernel takes them, and the world's bookkeeping after."""
+
+class _Robots:
+    """Every robot's localiser, fusion, exploration and controller for :func:`simulate_runs`,
+    as the compiled robots' step takes them (:mod:`swarm_sim.batch.robot_step`): one step in
+    one compiled call with the world's (:meth:`step_whole`), or part by part through the
+    world's methods, each part timed (:meth:`step_parts`). The same robots' step both ways."""
 
     def __init__(self, world: World, memory: FusionMemory, state: MotionState,
                  explore: Explorer | None = None) -> None:
@@ -208,10 +108,12 @@ class _Lockstep:
         self.state = tuple(getattr(state, name) for name in STATE_FIELDS)
         self.generations = state.generations  # the state's own array, updated in place
         self.control = step_settings(s.pso, s.motion)
-        self.lapse = False
+        self.lapse = False  # the last step sensed: this step's bound and gas reading lapse
+        n = world.n
+        self.no_reading, self.no_fresh = np.zeros((n, 3)), np.zeros(n, dtype=bool)
 
-    def step(self) -> None:
-        """One step of the world and every robot (the world's step k to k + 1)."""
+    def step_whole(self) -> None:
+        """One step of the world and every robot in one compiled call."""
         self.world.step_whole(self._compute)
 
     def _compute(self, i: StepInputs) -> StepOutputs:
@@ -221,10 +123,44 @@ class _Lockstep:
             self.memory, i.sampling, i.period_key, i.roadway, self.lapse, self.sensing, i.ids,
             i.robot_keys, i.seed_keys, i.step, i.step_key, self.state, self.control,
             self.explore is not None, self.explorer)
-        self.world.generations = self.generations if self.explore is None \
-            else self.explore.generations
+        self._count_generations()
         return StepOutputs(heard, senders, origin, payload, truth, odometry, distance, wall,
                            robot, finder)
+
+    def step_parts(self, phases: Phases) -> None:
+        """One step through the world's observe, transmit and advance, the robots' parts
+        timed as ``fusion``, ``radio`` and ``pso_apf`` (the world times its own)."""
+        w = self.world
+        obs = w.observe()
+        if obs.readings is None:  # not a sampling step
+            readings, fresh = self.no_reading, self.no_fresh
+        else:
+            readings, fresh = obs.readings, w.alive & obs.reading_ok
+        payload = _NO_PAYLOAD if obs.inbox is None else obs.inbox
+        exploring = self.explore is not None
+        with phases('fusion'):
+            pose, ranges, sensed, broadcast = robots_sense(
+                obs.odometry, obs.ranges, readings, fresh, w.alive, self.lapse, self.memory,
+                self.sensing, exploring, self.explorer)
+            self.lapse = sensed
+        with phases('radio'):
+            senders, sent = robots_hear(obs.heard, sensed, broadcast, obs.sender, payload,
+                                        w.ids, self.memory)
+            w.transmit(senders, sent)
+        with phases('pso_apf'):
+            c = w.kernel_constants
+            _radii, _range, _angles, _stream, _std, parallel = c.rays
+            v, omega = robots_move(pose, ranges, obs.heard, obs.sender, payload, w.ids,
+                                   self.memory, self.state, self.control, c.body, parallel,
+                                   exploring, self.explorer, w.seed_keys, w.robot_keys,
+                                   np.uint64(w.step))
+        self._count_generations()
+        w.advance(v, omega)
+
+    def _count_generations(self) -> None:
+        """The robots' count of iterations, as the graph's controllers report it."""
+        self.world.generations = self.generations if self.explore is None \
+            else self.explore.generations
 
 
 @functools.cache
@@ -284,8 +220,8 @@ def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
     other (:class:`World`): each run's outcome, each the one :func:`simulate` gives it alone.
 
     ``scenarios`` differ in their seed (and so their start poses) only: one per run, with
-    ``seeds`` the runs' seeds. With ``phases`` enabled the step is taken part by part
-    (:class:`_Phased`, each part timed), else in one compiled call (:class:`_Lockstep`).
+    ``seeds`` the runs' seeds. With ``phases`` enabled the step is taken part by part, each
+    part timed, else in one compiled call (:class:`_Robots`).
     """
     scenario = _shared_scenario(scenarios, seeds)
     phases = phases or Phases()
@@ -293,113 +229,19 @@ def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
     starts = None if len(scenarios) == 1 else np.stack([s.start_poses for s in scenarios])
     world = World(scenario, int(seeds[0]), faults or Faults(), phases=phases,
                   seeds=tuple(int(v) for v in seeds), starts=starts)
-    memory = initial_memory(world.odometry)
-    state = initial_state(world.odometry, scenario.pso)
     start = world.odometry.copy()
     start[:, 2] = through_quaternion(start[:, 2])  # as the first odom message has it
     explore = Explorer(scenario, start, world.body.radius) \
         if scenario.motion.search == 'explore' else None
+    robots = _Robots(world, initial_memory(world.odometry),
+                     initial_state(world.odometry, scenario.pso), explore)
     if on_step is not None:
         on_step(world)
-    stepper: _Lockstep | _Phased = _Lockstep(world, memory, state, explore) \
-        if not phases.enabled else _Phased(world, memory, state, explore, phases)
     while not world.done:
-        stepper.step()
+        if phases.enabled:
+            robots.step_parts(phases)
+        else:
+            robots.step_whole()
         if on_step is not None:
             on_step(world)
     return world.results()
-
-class _Phased:
-    """:func:`simulate_runs`'s step part by part, each part timed (``phases``): the world's
-    methods and the robots' functions one after the other, as the nodes call them."""
-
-    def __init__(self, world: World, memory: FusionMemory, state: MotionState,
-                 explore: Explorer | None, phases: Phases) -> None:
-        n = world.n
-        self.world, self.memory, self.state, self.explore = world, memory, state, explore
-        self.phases = phases
-        self.no_reading, self.no_fresh = np.zeros((n, 3)), np.zeros(n, dtype=bool)
-        self.nobody = np.zeros(0, dtype=np.int64)
-        self.lapse = False  # the last step sensed: this step's bound and gas reading lapse
-        self.nothing_heard = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0),
-                              np.zeros(0))
-
-    def step(self) -> None:
-        """One step of the world and every robot (the world's step k to k + 1)."""
-        world, phases = self.world, self.phases
-        obs = world.observe()
-        odometry, ranges = transported(obs.odometry, obs.ranges)
-        with phases('fusion'):
-            pose, sensed, broadcast = self._sense(obs, odometry, ranges)
-        with phases('radio'):
-            receiver, sender, sent_at, bound, gas = self._hear(obs, sensed, broadcast)
-        with phases('pso_apf'):
-            memory, explore = self.memory, self.explore
-            blind = is_blind(memory.personal_best_fusion, memory.neighbourhood.robot_id)
-            goal = None
-            if explore is not None:
-                goal = explore.step(pose[:, :2], world.ids, receiver, sender, sent_at,
-                                    memory.neighbourhood.position,
-                                    memory.neighbourhood.fusion > 0, memory.position,
-                                    memory.bound, bound, Climb(world.step, memory.gas, gas))
-            s = world.scenario
-            out = motion_step(self.state, pose, ranges, memory.personal_best,
-                              memory.neighbourhood.position, blind, s.pso, s.motion,
-                              world.body, world.seed_keys, world.ids, world.step, goal=goal,
-                              in_place=True)
-        self.state = out.state
-        # The robots' count of iterations, as the graph's controllers report it.
-        world.generations = self.state.generations if explore is None \
-            else explore.generations
-        world.advance(out.v, out.omega)
-
-    def _sense(self, obs: Observation, odometry: NDArray[np.float64],
-               ranges: NDArray[np.float64]
-               ) -> tuple[NDArray[np.float64], bool, NDArray[np.bool_]]:
-        """The fusion's sense: (the pose each robot knows, whether any sensed, who sends)."""
-        world = self.world
-        if obs.readings is None:  # not a sampling step
-            fresh, readings = self.no_fresh, self.no_reading
-        else:
-            fresh, readings = world.alive & obs.reading_ok, obs.readings
-        # Where each robot is as it knows it (robust-fusion: the localiser's pose): the
-        # place of its reading, its beacon and its range bound, and what it drives on.
-        pose = odometry if self.explore is None else self.explore.localise(odometry, ranges)
-        sensed = bool(np.count_nonzero(fresh))
-        if must_sense(sensed, self.lapse):
-            self.memory, broadcast = sense(self.memory, readings, pose, fresh,
-                                           world.scenario.fusion)
-            broadcast &= world.alive
-        else:
-            broadcast = self.no_fresh
-        self.lapse = sensed
-        return pose, sensed, broadcast
-
-    def _hear(self, obs: Observation, sensed: bool, broadcast: NDArray[np.bool_]
-              ) -> tuple[Any, ...]:
-        """The election of the beacons heard, and the beacons sent: (receiver, sender,
-        sent_at, bound, gas) of the beacons heard, as the exploration takes them."""
-        world, ids = self.world, self.world.ids
-        # Every robot elects, whether it heard a beacon or not (its own best counts).
-        receiver, beacon = obs.heard[:, 0], obs.heard[:, 1]
-        if obs.inbox is None or len(beacon) == 0:
-            best, fusion, sent_at, bound, gas = self.nothing_heard
-            sender = self.nobody
-        else:
-            best, fusion, sent_at, bound, gas = (part[beacon] for part in obs.inbox)
-            sender = ids[obs.sender[beacon]]  # the senders' ids within their runs
-        # With no beacon heard and no fresh reading nothing can change the election: the
-        # own best, its only candidate, stood in the election of the step before (every
-        # step elects after it senses), and nothing has changed either since.
-        if sensed or len(beacon):
-            self.memory = hear_pairs(self.memory, ids, receiver, best, fusion, sender)
-        memory = self.memory
-        if np.count_nonzero(broadcast):
-            world.transmit(np.flatnonzero(broadcast), (memory.personal_best[broadcast],
-                                            memory.personal_best_fusion[broadcast],
-                                            memory.position[broadcast],
-                                            memory.bound[broadcast],
-                                            memory.gas[broadcast]))
-        else:
-            world.transmit(ids[:0])
-        return receiver, sender, sent_at, bound, gas

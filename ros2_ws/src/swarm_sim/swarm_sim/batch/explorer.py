@@ -10,16 +10,13 @@ from numpy.typing import NDArray
 from swarm_pso_apf.explore import (
     EXPLORE_FIELDS,
     N_SETTINGS,
-    Climb,
     Coverage,
     ExploreMap,
     explore_settings,
-    explore_step,
     initial_explore,
     shared_map,
 )
-from swarm_pso_apf.geometry import through_quaternion
-from swarm_pso_apf.localise import WallField, track
+from swarm_pso_apf.localise import WallField
 from swarm_pso_apf.planner import FreeGrid
 
 from swarm_sim.scenario.scenario import Scenario
@@ -51,35 +48,11 @@ class Explorer:
                 explore_settings(self.motion), self.pose, self.odometry, walls.sdf, walls.frame,
                 self.walls is not None)
 
-    def localise(self, odometry: NDArray[np.float64], ranges: NDArray[np.float64]
-                 ) -> NDArray[np.float64]:
-        """Each robot's pose as its fusion and controller take it: the odometry, or with
-        ``localise`` the odometry corrected against the map, as the localiser node publishes
-        it (its heading through the message's quaternion)."""
-        if self.walls is None:
-            return odometry
-        self.pose[:] = track(self.pose, self.odometry, odometry, ranges, self.walls)
-        self.odometry[:] = odometry
-        out = self.pose.copy()
-        out[:, 2] = through_quaternion(out[:, 2])
-        return out
-
     @property
     def generations(self) -> NDArray[np.int64]:
         """(N,) goals chosen so far: the strategy's iterations."""
         return self.state.goals_chosen
 
-    def step(self, position: NDArray[np.float64], ids: NDArray[np.int64],
-             receiver: NDArray[np.intp], sender: NDArray[np.int64],
-             sent_at: NDArray[np.float64], evidence: NDArray[np.float64],
-             has_evidence: NDArray[np.bool_], bound_at: NDArray[np.float64],
-             bound: NDArray[np.float64], heard_bound: NDArray[np.float64], climb: Climb
-             ) -> NDArray[np.float64]:
-        out, self.state = explore_step(self.state, self.grids, self.coverage, position, ids,
-                                       receiver, sender, sent_at, evidence, has_evidence,
-                                       self.motion, bound_at, bound, heard_bound, climb,
-                                       in_place=True, explore_map=self.map)
-        return out
 
 _NO_WALLS = WallField(np.zeros((2, 2)), (0.0, 0.0), 1.0)
 

@@ -65,7 +65,7 @@ class StepInputs(NamedTuple):
     distance: NDArray[np.float64]  # (N,) driven so far (m)
     alive: NDArray[np.bool_]  # (N,)
     runs: NDArray[np.intp]  # (R + 1,) the runs' first robots
-    flight: tuple[Any, ...]  # the beacons in flight: sender, origin, then the payload's parts
+    flight: tuple[Any, ...]  # the beacons in flight: (sender, origin, payload)
     sampling: bool  # a sampling step: signal readings are taken
     period_key: NDArray[np.uint64]  # the sampling period's key
     roadway: tuple[NDArray[np.float64], NDArray[np.float64]]  # the roadway models' inputs
@@ -108,8 +108,8 @@ _ODOMETRY = np.array([Stream.ODOMETRY], dtype=np.uint64)
 _NO_ORIGINS = np.zeros((0, 2))
 
 #: No beacon in flight, and no roadway inputs, as a compiled step takes them.
-_NO_FLIGHT = (np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0),
-              np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+_NO_FLIGHT = (np.zeros(0, dtype=np.int64), np.zeros((0, 2)),
+              (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0)))
 _NO_ROADWAY = (np.zeros(0), np.zeros(0))
 
 def _nothing_in_flight() -> _InFlight:
@@ -170,7 +170,7 @@ class World:
         self.robot_seeds = np.repeat(np.asarray(self.seeds, dtype=np.int64), per_run)
         # The draws' seed as the kernels take it: the run's (1,), or each robot's run's (N,).
         self.seed_keys = key_array(self.seed) if count == 1 else self.robot_seeds.view(np.uint64)
-        self._robot_keys = self.ids.view(np.uint64)
+        self.robot_keys = self.ids.view(np.uint64)
         self._step_array = np.zeros(1, dtype=np.uint64)
         self.body = s.body if count == 1 else Body(
             np.tile(s.body.radius, count), np.tile(s.body.v_max, count),
@@ -262,7 +262,7 @@ class World:
         with self.phases('rays'):
             # The pairs that the rays test serve the contacts of this step's motion too.
             reach, pairs, ranges = world_rays(
-                c.grid, c.rays, self.truth, self.seed_keys, self._robot_keys, self._step_key(k),
+                c.grid, c.rays, self.truth, self.seed_keys, self.robot_keys, self._step_key(k),
                 self.runs)
             self._near = (k, reach, pairs)
         readings, ok = self.readings()
@@ -308,11 +308,11 @@ class World:
         k = self.step
         sampling = self.is_sampling_step(k)
         air = self._take_air()
-        flight = _NO_FLIGHT if len(air.sender) == 0 else (air.sender, air.origin, *air.payload)
+        flight = _NO_FLIGHT if len(air.sender) == 0 else (air.sender, air.origin, air.payload)
         out = compute(StepInputs(
             self._constants, self.truth, self.odometry, self.distance, self.alive, self.runs,
             flight, sampling, self.period_key(k), self.roadway_inputs() if sampling
-            else _NO_ROADWAY, self.ids, self._robot_keys, self.seed_keys, np.uint64(k),
+            else _NO_ROADWAY, self.ids, self.robot_keys, self.seed_keys, np.uint64(k),
             self._step_key(k)))
         self._count_delivered(out.heard)
         self._put_air(out.senders, out.origin, out.payload)
@@ -444,7 +444,7 @@ class World:
         with self.phases('signals'):
             gas_road, road = self.roadway_inputs()
             return world_readings(  # type: ignore[no-any-return]
-                c.grid, c.signals, self.truth, self.seed_keys, self._robot_keys,
+                c.grid, c.signals, self.truth, self.seed_keys, self.robot_keys,
                 self.period_key(k), np.uint64(k), gas_road, road)
 
     def roadway_inputs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -469,7 +469,7 @@ class World:
         c = self.kernel_constants
         return world_deliver(  # type: ignore[no-any-return]
             c.grid, c.radio, self.truth, self.alive, senders, origin, self.runs,
-            self.seed_keys, self._robot_keys, np.uint64(self.step))
+            self.seed_keys, self.robot_keys, np.uint64(self.step))
 
     def _move(self, v: NDArray[np.float64], omega: NDArray[np.float64]
               ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
@@ -481,7 +481,7 @@ class World:
             c.grid, c.motion, c.body, c.target, self.truth, self.odometry,
             np.ascontiguousarray(v, dtype=np.float64).reshape(-1),
             np.ascontiguousarray(omega, dtype=np.float64).reshape(-1), self.alive, near_reach,
-            near, self.seed_keys, self._robot_keys, self._step_key(self.step), self.distance,
+            near, self.seed_keys, self.robot_keys, self._step_key(self.step), self.distance,
             self.runs)
 
     def _check_found(self, finder: NDArray[np.intp] | None = None) -> None:
