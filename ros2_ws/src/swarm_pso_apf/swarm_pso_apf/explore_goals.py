@@ -99,7 +99,7 @@ def set_field(fields: Any, i: int, plan: Any, ws: Any, gx: float, gy: float, lim
     search_reset(ws)
     search_source(ws, cell)
     search_run(ws, moves, w, frame, limit)
-    dist, settled, count = ws[0], ws[5], ws[6]
+    dist, _slot, _heap_d, _heap_n, _touched, settled, count = ws  # planner.workspace
     r0, r1, c0, c1 = h, 0, w, 0
     for t in range(count[2]):
         m = settled[t]
@@ -126,7 +126,8 @@ def field_within(plan: Any, ws: Any, gx: float, gy: float, m: int, reach: float)
     search_source(ws, cell)
     search_run(ws, moves, w, frame, reach)
     # (A cell the search did not settle is farther than the reach, offset or not.)
-    ok = ws[1][m] == -2 and ws[0][m] + offset <= reach
+    dist, slot, _heap_d, _heap_n, _touched, _settled, _count = ws
+    ok = slot[m] == -2 and dist[m] + offset <= reach
     search_reset(ws)
     return bool(ok)
 
@@ -148,11 +149,12 @@ def ensure_around(fields: Any, i: int, plan: Any, ws: Any, gx: float, gy: float,
     """What :func:`~swarm_pso_apf.planner.waypoint_kernel` reads of the field at (x, y) made
     final: the robot's cell, and where that has no way to the goal, the cells within two of it
     (the steepest descent reads only cells below one it has, which are final)."""
-    grid, frame = plan[0], plan[3]
+    grid, _moves, _part, frame = plan
+    field, _limit_of, _source_of, _box = fields
     h, w = grid.shape
     r, c = cell_kernel(frame, h, w, x, y)
     ensure(fields, i, plan, ws, gx, gy, r * w + c)
-    if math.isfinite(fields[0][i, r * w + c]):
+    if math.isfinite(field[i, r * w + c]):
         return
     for rr in range(max(r - 2, 0), min(r + 3, h)):
         for cc in range(max(c - 2, 0), min(c + 3, w)):
@@ -185,6 +187,7 @@ def choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.i
     beyond them is nearer that robot too: not this robot's part); the other robots' distances
     (``wb``) only as far, and from the robots near enough to matter. Where no goal far enough
     turns up, every cell is weighed as the plain rule says."""
+    rival_dist, rival_slot, _heap_d, _heap_n, _touched, _settled, _count = wb  # workspace
     w = grid.shape[1]
     src = free_cell_kernel(grid, frame, x, y)
     # The other robots heard of, and their cells as nearest_field takes them (-1: none).
@@ -227,13 +230,14 @@ def choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.i
                 search_run_within(wa, moves, w, frame, reach, wb, offset)
             else:
                 search_run(wa, moves, w, frame, reach)
-            dist, settled, n_settled = wa[0], wa[5], wa[6][2]
+            dist, _slot, _heap_d, _heap_n, _touched, settled, count = wa
+            n_settled = count[2]
             for t in range(scanned, n_settled):
                 m = settled[t]
                 road = dist[m] + offset
                 if not road >= goal_distance:
                     continue
-                if known and wb[1][m] == -2 and wb[0][m] < road:
+                if known and rival_slot[m] == -2 and rival_dist[m] < road:
                     continue  # nearer another robot: its part of the work
                 for q in range(cover_start[m], cover_start[m + 1]):
                     k = cover_of[q]
@@ -259,12 +263,13 @@ def choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.i
     # the search settled (their distances, and whether another robot is nearer, are known
     # within ``limit``); a cell it did not reach is another robot's part, or no robot's (its
     # connected part holds no other robot, or its planning cell is blocked: inf <= inf).
-    dist, slot, settled, n_settled = wa[0], wa[1], wa[5], wa[6][2]
+    dist, slot, _heap_d, _heap_n, _touched, settled, count = wa
+    n_settled = count[2]
     any_mine, best_far, far_k, best_near, near_k = False, math.inf, -1, math.inf, -1
     for t in range(n_settled):
         m = settled[t]
         road = dist[m] + offset
-        if known and wb[1][m] == -2 and wb[0][m] < road:
+        if known and rival_slot[m] == -2 and rival_dist[m] < road:
             continue
         for q in range(cover_start[m], cover_start[m + 1]):
             k = cover_of[q]

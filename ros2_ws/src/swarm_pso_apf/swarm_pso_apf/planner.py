@@ -194,7 +194,8 @@ def search_source(ws, cell: int) -> None:  # type: ignore[no-untyped-def]
 @njit(cache=True)
 def search_frontier(ws) -> float:  # type: ignore[no-untyped-def]
     """The least distance not settled yet (inf: the search is exhausted)."""
-    return ws[2][0] if ws[6][_SIZE] > 0 else np.inf
+    _dist, _slot, heap_d, _heap_n, _touched, _settled, count = ws
+    return heap_d[0] if count[_SIZE] > 0 else np.inf
 
 
 #: How much nearer (relative to 1 m + the distance) a rival search must have a cell for
@@ -247,7 +248,7 @@ def search_run_within(ws, moves: NDArray[np.uint8], w: int, frame: NDArray[np.fl
     as far) has settled clearly nearer to its sources: a cell whose distance + ``offset``
     exceeds the rival's by more than a micrometre is settled, but its moves are not followed
     (every cell beyond it is nearer the rival's sources too). With ``offset`` -inf, none is."""
-    rival_dist, rival_slot = rival[0], rival[1]
+    rival_dist, rival_slot, _heap_d, _heap_n, _touched, _settled, _count = rival
     dist, slot, heap_d, heap_n, touched, settled, count = ws
     straight, diagonal = frame[3], frame[4]
     step = np.empty(8, dtype=np.int64)

@@ -336,8 +336,8 @@ def world_readings(grid, signals, truth, seed, robots, period, step,  # type: ig
     if count_walls:
         end = np.empty((n, 2))
         end[:, 0], end[:, 1] = source[0], source[1]
-        walls = walls_crossed_kernel(grid[0], grid[1], grid[2], grid[3], points,
-                                     end).astype(np.float64)
+        occ, ox, oy, res = grid
+        walls = walls_crossed_kernel(occ, ox, oy, res, points, end).astype(np.float64)
     readings = readings_kernel(points, seed, robots, period, constants, gas_road, walls, road,
                                parallel)
     ok = np.ones(n, dtype=np.bool_)
@@ -365,14 +365,14 @@ def _sample_kernel(points: NDArray[np.float64], seed: NDArray[np.uint64],
     rf_on, call_on = _emissions_kernel(seed, periods, rf_odds, call_odds)
     noise = normal_kernel(seed, robots, periods, streams, 1, parallel)
     k = len(noise) // 3
+    tx, ty, c, s, release_rate, width0, width_rate, height0, height_rate, offset = plume
     if len(gas_road):
         gas_expected = gas_road
     else:
-        tx, ty, c, s, release_rate, width0, width_rate, height0, height_rate, offset = plume
         gas_expected = _plume_kernel(points, tx, ty, c, s, release_rate, width0, width_rate,
                                      height0, height_rate, offset)
-    rf = _rf_kernel(points, plume[0], plume[1], power_d0, loss_rate, d0, walls, wall_loss)
-    call = _sound_kernel(points, plume[0], plume[1], source_energy, decay, min_distance,
+    rf = _rf_kernel(points, tx, ty, power_d0, loss_rate, d0, walls, wall_loss)
+    call = _sound_kernel(points, tx, ty, source_energy, decay, min_distance,
                          walls, wall_factor, road, detour_limit)
     out = np.empty((n, 3))
     for i in range(n):
