@@ -95,6 +95,7 @@ class WorldNode(Node):
             raise ValueError(str(err)) from err
         self.scenario = s
         self.localised = uses_localiser(s)  # each robot has a localiser to wait for
+        self.exploring = s.motion.search == 'explore'  # its controller takes neighbours too
         self.dt = s.run.dt
         self.n = self.world.n
         self.counters = Counters()
@@ -179,7 +180,8 @@ class WorldNode(Node):
 
     def missing(self) -> list[str]:
         """What the world still waits for before step 0 (in realtime: only the recorder)."""
-        out = robots_missing(self, self.n if self.mode == 'lockstep' else 0, self.localised)
+        out = robots_missing(self, self.n if self.mode == 'lockstep' else 0, self.localised,
+                             self.exploring)
         if self.wait_recorder:
             mine = [self.pub_clock, self.pub_status, self.pub_markers, self.pub_truth, self.pub_tf,
                     *(p for pubs in self.pubs for p in pubs.values())]

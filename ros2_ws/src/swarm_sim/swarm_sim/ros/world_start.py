@@ -10,25 +10,44 @@ from rclpy.node import Node
 
 from swarm_sim.topics import robot_ns
 
-__all__ = ['recorder_missing', 'robots_missing']
+__all__ = ['recorder_missing', 'robot_inputs', 'robots_missing', 'taken']
 
 
-def robots_missing(node: Node, n: int, localised: bool) -> list[str]:
-    """The robots of ``n`` (``robot_<i>``) whose nodes ``node`` does not see yet: the fusion
-    and controller answering, the odometry taken and, when each robot has a localiser
-    (``localised``), its pose sent and taken by both."""
+def robot_inputs(localised: bool, exploring: bool) -> dict[str, int]:
+    """How many subscriptions each of a robot's input topics needs from the robot's own nodes
+    before its step 0 may go out: ``signals`` (the fusion), ``neighbours`` (the fusion, and the
+    controller of an exploring strategy), ``scan`` (the controller, and the localiser),
+    ``fusion`` (the controller), the pose it drives on (the fusion and the controller: ``odom``,
+    or with a localiser its ``localised``, and then ``odom`` by the localiser)."""
+    pose = 'localised' if localised else 'odom'
+    need = {'signals': 1, 'neighbours': 1 + int(exploring), 'scan': 1 + int(localised),
+            'fusion': 1, pose: 2}
+    if localised:
+        need['odom'] = 1
+    return need
+
+
+def taken(node: Node, topic: str, namespace: str) -> int:
+    """How many subscriptions to ``topic`` the nodes of ``namespace`` hold, as ``node`` sees
+    the graph (the recorder's and the world's own, outside the robot's namespace, do not
+    count: a recorder matched first must not let a robot's step 0 go out unheard)."""
+    return sum(1 for info in node.get_subscriptions_info_by_topic(topic)
+               if info.node_namespace == namespace)
+
+
+def robots_missing(node: Node, n: int, localised: bool, exploring: bool = False) -> list[str]:
+    """The robots of ``n`` (``robot_<i>``) whose nodes ``node`` does not see ready yet: their
+    answers published (``cmd_vel``, ``fusion``, with a localiser ``localised``) and every
+    input of every one of their nodes subscribed by the robot's own nodes
+    (:func:`robot_inputs`), so that no observation of step 0 goes out before its reader is
+    there."""
+    need = robot_inputs(localised, exploring)
     out = []
     for i in range(n):
         ns = robot_ns(i)
-        if (node.count_publishers(f'{ns}/cmd_vel') < 1
-                or node.count_publishers(f'{ns}/fusion') < 1
-                or node.count_subscribers(f'{ns}/odom') < 1
-                or (localised and (
-                    node.count_publishers(f'{ns}/localised') < 1
-                    # the robot's fusion and controller take the localiser's pose: a
-                    # step-0 pose sent before they are matched is lost, and the robot
-                    # never answers step 0 (seen now and then with --processes)
-                    or node.count_subscribers(f'{ns}/localised') < 2))):
+        answers = ('cmd_vel', 'fusion', 'localised') if localised else ('cmd_vel', 'fusion')
+        if any(node.count_publishers(f'{ns}/{t}') < 1 for t in answers) or any(
+                taken(node, f'{ns}/{t}', ns) < count for t, count in need.items()):
             out.append(f'robot_{i}')
     return out
 
