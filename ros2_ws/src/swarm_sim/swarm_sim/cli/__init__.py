@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import argparse
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 from swarm_fusion.errors import SwarmError
 
-from swarm_sim.cli.options import OneLineParser
+from swarm_sim.cli.parser import OneLineParser
 
 __all__ = ['main']
 
@@ -32,10 +35,28 @@ def _build_parser() -> OneLineParser:
     return parser
 
 
+def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
+    """The command's arguments, Ctrl-C held off while the commands load (a second or so):
+    ``interrupted_early`` says whether it came, so that a run still makes its run folder."""
+    held: list[int] = []
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: held.append(signum)) \
+        if main_thread else None
+    try:
+        args = _build_parser().parse_args(argv)
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGINT, previous)
+    args.interrupted_early = bool(held)
+    return args
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``swarm`` command; returns the exit code (2 for bad input, 130 interrupted)."""
-    args = _build_parser().parse_args(argv)
     try:
+        args = _parse(argv)
+        if args.interrupted_early and not getattr(args, 'makes_run_folder', False):
+            raise KeyboardInterrupt
         return int(args.handler(args))
     except SwarmError as err:
         print(f'swarm: error: {err}', file=sys.stderr)

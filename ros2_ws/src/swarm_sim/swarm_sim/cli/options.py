@@ -10,17 +10,15 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NoReturn
 
 from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario
 from swarm_sim.scenario.strategies import STRATEGIES
 from swarm_sim.world.outcome import Faults
 
-__all__ = ['Command', 'OneLineParser', 'add_fault_options', 'add_scenario', 'add_swarm_options',
-           'at_least', 'faults_of', 'finite_number', 'int_list', 'port_number', 'scenario_of']
+__all__ = ['Command', 'add_fault_options', 'add_scenario', 'add_swarm_options', 'at_least',
+           'faults_of', 'finite_number', 'int_list', 'port_number', 'scenario_of']
 
 
 @dataclass(frozen=True)
@@ -32,15 +30,6 @@ class Command:
     description: str
     add_arguments: Callable[[argparse.ArgumentParser], None]
     run: Callable[[argparse.Namespace], int]
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line on stderr and exit code 2 (no usage
-    block), as every other bad input of the project."""
-
-    def error(self, message: str) -> NoReturn:
-        print(f'{self.prog}: error: {message}', file=sys.stderr)
-        raise SystemExit(2)
 
 
 def at_least(low: int, high: int | None = None, what: str = 'an integer'

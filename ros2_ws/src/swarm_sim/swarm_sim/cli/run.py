@@ -31,6 +31,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 def _recorded(p: argparse.ArgumentParser) -> None:
     _common(p)
+    p.set_defaults(makes_run_folder=True)  # a Ctrl-C while it loads still leaves one
     p.add_argument('--record', type=Path, metavar='DIR',
                    help='run folder (default: runs/<scenario>-<time>)')
     add_fault_options(p)
@@ -83,11 +84,24 @@ def _options(args: argparse.Namespace, part: str) -> Any:
 
 
 def _launch(args: argparse.Namespace, part: str) -> int:
-    from swarm_sim.batch.engine_run import run_engine
-    from swarm_sim.ros.launcher import run
+    try:
+        if getattr(args, 'interrupted_early', False):
+            raise KeyboardInterrupt
+        from swarm_sim.batch.engine_run import run_engine
+        from swarm_sim.ros.launcher import run
 
-    opts = _options(args, part)  # every value is checked before anything starts
-    s = scenario_of(args)
+        opts = _options(args, part)  # every value is checked before anything starts
+        s = scenario_of(args)
+    except KeyboardInterrupt:  # still setting up: the run folder says so
+        if part == 'robot' or getattr(args, 'engine', False):
+            raise
+        from swarm_sim.ros.run_end import interrupted_run
+        from swarm_sim.ros.run_folder import default_run_dir
+
+        name = Path(args.scenario).stem
+        robots = args.robots if isinstance(getattr(args, 'robots', None), int) else 0
+        print_summary(interrupted_run(args.record or default_run_dir(name), name, robots))
+        return 130
     summary = run_engine(s, opts) if opts.engine else run(s, opts)
     if part == 'robot':
         state = ('interrupted' if summary['interrupted'] else 'marked lost' if summary['lost']
@@ -122,8 +136,7 @@ def print_summary(summary: dict[str, Any]) -> None:
             print(f'interrupted before step 0{why}: nothing was run')
         else:
             print(f"no outcome: {summary.get('summary_missing', 'the run did not start')}")
-        if 'bag' in summary:
-            print(f"bag:            {summary['bag']} (no step in it)")
+        _print_bag(summary, ' (no step in it)')
         return
 
     def shown(key: str, fmt: str = '{}') -> str:
@@ -146,12 +159,21 @@ def print_summary(summary: dict[str, Any]) -> None:
         lines.append(f"signing:        {summary['signing']}" + (
             '; rejected by the radio: ' + ', '.join(f'{n} {r}' for r, n in rejected.items())
             if rejected else ''))
-    if 'bag' in summary:
-        lines.append(f"bag:            {summary['bag']}")
     if interrupted:
         lines.insert(0, f"interrupted at step {shown('steps')}: the run folder holds the run "
                         'up to the signal')
     print('\n'.join(lines))
+    _print_bag(summary)
+
+
+def _print_bag(summary: dict[str, Any], note: str = '') -> None:
+    """The bag line of the summary: the bag when it is there, and what was repaired."""
+    bag = summary.get('bag')
+    if bag is None or not (Path(bag) / 'metadata.yaml').exists():
+        return
+    print(f'bag:            {bag}{note}')
+    if summary.get('bag_repaired'):
+        print(f"                ({summary['bag_repaired']})")
 
 
 COMMANDS = (

@@ -18,19 +18,11 @@ This module is the entry of both drivers (:mod:`swarm_sim.ros.composed`,
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import random
 from collections.abc import Iterator
 from typing import Any
 
-from swarm_sim.analysis.ground_truth import (
-    FILE as GROUND_TRUTH,
-)
-from swarm_sim.analysis.ground_truth import (
-    ground_truth_of_bag,
-    write_ground_truth,
-)
 from swarm_sim.errors import SimError
 from swarm_sim.ros.run_folder import RunOptions, node_parameters, prepare_run
 from swarm_sim.scenario.scenario import Scenario
@@ -79,31 +71,22 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
         print(f'swarm run: {s.name}, {s.robots.count} robots, seed {s.seed}, {opts.mode}, '
               f'{how}, ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, recording to '
               f'{run_dir / "bag"}', flush=True)
-    with batch_scheduling(opts.mode == 'lockstep' and opts.processes):
-        if opts.processes:
-            from swarm_sim.ros.processes import run_processes
+    try:
+        with batch_scheduling(opts.mode == 'lockstep' and opts.processes):
+            if opts.processes:
+                from swarm_sim.ros.processes import run_processes
 
-            interrupted = run_processes(s, opts, run_dir, params)
-        else:
-            from swarm_sim.ros.composed import run_composed
+                interrupted = run_processes(s, opts, run_dir, params)
+            else:
+                from swarm_sim.ros.composed import run_composed
 
-            interrupted = run_composed(s, opts, params)
-    summary_path = run_dir / 'summary.json'
-    summary: dict[str, Any] = json.loads(summary_path.read_text()) if summary_path.exists() \
-        else {'scenario': s.name, 'seed': s.seed, 'robots': s.robots.count,
-              'summary_missing': 'the world process wrote no summary (killed?)'}
-    summary['driver'] = 'processes' if opts.processes else 'composed'
-    summary['interrupted'] = interrupted
-    summary['bag'] = str(run_dir / 'bag')
-    summary['domain_id'] = int(os.environ['ROS_DOMAIN_ID'])
-    summary_path.write_text(json.dumps(summary, indent=2) + '\n')
-    bag = run_dir / 'bag'
-    if (bag / 'metadata.yaml').exists():
-        write_ground_truth(run_dir / GROUND_TRUTH, ground_truth_of_bag(bag, s.run.dt))
-        if opts.plot:
-            from swarm_sim.analysis.plots import plot_bag
-            plot_bag(bag, run_dir / 'trajectories.png')
-    return summary
+                interrupted = run_composed(s, opts, params)
+    except KeyboardInterrupt:  # before a driver took the signal over (its imports, rclpy)
+        interrupted = True
+    from swarm_sim.ros.run_end import finish_run
+
+    return finish_run(s, opts, run_dir, interrupted,
+                      'processes' if opts.processes else 'composed')
 
 
 @contextlib.contextmanager

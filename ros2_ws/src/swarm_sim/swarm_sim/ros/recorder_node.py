@@ -62,6 +62,15 @@ class RecorderNode(Node):
             self.writer.connections = _Connections()
         self.writer.open()
         self.closed = False
+        try:
+            self._subscribe(robots)
+        except BaseException:  # Ctrl-C or an error half-way: the bag still closes
+            self.close()
+            raise
+
+    def _subscribe(self, robots: int) -> None:
+        """A connection in the bag and a raw subscription for every topic of the run, and the
+        recorder_ready announcement."""
         store = swarm_typestore()
         self.counts: dict[str, int] = {}
         self.connections: dict[str, Any] = {}

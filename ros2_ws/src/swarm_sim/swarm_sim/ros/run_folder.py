@@ -18,7 +18,7 @@ from swarm_sim.scenario.scenario import Scenario, robot_node_parameters
 from swarm_sim.topics import robot_ns
 from swarm_sim.world.outcome import Faults
 
-__all__ = ['RunOptions', 'node_parameters', 'prepare_run']
+__all__ = ['RunOptions', 'default_run_dir', 'node_parameters', 'prepare_run']
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,6 +89,11 @@ def node_parameters(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, d
     return out
 
 
+def default_run_dir(name: str) -> Path:
+    """The run folder of a run of scenario ``name`` not given one: ``runs/<name>-<time>``."""
+    return Path('runs') / f'{name}-{time.strftime("%Y%m%d-%H%M%S")}'
+
+
 def prepare_run(s: Scenario, opts: RunOptions) -> tuple[Path, RunOptions,
                                                         dict[str, dict[str, Any]]]:
     """The run folder of a run (``opts.record``, or ``runs/<scenario>-<time>``), made and
@@ -99,7 +104,7 @@ def prepare_run(s: Scenario, opts: RunOptions) -> tuple[Path, RunOptions,
         from swarm_fusion.signing import load_key
 
         load_key(opts.key)  # a bad key file is one line before anything starts
-    run_dir = opts.record or Path('runs') / f'{s.name}-{time.strftime("%Y%m%d-%H%M%S")}'
+    run_dir = opts.record or default_run_dir(s.name)
     for name in ('bag', GROUND_TRUTH):
         if (run_dir / name).exists():
             msg = f'{run_dir / name} already exists: choose another --record folder'

@@ -1,0 +1,43 @@
+"""Ctrl-C at any moment of a run's start-up: the run folder holds a bag that opens (no step in
+it) and a summary saying how far the run got, the command exits 130, the summary it prints
+names only files that exist, and no process is left."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from graph_helpers import our_processes
+from swarm_sim.ros.run_end import bag_opens
+
+
+@pytest.mark.parametrize(('processes', 'after'), [(False, 0.5), (False, 2.5), (True, 0.5),
+                                                  (True, 2.5), (True, 5.0)],
+                         ids=['composed-0.5s', 'composed-2.5s', 'processes-0.5s',
+                              'processes-2.5s', 'processes-5s'])
+def test_ctrl_c_during_the_start_leaves_a_whole_run_folder(tmp_path: Path, processes: bool,
+                                                           after: float) -> None:
+    run_dir = tmp_path / 'run'
+    argv = ['swarm', 'run', 'fig10_mine', '--record', str(run_dir), '--no-plot']
+    if processes:
+        argv.append('--processes')
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ))
+    time.sleep(after)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=90)
+    assert proc.returncode == 130, out + err
+    assert 'Traceback' not in err, err
+    assert bag_opens(run_dir / 'bag'), sorted(p.name for p in run_dir.iterdir())
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    assert summary['interrupted'] is True
+    assert isinstance(summary['steps'], int) and summary['steps'] >= 0
+    for line in out.splitlines():
+        if line.startswith('bag:'):
+            assert Path(line.split()[1]).exists(), line
+    assert not our_processes(str(run_dir))
