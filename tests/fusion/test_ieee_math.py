@@ -31,11 +31,16 @@ EDGES = [0.0, -0.0, TINY, -TINY, 2.2250738585072014e-308, 1e-310, -1e-310, 1e-30
 
 
 def _pure_python() -> types.ModuleType:
-    """ieee_math's source with njit taken away: the same algorithm on Python floats."""
-    source = Path(ieee_math.__file__).read_text().replace(
-        'from numba import njit', 'def njit(*args, **kwargs):\n    return lambda f: f')
+    """ieee_math's sources (ieee_ops, ieee_trig, ieee_math) with njit taken away and their
+    imports of each other dropped, in one module: the same algorithm on Python floats."""
     module = types.ModuleType('ieee_math_python')
-    exec(compile(source, 'ieee_math_python', 'exec'), module.__dict__)
+    folder = Path(ieee_math.__file__).parent
+    for name in ('ieee_ops', 'ieee_trig', 'ieee_math'):
+        lines = [line for line in (folder / f'{name}.py').read_text().splitlines()
+                 if not line.startswith('from swarm_fusion.ieee_')]
+        source = '\n'.join(lines).replace(
+            'from numba import njit', 'def njit(*args, **kwargs):\n    return lambda f: f')
+        exec(compile(source, f'{name}_python', 'exec'), module.__dict__)
     return module
 
 

@@ -25,7 +25,8 @@ from swarm_sim.batch.explorer import NOT_EXPLORING, Explorer
 from swarm_sim.batch.robot_step import robots_hear, robots_move, robots_sense
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
-from swarm_sim.sim.world import StepInputs, StepOutputs, World
+from swarm_sim.sim.step import StepInputs, StepOutputs
+from swarm_sim.sim.world import World
 from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
 from swarm_sim.world.outcome import Faults, RunResult
 from swarm_sim.world.radio_kernels import beacon_origins

@@ -32,6 +32,7 @@ from swarm_pso_apf.motion import Body
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
+from swarm_sim.sim.step import StepInputs, StepOutputs
 from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
 from swarm_sim.world.motion_kernels import first_within
 from swarm_sim.world.oracle import oracle_distances, oracle_steps
@@ -41,7 +42,7 @@ from swarm_sim.world.robots import TOLERANCE, Contacts
 from swarm_sim.world.signals import roadway_inputs, signal_constants, world_readings
 from swarm_sim.world.timing import Phases
 
-__all__ = ['StepInputs', 'StepOutputs', 'World']
+__all__ = ['World']
 
 
 class KernelConstants(NamedTuple):
@@ -55,41 +56,6 @@ class KernelConstants(NamedTuple):
     body: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]  # r, v, omega
     target: tuple[float, float, float]  # x, y, capture radius
     signals: tuple[Any, ...]  # the models' constants, source, walls, dropout, its stream, parallel
-
-class StepInputs(NamedTuple):
-    """What a step computed in one call (:meth:`World.step_whole`) takes from the world."""
-
-    constants: tuple[Any, ...]  # the world's KernelConstants, as a plain tuple
-    truth: NDArray[np.float64]  # (N, 3) true poses
-    odometry: NDArray[np.float64]  # (N, 3)
-    distance: NDArray[np.float64]  # (N,) driven so far (m)
-    alive: NDArray[np.bool_]  # (N,)
-    runs: NDArray[np.intp]  # (R + 1,) the runs' first robots
-    flight: tuple[Any, ...]  # the beacons in flight: (sender, origin, payload)
-    sampling: bool  # a sampling step: signal readings are taken
-    period_key: NDArray[np.uint64]  # the sampling period's key
-    roadway: tuple[NDArray[np.float64], NDArray[np.float64]]  # the roadway models' inputs
-    ids: NDArray[np.int64]  # (N,) the robots' ids within their runs
-    robot_keys: NDArray[np.uint64]  # (N,) the ids as the draws' keys
-    seed_keys: NDArray[np.uint64]  # the run's seed, or each robot's run's
-    step: np.uint64
-    step_key: NDArray[np.uint64]  # (1,) the step, as the draws' key
-
-
-class StepOutputs(NamedTuple):
-    """What a step computed in one call gives back (:meth:`World.step_whole`)."""
-
-    heard: NDArray[np.intp]  # (P, 2) (receiver, beacon) pairs delivered
-    senders: NDArray[np.int64]  # (M,) the beacons sent at this step
-    origin: NDArray[np.float64]  # (M, 2) where from (NaN: a dead sender's)
-    payload: Any  # the beacons' contents
-    truth: NDArray[np.float64]  # (N, 3) the new poses
-    odometry: NDArray[np.float64]
-    distance: NDArray[np.float64]
-    wall: NDArray[np.bool_]  # (N,) stopped by a wall
-    robot: NDArray[np.bool_]  # (N,) stopped by a robot
-    finder: NDArray[np.intp] | None  # each run's first robot within the capture radius
-
 
 @dataclass
 class _InFlight:
