@@ -59,21 +59,27 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
 
         with batch_scheduling(opts.mode == 'lockstep'):
             return run_robot(s, opts)
-    run_dir, opts, params = prepare_run(s, opts)
-    if opts.part == 'all':
-        _pick_domain()
-    else:
-        os.environ.setdefault('ROS_DOMAIN_ID', '0')
-    if not opts.quiet:
-        how = 'processes' if opts.processes else 'composed'
-        if opts.part == 'world':
-            how = 'world only (robots join with swarm robot)'
-        print(f'swarm run: {s.name}, {s.robots.count} robots, seed {s.seed}, {opts.mode}, '
-              f'{how}, ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, recording to '
-              f'{run_dir / "bag"}', flush=True)
+    from swarm_sim.ros.run_end import finish_run, signals_held
+
+    with signals_held() as came:  # the run folder is made whole before a Ctrl-C is taken
+        run_dir, opts, params = prepare_run(s, opts)
+        if opts.part == 'all':
+            _pick_domain()
+        else:
+            os.environ.setdefault('ROS_DOMAIN_ID', '0')
+        if not opts.quiet:
+            how = 'processes' if opts.processes else 'composed'
+            if opts.part == 'world':
+                how = 'world only (robots join with swarm robot)'
+            print(f'swarm run: {s.name}, {s.robots.count} robots, seed {s.seed}, {opts.mode}, '
+                  f'{how}, ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, recording to '
+                  f'{run_dir / "bag"}', flush=True)
+    interrupted = bool(came)
     try:
         with batch_scheduling(opts.mode == 'lockstep' and opts.processes):
-            if opts.processes:
+            if interrupted:
+                pass  # Ctrl-C while the folder was being made: no graph is started
+            elif opts.processes:
                 from swarm_sim.ros.processes import run_processes
 
                 interrupted = run_processes(s, opts, run_dir, params)
@@ -83,8 +89,6 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
                 interrupted = run_composed(s, opts, params)
     except KeyboardInterrupt:  # before a driver took the signal over (its imports, rclpy)
         interrupted = True
-    from swarm_sim.ros.run_end import finish_run
-
     return finish_run(s, opts, run_dir, interrupted,
                       'processes' if opts.processes else 'composed')
 
