@@ -263,8 +263,8 @@ def sense_kernel(code_m: NDArray[np.uint8], v_m: NDArray[np.float64],
     # The two powers of ten of every robot, in numpy's loop: the RF ratio and the RF bound.
     rf_ratio, rf_bound = np.empty(n), np.empty(n)
     for i in range(n):
-        rf_ratio[i] = (th[1] - r[i, 1]) / 10.0
-        rf_bound[i] = (tag_power_d0 - r[i, 1] + rf_margin) / (10.0 * tag_loss_rate)
+        rf_ratio[i] = (th[RF] - r[i, RF]) / 10.0
+        rf_bound[i] = (tag_power_d0 - r[i, RF] + rf_margin) / (10.0 * tag_loss_rate)
     power_into(np.full(n, 10.0), rf_ratio, rf_ratio)
     power_into(np.full(n, 10.0), rf_bound, rf_bound)
     code, v, f = code_m.copy(), v_m.copy(), f_m.copy()
@@ -273,12 +273,12 @@ def sense_kernel(code_m: NDArray[np.uint8], v_m: NDArray[np.float64],
     broadcast = np.zeros(n, dtype=np.bool_)
     det, vi = np.empty(3, dtype=np.bool_), np.empty(3)
     for i in range(n):
-        ratio = (th[0] / r[i, 0], rf_ratio[i], th[2] / r[i, 2])
+        ratio = (th[GAS] / r[i, GAS], rf_ratio[i], th[CALL] / r[i, CALL])
         c = 0
         for j in range(3):
             det[j] = math.isfinite(r[i, j]) and r[i, j] > th[j]
             vi[j] = 1.0 - ratio[j] if det[j] else 0.0
-        fi = vi[0] * w[0] + vi[1] * w[1] + vi[2] * w[2]
+        fi = vi[GAS] * w[GAS] + vi[RF] * w[RF] + vi[CALL] * w[CALL]
         for j in range(3):
             if not all_used:  # a baseline's fitness: unused signals are not sensed
                 det[j] = vi[j] > 0

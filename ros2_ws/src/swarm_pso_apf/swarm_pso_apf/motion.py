@@ -335,8 +335,9 @@ def step_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F,
     bearing, aim = np.empty(n), np.empty(n)
     arctan2_into(off_y, off_x, bearing)
     arctan2_into(np.ascontiguousarray(aim_xy[:, 1]), np.ascontiguousarray(aim_xy[:, 0]), aim)
+    dt = params[_DT]
     return _finish_kernel(mode, escape_left, hit_distance, window_count, pose, ranges, desired,
-                          aim, bearing, to_attr, obstacle, v_max, omega_max, radius, params[0],
+                          aim, bearing, to_attr, obstacle, v_max, omega_max, radius, dt,
                           escape_steps, escape_detour, margin, brake_time, use_apf)
 
 def _seed_keys(seed: int | NDArray[np.int64] | NDArray[np.uint64]) -> NDArray[np.uint64]:
@@ -359,6 +360,10 @@ def step_settings(pso: PsoParams, m: MotionParams
     wall_follow, escape_steps, escape_detour, margin, brake_time)."""
     return (_params(pso, m), SEARCH_MODES[m.search], m.use_apf, m.escape == 'wall_follow',
             m.escape_steps, m.escape_detour, m.margin, m.brake_time)
+
+#: The place of dt in :func:`_params`' array (the first).
+_DT = 0
+
 
 def _params(pso: PsoParams, m: MotionParams) -> NDArray[np.float64]:
     return np.array([m.dt, m.sensor_range, m.attraction_gain, m.repulsion_gain, m.stuck_window,
