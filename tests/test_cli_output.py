@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from swarm_sim.batch.batch import table
 from swarm_sim.cli.run import print_summary
@@ -56,7 +58,12 @@ def test_an_interrupted_run_says_at_which_step(capsys: pytest.CaptureFixture[str
 
 
 def test_a_run_interrupted_before_step_0_says_nothing_was_run(
-        capsys: pytest.CaptureFixture[str]) -> None:
+        capsys: pytest.CaptureFixture[str], tmp_path: Path,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)  # a run folder whose bag is there (the summary names it)
+    bag = tmp_path / 'runs' / 'x' / 'bag'
+    bag.mkdir(parents=True)
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}\n')
     # The world wrote its summary while it still waited for its nodes.
     print_summary({**_DONE, 'found': False, 'steps': 0, 'started': False, 'interrupted': True,
                    'waiting_for': ['robot_3', 'recorder']})
@@ -71,6 +78,18 @@ def test_a_run_interrupted_before_step_0_says_nothing_was_run(
     assert out.splitlines()[0] == ('interrupted before step 0 (the world node was not up '
                                    'yet): nothing was run')
     assert 'None' not in out and 'steps:' not in out
+
+
+def test_the_summary_names_no_bag_that_is_not_there(capsys: pytest.CaptureFixture[str],
+                                                    tmp_path: Path) -> None:
+    print_summary({**_DONE, 'bag': str(tmp_path / 'nothing' / 'bag')})
+    assert 'bag:' not in capsys.readouterr().out
+    bag = tmp_path / 'run' / 'bag'
+    bag.mkdir(parents=True)
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}\n')
+    print_summary({**_DONE, 'bag': str(bag), 'bag_repaired': 'no bag was recorded'})
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-2:] == [f'bag:            {bag}', '                (no bag was recorded)']
 
 
 def test_analyze_prints_metrics_without_python_reprs() -> None:
