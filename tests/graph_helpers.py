@@ -17,6 +17,16 @@ def swarm(*args: str, timeout: float = 240.0) -> subprocess.CompletedProcess[str
                           env=dict(os.environ))
 
 
+def start_run(run_dir: Path, processes: bool) -> subprocess.Popen[str]:
+    """``swarm run fig10_mine`` recorded into ``run_dir`` (no plot), composed or
+    ``--processes``, started in this test run's ROS domain and left running."""
+    argv = ['swarm', 'run', 'fig10_mine', '--record', str(run_dir), '--no-plot']
+    if processes:
+        argv.append('--processes')
+    return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ))
+
+
 def our_processes(marker: str) -> list[str]:
     """Command lines of live processes whose arguments mention ``marker``."""
     out = subprocess.run(['pgrep', '-af', marker], capture_output=True, text=True)

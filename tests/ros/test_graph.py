@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import rclpy
 from geometry_msgs.msg import Twist
-from graph_helpers import our_processes, swarm, trajectories, wait_for_step
+from graph_helpers import our_processes, start_run, swarm, trajectories, wait_for_step
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from nav_msgs.msg import Odometry
@@ -146,11 +146,7 @@ def test_lockstep_runs_are_deterministic(tmp_path: Path) -> None:
 def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path: Path,
                                                              processes: bool) -> None:
     run_dir = tmp_path / 'run'
-    argv = ['swarm', 'run', 'fig10_mine', '--record', str(run_dir), '--no-plot']
-    if processes:
-        argv.append('--processes')
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ))
+    proc = start_run(run_dir, processes)
     wait_for_step(30)  # the run is under way: interrupt it
     assert proc.poll() is None
     proc.send_signal(signal.SIGINT)

@@ -5,14 +5,12 @@ names only files that exist, and no process is left."""
 from __future__ import annotations
 
 import json
-import os
 import signal
-import subprocess
 import time
 from pathlib import Path
 
 import pytest
-from graph_helpers import our_processes
+from graph_helpers import our_processes, start_run
 from swarm_sim.ros.run_end import bag_opens
 
 
@@ -23,11 +21,7 @@ from swarm_sim.ros.run_end import bag_opens
 def test_ctrl_c_during_the_start_leaves_a_whole_run_folder(tmp_path: Path, processes: bool,
                                                            after: float) -> None:
     run_dir = tmp_path / 'run'
-    argv = ['swarm', 'run', 'fig10_mine', '--record', str(run_dir), '--no-plot']
-    if processes:
-        argv.append('--processes')
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ))
+    proc = start_run(run_dir, processes)
     time.sleep(after)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=90)

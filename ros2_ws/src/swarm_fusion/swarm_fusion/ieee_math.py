@@ -148,12 +148,8 @@ _LOG10_2LO = 3.69423907715893078616e-13
 @njit(cache=True)
 def log10(x: float) -> float:
     """The base-10 logarithm (fdlibm e_log10.c's reduction)."""
-    if x != x or x == _INF:
-        return x
-    if x < 0.0:
-        return _NAN
-    if x == 0.0:
-        return -_INF
+    if not 0.0 < x < _INF:  # NaN, 0, below, inf: the special values are log's
+        return log(x)
     m, e = math.frexp(x)  # x = m 2^e, m in [0.5, 1)
     if e > 0:  # the mantissa in [1, 2) for x >= 1, in [0.5, 1) below: no cancellation
         m, e = 2.0 * m, e - 1

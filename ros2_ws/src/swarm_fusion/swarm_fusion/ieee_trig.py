@@ -88,16 +88,8 @@ def _rem_pio2(x: float) -> tuple[int, float, float]:
 
 
 @njit(cache=True)
-def sin(x: float) -> float:
-    """The sine of x (radians)."""
-    if x != x or abs(x) == _INF:
-        return _NAN if x == x else x
-    if abs(x) <= _PIO4:
-        if abs(x) < 7.450580596923828e-09:  # 2^-27
-            return x
-        return _sin_kernel(x, 0.0)
-    n, y0, y1 = _rem_pio2(x)
-    q = n
+def _quadrant(y0: float, y1: float, q: int) -> float:
+    """sin(q pi/2 + y0 + y1) for |y0 + y1| <= pi/4 and q in 0..3."""
     if q == 0:
         return _sin_kernel(y0, y1)
     if q == 1:
@@ -108,8 +100,21 @@ def sin(x: float) -> float:
 
 
 @njit(cache=True)
+def sin(x: float) -> float:
+    """The sine of x (radians)."""
+    if x != x or abs(x) == _INF:
+        return _NAN if x == x else x
+    if abs(x) <= _PIO4:
+        if abs(x) < 7.450580596923828e-09:  # 2^-27
+            return x
+        return _sin_kernel(x, 0.0)
+    n, y0, y1 = _rem_pio2(x)
+    return _quadrant(y0, y1, n)
+
+
+@njit(cache=True)
 def cos(x: float) -> float:
-    """The cosine of x (radians)."""
+    """The cosine of x (radians): the sine a quadrant on."""
     if x != x or abs(x) == _INF:
         return _NAN if x == x else x
     if abs(x) <= _PIO4:
@@ -117,14 +122,7 @@ def cos(x: float) -> float:
             return 1.0
         return _cos_kernel(x, 0.0)
     n, y0, y1 = _rem_pio2(x)
-    q = n
-    if q == 0:
-        return _cos_kernel(y0, y1)
-    if q == 1:
-        return -_sin_kernel(y0, y1)
-    if q == 2:
-        return -_cos_kernel(y0, y1)
-    return _sin_kernel(y0, y1)
+    return _quadrant(y0, y1, (n + 1) & 3)
 
 
 # --- atan, atan2 (fdlibm s_atan.c, e_atan2.c) ---------------------------------------------------
