@@ -13,8 +13,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 import mpmath
+import numpy as np
 import pytest
-from swarm_fusion import ieee_math
+from swarm_fusion import ieee_arrays, ieee_math
 
 N = 100_000
 #: The documented accuracy (ieee_math's docstring), in ulps of the exact result.
@@ -168,3 +169,40 @@ def test_nan_in_nan_out() -> None:
         assert math.isnan(getattr(ieee_math, name)(nan)), name
     for name in ('atan2', 'hypot', 'pow'):
         assert math.isnan(getattr(ieee_math, name)(nan, 0.5)), name
+
+
+def test_the_array_forms_give_the_scalar_bits() -> None:
+    r = random.Random(11)
+    xs = [r.uniform(-20.0, 20.0) for _ in range(200)] + [0.0, -0.0, inf, -inf, nan]
+    a = np.array(xs).reshape(5, 41)
+    for name in ('exp', 'expm1', 'sin', 'cos'):
+        got = getattr(ieee_arrays, name)(a)
+        assert got.shape == a.shape
+        assert [_bits(v) for v in got.ravel()] == \
+            [_bits(getattr(ieee_math, name)(x)) for x in xs], name
+    positive = np.abs(a) + 1e-3
+    for name in ('log', 'log10'):
+        got = getattr(ieee_arrays, name)(positive)
+        assert [_bits(v) for v in got.ravel()] == \
+            [_bits(getattr(ieee_math, name)(float(x))) for x in positive.ravel()], name
+    # The binary ones broadcast as numpy does: a row against every row, a scalar against all.
+    row = np.array(xs[:41])
+    for name, fn in (('atan2', ieee_math.atan2), ('hypot', ieee_math.hypot)):
+        got = getattr(ieee_arrays, name)(a, row)
+        assert got.shape == a.shape
+        assert [_bits(v) for v in got.ravel()] == \
+            [_bits(fn(float(x), float(y))) for x, y in zip(a.ravel(), np.tile(row, 5),
+                                                           strict=True)], name
+    got = ieee_arrays.power(10.0, a)
+    assert [_bits(v) for v in got.ravel()] == [_bits(ieee_math.pow(10.0, x)) for x in xs]
+    # power's exact shortcuts: a square, a square root and a reciprocal as IEEE rounds them.
+    for exponent, want in ((2.0, positive * positive), (0.5, np.sqrt(positive)),
+                           (-1.0, 1.0 / positive)):
+        assert np.array_equal(ieee_arrays.power(positive, exponent), want, equal_nan=True)
+
+
+def test_the_array_kernels_check_their_sizes() -> None:
+    with pytest.raises(ValueError, match='sizes differ'):
+        ieee_arrays.exp_into(np.zeros(3), np.zeros(4))
+    with pytest.raises(ValueError, match='sizes differ'):
+        ieee_arrays.atan2_into(np.zeros(4), np.zeros(3), np.zeros(4))

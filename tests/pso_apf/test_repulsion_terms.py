@@ -1,11 +1,13 @@
 """The repulsion evaluates only the sensors with an increment: every bit, the sign of a zero
-force too, must be that of the plain sum of all 16 terms (Eq. 19), made here in Python."""
+force too, must be that of the plain sum of all 16 terms (Eq. 19), made here in Python with the
+same sine and cosine."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+from swarm_fusion.ieee_math import cos, sin
 from swarm_pso_apf.apf import repulsion_one
 from swarm_pso_apf.geometry import SENSOR_ANGLES
 
@@ -16,7 +18,7 @@ def _plain(ranges: np.ndarray, heading: float, sensor_range: float, gain: float
     for j, r in enumerate(ranges.tolist()):
         inc = sensor_range - min(max(r, 0.0), sensor_range) if math.isfinite(r) else 0.0
         angle = heading + float(SENSOR_ANGLES[j])
-        c, s = (math.cos(angle), math.sin(angle)) if math.isfinite(angle) else (math.nan,) * 2
+        c, s = (cos(angle), sin(angle)) if math.isfinite(angle) else (math.nan,) * 2
         ax, ay = inc * -c, inc * -s
         fx, fy = (ax, ay) if j == 0 else (fx + ax, fy + ay)
     return gain * fx, gain * fy

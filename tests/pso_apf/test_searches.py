@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from swarm_fusion.ieee_math import hypot
 from swarm_pso_apf.planner import (
     FreeGrid,
     distance_field,
@@ -130,11 +131,11 @@ def test_the_distance_field_is_the_plain_dijkstras(seed: int) -> None:
                     continue
                 if dr and dc and not (g.free[rr, c] and g.free[r, cc]):
                     continue
-                nd = d + g.resolution * math.hypot(dr, dc)
+                nd = d + g.resolution * hypot(float(dr), float(dc))
                 if nd < want[rr * w + cc]:
                     want[rr * w + cc] = nd
                     heapq.heappush(heap, (nd, rr * w + cc))
     cx, cy = g.centre(*divmod(start, w))
-    offset = math.hypot(cx - goal[0], cy - goal[1])
+    offset = hypot(cx - goal[0], cy - goal[1])
     want = np.where(np.isfinite(want), want + offset, np.inf).reshape(h, w)
     assert np.array_equal(field, want)

@@ -1,6 +1,7 @@
-"""The compiled signal models give the numbers of the numpy formulation they replaced, bit for
-bit, for every model a scenario can configure (plume or roadway gas, open or roadway call,
-walls on or off, one sampling period or one per reading)."""
+"""The compiled signal models give the numbers of the numpy formulation they replaced (with
+the project's own elementary functions, swarm_fusion.ieee_arrays), bit for bit, for every model
+a scenario can configure (plume or roadway gas, open or roadway call, walls on or off, one
+sampling period or one per reading)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ import math
 
 import numpy as np
 import pytest
+from swarm_fusion import ieee_arrays as ia
+from swarm_fusion import ieee_math
 from swarm_pso_apf.keyed_random import SOURCE, Stream, normal_streams, uniform_streams
 from swarm_sim.scenario.scenario import load_scenario
 from swarm_sim.world.signals import SignalParams, sample_signals, walls_crossed
@@ -18,39 +21,39 @@ from swarm_sim.world.signals import SignalParams, sample_signals, walls_crossed
 def _plume(points, p):
     g = p.gas
     rel = points - np.asarray(p.target)
-    c, s = math.cos(p.wind_direction), math.sin(p.wind_direction)
+    c, s = ieee_math.cos(p.wind_direction), ieee_math.sin(p.wind_direction)
     x = rel[..., 0] * c + rel[..., 1] * s
     y = -rel[..., 0] * s + rel[..., 1] * c
     xd = np.maximum(x, 0.0)
     sigma_y = (g.width0 + g.width_rate * xd) / math.sqrt(2.0 * math.pi)
     sigma_z = (g.height0 + g.height_rate * xd) / math.sqrt(2.0 * math.pi)
-    conc = g.release_rate / (2.0 * math.pi * sigma_y * sigma_z) * np.exp(
+    conc = g.release_rate / (2.0 * math.pi * sigma_y * sigma_z) * ia.exp(
         (y - g.centre_offset) ** 2 / (-2.0 * sigma_y**2))
     return np.where(x > 0.0, conc, 0.0)
 
 
 def _distance(points, p):
     rel = points - np.asarray(p.target)
-    return np.hypot(rel[..., 0], rel[..., 1])
+    return ia.hypot(rel[..., 0], rel[..., 1])
 
 
 def _rf(points, p, walls):
     d = np.maximum(_distance(points, p), 1e-3)
-    rssi = p.rf.power_d0 - 10.0 * p.rf.loss_rate * np.log10(d / p.rf.d0)
+    rssi = p.rf.power_d0 - 10.0 * p.rf.loss_rate * ia.log10(d / p.rf.d0)
     return rssi if walls is None else rssi - p.rf.wall_loss * walls
 
 
 def _sound(points, p, walls, fields):
     straight = _distance(points, p)
     d = np.maximum(straight, p.call.min_distance)
-    energy = p.call.source_energy / d**p.call.decay
+    energy = p.call.source_energy / ia.power(d, p.call.decay)
     if walls is not None:
-        energy = energy * p.call.wall_factor**walls
+        energy = energy * ia.power(p.call.wall_factor, walls)
     if p.call.model == 'roadway':
         road = fields.distance_at(points)
         along = road <= straight + p.call.detour_limit
         d_road = np.maximum(np.where(along, road, 1.0), p.call.min_distance)
-        energy = np.where(along, p.call.source_energy / d_road**p.call.decay, energy)
+        energy = np.where(along, p.call.source_energy / ia.power(d_road, p.call.decay), energy)
     return energy
 
 
@@ -60,8 +63,8 @@ def _sample(points, robots, period, seed, p, walls, fields):
     t = p.sample_period
     u_rf, u_call = uniform_streams(seed, SOURCE, periods,
                                    (Stream.RF_EMISSION, Stream.CALL_EMISSION))[..., 0]
-    rf_on = u_rf < -math.expm1(-p.rf.intensity * t)
-    call_on = u_call < -math.expm1(-p.call.intensity * t)
+    rf_on = u_rf < -ieee_math.expm1(-p.rf.intensity * t)
+    call_on = u_call < -ieee_math.expm1(-p.call.intensity * t)
     gas_noise, shadow, eps = normal_streams(
         seed, robots, periods, (Stream.GAS_NOISE, Stream.RF_SHADOWING, Stream.SOUND_NOISE))[..., 0]
     expected = fields.gas_at(points) if p.gas.model == 'roadway' else _plume(points, p)

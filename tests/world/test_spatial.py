@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from swarm_fusion import ieee_math
 from swarm_fusion.fusion import Election, elect_from_pairs
 from swarm_pso_apf.geometry import hypot_against
 from swarm_sim.world.maps import grid_from_rows
@@ -141,9 +141,9 @@ def test_hypot_against_compares_as_the_hypot() -> None:
     assert math.isnan(hypot_against(math.nan, 1.0, 1.0))
     assert hypot_against(math.inf, math.nan, 1.0) > 1.0
     assert hypot_against(1e-200, 0.0, 1e-200) == 1e-200
-    # Random distances within a few ulp of the limit, and far from it, against the hypot that
-    # compiled code calls (the C library's: Python's own math.hypot rounds differently).
-    compiled_hypot = njit(lambda x, y: math.hypot(x, y))
+    # Random distances within a few ulp of the limit, and far from it, against the project's
+    # hypot, which the models call.
+    compiled_hypot = ieee_math.hypot
     rng = np.random.default_rng(4)
     for _ in range(20000):
         dx, dy = rng.normal(size=2) * 10.0 ** rng.integers(-8, 8)

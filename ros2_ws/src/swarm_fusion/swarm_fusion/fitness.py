@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from swarm_fusion import ieee_arrays, ieee_math
 from swarm_fusion.errors import FusionError
 
 __all__ = ['FusionParams', 'code_string', 'entropies', 'event_code', 'fuse', 'fusion',
@@ -112,7 +113,7 @@ class FusionParams:
 def poisson_entropy(intensity: float, sample_period: float) -> float:
     """H = lambda dt + (e^(-lambda dt) - 1) ln(lambda dt)  (Eq. 14, 15)."""
     x = intensity * sample_period
-    return x + math.expm1(-x) * math.log(x)
+    return x + ieee_math.expm1(-x) * ieee_math.log(x)
 
 def entropies(p: FusionParams) -> NDArray[np.float64]:
     """(H_GAS, H_RF, H_CALL): gas is continuous and decisive, H = 0 (3.2.3)."""
@@ -148,7 +149,7 @@ def normalise(readings: NDArray[np.float64], p: FusionParams
         detected = np.isfinite(r) & (r > th)
         linear_ratio = np.empty_like(r)  # threshold / reading, in linear units
         linear_ratio[..., GAS] = th[GAS] / r[..., GAS]
-        linear_ratio[..., RF] = 10.0 ** ((th[RF] - r[..., RF]) / 10.0)
+        linear_ratio[..., RF] = ieee_arrays.power(10.0, (th[RF] - r[..., RF]) / 10.0)
         linear_ratio[..., CALL] = th[CALL] / r[..., CALL]
         v = np.where(detected, 1.0 - linear_ratio, 0.0)
     return detected, v
@@ -170,9 +171,10 @@ def bound_of(r: NDArray[np.float64], detected: NDArray[np.bool_], p: FusionParam
            ) -> NDArray[np.float64]:
     """:func:`range_bound` of readings ``r`` (N, 3) whose detections are known."""
     with np.errstate(invalid='ignore', divide='ignore', over='ignore'):
-        rf = 10.0 ** ((p.tag_power_d0 - r[:, RF] + p.rf_margin) / (10.0 * p.tag_loss_rate))
+        rf = ieee_arrays.power(
+            10.0, (p.tag_power_d0 - r[:, RF] + p.rf_margin) / (10.0 * p.tag_loss_rate))
         excess = r[:, CALL] - p.call_margin
-        call = (p.call_energy / excess) ** (1.0 / p.call_decay)
+        call = ieee_arrays.power(p.call_energy / excess, 1.0 / p.call_decay)
     rf = np.where(detected[:, RF], rf, np.inf)
     call = np.where(detected[:, CALL] & (excess > 0), call, np.inf)
     return np.asarray(np.minimum(rf, call))

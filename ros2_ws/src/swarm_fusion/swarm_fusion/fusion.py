@@ -37,7 +37,8 @@ from swarm_fusion.fitness import (
     range_bound,
     weights,
 )
-from swarm_fusion.numpy_math import power_by_float_one, power_into
+from swarm_fusion.ieee_arrays import power_by, power_into
+from swarm_fusion.ieee_math import hypot
 
 __all__ = [
     'BIT',
@@ -257,10 +258,10 @@ def sense_kernel(code_m: NDArray[np.uint8], v_m: NDArray[np.float64],
                              NDArray[np.bool_]]:
     """:func:`sense` for every robot in one pass: :func:`normalise`, :func:`event_code`,
     :func:`fusion`, :func:`update_personal_best`, the decay and :func:`bound_of`, each
-    expression as the numpy formulation evaluates it (IEEE division, numpy's power loop for
+    expression as the numpy formulation evaluates it (IEEE division, the project's power for
     the two powers of ten: the same numbers)."""
     n = len(fresh)
-    # The two powers of ten of every robot, in numpy's loop: the RF ratio and the RF bound.
+    # The two powers of ten of every robot, in one loop: the RF ratio and the RF bound.
     rf_ratio, rf_bound = np.empty(n), np.empty(n)
     for i in range(n):
         rf_ratio[i] = (th[RF] - r[i, RF]) / 10.0
@@ -297,7 +298,7 @@ def sense_kernel(code_m: NDArray[np.uint8], v_m: NDArray[np.float64],
             pb[i, 0], pb[i, 1], pbf[i] = pos[i, 0], pos[i, 1], fi
         broadcast[i] = c != 0 or broadcast_always
         excess = r[i, 2] - call_margin
-        call = power_by_float_one(call_energy / excess, call_exponent)
+        call = power_by(call_energy / excess, call_exponent)
         rf = rf_bound[i] if det[1] else math.inf
         call = call if det[2] and excess > 0 else math.inf
         bound[i] = math.nan if math.isnan(rf) or math.isnan(call) else min(rf, call)
@@ -433,6 +434,6 @@ def beacon_problem(robot_id: int, frame_id: str, x: float, y: float, fusion_valu
         lx, ly, lt = last
         dt = time - lt
         slack = 0.5  # m: odometry drift and rounding between two beacons
-        if dt >= 0 and math.hypot(x - lx, y - ly) > max_speed * dt + slack:
+        if dt >= 0 and hypot(x - lx, y - ly) > max_speed * dt + slack:
             return REASONS[5]
     return None

@@ -4,10 +4,11 @@ numpy picks its loops for ``exp``, ``log``, ``arctan2``, powers ... by CPU (AVX-
 AVX2, baseline), and the C library picks its own (glibc has FMA variants): their last bits
 differ from one CPU to another, which a run's chaos grows into another outcome. The functions
 here are built only from the operations IEEE-754 rounds exactly (+, -, *, /, sqrt,
-comparisons) and from ``frexp`` and ``ldexp`` (exact scalings by powers of two), compiled
-without fast-math, so without fused multiply-adds: the same inputs give the same bits on x86-64
-of any generation and on aarch64, and in pure Python (Python floats are IEEE doubles), which
-``tests/fusion/test_ieee_math.py`` checks bit for bit.
+comparisons), ``frexp`` (a double's exponent and mantissa, exact) and products by powers of
+two (exact, or rounded once), compiled without fast-math, so without fused multiply-adds: the
+same inputs give the same bits on x86-64 of any generation and on aarch64, and in pure Python
+(Python floats are IEEE doubles), which ``tests/fusion/test_ieee_math.py`` checks bit for bit.
+:mod:`swarm_fusion.ieee_arrays` applies them to arrays.
 
 The algorithms are the classic ones of Sun's fdlibm (argument reduction by a multiple of
 ln 2 or pi/2 split in two or three parts, minimax polynomials; their published coefficients)
@@ -192,10 +193,15 @@ def expm1(x: float) -> float:
 
 
 # --- hypot ---------------------------------------------------------------------------------------
+_HYPOT_BIG = 2.0 ** 500  # below it a^2 + b^2 cannot overflow
+_HYPOT_SMALL = 2.0 ** -450  # above it b^2 is normal
+
+
 @njit(cache=True)
 def hypot(x: float, y: float) -> float:
-    """sqrt(x^2 + y^2) without overflow or underflow on the way (both scaled by a power of two
-    first)."""
+    """sqrt(x^2 + y^2) without overflow or underflow on the way: where a square could leave the
+    normal range both are first scaled by a power of two (which changes no bit of the result
+    elsewhere: each rounding commutes with an exact scaling)."""
     a, b = abs(x), abs(y)
     if a == _INF or b == _INF:
         return _INF
@@ -205,9 +211,11 @@ def hypot(x: float, y: float) -> float:
         a, b = b, a
     if b == 0.0:
         return a
+    if a < _HYPOT_BIG and b > _HYPOT_SMALL:
+        return math.sqrt(a * a + b * b)
     e = exponent(a)
-    a = math.ldexp(a, -e)  # [0.5, 1)
-    b = math.ldexp(b, -e)
+    a = scale2(a, -e)  # [0.5, 1)
+    b = scale2(b, -e)
     return scale2(math.sqrt(a * a + b * b), e)
 
 

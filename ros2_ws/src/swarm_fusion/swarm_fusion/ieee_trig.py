@@ -7,7 +7,7 @@ import math
 
 from numba import njit
 
-from swarm_fusion.ieee_ops import exponent, floor_float
+from swarm_fusion.ieee_ops import floor_float
 
 __all__ = ['atan', 'atan2', 'cos', 'sin']
 
@@ -70,14 +70,14 @@ def _rem_pio2(x: float) -> tuple[int, float, float]:
     r = x - fn * _PIO2_1
     w = fn * _PIO2_1T
     y0 = r - w
-    j = exponent(x)
-    if j - exponent(y0) > 16:  # cancellation: the next 33 bits of pi/2
+    ax = abs(x)
+    if abs(y0) < ax * 1.52587890625e-05:  # 2^-16, cancellation: the next 33 bits of pi/2
         t = r
         w = fn * _PIO2_2
         r = t - w
         w = fn * _PIO2_2T - ((t - r) - w)
         y0 = r - w
-        if j - exponent(y0) > 49:  # and the last
+        if abs(y0) < ax * 1.7763568394002505e-15:  # 2^-49: and the last
             t = r
             w = fn * _PIO2_3
             r = t - w
@@ -200,14 +200,14 @@ def atan2(y: float, x: float) -> float:
         return (0.0, -0.0, _PI, -_PI)[m]
     if abs(y) == _INF:
         return -_PI_O_2 if y < 0.0 else _PI_O_2
-    k = exponent(y) - exponent(x)
-    if k > 60:  # |y/x| > 2^60
+    t = abs(y / x)
+    if t > 1.152921504606847e+18:  # 2^60 (or inf): atan is pi/2 to the last bit
         z = _PI_O_2 + 0.5 * _PI_LO
         m &= 1
-    elif x < 0.0 and k < -60:  # |y|/x < -2^-60
+    elif x < 0.0 and t < 8.673617379884035e-19:  # 2^-60
         z = 0.0
     else:
-        z = atan(abs(y / x))
+        z = atan(t)
     if m == 0:
         return z
     if m == 1:

@@ -7,6 +7,7 @@ import math
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import cos, sin
 
 from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap
 
@@ -46,7 +47,7 @@ def repulsion_one(ranges: NDArray[np.float64], heading: float, sensor_range: flo
         if skip and increment == 0.0:
             continue
         angle = heading + SENSOR_ANGLES[j]
-        ax, ay = increment * -math.cos(angle), increment * -math.sin(angle)
+        ax, ay = increment * -cos(angle), increment * -sin(angle)
         if terms == 0:
             fx, fy = ax, ay
         else:
@@ -58,9 +59,9 @@ def repulsion_one(ranges: NDArray[np.float64], heading: float, sensor_range: flo
             angle = heading + SENSOR_ANGLES[j]
             increment = _increment(ranges[j], sensor_range)
             if math.copysign(1.0, fx) < 0:
-                fx = fx + increment * -math.cos(angle)
+                fx = fx + increment * -cos(angle)
             if math.copysign(1.0, fy) < 0:
-                fy = fy + increment * -math.sin(angle)
+                fy = fy + increment * -sin(angle)
             if math.copysign(1.0, fx) > 0 and math.copysign(1.0, fy) > 0:
                 break
     return gain * fx, gain * fy

@@ -7,6 +7,8 @@ import math
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_fusion import ieee_arrays
+from swarm_fusion.ieee_math import cos, hypot
 
 from swarm_pso_apf.geometry import wrap_one
 
@@ -29,12 +31,12 @@ def steer_one(dx: float, dy: float, aim: float, heading: float, v_max: float,
     ``aim`` = atan2(dy, dx) the caller computed with numpy (:func:`steer`)."""
     if not (math.isfinite(dx) and math.isfinite(dy) and math.isfinite(heading)):
         return 0.0, 0.0
-    speed = math.hypot(dx, dy)
+    speed = hypot(dx, dy)
     if not speed > 1e-9:
         return 0.0, 0.0
     beta = wrap_one(aim - heading)
     omega = min(max(beta / dt, -omega_max), omega_max)
-    return min(v_max, speed) * max(math.cos(beta), 0.0), omega
+    return min(v_max, speed) * max(cos(beta), 0.0), omega
 
 
 @njit(cache=True)
@@ -55,9 +57,9 @@ def _finite_rows(desired: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def aim_of(desired: NDArray[np.float64]) -> NDArray[np.float64]:
     """(N,) the direction of each desired velocity (N, 2) (rad), Eq. 3; 0 where it is not
-    finite. numpy's atan2, which rounds differently from the compiled one: kept as it is."""
+    finite."""
     d = _finite_rows(np.ascontiguousarray(desired, dtype=np.float64))
-    return np.asarray(np.arctan2(d[:, 1], d[:, 0]))
+    return np.asarray(ieee_arrays.atan2(d[:, 1], d[:, 0]))
 
 
 @njit(cache=True)

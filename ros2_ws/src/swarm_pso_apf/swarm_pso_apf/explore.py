@@ -52,6 +52,7 @@ from dataclasses import replace
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import hypot, log
 
 from swarm_pso_apf.explore_cover import count_left, heard_at, look_again, rule_out, rule_out_one
 from swarm_pso_apf.explore_goals import (
@@ -193,8 +194,8 @@ def explore_kernel(  # type: ignore[no-untyped-def]
             count_left(covered[i], ruled_out[i], counts)
             n_left = counts[1] if use_bounds else counts[2]
         wide = climb and has_evidence[i] and \
-            float(n_left) * cover_frame[2] ** 2 > params[CLIMB_AREA]
-        reached = math.hypot(gx - x, gy - y) < params[REACH]
+            float(n_left) * (cover_frame[2] * cover_frame[2]) > params[CLIMB_AREA]
+        reached = hypot(gx - x, gy - y) < params[REACH]
         if climbing[i]:  # a step up the slope: the next when reached, or after its time
             renew = reached or given_up or not wide or since[i] >= params[CLIMB_STEPS]
         else:
@@ -213,13 +214,13 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                     continue
                 if math.isfinite(v) and v > 0 and math.isfinite(qx) and math.isfinite(qy):
                     slot = samples[i, sample_next[i] % SAMPLES]
-                    slot[0], slot[1], slot[2], slot[3] = qx, qy, math.log(v), step
+                    slot[0], slot[1], slot[2], slot[3] = qx, qy, log(v), step
                     sample_next[i] += 1
         climbed = False
         if renew and wide:
             near_sink = False
             for k in range(SINKS):
-                if math.hypot(sinks[i, k, 0] - x, sinks[i, k, 1] - y) < params[SINK_RADIUS]:
+                if hypot(sinks[i, k, 0] - x, sinks[i, k, 1] - y) < params[SINK_RADIUS]:
                     near_sink = True
             found, ux, uy = (False, 0.0, 0.0) if near_sink else slope_of(samples[i], step)
             if found:  # straight up the gas's slope, where the roadways allow it
@@ -253,7 +254,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                     evidence[i, 1], has_evidence[i], params[EVIDENCE], params[GOAL_DISTANCE],
                     wa, wb)
             if not math.isfinite(road):  # at least the straight way: more when the robot reads it
-                road = math.hypot(goal[i, 0] - x, goal[i, 1] - y)
+                road = hypot(goal[i, 0] - x, goal[i, 1] - y)
             set_field(fields, i, plan, wa, goal[i, 0], goal[i, 1], road + FIELD_MARGIN)
         if renew:
             since[i] = 0

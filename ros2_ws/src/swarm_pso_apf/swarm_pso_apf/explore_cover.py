@@ -11,6 +11,7 @@ import math
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import cos, hypot, sin
 
 from swarm_pso_apf.explore_map import (
     SIGHT_DETECTED,
@@ -114,7 +115,7 @@ def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
         for rr in range(max(r0 - reach, 0), min(r0 + reach + 1, rows)):
             for cc in range(max(c0 - reach, 0), min(c0 + reach + 1, cols)):
                 k = lookup[rr * cols + cc]
-                d = math.hypot(frame[0] + (cc + 0.5) * cell - x, frame[1] + (rr + 0.5) * cell - y)
+                d = hypot(frame[0] + (cc + 0.5) * cell - x, frame[1] + (rr + 0.5) * cell - y)
                 if k >= 0 and inner <= d <= radius:
                     _credit(covered, ruled_out, counts, exposure, seen_step, k, view, evidence,
                             needed, restart)
@@ -125,7 +126,7 @@ def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
     u0, v0 = (x - plan_frame[0]) / res, (y - plan_frame[1]) / res  # in planning cells
     for a in range(n_rays):
         angle = 2.0 * math.pi * a / n_rays
-        dx, dy = math.cos(angle), math.sin(angle)
+        dx, dy = cos(angle), sin(angle)
         # Every planning cell the ray touches, in order (an exact traversal of the grid).
         pc, pr = math.floor(u0), math.floor(v0)
         sx = 1 if dx > 0 else -1
@@ -147,7 +148,7 @@ def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
                 c = math.floor((qx - frame[0]) / cell)
                 r = math.floor((qy - frame[1]) / cell)
                 if 0 <= r < rows and 0 <= c < cols and lookup[r * cols + c] >= 0 and \
-                        inner <= math.hypot(frame[0] + (c + 0.5) * cell - x,
+                        inner <= hypot(frame[0] + (c + 0.5) * cell - x,
                                             frame[1] + (r + 0.5) * cell - y) <= radius:
                     _credit(covered, ruled_out, counts, exposure, seen_step,
                             lookup[r * cols + c], view, evidence, needed, restart)

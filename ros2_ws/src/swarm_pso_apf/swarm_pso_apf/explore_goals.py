@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 from numba import njit, objmode
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import hypot
 
 from swarm_pso_apf.explore_map import FIELD_MARGIN, FIRST_REACH, SAMPLE_AGE, gas_slope
 from swarm_pso_apf.planner import (
@@ -52,7 +53,7 @@ def nearest_centre(centres: NDArray[np.float64], lookup: NDArray[np.int64],
         dists = np.empty(len(centres))
         for k in range(len(centres)):
             keep = every or is_left(covered, ruled_out, least, use_bounds, k)
-            dists[k] = math.hypot(centres[k, 0] - x, centres[k, 1] - y) if keep else math.inf
+            dists[k] = hypot(centres[k, 0] - x, centres[k, 1] - y) if keep else math.inf
         k = _first_least(dists)
         return k if every or is_left(covered, ruled_out, least, use_bounds, k) else -1
     for ring in range(max(rows, cols)):
@@ -68,7 +69,7 @@ def nearest_centre(centres: NDArray[np.float64], lookup: NDArray[np.int64],
                 k = lookup[r * cols + c]
                 if k < 0 or not (every or is_left(covered, ruled_out, least, use_bounds, k)):
                     continue
-                d = math.hypot(centres[k, 0] - x, centres[k, 1] - y)
+                d = hypot(centres[k, 0] - x, centres[k, 1] - y)
                 if d < best or (d == best and k < where):
                     best, where = d, k
     return where
@@ -95,7 +96,7 @@ def set_field(fields: Any, i: int, plan: Any, ws: Any, gx: float, gy: float, lim
         return
     cx, cy = centre_kernel(frame, cell // w, cell % w)
     # The goal's own cell: the straight step from its centre to the goal itself.
-    offset = math.hypot(cx - gx, cy - gy)
+    offset = hypot(cx - gx, cy - gy)
     search_reset(ws)
     search_source(ws, cell)
     search_run(ws, moves, w, frame, limit)
@@ -121,7 +122,7 @@ def field_within(plan: Any, ws: Any, gx: float, gy: float, m: int, reach: float)
     if cell < 0:
         return False
     cx, cy = centre_kernel(frame, cell // w, cell % w)
-    offset = math.hypot(cx - gx, cy - gy)
+    offset = hypot(cx - gx, cy - gy)
     search_reset(ws)
     search_source(ws, cell)
     search_run(ws, moves, w, frame, reach)
@@ -203,7 +204,7 @@ def choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.i
     limit = math.inf
     if src >= 0:
         sx, sy = centre_kernel(frame, src // w, src % w)
-        offset = math.hypot(sx - x, sy - y)
+        offset = hypot(sx - x, sy - y)
         search_source(wa, src)
         reach = goal_distance + FIRST_REACH
         best, best_k, scanned, sources = math.inf, -1, 0, -1
@@ -217,13 +218,13 @@ def choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.i
                 for k in range(known):
                     if cells[k] >= 0:
                         ox, oy = centre_kernel(frame, cells[k] // w, cells[k] % w)
-                        near += math.hypot(ox - x, oy - y) <= 2.0 * limit + 2.0
+                        near += hypot(ox - x, oy - y) <= 2.0 * limit + 2.0
                 if near != sources:
                     search_reset(wb)
                     for k in range(known):
                         if cells[k] >= 0:
                             ox, oy = centre_kernel(frame, cells[k] // w, cells[k] % w)
-                            if math.hypot(ox - x, oy - y) <= 2.0 * limit + 2.0:
+                            if hypot(ox - x, oy - y) <= 2.0 * limit + 2.0:
                                 search_source(wb, cells[k])
                     sources = near
                 search_run(wb, moves, w, frame, limit)
@@ -245,7 +246,7 @@ def choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.i
                         continue
                     cost = road
                     if has_evidence:
-                        cost = cost + evidence_weight * math.hypot(
+                        cost = cost + evidence_weight * hypot(
                             centres[k, 0] - evidence_x, centres[k, 1] - evidence_y)
                     if cost < best or (cost == best and k < best_k):
                         best, best_k = cost, k
@@ -278,7 +279,7 @@ def choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.i
             any_mine = True
             cost = road
             if has_evidence:
-                cost = cost + evidence_weight * math.hypot(centres[k, 0] - evidence_x,
+                cost = cost + evidence_weight * hypot(centres[k, 0] - evidence_x,
                                                            centres[k, 1] - evidence_y)
             if not math.isfinite(cost):
                 continue
@@ -351,14 +352,14 @@ def _choose_everywhere(road: NDArray[np.float64], open_: NDArray[np.bool_],
         if any_far and not d >= goal_distance:
             mine[k] = False
         if has_evidence:
-            d = d + evidence_weight * math.hypot(centres[k, 0] - evidence_x,
+            d = d + evidence_weight * hypot(centres[k, 0] - evidence_x,
                                                  centres[k, 1] - evidence_y)
         cost[k] = d if mine[k] and math.isfinite(d) else math.inf
     if not np.isfinite(cost).any():
         for k in range(n):
             # (The open cells were narrowed to the far ones too: ``mine`` is ``open_``.)
             keep = mine[k] if any_far else open_[k]
-            cost[k] = math.hypot(centres[k, 0] - x, centres[k, 1] - y) if keep else math.inf
+            cost[k] = hypot(centres[k, 0] - x, centres[k, 1] - y) if keep else math.inf
     k = _first_least(cost)
     return centres[k, 0], centres[k, 1], road[k]
 

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import hypot
 
 from swarm_pso_apf.geometry import hypot_against
 from swarm_pso_apf.map_cache import map_cached
@@ -101,6 +102,26 @@ SAMPLES, SAMPLE_AGE = 96, 100
 #: Places remembered per robot where the gas's slope pointed into rock.
 SINKS = 16
 
+def _inverse3(a: list[list[float]]) -> tuple[float, list[list[float]]]:
+    """(det a, the inverse of a) of a 3 x 3 matrix, by cofactors (the inverse of a singular one
+    is not finite)."""
+    c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1]
+    c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2]
+    c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0]
+    det = a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02
+    if det == 0.0:
+        return 0.0, [[math.inf] * 3 for _ in range(3)]
+    c10 = a[0][2] * a[2][1] - a[0][1] * a[2][2]
+    c11 = a[0][0] * a[2][2] - a[0][2] * a[2][0]
+    c12 = a[0][1] * a[2][0] - a[0][0] * a[2][1]
+    c20 = a[0][1] * a[1][2] - a[0][2] * a[1][1]
+    c21 = a[0][2] * a[1][0] - a[0][0] * a[1][2]
+    c22 = a[0][0] * a[1][1] - a[0][1] * a[1][0]
+    # inverse = adjugate / det, the adjugate the transposed cofactors
+    return det, [[c00 / det, c10 / det, c20 / det], [c01 / det, c11 / det, c21 / det],
+                 [c02 / det, c12 / det, c22 / det]]
+
+
 def gas_slope(points: NDArray[np.float64], log_gas: NDArray[np.float64]
               ) -> NDArray[np.float64] | None:
     """The direction (2,) in which the gas rises, from readings at ``points`` (M, 2): the
@@ -110,19 +131,24 @@ def gas_slope(points: NDArray[np.float64], log_gas: NDArray[np.float64]
     if m < 8:
         return None
     centred = points - points.mean(axis=0)
-    if float(np.sqrt(np.mean(np.sum(centred ** 2, axis=1)))) < 0.5:
+    if float(np.sqrt(np.mean(np.sum(centred * centred, axis=1)))) < 0.5:
         return None
-    a = np.column_stack([np.ones(m), centred])
-    normal = a.T @ a
-    if abs(float(np.linalg.det(normal))) < 1e-12:
+    # The normal equations of log_gas ~ c0 + c1 x + c2 y, by plain sums and the 3 x 3 inverse
+    # by cofactors: no BLAS or LAPACK, whose kernels (and their last bits) depend on the CPU.
+    cols = (np.ones(m), np.ascontiguousarray(centred[:, 0]), np.ascontiguousarray(centred[:, 1]))
+    normal = [[float(np.sum(u * v)) for v in cols] for u in cols]
+    det, inverse = _inverse3(normal)
+    if abs(det) < 1e-12:
         return None
-    coef = np.linalg.solve(normal, a.T @ log_gas)
-    resid = log_gas - a @ coef
-    var = float(resid @ resid) / max(m - 3, 1)
-    cov = np.linalg.inv(normal)[1:, 1:] * var
-    g = coef[1:]
-    size = float(np.hypot(g[0], g[1]))
-    spread = math.sqrt(max(float(g @ cov @ g), 0.0)) / max(size, 1e-12)
+    rhs = [float(np.sum(u * log_gas)) for u in cols]
+    coef = [sum(inverse[i][j] * rhs[j] for j in range(3)) for i in range(3)]
+    resid = log_gas - (coef[0] * cols[0] + coef[1] * cols[1] + coef[2] * cols[2])
+    var = float(np.sum(resid * resid)) / max(m - 3, 1)
+    g = np.array(coef[1:])
+    size = float(hypot(coef[1], coef[2]))
+    quad = var * (coef[1] * (inverse[1][1] * coef[1] + inverse[1][2] * coef[2])
+                  + coef[2] * (inverse[2][1] * coef[1] + inverse[2][2] * coef[2]))
+    spread = math.sqrt(max(quad, 0.0)) / max(size, 1e-12)
     if size <= 0 or size < 2.0 * spread:
         return None
     return np.asarray(g / size, dtype=np.float64)

@@ -14,7 +14,8 @@ from typing import TypeVar, cast
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
-from swarm_fusion.numpy_math import arctan2_into
+from swarm_fusion import ieee_arrays, ieee_math
+from swarm_fusion.ieee_arrays import atan2_into
 
 __all__ = ['SENSOR_ANGLES', 'hypot_against', 'odom_in_map', 'quaternion_of', 'quaternions_of',
            'through_quaternion', 'through_quaternion_kernel', 'wrap', 'wrap_angle', 'wrap_one',
@@ -36,8 +37,8 @@ def wrap(angle: A) -> A:
 #: :func:`wrap` compiled (numba), for the compiled kernels of every package: the one wrap.
 wrap_one = cast(Callable[[float], float], njit(cache=True)(wrap))
 
-# Far above the rounding of dx * dx + dy * dy, of limit * limit and of any C library's hypot
-# (1 ulp: 2.2e-16 relative), far below any difference between two distances that matters.
+# Far above the rounding of dx * dx + dy * dy, of limit * limit and of the hypot (1.5 ulps:
+# 3.3e-16 relative), far below any difference between two distances that matters.
 _SQUARED_SLACK = 1e-9
 
 
@@ -45,7 +46,8 @@ _SQUARED_SLACK = 1e-9
 def hypot_against(dx: float, dy: float, limit: float) -> float:
     """A stand-in for ``math.hypot(dx, dy)`` in a comparison with ``limit`` (``<``, ``<=``,
     ``>``, ``>=``): every comparison with ``limit`` comes out as it would with the hypot, but
-    most cost no hypot (a C library call, the dearest part of a contact or range test).
+    most cost no hypot (its scaling and branches, the dearest part of a contact or range
+    test).
 
     Where dx * dx + dy * dy is below limit * limit, or above it, by far more than their rounding
     (a relative 1e-9), the distance is surely below or above ``limit``, and 0.0 or inf stand
@@ -58,7 +60,7 @@ def hypot_against(dx: float, dy: float, limit: float) -> float:
             return 0.0
         if squared > bound * (1.0 + _SQUARED_SLACK):
             return math.inf
-    return math.hypot(dx, dy)
+    return ieee_math.hypot(dx, dy)
 
 
 def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -66,16 +68,13 @@ def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(wrap(np.asarray(angle, dtype=np.float64)))
 
 
-# numpy's atan2 rounds differently from math.atan2 in a few per cent of cases (its own SIMD
-# kernel), but the same for one value or many: the node's conversions and the batch engine's
-# must both use numpy's (compiled code calls its loop through swarm_fusion.numpy_math), the
-# same expressions, for their robots to agree bit for bit.
+# The node's conversions and the batch engine's use the same functions (the project's own,
+# swarm_fusion.ieee_math) and the same expressions, for their robots to agree bit for bit.
 def quaternions_of(yaw: NDArray[np.float64]) -> tuple[list[float], list[float]]:
     """(z, w) of the rotation by each ``yaw`` about z (x = y = 0), as in nav_msgs/Odometry:
-    the z of every yaw, then the w (numpy's sine and cosine give each element the same value
-    in an array as alone)."""
+    the z of every yaw, then the w."""
     half = np.asarray(yaw, dtype=np.float64) / 2.0
-    return np.sin(half).tolist(), np.cos(half).tolist()
+    return ieee_arrays.sin(half).tolist(), ieee_arrays.cos(half).tolist()
 
 
 def quaternion_of(yaw: float) -> tuple[float, float]:
@@ -87,7 +86,8 @@ def quaternion_of(yaw: float) -> tuple[float, float]:
 def yaw_of(x: float, y: float, z: float, w: float) -> float:
     """Heading (rad) of a quaternion (rotation about z)."""
     fx, fy, fz, fw = (np.float64(v) for v in (x, y, z, w))
-    return float(np.arctan2(2.0 * (fw * fz + fx * fy), 1.0 - 2.0 * (fy * fy + fz * fz)))
+    return float(ieee_math.atan2(float(2.0 * (fw * fz + fx * fy)),
+                                 float(1.0 - 2.0 * (fy * fy + fz * fz))))
 
 
 def odom_in_map(truth: NDArray[np.float64], odometry: NDArray[np.float64]
@@ -98,7 +98,7 @@ def odom_in_map(truth: NDArray[np.float64], odometry: NDArray[np.float64]
     A robot whose odometry has not drifted has T = identity; the yaw is wrapped to
     [-pi, pi)."""
     yaw = wrap_angle(truth[:, 2] - odometry[:, 2])
-    c, s = np.cos(yaw), np.sin(yaw)
+    c, s = ieee_arrays.cos(yaw), ieee_arrays.sin(yaw)
     x = truth[:, 0] - (c * odometry[:, 0] - s * odometry[:, 1])
     y = truth[:, 1] - (s * odometry[:, 0] + c * odometry[:, 1])
     return np.stack([x, y, yaw], axis=1)
@@ -116,10 +116,9 @@ def through_quaternion(yaw: NDArray[np.float64]) -> NDArray[np.float64]:
 
 @njit(cache=True)
 def through_quaternion_kernel(yaw: NDArray[np.float64]) -> NDArray[np.float64]:
-    """:func:`through_quaternion` of (N,) headings, compiled: the atan2 is numpy's own loop
-    (:mod:`swarm_fusion.numpy_math`), as :func:`yaw_of`'s."""
+    """:func:`through_quaternion` of (N,) headings, compiled."""
     y, x = _quaternion_terms(yaw)
-    arctan2_into(y, x, y)
+    atan2_into(y, x, y)
     return y
 
 
@@ -127,13 +126,12 @@ def through_quaternion_kernel(yaw: NDArray[np.float64]) -> NDArray[np.float64]:
 def _quaternion_terms(yaw: NDArray[np.float64]) -> tuple[NDArray[np.float64],
                                                         NDArray[np.float64]]:
     """The two arguments of yaw_of's atan2 for the quaternions of ``yaw``, the expressions of
-    quaternion_of and yaw_of (x = y = 0) as they are (compiled: sin, cos and the arithmetic
-    round as numpy's do; the atan2 stays numpy's)."""
+    quaternion_of and yaw_of (x = y = 0) as they are."""
     y, x = np.empty_like(yaw), np.empty_like(yaw)
     zero = 0.0
     for i in range(len(yaw)):
         half = yaw[i] / 2.0
-        z, w = math.sin(half), math.cos(half)
+        z, w = ieee_math.sin(half), ieee_math.cos(half)
         y[i] = 2.0 * (w * z + zero * zero)
         x[i] = 1.0 - 2.0 * (zero * zero + z * z)
     return y, x

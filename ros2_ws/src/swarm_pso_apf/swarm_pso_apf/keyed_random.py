@@ -19,7 +19,7 @@ from enum import IntEnum
 import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
-from swarm_fusion.numpy_math import log_into
+from swarm_fusion.ieee_math import cos, log
 
 from swarm_pso_apf.compiled import PARALLEL_DRAWS, parallel_for, twins
 
@@ -206,18 +206,18 @@ def uniform_at(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int,
 
 
 @njit(cache=True)
-def _box_muller_one(log_u1: float, u2: float) -> float:
-    """sqrt(-2 ln u1) cos(2 pi u2), the logarithm given."""
-    return math.sqrt(-2.0 * log_u1) * math.cos(2.0 * math.pi * u2)
+def _box_muller_one(u1: float, u2: float) -> float:
+    """sqrt(-2 ln u1) cos(2 pi u2) (the project's own log and cos)."""
+    return math.sqrt(-2.0 * log(u1)) * cos(2.0 * math.pi * u2)
 
 
-def _box_muller(log_u1: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """:func:`_box_muller_one` of rows ``u`` = [u1 | u2], the logarithms given."""
-    k_count, n = log_u1.shape
+def _box_muller(u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`_box_muller_one` of rows ``u`` = [u1 | u2]."""
+    k_count, n = u.shape[0], u.shape[1] // 2
     out = np.empty((k_count, n))
     for k in prange(k_count):
         for j in range(n):
-            out[k, j] = _box_muller_one(log_u1[k, j], u[k, n + j])
+            out[k, j] = _box_muller_one(u[k, j], u[k, n + j])
     return out
 
 
@@ -238,11 +238,11 @@ def _picked_uniforms(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
     return u1, u2
 
 
-def _picked_box_muller(log_u1: NDArray[np.float64], u2: NDArray[np.float64]
+def _picked_box_muller(u1: NDArray[np.float64], u2: NDArray[np.float64]
                        ) -> NDArray[np.float64]:
     out = np.empty(len(u2))
     for p in prange(len(u2)):
-        out[p] = _box_muller_one(log_u1[p], u2[p])
+        out[p] = _box_muller_one(u1[p], u2[p])
     return out
 
 
@@ -255,10 +255,8 @@ def normal_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
                   step: NDArray[np.uint64], streams: NDArray[np.uint64], n: int,
                   parallel: bool) -> NDArray[np.float64]:
     """Standard normal draws (S K, n), rows as :func:`_uniform`'s: Box-Muller on the draws
-    0..2n-1 of each key (compiled kernels call it; ``parallel``: on all cores). The logarithm
-    is numpy's own loop (:mod:`swarm_fusion.numpy_math`): every published run was made with
-    numpy's, which rounds differently from the C library's in a few cases in a thousand. Few
-    draws (below :data:`~swarm_pso_apf.compiled.PARALLEL_DRAWS`) stay on one core."""
+    0..2n-1 of each key (compiled kernels call it; ``parallel``: on all cores). Few draws
+    (below :data:`~swarm_pso_apf.compiled.PARALLEL_DRAWS`) stay on one core."""
     index = np.arange(2 * n).astype(np.uint64)
     parallel = parallel and len(streams) * max(len(seed), len(robot), len(step)) * n >= \
         PARALLEL_DRAWS
@@ -266,11 +264,9 @@ def normal_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
         u = _uniform_parallel(seed, robot, step, streams, index)
     else:
         u = _uniform_serial(seed, robot, step, streams, index)
-    log_u1 = np.ascontiguousarray(u[:, :n])
-    log_into(log_u1, log_u1)
     if parallel:
-        return _box_muller_parallel(log_u1, u)
-    return _box_muller_serial(log_u1, u)
+        return _box_muller_parallel(u)
+    return _box_muller_serial(u)
 
 
 @njit(cache=True)
@@ -280,7 +276,7 @@ def normal_picked_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
                          ) -> NDArray[np.float64]:
     """(P,) the draws ``normal_kernel(seed, robot, step, [stream], n)[rows[p], cols[p]]``
     alone, without the others of their rows: the same numbers (each draw is a function of its
-    key and index; the logarithm is numpy's loop, each element on its own), for a model that
+    key and index), for a model that
     needs a few draws of many (the ray noise of the rays that return). Few draws (below
     :data:`~swarm_pso_apf.compiled.PARALLEL_DRAWS`) stay on one core."""
     parallel = parallel and len(rows) >= PARALLEL_DRAWS
@@ -288,7 +284,6 @@ def normal_picked_kernel(seed: NDArray[np.uint64], robot: NDArray[np.uint64],
         u1, u2 = _picked_uniforms_parallel(seed, robot, step, stream, n, rows, cols)
     else:
         u1, u2 = _picked_uniforms_serial(seed, robot, step, stream, n, rows, cols)
-    log_into(u1, u1)
     if parallel:
         return _picked_box_muller_parallel(u1, u2)
     return _picked_box_muller_serial(u1, u2)

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import cos, hypot, sin
 
 from swarm_pso_apf.geometry import SENSOR_ANGLES, wrap_one
 from swarm_pso_apf.map_cache import map_cached
@@ -220,10 +221,10 @@ def track_kernel(estimate: NDArray[np.float64], last_odometry: NDArray[np.float6
         # The odometry's increment in the frame of the last odometry, composed onto the estimate.
         prev, now = last_odometry[i], odometry[i]
         dx, dy = now[0] - prev[0], now[1] - prev[1]
-        c, s = math.cos(prev[2]), math.sin(prev[2])
+        c, s = cos(prev[2]), sin(prev[2])
         rel0, rel1 = c * dx + s * dy, -s * dx + c * dy
         rel2 = wrap_one(now[2] - prev[2])
-        c, s = math.cos(estimate[i, 2]), math.sin(estimate[i, 2])
+        c, s = cos(estimate[i, 2]), sin(estimate[i, 2])
         x = estimate[i, 0] + c * rel0 - s * rel1
         y = estimate[i, 1] + s * rel0 + c * rel1
         th = wrap_one(estimate[i, 2] + rel2)
@@ -232,7 +233,7 @@ def track_kernel(estimate: NDArray[np.float64], last_odometry: NDArray[np.float6
         for j in range(16):  # the sums ray by ray, in order
             r = ranges[i, j] if math.isfinite(ranges[i, j]) else math.nan
             angle = th + SENSOR_ANGLES[j]
-            ca, sa = math.cos(angle), math.sin(angle)
+            ca, sa = cos(angle), sin(angle)
             ex, ey = x + r * ca, y + r * sa
             seen = math.isfinite(ex) and math.isfinite(ey)
             d, gx, gy = _wall_at(sdf, frame, ex if seen else x, ey if seen else y)
@@ -259,7 +260,7 @@ def track_kernel(estimate: NDArray[np.float64], last_odometry: NDArray[np.float6
             mk = m.copy()
             mk[:, k] = b
             step[k] = _det3(mk) / det
-        shift = math.hypot(step[0], step[1])
+        shift = hypot(step[0], step[1])
         scale = math.nan if math.isnan(shift) else min(1.0, MAX_SHIFT / max(shift, 1e-12))
         turn = step[2] if math.isnan(step[2]) else min(max(step[2], -MAX_TURN), MAX_TURN)
         new = (x + step[0] * scale, y + step[1] * scale, wrap_one(th + turn))

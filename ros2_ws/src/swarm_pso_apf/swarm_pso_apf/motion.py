@@ -25,7 +25,9 @@ from typing import TypeAlias, cast
 import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
-from swarm_fusion.numpy_math import arctan2_into
+from swarm_fusion import ieee_arrays
+from swarm_fusion.ieee_arrays import atan2_into
+from swarm_fusion.ieee_math import cos, hypot, sin
 
 from swarm_pso_apf.apf import attraction_one, repulsion_one, scan_to_sensors
 from swarm_pso_apf.compiled import parallel_for, twins
@@ -55,9 +57,9 @@ STREAM_PSO, STREAM_ESCAPE = np.uint64(Stream.PSO), np.uint64(Stream.ESCAPE)
 
 _U0, _U1, _U2 = np.uint64(0), np.uint64(1), np.uint64(2)  # draw indices (unsigned, as keys)
 
-_SIN, _COS = np.sin(SENSOR_ANGLES), np.cos(SENSOR_ANGLES)
+_SIN, _COS = ieee_arrays.sin(SENSOR_ANGLES), ieee_arrays.cos(SENSOR_ANGLES)
 
-_HALF_PI_COS, _HALF_PI_SIN = math.cos(math.pi / 2), math.sin(math.pi / 2)
+_HALF_PI_COS, _HALF_PI_SIN = cos(math.pi / 2), sin(math.pi / 2)
 
 _F: TypeAlias = NDArray[np.float64]
 
@@ -67,7 +69,7 @@ _B: TypeAlias = NDArray[np.bool_]
 
 @njit(cache=True)
 def _unit_one(x: float, y: float) -> tuple[float, float]:
-    return _unit_of_length(x, y, math.hypot(x, y))
+    return _unit_of_length(x, y, hypot(x, y))
 
 @njit(cache=True)
 def _unit_of_length(x: float, y: float, length: float) -> tuple[float, float]:
@@ -152,18 +154,18 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
             px = py = 0.0  # the spiral's point: a blind robot's target
             if is_blind:
                 radius = spiral_spacing * angle / (2.0 * math.pi)
-                px = spiral_centre[i, 0] + radius * math.cos(angle)
-                py = spiral_centre[i, 1] + radius * math.sin(angle)
+                px = spiral_centre[i, 0] + radius * cos(angle)
+                py = spiral_centre[i, 1] + radius * sin(angle)
                 # Advance along the spiral at about v_max, but wait for a robot the walls
                 # hold back.
-                if math.hypot(px - x, py - y) < 1.0:
+                if hypot(px - x, py - y) < 1.0:
                     angle = angle + v_max[i] * dt / max(radius, 0.5 * spiral_spacing)
                     radius = spiral_spacing * angle / (2.0 * math.pi)
-                    px = spiral_centre[i, 0] + radius * math.cos(angle)
-                    py = spiral_centre[i, 1] + radius * math.sin(angle)
+                    px = spiral_centre[i, 0] + radius * cos(angle)
+                    py = spiral_centre[i, 1] + radius * sin(angle)
             spiral_angle[i] = angle
             was_blind[i] = is_blind
-            gap = math.hypot(target[i, 0] - x, target[i, 1] - y)
+            gap = hypot(target[i, 0] - x, target[i, 1] - y)
             reached = gap < reach
             changed = (math.isnan(last_best[i, 0]) or math.isnan(last_best[i, 1])
                        or abs(neighbourhood_best[i, 0] - last_best[i, 0]) > 1e-9
@@ -175,7 +177,7 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
                 r1, r2, r3 = unit_of(key, _U0), unit_of(key, _U1), unit_of(key, _U2)
                 if search == 1:
                     heading_r = 2.0 * math.pi * r1
-                    vx, vy = max_step * math.cos(heading_r), max_step * math.sin(heading_r)
+                    vx, vy = max_step * cos(heading_r), max_step * sin(heading_r)
                     tx, ty = x + vx, y + vy
                 else:
                     vx, vy, tx, ty = pso_iteration_one(
@@ -200,7 +202,7 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
         # This control step's expected position: one step of at most v_max dt towards x'.
         gx, gy = target[i, 0] - x, target[i, 1] - y
         if math.isnan(gap):  # x' moved (or the distance to it is NaN: the same NaN again)
-            gap = math.hypot(gx, gy)
+            gap = hypot(gx, gy)
         reach_now = min(gap, v_max[i] * dt)
         ux, uy = _unit_of_length(gx, gy, gap)
         ex, ey = x + ux * reach_now, y + uy * reach_now
@@ -211,14 +213,14 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
         fx, fy = ax + repel[i, 0], ay + repel[i, 1]
         # 3. Local minima: judge progress towards the attractor over a window.
         to_attr[i] = gap
-        attracted = math.hypot(ax, ay) > min_force
+        attracted = hypot(ax, ay) > min_force
         count = window_count[i] + 1
         if window_count[i] == 0:
             window_start[i] = to_attr[i]
         window_over = count >= stuck_window
         no_progress = window_over and window_start[i] - to_attr[i] < stuck_progress \
             and to_attr[i] > 1.5
-        vanishing = attracted and math.hypot(fx, fy) < min_force
+        vanishing = attracted and hypot(fx, fy) < min_force
         # A local minimum of the field needs an obstacle in sight: in the open nothing is
         # stuck. Exploring along planned paths there is no local minimum to escape: the path
         # goes round the walls.
@@ -249,19 +251,19 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
                         near = min(near, r[j])
                 turn = side * math.pi / 2
                 if math.isfinite(near):
-                    tx, ty = _rotate_one(rx, ry, math.cos(turn), math.sin(turn))
+                    tx, ty = _rotate_one(rx, ry, cos(turn), sin(turn))
                     keep = (follow_distance - near) * 2.0
                     dx, dy = _unit_one(tx + keep * rx, ty + keep * ry)
                 else:
                     turn = side * math.pi / 3
-                    dx, dy = _rotate_one(math.cos(heading), math.sin(heading), math.cos(turn),
-                                         math.sin(turn))
+                    dx, dy = _rotate_one(cos(heading), sin(heading), cos(turn),
+                                         sin(turn))
                 desired[i, 0] = dx * v_max[i] + repel[i, 0]
                 desired[i, 1] = dy * v_max[i] + repel[i, 1]
             else:
                 walk = escape_heading[i]
-                desired[i, 0] = math.cos(walk) * v_max[i] + repel[i, 0]
-                desired[i, 1] = math.sin(walk) * v_max[i] + repel[i, 1]
+                desired[i, 0] = cos(walk) * v_max[i] + repel[i, 0]
+                desired[i, 1] = sin(walk) * v_max[i] + repel[i, 1]
             escape_left[i] -= 1
         # The arguments of the two atan2 (numpy's, after this loop): the desired velocity
         # (:func:`swarm_pso_apf.control.aim_of`'s arguments) and the
@@ -313,8 +315,8 @@ def step_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F,
                  step: np.uint64, params: _F, search: int, use_apf: bool, wall_follow: bool,
                  escape_steps: int, escape_detour: float, margin: float, brake_time: float,
                  parallel: bool) -> tuple[_F, _F]:
-    """:func:`motion_step` whole, the state updated in place: :func:`_plan`, the two atan2
-    (numpy's own loop, :mod:`swarm_fusion.numpy_math`): the escapes' bearing to the
+    """:func:`motion_step` whole, the state updated in place: :func:`_plan`, the two atan2:
+    the escapes' bearing to the
     attractor and the direction of the desired velocity (Eq. 3), then
     :func:`_finish_kernel`."""
     if parallel:
@@ -333,8 +335,8 @@ def step_kernel(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F,
             search, use_apf, wall_follow)
     n = len(pose)
     bearing, aim = np.empty(n), np.empty(n)
-    arctan2_into(off_y, off_x, bearing)
-    arctan2_into(np.ascontiguousarray(aim_xy[:, 1]), np.ascontiguousarray(aim_xy[:, 0]), aim)
+    atan2_into(off_y, off_x, bearing)
+    atan2_into(np.ascontiguousarray(aim_xy[:, 1]), np.ascontiguousarray(aim_xy[:, 0]), aim)
     dt = params[_DT]
     return _finish_kernel(mode, escape_left, hit_distance, window_count, pose, ranges, desired,
                           aim, bearing, to_attr, obstacle, v_max, omega_max, radius, dt,

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import hypot
 
 __all__ = ['FreeGrid', 'cell_kernel', 'centre_kernel', 'dijkstra_kernel', 'distance_field',
            'field_kernel', 'free_cell_kernel', 'heap_pop', 'heap_sift_up', 'line_free_kernel',
@@ -33,8 +34,8 @@ __all__ = ['FreeGrid', 'cell_kernel', 'centre_kernel', 'dijkstra_kernel', 'dista
            'search_run', 'search_run_within', 'search_source', 'start_cell_kernel', 'waypoint',
            'waypoint_kernel', 'workspace']
 
-#: The length of a straight and of a diagonal move, in cells (as ``math.hypot`` gives them).
-STRAIGHT, DIAGONAL = math.hypot(1, 0), math.hypot(1, 1)
+#: The length of a straight and of a diagonal move, in cells (as ``hypot`` gives them).
+STRAIGHT, DIAGONAL = hypot(1.0, 0.0), hypot(1.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -102,7 +103,7 @@ def free_cell_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64], x: flo
             for c in range(col - ring, col + ring + 1, step):
                 if c < 0 or c >= w or not free[r, c]:
                     continue
-                d = (r - row) ** 2 + (c - col) ** 2
+                d = (r - row) * (r - row) + (c - col) * (c - col)
                 k = r * w + c
                 if best < 0 or d < best or (d == best and k < where):
                     best, where = d, k
@@ -312,7 +313,7 @@ def field_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64], x: float, 
     dijkstra_kernel(free, frame, np.array([cell], dtype=np.int64), out)
     cx, cy = centre_kernel(frame, cell // w, cell % w)
     # The goal's own cell: the straight step from its centre to the goal itself.
-    offset = math.hypot(cx - x, cy - y)
+    offset = hypot(cx - x, cy - y)
     for k in range(h * w):
         if math.isfinite(out[k]):
             out[k] = out[k] + offset
@@ -365,7 +366,7 @@ def line_free_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64], ax: fl
     h, w = free.shape
     start_r, start_c = cell_kernel(frame, h, w, ax, ay)
     dx, dy = bx - ax, by - ay
-    n = max(2, math.ceil(math.hypot(dx, dy) / (0.25 * frame[2])) + 1)
+    n = max(2, math.ceil(hypot(dx, dy) / (0.25 * frame[2])) + 1)
     step = 1.0 / (n - 1)  # the samples as numpy.linspace(0, 1, n) places them
     for i in range(n):
         t = 1.0 if i == n - 1 else i * step
@@ -389,7 +390,7 @@ def start_cell_kernel(frame: NDArray[np.float64], field: NDArray[np.float64], x:
         for cc in range(max(c - 2, 0), min(c + 3, w)):
             if math.isfinite(field[rr, cc]):
                 px, py = centre_kernel(frame, rr, cc)
-                d = math.hypot(px - x, py - y)
+                d = hypot(px - x, py - y)
                 if d < best:
                     best, where_r, where_c = d, rr, cc
     return where_r, where_c
@@ -400,7 +401,7 @@ def waypoint_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
                     field: NDArray[np.float64], x: float, y: float, gx: float, gy: float,
                     lookahead: float) -> tuple[float, float]:
     """:func:`waypoint` of a robot at (x, y) to the goal (gx, gy); ``field`` (H, W)."""
-    if math.hypot(gx - x, gy - y) <= lookahead and line_free_kernel(free, frame, x, y, gx, gy):
+    if hypot(gx - x, gy - y) <= lookahead and line_free_kernel(free, frame, x, y, gx, gy):
         return gx, gy
     r, c = start_cell_kernel(frame, field, x, y)
     if r < 0:
@@ -424,7 +425,7 @@ def waypoint_kernel(free: NDArray[np.bool_], frame: NDArray[np.float64],
         if nr == r and nc == c:
             break  # the goal's cell: nowhere lower
         px, py = centre_kernel(frame, nr, nc)
-        if moved and (math.hypot(px - x, py - y) > lookahead
+        if moved and (hypot(px - x, py - y) > lookahead
                       or not line_free_kernel(free, frame, x, y, px, py)):
             break
         out_x, out_y, r, c, moved = px, py, nr, nc, True

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import cos, hypot, sin
 
 from swarm_pso_apf.errors import MotionError
 
@@ -89,7 +90,7 @@ def pso_step_one(vx: float, vy: float, x: float, y: float, pbx: float, pby: floa
     py = inertia * vy + c1 * r1 * (pby - y) + c2 * r2 * (nby - y)
     sx = vx + gain * (px - vx)
     sy = vy + gain * (py - vy)
-    speed = math.hypot(sx, sy)
+    speed = hypot(sx, sy)
     scale = v_max / max(speed, 1e-12) if speed > v_max else 1.0
     sx, sy = sx * scale, sy * scale
     return sx, sy, x + sx * dt, y + sy * dt
@@ -114,9 +115,9 @@ def pso_iteration_one(vx: float, vy: float, x: float, y: float, pbx: float, pby:
     """
     sx, sy, tx, ty = pso_step_one(vx, vy, x, y, pbx, pby, nbx, nby, inertia, r1, r2, c1, c2,
                                   gain, 1.0, max_step)
-    if math.hypot(sx, sy) < min_step:
+    if hypot(sx, sy) < min_step:
         kick = 2.0 * math.pi * r3
-        sx, sy = min_step * math.cos(kick), min_step * math.sin(kick)
+        sx, sy = min_step * cos(kick), min_step * sin(kick)
         tx, ty = x + sx, y + sy
     return sx, sy, tx, ty
 

@@ -43,6 +43,7 @@ from swarm_fusion.fusion import (
     warm_up,
     weights,
 )
+from swarm_fusion.ieee_math import hypot
 from swarm_fusion.ros.beacons import BeaconSigner, key_of_parameter
 from swarm_fusion.ros.cdr import subscribe_decoded
 from swarm_fusion.ros.node_tools import (
@@ -237,7 +238,7 @@ class FusionNode(Node):
 
     def _take_in_range(self, x: float, y: float) -> list[Beacon]:
         taken = [b for b in self.range_buffer
-                 if math.hypot(b.position.x - x, b.position.y - y) <= self.comm_range]
+                 if hypot(b.position.x - x, b.position.y - y) <= self.comm_range]
         self.range_buffer = []
         return taken
 

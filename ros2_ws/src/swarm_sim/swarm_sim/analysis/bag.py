@@ -15,6 +15,7 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 from rosbags.highlevel import AnyReader
+from swarm_fusion import ieee_arrays
 
 from swarm_sim.analysis.ground_truth import is_truth_topic, truth_of
 from swarm_sim.errors import SimError
@@ -104,7 +105,7 @@ def fusion_against_distance(run: BagRun) -> dict[int, NDArray[np.float64]]:
                 t = st.header.stamp.sec + st.header.stamp.nanosec * 1e-9
                 k = int(np.searchsorted(truth[:, 0], t - 1e-6))
                 if k < len(truth) and abs(truth[k, 0] - t) < 1e-6:
-                    rows.append((float(st.step), float(np.hypot(truth[k, 1] - target[0],
+                    rows.append((float(st.step), float(ieee_arrays.hypot(truth[k, 1] - target[0],
                                                                 truth[k, 2] - target[1])),
                                  float(st.fusion)))
         out[robot] = np.asarray(rows, dtype=np.float64).reshape(-1, 3)
@@ -137,7 +138,7 @@ def metrics(run: BagRun) -> dict[str, Any]:
     last = run.status[-1] if run.status else None
     k = min(len(run.truth[i]) for i in robots) if robots else 0
     pos = np.stack([run.truth[i][:k, 1:3] for i in robots], axis=1) if k else np.zeros((0, 0, 2))
-    per_robot = {int(i): float(np.sum(np.hypot(*np.diff(run.truth[i][:, 1:3], axis=0).T)))
+    per_robot = {int(i): float(np.sum(ieee_arrays.hypot(*np.diff(run.truth[i][:, 1:3], axis=0).T)))
                  for i in robots}
     radii = _radii(run, n)
     wall_clear = robot_gap = float('inf')
@@ -147,7 +148,8 @@ def metrics(run: BagRun) -> dict[str, Any]:
         wall_clear = float(d.min())
     if n > 1 and k:
         diff = pos[:, :, None, :] - pos[:, None, :, :]
-        gap = np.hypot(diff[..., 0], diff[..., 1]) - radii[None, :, None] - radii[None, None, :]
+        gap = (ieee_arrays.hypot(diff[..., 0], diff[..., 1]) - radii[None, :, None]
+               - radii[None, None, :])
         gap[:, np.arange(n), np.arange(n)] = np.inf
         robot_gap = float(gap.min())
     first = -1

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from swarm_fusion import ieee_arrays
 from swarm_pso_apf.motion import Body, MotionParams, initial_state, motion_step
 from swarm_pso_apf.pso import PsoParams
 
@@ -64,15 +65,15 @@ def drive_to_goals(grid: OccupancyMap, poses: NDArray[np.float64], body: Body,
         clearance = np.minimum(clearance,
                                wall_distance(grid, poses[:, :2], m.sensor_range) - radii)
         if n > 1:
-            d = np.hypot(*(poses[:, None, :2] - poses[None, :, :2]).transpose(2, 0, 1))
+            d = ieee_arrays.hypot(*(poses[:, None, :2] - poses[None, :, :2]).transpose(2, 0, 1))
             d = d - radii[:, None] - radii[None, :]
             np.fill_diagonal(d, np.inf)
             gap = min(gap, float(d.min()))
-        arrived = ~reached & (np.hypot(*(goals - poses[:, :2]).T) <= tolerance)
+        arrived = ~reached & (ieee_arrays.hypot(*(goals - poses[:, :2]).T) <= tolerance)
         steps = np.where(arrived, k + 1, steps)
         reached |= arrived
         if reached.all():
             break
     t = np.asarray(traj)
-    length = np.sum(np.hypot(*np.diff(t[:, :, :2], axis=0).transpose(2, 0, 1)), axis=0)
+    length = np.sum(ieee_arrays.hypot(*np.diff(t[:, :, :2], axis=0).transpose(2, 0, 1)), axis=0)
     return DriveResult(t, reached, steps, length, clearance, gap, contacts.wall, contacts.robot)

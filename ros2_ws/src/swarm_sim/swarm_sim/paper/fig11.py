@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
+from swarm_fusion import ieee_arrays
 from swarm_fusion.fusion import BIT, CALL, GAS, RF, code_string, fuse
 
 from swarm_sim.scenario.scenario import load_scenario
@@ -47,7 +48,7 @@ def fusion_table(scenario: str = 'open_field') -> list[dict[str, float | int | s
     """The 48 rows of fig11.csv."""
     s = load_scenario(scenario)
     p = s.signals
-    distance = np.hypot(*(POINTS - np.asarray(p.target)).T)
+    distance = ieee_arrays.hypot(*(POINTS - np.asarray(p.target)).T)
     rows: list[dict[str, float | int | str]] = []
     for code in range(8):
         _, _, f = fuse(expected_readings(POINTS, code, p), s.fusion)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
+from swarm_fusion import ieee_arrays
 from swarm_fusion.fusion import code_string, fuse
 
 from swarm_sim.progress import progress
@@ -61,7 +62,8 @@ def sample_points(s: Scenario, per_area: int) -> dict[int, NDArray[np.float64]]:
     radii = np.geomspace(2.0, 400.0, 160)
     angles = np.linspace(-math.pi, math.pi, 144, endpoint=False) + sig.wind_direction
     rr, aa = np.meshgrid(radii, angles)
-    pts = np.asarray(sig.target) + np.stack([rr * np.cos(aa), rr * np.sin(aa)], -1).reshape(-1, 2)
+    ring = np.stack([rr * ieee_arrays.cos(aa), rr * ieee_arrays.sin(aa)], -1)
+    pts = np.asarray(sig.target) + ring.reshape(-1, 2)
     gas = gas_expected(pts, sig)
     rf = rf_expected(pts, sig)
     call = sound_expected(pts, sig)

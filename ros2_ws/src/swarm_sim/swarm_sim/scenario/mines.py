@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 import yaml
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import cos, hypot, sin
 from swarm_pso_apf.planner import FreeGrid, nearest_field
 
 from swarm_sim.errors import SimError
@@ -232,7 +233,8 @@ def _draw_segment(free: NDArray[np.bool_], a: tuple[float, float], b: tuple[floa
     length2 = dx * dx + dy * dy
     t = np.clip(((px - a[0]) * dx + (py - a[1]) * dy) / length2, 0.0, 1.0) if length2 > 0 \
         else np.zeros_like(px)
-    d2 = (px - a[0] - t * dx) ** 2 + (py - a[1] - t * dy) ** 2
+    ex, ey = px - a[0] - t * dx, py - a[1] - t * dy
+    d2 = ex * ex + ey * ey
     free[lo_r:hi_r, lo_c:hi_c] |= d2 <= half * half
 
 
@@ -257,7 +259,7 @@ def drift(rng: np.random.Generator, p: MineParams) -> Layout:
         while left > 0:
             step = min(left, rng.uniform(20.0, 60.0))
             heading += math.radians(rng.uniform(-25.0, 25.0))
-            nxt = (at[0] + step * math.cos(heading), at[1] + step * math.sin(heading))
+            nxt = (at[0] + step * cos(heading), at[1] + step * sin(heading))
             if not inside(nxt):
                 break
             _draw_segment(free, at, nxt, width)
@@ -267,8 +269,8 @@ def drift(rng: np.random.Generator, p: MineParams) -> Layout:
                 if rng.random() >= p.blocked:
                     tunnel(nxt, heading + turn, budget * rng.uniform(0.3, 0.6), depth + 1)
                 else:  # a short dead-end heading
-                    stub = (nxt[0] + 8.0 * math.cos(heading + turn),
-                            nxt[1] + 8.0 * math.sin(heading + turn))
+                    stub = (nxt[0] + 8.0 * cos(heading + turn),
+                            nxt[1] + 8.0 * sin(heading + turn))
                     if inside(stub):
                         _draw_segment(free, nxt, stub, width)
             at = nxt
@@ -283,7 +285,7 @@ def drift(rng: np.random.Generator, p: MineParams) -> Layout:
     for i in range(len(ends)):
         for j in range(i + 1, len(ends)):
             a, b = ends[i], ends[j]
-            if joined < 3 and 5.0 < math.hypot(a[0] - b[0], a[1] - b[1]) < 40.0:
+            if joined < 3 and 5.0 < hypot(a[0] - b[0], a[1] - b[1]) < 40.0:
                 _draw_segment(free, a, b, rng.uniform(*p.road))
                 joined += 1
     half = width0 / 2

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from swarm_fusion import ieee_arrays
 from swarm_fusion.fusion import FusionParams
 from swarm_pso_apf.keyed_random import Stream, uniform
 from swarm_pso_apf.motion import Body, MotionParams
@@ -347,7 +348,8 @@ def _start_poses(robots: RobotParams, grid: OccupancyMap, radii: NDArray[np.floa
         pairs = near_pairs(poses[:, :2], 2.0 * float(radii.max()))
         if len(pairs):
             a, b = pairs[:, 0], pairs[:, 1]
-            clash = (a > b) & (np.hypot(*(poses[a, :2] - poses[b, :2]).T) < radii[a] + radii[b])
+            gaps = ieee_arrays.hypot(*(poses[a, :2] - poses[b, :2]).T)
+            clash = (a > b) & (gaps < radii[a] + radii[b])
             if clash.any():
                 k = int(np.flatnonzero(clash)[0])
                 msg = f'robots.start_poses[{a[k]}]: robot {a[k]} overlaps robot {b[k]}'
@@ -372,7 +374,7 @@ def _start_poses(robots: RobotParams, grid: OccupancyMap, radii: NDArray[np.floa
                        for dx in (-1, 0, 1) for dy in (-1, 0, 1)
                        for j in buckets.get((cx + dx, cy + dy), ())})
         for j in near:
-            ok &= np.hypot(*(cand[:, :2] - placed[j, :2]).T) >= radii[i] + radii[j] + gap
+            ok &= ieee_arrays.hypot(*(cand[:, :2] - placed[j, :2]).T) >= radii[i] + radii[j] + gap
         if not ok.any():
             msg = (f'robots.start_region: no free place for robot {i} of {n} in '
                    f'{list(robots.start_region)} (too small, walled, or crowded)')

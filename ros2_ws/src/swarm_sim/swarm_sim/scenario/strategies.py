@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 
+from swarm_fusion import ieee_math
 from swarm_fusion.fusion import FusionParams
 
 from swarm_sim.errors import SimError
@@ -64,14 +65,15 @@ def sight_settings(signals: SignalParams, fusion: FusionParams, dt: float) -> di
     nearer than the bound less twice that margin. ``dt`` is the run's time step (s)."""
     rf = signals.rf
     sight = rf.range_at(2.0 * rf.shadowing_std)
-    burst = -math.expm1(-rf.intensity * signals.sample_period)
+    burst = -ieee_math.expm1(-rf.intensity * signals.sample_period)
     period_steps = max(1, round(signals.sample_period / dt))
     return {'sight_range': sight,
             'sight_walls': rf.wall_loss > 0.0,
             'sight_every': SIGHT_PERIODS * period_steps,
-            'sight_evidence': -SIGHT_PERIODS * math.log1p(-burst * SIGHT_DETECTION),
+            'sight_evidence': -SIGHT_PERIODS * ieee_math.log1p(-burst * SIGHT_DETECTION),
             'sight_detected': sight,
-            'sight_near': 10.0 ** (-2.0 * fusion.rf_margin / (10.0 * fusion.tag_loss_rate))}
+            'sight_near': ieee_math.pow(10.0, -2.0 * fusion.rf_margin
+                                        / (10.0 * fusion.tag_loss_rate))}
 
 
 #: robust-fusion with one of its parts taken out (the ablation rows of docs/robust-fusion.md);

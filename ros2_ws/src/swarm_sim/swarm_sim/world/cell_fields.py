@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import hypot
 
 from swarm_sim.world.maps import OccupancyMap
 
@@ -77,7 +78,7 @@ def _distance_kernel(distance: NDArray[np.float64], ox: float, oy: float, res: f
                     continue
                 cx = ox + (c + 0.5) * res
                 cy = oy + (r + 0.5) * res
-                d = distance[r, c] + math.hypot(x - cx, y - cy)
+                d = distance[r, c] + hypot(x - cx, y - cy)
                 best = math.nan if math.isnan(best) or math.isnan(d) else min(best, d)
         out[k] = best
     return out

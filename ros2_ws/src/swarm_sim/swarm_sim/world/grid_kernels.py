@@ -10,6 +10,7 @@ import math
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import hypot
 from swarm_pso_apf.geometry import hypot_against
 
 __all__ = ['wall_distance_kernel', 'walls_crossed_kernel']
@@ -40,7 +41,7 @@ def _clearance(occ: NDArray[np.bool_], ox: float, oy: float, res: float, px: flo
             y0 = oy + row * res
             dx = max(max(x0 - px, 0.0), px - (x0 + res))
             dy = max(max(y0 - py, 0.0), py - (y0 + res))
-            d = math.hypot(dx, dy)
+            d = hypot(dx, dy)
             if d < best:
                 best = d
     return best if best <= reach else math.inf
@@ -135,7 +136,7 @@ def walls_on(occ: NDArray[np.bool_], ox: float, oy: float, res: float, x0: float
               x1: float, y1: float) -> int:
     """The walls on the segment (x0, y0) -> (x1, y1), as :func:`walls_crossed_kernel` counts
     them."""
-    length = math.hypot(x1 - x0, y1 - y0)
+    length = hypot(x1 - x0, y1 - y0)
     dx = (x1 - x0) / length if length > 0 else 1.0
     dy = (y1 - y0) / length if length > 0 else 0.0
     cx, cy, sx, sy, tdx, tdy, tx, ty = _traversal(ox, oy, res, x0, y0, dx, dy)

@@ -10,6 +10,7 @@ import math
 import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import cos, hypot, sin
 from swarm_pso_apf.compiled import twins
 from swarm_pso_apf.control import clip_one
 from swarm_pso_apf.geometry import hypot_against
@@ -48,14 +49,14 @@ def _arc_step(x: float, y: float, th: float, v: float, w: float, tau: float, kno
     dth = w * tau
     if abs(dth) < 1e-9:
         mid = th + 0.5 * dth
-        return (x + v * tau * math.cos(mid), y + v * tau * math.sin(mid), _wrap(th + dth),
+        return (x + v * tau * cos(mid), y + v * tau * sin(mid), _wrap(th + dth),
                 known, sin_known, cos_known)
     if th == known and math.copysign(1.0, th) == math.copysign(1.0, known):  # +-0 apart
         sin_th, cos_th = sin_known, cos_known
     else:
-        sin_th, cos_th = math.sin(th), math.cos(th)
+        sin_th, cos_th = sin(th), cos(th)
     end = th + dth
-    sin_end, cos_end = math.sin(end), math.cos(end)
+    sin_end, cos_end = sin(end), cos(end)
     return (x + (sin_end - sin_th) * v / w, y + (cos_th - cos_end) * v / w, _wrap(end), end,
             sin_end, cos_end)
 
@@ -292,7 +293,7 @@ def odometry_one(x: float, y: float, th: float, distance: float, rotation: float
     left = (distance - rotation * half) * (1.0 + noise_ratio * noise_left)
     ds = 0.5 * (right + left)
     dth = (right - left) / axle_length
-    return x + ds * math.cos(th + 0.5 * dth), y + ds * math.sin(th + 0.5 * dth), _wrap(th + dth)
+    return x + ds * cos(th + 0.5 * dth), y + ds * sin(th + 0.5 * dth), _wrap(th + dth)
 
 
 @njit(cache=True)
@@ -344,7 +345,7 @@ def advance_kernel(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
         odom[i, 0], odom[i, 1], odom[i, 2] = odometry_one(
             odometry[i, 0], odometry[i, 1], odometry[i, 2], fraction[i] * vc[i] * dt,
             fraction[i] * wc[i] * dt, axle_length, noise[i, 0], noise[i, 1], noise_ratio)
-        driven[i] += math.hypot(poses[i, 0] - truth[i, 0], poses[i, 1] - truth[i, 1])
+        driven[i] += hypot(poses[i, 0] - truth[i, 0], poses[i, 1] - truth[i, 1])
     return poses, odom, driven, wall, robot
 
 

@@ -23,6 +23,8 @@ import math
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from swarm_fusion import ieee_arrays
+from swarm_fusion.ieee_math import hypot
 from swarm_pso_apf.explore import planning_grid
 from swarm_pso_apf.map_cache import map_cached
 from swarm_pso_apf.planner import FreeGrid, free_cell_kernel, heap_pop, heap_sift_up
@@ -71,7 +73,7 @@ def geodesic_kernel(free: NDArray[np.bool_], resolution: float, sources: NDArray
         size += 1
     length = np.empty(16)
     for k in range(16):
-        length[k] = resolution * math.hypot(MOVES16[k, 0], MOVES16[k, 1])
+        length[k] = resolution * hypot(MOVES16[k, 0], MOVES16[k, 1])
     while size > 0:
         d, m, size = heap_pop(heap_d, heap_n, slot, size)
         r, c = m // w, m % w
@@ -106,7 +108,7 @@ def oracle_field(free: NDArray[np.bool_], origin: tuple[float, float], resolutio
         res = grid.resolution
         xs = grid.origin[0] + (np.arange(w) + 0.5) * res
         ys = grid.origin[1] + (np.arange(h) + 0.5) * res
-        gap = np.hypot(xs[None, :] - target[0], ys[:, None] - target[1]) - capture
+        gap = ieee_arrays.hypot(xs[None, :] - target[0], ys[:, None] - target[1]) - capture
         near = grid.free & (gap <= res)
         if not near.any():
             nearest = free_cell_kernel(grid.free, grid.frame, target[0], target[1])

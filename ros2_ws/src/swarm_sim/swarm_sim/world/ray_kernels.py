@@ -10,6 +10,7 @@ import math
 import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import cos, sin
 from swarm_pso_apf.compiled import twins
 from swarm_pso_apf.keyed_random import normal_picked_kernel
 
@@ -29,7 +30,7 @@ def _cast_robot(occ: NDArray[np.bool_], ox: float, oy: float, res: float,
     x0, y0, theta = poses[r, 0], poses[r, 1], poses[r, 2]
     for s in range(angles.shape[0]):
         a = theta + angles[s]
-        dx, dy = math.cos(a), math.sin(a)
+        dx, dy = cos(a), sin(a)
         best = ray_wall(occ, ox, oy, res, x0, y0, dx, dy, max_range)
         for p in range(first[r], first[r + 1]):
             o = others[p]

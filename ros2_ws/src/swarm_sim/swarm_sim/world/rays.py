@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
+from swarm_fusion.ieee_math import cos, sin
 from swarm_pso_apf.geometry import SENSOR_ANGLES
 
 from swarm_sim.world.maps import OccupancyMap
@@ -78,7 +79,7 @@ def cast_rays_loop(grid: OccupancyMap, poses: NDArray[np.float64], radii: NDArra
         x0, y0, theta = (float(v) for v in poses[r])
         for s in range(16):
             a = theta + float(SENSOR_ANGLES[s])
-            dx, dy = math.cos(a), math.sin(a)
+            dx, dy = cos(a), sin(a)
             best = math.inf
             # Walls: visit cells in order along the ray.
             gx, gy = (x0 - grid.origin[0]) / res, (y0 - grid.origin[1]) / res

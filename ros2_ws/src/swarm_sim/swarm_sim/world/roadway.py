@@ -30,9 +30,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage, sparse
 from scipy.sparse import csgraph
-from scipy.sparse.linalg import spsolve
+from swarm_fusion import ieee_arrays
+from swarm_fusion.ieee_math import hypot
 
 from swarm_sim.errors import SimError
+from swarm_sim.world.linear_solve import band_solve
 from swarm_sim.world.maps import OccupancyMap
 
 __all__ = ['EDGES', 'Flow', 'cells_of', 'gas_transport', 'roadway_distance', 'ventilation']
@@ -178,13 +180,13 @@ def ventilation(grid: OccupancyMap, intakes: tuple[Opening, ...], returns: tuple
     if n:
         a = sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
                                                       np.concatenate(cols))), shape=(n, n))
-        phi[unknown] = spsolve(a.tocsc(), rhs)
+        phi[unknown] = band_solve(a, rhs)
     p = np.where(ventilated, phi, 0.0)
     u_east = np.where(east, p[:, :-1] - p[:, 1:], 0.0)
     u_north = np.where(north, p[:-1, :] - p[1:, :], 0.0)
     flow = Flow(phi, u_east, u_north, inlet, outlet, ventilated, 0.0, height, grid.resolution)
     vx, vy = flow.cell_velocity()
-    speed = np.hypot(vx, vy)[ventilated & ~inlet & ~outlet]
+    speed = ieee_arrays.hypot(vx, vy)[ventilated & ~inlet & ~outlet]
     scale = air_speed / float(speed.mean()) if speed.size and speed.mean() > 0 else 0.0
     flow = Flow(phi, u_east * scale, u_north * scale, inlet, outlet, ventilated, 0.0, height,
                 grid.resolution)
@@ -207,7 +209,7 @@ def _bernoulli(x: NDArray[np.float64]) -> NDArray[np.float64]:
     """B(x) = x / (e^x - 1), with B(0) = 1 (the Scharfetter-Gummel weight)."""
     small = np.abs(x) < 1e-8
     with np.errstate(over='ignore', invalid='ignore', divide='ignore'):
-        b = np.where(small, 1.0 - 0.5 * x, x / np.expm1(np.where(small, 1.0, x)))
+        b = np.where(small, 1.0 - 0.5 * x, x / ieee_arrays.expm1(np.where(small, 1.0, x)))
     return np.asarray(np.where(np.isfinite(b), b, 0.0))
 
 
@@ -263,7 +265,7 @@ def gas_transport(grid: OccupancyMap, flow: Flow, source: tuple[float, float], r
     rhs = np.zeros(n)
     rhs[index[row, col]] = rate
     conc = np.zeros((h, w))
-    conc[cells] = np.maximum(spsolve(a.tocsc(), rhs), 0.0)
+    conc[cells] = np.maximum(band_solve(a, rhs), 0.0)
     return conc
 
 
@@ -301,7 +303,7 @@ def roadway_distance(grid: OccupancyMap, source: tuple[float, float]) -> NDArray
             ok &= _shifted(free, r, c, box)
         src = idx[box[0]:box[1], box[2]:box[3]][ok]
         dst = idx[box[0] + dr:box[1] + dr, box[2] + dc:box[3] + dc][ok]
-        step = res * math.hypot(dr, dc)
+        step = res * hypot(dr, dc)
         rows += [src, dst]
         cols += [dst, src]
         lengths += [np.full(len(src), step), np.full(len(src), step)]
@@ -314,7 +316,7 @@ def roadway_distance(grid: OccupancyMap, source: tuple[float, float]) -> NDArray
     ok = free[rr, cc]
     rows.append(np.full(int(ok.sum()), h * w))
     cols.append(idx[rr, cc][ok])
-    lengths.append(res * np.hypot(cc[ok] + 0.5 - sx, rr[ok] + 0.5 - sy))
+    lengths.append(res * ieee_arrays.hypot(cc[ok] + 0.5 - sx, rr[ok] + 0.5 - sy))
     graph = sparse.csr_matrix((np.concatenate(lengths), (np.concatenate(rows),
                                                          np.concatenate(cols))),
                               shape=(h * w + 1, h * w + 1))

@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from swarm_fusion import ieee_math
+
 from swarm_sim.errors import SimError
 
 __all__ = ['CallParams', 'GasParams', 'RfParams', 'SignalParams', 'VentilationParams']
@@ -85,7 +87,7 @@ class RfParams:
     def range_at(self, margin: float) -> float:
         """Distance at which the expected RSSI is ``margin`` dB above the threshold (m)."""
         exponent = (self.power_d0 - self.threshold - margin) / (10.0 * self.loss_rate)
-        return float(self.d0 * 10.0**exponent)
+        return float(self.d0 * ieee_math.pow(10.0, exponent))
 
 @dataclass(frozen=True)
 class CallParams:
@@ -128,7 +130,7 @@ class CallParams:
     @property
     def detection_range(self) -> float:
         """Distance at which the expected energy equals the threshold (m)."""
-        return float(math.pow(self.source_energy / self.threshold, 1.0 / self.decay))
+        return float(ieee_math.pow(self.source_energy / self.threshold, 1.0 / self.decay))
 
 @dataclass(frozen=True)
 class VentilationParams:

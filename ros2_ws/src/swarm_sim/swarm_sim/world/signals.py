@@ -22,7 +22,9 @@ from typing import Any
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
-from swarm_fusion.numpy_math import exp_into, log10_into, power_by_float_one, power_into
+from swarm_fusion import ieee_math
+from swarm_fusion.ieee_arrays import power_by
+from swarm_fusion.ieee_math import exp, hypot, log10
 from swarm_pso_apf.compiled import parallel_for
 from swarm_pso_apf.keyed_random import SOURCE, Stream, key_array, key_of, normal_kernel, unit_of
 
@@ -65,19 +67,18 @@ def _points(points: NDArray[np.float64]) -> NDArray[np.float64]:
 @functools.lru_cache(maxsize=64)
 def _plume_params(p: SignalParams) -> tuple[float, ...]:
     g = p.gas
-    return (float(p.target[0]), float(p.target[1]), math.cos(p.wind_direction),
-            math.sin(p.wind_direction), g.release_rate, g.width0, g.width_rate, g.height0,
+    return (float(p.target[0]), float(p.target[1]), ieee_math.cos(p.wind_direction),
+            ieee_math.sin(p.wind_direction), g.release_rate, g.width0, g.width_rate, g.height0,
             g.height_rate, g.centre_offset)
 
 @njit(cache=True, error_model='numpy')
 def _plume_kernel(points: NDArray[np.float64], tx: float, ty: float, c: float, s: float,
                   release_rate: float, width0: float, width_rate: float, height0: float,
                   height_rate: float, centre_offset: float) -> NDArray[np.float64]:
-    """Eq. 12 at every point, compiled; the exponential is numpy's loop
-    (:mod:`swarm_fusion.numpy_math`), and each expression is evaluated as the numpy
-    formulation did (the scale 2 pi and sqrt(2 pi) first, squares as products)."""
+    """Eq. 12 at every point, compiled (the scale 2 pi and sqrt(2 pi) first, squares as
+    products)."""
     n = points.shape[0]
-    downwind, factor, exponent = np.empty(n), np.empty(n), np.empty(n)
+    out = np.empty(n)
     root_2pi = math.sqrt(2.0 * math.pi)
     two_pi = 2.0 * math.pi
     for i in range(n):
@@ -87,14 +88,10 @@ def _plume_kernel(points: NDArray[np.float64], tx: float, ty: float, c: float, s
         xd = maximum_one(x, 0.0)
         sigma_y = (width0 + width_rate * xd) / root_2pi
         sigma_z = (height0 + height_rate * xd) / root_2pi
-        factor[i] = release_rate / (two_pi * sigma_y * sigma_z)
+        factor = release_rate / (two_pi * sigma_y * sigma_z)
         off = y - centre_offset
-        exponent[i] = off * off / (-2.0 * (sigma_y * sigma_y))
-        downwind[i] = x
-    exp_into(exponent, exponent)
-    out = np.empty(n)
-    for i in range(n):
-        out[i] = factor[i] * exponent[i] if downwind[i] > 0.0 else 0.0
+        spread = exp(off * off / (-2.0 * (sigma_y * sigma_y)))
+        out[i] = factor * spread if x > 0.0 else 0.0
     return out
 
 @njit(cache=True)
@@ -121,18 +118,13 @@ _NO_WALLS = np.zeros(0)
 def _rf_kernel(points: NDArray[np.float64], tx: float, ty: float, power_d0: float,
                loss_rate: float, d0: float, walls: NDArray[np.float64], wall_loss: float
                ) -> NDArray[np.float64]:
-    """Eq. 11 without shadowing at every point, compiled (numpy's log10 loop); ``walls`` (N,)
-    or (0,) for none."""
+    """Eq. 11 without shadowing at every point, compiled; ``walls`` (N,) or (0,) for none."""
     n = points.shape[0]
-    ratio = np.empty(n)
-    for i in range(n):
-        d = maximum_one(math.hypot(points[i, 0] - tx, points[i, 1] - ty), 1e-3)
-        ratio[i] = d / d0
-    log10_into(ratio, ratio)
     scale = 10.0 * loss_rate
     out = np.empty(n)
     for i in range(n):
-        out[i] = power_d0 - scale * ratio[i]
+        d = maximum_one(hypot(points[i, 0] - tx, points[i, 1] - ty), 1e-3)
+        out[i] = power_d0 - scale * log10(d / d0)
         if len(walls):
             out[i] = out[i] - wall_loss * walls[i]
     return out
@@ -167,23 +159,19 @@ def _sound_kernel(points: NDArray[np.float64], tx: float, ty: float, source_ener
                   decay: float, min_distance: float, walls: NDArray[np.float64],
                   wall_factor: float, road: NDArray[np.float64], detour_limit: float
                   ) -> NDArray[np.float64]:
-    """Eq. 10 without noise at every point, compiled (numpy's powers: ``d ** decay`` as
-    numpy's array power, ``wall_factor ** walls`` its power loop); ``walls`` and ``road``
-    (N,) or (0,) for none."""
+    """Eq. 10 without noise at every point, compiled; ``walls`` and ``road`` (N,) or (0,) for
+    none."""
     n = points.shape[0]
     out = np.empty(n)
-    loss = np.empty(len(walls))
-    if len(walls):
-        power_into(np.full(len(walls), wall_factor), walls, loss)
     for i in range(n):
-        straight = math.hypot(points[i, 0] - tx, points[i, 1] - ty)
+        straight = hypot(points[i, 0] - tx, points[i, 1] - ty)
         d = maximum_one(straight, min_distance)
-        energy = source_energy / power_by_float_one(d, decay)
+        energy = source_energy / power_by(d, decay)
         if len(walls):
-            energy = energy * loss[i]
+            energy = energy * power_by(wall_factor, walls[i])
         if len(road) and road[i] <= straight + detour_limit:
             d_road = maximum_one(road[i], min_distance)
-            energy = source_energy / power_by_float_one(d_road, decay)
+            energy = source_energy / power_by(d_road, decay)
         out[i] = energy
     return out
 
@@ -203,7 +191,7 @@ def emissions(seed: int, period: int | NDArray[np.int64], p: SignalParams
 def _emission_odds(p: SignalParams) -> tuple[float, float]:
     """The probability of a burst and of a call in one sampling period."""
     t = p.sample_period
-    return -math.expm1(-p.rf.intensity * t), -math.expm1(-p.call.intensity * t)
+    return -ieee_math.expm1(-p.rf.intensity * t), -ieee_math.expm1(-p.call.intensity * t)
 
 _SOURCE_KEY = np.uint64(SOURCE)
 
