@@ -69,7 +69,10 @@ def digest(case: str, folder: Path) -> tuple[bool, int, str]:
 
 
 @pytest.mark.parametrize('case', sorted(CASES))
-def test_the_ground_truth_is_pinned(case: str, tmp_path: Path) -> None:
+def test_the_ground_truth_is_pinned(case: str, tmp_path: Path,
+                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    # Roadway fields solved here (or in this process), never read from an older disk cache.
+    monkeypatch.setenv('SWARM_CACHE', str(tmp_path / 'fields'))
     assert digest(case, tmp_path) == PINS[case]
 
 

@@ -293,7 +293,7 @@ def normal(seed: ArrayLike, robot: ArrayLike, step: ArrayLike, stream: int, n: i
            ) -> NDArray[np.float64]:
     """Standard normal numbers (Box-Muller on two keyed uniforms), shape as :func:`uniform`.
 
-    One compiled call (:func:`normal_kernel`), the logarithm numpy's own.
+    One compiled call (:func:`normal_kernel`).
     """
     out: NDArray[np.float64] = normal_streams(seed, robot, step, (stream,), n)[0]
     return out

@@ -5,7 +5,8 @@ miner on the grid (:mod:`swarm_sim.world.roadway`) for a scenario whose gas or c
 ``roadway``, and None when both are the open-space models. The World calls it, so the batch
 engine and the world node sample the very same arrays. Solutions are kept in this process and
 on disk (``$SWARM_CACHE``, default ``~/.cache/swarm-search/fields``), named by a hash of
-everything they depend on: the grid, the miner's position, the ventilation, the gas constants.
+everything they depend on: the grid, the miner's position, the ventilation, the gas constants,
+and :data:`SOLVER_VERSION`.
 """
 
 from __future__ import annotations
@@ -45,6 +46,12 @@ def cache_dir() -> Path:
     return base / 'swarm-search' / 'fields'
 
 
+#: Part of every cache key: raised whenever the solution's bits change (2: the band solver of
+#: :mod:`swarm_sim.world.linear_solve` in place of scipy's SuperLU), so that no solution of an
+#: older solver is read back.
+SOLVER_VERSION = 2
+
+
 def _key(grid: OccupancyMap, p: SignalParams) -> str:
     h = hashlib.sha256()
     h.update(np.ascontiguousarray(grid.occupied).tobytes())
@@ -53,7 +60,7 @@ def _key(grid: OccupancyMap, p: SignalParams) -> str:
         'target': list(p.target), 'gas': [p.gas.model, p.gas.release_rate, p.gas.diffusivity],
         'call': p.call.model,
         'ventilation': None if p.ventilation is None else asdict(p.ventilation),
-        'version': 1,
+        'version': SOLVER_VERSION,
     }, sort_keys=True, default=list).encode())
     return h.hexdigest()[:24]
 
