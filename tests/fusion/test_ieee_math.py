@@ -106,8 +106,9 @@ def _ulps(value: float, exact: mpmath.mpf) -> float:
     return float(abs(mpmath.mpf(value) - exact) / mpmath.mpf(2) ** max(exponent - 53, -1074))
 
 
-@pytest.mark.parametrize('name', sorted(BOUND))
-def test_within_the_documented_ulps_of_mpmath(name: str) -> None:
+def worst_ulps(name: str) -> tuple[float, tuple[float, ...] | None]:
+    """The largest error (ulps, against mpmath at 120 bits) over the test's inputs of the
+    function's documented domain, and where it is."""
     mpmath.mp.prec = 120
     f, reference = getattr(ieee_math, name), REFERENCE[name]
     worst, at = 0.0, None
@@ -126,6 +127,12 @@ def test_within_the_documented_ulps_of_mpmath(name: str) -> None:
         e = _ulps(v, exact)
         if e > worst:
             worst, at = e, a
+    return worst, at
+
+
+@pytest.mark.parametrize('name', sorted(BOUND))
+def test_within_the_documented_ulps_of_mpmath(name: str) -> None:
+    worst, at = worst_ulps(name)
     assert worst < BOUND[name], f'{name}{at}: {worst:.3f} ulps'
 
 
@@ -206,3 +213,9 @@ def test_the_array_kernels_check_their_sizes() -> None:
         ieee_arrays.exp_into(np.zeros(3), np.zeros(4))
     with pytest.raises(ValueError, match='sizes differ'):
         ieee_arrays.atan2_into(np.zeros(4), np.zeros(3), np.zeros(4))
+
+
+if __name__ == '__main__':  # the measured column of docs/reproducibility.md
+    for function in BOUND:
+        error, where = worst_ulps(function)
+        print(f'{function:6s} {error:.2f} ulps (documented < {BOUND[function]}) at {where}')

@@ -12,7 +12,7 @@ same inputs give the same bits on x86-64 of any generation and on aarch64, and i
 
 The algorithms are the classic ones of Sun's fdlibm (argument reduction by a multiple of
 ln 2 or pi/2 split in two or three parts, minimax polynomials; their published coefficients)
-and, for ``pow``, a double-double logarithm. Accuracy, measured against mpmath at 160 bits on
+and, for ``pow``, a double-double logarithm. Accuracy, measured against mpmath at 120 bits on
 the test's inputs (ulps of the exact result; ``docs/reproducibility.md``):
 
 =========  ================================================  ===========
