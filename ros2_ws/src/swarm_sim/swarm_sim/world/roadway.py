@@ -34,7 +34,7 @@ from swarm_fusion import ieee_arrays
 from swarm_fusion.ieee_math import hypot
 
 from swarm_sim.errors import SimError
-from swarm_sim.world.linear_solve import band_solve
+from swarm_sim.world.linear_solve import solve
 from swarm_sim.world.maps import OccupancyMap
 
 __all__ = ['EDGES', 'Flow', 'cells_of', 'gas_transport', 'roadway_distance', 'ventilation']
@@ -180,7 +180,7 @@ def ventilation(grid: OccupancyMap, intakes: tuple[Opening, ...], returns: tuple
     if n:
         a = sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
                                                       np.concatenate(cols))), shape=(n, n))
-        phi[unknown] = band_solve(a, rhs)
+        phi[unknown] = solve(a, rhs)
     p = np.where(ventilated, phi, 0.0)
     u_east = np.where(east, p[:, :-1] - p[:, 1:], 0.0)
     u_north = np.where(north, p[:-1, :] - p[1:, :], 0.0)
@@ -265,7 +265,7 @@ def gas_transport(grid: OccupancyMap, flow: Flow, source: tuple[float, float], r
     rhs = np.zeros(n)
     rhs[index[row, col]] = rate
     conc = np.zeros((h, w))
-    conc[cells] = np.maximum(band_solve(a, rhs), 0.0)
+    conc[cells] = np.maximum(solve(a, rhs), 0.0)
     return conc
 
 
