@@ -278,6 +278,20 @@ def _dot(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
 
 
 @njit(cache=True)
+def _shadow(r: NDArray[np.float64]) -> NDArray[np.float64]:
+    """BiCGSTAB's shadow residual: r plus a dense spread of its size (a gas source is one
+    nonzero of the right-hand side, and a shadow residual as sparse as that breaks the
+    iteration down on a large mine); the spread a fixed sequence in [0.5, 1.5)."""
+    n = len(r)
+    size = math.sqrt(_dot(r, r) / n) if n else 0.0
+    out = np.empty(n)
+    for i in range(n):
+        frac = i * 0.6180339887498949
+        out[i] = r[i] + size * (frac - math.floor(frac) + 0.5)
+    return out
+
+
+@njit(cache=True)
 def _bicgstab_kernel(indptr: NDArray[np.int64], indices: NDArray[np.int64],
                      data: NDArray[np.float64], b: NDArray[np.float64], tolerance: float,
                      max_iterations: int) -> tuple[NDArray[np.float64], int]:
@@ -292,7 +306,7 @@ def _bicgstab_kernel(indptr: NDArray[np.int64], indices: NDArray[np.int64],
     if goal == 0.0:
         return x, 0
     r = b.copy()
-    r0 = b.copy()
+    r0 = _shadow(r)
     p, v = np.zeros(n), np.zeros(n)
     ph, sh, s, t = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     rho = alpha = omega = 1.0
@@ -302,9 +316,9 @@ def _bicgstab_kernel(indptr: NDArray[np.int64], indices: NDArray[np.int64],
             _matvec(indptr, indices, data, x, t)
             for i in range(n):
                 r[i] = b[i] - t[i]
-                r0[i] = r[i]
                 p[i] = 0.0
                 v[i] = 0.0
+            r0 = _shadow(r)
             rho = alpha = omega = 1.0
             rho_next = _dot(r0, r)
             if rho_next == 0.0:
