@@ -278,6 +278,19 @@ def _dot(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
 
 
 @njit(cache=True)
+def _start(indptr: NDArray[np.int64], indices: NDArray[np.int64], data: NDArray[np.float64],
+           b: NDArray[np.float64], tolerance: float
+           ) -> tuple[NDArray[np.float64], NDArray[np.int64], float, int]:
+    """The iterations' start: (the ILU(0), its diagonal, the residual to reach, 1), or status
+    -1 for a zero pivot, 0 when b = 0 (x = 0 is the answer)."""
+    lu, diag, ok = _ilu0(indptr, indices, data)
+    if not ok:
+        return lu, diag, 0.0, -1
+    goal = tolerance * math.sqrt(_dot(b, b))
+    return lu, diag, goal, 1 if goal > 0.0 else 0
+
+
+@njit(cache=True)
 def _shadow(r: NDArray[np.float64]) -> NDArray[np.float64]:
     """BiCGSTAB's shadow residual: r plus a dense spread of its size (a gas source is one
     nonzero of the right-hand side, and a shadow residual as sparse as that breaks the
@@ -299,12 +312,9 @@ def _bicgstab_kernel(indptr: NDArray[np.int64], indices: NDArray[np.int64],
     for a zero pivot of the ILU(0), (x, -2) when it did not converge."""
     n = len(b)
     x = np.zeros(n)
-    lu, diag, ok = _ilu0(indptr, indices, data)
-    if not ok:
-        return x, -1
-    goal = tolerance * math.sqrt(_dot(b, b))
-    if goal == 0.0:
-        return x, 0
+    lu, diag, goal, status = _start(indptr, indices, data, b, tolerance)
+    if status <= 0:
+        return x, status
     r = b.copy()
     r0 = _shadow(r)
     p, v = np.zeros(n), np.zeros(n)
@@ -363,12 +373,9 @@ def _cg_kernel(indptr: NDArray[np.int64], indices: NDArray[np.int64], data: NDAr
     zero pivot, (x, -2) when it did not converge."""
     n = len(b)
     x = np.zeros(n)
-    lu, diag, ok = _ilu0(indptr, indices, data)
-    if not ok:
-        return x, -1
-    goal = tolerance * math.sqrt(_dot(b, b))
-    if goal == 0.0:
-        return x, 0
+    lu, diag, goal, status = _start(indptr, indices, data, b, tolerance)
+    if status <= 0:
+        return x, status
     r = b.copy()
     z = np.empty(n)
     q = np.empty(n)
