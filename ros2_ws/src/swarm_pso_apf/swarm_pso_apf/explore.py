@@ -39,8 +39,8 @@ to less than ``climb_area``, it covers. The way to every goal is planned on the 
 One compiled kernel (:func:`explore_kernel`) with a robot axis on every array, the per-robot
 searches one robot at a time (a Dijkstra each, :mod:`swarm_pso_apf.planner`): the controller
 node calls it with one robot (through :func:`explore_step`), the batch engine's compiled step
-with all. Only the least-squares fit of the gas's slope (:func:`gas_slope`, numpy's linear
-algebra) is called back in Python, once per goal a climbing robot chooses.
+with all. Only the least-squares fit of the gas's slope (:func:`gas_slope`, its sums in numpy)
+is called back in Python, once per goal a climbing robot chooses.
 """
 
 from __future__ import annotations

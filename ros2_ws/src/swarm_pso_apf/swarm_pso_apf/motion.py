@@ -265,7 +265,7 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
                 desired[i, 0] = cos(walk) * v_max[i] + repel[i, 0]
                 desired[i, 1] = sin(walk) * v_max[i] + repel[i, 1]
             escape_left[i] -= 1
-        # The arguments of the two atan2 (numpy's, after this loop): the desired velocity
+        # The arguments of the two atan2 (in one pass, after this loop): the desired velocity
         # (:func:`swarm_pso_apf.control.aim_of`'s arguments) and the
         # attractor's offset (the escapes' bearing).
         aim_xy[i, 0], aim_xy[i, 1] = finite_or_zero(desired[i, 0], desired[i, 1])
