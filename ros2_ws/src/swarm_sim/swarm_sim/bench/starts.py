@@ -62,7 +62,10 @@ def start_check(work: Path, runs: int = 20, robots: int = 10, steps: int = 20,
 
 
 def _interrupt_once(run_dir: Path, processes: bool, after: float) -> dict[str, Any]:
-    argv = ['swarm', 'run', 'fig10_mine', '--record', str(run_dir), '--no-plot']
+    # A run that cannot end by itself within the 20 s: the paper's strategy on mine_roadway
+    # never finds the miner in its 6,000 steps (docs/reproductions.md), which take longer.
+    argv = ['swarm', 'run', 'mine_roadway', '--strategy', 'fusion-pso', '--record', str(run_dir),
+            '--no-plot']
     if processes:
         argv.append('--processes')
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
