@@ -106,7 +106,8 @@ def test_each_ablation_is_robust_fusion_with_one_part_taken_out() -> None:
     full = apply_strategy(base, 'robust-fusion')
     assert (full.motion.search, full.motion.localise, full.motion.use_bounds,
             full.fusion.broadcast_always) == ('explore', True, True, True)
-    off = {name: apply_strategy(base, name) for name in ABLATIONS}
+    off = {name: apply_strategy(base, name) for name in ABLATIONS
+           if not name.startswith('robust-fusion-v2-')}
     assert not off['robust-fusion-no-bounds'].motion.use_bounds
     assert not off['robust-fusion-no-localise'].motion.localise
     assert math.isinf(off['robust-fusion-no-climb'].motion.climb_area)
@@ -142,9 +143,16 @@ def test_robust_fusion_v2_takes_its_sight_from_the_scenarios_rf_model() -> None:
     assert m.sight_evidence == pytest.approx(0.20835, abs=1e-5)
     # The near end of a detection's distances: the bound less twice the 8 dB margin.
     assert m.sight_near == pytest.approx(10 ** (-16 / 20))
+    # Its goal rule: by gain per metre (robust-fusion: the nearest cell left, overhead 0);
+    # robust-fusion-v2-nearest is v2 with robust-fusion's rule and nothing else changed.
+    assert m.gain_overhead > 0 and v1.motion.gain_overhead == 0.0
+    nearest = apply_strategy(load_scenario('mine_roadway'), 'robust-fusion-v2-nearest')
+    assert nearest.motion == dataclasses.replace(m, gain_overhead=0.0)
+    assert nearest.fusion == v2.fusion
     # Nothing else differs from robust-fusion.
-    sight = {f.name for f in dataclasses.fields(m) if f.name.startswith('sight_')}
-    assert dataclasses.replace(m, **{k: getattr(v1.motion, k) for k in sight}) == v1.motion
+    own = {f.name for f in dataclasses.fields(m)
+           if f.name.startswith('sight_') or f.name == 'gain_overhead'}
+    assert dataclasses.replace(m, **{k: getattr(v1.motion, k) for k in own}) == v1.motion
     assert v2.fusion == v1.fusion and math.isclose(m.sight_detected, m.sight_range)
 
 

@@ -22,6 +22,12 @@ Voronoi split of the work; all uncovered cells when its own part is done), and a
 the best reading it has, and covers the whole reachable map when it has none: every cell it can
 reach is eventually covered, whatever the signals say.
 
+With ``gain_overhead`` > 0 (robust-fusion-v2) the goal is chosen by what the way to it gains
+instead (:func:`~swarm_pso_apf.explore_goals.choose_by_gain`): among the same cells, those at
+most ``gain_horizon`` away, the one whose shortest path passes over the most of what is left
+to search (each cell weighed by the chance its silence leaves) per metre of (the distance, the
+evidence's pull, and ``gain_overhead``); the nearest rule when no such cell is left.
+
 Climbing: while a robot has evidence and the cells the bounds leave it cover more than
 ``climb_area`` (the miner is far: a wide plume, no tight bound), coverage would sweep a large
 area round the best reading; there the robot climbs the gas instead: its goal is ``climb_step``
@@ -57,6 +63,7 @@ from swarm_fusion.ieee_math import hypot, log
 from swarm_pso_apf.explore_cover import count_left, heard_at, look_again, rule_out, rule_out_one
 from swarm_pso_apf.explore_goals import (
     choose,
+    choose_by_gain,
     ensure,
     ensure_around,
     field_within,
@@ -73,6 +80,8 @@ from swarm_pso_apf.explore_map import (
     EVIDENCE,
     EXPLORE_FIELDS,
     FIELD_MARGIN,
+    GAIN_HORIZON,
+    GAIN_OVERHEAD,
     GOAL_DISTANCE,
     GOAL_STEPS,
     LOOKAHEAD,
@@ -244,8 +253,17 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                 if not (own and k == rid):
                     mates[m] = others[i, k]
                     m += 1
+            gx, gy, road = math.nan, math.nan, math.inf
+            if n_left > 0 and params[GAIN_OVERHEAD] > 0:
+                gx, gy, road = choose_by_gain(
+                    grid, moves, frame, centres, planned_cell, cover_start, cover_of,
+                    covered[i], ruled_out[i], counts[0], use_bounds, exposure[i], x, y, mates,
+                    evidence[i, 0], evidence[i, 1], has_evidence[i], params[EVIDENCE],
+                    params[GOAL_DISTANCE], params[GAIN_OVERHEAD], params[GAIN_HORIZON], wa, wb)
             if n_left == 0:
                 goal[i, 0], goal[i, 1], road = x, y, 0.0
+            elif math.isfinite(gx):
+                goal[i, 0], goal[i, 1] = gx, gy
             else:
                 goal[i, 0], goal[i, 1], road = choose(
                     grid, moves, parts, frame, centres, lookup, shape, cover_frame, planned_cell,

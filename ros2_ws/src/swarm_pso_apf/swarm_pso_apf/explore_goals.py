@@ -1,6 +1,8 @@
 """Choosing a robot's next goal, compiled: the uncovered cell of least roadway distance plus
 weighted distance from the evidence, among the cells the fewest bounds rule out and in the
-robot's own part of the work, with the distance fields of the planner kept bounded.
+robot's own part of the work, with the distance fields of the planner kept bounded
+(:func:`choose`); or the cell whose way there passes over the most of what is left to search
+per metre (:func:`choose_by_gain`).
 """
 
 from __future__ import annotations
@@ -11,10 +13,11 @@ from typing import Any
 import numpy as np
 from numba import njit, objmode
 from numpy.typing import NDArray
-from swarm_fusion.ieee_math import hypot
+from swarm_fusion.ieee_math import exp, hypot
 
 from swarm_pso_apf.explore_map import FIELD_MARGIN, FIRST_REACH, SAMPLE_AGE, gas_slope
 from swarm_pso_apf.planner import (
+    MOVES,
     cell_kernel,
     centre_kernel,
     free_cell_kernel,
@@ -329,6 +332,115 @@ def choose(grid: NDArray[np.bool_], moves: NDArray[np.uint8], part: NDArray[np.i
     search_reset(wa)
     search_reset(wb)
     return gx, gy, goal_road
+
+@njit(cache=True)
+def left_weight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], least: int,
+                use_bounds: bool, exposure: NDArray[np.float64], k: int) -> float:
+    """What cell ``k`` adds to a way that passes over it: 0 when it is not left to search
+    (:func:`is_left`), else the chance, relative to a cell never seen, that a miner there would
+    have gone unheard so far: exp(-its silence's evidence) (1 with none, or when it is to be
+    searched again by going there)."""
+    if not is_left(covered, ruled_out, least, use_bounds, k):
+        return 0.0
+    e = exposure[k]
+    return exp(-e) if e > 0 else 1.0
+
+@njit(cache=True)
+def choose_by_gain(grid: NDArray[np.bool_], moves: NDArray[np.uint8],
+                   frame: NDArray[np.float64], centres: NDArray[np.float64],
+                   planned_cell: NDArray[np.int64], cover_start: NDArray[np.int64],
+                   cover_of: NDArray[np.int64], covered: NDArray[np.bool_],
+                   ruled_out: NDArray[np.int64], least: int, use_bounds: bool,
+                   exposure: NDArray[np.float64], x: float, y: float,
+                   mates: NDArray[np.float64], evidence_x: float, evidence_y: float,
+                   has_evidence: bool, evidence_weight: float, goal_distance: float,
+                   overhead: float, horizon: float, wa: Any, wb: Any
+                   ) -> tuple[float, float, float]:
+    """The next goal of one robot at (x, y) by what its way there gains per metre: the goal
+    and its distance along the roadways; NaN: no goal of this kind (the caller takes
+    :func:`choose`'s).
+
+    Each planning cell's shortest path from the robot (the search tree of a Dijkstra from its
+    cell, each cell's parent the settled neighbour it is reached from) passes over the coverage
+    cells planned at the cells on it; the path's gain is the sum of their
+    :func:`left_weight`, those nearer another robot along the roadways (its part of the work)
+    left out. The goal is the coverage cell left to search, of this robot's part, at least
+    ``goal_distance`` and at most ``horizon`` away, whose planning cell has the greatest
+
+        gain / (distance + ``evidence_weight`` x distance from the evidence + ``overhead``),
+
+    the first of equals in the search's order, at the first of its cells left (in the order of
+    ``cover_of``). ``overhead`` (m) is what a goal costs beyond its distance (turning, slowing,
+    choosing again): the larger, the longer the runs a robot takes. So a robot sweeps whole
+    roadways that nobody has seen instead of the nearest cell left, and goes back for a few
+    cells left at a roadway's edge only when nothing better remains; ``horizon`` keeps each
+    goal near enough to be reached in its time (the robot chooses again there, with what it
+    has heard on the way), and beyond it, when nothing is left nearer, the nearest rule goes
+    on (:func:`choose`)."""
+    h, w = grid.shape
+    src = free_cell_kernel(grid, frame, x, y)
+    if src < 0:
+        return math.nan, math.nan, math.inf
+    search_reset(wb)
+    rivals = False
+    for k in range(len(mates)):
+        if math.isfinite(mates[k, 0]) and math.isfinite(mates[k, 1]):
+            cell = free_cell_kernel(grid, frame, mates[k, 0], mates[k, 1])
+            if cell >= 0:
+                search_source(wb, cell)
+                rivals = True
+    if rivals:
+        search_run(wb, moves, w, frame, np.inf)
+    rival_dist, rival_slot, _hd, _hn, _tb, _sb, _cb = wb
+    sx, sy = centre_kernel(frame, src // w, src % w)
+    offset = hypot(sx - x, sy - y)
+    search_reset(wa)
+    search_source(wa, src)
+    search_run(wa, moves, w, frame, np.inf)
+    dist, slot, _heap_d, _heap_n, _touched, settled, count = wa
+    straight, diagonal = frame[3], frame[4]
+    gain = np.zeros(h * w)
+    best, best_k = -1.0, -1
+    for t in range(count[2]):
+        m = settled[t]
+        before = 0.0
+        if t > 0:  # the parent: the settled neighbour it is reached from (the first of equals)
+            bits = moves[m]
+            via = math.inf
+            for k in range(8):
+                if not (bits >> k) & 1:
+                    continue
+                n = m + MOVES[k, 0] * w + MOVES[k, 1]
+                length = diagonal if MOVES[k, 0] != 0 and MOVES[k, 1] != 0 else straight
+                if slot[n] == -2 and dist[n] < dist[m] and dist[n] + length < via:
+                    via, before = dist[n] + length, gain[n]
+        road = dist[m] + offset
+        if rivals and rival_slot[m] == -2 and rival_dist[m] < road:
+            gain[m] = before  # another robot's part: it gains nothing here
+            continue
+        here, first = 0.0, -1
+        for q in range(cover_start[m], cover_start[m + 1]):
+            k = cover_of[q]
+            add = left_weight(covered, ruled_out, least, use_bounds, exposure, k)
+            if add > 0:
+                here += add
+                if first < 0:
+                    first = k
+        gain[m] = before + here
+        if first < 0 or not goal_distance <= road <= horizon:
+            continue
+        cost = road + overhead
+        if has_evidence:
+            cost += evidence_weight * hypot(centres[first, 0] - evidence_x,
+                                            centres[first, 1] - evidence_y)
+        score = gain[m] / cost
+        if score > best:
+            best, best_k = score, first
+    search_reset(wa)
+    search_reset(wb)
+    if best_k < 0:
+        return math.nan, math.nan, math.inf
+    return centres[best_k, 0], centres[best_k, 1], dist[planned_cell[best_k]] + offset
 
 @njit(cache=True)
 def _choose_everywhere(road: NDArray[np.float64], open_: NDArray[np.bool_],

@@ -350,15 +350,16 @@ def explore_settings(p: MotionParams) -> NDArray[np.float64]:
                      float(p.use_bounds), p.climb_area, p.goal_reach, p.climb_steps,
                      p.sink_radius, p.climb_step, p.evidence_weight, p.goal_distance,
                      p.lookahead, p.sight_range, float(p.sight_walls), p.sight_evidence,
-                     p.sight_needed, p.sight_every, p.sight_detected, p.sight_near])
+                     p.sight_needed, p.sight_every, p.sight_detected, p.sight_near,
+                     p.gain_overhead, p.gain_horizon])
 
 COVER_RADIUS, SLACK, GOAL_STEPS, STUCK, USE_BOUNDS, CLIMB_AREA, REACH, CLIMB_STEPS, \
     SINK_RADIUS, CLIMB_STEP, EVIDENCE, GOAL_DISTANCE, LOOKAHEAD, SIGHT_RANGE, \
     SIGHT_WALLS, SIGHT_EVIDENCE, SIGHT_NEEDED, SIGHT_EVERY, SIGHT_DETECTED, \
-    SIGHT_NEAR = range(20)
+    SIGHT_NEAR, GAIN_OVERHEAD, GAIN_HORIZON = range(22)
 
 #: How many parameters :func:`explore_settings` gives.
-N_SETTINGS = 20
+N_SETTINGS = 22
 
 #: The first radius (m beyond ``goal_distance``) a goal's search reaches; it doubles.
 FIRST_REACH = 10.0

@@ -71,6 +71,12 @@ class MotionParams:
             that detected one, with range bound b (and slack) within ``sight_detected``,
             starts the cells in its sight between ``sight_near`` x b and b again from nothing
             (:mod:`swarm_pso_apf.explore`).
+        gain_overhead, gain_horizon: how a robot chooses its goals: ``gain_overhead`` 0, the
+            nearest cell left to search (along the roadways, plus the pull of the evidence);
+            > 0, the cell at most ``gain_horizon`` away whose way there passes over the most of
+            what is left per metre of (distance + pull + ``gain_overhead``), what is left
+            weighed by the silence's evidence (m, m;
+            :func:`swarm_pso_apf.explore_goals.choose_by_gain`).
         localise: each robot takes its pose from odometry corrected against the known map
             with the rays (:mod:`swarm_pso_apf.localise`; in the graph a localiser node per
             robot), for its fusion (the places of its readings, beacons and range bounds) and
@@ -113,12 +119,14 @@ class MotionParams:
     sight_every: int = 1
     sight_detected: float = 70.0
     sight_near: float = 0.0
+    gain_overhead: float = 0.0
+    gain_horizon: float = 25.0
     localise: bool = False
 
     def __post_init__(self) -> None:
         for name in ('dt', 'sensor_range', 'follow_distance', 'spiral_spacing',
                      'escape_detour', 'brake_time', 'explore_cell', 'cover_radius', 'lookahead',
-                     'goal_reach', 'goal_distance', 'bound_slack', 'climb_step'):
+                     'goal_reach', 'goal_distance', 'bound_slack', 'climb_step', 'gain_horizon'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 msg = f'motion.{name} must be positive, got {value}'
@@ -147,10 +155,10 @@ class MotionParams:
             raise MotionError(msg)
         if not all(math.isfinite(v) and v >= 0 for v in (
                 self.sight_range, self.sight_evidence, self.sight_needed, self.sight_detected,
-                self.sight_near)) \
+                self.sight_near, self.gain_overhead)) \
                 or self.sight_every < 1:
-            msg = ('motion.sight_range, sight_evidence, sight_needed, sight_detected and '
-                   'sight_near must be >= 0, sight_every >= 1')
+            msg = ('motion.sight_range, sight_evidence, sight_needed, sight_detected, '
+                   'sight_near and gain_overhead must be >= 0, sight_every >= 1')
             raise MotionError(msg)
         if self.climb_steps < 1:
             msg = f'motion.climb_steps must be >= 1, got {self.climb_steps}'

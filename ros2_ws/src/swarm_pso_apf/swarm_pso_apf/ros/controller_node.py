@@ -109,6 +109,10 @@ MOTION_DESCRIPTIONS = {
     'sight_detected': 'explore: a detection starts the evidence of the cells in its '
                       'sight within its bound and this again (m)',
     'sight_near': 'explore: ... and no nearer than this times its bound (-)',
+    'gain_overhead': 'explore: 0: the nearest cell left is the next goal; > 0: the cell whose '
+                     'way there passes over the most left to search per metre of its '
+                     'distance plus this (m)',
+    'gain_horizon': 'explore: ... among the cells at most this far along the roadways (m)',
     'localise': 'explore: the strategy localises: a localiser node corrects the '
                 'odometry against /map and this node drives on its pose (odom_topic: '
                 'localised; the node corrects nothing itself)',

@@ -15,14 +15,17 @@ Each strategy is the paper's system with one thing changed, as parameters of the
   (:mod:`swarm_pso_apf.localise`).
 * ``robust-fusion-v2``: robust-fusion that also takes the tag's silence as evidence: a cell
   that stayed in sight of the swarm's robots for long enough without a burst heard is
-  covered without a robot going there (:func:`sight_settings`).
+  covered without a robot going there (:func:`sight_settings`); and that chooses each goal by
+  what the way there passes over of what is left to search, per metre (:data:`GAIN_OVERHEAD`),
+  instead of the nearest cell left.
 
 And ``robust-fusion-no-bounds``, ``-no-localise``, ``-no-climb`` (never up the gas's slope),
 ``-no-evidence`` (no pull towards the neighbourhood best) and ``-paper-beacons`` (beacons only
 on a detection, as the paper's): one part of robust-fusion taken out each, to measure what it
 contributes. ``robust-fusion-no-signals`` takes out every use of the signals (no bounds, no
 evidence, no climbing): the coordinated coverage of the known map alone, the frontier-style
-baseline a search must beat to show that its signals help.
+baseline a search must beat to show that its signals help. ``robust-fusion-v2-nearest`` is v2
+with robust-fusion's goal rule (the nearest cell left).
 
 A strategy here is data: :func:`strategy_changes` says which parameters of which part of a
 scenario it sets; :func:`swarm_sim.scenario.scenario.apply_strategy` applies them.
@@ -38,8 +41,8 @@ from swarm_fusion.fusion import FusionParams
 from swarm_sim.errors import SimError
 from swarm_sim.world.signals import SignalParams
 
-__all__ = ['ABLATIONS', 'SIGHT_DETECTION', 'SIGHT_PERIODS', 'STRATEGIES', 'Changes',
-           'sight_settings', 'strategy_changes']
+__all__ = ['ABLATIONS', 'GAIN_OVERHEAD', 'SIGHT_DETECTION', 'SIGHT_PERIODS', 'STRATEGIES',
+           'Changes', 'sight_settings', 'strategy_changes']
 
 STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-walk',
               'robust-fusion', 'robust-fusion-v2')
@@ -49,6 +52,9 @@ STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-wal
 SIGHT_DETECTION = 0.9772
 #: Sampling periods between two views of the silence (each worth as many periods).
 SIGHT_PERIODS = 4
+#: robust-fusion-v2's ``motion.gain_overhead`` (m): what a goal costs beyond its way there,
+#: chosen on the dev split of suite v2 (docs/time-to-find.md).
+GAIN_OVERHEAD = 10.0
 
 #: What a strategy changes, in order: (part of the scenario, its fields and their values).
 Changes = list[tuple[str, dict[str, object]]]
@@ -77,7 +83,8 @@ def sight_settings(signals: SignalParams, fusion: FusionParams, dt: float) -> di
 
 
 #: robust-fusion with one of its parts taken out (the ablation rows of docs/robust-fusion.md);
-#: v2's part, the silence, is robust-fusion itself taken from v2.
+#: v2's silence is robust-fusion itself taken from v2; those named robust-fusion-v2-... are v2
+#: with one of its own parts taken out.
 ABLATIONS: dict[str, dict[str, dict[str, object]]] = {
     'robust-fusion-no-bounds': {'motion': {'use_bounds': False}},
     'robust-fusion-no-localise': {'motion': {'localise': False}},
@@ -87,6 +94,7 @@ ABLATIONS: dict[str, dict[str, dict[str, object]]] = {
     'robust-fusion-paper-beacons': {'fusion': {'broadcast_always': False}},
     'robust-fusion-no-signals': {'motion': {'use_bounds': False, 'evidence_weight': 0.0,
                                             'climb_area': math.inf}},
+    'robust-fusion-v2-nearest': {'motion': {'gain_overhead': 0.0}},
 }
 
 
@@ -95,8 +103,8 @@ def strategy_changes(name: str, signals: SignalParams, fusion: FusionParams,
     """The parameters the strategy ``name`` sets, part by part, for a scenario of these
     signals, fusion parameters and time step; a :class:`SimError` for an unknown name."""
     if name in ABLATIONS:
-        return [*strategy_changes('robust-fusion', signals, fusion, dt),
-                *ABLATIONS[name].items()]
+        base = 'robust-fusion-v2' if name.startswith('robust-fusion-v2-') else 'robust-fusion'
+        return [*strategy_changes(base, signals, fusion, dt), *ABLATIONS[name].items()]
     if name not in STRATEGIES:
         known = ', '.join((*STRATEGIES, *ABLATIONS))
         msg = f'unknown strategy {name!r} (known: {known})'
@@ -110,6 +118,7 @@ def strategy_changes(name: str, signals: SignalParams, fusion: FusionParams,
     }
     if name in simple:
         return simple[name]
-    sight = sight_settings(signals, fusion, dt) if name == 'robust-fusion-v2' else {}
-    return [('motion', {'search': 'explore', 'localise': True, **sight}),
+    v2: dict[str, object] = {**sight_settings(signals, fusion, dt),
+                             'gain_overhead': GAIN_OVERHEAD} if name == 'robust-fusion-v2' else {}
+    return [('motion', {'search': 'explore', 'localise': True, **v2}),
             ('fusion', {'broadcast_always': True})]
