@@ -211,6 +211,78 @@ def test_a_plain_rclpy_client_drives_a_robot_in_realtime(tmp_path: Path) -> None
             world.wait()
 
 
+def test_a_realtime_world_with_its_recorder_serves_a_twist_client_at_once(
+        tmp_path: Path) -> None:
+    """``swarm world --mode realtime`` (world and recorder, no robot nodes) as a fleet meets
+    it: a client that publishes only Twist on cmd_vel gets odom at once and moves."""
+    from swarm_fusion.ros.qos import STEP
+    from tf2_msgs.msg import TFMessage
+
+    run_dir = tmp_path / 'run'
+    world = subprocess.Popen(['swarm', 'world', 'open_field', '--robots', '1', '--record',
+                              str(run_dir), '--no-plot', '--mode', 'realtime'],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             env=dict(os.environ))
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('fleet_client', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    odoms: list[tuple[float, Odometry]] = []
+    edges: set[tuple[str, str]] = set()
+    first_map: list[float] = []
+    try:
+        node.create_subscription(Odometry, '/robot_0/odom',
+                                 lambda m: odoms.append((time.monotonic(), m)),
+                                 qos_profile_sensor_data)
+        node.create_subscription(TFMessage, '/tf', lambda m: edges.update(
+            (t.header.frame_id, t.child_frame_id) for t in m.transforms), STEP)
+        from nav_msgs.msg import OccupancyGrid
+        from swarm_fusion.ros.qos import LATCHED
+        node.create_subscription(OccupancyGrid, '/map', lambda m: first_map.append(
+            time.monotonic()), LATCHED)
+        pub = node.create_publisher(Twist, '/robot_0/cmd_vel', 10)
+        deadline = time.monotonic() + 60
+        while not odoms and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert odoms, 'no odom from a realtime world in 60 s'
+        # Within 5 s of the world's start (its /map, published as the node comes up), whether
+        # or not any robot is there.
+        assert first_map and odoms[0][0] - first_map[0] < 5.0, odoms[0][0] - first_map[0]
+        cmd = Twist()
+        cmd.linear.x = 0.4
+        start = len(odoms)
+        end = time.monotonic() + 4.0
+        while time.monotonic() < end:
+            pub.publish(cmd)
+            executor.spin_once(timeout_sec=0.02)
+        # After a second to speed up, the odometry's speed: about 0.4 m/s of sim time (the
+        # world steps dt of wall time per step).
+        (t1, a), (t2, b) = [x for x in odoms[start:] if x[0] > odoms[start][0] + 1.0][0], odoms[-1]
+        dt = (b.header.stamp.sec + b.header.stamp.nanosec * 1e-9) - \
+            (a.header.stamp.sec + a.header.stamp.nanosec * 1e-9)
+        moved = math.hypot(b.pose.pose.position.x - a.pose.pose.position.x,
+                           b.pose.pose.position.y - a.pose.pose.position.y)
+        assert dt > 2.0 and moved / dt == pytest.approx(0.4, rel=0.15), (moved, dt)
+        assert ('map', 'robot_0/odom') in edges and ('robot_0/odom', 'robot_0/base_link') in edges
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        world.send_signal(signal.SIGINT)
+        try:
+            _out, err = world.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            world.kill()
+            _out, err = world.communicate()
+    assert world.returncode == 130, err
+    assert 'waiting for recorder' not in err
+    # What existed is recorded: the client's commands and the world's odometry.
+    run = read_bag(run_dir / 'bag')
+    assert run.topics['/robot_0/cmd_vel'] > 10 and run.topics['/robot_0/odom'] > 10
+    assert not our_processes(str(run_dir))
+
+
 def _world_exe() -> str:
     for prefix in os.environ['AMENT_PREFIX_PATH'].split(':'):
         exe = Path(prefix) / 'lib' / 'swarm_sim' / 'world'

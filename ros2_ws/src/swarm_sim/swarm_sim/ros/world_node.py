@@ -12,7 +12,10 @@ Eq. 5), ``scan`` (16 rays, REP 117), ``signals`` (every sampling period) and ``n
 ``mode: lockstep``: step k + 1 is published when every live robot has answered step k (its
 cmd_vel, its fusion state and, if that state says so, its beacon); a robot silent for
 ``lost_timeout`` seconds is marked lost. ``mode: realtime``: the world steps every dt of wall
-time with the latest commands (zero-order hold) and never waits.
+time with the latest commands (zero-order hold) and never waits for a robot: it serves any
+that publishes ``cmd_vel``. With a recorder (``wait_for_recorder``) it waits before step 0 until
+the recorder has subscribed to the world's own topics, at most :data:`RECORDER_WAIT` seconds
+(logged), and the recorder records what the robots publish from when they appear.
 """
 
 from __future__ import annotations
@@ -62,7 +65,10 @@ from swarm_sim.topics import READY_TOPIC, robot_ns
 from swarm_sim.world.outcome import Faults
 from swarm_sim.world.spatial import row_starts
 
-__all__ = ['WorldNode', 'main']
+__all__ = ['RECORDER_WAIT', 'WorldNode', 'main']
+
+#: In real time, the longest the world waits for the recorder before step 0 (s).
+RECORDER_WAIT = 10.0
 
 
 @dataclass
@@ -179,13 +185,18 @@ class WorldNode(Node):
     # --- start-up: wait until every robot (and the recorder) is there ---------------------------
 
     def missing(self) -> list[str]:
-        """What the world still waits for before step 0 (in realtime: only the recorder)."""
-        out = robots_missing(self, self.n if self.mode == 'lockstep' else 0, self.localised,
-                             self.exploring)
+        """What the world still waits for before step 0: in lockstep every robot and the
+        recorder (matched to the robots' topics too); in realtime only the recorder, on the
+        world's own topics (a robot may never come, or publish only cmd_vel)."""
+        realtime = self.mode == 'realtime'
+        out = robots_missing(self, 0 if realtime else self.n, self.localised, self.exploring)
         if self.wait_recorder:
             mine = [self.pub_clock, self.pub_status, self.pub_markers, self.pub_truth, self.pub_tf,
                     *(p for pubs in self.pubs for p in pubs.values())]
-            if recorder_missing(self, self.n, mine, self.recorder_ready):
+            if realtime:
+                if any(p.get_subscription_count() < 1 for p in mine):
+                    out.append('recorder')
+            elif recorder_missing(self, self.n, mine, self.recorder_ready):
                 out.append('recorder')
         return out
 
@@ -203,11 +214,16 @@ class WorldNode(Node):
             self.ready_since = None
         elif time.monotonic() - self.ready_since < 0.5:
             return
-        if missing and waited < self.start_timeout:
+        limit = min(self.start_timeout, RECORDER_WAIT) if self.mode == 'realtime' \
+            else self.start_timeout
+        if missing and waited < limit:
             if int(waited * 20) % 100 == 99:
                 self.get_logger().info(f'waiting for {", ".join(missing)}')
             return
-        if missing:
+        if missing and self.mode == 'realtime':
+            self.get_logger().warning(f'realtime: no recorder on every topic after {limit:.0f} '
+                                      's; stepping without waiting for it')
+        elif missing:
             self.get_logger().error(f'after {self.start_timeout:.0f} s still missing: '
                                     f'{", ".join(missing)}; they are marked lost')
             for name in missing:
