@@ -258,7 +258,8 @@ def test_a_realtime_world_with_its_recorder_serves_a_twist_client_at_once(
             executor.spin_once(timeout_sec=0.02)
         # After a second to speed up, the odometry's speed: about 0.4 m/s of sim time (the
         # world steps dt of wall time per step).
-        (t1, a), (t2, b) = [x for x in odoms[start:] if x[0] > odoms[start][0] + 1.0][0], odoms[-1]
+        a = next(m for t, m in odoms[start:] if t > odoms[start][0] + 1.0)
+        b = odoms[-1][1]
         dt = (b.header.stamp.sec + b.header.stamp.nanosec * 1e-9) - \
             (a.header.stamp.sec + a.header.stamp.nanosec * 1e-9)
         moved = math.hypot(b.pose.pose.position.x - a.pose.pose.position.x,
