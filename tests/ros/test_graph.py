@@ -8,6 +8,8 @@ import os
 import signal
 import subprocess
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -17,11 +19,14 @@ from geometry_msgs.msg import Twist
 from graph_helpers import our_processes, start_run, swarm, trajectories, wait_for_step
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
+from swarm_fusion.ros.qos import LATCHED, STEP
 from swarm_sim.analysis.bag import read_bag
+from tf2_msgs.msg import TFMessage
 
 
 def _check_recorded_run(run_dir: Path, robots: int) -> dict:
@@ -169,14 +174,9 @@ def test_a_plain_rclpy_client_drives_a_robot_in_realtime(tmp_path: Path) -> None
         [_world_exe(), '--ros-args', '-p', 'scenario:=open_field', '-p', 'robots:=1',
          '-p', 'mode:=realtime', '-p', 'max_steps:=100000'],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=dict(os.environ))
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
-    node = rclpy.create_node('fleet_client', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
     odoms: list[Odometry] = []
     scans: list[LaserScan] = []
-    try:
+    with _fleet_client(world, 10) as (node, executor, _err):
         node.create_subscription(Odometry, '/robot_0/odom', odoms.append, qos_profile_sensor_data)
         node.create_subscription(LaserScan, '/robot_0/scan', scans.append,
                                  qos_profile_sensor_data)
@@ -199,46 +199,26 @@ def test_a_plain_rclpy_client_drives_a_robot_in_realtime(tmp_path: Path) -> None
         assert len(scan.ranges) == 16
         assert scan.angle_min == pytest.approx(-7 * math.pi / 8)
         assert scan.angle_increment == pytest.approx(math.pi / 8)
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        world.send_signal(signal.SIGINT)
-        try:
-            world.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            world.kill()
-            world.wait()
 
 
 def test_a_realtime_world_with_its_recorder_serves_a_twist_client_at_once(
         tmp_path: Path) -> None:
     """``swarm world --mode realtime`` (world and recorder, no robot nodes) as a fleet meets
     it: a client that publishes only Twist on cmd_vel gets odom at once and moves."""
-    from swarm_fusion.ros.qos import STEP
-    from tf2_msgs.msg import TFMessage
-
     run_dir = tmp_path / 'run'
     world = subprocess.Popen(['swarm', 'world', 'open_field', '--robots', '1', '--record',
                               str(run_dir), '--no-plot', '--mode', 'realtime'],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                              env=dict(os.environ))
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
-    node = rclpy.create_node('fleet_client', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
     odoms: list[tuple[float, Odometry]] = []
     edges: set[tuple[str, str]] = set()
     first_map: list[float] = []
-    try:
+    with _fleet_client(world, 60) as (node, executor, ended):
         node.create_subscription(Odometry, '/robot_0/odom',
                                  lambda m: odoms.append((time.monotonic(), m)),
                                  qos_profile_sensor_data)
         node.create_subscription(TFMessage, '/tf', lambda m: edges.update(
             (t.header.frame_id, t.child_frame_id) for t in m.transforms), STEP)
-        from nav_msgs.msg import OccupancyGrid
-        from swarm_fusion.ros.qos import LATCHED
         node.create_subscription(OccupancyGrid, '/map', lambda m: first_map.append(
             time.monotonic()), LATCHED)
         pub = node.create_publisher(Twist, '/robot_0/cmd_vel', 10)
@@ -266,22 +246,41 @@ def test_a_realtime_world_with_its_recorder_serves_a_twist_client_at_once(
                            b.pose.pose.position.y - a.pose.pose.position.y)
         assert dt > 2.0 and moved / dt == pytest.approx(0.4, rel=0.15), (moved, dt)
         assert ('map', 'robot_0/odom') in edges and ('robot_0/odom', 'robot_0/base_link') in edges
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        world.send_signal(signal.SIGINT)
-        try:
-            _out, err = world.communicate(timeout=60)
-        except subprocess.TimeoutExpired:
-            world.kill()
-            _out, err = world.communicate()
+    err = ended[0]
     assert world.returncode == 130, err
     assert 'waiting for recorder' not in err
     # What existed is recorded: the client's commands and the world's odometry.
     run = read_bag(run_dir / 'bag')
     assert run.topics['/robot_0/cmd_vel'] > 10 and run.topics['/robot_0/odom'] > 10
     assert not our_processes(str(run_dir))
+
+
+@contextmanager
+def _fleet_client(world: subprocess.Popen[str] | subprocess.Popen[bytes],
+                  timeout: float) -> Iterator[tuple[Node, SingleThreadedExecutor, list[str]]]:
+    """A plain rclpy node (and its executor) in the test's domain, for as long as the block
+    runs; then the node goes, and ``world`` is interrupted (Ctrl-C), waited for ``timeout``
+    seconds (its pipes read: the list yielded gets its stderr, if piped) and killed if it has
+    not ended."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('fleet_client', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    err: list[str] = []
+    try:
+        yield node, executor, err
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        world.send_signal(signal.SIGINT)
+        try:
+            _out, text = world.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            world.kill()
+            _out, text = world.communicate()
+        err.append(str(text or ''))
 
 
 def _world_exe() -> str:
