@@ -361,7 +361,8 @@ def choose_by_gain(grid: NDArray[np.bool_], moves: NDArray[np.uint8],
     :func:`choose`'s).
 
     Each planning cell's shortest path from the robot (the search tree of a Dijkstra from its
-    cell, each cell's parent the settled neighbour it is reached from) passes over the coverage
+    cell, as far as ``horizon``; each cell's parent the settled neighbour it is reached from)
+    passes over the coverage
     cells planned at the cells on it; the path's gain is the sum of their
     :func:`left_weight`, those nearer another robot along the roadways (its part of the work)
     left out. The goal is the coverage cell left to search, of this robot's part, at least
@@ -389,14 +390,17 @@ def choose_by_gain(grid: NDArray[np.bool_], moves: NDArray[np.uint8],
             if cell >= 0:
                 search_source(wb, cell)
                 rivals = True
+    # Both searches go no farther than the horizon: no cell beyond it is a goal, nor on the
+    # way to one (a way's cells are nearer than its end), nor nearer another robot than a goal
+    # within it is to this one.
     if rivals:
-        search_run(wb, moves, w, frame, np.inf)
+        search_run(wb, moves, w, frame, horizon)
     rival_dist, rival_slot, _hd, _hn, _tb, _sb, _cb = wb
     sx, sy = centre_kernel(frame, src // w, src % w)
     offset = hypot(sx - x, sy - y)
     search_reset(wa)
     search_source(wa, src)
-    search_run(wa, moves, w, frame, np.inf)
+    search_run(wa, moves, w, frame, horizon)
     dist, slot, _heap_d, _heap_n, _touched, settled, count = wa
     straight, diagonal = frame[3], frame[4]
     gain = np.zeros(h * w)
