@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 import yaml
 from graph_helpers import swarm
+from rosbags.rosbag2 import Reader
 from swarm_sim.scenario.scenario import find_scenario
 
 STEPS = '300'
@@ -73,6 +74,8 @@ CASES = {
     'robust-fusion-v2, room-and-pillar': ('room-and-pillar', V2),
     'robust-fusion-v2, longwall': ('longwall', V2),
     'robust-fusion-v2, drift, open signals': ('drift, open signals', V2),
+    'TwistStamped cmd_vel, processes': ('fig10_mine', ['--robots', '3', '--seed', '5',
+                                                        '--cmd-vel-stamped', '--processes']),
 }
 
 
@@ -106,6 +109,12 @@ def test_graph_and_engine_write_the_same_ground_truth(tmp_path: Path, case: str)
             for node in ('fusion', 'controller'):
                 assert params[f'/robot_{i}/{node}']['ros__parameters']['odom_topic'] == \
                     'localised'
+    if case.startswith('TwistStamped'):  # the world took what the controllers sent
+        with Reader(tmp_path / 'graph' / 'bag') as bag:
+            sent = {(c.topic, c.msgtype): c.msgcount for c in bag.connections
+                    if c.topic.endswith('/cmd_vel')}
+        assert sent == {(f'/robot_{i}/cmd_vel', 'geometry_msgs/msg/TwistStamped'):
+                        summary['steps'] + 1 for i in range(3)}
     if case.startswith('unequal'):
         params = yaml.safe_load((tmp_path / 'graph' / 'params.yaml').read_text())
         radii = [params[f'/robot_{i}/controller']['ros__parameters']['radius'] for i in range(3)]

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from graph_helpers import our_processes, start_run, swarm, trajectories, wait_for_step
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -23,6 +23,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
+from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import LaserScan
 from swarm_fusion.ros.qos import LATCHED, STEP
 from swarm_sim.analysis.bag import read_bag
@@ -201,10 +202,12 @@ def test_a_plain_rclpy_client_drives_a_robot_in_realtime(tmp_path: Path) -> None
         assert scan.angle_increment == pytest.approx(math.pi / 8)
 
 
+@pytest.mark.parametrize('kind', [Twist, TwistStamped])
 def test_a_realtime_world_with_its_recorder_serves_a_twist_client_at_once(
-        tmp_path: Path) -> None:
+        tmp_path: Path, kind: type) -> None:
     """``swarm world --mode realtime`` (world and recorder, no robot nodes) as a fleet meets
-    it: a client that publishes only Twist on cmd_vel gets odom at once and moves."""
+    it: a client that publishes only Twist (or only TwistStamped, as nav2 and ros2_control
+    do) on cmd_vel gets odom at once and moves."""
     run_dir = tmp_path / 'run'
     world = subprocess.Popen(['swarm', 'world', 'open_field', '--robots', '1', '--record',
                               str(run_dir), '--no-plot', '--mode', 'realtime'],
@@ -221,7 +224,7 @@ def test_a_realtime_world_with_its_recorder_serves_a_twist_client_at_once(
             (t.header.frame_id, t.child_frame_id) for t in m.transforms), STEP)
         node.create_subscription(OccupancyGrid, '/map', lambda m: first_map.append(
             time.monotonic()), LATCHED)
-        pub = node.create_publisher(Twist, '/robot_0/cmd_vel', 10)
+        pub = node.create_publisher(kind, '/robot_0/cmd_vel', 10)
         deadline = time.monotonic() + 60
         while not odoms and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
@@ -229,8 +232,12 @@ def test_a_realtime_world_with_its_recorder_serves_a_twist_client_at_once(
         # Within 5 s of the world's start (its /map, published as the node comes up), whether
         # or not any robot is there.
         assert first_map and odoms[0][0] - first_map[0] < 5.0, odoms[0][0] - first_map[0]
-        cmd = Twist()
-        cmd.linear.x = 0.4
+        cmd = kind()
+        if kind is TwistStamped:
+            cmd.header.frame_id = 'robot_0/base_link'
+            cmd.twist.linear.x = 0.4
+        else:
+            cmd.linear.x = 0.4
         start = len(odoms)
         end = time.monotonic() + 4.0
         while time.monotonic() < end:
@@ -252,6 +259,10 @@ def test_a_realtime_world_with_its_recorder_serves_a_twist_client_at_once(
     # What existed is recorded: the client's commands and the world's odometry.
     run = read_bag(run_dir / 'bag')
     assert run.topics['/robot_0/cmd_vel'] > 10 and run.topics['/robot_0/odom'] > 10
+    with Reader(run_dir / 'bag') as bag:  # in a connection of the type the client sent
+        kinds = {c.msgtype for c in bag.connections
+                 if c.topic == '/robot_0/cmd_vel' and c.msgcount > 0}
+    assert kinds == {f'geometry_msgs/msg/{kind.__name__}'}
     assert not our_processes(str(run_dir))
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__all__ = ['GLOBAL_TOPICS', 'LATCHED_TOPICS', 'LEGACY_GROUND_TRUTH', 'READY_TOPIC',
-           'ROBOT_TOPICS', 'message_class', 'robot_ns', 'run_topics']
+__all__ = ['CMD_VEL_STAMPED', 'GLOBAL_TOPICS', 'LATCHED_TOPICS', 'LEGACY_GROUND_TRUTH',
+           'READY_TOPIC', 'ROBOT_TOPICS', 'message_class', 'robot_ns', 'run_topics']
 
 #: Topics of the whole run and their types. The ground truth is one message for the swarm
 #: (bags of earlier versions have ``/robot_<id>/ground_truth`` Odometry instead; the analysis
@@ -20,6 +20,7 @@ GLOBAL_TOPICS: dict[str, str] = {
     '/swarm/neighbourhood': 'swarm_msgs/msg/Beacon',
     '/swarm/ground_truth': 'swarm_msgs/msg/GroundTruth',
     '/tf': 'tf2_msgs/msg/TFMessage',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
 
 #: Topics in every robot's namespace and their types.
@@ -50,12 +51,18 @@ def robot_ns(robot: int) -> str:
     return f'/robot_{robot}'
 
 
-def run_topics(robots: int) -> dict[str, str]:
-    """Every topic of a run with ``robots`` robots, with its type."""
+#: The type of ``cmd_vel`` from controllers with ``cmd_vel_stamped`` (nav2, ros2_control).
+CMD_VEL_STAMPED = 'geometry_msgs/msg/TwistStamped'
+
+
+def run_topics(robots: int, stamped: bool = False) -> dict[str, str]:
+    """Every topic of a run with ``robots`` robots, with its type (``stamped``: the robots'
+    ``cmd_vel`` is TwistStamped)."""
     out = dict(GLOBAL_TOPICS)
     for i in range(robots):
         for name, kind in ROBOT_TOPICS.items():
-            out[f'{robot_ns(i)}/{name}'] = kind
+            out[f'{robot_ns(i)}/{name}'] = CMD_VEL_STAMPED if stamped and name == 'cmd_vel' \
+                else kind
     return out
 
 

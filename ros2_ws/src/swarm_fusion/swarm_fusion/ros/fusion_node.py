@@ -46,13 +46,14 @@ from swarm_fusion.fusion import (
 from swarm_fusion.ieee_math import hypot
 from swarm_fusion.ros.beacons import BeaconSigner, key_of_parameter
 from swarm_fusion.ros.cdr import subscribe_decoded
+from swarm_fusion.ros.diagnostics import Diagnostics
 from swarm_fusion.ros.node_tools import (
     StepSlots,
+    StepTime,
     declare,
     declare_from,
     run_nodes,
     stamp_of,
-    step_of,
     time_msg,
 )
 from swarm_fusion.ros.qos import ROBOT_LINK, STEP, pose_qos, sensor_qos
@@ -153,6 +154,7 @@ class FusionNode(Node):
         self.unanswered_since = 0.0
         self.resent = 0
         self.samples_every = max(1, round(self.params.sample_period / self.dt))
+        self.clock_steps = StepTime(self, self.dt)
         self.w = weights(self.params)
 
         self.memory: FusionMemory | None = None
@@ -183,9 +185,33 @@ class FusionNode(Node):
         # odom last: when several inputs are ready at once the executor takes them in order.
         subscribe_decoded(self, Odometry, odom_topic, self._on_odom,
                           pose_qos(odom_topic, qos_name))
+        self.pose_input = odom_topic
+        self.heard_ids: set[int] = set()  # senders of beacons accepted in this period
+        self.rejected_before = 0
+        self.missing_readings = 0  # readings with NaN (a sensor that produced nothing)
+        self.diagnostics = Diagnostics(
+            self, [odom_topic, 'signals', *(() if self.comm_range > 0 else ('neighbours',))],
+            self._diagnosed)
         if self.lockstep and self.resend_s > 0:
             self.create_timer(self.resend_s / 2, self._resend,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _diagnosed(self) -> tuple[list[tuple[str, str]], list[str]]:
+        """The fusion's own figures for /diagnostics, and the problems of the period."""
+        c = self.counters
+        values = [('neighbours heard', str(len(self.heard_ids))),
+                  ('neighbour ids', ' '.join(str(i) for i in sorted(self.heard_ids)) or '-'),
+                  ('beacons rejected', str(c.rejected)),
+                  *((f'beacons rejected: {why}', str(k)) for why, k in c.by_reason.items()),
+                  ('readings missing', str(self.missing_readings)),
+                  ('undecodable', str(self.undecodable)),
+                  ('beacons resent', str(self.resent))]
+        problems = []
+        if c.rejected > self.rejected_before:
+            problems.append(f'{c.rejected - self.rejected_before} beacons rejected')
+        self.rejected_before = c.rejected
+        self.heard_ids = set()
+        return values, problems
 
     def _resend(self) -> None:
         b = self.unanswered
@@ -200,11 +226,12 @@ class FusionNode(Node):
     # --- inputs: convert, check, store --------------------------------------------------------
 
     def _on_odom(self, msg: Odometry) -> None:
+        self.diagnostics.seen(self.pose_input)
         x, y = msg.pose.pose.position.x, msg.pose.pose.position.y
         if not (math.isfinite(x) and math.isfinite(y)):
             self.get_logger().warning('odom with a non-finite position dropped')
             return
-        step = step_of(msg.header.stamp, self.dt)
+        step = self.clock_steps.step(msg.header.stamp)
         slot = self.steps.slot(step)
         if slot is None:
             return
@@ -214,14 +241,16 @@ class FusionNode(Node):
         self._try(step)
 
     def _on_signals(self, msg: SignalReadings) -> None:
+        self.diagnostics.seen('signals')
         readings = (msg.gas_concentration, msg.rf_rssi, msg.sound_energy)
         missing = any(math.isnan(r) for r in readings)  # a sensor that produced nothing
         if missing:
+            self.missing_readings += 1
             self.get_logger().warning('signal readings with NaN: no reading this period',
                                       throttle_duration_sec=5.0)
         else:
             self.latest_readings = readings
-        step = step_of(msg.header.stamp, self.dt)
+        step = self.clock_steps.step(msg.header.stamp)
         slot = self.steps.slot(step)
         if slot is not None:
             slot.readings = readings
@@ -229,6 +258,7 @@ class FusionNode(Node):
             self._try(step)
 
     def _on_neighbours(self, msg: BeaconArray) -> None:
+        self.diagnostics.seen('neighbours')
         if self.steps.fill(int(msg.step), beacons=list(msg.beacons)):
             self._try(int(msg.step))
 
@@ -252,6 +282,7 @@ class FusionNode(Node):
             last=self.last_seen.get(int(b.robot_id)), time=t, max_speed=self.max_speed)
         if problem is None:
             self.last_seen[int(b.robot_id)] = (b.position.x, b.position.y, t)
+            self.heard_ids.add(int(b.robot_id))
             self.signer.accept(b)
             return True
         self.counters.rejected += 1
@@ -294,7 +325,7 @@ class FusionNode(Node):
         self.elect = self.elect or fresh
         self.unanswered = None  # a new step: the world has everything of the last one
         if broadcast[0]:
-            beacon = self._beacon(step, time_msg(step * self.dt))
+            beacon = self._beacon(step, time_msg(self.clock_steps.seconds(step)))
             self.pub_beacon.publish(beacon)
             if self.lockstep:
                 self.unanswered, self.unanswered_since = beacon, time.monotonic()
@@ -328,7 +359,7 @@ class FusionNode(Node):
         b.personal_best_fusion = float(mem.personal_best_fusion[0])
         b.range_bound = float(mem.bound[0])
         b.gas_concentration = float(mem.gas[0])
-        self.signer.seal(b, step * self.dt)
+        self.signer.seal(b, self.clock_steps.seconds(step))
         return b
 
     def _state_template(self, reasons: tuple[str, ...]) -> None:
@@ -351,7 +382,8 @@ class FusionNode(Node):
         nb = mem.neighbourhood
         counts = (tuple(self.counters.by_reason.values()),) if reasons else ()
         return self.state_bytes.fill(
-            *stamp_of(step * self.dt), step, int(mem.code[0]), mem.normalised[0].tolist(),
+            *stamp_of(self.clock_steps.seconds(step)), step, int(mem.code[0]),
+            mem.normalised[0].tolist(),
             float(mem.fusion[0]), float(mem.position[0, 0]), float(mem.position[0, 1]),
             float(mem.personal_best[0, 0]), float(mem.personal_best[0, 1]),
             float(mem.personal_best_fusion[0]), float(nb.position[0, 0]),

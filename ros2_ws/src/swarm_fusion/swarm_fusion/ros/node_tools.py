@@ -20,8 +20,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 
-__all__ = ['StepSlots', 'declare', 'declare_from', 'executor_of', 'freeze_startup', 'run_nodes',
-           'share_clock', 'stamp_of', 'step_of', 'time_msg']
+__all__ = ['StepSlots', 'StepTime', 'declare', 'declare_from', 'executor_of', 'freeze_startup',
+           'run_nodes', 'share_clock', 'stamp_of', 'step_of', 'time_msg']
 
 T = TypeVar('T')
 S = TypeVar('S')
@@ -45,6 +45,30 @@ def declare(node: Node, name: str, default: Any, description: str,
 def step_of(stamp: Time, dt: float) -> int:
     """The control step k whose sim time is ``stamp`` (k dt, rounded)."""
     return round((stamp.sec + stamp.nanosec * 1e-9) / dt)
+
+
+class StepTime:
+    """A node's control steps and their stamps. On sim time (``use_sim_time``, every run of the
+    project) step k is the stamp k dt, as :func:`step_of` gives it. On the wall clock (a fleet's
+    drivers stamp with the time since 1970, whose k would not fit a message's uint32 step) k
+    counts from the whole second of the first stamp the node takes, and :meth:`seconds` gives
+    the stamp of a step back in the same time."""
+
+    def __init__(self, node: Node, dt: float) -> None:
+        self.dt = dt
+        sim = node.has_parameter('use_sim_time') and bool(node.get_parameter('use_sim_time').value)
+        self.origin: float | None = 0.0 if sim else None
+
+    def step(self, stamp: Time) -> int:
+        """The control step of ``stamp`` (a stamp before the origin gives a negative step)."""
+        t = stamp.sec + stamp.nanosec * 1e-9
+        if self.origin is None:
+            self.origin = float(stamp.sec)
+        return round((t - self.origin) / self.dt)
+
+    def seconds(self, step: int) -> float:
+        """The stamp of step ``step`` (s)."""
+        return (self.origin or 0.0) + step * self.dt
 
 
 def stamp_of(seconds: float) -> tuple[int, int]:

@@ -2,40 +2,46 @@
 
 Subscribes ``odom`` (nav_msgs/Odometry, the robot's own estimate; ``odom_topic`` names
 another, such as the ``localised`` pose of the robust-fusion strategy's localiser node), ``scan``
-(sensor_msgs/LaserScan: the 16 proximity rays of Table 1, or any planar scan, resampled) and
-``fusion`` (swarm_msgs/FusionState: personal and neighbourhood bests); publishes ``cmd_vel``
-(geometry_msgs/Twist) and ``controller_state`` (swarm_msgs/ControllerState: the expected
-position, the mode, the PSO iterations run and the pose it drives on).
+(sensor_msgs/LaserScan: the 16 proximity rays of Table 1, or any planar scan, resampled; its
+frame turned by ``scan_yaw`` from the base) and ``fusion`` (swarm_msgs/FusionState: personal
+and neighbourhood bests); publishes ``cmd_vel`` (geometry_msgs/Twist, or with
+``cmd_vel_stamped`` geometry_msgs/TwistStamped in ``base_frame``, as nav2 and ros2_control's
+diff-drive controller take it), ``controller_state`` (swarm_msgs/ControllerState: the expected
+position, the mode, the PSO iterations run and the pose it drives on) and ``/diagnostics``.
 
 With ``search: explore`` (the robust-fusion strategy) it also takes ``/map`` (the known map:
 coverage and planned paths) and ``neighbours`` (the beacons this robot heard: the others'
 positions, range bounds and gas readings), and waits for the map before its first step.
 
 In lockstep step k is computed once its odom, scan and fusion state have all arrived; otherwise
-every odom triggers a step with the latest scan and fusion. Non-finite inputs never reach
-cmd_vel: they are dropped, and the commands are clipped to the limits of Eq. 2.
+every odom triggers a step with the latest scan and fusion, and while no scan has come for
+``scan_timeout`` seconds (wall time) the command is zero: the node never drives blind.
+Non-finite inputs never reach cmd_vel: they are dropped, and the commands are clipped to the
+limits of Eq. 2.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from swarm_fusion.fusion import is_blind
 from swarm_fusion.ros.cdr import subscribe_decoded
+from swarm_fusion.ros.diagnostics import Diagnostics
 from swarm_fusion.ros.node_tools import (
     StepSlots,
+    StepTime,
     declare,
     declare_from,
     run_nodes,
     stamp_of,
-    step_of,
 )
 from swarm_fusion.ros.qos import LATCHED, STEP, pose_qos, sensor_qos
 from swarm_fusion.ros.templates import STAMP_FIELDS, Template
@@ -70,6 +76,10 @@ __all__ = ['ControllerNode', 'main']
 #: The fields of cmd_vel and controller_state that change from step to step, in the order
 #: :meth:`ControllerNode._answer` gives them (every other field is the same every step).
 CMD_FIELDS = (('linear.x', 'd'), ('angular.z', 'd'))
+#: ... and of cmd_vel as TwistStamped (``cmd_vel_stamped``).
+STAMPED_FIELDS = (*STAMP_FIELDS, ('twist.linear.x', 'd'), ('twist.angular.z', 'd'))
+#: The names of ControllerState's modes, for /diagnostics.
+MODE_NAMES = {0: 'PSO', 1: 'escaping a local minimum'}
 STATE_FIELDS = (*STAMP_FIELDS, ('step', 'I'),
                 ('expected_position.x', 'd'), ('expected_position.y', 'd'), ('mode', 'B'),
                 ('blind', '?'), ('generations', 'I'), ('pose_position.x', 'd'),
@@ -150,6 +160,20 @@ class ControllerNode(Node):
         self.lockstep = bool(declare(self, 'lockstep', True,
                                      "wait for all of a step's inputs before answering it"))
         self.frame_id = str(declare(self, 'frame_id', 'map', 'frame of the expected position'))
+        ns = self.get_namespace().strip('/')
+        self.base_frame = str(declare(
+            self, 'base_frame', '', "the robot's body frame, of a stamped cmd_vel ('': "
+            "<namespace>/base_link, REP 105 with the robot's prefix)")) or (
+            f'{ns}/base_link' if ns else 'base_link')
+        stamped = bool(declare(self, 'cmd_vel_stamped', False, 'publish cmd_vel as '
+                               'geometry_msgs/TwistStamped (nav2, ros2_control) instead of '
+                               'Twist'))
+        self.scan_yaw = float(declare(self, 'scan_yaw', 0.0, "yaw of the scan's frame in the "
+                                      "robot's base frame (rad; a lidar mounted backwards: "
+                                      'pi)', -7.0, 7.0))
+        self.scan_timeout = float(declare(
+            self, 'scan_timeout', 1.0, 'out of lockstep: command zero while no scan has come '
+            'for this long (s, wall time; 0: never)', 0.0, 3600.0))
         qos_name = str(declare(self, 'sensor_qos', 'reliable',
                                'QoS of the odom and scan subscriptions: reliable|best_effort'))
         self.motion = declare_from(self, MotionParams, MOTION_DESCRIPTIONS, error=MotionError)
@@ -176,9 +200,18 @@ class ControllerNode(Node):
         self.latest_fusion: FusionState | None = None
         self.dropped = 0
         self.undecodable = 0  # inputs that were no message of their type (cdr.py)
-        self.pub_cmd = self.create_publisher(Twist, 'cmd_vel', STEP)
+        self.clock_steps = StepTime(self, self.motion.dt)
+        self.scan_time: float | None = None  # when the last scan came (monotonic s)
+        self.held = 0  # commands held at zero for want of a scan
+        self.stamped = stamped
+        self.pub_cmd = self.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', STEP)
         # What it sends every step, as bytes with the step's values (swarm_fusion.ros.templates).
-        self.cmd_bytes = Template(Twist(), CMD_FIELDS)
+        if stamped:
+            cmd = TwistStamped()
+            cmd.header.frame_id = self.base_frame
+            self.cmd_bytes = Template(cmd, STAMPED_FIELDS)
+        else:
+            self.cmd_bytes = Template(Twist(), CMD_FIELDS)
         state = ControllerState(robot_id=self.robot_id)
         state.header.frame_id = self.frame_id
         self.state_bytes = Template(state, STATE_FIELDS)
@@ -197,6 +230,40 @@ class ControllerNode(Node):
                                       'localised)')
         subscribe_decoded(self, Odometry, odom_topic, self._on_odom,
                           pose_qos(odom_topic, qos_name))
+        self.pose_input = odom_topic
+        self.mode = 0
+        self.dropped_before = self.held_before = 0
+        self.diagnostics = Diagnostics(
+            self, [odom_topic, 'scan', 'fusion',
+                   *(('neighbours',) if self.motion.search == 'explore' and self.lockstep
+                     else ())], self._diagnosed)
+
+    def _diagnosed(self) -> tuple[list[tuple[str, str]], list[str]]:
+        """The controller's own figures for /diagnostics, and the problems of the period."""
+        values = [('mode', MODE_NAMES.get(self.mode, str(self.mode))),
+                  ('search', self.motion.search),
+                  ('inputs dropped', str(self.dropped)),
+                  ('commands held at zero (no scan)', str(self.held)),
+                  ('undecodable', str(self.undecodable))]
+        problems = []
+        if self.motion.search == 'explore':
+            values.append(('map', 'received' if self.explore is not None else 'none'))
+            if self.explore is None:
+                problems.append('no map yet')
+        if self.dropped > self.dropped_before:
+            problems.append(f'{self.dropped - self.dropped_before} inputs dropped')
+        if self.held > self.held_before:
+            problems.append(f'{self.held - self.held_before} commands held at zero: no scan')
+        self.dropped_before, self.held_before = self.dropped, self.held
+        return values, problems
+
+    def _zero(self, step: int) -> None:
+        """A zero command for step ``step``."""
+        if self.stamped:
+            self.pub_cmd.publish(self.cmd_bytes.fill(
+                *stamp_of(self.clock_steps.seconds(step)), 0.0, 0.0))
+        else:
+            self.pub_cmd.publish(self.cmd_bytes.fill(0.0, 0.0))
 
     def _drop(self, what: str) -> None:
         self.dropped += 1
@@ -204,26 +271,30 @@ class ControllerNode(Node):
                                   throttle_duration_sec=5.0)
 
     def _on_odom(self, msg: Odometry) -> None:
+        self.diagnostics.seen(self.pose_input)
         pose = pose_of(msg)
         if not all(math.isfinite(v) for v in pose):
             self._drop('odom with a non-finite pose')
             return
-        step = step_of(msg.header.stamp, self.motion.dt)
+        step = self.clock_steps.step(msg.header.stamp)
         slot = self.steps.slot(step)
         if slot is not None:
             slot.pose = pose
             self._try(step)
 
     def _on_scan(self, msg: LaserScan) -> None:
-        ranges = sensors_of(msg)
+        self.diagnostics.seen('scan')
+        self.scan_time = time.monotonic()
+        ranges = sensors_of(msg, self.scan_yaw, self.motion.sensor_range)
         self.latest_ranges = ranges
-        step = step_of(msg.header.stamp, self.motion.dt)
+        step = self.clock_steps.step(msg.header.stamp)
         slot = self.steps.slot(step)
         if slot is not None:
             slot.ranges = ranges
             self._try(step)
 
     def _on_fusion(self, msg: FusionState) -> None:
+        self.diagnostics.seen('fusion')
         values = (msg.personal_best.x, msg.personal_best.y, msg.neighbourhood_best.x,
                   msg.neighbourhood_best.y, msg.personal_best_fusion)
         if not all(math.isfinite(v) for v in values):
@@ -252,6 +323,7 @@ class ControllerNode(Node):
             self._try(step)
 
     def _on_neighbours(self, msg: BeaconArray) -> None:
+        self.diagnostics.seen('neighbours')
         if self.steps.fill(int(msg.step), beacons=list(msg.beacons)):
             self._try(int(msg.step))
 
@@ -266,11 +338,20 @@ class ControllerNode(Node):
             return  # no map yet, or this step's beacons still to come
         ranges = slot.ranges if slot.ranges is not None else self.latest_ranges
         fusion = slot.fusion if slot.fusion is not None else self.latest_fusion
+        if not self.lockstep and self.scan_timeout > 0 and (
+                self.scan_time is None or time.monotonic() - self.scan_time > self.scan_timeout):
+            self.held += 1
+            self.get_logger().warning(f'no scan for {self.scan_timeout:g} s: holding still '
+                                      f'({self.held} commands held so far)',
+                                      throttle_duration_sec=5.0)
+            self._zero(step)
+            self.steps.finish(step)
+            return
         try:
             self._answer(step, slot.pose, ranges, fusion, slot.beacons or [])
         except Exception as err:  # never let a callback kill the spin loop
             self.get_logger().error(f'step {step}: no command computed: {err}')
-            self.pub_cmd.publish(Twist())
+            self._zero(step)
         self.steps.finish(step)
 
     def _answer(self, step: int, pose: tuple[float, float, float], ranges: np.ndarray | None,
@@ -319,14 +400,18 @@ class ControllerNode(Node):
             v, w = clip_one(v, w, float(self.body.v_max[0]), float(self.body.omega_max[0]))
         else:
             v, w = 0.0, 0.0  # non-finite: stop
-        sec, nanosec = stamp_of(step * self.motion.dt)
+        sec, nanosec = stamp_of(self.clock_steps.seconds(step))
+        self.mode = int(out.state.mode[0])
         self.pub_state.publish(self.state_bytes.fill(
             sec, nanosec, step, float(out.expected[0, 0]), float(out.expected[0, 1]),
             int(out.state.mode[0]), bool(blind[0]),
             int(out.state.generations[0] if self.explore is None
                 else self.explore.goals_chosen[0]),
             float(p[0, 0]), float(p[0, 1]), float(p[0, 2])))
-        self.pub_cmd.publish(self.cmd_bytes.fill(v, w))
+        if self.stamped:
+            self.pub_cmd.publish(self.cmd_bytes.fill(sec, nanosec, v, w))
+        else:
+            self.pub_cmd.publish(self.cmd_bytes.fill(v, w))
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``controller`` executable."""

@@ -25,10 +25,11 @@ import numpy as np
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
-from swarm_fusion.ros.node_tools import StepSlots, declare, run_nodes, step_of
+from swarm_fusion.ros.diagnostics import Diagnostics
+from swarm_fusion.ros.node_tools import StepSlots, StepTime, declare, run_nodes
 from swarm_fusion.ros.qos import LATCHED, ROBOT_LINK, sensor_qos
 
-from swarm_pso_apf.geometry import quaternion_of
+from swarm_pso_apf.geometry import quaternion_of, wrap
 from swarm_pso_apf.localise import WallField, track
 from swarm_pso_apf.ros.messages import free_of, pose_of, sensors_of
 
@@ -49,11 +50,16 @@ class LocaliserNode(Node):
         self.lockstep = bool(declare(self, 'lockstep', True,
                                      "wait for a step's odom and scan before answering it"))
         self.frame_id = str(declare(self, 'frame_id', 'map', 'frame of the corrected pose'))
-        self.child_frame_id = str(declare(self, 'child_frame_id', 'base_link',
-                                          "the robot's body frame"))
+        ns = self.get_namespace().strip('/')
+        self.child_frame_id = str(declare(
+            self, 'child_frame_id', '', "the robot's body frame ('': <namespace>/base_link)")) \
+            or (f'{ns}/base_link' if ns else 'base_link')
         self.dt = float(declare(self, 'dt', 0.1, 'control period (s)', 1e-3, 10.0))
         qos_name = str(declare(self, 'sensor_qos', 'reliable',
                                'QoS of the odom and scan subscriptions: reliable|best_effort'))
+        self.scan_yaw = float(declare(self, 'scan_yaw', 0.0, "yaw of the scan's frame in the "
+                                      "robot's base frame (rad)", -7.0, 7.0))
+        self.clock_steps = StepTime(self, self.dt)
         self.walls: WallField | None = None
         self.estimate: np.ndarray | None = None  # (1, 3) the corrected pose
         self.last_odometry: np.ndarray | None = None  # (1, 3) the odometry it came from
@@ -64,6 +70,18 @@ class LocaliserNode(Node):
         self.create_subscription(OccupancyGrid, '/map', self._on_map, LATCHED)
         self.create_subscription(LaserScan, 'scan', self._on_scan, sensor_qos(qos_name))
         self.create_subscription(Odometry, 'odom', self._on_odom, sensor_qos(qos_name))
+        self.diagnostics = Diagnostics(self, ['odom', 'scan'], self._diagnosed)
+
+    def _diagnosed(self) -> tuple[list[tuple[str, str]], list[str]]:
+        """The localiser's own figures for /diagnostics: how far its pose lies from the
+        odometry's (the correction so far), and the problems of the period."""
+        values = [('map', 'received' if self.walls is not None else 'none'),
+                  ('odom dropped', str(self.dropped))]
+        if self.estimate is not None and self.last_odometry is not None:
+            d = self.estimate[0] - self.last_odometry[0]
+            values += [('correction (m)', f'{math.hypot(d[0], d[1]):.3f}'),
+                       ('heading correction (rad)', f'{float(wrap(d[2])):.4f}')]
+        return values, [] if self.walls is not None else ['no map yet']
 
     def _on_map(self, msg: OccupancyGrid) -> None:
         try:
@@ -75,19 +93,21 @@ class LocaliserNode(Node):
             self._try(step)
 
     def _on_odom(self, msg: Odometry) -> None:
+        self.diagnostics.seen('odom')
         if not all(math.isfinite(v) for v in pose_of(msg)):
             self.dropped += 1
             self.get_logger().warning(f'odom with a non-finite pose dropped ({self.dropped} so '
                                       'far)', throttle_duration_sec=5.0)
             return
-        step = step_of(msg.header.stamp, self.dt)
+        step = self.clock_steps.step(msg.header.stamp)
         if self.steps.fill(step, odom=msg):
             self._try(step)
 
     def _on_scan(self, msg: LaserScan) -> None:
-        ranges = sensors_of(msg)
+        self.diagnostics.seen('scan')
+        ranges = sensors_of(msg, self.scan_yaw)
         self.latest_ranges = ranges
-        step = step_of(msg.header.stamp, self.dt)
+        step = self.clock_steps.step(msg.header.stamp)
         if self.steps.fill(step, ranges=ranges):
             self._try(step)
 

@@ -25,11 +25,16 @@ def pose_of(msg: Odometry) -> tuple[float, float, float]:
     return p.position.x, p.position.y, yaw_of(q.x, q.y, q.z, q.w)
 
 
-def sensors_of(msg: LaserScan) -> np.ndarray:
-    """The 16 Table-1 sensor readings (16,) of any planar scan (:func:`scan_to_sensors`)."""
-    return scan_to_sensors(msg.angle_min, msg.angle_increment,
-                           np.asarray(msg.ranges, dtype=np.float64), msg.range_min,
-                           msg.range_max)
+def sensors_of(msg: LaserScan, yaw: float = 0.0, reach: float = math.inf) -> np.ndarray:
+    """The 16 Table-1 sensor readings (16,) of any planar scan (:func:`scan_to_sensors`) whose
+    frame is turned by ``yaw`` (rad) from the robot's base frame (a lidar mounted backwards:
+    pi), returns beyond ``reach`` (the sensors' S_R: a lidar sees much farther) none (+inf).
+    A scan whose range_max is ``reach`` as float32 (the world's) keeps its own."""
+    limit = float(msg.range_max)
+    if limit > np.float32(reach):
+        limit = reach
+    return scan_to_sensors(msg.angle_min + yaw, msg.angle_increment,
+                           np.asarray(msg.ranges, dtype=np.float64), msg.range_min, limit)
 
 
 def free_of(msg: OccupancyGrid) -> tuple[np.ndarray, tuple[float, float], float]:

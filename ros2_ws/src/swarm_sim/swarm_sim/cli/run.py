@@ -27,6 +27,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument('--key', type=Path, metavar='FILE',
                    help="the fleet's key file (swarm keygen): beacons signed and checked; "
                         'without it they are unsigned')
+    p.add_argument('--cmd-vel-stamped', action='store_true',
+                   help='the controllers publish cmd_vel as geometry_msgs/TwistStamped (as '
+                   "nav2 and ros2_control's diff-drive controller take it) instead of Twist")
 
 
 def _recorded(p: argparse.ArgumentParser) -> None:
@@ -75,12 +78,14 @@ def _options(args: argparse.Namespace, part: str) -> Any:
     from swarm_sim.ros.launcher import RunOptions
 
     if part == 'robot':
-        return RunOptions(mode=args.mode, part='robot', robot_id=args.robot_id, key=args.key)
+        return RunOptions(mode=args.mode, part='robot', robot_id=args.robot_id, key=args.key,
+                          cmd_vel_stamped=args.cmd_vel_stamped)
     return RunOptions(mode=args.mode, processes=getattr(args, 'processes', False),
                       engine=getattr(args, 'engine', False), record=args.record,
                       faults=faults_of(args), lost_timeout=args.lost_timeout,
                       start_timeout=args.start_timeout, part=part, plot=args.plot,
-                      foxglove=args.foxglove, foxglove_host=args.foxglove_host, key=args.key)
+                      foxglove=args.foxglove, foxglove_host=args.foxglove_host, key=args.key,
+                      cmd_vel_stamped=args.cmd_vel_stamped)
 
 
 def _launch(args: argparse.Namespace, part: str) -> int:

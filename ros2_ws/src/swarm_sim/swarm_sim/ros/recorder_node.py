@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosbags.rosbag2 import StoragePlugin, Writer
 from std_msgs.msg import Empty
@@ -20,7 +21,8 @@ from swarm_fusion.ros.node_tools import declare, run_nodes
 from swarm_fusion.ros.qos import LATCHED, STEP
 from swarm_fusion.typestore import swarm_typestore
 
-from swarm_sim.topics import LATCHED_TOPICS, READY_TOPIC, message_class, run_topics
+from swarm_sim.ros.cmd_vel import WATCH_PERIOD, CmdVelInputs
+from swarm_sim.topics import LATCHED_TOPICS, READY_TOPIC, message_class, robot_ns, run_topics
 
 __all__ = ['RecorderNode', 'main']
 
@@ -52,6 +54,9 @@ class RecorderNode(Node):
         super().__init__('recorder', **kwargs)
         out = str(declare(self, 'output', 'bag', 'rosbag2 directory to create (must not exist)'))
         robots = int(declare(self, 'robots', 1, 'robot count of the run', 1, 100000))
+        self.stamped = bool(declare(self, 'cmd_vel_stamped', False, "the robots' cmd_vel is "
+                                    'TwistStamped at first (each robot then as it advertises '
+                                    'it, in a connection of that type)'))
         self.path = Path(out)
         if self.path.exists():
             msg = f'recorder: output {self.path} already exists'
@@ -75,20 +80,41 @@ class RecorderNode(Node):
         self.counts: dict[str, int] = {}
         self.connections: dict[str, Any] = {}
         self.subscriptions_: list[Any] = []
-        for topic, kind in run_topics(robots).items():
+        cmd_topics = [f'{robot_ns(i)}/cmd_vel' for i in range(robots)]
+        for topic, kind in run_topics(robots, self.stamped).items():
             self.connections[topic] = self.writer.add_connection(topic, kind, typestore=store)
             self.counts[topic] = 0
-            self.subscriptions_.append(self.create_subscription(
-                message_class(kind), topic, lambda data, t=topic: self._on_message(t, data),
-                LATCHED if topic in LATCHED_TOPICS else STEP, raw=True))
+            if topic not in cmd_topics:
+                self.subscriptions_.append(self._raw(topic, kind))
+
+        made = {(c.topic, c.msgtype): c for c in self.connections.values()}
+
+        def subscribe(i: int, kind: str) -> Any:
+            topic = cmd_topics[i]
+            if (topic, kind) not in made:  # a connection of the new type, once
+                made[topic, kind] = self.writer.add_connection(topic, kind, typestore=store)
+            sub = self._raw(topic, kind)
+            self.connections[topic] = made[topic, kind]
+            return sub
+
+        self.cmd_inputs = CmdVelInputs(self, cmd_topics, self.stamped, subscribe)
+        self.create_timer(WATCH_PERIOD, self.cmd_inputs.check,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         # Ready once every one of its subscriptions has matched a publisher of the run (seen
         # from the recorder's own side: the world's view of the graph is a third process's).
         self.pub_ready = self.create_publisher(Empty, READY_TOPIC, LATCHED)
         self.ready = False
         self.ready_timer = self.create_timer(0.05, self._check_ready)
 
+    def _raw(self, topic: str, kind: str) -> Any:
+        """A raw subscription to ``topic`` (of type ``kind``) that writes what it takes."""
+        return self.create_subscription(
+            message_class(kind), topic, lambda data, t=topic: self._on_message(t, data),
+            LATCHED if topic in LATCHED_TOPICS else STEP, raw=True)
+
     def _check_ready(self) -> None:
-        if not self.ready and all(s.get_publisher_count() > 0 for s in self.subscriptions_):
+        if not self.ready and all(s is not None and s.get_publisher_count() > 0 for s in
+                                  [*self.subscriptions_, *self.cmd_inputs.subs]):
             self.ready = True
             self.pub_ready.publish(Empty())
             self.ready_timer.cancel()  # said once (latched): no need to look again
@@ -101,6 +127,12 @@ class RecorderNode(Node):
         if topic == '/swarm/manifest':  # also into metadata.yaml (custom_data)
             text = swarm_typestore().deserialize_cdr(data, 'std_msgs/msg/String').data
             self.writer.set_custom_data('swarm.manifest', text)
+
+    def destroy_node(self) -> None:
+        inputs = getattr(self, 'cmd_inputs', None)
+        if inputs is not None:
+            inputs.close()
+        super().destroy_node()
 
     def close(self) -> None:
         """Finish the bag (metadata.yaml, MCAP summary); safe to call twice."""

@@ -39,6 +39,7 @@ class RunOptions:
     foxglove: int | None = None  # serve the run live to Foxglove on this port
     foxglove_host: str = '127.0.0.1'
     key: Path | None = None  # the fleet's key file: signed beacons (swarm keygen)
+    cmd_vel_stamped: bool = False  # the controllers publish TwistStamped (nav2, ros2_control)
 
     def __post_init__(self) -> None:
         if self.mode not in ('lockstep', 'realtime'):
@@ -76,13 +77,16 @@ def node_parameters(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, d
             'beacon_loss': f.beacon_loss, 'occlusion': f.occlusion,
             'sensor_dropout': f.sensor_dropout,
             'kill': list(f.kill) or [-1], 'kill_at_step': f.kill_at_step,
-            'start_timeout': opts.start_timeout,
+            'start_timeout': opts.start_timeout, 'cmd_vel_stamped': opts.cmd_vel_stamped,
         },
-        '/recorder': {'output': str(run_dir / 'bag'), 'robots': n},
+        '/recorder': {'output': str(run_dir / 'bag'), 'robots': n,
+                      'cmd_vel_stamped': opts.cmd_vel_stamped},
     }
     for i in range(n):
         for node, params in robot_node_parameters(s, i, opts.mode == 'lockstep').items():
             out[f'{robot_ns(i)}/{node}'] = params
+        if opts.cmd_vel_stamped:
+            out[f'{robot_ns(i)}/controller']['cmd_vel_stamped'] = True
     if opts.key is not None:  # the path only: the key itself is never written anywhere
         for name in [k for k in out if k == '/world' or k.endswith('/fusion')]:
             out[name]['key_file'] = str(opts.key.resolve())

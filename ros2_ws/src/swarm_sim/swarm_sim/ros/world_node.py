@@ -7,7 +7,8 @@ the robot's drifting odometry starts in the map, and ``robot_<id>/odom -> robot_
 its odometry; REP 105) and, per robot ``/robot_<id>/``: ``odom`` (its own drifting estimate,
 Eq. 5), ``scan`` (16 rays, REP 117), ``signals`` (every sampling period) and ``neighbours``
 (the beacons heard): what a robot's drivers and radio would give it. Subscribes per robot
-``cmd_vel``, ``fusion`` and ``controller_state``, and ``/swarm/neighbourhood``.
+``cmd_vel`` (Twist or TwistStamped, as the robot advertises it: :mod:`swarm_sim.ros.cmd_vel`),
+``fusion`` and ``controller_state``, and ``/swarm/neighbourhood``.
 
 ``mode: lockstep``: step k + 1 is published when every live robot has answered step k (its
 cmd_vel, its fusion state and, if that state says so, its beacon); a robot silent for
@@ -28,7 +29,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -37,7 +37,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Empty, String
 from swarm_fusion.ros.cdr import subscribe_decoded
-from swarm_fusion.ros.node_tools import run_nodes, time_msg
+from swarm_fusion.ros.node_tools import declare, run_nodes, time_msg
 from swarm_fusion.ros.qos import LATCHED, STEP, radio_qos
 from swarm_msgs.msg import (
     Beacon,
@@ -53,6 +53,7 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
 from swarm_sim.errors import SimError
+from swarm_sim.ros.cmd_vel import CLASSES, WATCH_PERIOD, CmdVelInputs, velocity_of
 from swarm_sim.ros.world_markers import first_markers, refill_markers
 from swarm_sim.ros.world_messages import StepMessages, map_msg
 from swarm_sim.ros.world_params import declare_faults, declare_signer, declare_world, make_world
@@ -155,12 +156,25 @@ class WorldNode(Node):
                 'neighbours': self.create_publisher(BeaconArray, f'{ns}/neighbours', STEP),
             })
             # The robots' answers, taken raw and decoded by rosbags (swarm_fusion.ros.cdr).
-            subscribe_decoded(self, Twist, f'{ns}/cmd_vel',
-                              lambda m, i=i: self._on_cmd(i, m), STEP)
             subscribe_decoded(self, FusionState, f'{ns}/fusion',
                               lambda m, i=i: self._on_fusion(i, m), STEP)
             subscribe_decoded(self, ControllerState, f'{ns}/controller_state',
                               lambda m, i=i: self._on_controller(i, m), STEP)
+
+        stamped = bool(declare(self, 'cmd_vel_stamped', False, "the robots' cmd_vel is "
+                               'TwistStamped at first (each robot then as it advertises it)'))
+        self.cmd_inputs = CmdVelInputs(
+            self, [f'{robot_ns(i)}/cmd_vel' for i in range(self.n)], stamped,
+            lambda i, kind: subscribe_decoded(self, CLASSES[kind], f'{robot_ns(i)}/cmd_vel',
+                                              lambda m, i=i: self._on_cmd(i, m), STEP))
+        self.create_timer(WATCH_PERIOD, self.cmd_inputs.check,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def destroy_node(self) -> None:
+        inputs = getattr(self, 'cmd_inputs', None)
+        if inputs is not None:
+            inputs.close()
+        super().destroy_node()
 
     def _listen(self) -> None:
         """The robots' beacons (the radio) and the recorder's word that it listens."""
@@ -242,8 +256,8 @@ class WorldNode(Node):
 
     # --- inputs ----------------------------------------------------------------------------------
 
-    def _on_cmd(self, i: int, msg: Twist) -> None:
-        v, w = msg.linear.x, msg.angular.z
+    def _on_cmd(self, i: int, msg: Any) -> None:
+        v, w = velocity_of(msg)
         if not (math.isfinite(v) and math.isfinite(w)) or abs(v) > 1e3 or abs(w) > 1e3:
             self.counters.cmd_rejected += 1
             self.get_logger().warning(f'robot_{i}: implausible cmd_vel ({v}, {w}) ignored '
