@@ -6,6 +6,7 @@ import math
 import os
 import time
 
+import numpy as np
 import pytest
 import rclpy
 from geometry_msgs.msg import Twist
@@ -145,3 +146,24 @@ def test_an_exploring_controller_answers_a_step_whose_map_came_last() -> None:
         node.destroy_node()
         probe.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_a_lidar_that_sees_farther_than_the_sensors_gives_no_return_beyond_them() -> None:
+    from swarm_pso_apf.ros.messages import sensors_of
+
+    ranges = [5.0] * 360
+    ranges[180], ranges[270] = 1.2, 1.6  # ahead, and to the left (+pi/2)
+    lidar = LaserScan(angle_min=-math.pi, angle_increment=math.pi / 180, range_min=0.05,
+                      range_max=12.0, ranges=ranges)
+    out = sensors_of(lidar, 0.0, 1.5)
+    assert out[7] == np.float32(1.2)  # sensor 7 looks ahead (-7 pi / 8 + 7 pi / 8)
+    assert np.isinf(np.delete(out, 7)).all()  # 1.6 and 5 m lie beyond S_R = 1.5 m
+    # Mounted backwards (scan_yaw pi): what the lidar sees ahead lies behind the robot.
+    back = sensors_of(lidar, math.pi, 1.5)
+    assert back[15] == np.float32(1.2) and np.isinf(np.delete(back, 15)).all()
+    # The world's own 16 rays, range_max S_R as float32 (as it arrives, decoded): a return at
+    # S_R itself stays.
+    table1 = LaserScan(angle_min=-7 * math.pi / 8, angle_increment=math.pi / 8,
+                       range_min=0.0, range_max=float(np.float32(2.2)),
+                       ranges=[2.2] + [math.inf] * 15)
+    assert sensors_of(table1, 0.0, 2.2)[0] == np.float32(2.2)
