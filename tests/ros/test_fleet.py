@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
-import yaml
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped
@@ -31,7 +30,7 @@ from swarm_msgs.msg import Beacon, SignalReadings
 #: the origin facing +x, and its goal (a neighbour's best, beyond the wall) is at (7, 0).
 WALL = ((3.0, -4.0), (3.0, 0.8))
 GOAL = (7.0, 0.0)
-RADIUS = 0.3
+RADIUS = 0.3  # as the example params file gives it
 BEAMS = 360
 
 
@@ -129,24 +128,16 @@ def _robot_exe() -> str:
     raise AssertionError('robot executable not installed')
 
 
-def _params(path: Path) -> Path:
-    """A fleet's params file for robot 0: wall clock, no lockstep, best-effort sensors, a
-    stamped cmd_vel, beacons from /swarm/neighbourhood within 50 m; no pull back to its own
-    best (c1 0: having sensed nothing, its goal is the neighbour's best)."""
-    common = {'robot_id': 0, 'lockstep': False, 'use_sim_time': False,
-              'sensor_qos': 'best_effort'}
-    path.write_text(yaml.safe_dump({
-        '/robot_0/fusion': {'ros__parameters': {**common, 'comm_range': 50.0}},
-        '/robot_0/controller': {'ros__parameters': {
-            **common, 'cmd_vel_stamped': True, 'radius': RADIUS, 'v_max': 0.5,
-            'omega_max': 2.0, 'seed': 3, 'c1': 0.0}},
-    }))
-    return path
+#: Over the shipped example: robot 0, its seed, and no pull back to its own best (c1 0: having
+#: sensed nothing, its goal is the neighbour's best).
+OVERRIDES = ['-p', 'robot_id:=0', '-p', 'seed:=3', '-p', 'c1:=0.0']
 
 
-def test_the_robot_nodes_drive_a_fleet_robot_they_did_not_write(tmp_path: Path) -> None:
+def test_the_robot_nodes_drive_a_fleet_robot_they_did_not_write(root: Path) -> None:
+    """Started with the shipped example params file (docs/examples/fleet-robot.yaml)."""
+    example = root / 'docs' / 'examples' / 'fleet-robot.yaml'
     robot = subprocess.Popen([_robot_exe(), '--ros-args', '-r', '__ns:=/robot_0',
-                              '--params-file', str(_params(tmp_path / 'params.yaml'))],
+                              '--params-file', str(example), *OVERRIDES],
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                              env=dict(os.environ))
     context = rclpy.Context()
@@ -223,4 +214,4 @@ def test_the_robot_nodes_drive_a_fleet_robot_they_did_not_write(tmp_path: Path) 
             _out, err = robot.communicate()
     assert robot.returncode == 0, err
     assert 'Traceback' not in err
-    assert not our_processes(str(tmp_path / 'params.yaml'))
+    assert not our_processes(str(example))
