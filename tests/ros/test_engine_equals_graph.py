@@ -17,6 +17,7 @@ import pytest
 import yaml
 from graph_helpers import swarm
 from rosbags.rosbag2 import Reader
+from swarm_fusion.typestore import swarm_typestore
 from swarm_sim.scenario.scenario import find_scenario
 
 STEPS = '300'
@@ -113,8 +114,14 @@ def test_graph_and_engine_write_the_same_ground_truth(tmp_path: Path, case: str)
         with Reader(tmp_path / 'graph' / 'bag') as bag:
             sent = {(c.topic, c.msgtype): c.msgcount for c in bag.connections
                     if c.topic.endswith('/cmd_vel')}
+            diagnosed = {s.name for c in bag.connections if c.topic == '/diagnostics'
+                         for _, _, raw in bag.messages(connections=[c])
+                         for s in swarm_typestore().deserialize_cdr(raw, c.msgtype).status}
         assert sent == {(f'/robot_{i}/cmd_vel', 'geometry_msgs/msg/TwistStamped'):
                         summary['steps'] + 1 for i in range(3)}
+        # Every robot node's /diagnostics is in the bag.
+        assert diagnosed == {f'robot_{i}/{node}' for i in range(3)
+                             for node in ('fusion', 'controller')}
     if case.startswith('unequal'):
         params = yaml.safe_load((tmp_path / 'graph' / 'params.yaml').read_text())
         radii = [params[f'/robot_{i}/controller']['ros__parameters']['radius'] for i in range(3)]
