@@ -25,6 +25,7 @@ import numpy as np
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
+from swarm_fusion.ieee_math import hypot
 from swarm_fusion.ros.diagnostics import Diagnostics
 from swarm_fusion.ros.node_tools import StepSlots, StepTime, declare, run_nodes
 from swarm_fusion.ros.qos import LATCHED, ROBOT_LINK, sensor_qos
@@ -79,7 +80,7 @@ class LocaliserNode(Node):
                   ('odom dropped', str(self.dropped))]
         if self.estimate is not None and self.last_odometry is not None:
             d = self.estimate[0] - self.last_odometry[0]
-            values += [('correction (m)', f'{math.hypot(d[0], d[1]):.3f}'),
+            values += [('correction (m)', f'{hypot(float(d[0]), float(d[1])):.3f}'),
                        ('heading correction (rad)', f'{float(wrap(d[2])):.4f}')]
         return values, [] if self.walls is not None else ['no map yet']
 
