@@ -11,6 +11,16 @@ import numpy as np
 from swarm_sim.analysis.bag import read_bag
 
 
+def installed(package: str, executable: str) -> str:
+    """The path of an installed executable (``lib/<package>/<executable>``, as ``ros2 run``
+    finds it) on the AMENT_PREFIX_PATH."""
+    for prefix in os.environ['AMENT_PREFIX_PATH'].split(':'):
+        exe = Path(prefix) / 'lib' / package / executable
+        if exe.exists():
+            return str(exe)
+    raise AssertionError(f'{package} {executable} not installed')
+
+
 def swarm(*args: str, timeout: float = 240.0) -> subprocess.CompletedProcess[str]:
     """Run the swarm command in this test run's ROS domain."""
     return subprocess.run(['swarm', *args], capture_output=True, text=True, timeout=timeout,

@@ -18,7 +18,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped
-from graph_helpers import our_processes
+from graph_helpers import installed, our_processes
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -120,12 +120,6 @@ class FakeFleetRobot(Node):
         self.pub_scan.publish(msg)
 
 
-def _robot_exe() -> str:
-    for prefix in os.environ['AMENT_PREFIX_PATH'].split(':'):
-        exe = Path(prefix) / 'lib' / 'swarm_pso_apf' / 'robot'
-        if exe.exists():
-            return str(exe)
-    raise AssertionError('robot executable not installed')
 
 
 #: Over the shipped example: robot 0, its seed, and no pull back to its own best (c1 0: having
@@ -136,7 +130,8 @@ OVERRIDES = ['-p', 'robot_id:=0', '-p', 'seed:=3', '-p', 'c1:=0.0']
 def test_the_robot_nodes_drive_a_fleet_robot_they_did_not_write(root: Path) -> None:
     """Started with the shipped example params file (docs/examples/fleet-robot.yaml)."""
     example = root / 'docs' / 'examples' / 'fleet-robot.yaml'
-    robot = subprocess.Popen([_robot_exe(), '--ros-args', '-r', '__ns:=/robot_0',
+    robot = subprocess.Popen([installed('swarm_pso_apf', 'robot'), '--ros-args', '-r',
+                              '__ns:=/robot_0',
                               '--params-file', str(example), *OVERRIDES],
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                              env=dict(os.environ))

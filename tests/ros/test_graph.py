@@ -16,7 +16,14 @@ import numpy as np
 import pytest
 import rclpy
 from geometry_msgs.msg import Twist, TwistStamped
-from graph_helpers import our_processes, start_run, swarm, trajectories, wait_for_step
+from graph_helpers import (
+    installed,
+    our_processes,
+    start_run,
+    swarm,
+    trajectories,
+    wait_for_step,
+)
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from nav_msgs.msg import OccupancyGrid, Odometry
@@ -172,7 +179,8 @@ def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path: Path,
 def test_a_plain_rclpy_client_drives_a_robot_in_realtime(tmp_path: Path) -> None:
     """How an existing fleet would use the world: standard messages only, no swarm nodes."""
     world = subprocess.Popen(
-        [_world_exe(), '--ros-args', '-p', 'scenario:=open_field', '-p', 'robots:=1',
+        [installed('swarm_sim', 'world'), '--ros-args', '-p', 'scenario:=open_field', '-p',
+         'robots:=1',
          '-p', 'mode:=realtime', '-p', 'max_steps:=100000'],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=dict(os.environ))
     odoms: list[Odometry] = []
@@ -294,9 +302,3 @@ def _fleet_client(world: subprocess.Popen[str] | subprocess.Popen[bytes],
         err.append(str(text or ''))
 
 
-def _world_exe() -> str:
-    for prefix in os.environ['AMENT_PREFIX_PATH'].split(':'):
-        exe = Path(prefix) / 'lib' / 'swarm_sim' / 'world'
-        if exe.exists():
-            return str(exe)
-    raise AssertionError('world executable not installed')
