@@ -20,8 +20,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 
-__all__ = ['StepSlots', 'StepTime', 'declare', 'declare_from', 'executor_of', 'freeze_startup',
-           'run_nodes', 'share_clock', 'stamp_of', 'step_of', 'time_msg']
+__all__ = ['StepSlots', 'StepTime', 'base_frame_of', 'declare', 'declare_from', 'executor_of',
+           'freeze_startup', 'run_nodes', 'share_clock', 'stamp_of', 'step_of', 'time_msg']
 
 T = TypeVar('T')
 S = TypeVar('S')
@@ -40,6 +40,13 @@ def declare(node: Node, name: str, default: Any, description: str,
             desc.floating_point_range = [FloatingPointRange(from_value=float(low),
                                                             to_value=float(high), step=0.0)]
     return node.declare_parameter(name, default, desc).value
+
+
+def base_frame_of(node: Node, value: str) -> str:
+    """A robot's body frame: ``value``, or for '' REP 105's ``base_link`` with the node's
+    namespace as its prefix (``robot_3/base_link``, as the world's /tf names it)."""
+    ns = node.get_namespace().strip('/')
+    return value or (f'{ns}/base_link' if ns else 'base_link')
 
 
 def step_of(stamp: Time, dt: float) -> int:

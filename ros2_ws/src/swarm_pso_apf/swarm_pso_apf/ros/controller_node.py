@@ -38,6 +38,7 @@ from swarm_fusion.ros.diagnostics import Diagnostics
 from swarm_fusion.ros.node_tools import (
     StepSlots,
     StepTime,
+    base_frame_of,
     declare,
     declare_from,
     run_nodes,
@@ -160,11 +161,9 @@ class ControllerNode(Node):
         self.lockstep = bool(declare(self, 'lockstep', True,
                                      "wait for all of a step's inputs before answering it"))
         self.frame_id = str(declare(self, 'frame_id', 'map', 'frame of the expected position'))
-        ns = self.get_namespace().strip('/')
-        self.base_frame = str(declare(
+        self.base_frame = base_frame_of(self, str(declare(
             self, 'base_frame', '', "the robot's body frame, of a stamped cmd_vel ('': "
-            "<namespace>/base_link, REP 105 with the robot's prefix)")) or (
-            f'{ns}/base_link' if ns else 'base_link')
+            "<namespace>/base_link, REP 105 with the robot's prefix)")))
         stamped = bool(declare(self, 'cmd_vel_stamped', False, 'publish cmd_vel as '
                                'geometry_msgs/TwistStamped (nav2, ros2_control) instead of '
                                'Twist'))
@@ -257,13 +256,13 @@ class ControllerNode(Node):
         self.dropped_before, self.held_before = self.dropped, self.held
         return values, problems
 
-    def _zero(self, step: int) -> None:
-        """A zero command for step ``step``."""
+    def _command(self, step: int, v: float, w: float) -> None:
+        """Publish step ``step``'s command (Twist, or TwistStamped with the step's stamp)."""
         if self.stamped:
             self.pub_cmd.publish(self.cmd_bytes.fill(
-                *stamp_of(self.clock_steps.seconds(step)), 0.0, 0.0))
+                *stamp_of(self.clock_steps.seconds(step)), v, w))
         else:
-            self.pub_cmd.publish(self.cmd_bytes.fill(0.0, 0.0))
+            self.pub_cmd.publish(self.cmd_bytes.fill(v, w))
 
     def _drop(self, what: str) -> None:
         self.dropped += 1
@@ -344,14 +343,14 @@ class ControllerNode(Node):
             self.get_logger().warning(f'no scan for {self.scan_timeout:g} s: holding still '
                                       f'({self.held} commands held so far)',
                                       throttle_duration_sec=5.0)
-            self._zero(step)
+            self._command(step, 0.0, 0.0)
             self.steps.finish(step)
             return
         try:
             self._answer(step, slot.pose, ranges, fusion, slot.beacons or [])
         except Exception as err:  # never let a callback kill the spin loop
             self.get_logger().error(f'step {step}: no command computed: {err}')
-            self._zero(step)
+            self._command(step, 0.0, 0.0)
         self.steps.finish(step)
 
     def _answer(self, step: int, pose: tuple[float, float, float], ranges: np.ndarray | None,
@@ -408,10 +407,7 @@ class ControllerNode(Node):
             int(out.state.generations[0] if self.explore is None
                 else self.explore.goals_chosen[0]),
             float(p[0, 0]), float(p[0, 1]), float(p[0, 2])))
-        if self.stamped:
-            self.pub_cmd.publish(self.cmd_bytes.fill(sec, nanosec, v, w))
-        else:
-            self.pub_cmd.publish(self.cmd_bytes.fill(v, w))
+        self._command(step, v, w)
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``controller`` executable."""

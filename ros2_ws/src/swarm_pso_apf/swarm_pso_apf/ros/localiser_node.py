@@ -27,7 +27,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from swarm_fusion.ieee_math import hypot
 from swarm_fusion.ros.diagnostics import Diagnostics
-from swarm_fusion.ros.node_tools import StepSlots, StepTime, declare, run_nodes
+from swarm_fusion.ros.node_tools import StepSlots, StepTime, base_frame_of, declare, run_nodes
 from swarm_fusion.ros.qos import LATCHED, ROBOT_LINK, sensor_qos
 
 from swarm_pso_apf.geometry import quaternion_of, wrap
@@ -51,10 +51,8 @@ class LocaliserNode(Node):
         self.lockstep = bool(declare(self, 'lockstep', True,
                                      "wait for a step's odom and scan before answering it"))
         self.frame_id = str(declare(self, 'frame_id', 'map', 'frame of the corrected pose'))
-        ns = self.get_namespace().strip('/')
-        self.child_frame_id = str(declare(
-            self, 'child_frame_id', '', "the robot's body frame ('': <namespace>/base_link)")) \
-            or (f'{ns}/base_link' if ns else 'base_link')
+        self.child_frame_id = base_frame_of(self, str(declare(
+            self, 'child_frame_id', '', "the robot's body frame ('': <namespace>/base_link)")))
         self.dt = float(declare(self, 'dt', 0.1, 'control period (s)', 1e-3, 10.0))
         qos_name = str(declare(self, 'sensor_qos', 'reliable',
                                'QoS of the odom and scan subscriptions: reliable|best_effort'))

@@ -17,6 +17,7 @@ from collections.abc import Callable
 from typing import Any
 
 from geometry_msgs.msg import Twist, TwistStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 __all__ = ['STAMPED', 'TWIST', 'WATCH_PERIOD', 'CmdVelInputs', 'velocity_of']
@@ -41,6 +42,7 @@ def velocity_of(msg: Any) -> tuple[float, float]:
 class CmdVelInputs:
     """One subscription per robot's ``cmd_vel`` topic, of the type its publishers advertise.
 
+    It looks every :data:`WATCH_PERIOD` seconds of wall time (a timer of ``node``).
     ``subscribe(i, kind)`` makes robot ``i``'s subscription of type ``kind`` (:data:`TWIST` or
     :data:`STAMPED`) and returns it; ``switched(i, kind)``, when given, is told each change.
     """
@@ -54,6 +56,7 @@ class CmdVelInputs:
         self.subs: list[Any] = [subscribe(i, first) for i in range(len(topics))]
         self.pending: dict[int, str] = {}  # robot -> the type to subscribe it with next
         _WATCHERS.append(self)
+        node.create_timer(WATCH_PERIOD, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def close(self) -> None:
         """Stop taking part in switches (the node is going)."""

@@ -13,7 +13,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosbags.rosbag2 import StoragePlugin, Writer
 from std_msgs.msg import Empty
@@ -21,7 +20,7 @@ from swarm_fusion.ros.node_tools import declare, run_nodes
 from swarm_fusion.ros.qos import LATCHED, STEP
 from swarm_fusion.typestore import swarm_typestore
 
-from swarm_sim.ros.cmd_vel import WATCH_PERIOD, CmdVelInputs
+from swarm_sim.ros.cmd_vel import CmdVelInputs
 from swarm_sim.topics import LATCHED_TOPICS, READY_TOPIC, message_class, robot_ns, run_topics
 
 __all__ = ['RecorderNode', 'main']
@@ -98,8 +97,6 @@ class RecorderNode(Node):
             return sub
 
         self.cmd_inputs = CmdVelInputs(self, cmd_topics, self.stamped, subscribe)
-        self.create_timer(WATCH_PERIOD, self.cmd_inputs.check,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         # Ready once every one of its subscriptions has matched a publisher of the run (seen
         # from the recorder's own side: the world's view of the graph is a third process's).
         self.pub_ready = self.create_publisher(Empty, READY_TOPIC, LATCHED)

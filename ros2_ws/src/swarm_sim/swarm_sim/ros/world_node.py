@@ -53,7 +53,7 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
 from swarm_sim.errors import SimError
-from swarm_sim.ros.cmd_vel import CLASSES, WATCH_PERIOD, CmdVelInputs, velocity_of
+from swarm_sim.ros.cmd_vel import CLASSES, CmdVelInputs, velocity_of
 from swarm_sim.ros.world_markers import first_markers, refill_markers
 from swarm_sim.ros.world_messages import StepMessages, map_msg
 from swarm_sim.ros.world_params import declare_faults, declare_signer, declare_world, make_world
@@ -167,8 +167,6 @@ class WorldNode(Node):
             self, [f'{robot_ns(i)}/cmd_vel' for i in range(self.n)], stamped,
             lambda i, kind: subscribe_decoded(self, CLASSES[kind], f'{robot_ns(i)}/cmd_vel',
                                               lambda m, i=i: self._on_cmd(i, m), STEP))
-        self.create_timer(WATCH_PERIOD, self.cmd_inputs.check,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def destroy_node(self) -> None:
         inputs = getattr(self, 'cmd_inputs', None)
