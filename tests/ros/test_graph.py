@@ -234,11 +234,12 @@ def test_a_realtime_world_with_its_recorder_serves_a_twist_client_at_once(
             time.monotonic()), LATCHED)
         pub = node.create_publisher(kind, '/robot_0/cmd_vel', 10)
         deadline = time.monotonic() + 60
-        while not odoms and time.monotonic() < deadline:
+        while not (odoms and first_map) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         assert odoms, 'no odom from a realtime world in 60 s'
         # Within 5 s of the world's start (its /map, published as the node comes up), whether
-        # or not any robot is there.
+        # or not any robot is there (the latched map may reach this client after the first
+        # odom: then sooner still).
         assert first_map and odoms[0][0] - first_map[0] < 5.0, odoms[0][0] - first_map[0]
         cmd = kind()
         if kind is TwistStamped:
