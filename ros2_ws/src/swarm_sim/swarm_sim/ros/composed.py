@@ -132,16 +132,16 @@ def _spin_to_end(executor: Any, world: Any, s: Scenario, opts: RunOptions,
         world.destroy_timer(watcher)
 
 
-def _drain(executor: Any, recorder: Any, quiet_for: float = 0.3, limit: float = 5.0) -> None:
-    """Spin until the recorder has received nothing new for ``quiet_for`` seconds."""
-    end = time.monotonic() + limit
-    last, since = -1, time.monotonic()
+def _drain(executor: Any, recorder: Any) -> None:
+    """Spin until the recorder has the run's last messages (``RecorderNode.drained``); for a
+    run that never sent its last status (interrupted), until it has taken nothing for
+    ``QUIET_S``; ``DRAIN_LIMIT_S`` at most."""
+    from swarm_sim.ros.recorder_node import DRAIN_LIMIT_S, QUIET_S
+
+    end = time.monotonic() + DRAIN_LIMIT_S
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.02)
-        total = sum(recorder.counts.values())
-        if total != last:
-            last, since = total, time.monotonic()
-        elif time.monotonic() - since > quiet_for:
+        if recorder.drained() or (recorder.ended_at is None and recorder.idle_for() > QUIET_S):
             return
 
 

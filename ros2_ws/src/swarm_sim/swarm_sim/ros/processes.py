@@ -6,6 +6,7 @@ run's parameters in ``<run>/params.yaml`` and each one's output in ``<run>/logs/
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -17,6 +18,7 @@ from typing import Any
 
 from swarm_sim.errors import SimError
 from swarm_sim.progress import progress
+from swarm_sim.ros.recorder_node import DRAIN_LIMIT_S
 from swarm_sim.ros.run_folder import RunOptions
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.topics import robot_ns
@@ -73,7 +75,10 @@ def run_processes(s: Scenario, opts: RunOptions, run_dir: Path,
         interrupted = stop['flag'] and not summary.exists()
         if world.poll() is None:
             world.send_signal(signal.SIGINT)
-        time.sleep(0.5)  # the recorder takes the last messages
+            time.sleep(0.5)  # the recorder takes the last messages
+        else:  # the recorder exits by itself once the run's last messages are in the bag
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                children[0][1].wait(timeout=DRAIN_LIMIT_S + 2.0)
     finally:
         _stop_children(children)
         for sig, handler in old.items():

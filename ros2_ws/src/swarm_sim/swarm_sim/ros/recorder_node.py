@@ -5,6 +5,13 @@ crossed DDS, and writes them with rosbags into ``<output>/`` (``metadata.yaml`` 
 ``.mcap`` file with every message definition embedded, so that rosbags, the mcap reader and
 Foxglove decode the bag without this workspace). Each message is handed to the writer as it
 arrives; on Ctrl-C or SIGTERM the bag is closed properly, so everything received is kept.
+
+A run's end: the robots' last messages come after the world's last status, and a recorder
+behind (a flood on the radio, two busy cores) takes them later still. The recorder counts as
+drained once the run's last status came and it has taken nothing for ``QUIET_S`` (or
+``DRAIN_LIMIT_S`` after that status, whatever still comes); with ``exit_after_run`` it then
+closes the bag and exits by itself (the processes driver), and the composed driver spins until
+the same.
 """
 
 from __future__ import annotations
@@ -14,16 +21,23 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import StoragePlugin, Writer
 from std_msgs.msg import Empty
 from swarm_fusion.ros.node_tools import declare, run_nodes
 from swarm_fusion.ros.qos import LATCHED, STEP
 from swarm_fusion.typestore import swarm_typestore
+from swarm_msgs.msg import SearchStatus
 
 from swarm_sim.ros.cmd_vel import CmdVelInputs
 from swarm_sim.topics import LATCHED_TOPICS, READY_TOPIC, message_class, robot_ns, run_topics
 
-__all__ = ['RecorderNode', 'main']
+__all__ = ['DRAIN_LIMIT_S', 'QUIET_S', 'RecorderNode', 'main']
+
+#: Seconds with nothing taken after the run's last status: the run's end is in the bag.
+QUIET_S = 0.3
+#: Seconds after the run's last status the recorder waits at most (a flood that goes on).
+DRAIN_LIMIT_S = 5.0
 
 
 class _Connections(list):  # type: ignore[type-arg]
@@ -56,6 +70,9 @@ class RecorderNode(Node):
         self.stamped = bool(declare(self, 'cmd_vel_stamped', False, "the robots' cmd_vel is "
                                     'TwistStamped at first (each robot then as it advertises '
                                     'it, in a connection of that type)'))
+        self.exit_after_run = bool(declare(self, 'exit_after_run', False, 'close the bag and '
+                                           "exit once the run's last status came and nothing "
+                                           f'more for {QUIET_S} s (at most {DRAIN_LIMIT_S} s)'))
         self.path = Path(out)
         if self.path.exists():
             msg = f'recorder: output {self.path} already exists'
@@ -66,6 +83,8 @@ class RecorderNode(Node):
             self.writer.connections = _Connections()
         self.writer.open()
         self.closed = False
+        self.last_taken = time.monotonic()
+        self.ended_at: float | None = None  # when the run's last status was taken
         try:
             self._subscribe(robots)
         except BaseException:  # Ctrl-C or an error half-way: the bag still closes
@@ -121,9 +140,23 @@ class RecorderNode(Node):
             return
         self.writer.write(self.connections[topic], time.time_ns(), data)
         self.counts[topic] += 1
+        self.last_taken = time.monotonic()
+        if topic == '/swarm/status' and self.ended_at is None and \
+                deserialize_message(data, SearchStatus).finished:
+            self.ended_at = self.last_taken
         if topic == '/swarm/manifest':  # also into metadata.yaml (custom_data)
             text = swarm_typestore().deserialize_cdr(data, 'std_msgs/msg/String').data
             self.writer.set_custom_data('swarm.manifest', text)
+
+    def idle_for(self) -> float:
+        """Seconds since the recorder last took a message."""
+        return time.monotonic() - self.last_taken
+
+    def drained(self) -> bool:
+        """Whether the run has ended and its last messages are in the bag: its last status
+        came, then nothing for ``QUIET_S`` (or ``DRAIN_LIMIT_S`` went by since)."""
+        return self.ended_at is not None and (
+            self.idle_for() > QUIET_S or time.monotonic() - self.ended_at > DRAIN_LIMIT_S)
 
     def destroy_node(self) -> None:
         inputs = getattr(self, 'cmd_inputs', None)
@@ -139,6 +172,8 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of the ``recorder`` executable: records until Ctrl-C or SIGTERM."""
+    """Entry point of the ``recorder`` executable: records until Ctrl-C or SIGTERM (or, with
+    ``exit_after_run``, until the run's end is in the bag)."""
     return run_nodes([RecorderNode], args, on_exit=lambda nodes: nodes[0].close(),
+                     done=lambda nodes: nodes[0].exit_after_run and nodes[0].drained(),
                      name='recorder: error')

@@ -80,7 +80,7 @@ def node_parameters(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, d
             'start_timeout': opts.start_timeout, 'cmd_vel_stamped': opts.cmd_vel_stamped,
         },
         '/recorder': {'output': str(run_dir / 'bag'), 'robots': n,
-                      'cmd_vel_stamped': opts.cmd_vel_stamped},
+                      'cmd_vel_stamped': opts.cmd_vel_stamped, 'exit_after_run': True},
     }
     for i in range(n):
         for node, params in robot_node_parameters(s, i, opts.mode == 'lockstep').items():
