@@ -227,7 +227,7 @@ def _plan(velocity: _F, inertia: _F, target: _F, since: _I, last_best: _F, mode:
         for j in range(len(r)):
             if math.isfinite(r[j]):
                 obstacle[i] = True
-        planned = search == 2 and has_goal
+        planned = search >= 2 and has_goal  # explore's or a plug-in's planned way
         stuck = mode[i] != ESCAPE and use_apf and obstacle[i] and (no_progress or vanishing) \
             and not planned
         window_count[i] = 0 if window_over else count

@@ -44,7 +44,9 @@ class MotionParams:
         search: 'pso' (the paper's), 'random_walk': each iteration's target is a random
             point max_step away, whatever the signals say (the random-walk baseline), or
             'explore': coordinated coverage of the known map towards the evidence, along
-            planned paths (the robust-fusion strategy, :mod:`swarm_pso_apf.explore`).
+            planned paths (the robust-fusion strategy, :mod:`swarm_pso_apf.explore`), or
+            'external': the expected positions come from the plug-in strategy ``plugin``
+            (:mod:`swarm_pso_apf.strategy`), along ways it planned.
         explore_cell, cover_radius, evidence_weight, goal_steps, lookahead, goal_reach,
             goal_distance: the exploration's coverage cell (m), the radius that covers a cell
             (m), the pull of the evidence on goals (-), the most steps a goal may take (-), how
@@ -81,6 +83,7 @@ class MotionParams:
             with the rays (:mod:`swarm_pso_apf.localise`; in the graph a localiser node per
             robot), for its fusion (the places of its readings, beacons and range bounds) and
             its controller, instead of the odometry itself (exploring only: it needs the map).
+        plugin: the entry-point name of the plug-in strategy of search 'external'.
     """
 
     dt: float = 0.1
@@ -122,6 +125,7 @@ class MotionParams:
     gain_overhead: float = 0.0
     gain_horizon: float = 25.0
     localise: bool = False
+    plugin: str = ''
 
     def __post_init__(self) -> None:
         for name in ('dt', 'sensor_range', 'follow_distance', 'spiral_spacing',
@@ -137,8 +141,13 @@ class MotionParams:
             if not (math.isfinite(value) and value >= 0):
                 msg = f'motion.{name} must be >= 0, got {value}'
                 raise MotionError(msg)
-        if self.search not in ('pso', 'random_walk', 'explore'):
-            msg = f"motion.search must be 'pso', 'random_walk' or 'explore', got {self.search!r}"
+        if self.search not in SEARCH_MODES:
+            msg = ("motion.search must be 'pso', 'random_walk', 'explore' or 'external', got "
+                   f'{self.search!r}')
+            raise MotionError(msg)
+        if (self.search == 'external') != bool(self.plugin):
+            msg = ("motion.plugin names the plug-in strategy of search 'external' (and only "
+                   f'of it), got search {self.search!r} and plugin {self.plugin!r}')
             raise MotionError(msg)
         if self.escape not in ('wall_follow', 'random_walk'):
             msg = f"motion.escape must be 'wall_follow' or 'random_walk', got {self.escape!r}"
@@ -243,4 +252,4 @@ class StepResult:
     expected: NDArray[np.float64]  # (N, 2) the temporary target x' the robot drives to (m)
     state: MotionState
 
-SEARCH_MODES = {'pso': 0, 'random_walk': 1, 'explore': 2}
+SEARCH_MODES = {'pso': 0, 'random_walk': 1, 'explore': 2, 'external': 3}

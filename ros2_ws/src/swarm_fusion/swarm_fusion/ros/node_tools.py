@@ -153,10 +153,13 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     """init, create the nodes, spin until Ctrl-C, shutdown or ``done``, then clean up.
 
     The ros2/examples pattern. ``on_exit`` runs before the nodes are destroyed, however the
-    spin ended (to close a bag, write a summary). A bad parameter gives one line and exit 2.
+    spin ended (to close a bag, write a summary). A bad parameter gives one line and exit 2;
+    a node that sets its ``failure`` (a sentence: a plug-in strategy failed) stops the spin,
+    and the process says it in one line and exits 3.
     """
     rclpy.init(args=list(args) if args is not None else sys.argv)
     nodes: list[Node] = []
+    failure: str | None = None
     try:
         nodes = [make() for make in factories]
         executor = executor_of(nodes)
@@ -165,6 +168,10 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         never: Future = Future()
         while rclpy.ok() and not (done is not None and done(nodes)):
             executor.spin_until_future_complete(never, timeout_sec=0.1)
+            failure = next((f for f in (getattr(n, 'failure', None) for n in nodes) if f),
+                           None)
+            if failure is not None:
+                break
         for _ in range(5):  # let the last messages go out
             executor.spin_once(timeout_sec=0.02)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -179,6 +186,9 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
             n.destroy_node()
         gc.unfreeze()
         rclpy.try_shutdown()
+    if failure is not None:
+        print(f'{name.split(":")[0]}: {failure}', file=sys.stderr, flush=True)
+        return 3
     return 0
 
 

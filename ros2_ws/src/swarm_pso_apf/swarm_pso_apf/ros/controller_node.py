@@ -11,7 +11,10 @@ position, the mode, the PSO iterations run and the pose it drives on) and ``/dia
 
 With ``search: explore`` (the robust-fusion strategy) it also takes ``/map`` (the known map:
 coverage and planned paths) and ``neighbours`` (the beacons this robot heard: the others'
-positions, range bounds and gas readings), and waits for the map before its first step.
+positions, range bounds and gas readings), and waits for the map before its first step. With
+``search: external`` the plug-in strategy ``plugin`` (:mod:`swarm_pso_apf.strategy`) gives the
+expected positions from the same inputs (``/map`` if it asks for it); a plug-in that fails
+stops the node: its one line is logged, kept in ``failure``, and the executable exits 3.
 
 In lockstep step k is computed once its odom, scan and fusion state have all arrived; otherwise
 every odom triggers a step with the latest scan and fusion, and while no scan has come for
@@ -71,6 +74,15 @@ from swarm_pso_apf.motion import (
 from swarm_pso_apf.planner import FreeGrid
 from swarm_pso_apf.pso import PsoParams
 from swarm_pso_apf.ros.messages import free_of, pose_of, sensors_of
+from swarm_pso_apf.strategy import (
+    StrategyError,
+    StrategyInputs,
+    StrategyMap,
+    StrategySetup,
+    load_strategy,
+    run_step,
+    started,
+)
 
 __all__ = ['ControllerNode', 'main']
 
@@ -124,6 +136,8 @@ MOTION_DESCRIPTIONS = {
                      'way there passes over the most left to search per metre of its '
                      'distance plus this (m)',
     'gain_horizon': 'explore: ... among the cells at most this far along the roadways (m)',
+    'plugin': "external: the plug-in strategy's entry-point name (swarm strategies lists "
+              'them)',
     'localise': 'explore: the strategy localises: a localiser node corrects the '
                 'odometry against /map and this node drives on its pose (odom_topic: '
                 'localised; the node corrects nothing itself)',
@@ -194,6 +208,19 @@ class ControllerNode(Node):
         self.grids: list[FreeGrid] | None = None
         self.coverage: Coverage | None = None
         self.explore_map: ExploreMap | None = None
+        self.failure: str | None = None  # a plug-in strategy's failure: the node stops
+        self.plugin = None
+        self.plugin_state: Any = None
+        self.strategy_map: StrategyMap | None = None
+        if self.motion.search == 'external':
+            try:
+                self.plugin = load_strategy(self.motion.plugin)
+            except StrategyError as err:
+                raise ValueError(str(err)) from err
+        # The known map: robust-fusion's, or a plug-in's that asks for it.
+        self.uses_map = self.motion.search == 'explore' or (
+            self.plugin is not None and self.plugin.needs_map)
+        self.uses_beacons = self.motion.search in ('explore', 'external')
         self.steps: StepSlots[_Step] = StepSlots(_Step)
         self.latest_ranges: np.ndarray | None = None
         self.latest_fusion: FusionState | None = None
@@ -218,8 +245,9 @@ class ControllerNode(Node):
         # Per-step inputs are taken raw and decoded by rosbags (swarm_fusion.ros.cdr).
         subscribe_decoded(self, LaserScan, 'scan', self._on_scan, sensor_qos(qos_name))
         subscribe_decoded(self, FusionState, 'fusion', self._on_fusion, STEP)
-        if self.motion.search == 'explore':
+        if self.uses_map:
             self.create_subscription(OccupancyGrid, '/map', self._on_map, LATCHED)
+        if self.uses_beacons:
             subscribe_decoded(self, BeaconArray, 'neighbours', self._on_neighbours, STEP)
         odom_topic = str(declare(self, 'odom_topic', 'odom', "the pose it drives on: odom, or "
                                  "a localiser's localised"))
@@ -234,8 +262,8 @@ class ControllerNode(Node):
         self.dropped_before = self.held_before = 0
         self.diagnostics = Diagnostics(
             self, [odom_topic, 'scan', 'fusion',
-                   *(('neighbours',) if self.motion.search == 'explore' and self.lockstep
-                     else ())], self._diagnosed)
+                   *(('neighbours',) if self.uses_beacons and self.lockstep else ())],
+            self._diagnosed)
 
     def _diagnosed(self) -> tuple[list[tuple[str, str]], list[str]]:
         """The controller's own figures for /diagnostics, and the problems of the period."""
@@ -245,9 +273,13 @@ class ControllerNode(Node):
                   ('commands held at zero (no scan)', str(self.held)),
                   ('undecodable', str(self.undecodable))]
         problems = []
-        if self.motion.search == 'explore':
-            values.append(('map', 'received' if self.explore is not None else 'none'))
-            if self.explore is None:
+        if self.motion.search == 'external':
+            values.append(('plugin', self.motion.plugin))
+            if self.failure is not None:
+                problems.append(self.failure)
+        if self.uses_map:
+            values.append(('map', 'received' if self._map_ready() else 'none'))
+            if not self._map_ready():
                 problems.append('no map yet')
         if self.dropped > self.dropped_before:
             problems.append(f'{self.dropped - self.dropped_before} inputs dropped')
@@ -305,7 +337,20 @@ class ControllerNode(Node):
             slot.fusion = msg
             self._try(int(msg.step))
 
+    def _map_ready(self) -> bool:
+        """Whether the map this node's strategy plans on has come."""
+        return self.explore is not None or self.strategy_map is not None
+
     def _on_map(self, msg: OccupancyGrid) -> None:
+        if self.plugin is not None:  # a plug-in's map, as the engine gives it
+            free, origin, resolution = free_of(msg)
+            if free.size == 0:
+                self.get_logger().error('map not usable: it has no cell')
+                return
+            self.strategy_map = StrategyMap(free, origin, resolution)
+            for step in sorted(self.steps.pending()):
+                self._try(step)
+            return
         try:
             free, origin, resolution = free_of(msg)
             # (The robots of one process share what they make of one map.)
@@ -328,12 +373,12 @@ class ControllerNode(Node):
 
     def _try(self, step: int) -> None:
         slot = self.steps.get(step)
-        if slot is None or slot.pose is None:
+        if slot is None or slot.pose is None or self.failure is not None:
             return
         if self.lockstep and (slot.ranges is None or slot.fusion is None):
             return
-        if self.motion.search == 'explore' and (self.explore is None or (
-                self.lockstep and slot.beacons is None)):
+        if (self.uses_map and not self._map_ready()) or (
+                self.uses_beacons and self.lockstep and slot.beacons is None):
             return  # no map yet, or this step's beacons still to come
         ranges = slot.ranges if slot.ranges is not None else self.latest_ranges
         fusion = slot.fusion if slot.fusion is not None else self.latest_fusion
@@ -348,6 +393,10 @@ class ControllerNode(Node):
             return
         try:
             self._answer(step, slot.pose, ranges, fusion, slot.beacons or [])
+        except StrategyError as err:  # the plug-in failed: the robot stops, said in one line
+            self.failure = str(err)
+            self.get_logger().error(self.failure)
+            self._command(step, 0.0, 0.0)
         except Exception as err:  # never let a callback kill the spin loop
             self.get_logger().error(f'step {step}: no command computed: {err}')
             self._command(step, 0.0, 0.0)
@@ -390,6 +439,8 @@ class ControllerNode(Node):
                                       and fusion.step == step else math.nan]),
                       np.array([b.gas_concentration for b in beacons], dtype=np.float64)),
                 in_place=True, explore_map=self.explore_map)
+        if self.plugin is not None:
+            goal = self._plugin_goal(step, p, r, pb, nb, fusion, beacons)
         # in place: the node keeps no old state (as the batch engine; the same numbers)
         out = motion_step(self.state, p, r, pb, nb, blind, self.pso, self.motion, self.body,
                           self.seed_key, ids, step, goal=goal, in_place=True)
@@ -408,6 +459,38 @@ class ControllerNode(Node):
                 else self.explore.goals_chosen[0]),
             float(p[0, 0]), float(p[0, 1]), float(p[0, 2])))
         self._command(step, v, w)
+
+    def _plugin_goal(self, step: int, p: np.ndarray, r: np.ndarray, pb: np.ndarray,
+                     nb: np.ndarray, fusion: FusionState | None, beacons: list[Beacon]
+                     ) -> np.ndarray:
+        """The plug-in strategy's expected position for this robot (1, 2), from the inputs
+        the engine gives it (:func:`swarm_sim.batch.plugin.strategy_inputs`)."""
+        assert self.plugin is not None
+        name = self.motion.plugin
+        ids = np.array([self.robot_id], dtype=np.int64)
+        if self.plugin_state is None:
+            self.plugin_state = started(name, self.plugin, StrategySetup(
+                ids=ids, pose=p.copy(), map=self.strategy_map, swarm_size=self.swarm_size,
+                seed=np.array([self.seed], dtype=np.int64), dt=self.motion.dt,
+                v_max=self.body.v_max.copy(), radius=self.body.radius.copy(),
+                sensor_range=self.motion.sensor_range))
+        current = fusion is not None and fusion.step == step
+        m = len(beacons)
+        inputs = StrategyInputs(
+            step=step, pose=p, ranges=r, personal_best=pb, neighbourhood_best=nb,
+            evidence=np.array([fusion is not None and fusion.neighbourhood_best_fusion > 0]),
+            position=np.array([[fusion.position.x, fusion.position.y]]) if fusion is not None
+            else p[:, :2].copy(),
+            bound=np.array([fusion.range_bound if current else math.inf]),
+            gas=np.array([fusion.gas_concentration if current else math.nan]),
+            heard_by=np.zeros(m, dtype=np.int64),
+            heard_id=np.array([b.robot_id for b in beacons], dtype=np.int64),
+            heard_position=np.array([(b.position.x, b.position.y) for b in beacons],
+                                    dtype=np.float64).reshape(m, 2),
+            heard_bound=np.array([b.range_bound for b in beacons], dtype=np.float64),
+            heard_gas=np.array([b.gas_concentration for b in beacons], dtype=np.float64))
+        return run_step(name, self.plugin, self.plugin_state, inputs)
+
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``controller`` executable."""

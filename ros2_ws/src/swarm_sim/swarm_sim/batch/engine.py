@@ -22,6 +22,7 @@ from swarm_pso_apf.geometry import through_quaternion
 from swarm_pso_apf.motion import STATE_FIELDS, MotionState, initial_state, step_settings
 
 from swarm_sim.batch.explorer import NOT_EXPLORING, Explorer
+from swarm_sim.batch.plugin import PluginRobots
 from swarm_sim.batch.robot_step import robots_hear, robots_move, robots_sense
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
@@ -37,6 +38,8 @@ __all__ = ['keep_freed_memory', 'lockstep_kernel', 'simulate', 'simulate_runs']
 
 #: No beacon in flight: the payload's parts (personal best, its fusion, position, bound, gas).
 _NO_PAYLOAD = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+#: No plug-in strategy's goals (:func:`robots_move`).
+_NO_GOALS = np.zeros((0, 2))
 
 
 @njit(cache=True)
@@ -80,7 +83,7 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
     _radii, _range, _angles, _stream, _std, parallel = rays  # parallel: also the controller's
     v, omega = robots_move(pose, ranges, heard, air_sender, payload, ids, memory, state,
                            control, body, parallel, exploring, explorer, seed_keys, robot_keys,
-                           step)
+                           step, _NO_GOALS)
     new_truth, new_odometry, new_distance, wall, robot, finder = world_advance(
         grid, motion, body, target, truth, odometry, v, omega, alive, reach, pairs,
         seed_keys, robot_keys, step_key, distance, runs)
@@ -95,11 +98,16 @@ class _Robots:
     world's methods, each part timed (:meth:`step_parts`). The same robots' step both ways."""
 
     def __init__(self, world: World, memory: FusionMemory, state: MotionState,
-                 explore: Explorer | None = None) -> None:
+                 explore: Explorer | None = None, plugin: PluginRobots | None = None) -> None:
         s = world.scenario
         self.world = world
         self.explore = explore
+        self.plugin = plugin
         self.explorer = NOT_EXPLORING if explore is None else explore.kernel_args()
+        # A plug-in strategy that localises: the localiser's part of the exploration's bundle.
+        self.localising = plugin is not None and plugin.localiser is not None
+        if plugin is not None and plugin.localiser is not None:
+            self.explorer = plugin.localiser
         nb = memory.neighbourhood
         self.memory = tuple(a.copy() for a in (
             memory.code, memory.normalised, memory.fusion, memory.position, memory.personal_best,
@@ -114,7 +122,11 @@ class _Robots:
         self.no_reading, self.no_fresh = np.zeros((n, 3)), np.zeros(n, dtype=bool)
 
     def step_whole(self) -> None:
-        """One step of the world and every robot in one compiled call."""
+        """One step of the world and every robot in one compiled call (a plug-in strategy's
+        runs part by part: its step is Python)."""
+        if self.plugin is not None:
+            self.step_parts(Phases())
+            return
         self.world.step_whole(self._compute)
 
     def _compute(self, i: StepInputs) -> StepOutputs:
@@ -142,19 +154,21 @@ class _Robots:
         with phases('fusion'):
             pose, ranges, sensed, broadcast = robots_sense(
                 obs.odometry, obs.ranges, readings, fresh, w.alive, self.lapse, self.memory,
-                self.sensing, exploring, self.explorer)
+                self.sensing, exploring or self.localising, self.explorer)
             self.lapse = sensed
         with phases('radio'):
             senders, sent = robots_hear(obs.heard, sensed, broadcast, obs.sender, payload,
                                         w.ids, self.memory)
             w.transmit(senders, sent)
         with phases('pso_apf'):
+            goals = _NO_GOALS if self.plugin is None else self.plugin.goals(
+                w.step, pose, ranges, self.memory, obs.heard, obs.sender, payload)
             c = w.kernel_constants
             _radii, _range, _angles, _stream, _std, parallel = c.rays
             v, omega = robots_move(pose, ranges, obs.heard, obs.sender, payload, w.ids,
                                    self.memory, self.state, self.control, c.body, parallel,
                                    exploring, self.explorer, w.seed_keys, w.robot_keys,
-                                   np.uint64(w.step))
+                                   np.uint64(w.step), goals)
         self._count_generations()
         w.advance(v, omega)
 
@@ -234,8 +248,9 @@ def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],
     start[:, 2] = through_quaternion(start[:, 2])  # as the first odom message has it
     explore = Explorer(scenario, start, world.body.radius) \
         if scenario.motion.search == 'explore' else None
+    plugin = PluginRobots(world, start) if scenario.motion.search == 'external' else None
     robots = _Robots(world, initial_memory(world.odometry),
-                     initial_state(world.odometry, scenario.pso), explore)
+                     initial_state(world.odometry, scenario.pso), explore, plugin)
     if on_step is not None:
         on_step(world)
     while not world.done:

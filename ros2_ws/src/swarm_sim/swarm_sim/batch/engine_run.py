@@ -6,6 +6,8 @@ import json
 import sys
 from typing import Any
 
+from swarm_pso_apf.strategy import StrategyError
+
 from swarm_sim.analysis.ground_truth import FILE as GROUND_TRUTH
 from swarm_sim.analysis.ground_truth import GroundTruthLog, write_ground_truth
 from swarm_sim.batch.engine import simulate
@@ -28,6 +30,7 @@ def run_engine(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     log = GroundTruthLog()
     last: list[World] = []
     interrupted = False
+    failure: StrategyError | None = None
     with progress(total=s.run.max_steps, desc='steps', unit='step',
                   disable=opts.quiet or not sys.stderr.isatty()) as bar:
         def on_step(world: World) -> None:
@@ -42,10 +45,19 @@ def run_engine(s: Scenario, opts: RunOptions) -> dict[str, Any]:
                 raise
             interrupted = True
             result = last[0].result()
+        except StrategyError as err:  # a plug-in strategy failed: what ran so far is kept
+            if not last:
+                raise
+            failure, interrupted = err, True
+            result = last[0].result()
     write_ground_truth(run_dir / GROUND_TRUTH, log.rows)
     summary = {**result.as_dict(), 'mode': 'lockstep', 'driver': 'engine',
                'interrupted': interrupted}
+    if failure is not None:
+        summary['failure'] = str(failure)
     (run_dir / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    if failure is not None:
+        raise failure
     if opts.plot:
         from swarm_sim.analysis.plots import plot_trajectories, run_title
 

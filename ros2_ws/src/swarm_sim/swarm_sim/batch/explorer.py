@@ -21,7 +21,7 @@ from swarm_pso_apf.planner import FreeGrid
 
 from swarm_sim.scenario.scenario import Scenario
 
-__all__ = ['NOT_EXPLORING', 'Explorer']
+__all__ = ['NOT_EXPLORING', 'Explorer', 'localiser_only']
 
 
 class Explorer:
@@ -67,3 +67,11 @@ def _stand_in() -> tuple[object, ...]:
             _NO_WALLS.frame, False)
 
 NOT_EXPLORING = _stand_in()
+
+
+def localiser_only(s: Scenario, odometry: NDArray[np.float64]) -> tuple[object, ...]:
+    """:meth:`Explorer.kernel_args` of no exploration but the localiser's (a plug-in strategy
+    that localises): the robots' poses corrected against the scenario's map from
+    ``odometry`` (N, 3) on."""
+    walls = WallField.shared(~s.grid.occupied, s.grid.origin, s.grid.resolution)
+    return (*NOT_EXPLORING[:-5], odometry.copy(), odometry.copy(), walls.sdf, walls.frame, True)

@@ -113,9 +113,10 @@ def robots_hear(  # type: ignore[no-untyped-def]
 @njit(cache=True)
 def robots_move(  # type: ignore[no-untyped-def]
         pose, ranges, heard, air_sender, payload, ids, memory, state, control, body,
-        parallel, exploring, explorer, seed_keys, robot_keys, step):
-    """The exploration's goals (robust-fusion, from the beacons heard) and each robot's
-    command (v, omega) from the controller, its ``state`` updated in place."""
+        parallel, exploring, explorer, seed_keys, robot_keys, step, external):
+    """The exploration's goals (robust-fusion, from the beacons heard), or a plug-in
+    strategy's (``external``, (N, 2); (0, 2) for none), and each robot's command (v, omega)
+    from the controller, its ``state`` updated in place."""
     _code, _normalised, _fusion, position, pb, pbf, nb_pos, nb_fusion, nb_id, bound, gas = \
         memory
     _air_best, _air_fusion, air_position, air_bound, air_gas = payload
@@ -136,8 +137,10 @@ def robots_move(  # type: ignore[no-untyped-def]
             np.ascontiguousarray(heard[:, 0]).astype(np.int64), ids[air_sender[beacon]],
             air_position[beacon], nb_pos, nb_fusion > 0, position, bound, air_bound[beacon],
             True, np.int64(step), gas, air_gas[beacon], explore_params)
+        has_goal = True
     else:
-        goals = np.zeros((0, 2))
+        goals = external
+        has_goal = len(external) > 0
     (velocity, inertia, pso_target, since, last_best, mode, escape_left, escape_side,
      escape_heading, hit_distance, window_start, window_count, spiral_centre, spiral_angle,
      was_blind, generations) = state  # MotionState, in STATE_FIELDS' order
@@ -148,5 +151,5 @@ def robots_move(  # type: ignore[no-untyped-def]
         velocity, inertia, pso_target, since, last_best, mode, escape_left, escape_side,
         escape_heading, hit_distance, window_start, window_count, spiral_centre, spiral_angle,
         was_blind, generations, pose, ranges, pb, nb_pos, blind_kernel(pbf, nb_id), goals,
-        exploring, v_max, omega_max, radius, seed_keys, robot_keys, step, params, search,
+        has_goal, v_max, omega_max, radius, seed_keys, robot_keys, step, params, search,
         use_apf, wall_follow, escape_steps, escape_detour, margin, brake_time, parallel)

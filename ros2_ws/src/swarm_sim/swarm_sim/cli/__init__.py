@@ -16,7 +16,7 @@ __all__ = ['main']
 
 
 def _build_parser() -> OneLineParser:
-    from swarm_sim.cli import replay, run, sweeps, tools
+    from swarm_sim.cli import replay, report, run, sweeps, tools
     from swarm_sim.paper import register as register_paper
 
     parser = OneLineParser(
@@ -25,7 +25,7 @@ def _build_parser() -> OneLineParser:
         'run and analyse searches.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
     for command in (*run.COMMANDS, tools.COMMANDS[0], *sweeps.COMMANDS, *tools.COMMANDS[1:],
-                    *replay.COMMANDS):
+                    *replay.COMMANDS, *report.COMMANDS):
         p = sub.add_parser(command.name, help=command.help, description=command.description)
         command.add_arguments(p)
         p.set_defaults(handler=command.run)

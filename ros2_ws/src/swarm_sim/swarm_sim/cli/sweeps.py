@@ -114,13 +114,14 @@ def _suite_arguments(p: argparse.ArgumentParser) -> None:
 def _suite(args: argparse.Namespace) -> int:
     from swarm_sim.batch.batch import table
     from swarm_sim.batch.suite import SUITE_COLUMNS, run_suite
-    from swarm_sim.scenario.strategies import ABLATIONS, STRATEGIES
+    from swarm_sim.scenario.strategies import known_strategies
 
-    known = (*STRATEGIES, *ABLATIONS)
+    known = [name for name, _package, _line in known_strategies()]
     bad = [s for s in args.strategy if s not in known]
     if bad:
         from swarm_sim.errors import SimError
-        msg = f'unknown strategy {bad[0]!r} (known: {", ".join(known)})'
+        msg = (f'unknown strategy {bad[0]!r} (known: {", ".join(known)}; a plug-in strategy '
+               'needs its package installed)')
         raise SimError(msg)
     rows = run_suite(args.strategy, args.repeats, args.robots, args.seed, args.jobs, args.out,
                      args.max_steps, resume=args.resume, scenarios=args.scenarios,

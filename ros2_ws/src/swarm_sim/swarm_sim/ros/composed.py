@@ -74,8 +74,8 @@ def run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any]
         if opts.foxglove is not None:
             view = _live_view(nodes, s, opts, context)
         executor = executor_of(nodes, context)
-        _spin_to_end(executor, world, s, opts, stop)
-        interrupted = stop['flag']
+        _spin_to_end(executor, world, s, opts, stop, nodes)
+        interrupted = stop['flag'] or _failure(nodes) is not None
         world.finished = True  # no more steps; the run as far as it went is summarised
         world.flush()  # robots elsewhere hear the last status before the world leaves
         _drain(executor, recorder)
@@ -88,8 +88,18 @@ def run_composed(s: Scenario, opts: RunOptions, params: dict[str, dict[str, Any]
             recorder.close()
         if view is not None:
             view.close()
+        failure = _failure(nodes)
         _tear_down(nodes, context, old)
+    if failure is not None:  # a plug-in strategy failed: the run folder is made whole, then
+        from swarm_pso_apf.strategy import StrategyError  # the run says it in one line
+
+        raise StrategyError(failure)
     return interrupted
+
+
+def _failure(nodes: list[Any]) -> str | None:
+    """The first node's ``failure`` (a plug-in strategy failed), or None."""
+    return next((f for f in (getattr(n, 'failure', None) for n in nodes) if f), None)
 
 
 def _live_view(nodes: list[Any], s: Scenario, opts: RunOptions, context: Any) -> Any:
@@ -110,9 +120,9 @@ def _live_view(nodes: list[Any], s: Scenario, opts: RunOptions, context: Any) ->
 
 
 def _spin_to_end(executor: Any, world: Any, s: Scenario, opts: RunOptions,
-                 stop: dict[str, bool]) -> None:
-    """Spin until the world is finished or a signal came (``stop``), with a progress bar of
-    the world's steps."""
+                 stop: dict[str, bool], nodes: list[Any]) -> None:
+    """Spin until the world is finished, a signal came (``stop``) or a node failed, with a
+    progress bar of the world's steps."""
     from rclpy.task import Future
 
     with progress(total=s.run.max_steps, desc='steps', unit='step',
@@ -123,7 +133,7 @@ def _spin_to_end(executor: Any, world: Any, s: Scenario, opts: RunOptions,
 
         def watch() -> None:
             bar.update(world.world.step - bar.n)
-            if (world.finished or stop['flag']) and not over.done():
+            if (world.finished or stop['flag'] or _failure(nodes)) and not over.done():
                 over.set_result(True)
 
         watcher = world.create_timer(0.05, watch, clock=world.wall)

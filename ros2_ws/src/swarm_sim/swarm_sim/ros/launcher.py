@@ -23,6 +23,8 @@ import random
 from collections.abc import Iterator
 from typing import Any
 
+from swarm_pso_apf.strategy import StrategyError
+
 from swarm_sim.errors import SimError
 from swarm_sim.ros.run_folder import RunOptions, node_parameters, prepare_run
 from swarm_sim.scenario.scenario import Scenario
@@ -75,6 +77,7 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
                   f'{how}, ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, recording to '
                   f'{run_dir / "bag"}', flush=True)
     interrupted = bool(came)
+    failure: StrategyError | None = None
     try:
         with batch_scheduling(opts.mode == 'lockstep' and opts.processes):
             if interrupted:
@@ -89,8 +92,14 @@ def run(s: Scenario, opts: RunOptions) -> dict[str, Any]:
                 interrupted = run_composed(s, opts, params)
     except KeyboardInterrupt:  # before a driver took the signal over (its imports, rclpy)
         interrupted = True
-    return finish_run(s, opts, run_dir, interrupted,
-                      'processes' if opts.processes else 'composed')
+    except StrategyError as err:  # a plug-in strategy failed: the run as far as it went
+        failure = err
+    summary = finish_run(s, opts, run_dir, interrupted or failure is not None,
+                         'processes' if opts.processes else 'composed',
+                         None if failure is None else str(failure))
+    if failure is not None:
+        raise failure
+    return summary
 
 
 @contextlib.contextmanager

@@ -114,8 +114,9 @@ def _start_graph(start: Callable[[str, list[str]], subprocess.Popen[bytes]], s: 
 
 def _check_children(children: _Children, dead: set[str], opts: RunOptions, logs: Path) -> None:
     """Look at the children that exited with an error since the last look (``dead``: those
-    seen already): a recorder gone stops the run (SimError), a robot or the live view does
-    not."""
+    seen already): a recorder gone stops the run (SimError), as does a robot whose plug-in
+    strategy failed (exit 3: StrategyError, its one line); a robot or the live view that exits
+    otherwise does not."""
     for name, p in children:
         code = p.poll()
         if code in (None, 0) or name in dead:
@@ -127,6 +128,12 @@ def _check_children(children: _Children, dead: set[str], opts: RunOptions, logs:
             dead.add(name)
             print(f'swarm run: the live view exited with code {code} (see '
                   f'{logs / "view.log"})', flush=True)
+        if name.startswith('robot_') and code == 3:  # its plug-in strategy failed: stop
+            from swarm_pso_apf.strategy import StrategyError
+
+            lines = (logs / f'{name}.log').read_text(errors='replace').strip().splitlines()
+            raise StrategyError(lines[-1].split(': ', 1)[-1] if lines else
+                                f'{name} exited with code 3 (its strategy failed)')
         if name.startswith(('robot_', 'localiser_')):  # the world marks it lost
             dead.add(name)
             if not opts.quiet:

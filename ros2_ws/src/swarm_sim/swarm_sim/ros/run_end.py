@@ -84,11 +84,12 @@ def signals_held() -> Iterator[list[int]]:
 
 
 def finish_run(s: Scenario, opts: RunOptions, run_dir: Path, interrupted: bool,
-               driver: str) -> dict[str, Any]:
+               driver: str, failure: str | None = None) -> dict[str, Any]:
     """The run folder made whole after the graph stopped, with signals held: the bag
     (:func:`complete_bag`), the ground truth of every step in it, ``summary.json`` (the
-    world's, or when the world wrote none, how far the bag says the run got), and with
-    ``opts.plot`` the trajectories of a run that took a step. Returns the summary."""
+    world's, or when the world wrote none, how far the bag says the run got; ``failure``: why
+    a plug-in strategy stopped it), and with ``opts.plot`` the trajectories of a run that took
+    a step. Returns the summary."""
     with signals_held():
         bag = run_dir / 'bag'
         repaired = complete_bag(bag, s.robots.count)
@@ -105,6 +106,8 @@ def finish_run(s: Scenario, opts: RunOptions, run_dir: Path, interrupted: bool,
                                           'before it was up, or killed)'}
         summary['driver'] = driver
         summary['interrupted'] = interrupted
+        if failure is not None:
+            summary['failure'] = failure
         summary['bag'] = str(bag)
         if repaired is not None:
             summary['bag_repaired'] = repaired

@@ -402,8 +402,9 @@ def beacon_bounds(s: Scenario) -> list[float]:
 
 
 def uses_localiser(s: Scenario) -> bool:
-    """True when each robot runs a localiser node (robust-fusion: exploring, localised)."""
-    return s.motion.search == 'explore' and s.motion.localise
+    """True when each robot runs a localiser node (robust-fusion: exploring, localised; a
+    plug-in strategy that asks for it)."""
+    return s.motion.search in ('explore', 'external') and s.motion.localise
 
 
 def robot_node_parameters(s: Scenario, robot: int, lockstep: bool = True

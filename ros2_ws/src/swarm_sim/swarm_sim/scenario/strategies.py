@@ -28,7 +28,10 @@ baseline a search must beat to show that its signals help. ``robust-fusion-v2-ne
 with robust-fusion's goal rule (the nearest cell left).
 
 A strategy here is data: :func:`strategy_changes` says which parameters of which part of a
-scenario it sets; :func:`swarm_sim.scenario.scenario.apply_strategy` applies them.
+scenario it sets; :func:`swarm_sim.scenario.scenario.apply_strategy` applies them. A strategy
+from another package (:mod:`swarm_pso_apf.strategy`, registered in the entry-point group
+``swarm_search.strategies``) is motion search ``external`` with its name, on the fusion
+settings it asks for (beacons every sampling period unless it says otherwise).
 """
 
 from __future__ import annotations
@@ -37,12 +40,13 @@ import math
 
 from swarm_fusion import ieee_math
 from swarm_fusion.fusion import FusionParams
+from swarm_pso_apf.strategy import StrategyError, load_strategy, plugin_strategies
 
 from swarm_sim.errors import SimError
 from swarm_sim.world.signals import SignalParams
 
-__all__ = ['ABLATIONS', 'GAIN_OVERHEAD', 'SIGHT_DETECTION', 'SIGHT_PERIODS', 'STRATEGIES',
-           'Changes', 'sight_settings', 'strategy_changes']
+__all__ = ['ABLATIONS', 'DESCRIPTIONS', 'GAIN_OVERHEAD', 'SIGHT_DETECTION', 'SIGHT_PERIODS',
+           'STRATEGIES', 'Changes', 'known_strategies', 'sight_settings', 'strategy_changes']
 
 STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-walk',
               'robust-fusion', 'robust-fusion-v2')
@@ -98,16 +102,68 @@ ABLATIONS: dict[str, dict[str, dict[str, object]]] = {
 }
 
 
+#: One line on each of the project's own strategies (``swarm strategies``).
+DESCRIPTIONS = {
+    'fusion-pso': "the paper's: fused fitness, extended PSO, sensor-based APF",
+    'gas-only-pso': "the paper's, its fitness the gas alone",
+    'rf-only-pso': "the paper's, its fitness the RF tag alone",
+    'no-apf': "the paper's without the potential field",
+    'random-walk': 'each iteration heads to a random point; APF on',
+    'robust-fusion': "the project's: coverage of the known map drawn to the evidence, "
+                     'confined by range bounds, on localised odometry',
+    'robust-fusion-v2': 'robust-fusion that also takes the silence of the tag as evidence '
+                        'and chooses goals by gain',
+    'robust-fusion-no-bounds': 'robust-fusion without its range bounds',
+    'robust-fusion-no-localise': 'robust-fusion on raw odometry',
+    'robust-fusion-no-climb': "robust-fusion that never climbs the gas's slope",
+    'robust-fusion-no-sink': 'robust-fusion without its sinks',
+    'robust-fusion-no-evidence': 'robust-fusion without the pull of the neighbourhood best',
+    'robust-fusion-paper-beacons': "robust-fusion with the paper's beacons (on detection)",
+    'robust-fusion-no-signals': 'robust-fusion without any use of the signals: coverage alone',
+    'robust-fusion-v2-nearest': "v2 with robust-fusion's goal rule (the nearest cell left)",
+}
+
+
+def known_strategies() -> list[tuple[str, str, str]]:
+    """Every strategy a run can name: (name, the package it comes from, one line), the
+    project's own first, then each installed plug-in's (its description once loaded, or why
+    it does not load)."""
+    out = [(name, 'swarm_sim', DESCRIPTIONS[name]) for name in (*STRATEGIES, *ABLATIONS)]
+    for name, info in sorted(plugin_strategies().items()):
+        if name in DESCRIPTIONS:
+            continue  # the project's own name: a plug-in cannot replace it
+        try:
+            line = load_strategy(name).description or '(no description)'
+        except StrategyError as err:
+            line = f'BROKEN: {err}'
+        out.append((name, info.package, line))
+    return out
+
+
+def _plugin_changes(name: str) -> Changes:
+    """The changes of plug-in strategy ``name``: motion search 'external' with its name,
+    and its fusion settings (beacons every sampling period unless it says otherwise)."""
+    strategy = load_strategy(name)
+    fusion: dict[str, object] = {'broadcast_always': True, **strategy.fusion}
+    return [('motion', {'search': 'external', 'plugin': name, 'localise': strategy.localise}),
+            ('fusion', fusion)]
+
+
 def strategy_changes(name: str, signals: SignalParams, fusion: FusionParams,
                      dt: float) -> Changes:
     """The parameters the strategy ``name`` sets, part by part, for a scenario of these
-    signals, fusion parameters and time step; a :class:`SimError` for an unknown name."""
+    signals, fusion parameters and time step; a :class:`SimError` for an unknown name (a
+    :class:`StrategyError` for a plug-in that does not load)."""
     if name in ABLATIONS:
         base = 'robust-fusion-v2' if name.startswith('robust-fusion-v2-') else 'robust-fusion'
         return [*strategy_changes(base, signals, fusion, dt), *ABLATIONS[name].items()]
     if name not in STRATEGIES:
-        known = ', '.join((*STRATEGIES, *ABLATIONS))
-        msg = f'unknown strategy {name!r} (known: {known})'
+        if name in plugin_strategies():
+            return _plugin_changes(name)
+        plugins = sorted(set(plugin_strategies()) - set(DESCRIPTIONS))
+        known = ', '.join((*STRATEGIES, *ABLATIONS, *plugins))
+        msg = (f'unknown strategy {name!r} (known: {known}; a plug-in strategy needs its '
+               'package installed: swarm strategies lists them)')
         raise SimError(msg)
     simple: dict[str, Changes] = {
         'fusion-pso': [],
