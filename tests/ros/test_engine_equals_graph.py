@@ -4,8 +4,9 @@ configures: unequal robots, a robot killed at step 0, beacon loss with sensor dr
 scenario, the roadway signals (ventilated gas, calls along the roadways, RF wall loss), the
 robust-fusion strategy (range bounds, gas slopes, localisation against the map) on the paper's
 map, on mine_panel and on a generated district of real size (800 m x 500 m), one process
-per robot (with robust-fusion's localisers too), and robust-fusion-v2 (the tag's silence) on a
-generated layout of each mine family."""
+per robot (with robust-fusion's localisers too), robust-fusion-v2 (the tag's silence) on a
+generated layout of each mine family, and the plug-in strategies of examples/frontier_strategy
+(installed by scripts/setup) in one process and one process per robot."""
 
 from __future__ import annotations
 
@@ -77,6 +78,10 @@ CASES = {
     'robust-fusion-v2, drift, open signals': ('drift, open signals', V2),
     'TwistStamped cmd_vel, processes': ('fig10_mine', ['--robots', '3', '--seed', '5',
                                                         '--cmd-vel-stamped', '--processes']),
+    'frontier (plug-in), room-and-pillar': ('room-and-pillar', [
+        '--robots', '5', '--seed', '3', '--strategy', 'frontier', '--max-steps', '600']),
+    'frontier-gas (plug-in), processes': ('fig10_mine', [
+        '--robots', '3', '--seed', '2', '--strategy', 'frontier-gas', '--processes']),
 }
 
 
@@ -102,7 +107,7 @@ def test_graph_and_engine_write_the_same_ground_truth(tmp_path: Path, case: str)
         assert summary['robots_lost'] == [1]
         assert not [r for r in rows if r.split(',')[1] == '1']  # it never took part
         assert {r.split(',')[1] for r in rows} == {'0', '2', '3', '4'}
-    if case.startswith('robust-fusion'):
+    if case.startswith(('robust-fusion', 'frontier')):
         # Each robot's fusion and controller take their pose from its localiser.
         params = yaml.safe_load((tmp_path / 'graph' / 'params.yaml').read_text())
         for i in range(summary['robots']):

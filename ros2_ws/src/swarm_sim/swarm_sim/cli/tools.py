@@ -235,6 +235,26 @@ def _mine(args: argparse.Namespace) -> int:
     return 0
 
 
+def _strategies_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--json', action='store_true', help='one JSON object per strategy instead of '
+                   'the table')
+
+
+def _strategies(args: argparse.Namespace) -> int:
+    from swarm_sim.scenario.strategies import known_strategies
+
+    rows = known_strategies()
+    if args.json:
+        for name, package, line in rows:
+            print(json.dumps({'name': name, 'package': package, 'description': line}))
+        return 0
+    wide = max(len(name) for name, _, _ in rows)
+    pack = max(len(package) for _, package, _ in rows)
+    for name, package, line in rows:
+        print(f'{name:<{wide}}  {package:<{pack}}  {line}')
+    return 0
+
+
 COMMANDS = (
     Command('check', 'validate a scenario (and its map) without running it',
             'Load and validate a scenario: exit 0 and a short description when it is valid, '
@@ -266,4 +286,9 @@ COMMANDS = (
             '(composed and --processes), realtime deadlines and the recorder; write '
             'OUT/results.json and print a markdown table. No figure is asserted.',
             _bench_arguments, _bench),
+    Command('strategies', 'list every strategy a run can name, with its package',
+            "The project's own strategies and those that installed packages register in the "
+            'entry-point group swarm_search.strategies (docs/strategies.md): name, package, '
+            'one line of description (a plug-in that does not load says why).',
+            _strategies_arguments, _strategies),
 )
