@@ -173,7 +173,8 @@ def _tear_down(nodes: list[Any], context: Any, handlers: dict[int, Any]) -> None
 
 def run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     """One robot's fusion and controller nodes, until the world's status says the run is over,
-    the robot is marked lost, the world has left the graph, or Ctrl-C / SIGTERM."""
+    the robot is marked lost, the world has left the graph, Ctrl-C / SIGTERM, or its plug-in
+    strategy failed (then a StrategyError, its one line)."""
     import rclpy
     from rclpy.task import Future
     from swarm_fusion.ros.fusion_node import FusionNode
@@ -213,6 +214,7 @@ def run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
 
     old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     nodes: list[Any] = []
+    failure: str | None = None
     try:
         nodes = [FusionNode(context=context, namespace=ns,
                             parameter_overrides=_overrides(params[f'/{ns}/fusion'])),
@@ -237,8 +239,15 @@ def run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
             if world_seen and not present:
                 result['world_gone'] = True
                 break
+            if _failure(nodes) is not None:  # its plug-in strategy failed: the robot stops
+                break
         for _ in range(5):  # the last answers go out
             executor.spin_once(timeout_sec=0.02)
+        failure = _failure(nodes)
     finally:
         _tear_down(nodes, context, old)
+    if failure is not None:
+        from swarm_pso_apf.strategy import StrategyError
+
+        raise StrategyError(failure)
     return result
