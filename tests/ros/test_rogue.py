@@ -148,6 +148,8 @@ def test_a_rogue_changes_nothing_when_beacons_are_signed(tmp_path: Path, how: st
     print(f'{how}: stepping {walls[0]} s clean, {walls[1]} s attacked; peak RSS MiB clean '
           f'{clean_rss} attacked {attacked_rss}; rogue sent {sent}; radio rejected {radio}')
     for name, peak in clean_rss.items():
-        if name in attacked_rss:
+        # (A process seen below 10 MiB is no node but the `swarm` wrapper's shell caught on its
+        # way to exec: its size is where it was caught, not what it grew to.)
+        if name in attacked_rss and peak >= 10.0:
             assert attacked_rss[name] <= 1.5 * peak, (name, peak, attacked_rss[name])
     assert not our_processes(str(tmp_path))

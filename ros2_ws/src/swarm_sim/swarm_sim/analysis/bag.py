@@ -6,6 +6,7 @@ a bag recorded here is analysed without this workspace's messages being installe
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +37,7 @@ class BagRun:
     grid: Any = None  # the /map message
     fusion: dict[int, list[Any]] = field(default_factory=dict)
     delivered: int = 0  # beacons delivered, summed over the neighbours messages
+    beacons: int = 0  # distinct beacons on /swarm/neighbourhood (a resend is the same bytes)
 
     @property
     def target(self) -> tuple[float, float] | None:
@@ -62,10 +64,14 @@ def read_bag(path: Path, fusion: bool = False) -> BagRun:
             run.topics[c.topic] = run.topics.get(c.topic, 0) + c.msgcount
         wanted = [c for c in reader.connections
                   if is_truth_topic(c.topic) or c.topic in (
-                      '/swarm/status', '/swarm/manifest', '/map')
+                      '/swarm/status', '/swarm/manifest', '/map', '/swarm/neighbourhood')
                   or (fusion and (c.topic.endswith('/fusion')
                                   or c.topic.endswith('/neighbours')))]
+        seen: set[bytes] = set()
         for conn, _, raw in reader.messages(connections=wanted):
+            if conn.topic == '/swarm/neighbourhood':  # counted, not decoded
+                seen.add(hashlib.blake2b(raw, digest_size=16).digest())
+                continue
             message: Any = reader.deserialize(raw, conn.msgtype)
             if is_truth_topic(conn.topic):
                 for t, robot, x, y, yaw in truth_of(conn.topic, message):
@@ -81,6 +87,7 @@ def read_bag(path: Path, fusion: bool = False) -> BagRun:
             else:
                 robot = int(conn.topic.split('/')[1].split('_')[1])
                 run.fusion.setdefault(robot, []).append(message)
+    run.beacons = len(seen)
     for robot, rows in truth.items():
         arr = np.asarray(sorted(rows))
         run.truth[robot] = arr
@@ -177,7 +184,10 @@ def metrics(run: BagRun) -> dict[str, Any]:
         'contacts': int(last.collisions) if last else 0,
         'wall_contacts': int(last.wall_contacts) if last else 0,
         'robot_contacts': int(last.robot_contacts) if last else 0,
-        'beacons_sent': run.topics.get('/swarm/neighbourhood', 0),
+        # Distinct beacons: a fusion node's resend of its step's beacon (the world had not
+        # stepped in beacon_resend_s, as at a run's end) is the same bytes, counted once.
+        'beacons_sent': run.beacons,
+        'beacons_resent': run.topics.get('/swarm/neighbourhood', 0) - run.beacons,
         'beacons_delivered': run.delivered,
         'beacons_rejected': sum(int(states[-1].beacons_rejected)
                                 for states in run.fusion.values() if states),
