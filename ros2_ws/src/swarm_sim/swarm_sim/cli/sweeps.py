@@ -89,11 +89,15 @@ def _faults(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The strategies of ``swarm suite`` by default (besides the frontier plug-in).
+SUITE_DEFAULT = ('robust-fusion-v2', 'robust-fusion', 'fusion-pso', 'gas-only-pso', 'rf-only-pso',
+                 'random-walk', 'no-apf')
+
+
 def _suite_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--strategy', type=lambda v: v.split(','), metavar='NAME[,NAME...]',
-                   default=['robust-fusion-v2', 'robust-fusion', 'fusion-pso', 'gas-only-pso',
-                            'rf-only-pso', 'random-walk', 'no-apf'],
-                   help='strategies (default: all of them)')
+                   help=f'strategies (default: {", ".join(SUITE_DEFAULT)}, and frontier when '
+                        'its package, examples/frontier_strategy, is installed)')
     p.add_argument('--robots', type=at_least(1), default=5, help='swarm size (default 5)')
     p.add_argument('--seed', type=at_least(0), default=1, help='first seed (default 1)')
     p.add_argument('--max-steps', type=at_least(1),
@@ -117,6 +121,8 @@ def _suite(args: argparse.Namespace) -> int:
     from swarm_sim.scenario.strategies import known_strategies
 
     known = [name for name, _package, _line in known_strategies()]
+    if args.strategy is None:  # the baseline of other packages too, when it is there
+        args.strategy = [*SUITE_DEFAULT, *(['frontier'] if 'frontier' in known else [])]
     bad = [s for s in args.strategy if s not in known]
     if bad:
         from swarm_sim.errors import SimError
