@@ -149,9 +149,21 @@ def test_robust_fusion_v2_takes_its_sight_from_the_scenarios_rf_model() -> None:
     nearest = apply_strategy(load_scenario('mine_roadway'), 'robust-fusion-v2-nearest')
     assert nearest.motion == dataclasses.replace(m, gain_overhead=0.0)
     assert nearest.fusion == v2.fusion
+    # The plume rule: mine_roadway's gas follows the roadways, so the strongest reading pulls
+    # and, once known, the nearest cell left is the goal; fig10_mine's open plume: neither.
+    assert (m.evidence_source, m.nearest_on_gas) == ('gas', True)
+    fig10 = apply_strategy(load_scenario('fig10_mine'), 'robust-fusion-v2').motion
+    assert (fig10.evidence_source, fig10.nearest_on_gas) == ('fusion', False)
+    for name, changed in (('robust-fusion-v2-no-plume', {'evidence_source': 'fusion',
+                                                         'nearest_on_gas': False}),
+                          ('robust-fusion-v2-plume-gain', {'nearest_on_gas': False})):
+        ablation = apply_strategy(load_scenario('mine_roadway'), name)
+        assert ablation.motion == dataclasses.replace(m, **changed), name
+        assert ablation.fusion == v2.fusion
     # Nothing else differs from robust-fusion.
     own = {f.name for f in dataclasses.fields(m)
-           if f.name.startswith('sight_') or f.name == 'gain_overhead'}
+           if f.name.startswith('sight_') or f.name in ('gain_overhead', 'evidence_source',
+                                                        'nearest_on_gas')}
     assert dataclasses.replace(m, **{k: getattr(v1.motion, k) for k in own}) == v1.motion
     assert v2.fusion == v1.fusion and math.isclose(m.sight_detected, m.sight_range)
 

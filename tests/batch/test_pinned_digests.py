@@ -1,6 +1,8 @@
-"""The ground truth of eight runs, pinned by digest: the paper's strategy, robust-fusion on the
+"""The ground truth of nine runs, pinned by digest: the paper's strategy, robust-fusion on the
 paper's mine and on a generated one (whose layout, ventilation and gas field are solved here),
-robust-fusion-v2 on the same generated one (the silence, goals by gain),
+robust-fusion-v2 without its plume rule on the same generated one (the silence, goals by
+gain: its digest is v2's before that rule came, so the ablation is exactly that v2), v2 on a
+longer run of it (the plume rule drawing the goals to the gas),
 the roadway signal models, faults (beacon loss, sensor dropout, a robot that dies), the open
 field. Every model computes with the project's own elementary functions and linear solver
 (docs/reproducibility.md), so these bits are the same on every IEEE-754 machine: a digest that
@@ -36,7 +38,8 @@ CASES: dict[str, tuple[str, str, int, int, Faults | None]] = {
     'open-field': ('open_field', 'gas-only-pso', 4, 300, None),
     'random-walk': ('mine_panel', 'random-walk', 5, 300, None),
     'generated-mine': ('room-and-pillar:3', 'robust-fusion', 6, 300, None),
-    'goals-by-gain': ('room-and-pillar:3', 'robust-fusion-v2', 6, 600, None),
+    'goals-by-gain': ('room-and-pillar:3', 'robust-fusion-v2-no-plume', 6, 600, None),
+    'plume-rule': ('room-and-pillar:3', 'robust-fusion-v2', 6, 1500, None),
 }
 PINS: dict[str, tuple[bool, int, str]] = {
     'paper-strategy': (False, 400, '0aec824bbf2b7a76'),
@@ -47,6 +50,7 @@ PINS: dict[str, tuple[bool, int, str]] = {
     'random-walk': (False, 300, '52919ede02b8089e'),
     'generated-mine': (False, 300, '8a98d32be7905083'),
     'goals-by-gain': (False, 600, '042417f9e2f44eb5'),
+    'plume-rule': (False, 1500, '1df8e5a3fc770e99'),
 }
 
 

@@ -28,6 +28,12 @@ most ``gain_horizon`` away, the one whose shortest path passes over the most of 
 to search (each cell weighed by the chance its silence leaves) per metre of (the distance, the
 evidence's pull, and ``gain_overhead``); the nearest rule when no such cell is left.
 
+The evidence is the neighbourhood best of the fusion, or with ``evidence_source`` 'gas' the
+strongest gas reading the robot knows of (its own or in a beacon it heard; the fusion's best
+until there is one). With ``nearest_on_gas`` too, a robot that knows of a gas reading takes
+its goals by the nearest rule: it sweeps outward from the plume's strongest place, and the
+place moves up the plume as the swarm reads more.
+
 Climbing: while a robot has evidence and the cells the bounds leave it cover more than
 ``climb_area`` (the miner is far: a wide plume, no tight bound), coverage would sweep a large
 area round the best reading; there the robot climbs the gas instead: its goal is ``climb_step``
@@ -78,6 +84,7 @@ from swarm_pso_apf.explore_map import (
     CLIMB_STEPS,
     COVER_RADIUS,
     EVIDENCE,
+    EVIDENCE_GAS,
     EXPLORE_FIELDS,
     FIELD_MARGIN,
     GAIN_HORIZON,
@@ -86,6 +93,7 @@ from swarm_pso_apf.explore_map import (
     GOAL_STEPS,
     LOOKAHEAD,
     N_SETTINGS,
+    NEAREST_ON_GAS,
     REACH,
     SAMPLES,
     SIGHT_NEEDED,
@@ -126,7 +134,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
         part, cover_start, cover_of, wa, wb,
         covered, goal, since, others, field, chosen, closest, stalled, ruled_out, climbing,
         samples, sample_next, sinks, sink_next, goal_cell, field_limit, field_source,
-        field_box, least, n_least, n_uncovered, exposure, seen_step,
+        field_box, least, n_least, n_uncovered, exposure, seen_step, gas_best,
         position, robot_ids, heard_robot, heard_id, heard_position, evidence, has_evidence,
         reading_at, own_bound, heard_bound, climb, step, gas, heard_gas, params):
     """:func:`explore_step` compiled, the state updated in place: the map as
@@ -225,6 +233,8 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                     slot = samples[i, sample_next[i] % SAMPLES]
                     slot[0], slot[1], slot[2], slot[3] = qx, qy, log(v), step
                     sample_next[i] += 1
+                    if slot[2] > gas_best[i, 0]:  # the strongest reading known
+                        gas_best[i, 0], gas_best[i, 1], gas_best[i, 2] = slot[2], qx, qy
         climbed = False
         if renew and wide:
             near_sink = False
@@ -244,6 +254,12 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                     sinks[i, sink_next[i] % SINKS] = position[i]
                     sink_next[i] += 1
         climbing[i] = climbed or (climbing[i] and not renew)
+        # The evidence that pulls the goals: the fusion's best, or the strongest gas reading.
+        ex, ey, has_ev = evidence[i, 0], evidence[i, 1], has_evidence[i]
+        by_gain = params[GAIN_OVERHEAD] > 0
+        if params[EVIDENCE_GAS] != 0.0 and gas_best[i, 0] > -math.inf:
+            ex, ey, has_ev = gas_best[i, 1], gas_best[i, 2], True
+            by_gain = by_gain and params[NEAREST_ON_GAS] == 0.0
         if renew and not climbed:
             rid = robot_ids[i]
             own = 0 <= rid < others.shape[1]
@@ -254,12 +270,11 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                     mates[m] = others[i, k]
                     m += 1
             gx, gy, road = math.nan, math.nan, math.inf
-            if n_left > 0 and params[GAIN_OVERHEAD] > 0:
+            if n_left > 0 and by_gain:
                 gx, gy, road = choose_by_gain(
                     grid, moves, frame, centres, planned_cell, cover_start, cover_of,
                     covered[i], ruled_out[i], counts[0], use_bounds, exposure[i], x, y, mates,
-                    evidence[i, 0], evidence[i, 1], has_evidence[i], params[EVIDENCE],
-                    params[GOAL_DISTANCE], params[GAIN_OVERHEAD], params[GAIN_HORIZON], wa, wb)
+                    ex, ey, has_ev, params[EVIDENCE], params[GOAL_DISTANCE], params[GAIN_OVERHEAD], params[GAIN_HORIZON], wa, wb)
             if n_left == 0:
                 goal[i, 0], goal[i, 1], road = x, y, 0.0
             elif math.isfinite(gx):
@@ -268,8 +283,7 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                 goal[i, 0], goal[i, 1], road = choose(
                     grid, moves, parts, frame, centres, lookup, shape, cover_frame, planned_cell,
                     cover_start, cover_of, covered[i], ruled_out[i], counts[0], use_bounds, x, y,
-                    mates, evidence[i, 0],
-                    evidence[i, 1], has_evidence[i], params[EVIDENCE], params[GOAL_DISTANCE],
+                    mates, ex, ey, has_ev, params[EVIDENCE], params[GOAL_DISTANCE],
                     wa, wb)
             if not math.isfinite(road):  # at least the straight way: more when the robot reads it
                 road = hypot(goal[i, 0] - x, goal[i, 1] - y)

@@ -186,12 +186,13 @@ class ExploreState:
     n_uncovered: NDArray[np.int64]  # (N,) uncovered cells (-1: count them)
     exposure: NDArray[np.float64]  # (N, C) evidence of the tag's silence (nats, sight_range)
     seen_step: NDArray[np.int64]  # (N, C) the step of the last view that gave it (-1: none)
+    gas_best: NDArray[np.float64]  # (N, 3) the strongest gas reading known: log c, x, y
 
 #: The fields of :class:`ExploreState` in the order :func:`explore_kernel` takes them.
 EXPLORE_FIELDS = ('covered', 'goal', 'since', 'others', 'field', 'goals_chosen', 'closest',
                   'stalled', 'ruled_out', 'climbing', 'samples', 'sample_next', 'sinks',
                   'sink_next', 'goal_cell', 'field_limit', 'field_source', 'field_box', 'least',
-                  'n_least', 'n_uncovered', 'exposure', 'seen_step')
+                  'n_least', 'n_uncovered', 'exposure', 'seen_step', 'gas_best')
 
 def initial_explore(coverage: Coverage, n: int, ids: int, cells: int = 0) -> ExploreState:
     """Nothing covered, no goal, no bound; ``ids``: how many robot ids can be heard of;
@@ -208,7 +209,8 @@ def initial_explore(coverage: Coverage, n: int, ids: int, cells: int = 0) -> Exp
                         np.full(n, -1, dtype=np.int64), np.zeros((n, 4), dtype=np.int64),
                         np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64),
                         np.full(n, -1, dtype=np.int64), np.zeros((n, c)),
-                        np.full((n, c), -1, dtype=np.int64))
+                        np.full((n, c), -1, dtype=np.int64),
+                        np.tile([-np.inf, np.nan, np.nan], (n, 1)))
 
 @njit(cache=True)
 def cover_near(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64],
@@ -351,15 +353,16 @@ def explore_settings(p: MotionParams) -> NDArray[np.float64]:
                      p.sink_radius, p.climb_step, p.evidence_weight, p.goal_distance,
                      p.lookahead, p.sight_range, float(p.sight_walls), p.sight_evidence,
                      p.sight_needed, p.sight_every, p.sight_detected, p.sight_near,
-                     p.gain_overhead, p.gain_horizon])
+                     p.gain_overhead, p.gain_horizon,
+                     float(p.evidence_source == 'gas'), float(p.nearest_on_gas)])
 
 COVER_RADIUS, SLACK, GOAL_STEPS, STUCK, USE_BOUNDS, CLIMB_AREA, REACH, CLIMB_STEPS, \
     SINK_RADIUS, CLIMB_STEP, EVIDENCE, GOAL_DISTANCE, LOOKAHEAD, SIGHT_RANGE, \
     SIGHT_WALLS, SIGHT_EVIDENCE, SIGHT_NEEDED, SIGHT_EVERY, SIGHT_DETECTED, \
-    SIGHT_NEAR, GAIN_OVERHEAD, GAIN_HORIZON = range(22)
+    SIGHT_NEAR, GAIN_OVERHEAD, GAIN_HORIZON, EVIDENCE_GAS, NEAREST_ON_GAS = range(24)
 
 #: How many parameters :func:`explore_settings` gives.
-N_SETTINGS = 22
+N_SETTINGS = 24
 
 #: The first radius (m beyond ``goal_distance``) a goal's search reaches; it doubles.
 FIRST_REACH = 10.0

@@ -79,6 +79,12 @@ class MotionParams:
             what is left per metre of (distance + pull + ``gain_overhead``), what is left
             weighed by the silence's evidence (m, m;
             :func:`swarm_pso_apf.explore_goals.choose_by_gain`).
+        evidence_source, nearest_on_gas: what the evidence that pulls the goals is: 'fusion',
+            the neighbourhood best of the fusion, or 'gas', the strongest gas reading the
+            robot knows of (its own and those in the beacons it heard; the fusion's best
+            until it has one). With ``nearest_on_gas`` and a gas reading known, the robot
+            takes the nearest cell left (along the roadways, plus the pull of that reading)
+            instead of goals by gain: it works outward from the plume's strongest place.
         localise: each robot takes its pose from odometry corrected against the known map
             with the rays (:mod:`swarm_pso_apf.localise`; in the graph a localiser node per
             robot), for its fusion (the places of its readings, beacons and range bounds) and
@@ -124,6 +130,8 @@ class MotionParams:
     sight_near: float = 0.0
     gain_overhead: float = 0.0
     gain_horizon: float = 25.0
+    evidence_source: str = 'fusion'
+    nearest_on_gas: bool = False
     localise: bool = False
     plugin: str = ''
 
@@ -148,6 +156,9 @@ class MotionParams:
         if (self.search == 'external') != bool(self.plugin):
             msg = ("motion.plugin names the plug-in strategy of search 'external' (and only "
                    f'of it), got search {self.search!r} and plugin {self.plugin!r}')
+            raise MotionError(msg)
+        if self.evidence_source not in ('fusion', 'gas'):
+            msg = f"motion.evidence_source must be 'fusion' or 'gas', got {self.evidence_source!r}"
             raise MotionError(msg)
         if self.escape not in ('wall_follow', 'random_walk'):
             msg = f"motion.escape must be 'wall_follow' or 'random_walk', got {self.escape!r}"

@@ -61,8 +61,8 @@ def robots_sense(  # type: ignore[no-untyped-def]
      _part, _cover_start, _cover_of, _search_a, _search_b, _covered, _goal, _since, _others,
      _field, _chosen, _closest, _stalled, _ruled_out, _climbing, _samples, _sample_next,
      _sinks, _sink_next, _goal_cell, _field_limit, _field_source, _field_box, _least,
-     _n_least, _n_uncovered, _exposure, _seen_step, _params, estimate, last_odometry, sdf,
-     wall_frame, localising) = explorer
+     _n_least, _n_uncovered, _exposure, _seen_step, _gas_best, _params, estimate,
+     last_odometry, sdf, wall_frame, localising) = explorer
     if exploring and localising:  # the localiser node's pose
         estimate[:] = track_kernel(estimate, last_odometry, pose, ranges, sdf, wall_frame)
         last_odometry[:] = pose
@@ -124,7 +124,7 @@ def robots_move(  # type: ignore[no-untyped-def]
      cover_start, cover_of, search_a, search_b, covered, goal, since_goal, others, field,
      chosen, closest, stalled, ruled_out, climbing, samples, sample_next, sinks, sink_next,
      goal_cell, field_limit, field_source, field_box, least, n_least, n_uncovered, exposure,
-     seen_step, explore_params, _estimate, _last_odometry, _sdf, _wall_frame,
+     seen_step, gas_best, explore_params, _estimate, _last_odometry, _sdf, _wall_frame,
      _localising) = explorer
     if exploring:
         beacon = np.ascontiguousarray(heard[:, 1])
@@ -133,7 +133,7 @@ def robots_move(  # type: ignore[no-untyped-def]
             part, cover_start, cover_of, search_a, search_b, covered, goal, since_goal, others,
             field, chosen, closest, stalled, ruled_out, climbing, samples, sample_next, sinks,
             sink_next, goal_cell, field_limit, field_source, field_box, least, n_least,
-            n_uncovered, exposure, seen_step, np.ascontiguousarray(pose[:, :2]), ids,
+            n_uncovered, exposure, seen_step, gas_best, np.ascontiguousarray(pose[:, :2]), ids,
             np.ascontiguousarray(heard[:, 0]).astype(np.int64), ids[air_sender[beacon]],
             air_position[beacon], nb_pos, nb_fusion > 0, position, bound, air_bound[beacon],
             True, np.int64(step), gas, air_gas[beacon], explore_params)

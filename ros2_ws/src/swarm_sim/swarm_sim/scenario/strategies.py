@@ -17,7 +17,9 @@ Each strategy is the paper's system with one thing changed, as parameters of the
   that stayed in sight of the swarm's robots for long enough without a burst heard is
   covered without a robot going there (:func:`sight_settings`); and that chooses each goal by
   what the way there passes over of what is left to search, per metre (:data:`GAIN_OVERHEAD`),
-  instead of the nearest cell left.
+  instead of the nearest cell left; and where the gas follows the roadways (gas model
+  ``roadway``), that is drawn to the strongest gas reading known and, once there is one,
+  sweeps outward from it by the nearest cell left (:func:`plume_settings`).
 
 And ``robust-fusion-no-bounds``, ``-no-localise``, ``-no-climb`` (never up the gas's slope),
 ``-no-evidence`` (no pull towards the neighbourhood best) and ``-paper-beacons`` (beacons only
@@ -25,7 +27,9 @@ on a detection, as the paper's): one part of robust-fusion taken out each, to me
 contributes. ``robust-fusion-no-signals`` takes out every use of the signals (no bounds, no
 evidence, no climbing): the coordinated coverage of the known map alone, the frontier-style
 baseline a search must beat to show that its signals help. ``robust-fusion-v2-nearest`` is v2
-with robust-fusion's goal rule (the nearest cell left).
+with robust-fusion's goal rule (the nearest cell left) everywhere, ``robust-fusion-v2-no-plume``
+v2 without the plume rule (the fusion's best pulls the goals, by gain, whatever the gas model),
+``robust-fusion-v2-plume-gain`` v2 drawn to the strongest gas reading but by gain throughout.
 
 A strategy here is data: :func:`strategy_changes` says which parameters of which part of a
 scenario it sets; :func:`swarm_sim.scenario.scenario.apply_strategy` applies them. A strategy
@@ -46,7 +50,8 @@ from swarm_sim.errors import SimError
 from swarm_sim.world.signals import SignalParams
 
 __all__ = ['ABLATIONS', 'DESCRIPTIONS', 'GAIN_OVERHEAD', 'SIGHT_DETECTION', 'SIGHT_PERIODS',
-           'STRATEGIES', 'Changes', 'known_strategies', 'sight_settings', 'strategy_changes']
+           'STRATEGIES', 'Changes', 'known_strategies', 'plume_settings', 'sight_settings',
+           'strategy_changes']
 
 STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-walk',
               'robust-fusion', 'robust-fusion-v2')
@@ -86,6 +91,19 @@ def sight_settings(signals: SignalParams, fusion: FusionParams, dt: float) -> di
                                         / (10.0 * fusion.tag_loss_rate))}
 
 
+def plume_settings(signals: SignalParams) -> dict[str, object]:
+    """robust-fusion-v2's pull from the scenario's gas model: where the gas follows the
+    roadways (``roadway``: carried by the ventilation, never through rock), the strongest
+    reading known lies on the roadways downstream of the miner and nearer it than any weaker
+    one, so the goals are drawn to it and, once there is one, taken by the nearest cell left:
+    the swarm sweeps outward from the plume's strongest place. An open-space plume (Eq. 12)
+    passes through pillars, so its strongest reading need not be on the way to the miner: the
+    fusion's best pulls, by gain (chosen on suite v2's dev split, docs/time-to-find.md)."""
+    if signals.gas.model != 'roadway':
+        return {}
+    return {'evidence_source': 'gas', 'nearest_on_gas': True}
+
+
 #: robust-fusion with one of its parts taken out (the ablation rows of docs/robust-fusion.md);
 #: v2's silence is robust-fusion itself taken from v2; those named robust-fusion-v2-... are v2
 #: with one of its own parts taken out.
@@ -99,6 +117,9 @@ ABLATIONS: dict[str, dict[str, dict[str, object]]] = {
     'robust-fusion-no-signals': {'motion': {'use_bounds': False, 'evidence_weight': 0.0,
                                             'climb_area': math.inf}},
     'robust-fusion-v2-nearest': {'motion': {'gain_overhead': 0.0}},
+    'robust-fusion-v2-no-plume': {'motion': {'evidence_source': 'fusion',
+                                              'nearest_on_gas': False}},
+    'robust-fusion-v2-plume-gain': {'motion': {'nearest_on_gas': False}},
 }
 
 
@@ -111,8 +132,9 @@ DESCRIPTIONS = {
     'random-walk': 'each iteration heads to a random point; APF on',
     'robust-fusion': "the project's: coverage of the known map drawn to the evidence, "
                      'confined by range bounds, on localised odometry',
-    'robust-fusion-v2': 'robust-fusion that also takes the silence of the tag as evidence '
-                        'and chooses goals by gain',
+    'robust-fusion-v2': 'robust-fusion that also takes the silence of the tag as evidence, '
+                        'chooses goals by gain and sweeps out from the strongest reading of '
+                        'a roadway plume',
     'robust-fusion-no-bounds': 'robust-fusion without its range bounds',
     'robust-fusion-no-localise': 'robust-fusion on raw odometry',
     'robust-fusion-no-climb': "robust-fusion that never climbs the gas's slope",
@@ -121,6 +143,10 @@ DESCRIPTIONS = {
     'robust-fusion-paper-beacons': "robust-fusion with the paper's beacons (on detection)",
     'robust-fusion-no-signals': 'robust-fusion without any use of the signals: coverage alone',
     'robust-fusion-v2-nearest': "v2 with robust-fusion's goal rule (the nearest cell left)",
+    'robust-fusion-v2-no-plume': "v2 without the plume rule: the fusion's best pulls, by gain, "
+                                 'whatever the gas model',
+    'robust-fusion-v2-plume-gain': 'v2 drawn to the strongest gas reading on roadway gas, but '
+                                   'by gain throughout',
 }
 
 
@@ -174,7 +200,7 @@ def strategy_changes(name: str, signals: SignalParams, fusion: FusionParams,
     }
     if name in simple:
         return simple[name]
-    v2: dict[str, object] = {**sight_settings(signals, fusion, dt),
+    v2: dict[str, object] = {**sight_settings(signals, fusion, dt), **plume_settings(signals),
                              'gain_overhead': GAIN_OVERHEAD} if name == 'robust-fusion-v2' else {}
     return [('motion', {'search': 'explore', 'localise': True, **v2}),
             ('fusion', {'broadcast_always': True})]
