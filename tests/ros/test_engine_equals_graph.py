@@ -4,9 +4,10 @@ configures: unequal robots, a robot killed at step 0, beacon loss with sensor dr
 scenario, the roadway signals (ventilated gas, calls along the roadways, RF wall loss), the
 robust-fusion strategy (range bounds, gas slopes, localisation against the map) on the paper's
 map, on mine_panel and on a generated district of real size (800 m x 500 m), one process
-per robot (with robust-fusion's localisers too), robust-fusion-v2 (the tag's silence) on a
-generated layout of each mine family, and the plug-in strategies of examples/frontier_strategy
-(installed by scripts/setup) in one process and one process per robot."""
+per robot (with robust-fusion's localisers too), robust-fusion-v2 (the tag's silence; with
+the roadway gas its plume rule, which changes both of those runs) on a generated layout of each
+mine family, and the plug-in strategies of examples/frontier_strategy (installed by
+scripts/setup) in one process and one process per robot."""
 
 from __future__ import annotations
 

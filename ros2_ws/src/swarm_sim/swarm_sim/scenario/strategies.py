@@ -142,7 +142,8 @@ DESCRIPTIONS = {
     'robust-fusion-no-evidence': 'robust-fusion without the pull of the neighbourhood best',
     'robust-fusion-paper-beacons': "robust-fusion with the paper's beacons (on detection)",
     'robust-fusion-no-signals': 'robust-fusion without any use of the signals: coverage alone',
-    'robust-fusion-v2-nearest': "v2 with robust-fusion's goal rule (the nearest cell left)",
+    'robust-fusion-v2-nearest': "v2 with robust-fusion's goal rule (the nearest cell left) "
+                                'everywhere',
     'robust-fusion-v2-no-plume': "v2 without the plume rule: the fusion's best pulls, by gain, "
                                  'whatever the gas model',
     'robust-fusion-v2-plume-gain': 'v2 drawn to the strongest gas reading on roadway gas, but '
