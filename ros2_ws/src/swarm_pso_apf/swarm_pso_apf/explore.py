@@ -274,7 +274,8 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                 gx, gy, road = choose_by_gain(
                     grid, moves, frame, centres, planned_cell, cover_start, cover_of,
                     covered[i], ruled_out[i], counts[0], use_bounds, exposure[i], x, y, mates,
-                    ex, ey, has_ev, params[EVIDENCE], params[GOAL_DISTANCE], params[GAIN_OVERHEAD], params[GAIN_HORIZON], wa, wb)
+                    ex, ey, has_ev, params[EVIDENCE], params[GOAL_DISTANCE],
+                    params[GAIN_OVERHEAD], params[GAIN_HORIZON], wa, wb)
             if n_left == 0:
                 goal[i, 0], goal[i, 1], road = x, y, 0.0
             elif math.isfinite(gx):

@@ -136,10 +136,10 @@ MOTION_DESCRIPTIONS = {
                      'way there passes over the most left to search per metre of its '
                      'distance plus this (m)',
     'gain_horizon': 'explore: ... among the cells at most this far along the roadways (m)',
-    'evidence_source': "explore: what pulls the goals: fusion (the neighbourhood best) or gas "
+    'evidence_source': 'explore: what pulls the goals: fusion (the neighbourhood best) or gas '
                        '(the strongest gas reading known, own or heard)',
     'nearest_on_gas': 'explore: once a gas reading is known, the nearest cell left (plus the '
-                      "pull) is the next goal instead of goals by gain",
+                      'pull) is the next goal instead of goals by gain',
     'plugin': "external: the plug-in strategy's entry-point name (swarm strategies lists "
               'them)',
     'localise': 'explore: the strategy localises: a localiser node corrects the '
