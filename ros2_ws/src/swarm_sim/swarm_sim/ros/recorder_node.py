@@ -7,11 +7,13 @@ Foxglove decode the bag without this workspace). Each message is handed to the w
 arrives; on Ctrl-C or SIGTERM the bag is closed properly, so everything received is kept.
 
 A run's end: the robots' last messages come after the world's last status, and a recorder
-behind (a flood on the radio, two busy cores) takes them later still. The recorder counts as
-drained once the run's last status came and it has taken nothing for ``QUIET_S`` (or
-``DRAIN_LIMIT_S`` after that status, whatever still comes); with ``exit_after_run`` it then
-closes the bag and exits by itself (the processes driver), and the composed driver spins until
-the same.
+behind (a flood on the radio, two busy cores) takes them later still; the last step's ground
+truth, published just before that status on another topic, can come after it too (in one
+process, behind a robot's long callback). The recorder counts as drained once the run's last
+status and the ground truth of its step came and it has taken nothing for ``QUIET_S`` (or
+``DRAIN_LIMIT_S`` after that status, whatever still comes: :func:`run_drained`); with
+``exit_after_run`` it then closes the bag and exits by itself (the processes driver), and the
+composed driver spins until the same.
 """
 
 from __future__ import annotations
@@ -27,17 +29,28 @@ from std_msgs.msg import Empty
 from swarm_fusion.ros.node_tools import declare, run_nodes
 from swarm_fusion.ros.qos import LATCHED, STEP
 from swarm_fusion.typestore import swarm_typestore
-from swarm_msgs.msg import SearchStatus
+from swarm_msgs.msg import GroundTruth, SearchStatus
 
 from swarm_sim.ros.cmd_vel import CmdVelInputs
 from swarm_sim.topics import LATCHED_TOPICS, READY_TOPIC, message_class, robot_ns, run_topics
 
-__all__ = ['DRAIN_LIMIT_S', 'QUIET_S', 'RecorderNode', 'main']
+__all__ = ['DRAIN_LIMIT_S', 'QUIET_S', 'RecorderNode', 'main', 'run_drained']
 
 #: Seconds with nothing taken after the run's last status: the run's end is in the bag.
 QUIET_S = 0.3
 #: Seconds after the run's last status the recorder waits at most (a flood that goes on).
 DRAIN_LIMIT_S = 5.0
+
+
+def run_drained(ended_at: float | None, end_step: int, truth_step: int, idle: float,
+                now: float) -> bool:
+    """Whether a run's end is in the bag: its last status (of step ``end_step``) was taken at
+    ``ended_at`` (None: not yet), the ground truth of that step too (``truth_step``: the last
+    step whose ground truth was taken), and nothing since for ``QUIET_S`` (``idle`` s); or
+    ``DRAIN_LIMIT_S`` went by since that status (``now``, the same clock)."""
+    if ended_at is None:
+        return False
+    return (truth_step >= end_step and idle > QUIET_S) or now - ended_at > DRAIN_LIMIT_S
 
 
 class _Connections(list):  # type: ignore[type-arg]
@@ -85,6 +98,8 @@ class RecorderNode(Node):
         self.closed = False
         self.last_taken = time.monotonic()
         self.ended_at: float | None = None  # when the run's last status was taken
+        self.end_step = 0  # its step
+        self.truth_step = -1  # the last step whose ground truth was taken
         try:
             self._subscribe(robots)
         except BaseException:  # Ctrl-C or an error half-way: the bag still closes
@@ -141,9 +156,12 @@ class RecorderNode(Node):
         self.writer.write(self.connections[topic], time.time_ns(), data)
         self.counts[topic] += 1
         self.last_taken = time.monotonic()
-        if topic == '/swarm/status' and self.ended_at is None and \
-                deserialize_message(data, SearchStatus).finished:
-            self.ended_at = self.last_taken
+        if topic == '/swarm/ground_truth':
+            self.truth_step = max(self.truth_step, deserialize_message(data, GroundTruth).step)
+        elif topic == '/swarm/status' and self.ended_at is None:
+            status = deserialize_message(data, SearchStatus)
+            if status.finished:
+                self.ended_at, self.end_step = self.last_taken, status.step
         if topic == '/swarm/manifest':  # also into metadata.yaml (custom_data)
             text = swarm_typestore().deserialize_cdr(data, 'std_msgs/msg/String').data
             self.writer.set_custom_data('swarm.manifest', text)
@@ -153,10 +171,10 @@ class RecorderNode(Node):
         return time.monotonic() - self.last_taken
 
     def drained(self) -> bool:
-        """Whether the run has ended and its last messages are in the bag: its last status
-        came, then nothing for ``QUIET_S`` (or ``DRAIN_LIMIT_S`` went by since)."""
-        return self.ended_at is not None and (
-            self.idle_for() > QUIET_S or time.monotonic() - self.ended_at > DRAIN_LIMIT_S)
+        """Whether the run has ended and its last messages are in the bag
+        (:func:`run_drained`)."""
+        return run_drained(self.ended_at, self.end_step, self.truth_step, self.idle_for(),
+                           time.monotonic())
 
     def destroy_node(self) -> None:
         inputs = getattr(self, 'cmd_inputs', None)
