@@ -254,13 +254,13 @@ def explore_kernel(  # type: ignore[no-untyped-def]
                     sinks[i, sink_next[i] % SINKS] = position[i]
                     sink_next[i] += 1
         climbing[i] = climbed or (climbing[i] and not renew)
-        # The evidence that pulls the goals: the fusion's best, or the strongest gas reading.
-        ex, ey, has_ev = evidence[i, 0], evidence[i, 1], has_evidence[i]
-        by_gain = params[GAIN_OVERHEAD] > 0
-        if params[EVIDENCE_GAS] != 0.0 and gas_best[i, 0] > -math.inf:
-            ex, ey, has_ev = gas_best[i, 1], gas_best[i, 2], True
-            by_gain = by_gain and params[NEAREST_ON_GAS] == 0.0
         if renew and not climbed:
+            # The evidence that pulls the goals: the fusion's best, or the strongest gas reading.
+            ex, ey, has_ev = evidence[i, 0], evidence[i, 1], has_evidence[i]
+            by_gain = params[GAIN_OVERHEAD] > 0
+            if params[EVIDENCE_GAS] != 0.0 and gas_best[i, 0] > -math.inf:
+                ex, ey, has_ev = gas_best[i, 1], gas_best[i, 2], True
+                by_gain = by_gain and params[NEAREST_ON_GAS] == 0.0
             rid = robot_ids[i]
             own = 0 <= rid < others.shape[1]
             mates = np.empty((others.shape[1] - (1 if own else 0), 2))
