@@ -143,6 +143,9 @@ def test_robust_fusion_v2_takes_its_sight_from_the_scenarios_rf_model() -> None:
     assert m.sight_evidence == pytest.approx(0.20835, abs=1e-5)
     # The near end of a detection's distances: the bound less twice the 8 dB margin.
     assert m.sight_near == pytest.approx(10 ** (-16 / 20))
+    # A detection is weighed by the shadowing's deviate per unit of ln distance:
+    # 10 x 2 / (2 dB x ln 10) = 4.3429.
+    assert m.sight_spread == pytest.approx(4.3429, abs=1e-4)
     # Its goal rule: by gain per metre (robust-fusion: the nearest cell left, overhead 0);
     # robust-fusion-v2-nearest is v2 with robust-fusion's rule and nothing else changed.
     assert m.gain_overhead > 0 and v1.motion.gain_overhead == 0.0
@@ -156,7 +159,8 @@ def test_robust_fusion_v2_takes_its_sight_from_the_scenarios_rf_model() -> None:
     assert (fig10.evidence_source, fig10.nearest_on_gas) == ('fusion', False)
     for name, changed in (('robust-fusion-v2-no-plume', {'evidence_source': 'fusion',
                                                          'nearest_on_gas': False}),
-                          ('robust-fusion-v2-plume-gain', {'nearest_on_gas': False})):
+                          ('robust-fusion-v2-plume-gain', {'nearest_on_gas': False}),
+                          ('robust-fusion-v2-restart', {'sight_spread': 0.0})):
         ablation = apply_strategy(load_scenario('mine_roadway'), name)
         assert ablation.motion == dataclasses.replace(m, **changed), name
         assert ablation.fusion == v2.fusion

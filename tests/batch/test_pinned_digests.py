@@ -1,8 +1,10 @@
-"""The ground truth of nine runs, pinned by digest: the paper's strategy, robust-fusion on the
+"""The ground truth of ten runs, pinned by digest: the paper's strategy, robust-fusion on the
 paper's mine and on a generated one (whose layout, ventilation and gas field are solved here),
 robust-fusion-v2 without its plume rule on the same generated one (the silence, goals by
-gain: its digest is v2's before that rule came, so the ablation is exactly that v2), v2 on a
-longer run of it (the plume rule drawing the goals to the gas),
+gain; no detection comes in its 600 steps), v2 with a near detection restarting the silence
+on a longer run of it (the plume rule drawing the goals to the gas: its digest is v2's before
+detections were weighed, so that ablation is exactly that v2), v2 itself on the same run (the
+detections weighed by the tag's law),
 the roadway signal models, faults (beacon loss, sensor dropout, a robot that dies), the open
 field. Every model computes with the project's own elementary functions and linear solver
 (docs/reproducibility.md), so these bits are the same on every IEEE-754 machine: a digest that
@@ -39,7 +41,8 @@ CASES: dict[str, tuple[str, str, int, int, Faults | None]] = {
     'random-walk': ('mine_panel', 'random-walk', 5, 300, None),
     'generated-mine': ('room-and-pillar:3', 'robust-fusion', 6, 300, None),
     'goals-by-gain': ('room-and-pillar:3', 'robust-fusion-v2-no-plume', 6, 600, None),
-    'plume-rule': ('room-and-pillar:3', 'robust-fusion-v2', 6, 1500, None),
+    'plume-rule': ('room-and-pillar:3', 'robust-fusion-v2-restart', 6, 1500, None),
+    'weighed-detections': ('room-and-pillar:3', 'robust-fusion-v2', 6, 1500, None),
 }
 PINS: dict[str, tuple[bool, int, str]] = {
     'paper-strategy': (False, 400, '0aec824bbf2b7a76'),
@@ -51,6 +54,7 @@ PINS: dict[str, tuple[bool, int, str]] = {
     'generated-mine': (False, 300, '8a98d32be7905083'),
     'goals-by-gain': (False, 600, '042417f9e2f44eb5'),
     'plume-rule': (False, 1500, '1df8e5a3fc770e99'),
+    'weighed-detections': (True, 1123, '769cc99342fac4b0'),
 }
 
 

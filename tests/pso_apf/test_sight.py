@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from swarm_pso_apf.explore import Climb, Coverage, explore_step, initial_explore, planning_grid
 from swarm_pso_apf.motion import MotionParams
 from swarm_pso_apf.planner import FreeGrid
@@ -115,3 +116,83 @@ def test_a_detection_restarts_only_the_distances_its_level_allows() -> None:
     assert not exposure[ring].any() and not covered[ring].any()
     kept = along & (x <= 14.5) & ~ring
     assert exposure[kept].tolist() == [3.0] * 10 and covered[kept].all()
+
+
+# Weighing detections by the tag's law: sight_spread 1 / ln 2 makes the deviate z the base-2
+# log of d / level_at; sight_near 0.25 puts level_at at half the bound.
+W = MotionParams(explore_cell=1.0, cover_radius=0.5, goal_distance=1.0, sight_range=12.0,
+                 sight_evidence=1.0, sight_needed=3.0, sight_near=0.25,
+                 sight_spread=1.0 / math.log(2.0))
+
+
+def test_a_detection_is_weighed_by_the_distances_its_level_allows() -> None:
+    # Three silent periods give every cell in sight (x <= 14.5) 3 nats. Then a detection with
+    # an 8 m bound (slack 1.5: 9.5 m, within the 12 m range): the level says 4 m. A cell d
+    # away gains (log2(d / 4))^2 / 2 (at most 3), and all of them lose the least they then
+    # have (3 + 0, at 4 m): 0 at 4 m (x = 6.5), 0.5 at 2 m and 8 m, 2 at 1 m, the robot's own
+    # cell (0.5 m at least: z = -3) keeps its 3. Those under 3 are uncovered; beyond 9.5 m
+    # the cells keep their silence.
+    cov, exposure, covered = _listen(4, W, bound=8.0)
+    x = cov.centres[:, 0]
+    along = cov.centres[:, 1] == 0.5
+
+    def at(xs: float) -> int:
+        return int(np.flatnonzero(along & (x == xs))[0])
+
+    for xs, want in ((6.5, 0.0), (4.5, 0.5), (0.5, 0.5), (10.5, 0.5), (3.5, 2.0), (1.5, 2.0),
+                     (2.5, 3.0), (12.5, 3.0), (14.5, 3.0)):
+        assert exposure[at(xs)] == pytest.approx(want, abs=1e-12), xs
+    assert not covered[at(6.5)] and not covered[at(10.5)] and not covered[at(3.5)]
+    assert covered[at(2.5)] and covered[at(12.5)]
+    # 9 m (x = 11.5): (log2(2.25))^2 / 2.
+    assert exposure[at(11.5)] == pytest.approx(0.5 * math.log2(2.25) ** 2)
+
+
+def test_a_detection_from_beyond_the_range_keeps_the_silence_and_adds_to_it() -> None:
+    # A 40 m bound: the level says 20 m, beyond the 12 m range, where the cells have no
+    # evidence yet; the likeliest place is out there, so nothing is taken off: the cells in
+    # sight keep their 3 nats plus what the level says against them (10 m: 0.5; 5 m: 2).
+    cov, exposure, covered = _listen(4, W, bound=40.0)
+    x = cov.centres[:, 0]
+    along = cov.centres[:, 1] == 0.5
+    assert exposure[along & (x == 12.5)].tolist() == pytest.approx([3.5])
+    assert exposure[along & (x == 7.5)].tolist() == pytest.approx([5.0])
+    assert covered[along & (x <= 14.5)].all()
+
+
+def test_a_cell_a_robot_went_to_is_no_candidate() -> None:
+    # One silent period (1 nat in sight, nothing covered yet), then the detection (8 m bound,
+    # level at 4 m). x 5.5-7.5 were covered by a robot that went there (1 nat: not by
+    # silence): they are not where the miner can be, so the likeliest cell is at 6 m (x = 8.5,
+    # 1 + (log2 1.5)^2 / 2), not at 4 m; that is taken off every cell but those three.
+    cov = Coverage.of(GRID, 1.0)
+    state = initial_explore(cov, 1, 1)
+    grids = [planning_grid(FREE, (0.0, 0.0), 1.0, 0.0)]
+    x = cov.centres[:, 0]
+    along = cov.centres[:, 1] == 0.5
+    passed = along & (x >= 5.5) & (x <= 7.5)
+    state.covered[0][passed] = True
+    here = np.array([[2.5, 0.5]])
+    for k in range(2):
+        own = np.array([8.0 if k == 1 else math.inf])
+        _, state = explore_step(state, grids, cov, here, np.array([0]),
+                                np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64),
+                                np.zeros((0, 2)), here, np.array([False]), W, here, own,
+                                np.zeros(0), Climb(4 * k, np.array([0.0]), np.zeros(0)))
+    exposure, covered = state.exposure[0], state.covered[0]
+    assert covered[passed].all() and exposure[passed].tolist() == [1.0, 1.0, 1.0]
+    least = 1.0 + 0.5 * math.log2(1.5) ** 2
+    assert exposure[along & (x == 8.5)].tolist() == pytest.approx([0.0], abs=1e-12)
+    assert exposure[along & (x == 4.5)].tolist() == pytest.approx([1.5 - least])
+    assert exposure[along & (x == 9.5)].tolist() == pytest.approx(
+        [1.0 + 0.5 * math.log2(7 / 4) ** 2 - least])
+
+
+def test_weighing_needs_a_level_to_weigh_by() -> None:
+    from swarm_pso_apf.errors import MotionError
+
+    for near in (0.0, 1.0):
+        with pytest.raises(MotionError, match='sight_spread'):
+            MotionParams(sight_spread=1.0, sight_near=near)
+    with pytest.raises(MotionError, match='sight_spread'):
+        MotionParams(sight_spread=-1.0)

@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
-from swarm_fusion.ieee_math import cos, hypot, sin
+from swarm_fusion.ieee_math import cos, hypot, log, sin
 
 from swarm_pso_apf.explore_map import (
     SIGHT_DETECTED,
@@ -20,6 +20,7 @@ from swarm_pso_apf.explore_map import (
     SIGHT_NEAR,
     SIGHT_NEEDED,
     SIGHT_RANGE,
+    SIGHT_SPREAD,
     SIGHT_WALLS,
     SLACK,
     Coverage,
@@ -89,26 +90,26 @@ def look_again(covered: NDArray[np.bool_], exposure: NDArray[np.float64], needed
     return again
 
 @njit(cache=True)
-def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDArray[np.int64],
-           exposure: NDArray[np.float64], seen_step: NDArray[np.int64],
-           lookup: NDArray[np.int64], shape: tuple[int, int], frame: NDArray[np.float64],
-           grid: NDArray[np.bool_], plan_frame: NDArray[np.float64], x: float, y: float,
-           view: int, radius: float, evidence: float, params: NDArray[np.float64],
-           inner: float = 0.0, restart: bool = False) -> None:
-    """:func:`_credit` (``evidence``, or ``restart``) to every coverage cell (grid ``frame``)
-    whose centre is within ``radius`` of (x, y) (and no nearer than ``inner``), the place of a
-    reading of step ``view``; with walls only those in a straight line of sight through the
+def _visible(lookup: NDArray[np.int64], shape: tuple[int, int], frame: NDArray[np.float64],
+             grid: NDArray[np.bool_], plan_frame: NDArray[np.float64], x: float, y: float,
+             radius: float, walls: bool, inner: float, n_cells: int
+             ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The coverage cells (grid ``frame``, ``n_cells`` of them) whose centre is within
+    ``radius`` of (x, y) (and no nearer than ``inner``), each once: (their indices, their
+    centres' distances). With ``walls`` only those in a straight line of sight through the
     robot's planning ``grid`` (the free cells shrunk by its radius, so that a line that grazes
     a corner does not count): rays half a coverage cell of arc apart at the range, each through
     every planning cell it touches (an exact traversal) up to the first blocked one beyond the
     robot's own half metre; a coverage cell counts where a free planning cell on the ray has
-    its centre in it."""
+    its centre in it. Without, the disc (the signal passes rock)."""
+    ks = np.empty(n_cells, dtype=np.int64)
+    ds = np.empty(n_cells)
     if radius <= 0 or not (math.isfinite(x) and math.isfinite(y)):
-        return
+        return ks[:0], ds[:0]
     rows, cols = shape
     cell = frame[2]
-    needed = params[SIGHT_NEEDED]
-    if params[SIGHT_WALLS] == 0.0:  # the signal passes rock: the disc
+    n = 0
+    if not walls:
         reach = math.ceil(radius / cell) + 1
         c0 = math.floor((x - frame[0]) / cell)
         r0 = math.floor((y - frame[1]) / cell)
@@ -117,9 +118,10 @@ def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
                 k = lookup[rr * cols + cc]
                 d = hypot(frame[0] + (cc + 0.5) * cell - x, frame[1] + (rr + 0.5) * cell - y)
                 if k >= 0 and inner <= d <= radius:
-                    _credit(covered, ruled_out, counts, exposure, seen_step, k, view, evidence,
-                            needed, restart)
-        return
+                    ks[n], ds[n] = k, d
+                    n += 1
+        return ks[:n], ds[:n]
+    taken = np.zeros(n_cells, dtype=np.bool_)
     h, w = grid.shape
     res = plan_frame[2]
     n_rays = max(8, math.ceil(2.0 * math.pi * radius / (0.5 * cell)))
@@ -147,15 +149,86 @@ def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
                 qy = plan_frame[1] + (pr + 0.5) * res
                 c = math.floor((qx - frame[0]) / cell)
                 r = math.floor((qy - frame[1]) / cell)
-                if 0 <= r < rows and 0 <= c < cols and lookup[r * cols + c] >= 0 and \
-                        inner <= hypot(frame[0] + (c + 0.5) * cell - x,
-                                            frame[1] + (r + 0.5) * cell - y) <= radius:
-                    _credit(covered, ruled_out, counts, exposure, seen_step,
-                            lookup[r * cols + c], view, evidence, needed, restart)
+                if 0 <= r < rows and 0 <= c < cols:
+                    k = lookup[r * cols + c]
+                    if k >= 0 and not taken[k]:
+                        d = hypot(frame[0] + (c + 0.5) * cell - x,
+                                  frame[1] + (r + 0.5) * cell - y)
+                        if inner <= d <= radius:
+                            taken[k] = True
+                            ks[n], ds[n] = k, d
+                            n += 1
             if tx < ty:
                 t, tx, pc = tx, tx + tdx, pc + sx
             else:
                 t, ty, pr = ty, ty + tdy, pr + sy
+    return ks[:n], ds[:n]
+
+@njit(cache=True)
+def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDArray[np.int64],
+           exposure: NDArray[np.float64], seen_step: NDArray[np.int64],
+           lookup: NDArray[np.int64], shape: tuple[int, int], frame: NDArray[np.float64],
+           grid: NDArray[np.bool_], plan_frame: NDArray[np.float64], x: float, y: float,
+           view: int, radius: float, evidence: float, params: NDArray[np.float64],
+           inner: float = 0.0, restart: bool = False) -> None:
+    """:func:`_credit` (``evidence``, or ``restart``) to every coverage cell in sight of
+    (x, y) (:func:`_visible`) within ``radius`` and no nearer than ``inner``, the place of a
+    reading of step ``view``."""
+    ks, _ = _visible(lookup, shape, frame, grid, plan_frame, x, y, radius,
+                     params[SIGHT_WALLS] != 0.0, inner, len(exposure))
+    for k in ks:
+        _credit(covered, ruled_out, counts, exposure, seen_step, k, view, evidence,
+                params[SIGHT_NEEDED], restart)
+
+@njit(cache=True)
+def _weigh(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDArray[np.int64],
+           exposure: NDArray[np.float64], lookup: NDArray[np.int64], shape: tuple[int, int],
+           frame: NDArray[np.float64], grid: NDArray[np.bool_], plan_frame: NDArray[np.float64],
+           x: float, y: float, bound: float, params: NDArray[np.float64]) -> None:
+    """A detection with range bound ``bound`` taken at (x, y), weighed as evidence by the
+    tag's law. The level heard is the one expected at ``level_at`` = bound x
+    sqrt(``sight_near``) (the bound less the fusion's margin of shadowing); a miner at
+    distance d would have given it with likelihood exp(-z^2 / 2), z = ``sight_spread`` x
+    ln(d / level_at) (the shadowing's standard normal deviate). Every cell in sight within the
+    bound (and the sight range) gains z^2 / 2 (at most ``sight_needed``), and then all of
+    them lose what the likeliest of them has (the cells beyond the sight range that the
+    bound still allows count as having no evidence yet): the detection shows the miner is in
+    reach, so the cells that explain it best no longer count as covered by silence. Cells a
+    robot covered by going there stay covered and out of it; those that must be visited
+    (evidence -inf) stay so."""
+    needed = params[SIGHT_NEEDED]
+    spread = params[SIGHT_SPREAD]
+    level_at = bound * math.sqrt(params[SIGHT_NEAR])
+    if not (level_at > 0 and spread > 0):
+        return
+    outer = bound + params[SLACK]
+    reach = min(outer, params[SIGHT_RANGE])
+    ks, ds = _visible(lookup, shape, frame, grid, plan_frame, x, y, reach,
+                      params[SIGHT_WALLS] != 0.0, 0.0, len(exposure))
+    gain = np.empty(len(ks))
+    least = math.inf
+    if outer > reach:  # the cells beyond the range: their best distance, no evidence
+        z = spread * log(reach / level_at) if level_at < reach else 0.0
+        least = min(0.5 * z * z, needed)
+    for j in range(len(ks)):
+        k = ks[j]
+        z = spread * log(max(ds[j], 0.5) / level_at)
+        gain[j] = min(0.5 * z * z, needed)
+        if covered[k] and exposure[k] < needed:
+            continue  # a robot went there (or gave it up): not a place the miner can be
+        least = min(least, max(exposure[k], 0.0) + gain[j])
+    if not math.isfinite(least):
+        least = 0.0
+    for j in range(len(ks)):
+        k = ks[j]
+        before = exposure[k]
+        if (covered[k] and before < needed) or before == -math.inf:
+            continue
+        exposure[k] = before + gain[j] - least
+        if exposure[k] >= needed:
+            cover_cell(covered, ruled_out, counts, k)
+        elif before >= needed:
+            covered[k] = False
 
 @njit(cache=True)
 def heard_at(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64],
@@ -178,6 +251,10 @@ def heard_at(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64],
             _sight(covered, ruled_out, counts, exposure, seen_step, lookup, shape, frame, grid,
                    plan_frame, x, y, view, params[SIGHT_RANGE], params[SIGHT_EVIDENCE],
                    params)
+    elif math.isfinite(bound) and params[SIGHT_SPREAD] > 0:
+        counts[2] = -1
+        _weigh(covered, ruled_out, counts, exposure, lookup, shape, frame, grid, plan_frame, x,
+               y, bound, params)
     elif math.isfinite(bound) and bound + params[SLACK] <= params[SIGHT_DETECTED]:
         counts[2] = -1
         _sight(covered, ruled_out, counts, exposure, seen_step, lookup, shape, frame, grid,

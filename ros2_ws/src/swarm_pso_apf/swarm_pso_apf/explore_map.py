@@ -354,15 +354,17 @@ def explore_settings(p: MotionParams) -> NDArray[np.float64]:
                      p.lookahead, p.sight_range, float(p.sight_walls), p.sight_evidence,
                      p.sight_needed, p.sight_every, p.sight_detected, p.sight_near,
                      p.gain_overhead, p.gain_horizon,
-                     float(p.evidence_source == 'gas'), float(p.nearest_on_gas)])
+                     float(p.evidence_source == 'gas'), float(p.nearest_on_gas),
+                     p.sight_spread])
 
 COVER_RADIUS, SLACK, GOAL_STEPS, STUCK, USE_BOUNDS, CLIMB_AREA, REACH, CLIMB_STEPS, \
     SINK_RADIUS, CLIMB_STEP, EVIDENCE, GOAL_DISTANCE, LOOKAHEAD, SIGHT_RANGE, \
     SIGHT_WALLS, SIGHT_EVIDENCE, SIGHT_NEEDED, SIGHT_EVERY, SIGHT_DETECTED, \
-    SIGHT_NEAR, GAIN_OVERHEAD, GAIN_HORIZON, EVIDENCE_GAS, NEAREST_ON_GAS = range(24)
+    SIGHT_NEAR, GAIN_OVERHEAD, GAIN_HORIZON, EVIDENCE_GAS, NEAREST_ON_GAS, \
+    SIGHT_SPREAD = range(25)
 
 #: How many parameters :func:`explore_settings` gives.
-N_SETTINGS = 24
+N_SETTINGS = 25
 
 #: The first radius (m beyond ``goal_distance``) a goal's search reaches; it doubles.
 FIRST_REACH = 10.0

@@ -73,6 +73,11 @@ class MotionParams:
             that detected one, with range bound b (and slack) within ``sight_detected``,
             starts the cells in its sight between ``sight_near`` x b and b again from nothing
             (:mod:`swarm_pso_apf.explore`).
+        sight_spread: > 0: a detection is weighed by the tag's law instead: every cell in
+            sight within its bound b gains z^2 / 2 (at most ``sight_needed``), z =
+            ``sight_spread`` x ln(d / (b sqrt(``sight_near``))) for a cell d away (the
+            shadowing's deviate: 10 x path-loss exponent / (its std in dB x ln 10)), and all of
+            them then lose what the likeliest has (:mod:`swarm_pso_apf.explore_cover`).
         gain_overhead, gain_horizon: how a robot chooses its goals: ``gain_overhead`` 0, the
             nearest cell left to search (along the roadways, plus the pull of the evidence);
             > 0, the cell at most ``gain_horizon`` away whose way there passes over the most of
@@ -128,6 +133,7 @@ class MotionParams:
     sight_every: int = 1
     sight_detected: float = 70.0
     sight_near: float = 0.0
+    sight_spread: float = 0.0
     gain_overhead: float = 0.0
     gain_horizon: float = 25.0
     evidence_source: str = 'fusion'
@@ -179,6 +185,11 @@ class MotionParams:
                 or self.sight_every < 1:
             msg = ('motion.sight_range, sight_evidence, sight_needed, sight_detected, '
                    'sight_near and gain_overhead must be >= 0, sight_every >= 1')
+            raise MotionError(msg)
+        if not (math.isfinite(self.sight_spread) and self.sight_spread >= 0) or \
+                (self.sight_spread > 0 and not 0 < self.sight_near < 1):
+            msg = ('motion.sight_spread must be >= 0, and with it > 0 motion.sight_near in '
+                   f'(0, 1), got {self.sight_spread} and {self.sight_near}')
             raise MotionError(msg)
         if self.climb_steps < 1:
             msg = f'motion.climb_steps must be >= 1, got {self.climb_steps}'

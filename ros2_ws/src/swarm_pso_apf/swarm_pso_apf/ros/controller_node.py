@@ -132,6 +132,8 @@ MOTION_DESCRIPTIONS = {
     'sight_detected': 'explore: a detection starts the evidence of the cells in its '
                       'sight within its bound and this again (m)',
     'sight_near': 'explore: ... and no nearer than this times its bound (-)',
+    'sight_spread': 'explore: > 0: a detection weighs the cells in its sight by the tag law '
+                    'instead, the shadowing deviate per unit of log distance (-)',
     'gain_overhead': 'explore: 0: the nearest cell left is the next goal; > 0: the cell whose '
                      'way there passes over the most left to search per metre of its '
                      'distance plus this (m)',

@@ -59,6 +59,9 @@ STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-wal
 #: The chance that the tag's burst is detected at the sight range (2 standard deviations of
 #: the shadowing above the threshold: the normal distribution's 97.7 %).
 SIGHT_DETECTION = 0.9772
+#: The least shadowing std (dB) a detection is weighed with: a model without shadowing still
+#: leaves the cells round the level's distance a margin.
+MIN_SHADOWING = 0.5
 #: Sampling periods between two views of the silence (each worth as many periods).
 SIGHT_PERIODS = 4
 #: robust-fusion-v2's ``motion.gain_overhead`` (m): what a goal costs beyond its way there,
@@ -88,7 +91,9 @@ def sight_settings(signals: SignalParams, fusion: FusionParams, dt: float) -> di
             'sight_evidence': -SIGHT_PERIODS * ieee_math.log1p(-burst * SIGHT_DETECTION),
             'sight_detected': sight,
             'sight_near': ieee_math.pow(10.0, -2.0 * fusion.rf_margin
-                                        / (10.0 * fusion.tag_loss_rate))}
+                                        / (10.0 * fusion.tag_loss_rate)),
+            'sight_spread': 10.0 * fusion.tag_loss_rate
+            / (max(rf.shadowing_std, MIN_SHADOWING) * ieee_math.log(10.0))}
 
 
 def plume_settings(signals: SignalParams) -> dict[str, object]:
@@ -120,6 +125,7 @@ ABLATIONS: dict[str, dict[str, dict[str, object]]] = {
     'robust-fusion-v2-no-plume': {'motion': {'evidence_source': 'fusion',
                                               'nearest_on_gas': False}},
     'robust-fusion-v2-plume-gain': {'motion': {'nearest_on_gas': False}},
+    'robust-fusion-v2-restart': {'motion': {'sight_spread': 0.0}},
 }
 
 
@@ -148,6 +154,8 @@ DESCRIPTIONS = {
                                  'whatever the gas model',
     'robust-fusion-v2-plume-gain': 'v2 drawn to the strongest gas reading on roadway gas, but '
                                    'by gain throughout',
+    'robust-fusion-v2-restart': 'v2 with a near detection restarting the silence of the cells '
+                                'it allows, instead of weighing every detection',
 }
 
 
