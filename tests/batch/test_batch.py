@@ -160,14 +160,21 @@ def test_robust_fusion_v2_takes_its_sight_from_the_scenarios_rf_model() -> None:
     for name, changed in (('robust-fusion-v2-no-plume', {'evidence_source': 'fusion',
                                                          'nearest_on_gas': False}),
                           ('robust-fusion-v2-plume-gain', {'nearest_on_gas': False}),
-                          ('robust-fusion-v2-restart', {'sight_spread': 0.0})):
+                          ('robust-fusion-v2-restart', {'sight_spread': 0.0}),
+                          ('robust-fusion-v2-seen-rays', {'free_rays': False})):
         ablation = apply_strategy(load_scenario('mine_roadway'), name)
         assert ablation.motion == dataclasses.replace(m, **changed), name
         assert ablation.fusion == v2.fusion
+    # Its localiser takes the rays that return nothing too: no wall within the sensor range
+    # (the localiser node's free_range); robust-fusion's does not.
+    from swarm_sim.scenario.scenario import robot_node_parameters
+    assert m.free_rays and not v1.motion.free_rays
+    assert robot_node_parameters(v2, 0)['localiser']['free_range'] == m.sensor_range
+    assert robot_node_parameters(v1, 0)['localiser']['free_range'] == 0.0
     # Nothing else differs from robust-fusion.
     own = {f.name for f in dataclasses.fields(m)
            if f.name.startswith('sight_') or f.name in ('gain_overhead', 'evidence_source',
-                                                        'nearest_on_gas')}
+                                                        'nearest_on_gas', 'free_rays')}
     assert dataclasses.replace(m, **{k: getattr(v1.motion, k) for k in own}) == v1.motion
     assert v2.fusion == v1.fusion and math.isclose(m.sight_detected, m.sight_range)
 

@@ -1,10 +1,10 @@
-"""The ground truth of ten runs, pinned by digest: the paper's strategy, robust-fusion on the
+"""The ground truth of eleven runs, pinned by digest: the paper's strategy, robust-fusion on the
 paper's mine and on a generated one (whose layout, ventilation and gas field are solved here),
 robust-fusion-v2 without its plume rule on the same generated one (the silence, goals by
-gain; no detection comes in its 600 steps), v2 with a near detection restarting the silence
-on a longer run of it (the plume rule drawing the goals to the gas: its digest is v2's before
-detections were weighed, so that ablation is exactly that v2), v2 itself on the same run (the
-detections weighed by the tag's law),
+gain), v2 with a near detection restarting the silence on a longer run of it (the plume rule
+drawing the goals to the gas), v2 whose localiser takes only the rays that return on the same
+run (the detections weighed by the tag's law: its digest is v2's before the free rays came, so
+that ablation is exactly that v2), v2 itself on the same run (the free rays too),
 the roadway signal models, faults (beacon loss, sensor dropout, a robot that dies), the open
 field. Every model computes with the project's own elementary functions and linear solver
 (docs/reproducibility.md), so these bits are the same on every IEEE-754 machine: a digest that
@@ -42,7 +42,8 @@ CASES: dict[str, tuple[str, str, int, int, Faults | None]] = {
     'generated-mine': ('room-and-pillar:3', 'robust-fusion', 6, 300, None),
     'goals-by-gain': ('room-and-pillar:3', 'robust-fusion-v2-no-plume', 6, 600, None),
     'plume-rule': ('room-and-pillar:3', 'robust-fusion-v2-restart', 6, 1500, None),
-    'weighed-detections': ('room-and-pillar:3', 'robust-fusion-v2', 6, 1500, None),
+    'weighed-detections': ('room-and-pillar:3', 'robust-fusion-v2-seen-rays', 6, 1500, None),
+    'free-rays': ('room-and-pillar:3', 'robust-fusion-v2', 6, 1500, None),
 }
 PINS: dict[str, tuple[bool, int, str]] = {
     'paper-strategy': (False, 400, '0aec824bbf2b7a76'),
@@ -52,9 +53,10 @@ PINS: dict[str, tuple[bool, int, str]] = {
     'open-field': (True, 133, '1d7d1323ab904b87'),
     'random-walk': (False, 300, '52919ede02b8089e'),
     'generated-mine': (False, 300, '8a98d32be7905083'),
-    'goals-by-gain': (False, 600, '042417f9e2f44eb5'),
-    'plume-rule': (False, 1500, '1df8e5a3fc770e99'),
+    'goals-by-gain': (False, 600, 'e33b9722546cefa7'),
+    'plume-rule': (False, 1500, '4cb26dd76cacf632'),
     'weighed-detections': (True, 1123, '769cc99342fac4b0'),
+    'free-rays': (True, 1461, 'd21d123f20d13403'),
 }
 
 

@@ -96,3 +96,53 @@ def test_the_wall_field_has_scipys_distances_on_any_grid_with_free_cells() -> No
                         -(ndimage.distance_transform_edt(~fine) - 0.5)) * res
         assert np.array_equal(field.sdf, want)
         assert field.origin == (1.0 - res, -2.0 - res)
+
+
+# A roadway 8 m wide (y 4-12) and 40 m long in rock 4 m thick: from its middle a robot with
+# 2 m rays sees nothing.
+_ROADWAY = np.zeros((16, 40), dtype=bool)
+_ROADWAY[4:12, :] = True
+WIDE = WallField.of(_ROADWAY, (0.0, 0.0), 1.0)
+
+
+def test_rays_that_return_nothing_keep_the_estimate_out_of_walls_it_does_not_see() -> None:
+    none = np.full((1, 16), np.inf)
+    # The robot is in the middle (y = 8) and sees nothing; its estimate has drifted to 1.2 m
+    # from the south wall (y = 4), which it would see from there. Without a free range
+    # nothing corrects it.
+    drifted = np.array([[20.0, 5.2, 0.0]])
+    assert track(drifted, drifted, drifted, none, WIDE).tobytes() == drifted.tobytes()
+    # With 2 m: the points 2 m along the five rays that look south (-pi/4 ... -3pi/4) lie
+    # 0.21-0.8 m in the wall; each pulls with its Huber weight, 0.15 m in all, so the step
+    # north is 0.75 / (their weights, 2.05, + the damping, 2) = 0.185 m, capped at 5 cm;
+    # straight (the rays are symmetric about the heading), its heading untouched (a free ray
+    # moves the position only) ...
+    one = track(drifted, drifted, drifted, none, WIDE, 2.0)
+    assert one[0, 1] - 5.2 == pytest.approx(0.05, abs=1e-9)
+    assert one[0, 0] == pytest.approx(20.0, abs=1e-9) and one[0, 2] == 0.0
+    # ... until no point 2 m along a ray lies in a wall: y = 6 (the ray straight south),
+    # and no farther: the rays cannot tell where in the free middle the robot is.
+    est = drifted.copy()
+    for _ in range(200):
+        est = track(est, drifted, drifted, none, WIDE, 2.0)
+    assert 5.97 < est[0, 1] < 6.03 and est[0, 2] == 0.0
+    # A ray with no reading (NaN) says nothing.
+    nan = np.full((1, 16), np.nan)
+    assert track(drifted, drifted, drifted, nan, WIDE, 2.0).tobytes() == drifted.tobytes()
+
+
+def test_free_rays_change_nothing_where_the_estimate_is_right() -> None:
+    # In the middle, seeing nothing, with the true estimate: every point 2 m along a ray is
+    # free, so the free rays add nothing: the same bits as without them, moving or not.
+    est = np.array([[20.0, 8.0, 0.3]])
+    last, now = np.array([[5.0, 5.0, 0.0]]), np.array([[5.1, 5.0, 0.01]])
+    none = np.full((1, 16), np.inf)
+    assert track(est, last, now, none, WIDE, 2.0).tobytes() == \
+        track(est, last, now, none, WIDE).tobytes()
+    # And in the room, where some rays return and some do not (2 m range), from the truth.
+    true = (1.5, 1.2, 0.3)
+    rays = _room_ranges(*true)
+    rays = np.where(rays <= 2.0, rays, np.inf)[None, :]
+    assert np.isinf(rays).any() and np.isfinite(rays).any()
+    at = np.array([true])
+    assert track(at, at, at, rays, ROOM, 2.0).tobytes() == track(at, at, at, rays, ROOM).tobytes()

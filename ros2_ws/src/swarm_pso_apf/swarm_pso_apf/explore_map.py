@@ -355,16 +355,16 @@ def explore_settings(p: MotionParams) -> NDArray[np.float64]:
                      p.sight_needed, p.sight_every, p.sight_detected, p.sight_near,
                      p.gain_overhead, p.gain_horizon,
                      float(p.evidence_source == 'gas'), float(p.nearest_on_gas),
-                     p.sight_spread])
+                     p.sight_spread, p.sensor_range if p.free_rays else 0.0])
 
 COVER_RADIUS, SLACK, GOAL_STEPS, STUCK, USE_BOUNDS, CLIMB_AREA, REACH, CLIMB_STEPS, \
     SINK_RADIUS, CLIMB_STEP, EVIDENCE, GOAL_DISTANCE, LOOKAHEAD, SIGHT_RANGE, \
     SIGHT_WALLS, SIGHT_EVIDENCE, SIGHT_NEEDED, SIGHT_EVERY, SIGHT_DETECTED, \
     SIGHT_NEAR, GAIN_OVERHEAD, GAIN_HORIZON, EVIDENCE_GAS, NEAREST_ON_GAS, \
-    SIGHT_SPREAD = range(25)
+    SIGHT_SPREAD, FREE_RANGE = range(26)
 
 #: How many parameters :func:`explore_settings` gives.
-N_SETTINGS = 25
+N_SETTINGS = 26
 
 #: The first radius (m beyond ``goal_distance``) a goal's search reaches; it doubles.
 FIRST_REACH = 10.0

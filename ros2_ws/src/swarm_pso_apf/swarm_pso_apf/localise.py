@@ -16,6 +16,17 @@ that see another robot, count nothing) and a damping that leaves directions the 
 see (along a straight roadway) to the odometry. Each correction is capped per step. A robot that
 sees no wall keeps dead reckoning.
 
+With a free range R > 0 (robust-fusion-v2) a ray that returned nothing says something too: no
+wall lies within R along it. Where the estimate puts the point R along such a ray inside a
+wall, that point's signed distance (negative) is one more residual, pulling the estimate's
+position (not its heading: turned, the ray's long lever would swing the heading to slip the
+point out of the wall) out of walls the robot does not see. In a roadway wider than twice the
+sensor range a robot sees no wall at all, its heading error goes uncorrected, and its
+estimate drifts sideways (3 m after 20 m driven, 0.17 rad off, is seen on generated mines)
+until the robot believes itself inside a pillar and its plans go nowhere; the free rays keep
+the estimate where the robot can be (at least R from every wall it does not see). With a
+correct estimate the term is zero: it adds no bias.
+
 One compiled kernel (:func:`track_kernel`) with a robot axis, which the localiser node calls
 with one robot and the batch engine's compiled step with all; sums over the rays run sensor by
 sensor and the 3 x 3 systems are solved in closed form (Cramer's rule).
@@ -209,7 +220,8 @@ def _det3(m: NDArray[np.float64]) -> float:
 @njit(cache=True)
 def track_kernel(estimate: NDArray[np.float64], last_odometry: NDArray[np.float64],
                  odometry: NDArray[np.float64], ranges: NDArray[np.float64],
-                 sdf: NDArray[np.float64], frame: NDArray[np.float64]) -> NDArray[np.float64]:
+                 sdf: NDArray[np.float64], frame: NDArray[np.float64],
+                 free_range: float = 0.0) -> NDArray[np.float64]:
     """:func:`track` compiled: the wall field as its ``sdf`` and ``frame`` (origin x, origin y,
     resolution)."""
     n = len(estimate)
@@ -231,18 +243,23 @@ def track_kernel(estimate: NDArray[np.float64], last_odometry: NDArray[np.float6
         m[:, :] = 0.0
         b[:] = 0.0
         for j in range(16):  # the sums ray by ray, in order
-            r = ranges[i, j] if math.isfinite(ranges[i, j]) else math.nan
+            free = free_range > 0 and ranges[i, j] == math.inf  # no wall within free_range
+            r = ranges[i, j] if math.isfinite(ranges[i, j]) else \
+                (free_range if free else math.nan)
             angle = th + SENSOR_ANGLES[j]
             ca, sa = cos(angle), sin(angle)
             ex, ey = x + r * ca, y + r * sa
             seen = math.isfinite(ex) and math.isfinite(ey)
             d, gx, gy = _wall_at(sdf, frame, ex if seen else x, ey if seen else y)
-            use = seen and abs(d) < OUTLIER
+            use = seen and (d < 0.0 if free else abs(d) < OUTLIER)
             a = abs(d)
             weight = (1.0 if a <= HUBER else HUBER / max(a, 1e-12)) if use else 0.0
             rr = r if seen else 0.0
             # d(residual)/d(dx, dy, dtheta): the field's gradient times d(end point)/d(pose).
-            rows[0], rows[1], rows[2] = gx, gy, gx * (-rr * sa) + gy * (rr * ca)
+            # (A free ray moves the position only: turned, its long lever would swing the
+            # heading to slip the point out of the wall.)
+            rows[0], rows[1] = gx, gy
+            rows[2] = 0.0 if free else gx * (-rr * sa) + gy * (rr * ca)
             res = d if use else 0.0
             for p in range(3):
                 for q in range(3):
@@ -276,14 +293,15 @@ def track_kernel(estimate: NDArray[np.float64], last_odometry: NDArray[np.float6
 
 
 def track(estimate: NDArray[np.float64], last_odometry: NDArray[np.float64],
-          odometry: NDArray[np.float64], ranges: NDArray[np.float64], walls: WallField
-          ) -> NDArray[np.float64]:
+          odometry: NDArray[np.float64], ranges: NDArray[np.float64], walls: WallField,
+          free_range: float = 0.0) -> NDArray[np.float64]:
     """The new pose estimates (N, 3): last ``estimate`` moved by the odometry's increment from
     ``last_odometry`` to ``odometry`` (N, 3 each), then corrected against ``walls`` with the
-    rays' ``ranges`` (N, 16) (m; +inf or NaN: no return). A robot whose estimate would not be
-    finite starts again from its ``odometry``."""
+    rays' ``ranges`` (N, 16) (m; +inf: no return, no wall within ``free_range`` along the
+    ray when that is > 0; NaN: no reading). A robot whose estimate would not be finite starts
+    again from its ``odometry``."""
     def arr(a: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.ascontiguousarray(a, dtype=np.float64)
 
     return track_kernel(arr(estimate), arr(last_odometry), arr(odometry), arr(ranges),
-                        walls.sdf, walls.frame)
+                        walls.sdf, walls.frame, float(free_range))

@@ -94,6 +94,8 @@ class MotionParams:
             with the rays (:mod:`swarm_pso_apf.localise`; in the graph a localiser node per
             robot), for its fusion (the places of its readings, beacons and range bounds) and
             its controller, instead of the odometry itself (exploring only: it needs the map).
+        free_rays: the localiser also takes a ray that returned nothing as evidence that no
+            wall lies within ``sensor_range`` along it.
         plugin: the entry-point name of the plug-in strategy of search 'external'.
     """
 
@@ -139,6 +141,7 @@ class MotionParams:
     evidence_source: str = 'fusion'
     nearest_on_gas: bool = False
     localise: bool = False
+    free_rays: bool = False
     plugin: str = ''
 
     def __post_init__(self) -> None:

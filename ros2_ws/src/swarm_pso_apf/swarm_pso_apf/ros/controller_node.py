@@ -144,6 +144,8 @@ MOTION_DESCRIPTIONS = {
                       'pull) is the next goal instead of goals by gain',
     'plugin': "external: the plug-in strategy's entry-point name (swarm strategies lists "
               'them)',
+    'free_rays': "explore: the localiser's free_range is the sensor range (the localiser "
+                 'node takes it as its own parameter)',
     'localise': 'explore: the strategy localises: a localiser node corrects the '
                 'odometry against /map and this node drives on its pose (odom_topic: '
                 'localised; the node corrects nothing itself)',

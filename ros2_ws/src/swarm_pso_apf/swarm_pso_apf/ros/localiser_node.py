@@ -4,8 +4,9 @@ Subscribes ``odom`` (nav_msgs/Odometry: the wheels' dead reckoning, Eq. 5), ``sc
 (sensor_msgs/LaserScan: the 16 proximity rays, or any planar scan, resampled) and ``/map``
 (nav_msgs/OccupancyGrid, the known map); publishes ``localised`` (nav_msgs/Odometry, header
 frame ``frame_id``, child frame ``child_frame_id``): the odometry corrected against the map's
-walls with the rays (:func:`swarm_pso_apf.localise.track`, the same pure tracker the batch
-engine runs for all robots), with the odometry's twist. The robot's fusion and controller
+walls with the rays (with ``free_range`` > 0 the rays that returned nothing too: no wall
+within that range along them; :func:`swarm_pso_apf.localise.track`, the same pure tracker the
+batch engine runs for all robots), with the odometry's twist. The robot's fusion and controller
 nodes take it as their pose (their ``odom_topic: localised``), so the positions in its beacons,
 its range bounds and its gas samples are where the robot is, not where its wheels say it is.
 
@@ -58,6 +59,9 @@ class LocaliserNode(Node):
                                'QoS of the odom and scan subscriptions: reliable|best_effort'))
         self.scan_yaw = float(declare(self, 'scan_yaw', 0.0, "yaw of the scan's frame in the "
                                       "robot's base frame (rad)", -7.0, 7.0))
+        self.free_range = float(declare(
+            self, 'free_range', 0.0, 'a ray with no return (+inf) says no wall lies within '
+            'this along it (m; 0: such rays say nothing)', 0.0, 100.0))
         self.clock_steps = StepTime(self, self.dt)
         self.walls: WallField | None = None
         self.estimate: np.ndarray | None = None  # (1, 3) the corrected pose
@@ -128,8 +132,9 @@ class LocaliserNode(Node):
         p = np.array([pose_of(odom)])
         if self.estimate is None or self.last_odometry is None:  # deployed where odom says
             self.estimate, self.last_odometry = p.copy(), p.copy()
-        rays = ranges[None, :] if ranges is not None else np.full((1, 16), np.inf)
-        self.estimate = track(self.estimate, self.last_odometry, p, rays, self.walls)
+        rays = ranges[None, :] if ranges is not None else np.full((1, 16), np.nan)  # no scan
+        self.estimate = track(self.estimate, self.last_odometry, p, rays, self.walls,
+                              self.free_range)
         self.last_odometry = p
         out = Odometry()
         out.header.stamp, out.header.frame_id = odom.header.stamp, self.frame_id

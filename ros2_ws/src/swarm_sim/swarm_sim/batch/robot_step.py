@@ -26,6 +26,7 @@ from numba import njit
 from numpy.typing import NDArray
 from swarm_fusion.fusion import blind_kernel, hear_kernel, must_sense, sense_kernel
 from swarm_pso_apf.explore import explore_kernel
+from swarm_pso_apf.explore_map import FREE_RANGE
 from swarm_pso_apf.geometry import through_quaternion_kernel
 from swarm_pso_apf.localise import track_kernel
 from swarm_pso_apf.motion import step_kernel
@@ -64,7 +65,8 @@ def robots_sense(  # type: ignore[no-untyped-def]
      _n_least, _n_uncovered, _exposure, _seen_step, _gas_best, _params, estimate,
      last_odometry, sdf, wall_frame, localising) = explorer
     if exploring and localising:  # the localiser node's pose
-        estimate[:] = track_kernel(estimate, last_odometry, pose, ranges, sdf, wall_frame)
+        estimate[:] = track_kernel(estimate, last_odometry, pose, ranges, sdf, wall_frame,
+                                   _params[FREE_RANGE])
         last_odometry[:] = pose
         pose = estimate.copy()
         pose[:, 2] = through_quaternion_kernel(np.ascontiguousarray(estimate[:, 2]))

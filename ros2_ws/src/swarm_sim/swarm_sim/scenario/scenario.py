@@ -431,6 +431,7 @@ controller nodes take the localiser's ``localised`` pose instead of ``odom``.
         'controller': {**common, **controller, 'seed': s.seed, 'swarm_size': s.robots.count},
     }
     if uses_localiser(s):
-        out['localiser'] = {**common, 'dt': s.run.dt, 'frame_id': 'map'}
+        out['localiser'] = {**common, 'dt': s.run.dt, 'frame_id': 'map',
+                            'free_range': s.motion.sensor_range if s.motion.free_rays else 0.0}
         out['fusion']['odom_topic'] = out['controller']['odom_topic'] = 'localised'
     return out

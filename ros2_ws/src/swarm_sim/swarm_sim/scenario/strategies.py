@@ -77,10 +77,12 @@ def sight_settings(signals: SignalParams, fusion: FusionParams, dt: float) -> di
     the expected RSSI is two shadowing deviations above the threshold (a burst from there is
     detected 97.7 % of the time), a line of sight where walls attenuate the signal, a view
     every :data:`SIGHT_PERIODS` sampling periods, the evidence such a view's silence gives a
-    cell in sight (-log(1 - P(a burst in a period) x 0.977) a period). A detection whose
-    bound lies within the same range restarts the cells in its sight that the level heard
-    allows: no farther than its bound (the fusion's margin of shadowing above the level), no
-    nearer than the bound less twice that margin. ``dt`` is the run's time step (s)."""
+    cell in sight (-log(1 - P(a burst in a period) x 0.977) a period). A detection is weighed
+    by the tag's law (``sight_spread``: the shadowing's deviate per unit of ln distance, 10 x
+    the path-loss exponent / (the shadowing's std x ln 10), the std at least
+    :data:`MIN_SHADOWING`) about the distance its level says (its bound less the fusion's
+    margin of shadowing: ``sight_near`` is the bound less twice that margin, over the bound).
+    ``dt`` is the run's time step (s)."""
     rf = signals.rf
     sight = rf.range_at(2.0 * rf.shadowing_std)
     burst = -ieee_math.expm1(-rf.intensity * signals.sample_period)
@@ -126,6 +128,7 @@ ABLATIONS: dict[str, dict[str, dict[str, object]]] = {
                                               'nearest_on_gas': False}},
     'robust-fusion-v2-plume-gain': {'motion': {'nearest_on_gas': False}},
     'robust-fusion-v2-restart': {'motion': {'sight_spread': 0.0}},
+    'robust-fusion-v2-seen-rays': {'motion': {'free_rays': False}},
 }
 
 
@@ -138,9 +141,10 @@ DESCRIPTIONS = {
     'random-walk': 'each iteration heads to a random point; APF on',
     'robust-fusion': "the project's: coverage of the known map drawn to the evidence, "
                      'confined by range bounds, on localised odometry',
-    'robust-fusion-v2': 'robust-fusion that also takes the silence of the tag as evidence, '
-                        'chooses goals by gain and sweeps out from the strongest reading of '
-                        'a roadway plume',
+    'robust-fusion-v2': 'robust-fusion that also takes the silence of the tag as evidence '
+                        '(each detection weighed by its law), chooses goals by gain, sweeps '
+                        'out from the strongest reading of a roadway plume, and localises '
+                        'with the rays that return nothing too',
     'robust-fusion-no-bounds': 'robust-fusion without its range bounds',
     'robust-fusion-no-localise': 'robust-fusion on raw odometry',
     'robust-fusion-no-climb': "robust-fusion that never climbs the gas's slope",
@@ -156,6 +160,8 @@ DESCRIPTIONS = {
                                    'by gain throughout',
     'robust-fusion-v2-restart': 'v2 with a near detection restarting the silence of the cells '
                                 'it allows, instead of weighing every detection',
+    'robust-fusion-v2-seen-rays': "v2 whose localiser takes only the rays that returned, as "
+                                  "robust-fusion's does",
 }
 
 
@@ -210,6 +216,7 @@ def strategy_changes(name: str, signals: SignalParams, fusion: FusionParams,
     if name in simple:
         return simple[name]
     v2: dict[str, object] = {**sight_settings(signals, fusion, dt), **plume_settings(signals),
-                             'gain_overhead': GAIN_OVERHEAD} if name == 'robust-fusion-v2' else {}
+                             'gain_overhead': GAIN_OVERHEAD, 'free_rays': True} \
+        if name == 'robust-fusion-v2' else {}
     return [('motion', {'search': 'explore', 'localise': True, **v2}),
             ('fusion', {'broadcast_always': True})]
