@@ -92,27 +92,29 @@ def look_again(covered: NDArray[np.bool_], exposure: NDArray[np.float64], needed
 @njit(cache=True)
 def _visible(lookup: NDArray[np.int64], shape: tuple[int, int], frame: NDArray[np.float64],
              grid: NDArray[np.bool_], plan_frame: NDArray[np.float64], x: float, y: float,
-             radius: float, walls: bool, inner: float, n_cells: int
+             radius: float, walls: bool, inner: float
              ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """The coverage cells (grid ``frame``, ``n_cells`` of them) whose centre is within
-    ``radius`` of (x, y) (and no nearer than ``inner``), each once: (their indices, their
-    centres' distances). With ``walls`` only those in a straight line of sight through the
-    robot's planning ``grid`` (the free cells shrunk by its radius, so that a line that grazes
-    a corner does not count): rays half a coverage cell of arc apart at the range, each through
-    every planning cell it touches (an exact traversal) up to the first blocked one beyond the
-    robot's own half metre; a coverage cell counts where a free planning cell on the ray has
-    its centre in it. Without, the disc (the signal passes rock)."""
-    ks = np.empty(n_cells, dtype=np.int64)
-    ds = np.empty(n_cells)
-    if radius <= 0 or not (math.isfinite(x) and math.isfinite(y)):
-        return ks[:0], ds[:0]
+    """The coverage cells (grid ``frame``) whose centre is within ``radius`` of (x, y) (and no
+    nearer than ``inner``), each once: (their indices, their centres' distances). With
+    ``walls`` only those in a straight line of sight through the robot's planning ``grid``
+    (the free cells shrunk by its radius, so that a line that grazes a corner does not
+    count): rays half a coverage cell of arc apart at the range, each through every planning
+    cell it touches (an exact traversal) up to the first blocked one beyond the robot's own
+    half metre; a coverage cell counts where a free planning cell on the ray has its centre
+    in it. Without, the disc (the signal passes rock). Its work and memory grow with the
+    radius, not with the map."""
+    if radius <= 0 or not (math.isfinite(x) and math.isfinite(y) and math.isfinite(radius)):
+        return np.empty(0, dtype=np.int64), np.empty(0)
     rows, cols = shape
     cell = frame[2]
+    reach = math.ceil(radius / cell) + 1
+    c0 = math.floor((x - frame[0]) / cell)
+    r0 = math.floor((y - frame[1]) / cell)
+    side = 2 * reach + 1  # the window of coverage cells round (x, y) that can be within radius
+    ks = np.empty(side * side, dtype=np.int64)
+    ds = np.empty(side * side)
     n = 0
     if not walls:
-        reach = math.ceil(radius / cell) + 1
-        c0 = math.floor((x - frame[0]) / cell)
-        r0 = math.floor((y - frame[1]) / cell)
         for rr in range(max(r0 - reach, 0), min(r0 + reach + 1, rows)):
             for cc in range(max(c0 - reach, 0), min(c0 + reach + 1, cols)):
                 k = lookup[rr * cols + cc]
@@ -121,7 +123,7 @@ def _visible(lookup: NDArray[np.int64], shape: tuple[int, int], frame: NDArray[n
                     ks[n], ds[n] = k, d
                     n += 1
         return ks[:n], ds[:n]
-    taken = np.zeros(n_cells, dtype=np.bool_)
+    taken = np.zeros(side * side, dtype=np.bool_)
     h, w = grid.shape
     res = plan_frame[2]
     n_rays = max(8, math.ceil(2.0 * math.pi * radius / (0.5 * cell)))
@@ -149,15 +151,15 @@ def _visible(lookup: NDArray[np.int64], shape: tuple[int, int], frame: NDArray[n
                 qy = plan_frame[1] + (pr + 0.5) * res
                 c = math.floor((qx - frame[0]) / cell)
                 r = math.floor((qy - frame[1]) / cell)
-                if 0 <= r < rows and 0 <= c < cols:
+                at = (r - r0 + reach) * side + (c - c0 + reach)
+                if 0 <= r < rows and 0 <= c < cols and abs(r - r0) <= reach and \
+                        abs(c - c0) <= reach and not taken[at]:
                     k = lookup[r * cols + c]
-                    if k >= 0 and not taken[k]:
-                        d = hypot(frame[0] + (c + 0.5) * cell - x,
-                                  frame[1] + (r + 0.5) * cell - y)
-                        if inner <= d <= radius:
-                            taken[k] = True
-                            ks[n], ds[n] = k, d
-                            n += 1
+                    d = hypot(frame[0] + (c + 0.5) * cell - x, frame[1] + (r + 0.5) * cell - y)
+                    if k >= 0 and inner <= d <= radius:
+                        taken[at] = True
+                        ks[n], ds[n] = k, d
+                        n += 1
             if tx < ty:
                 t, tx, pc = tx, tx + tdx, pc + sx
             else:
@@ -175,7 +177,7 @@ def _sight(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
     (x, y) (:func:`_visible`) within ``radius`` and no nearer than ``inner``, the place of a
     reading of step ``view``."""
     ks, _ = _visible(lookup, shape, frame, grid, plan_frame, x, y, radius,
-                     params[SIGHT_WALLS] != 0.0, inner, len(exposure))
+                     params[SIGHT_WALLS] != 0.0, inner)
     for k in ks:
         _credit(covered, ruled_out, counts, exposure, seen_step, k, view, evidence,
                 params[SIGHT_NEEDED], restart)
@@ -204,7 +206,7 @@ def _weigh(covered: NDArray[np.bool_], ruled_out: NDArray[np.int64], counts: NDA
     outer = bound + params[SLACK]
     reach = min(outer, params[SIGHT_RANGE])
     ks, ds = _visible(lookup, shape, frame, grid, plan_frame, x, y, reach,
-                      params[SIGHT_WALLS] != 0.0, 0.0, len(exposure))
+                      params[SIGHT_WALLS] != 0.0, 0.0)
     gain = np.empty(len(ks))
     least = math.inf
     if outer > reach:  # the cells beyond the range: their best distance, no evidence
