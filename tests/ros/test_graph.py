@@ -123,9 +123,13 @@ def test_a_robot_leaves_when_the_world_goes_away(tmp_path: Path) -> None:
                              env=dict(os.environ))
     try:
         wait_for_step(10)
+        # The robot must have seen the world before it goes (on a loaded machine its nodes
+        # can take longer to come up than the world's first second of realtime steps).
+        seen = _read_until(robot, 'the world is at step', 120.0)
         world.send_signal(signal.SIGINT)  # long before the run's end (realtime: 300 s of it)
         world.communicate(timeout=60)
         out, err = robot.communicate(timeout=60)
+        out = seen + out
     finally:
         for p in (world, robot):
             if p.poll() is None:
@@ -133,6 +137,31 @@ def test_a_robot_leaves_when_the_world_goes_away(tmp_path: Path) -> None:
     assert world.returncode == 130
     assert robot.returncode == 0, err
     assert 'robot_0 done at step' in out and '(the world is gone)' in out
+
+
+def _read_until(p: subprocess.Popen[str], text: str, timeout: float) -> str:
+    """What process ``p`` writes to its stdout up to and with the first line that holds
+    ``text`` (read from the pipe itself, so that ``communicate`` gets the rest)."""
+    import selectors
+    import time
+
+    assert p.stdout is not None
+    fd = p.stdout.fileno()
+    got = b''
+    with selectors.DefaultSelector() as sel:
+        sel.register(fd, selectors.EVENT_READ)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if not sel.select(timeout=0.5):
+                continue
+            chunk = os.read(fd, 4096)
+            if not chunk:
+                break
+            got += chunk
+            if text.encode() in got:
+                return got.decode()
+    msg = f'no {text!r} from {p.args} within {timeout} s: {got.decode()!r}'
+    raise AssertionError(msg)
 
 
 def test_a_world_without_robots_names_who_is_missing(tmp_path: Path) -> None:
