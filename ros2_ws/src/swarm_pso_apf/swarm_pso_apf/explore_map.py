@@ -355,7 +355,7 @@ def explore_settings(p: MotionParams) -> NDArray[np.float64]:
                      p.sight_needed, p.sight_every, p.sight_detected, p.sight_near,
                      p.gain_overhead, p.gain_horizon,
                      float(p.evidence_source == 'gas'), float(p.nearest_on_gas),
-                     p.sight_spread, p.sensor_range if p.free_rays else 0.0])
+                     p.sight_spread, p.free_range])
 
 COVER_RADIUS, SLACK, GOAL_STEPS, STUCK, USE_BOUNDS, CLIMB_AREA, REACH, CLIMB_STEPS, \
     SINK_RADIUS, CLIMB_STEP, EVIDENCE, GOAL_DISTANCE, LOOKAHEAD, SIGHT_RANGE, \

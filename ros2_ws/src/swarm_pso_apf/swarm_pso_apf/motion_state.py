@@ -144,6 +144,12 @@ class MotionParams:
     free_rays: bool = False
     plugin: str = ''
 
+    @property
+    def free_range(self) -> float:
+        """How far a ray that returned nothing says no wall lies (m; 0: it says nothing): the
+        localiser's ``free_range`` (:mod:`swarm_pso_apf.localise`)."""
+        return self.sensor_range if self.free_rays else 0.0
+
     def __post_init__(self) -> None:
         for name in ('dt', 'sensor_range', 'follow_distance', 'spiral_spacing',
                      'escape_detour', 'brake_time', 'explore_cell', 'cover_radius', 'lookahead',

@@ -432,6 +432,6 @@ controller nodes take the localiser's ``localised`` pose instead of ``odom``.
     }
     if uses_localiser(s):
         out['localiser'] = {**common, 'dt': s.run.dt, 'frame_id': 'map',
-                            'free_range': s.motion.sensor_range if s.motion.free_rays else 0.0}
+                            'free_range': s.motion.free_range}
         out['fusion']['odom_topic'] = out['controller']['odom_topic'] = 'localised'
     return out
