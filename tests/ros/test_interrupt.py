@@ -35,3 +35,23 @@ def test_ctrl_c_during_the_start_leaves_a_whole_run_folder(tmp_path: Path, proce
         if line.startswith('bag:'):
             assert Path(line.split()[1]).exists(), line
     assert not our_processes(str(run_dir))
+
+
+def test_ctrl_c_before_the_launcher_holds_it_still_leaves_a_run_folder(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The scenario is loaded and the launcher has not yet held the signals to make the run
+    folder (its imports, on a busy machine, for a second or more): a Ctrl-C there comes out of
+    the launcher as a KeyboardInterrupt, and the command still leaves a whole folder."""
+    from swarm_sim import cli
+    from swarm_sim.ros import launcher
+
+    def interrupted(*args: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(launcher, 'run', interrupted)
+    run_dir = tmp_path / 'run'
+    assert cli.main(['run', 'fig10_mine', '--record', str(run_dir), '--no-plot']) == 130
+    assert bag_opens(run_dir / 'bag'), sorted(p.name for p in tmp_path.iterdir())
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    assert summary['interrupted'] is True and summary['steps'] == 0
+    assert summary['scenario'] == 'fig10_mine' and summary['robots'] == 5

@@ -122,7 +122,10 @@ def test_a_rogue_changes_nothing_when_beacons_are_signed(tmp_path: Path, how: st
         if rogue.poll() is None:
             rogue.kill()
     assert attacked.returncode == 0, attacked.stderr
-    assert sent['flood_s'] >= 9.9 and sent['flood'] > 10_000, sent
+    genuine = _genuine(tmp_path / 'clean' / 'bag', key)
+    # A flood: 10 s of it, more beacons than the whole run's own (how many more depends on
+    # how fast this machine publishes while the run takes the other core).
+    assert sent['flood_s'] >= 9.9 and sent['flood'] > len(genuine), (sent, len(genuine))
     # It spoofs and replays on every step it sees, during its flood window too (step 30 on,
     # 10 s of wall time, which can be all the rest of a 1,000-step run since the graph got
     # faster): on every step before the flood at least.
@@ -140,8 +143,7 @@ def test_a_rogue_changes_nothing_when_beacons_are_signed(tmp_path: Path, how: st
         assert radio.get('replayed', 0) > 0, (radio, sent)
     # The recorder lost none of the run's own beacons: every genuine one of the clean run is
     # in the attacked run's bag too (besides what the rogue sent).
-    assert _genuine(tmp_path / 'attacked' / 'bag', key) == \
-        _genuine(tmp_path / 'clean' / 'bag', key)
+    assert _genuine(tmp_path / 'attacked' / 'bag', key) == genuine
     # (e) no process grew past 1.5 times its clean peak
     walls = [json.loads((tmp_path / r / 'summary.json').read_text())['wall_time_s']
              for r in ('clean', 'attacked')]

@@ -89,6 +89,7 @@ def _options(args: argparse.Namespace, part: str) -> Any:
 
 
 def _launch(args: argparse.Namespace, part: str) -> int:
+    s = None
     try:
         if getattr(args, 'interrupted_early', False):
             raise KeyboardInterrupt
@@ -97,17 +98,22 @@ def _launch(args: argparse.Namespace, part: str) -> int:
 
         opts = _options(args, part)  # every value is checked before anything starts
         s = scenario_of(args)
+        # A Ctrl-C that comes out of the launcher came before it held the signals to make the
+        # run folder (the launcher takes every later one itself): no folder was made yet.
+        summary = run_engine(s, opts) if opts.engine else run(s, opts)
     except KeyboardInterrupt:  # still setting up: the run folder says so
         if part == 'robot' or getattr(args, 'engine', False):
             raise
         from swarm_sim.ros.run_end import interrupted_run
         from swarm_sim.ros.run_folder import default_run_dir
 
-        name = Path(args.scenario).stem
-        robots = args.robots if isinstance(getattr(args, 'robots', None), int) else 0
+        if s is not None:
+            name, robots = s.name, s.robots.count
+        else:
+            name = Path(args.scenario).stem
+            robots = args.robots if isinstance(getattr(args, 'robots', None), int) else 0
         print_summary(interrupted_run(args.record or default_run_dir(name), name, robots))
         return 130
-    summary = run_engine(s, opts) if opts.engine else run(s, opts)
     if part == 'robot':
         state = ('interrupted' if summary['interrupted'] else 'marked lost' if summary['lost']
                  else 'found' if summary['found'] else 'the world is gone'
