@@ -3,6 +3,10 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 from swarm_pso_apf import compiled
 from swarm_pso_apf.motion import warm_up as controller_warm_up
@@ -17,10 +21,35 @@ from swarm_sim.world.timing import Phases
 __all__ = ['warm_up']
 
 
+def _nodes_part() -> None:
+    """What the nodes' paths compile besides the engine's one call a step: the controller's
+    kernels and the world's step part by part."""
+    controller_warm_up()
+    simulate(load_scenario('fig10_mine').with_overrides(max_steps=12),
+             phases=Phases(enabled=True))
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel once, serial and parallel twins alike:
-    ``scripts/setup`` calls this after a build, so that no run pays the compile."""
+    ``scripts/setup`` calls this after a build, so that no run pays the compile.
+
+    numba compiles on one core; with two or more, a second process compiles the nodes' paths
+    (:func:`_nodes_part`) while this one compiles the engine's, each writing what it compiled
+    to the cache (on 2 cores 157 s in all, against 229 s in one process). Then every path is
+    run here, loading from the cache what either compiled and compiling what is left (also
+    whatever one process's cache entry lost to the other's, when both wrote one at once)."""
+    helper = None
+    if (os.cpu_count() or 1) >= 2:
+        helper = subprocess.Popen([sys.executable, '-c', 'from swarm_sim.batch.warmup import '
+                                   '_nodes_part; _nodes_part()'])
     scenario = load_scenario('fig10_mine').with_overrides(max_steps=12)
+    if helper is not None:
+        try:
+            simulate(scenario)
+        finally:
+            if helper.wait() != 0:
+                msg = f"compiling the nodes' kernels failed (exit code {helper.returncode})"
+                raise RuntimeError(msg)
     other = scenario.with_overrides(seed=scenario.seed + 1)
     least = compiled.PARALLEL_MIN
     try:
