@@ -139,6 +139,27 @@ def test_a_robot_leaves_when_the_world_goes_away(tmp_path: Path) -> None:
     assert 'robot_0 done at step' in out and '(the world is gone)' in out
 
 
+def test_a_robot_with_a_world_timeout_gives_up_when_no_world_comes(tmp_path: Path) -> None:
+    """No world in the test's domain: after --world-timeout the robot says so in one line and
+    exits 1 (without it, it waits: a robot may be started before its world); a timeout that
+    is not positive is bad input."""
+    robot = subprocess.run(['swarm', 'robot', 'open_field', '--robots', '1', '--id', '0',
+                            '--world-timeout', '2'], capture_output=True, text=True,
+                           env=dict(os.environ), timeout=120)
+    assert robot.returncode == 1, robot.stderr
+    lines = [line for line in robot.stderr.splitlines() if not line.startswith('[')]
+    assert lines == [f'swarm robot: robot_0: no world appeared in ROS_DOMAIN_ID='
+                     f'{os.environ["ROS_DOMAIN_ID"]} within 2 s (is it running, in this '
+                     'domain, and reachable?)'], robot.stderr
+    assert 'waiting for the world' in robot.stdout
+    bad = subprocess.run(['swarm', 'robot', 'open_field', '--id', '0', '--world-timeout', '0'],
+                         capture_output=True, text=True, env=dict(os.environ), timeout=60)
+    assert bad.returncode == 2 and 'Traceback' not in bad.stderr, bad.stderr
+    assert bad.stderr.strip().splitlines() == \
+        ['swarm: error: world_timeout must be positive, got 0.0'], bad.stderr
+    assert not our_processes('--world-timeout')
+
+
 def _read_until(p: subprocess.Popen[str], text: str, timeout: float) -> str:
     """What process ``p`` writes to its stdout up to and with the first line that holds
     ``text`` (read from the pipe itself, so that ``communicate`` gets the rest)."""

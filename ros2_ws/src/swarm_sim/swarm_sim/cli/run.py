@@ -4,6 +4,7 @@ batch engine, ``swarm run --engine``), whole, or split over processes and machin
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -72,6 +73,9 @@ def _robot_arguments(p: argparse.ArgumentParser) -> None:
     _common(p)
     p.add_argument('--id', type=int, required=True, dest='robot_id', metavar='N',
                    help='which robot (0 .. robots - 1)')
+    p.add_argument('--world-timeout', type=float, metavar='S',
+                   help='give up (exit code 1) when no world has appeared in the domain within '
+                   'S seconds (default: wait for it as long as it takes)')
 
 
 def _options(args: argparse.Namespace, part: str) -> Any:
@@ -79,7 +83,7 @@ def _options(args: argparse.Namespace, part: str) -> Any:
 
     if part == 'robot':
         return RunOptions(mode=args.mode, part='robot', robot_id=args.robot_id, key=args.key,
-                          cmd_vel_stamped=args.cmd_vel_stamped)
+                          cmd_vel_stamped=args.cmd_vel_stamped, world_timeout=args.world_timeout)
     return RunOptions(mode=args.mode, processes=getattr(args, 'processes', False),
                       engine=getattr(args, 'engine', False), record=args.record,
                       faults=faults_of(args), lost_timeout=args.lost_timeout,
@@ -115,6 +119,11 @@ def _launch(args: argparse.Namespace, part: str) -> int:
         print_summary(interrupted_run(args.record or default_run_dir(name), name, robots))
         return 130
     if part == 'robot':
+        if summary['no_world']:
+            print(f"swarm robot: robot_{summary['robot']}: no world appeared in "
+                  f"ROS_DOMAIN_ID={summary['domain_id']} within {opts.world_timeout:g} s "
+                  '(is it running, in this domain, and reachable?)', file=sys.stderr)
+            return 1
         state = ('interrupted' if summary['interrupted'] else 'marked lost' if summary['lost']
                  else 'found' if summary['found'] else 'the world is gone'
                  if summary['world_gone'] else 'step limit reached')

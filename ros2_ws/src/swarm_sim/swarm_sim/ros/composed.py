@@ -195,7 +195,9 @@ def run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
                signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     over: Future = Future()
     result: dict[str, Any] = {'robot': i, 'steps': 0, 'found': False, 'lost': False,
-                              'interrupted': False, 'world_gone': False, 'heard': False}
+                              'interrupted': False, 'world_gone': False, 'heard': False,
+                              'no_world': False,
+                              'domain_id': int(os.environ.get('ROS_DOMAIN_ID', '0'))}
 
     def on_status(msg: Any) -> None:
         # The world says when the run is over: its step limit, not this process's, counts.
@@ -229,6 +231,7 @@ def run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
             print(f'swarm robot: robot_{i} of {s.name}, ROS_DOMAIN_ID='
                   f'{os.environ.get("ROS_DOMAIN_ID", "0")}, waiting for the world', flush=True)
         world_seen = False
+        deadline = None if opts.world_timeout is None else time.monotonic() + opts.world_timeout
         while not over.done():
             executor.spin_until_future_complete(over, timeout_sec=0.5)
             # The world is gone (stopped, or its host unreachable) once its status publisher
@@ -238,6 +241,9 @@ def run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
             world_seen = world_seen or present or result['heard']
             if world_seen and not present:
                 result['world_gone'] = True
+                break
+            if not world_seen and deadline is not None and time.monotonic() > deadline:
+                result['no_world'] = True  # none came (--world-timeout)
                 break
             if _failure(nodes) is not None:  # its plug-in strategy failed: the robot stops
                 break

@@ -40,6 +40,7 @@ class RunOptions:
     foxglove_host: str = '127.0.0.1'
     key: Path | None = None  # the fleet's key file: signed beacons (swarm keygen)
     cmd_vel_stamped: bool = False  # the controllers publish TwistStamped (nav2, ros2_control)
+    world_timeout: float | None = None  # swarm robot: how long to wait for a world (s; None: ever)
 
     def __post_init__(self) -> None:
         if self.mode not in ('lockstep', 'realtime'):
@@ -51,9 +52,10 @@ class RunOptions:
         if self.engine and (self.processes or self.mode != 'lockstep' or self.part != 'all'):
             msg = '--engine runs the lockstep run headless: not with --processes or realtime'
             raise SimError(msg)
-        for name in ('lost_timeout', 'start_timeout'):
-            if not getattr(self, name) > 0:
-                msg = f'{name} must be positive, got {getattr(self, name)}'
+        for name in ('lost_timeout', 'start_timeout', 'world_timeout'):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                msg = f'{name} must be positive, got {value}'
                 raise SimError(msg)
 
 
