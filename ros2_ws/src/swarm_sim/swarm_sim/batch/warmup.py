@@ -47,9 +47,10 @@ def warm_up() -> None:
         try:
             simulate(scenario)
         finally:
-            if helper.wait() != 0:
-                msg = f"compiling the nodes' kernels failed (exit code {helper.returncode})"
-                raise RuntimeError(msg)
+            helper.wait()  # no process left behind, whatever happened here
+        if helper.returncode != 0:
+            msg = f"compiling the nodes' kernels failed (exit code {helper.returncode})"
+            raise RuntimeError(msg)
     other = scenario.with_overrides(seed=scenario.seed + 1)
     least = compiled.PARALLEL_MIN
     try:

@@ -191,13 +191,14 @@ def run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     params = node_parameters(s, opts, Path('.'))
     ns = robot_ns(i).lstrip('/')
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')),
+    domain = int(os.environ.get('ROS_DOMAIN_ID', '0'))
+    rclpy.init(context=context, domain_id=domain,
                signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     over: Future = Future()
     result: dict[str, Any] = {'robot': i, 'steps': 0, 'found': False, 'lost': False,
                               'interrupted': False, 'world_gone': False, 'heard': False,
                               'no_world': False,
-                              'domain_id': int(os.environ.get('ROS_DOMAIN_ID', '0'))}
+                              'domain_id': domain}
 
     def on_status(msg: Any) -> None:
         # The world says when the run is over: its step limit, not this process's, counts.
@@ -228,8 +229,8 @@ def run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
         nodes[0].create_subscription(SearchStatus, '/swarm/status', on_status, STEP)
         executor = executor_of(nodes, context)
         if not opts.quiet:
-            print(f'swarm robot: robot_{i} of {s.name}, ROS_DOMAIN_ID='
-                  f'{os.environ.get("ROS_DOMAIN_ID", "0")}, waiting for the world', flush=True)
+            print(f'swarm robot: robot_{i} of {s.name}, ROS_DOMAIN_ID={domain}, waiting for '
+                  'the world', flush=True)
         world_seen = False
         deadline = None if opts.world_timeout is None else time.monotonic() + opts.world_timeout
         while not over.done():
