@@ -51,6 +51,12 @@ class Stream(IntEnum):
     CHANNEL_LOSS = 10
     START_POSE = 11
     SENSOR_DROPOUT = 12
+    FILAMENT_RELEASE = 13
+    FILAMENT_TURBULENCE = 14
+    RF_FADING = 15
+    CALL_BOUT = 16
+    WIND_NOISE = 17
+    MISMATCH = 18
 
 
 # The hash as one compiled loop (numba, integer arithmetic only: the numbers are exactly those of

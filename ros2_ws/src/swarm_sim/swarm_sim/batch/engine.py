@@ -49,7 +49,7 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
         exploring, explorer):
     """One lockstep step of the whole swarm in one compiled call: the world's rays, readings
     (on a ``sampling`` step: the sampling period ``period_key``, ``roadway`` the roadway
-    models' inputs) and delivery, the robots' step (:mod:`swarm_sim.batch.robot_step`: sense,
+    models' and the mine models' inputs) and delivery, the robots' step (:mod:`swarm_sim.batch.robot_step`: sense,
     hear, move), the beacons sent, and the world's motion, in the graph's order.
 
     ``world`` is the world's ``kernel_constants`` and ``air`` its beacons in flight (sender,
@@ -70,12 +70,12 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
         heard = world_deliver(grid, radio, truth, alive, air_sender, air_origin, runs,
                               seed_keys, robot_keys, step)
     if sampling:
-        road_points, road_values = roadway
+        gas_road, road, mine = roadway
         readings, arrived = world_readings(grid, signals, truth, seed_keys, robot_keys,
-                                           period_key, step, road_points, road_values)
+                                           period_key, step, gas_road, road, mine)
         fresh = alive & arrived
     else:
-        readings, fresh = np.zeros((len(truth), 3)), np.zeros(len(truth), dtype=np.bool_)
+        readings, fresh = np.zeros((len(truth), 5)), np.zeros(len(truth), dtype=np.bool_)
     pose, ranges, sensed, broadcast = robots_sense(odometry, ranges, readings, fresh, alive,
                                                    lapse, memory, sensing, exploring, explorer)
     senders, sent = robots_hear(heard, sensed, broadcast, air_sender, payload, ids, memory)
@@ -119,7 +119,7 @@ class _Robots:
         self.control = step_settings(s.pso, s.motion)
         self.lapse = False  # the last step sensed: this step's bound and gas reading lapse
         n = world.n
-        self.no_reading, self.no_fresh = np.zeros((n, 3)), np.zeros(n, dtype=bool)
+        self.no_reading, self.no_fresh = np.zeros((n, 5)), np.zeros(n, dtype=bool)
 
     def step_whole(self) -> None:
         """One step of the world and every robot in one compiled call (a plug-in strategy's

@@ -45,7 +45,7 @@ ODOM_FIELDS = (*STAMP_FIELDS,
 #: status (one template for each set of robots lost).
 NO_BEACONS_FIELDS = (*STAMP_FIELDS, ('step', 'I'))
 SIGNALS_FIELDS = (*STAMP_FIELDS, ('gas_concentration', 'd'), ('rf_rssi', 'd'),
-                  ('sound_energy', 'd'))
+                  ('sound_energy', 'd'), ('wind.x', 'd'), ('wind.y', 'd'))
 CLOCK_FIELDS = (('clock.sec', 'i'), ('clock.nanosec', 'I'))
 STATUS_FIELDS = (*STAMP_FIELDS, ('step', 'I'), ('sim_time', 'd'), ('found', '?'),
                  ('finder_id', 'i'), ('collisions', 'I'), ('wall_contacts', 'I'),

@@ -387,7 +387,7 @@ class WorldNode(Node):
                 self.pubs[i]['neighbours'].publish(arr)
             if obs.readings is not None:
                 # A dropped-out sensor still reports the period, with NaN: no reading.
-                r = obs.readings[i].tolist() if obs.reading_ok[i] else [math.nan] * 3
+                r = obs.readings[i].tolist() if obs.reading_ok[i] else [math.nan] * 5
                 self.pubs[i]['signals'].publish(m.signals.fill(sec, nanosec, *r))
             self.pubs[i]['scan'].publish(m.scan.fill(sec, nanosec, ranges[i]))
             # odom last: a robot's nodes treat it as the step's trigger.

@@ -23,7 +23,7 @@ class StepInputs(NamedTuple):
     flight: tuple[Any, ...]  # the beacons in flight: (sender, origin, payload)
     sampling: bool  # a sampling step: signal readings are taken
     period_key: NDArray[np.uint64]  # the sampling period's key
-    roadway: tuple[NDArray[np.float64], NDArray[np.float64]]  # the roadway models' inputs
+    roadway: tuple[Any, ...]  # the signal models' inputs (World.signal_inputs)
     ids: NDArray[np.int64]  # (N,) the robots' ids within their runs
     robot_keys: NDArray[np.uint64]  # (N,) the ids as the draws' keys
     seed_keys: NDArray[np.uint64]  # the run's seed, or each robot's run's

@@ -39,7 +39,8 @@ from swarm_sim.world.oracle import oracle_distances, oracle_steps
 from swarm_sim.world.outcome import Faults, Observation, RunResult
 from swarm_sim.world.radio_kernels import beacon_origins
 from swarm_sim.world.robots import TOLERANCE, Contacts
-from swarm_sim.world.signals import roadway_inputs, signal_constants, world_readings
+from swarm_sim.world.mine_signals import MineSignals
+from swarm_sim.world.signals import NO_MINE, roadway_inputs, signal_constants, world_readings
 from swarm_sim.world.timing import Phases
 
 __all__ = ['World']
@@ -76,7 +77,7 @@ _NO_ORIGINS = np.zeros((0, 2))
 #: No beacon in flight, and no roadway inputs, as a compiled step takes them.
 _NO_FLIGHT = (np.zeros(0, dtype=np.int64), np.zeros((0, 2)),
               (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0)))
-_NO_ROADWAY = (np.zeros(0), np.zeros(0))
+_NO_ROADWAY = (np.zeros(0), np.zeros(0), NO_MINE)
 
 def _nothing_in_flight() -> _InFlight:
     return _InFlight(np.zeros(0, dtype=np.int64), np.zeros((0, 2)))
@@ -178,6 +179,13 @@ class World:
         # call (slow).
         self._constants = tuple(self.kernel_constants)
         self._period_array = np.zeros(1, dtype=np.uint64)
+        #: The mine models' state (filaments, sensors, shadowing, bouts, anemometers), or None
+        #: when the scenario's signals are the paper's and the steady roadway ones.
+        self.mine = MineSignals(
+            s.signals, None if s.fields is None else s.fields.air, s.grid,
+            np.asarray(self.seeds, dtype=np.int64).view(np.uint64), self.run_of,
+            self.robot_keys, self.seed_keys, self.samples_every, s.run.max_steps) \
+            if s.signals.as_a_mine else None
         self._check_found()
         self._apply_kills()
 
@@ -277,7 +285,7 @@ class World:
         flight = _NO_FLIGHT if len(air.sender) == 0 else (air.sender, air.origin, air.payload)
         out = compute(StepInputs(
             self._constants, self.truth, self.odometry, self.distance, self.alive, self.runs,
-            flight, sampling, self.period_key(k), self.roadway_inputs() if sampling
+            flight, sampling, self.period_key(k), self.signal_inputs() if sampling
             else _NO_ROADWAY, self.ids, self.robot_keys, self.seed_keys, np.uint64(k),
             self._step_key(k)))
         self._count_delivered(out.heard)
@@ -408,17 +416,24 @@ class World:
     def _sample(self, k: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         c = self.kernel_constants
         with self.phases('signals'):
-            gas_road, road = self.roadway_inputs()
+            gas_road, road, mine = self.signal_inputs()
             return world_readings(  # type: ignore[no-any-return]
                 c.grid, c.signals, self.truth, self.seed_keys, self.robot_keys,
-                self.period_key(k), np.uint64(k), gas_road, road)
+                self.period_key(k), np.uint64(k), gas_road, road, mine)
 
-    def roadway_inputs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """What the roadway signal models take from the scenario's solved fields at the robots'
-        true positions (:func:`swarm_sim.world.signals.roadway_inputs`; (0,) each for the
-        other models)."""
+    def signal_inputs(self) -> tuple[NDArray[np.float64], NDArray[np.float64], Any]:
+        """What the signal models take at the robots' true positions at this (sampling) step:
+        from the scenario's solved fields the roadway gas and the roadway distances
+        (:func:`swarm_sim.world.signals.roadway_inputs`; (0,) each for the other models) and,
+        with a mine's models on, the gas as the sensors give it and their other inputs
+        (:meth:`MineSignals.inputs`, the models one period on: once per sampling step)."""
         s = self.scenario
-        return roadway_inputs(np.ascontiguousarray(self.truth[:, :2]), s.signals, s.fields)
+        gas_road, road = roadway_inputs(np.ascontiguousarray(self.truth[:, :2]), s.signals,
+                                        s.fields)
+        if self.mine is None:
+            return gas_road, road, NO_MINE
+        gas, mine = self.mine.inputs(self.step, self.truth, gas_road)
+        return gas, road, mine
 
     def period_key(self, k: int) -> NDArray[np.uint64]:
         """The sampling period of step ``k`` as the signal kernels' keys take it (one array,

@@ -12,6 +12,7 @@ from numba import njit
 from numpy.typing import NDArray
 from swarm_fusion.ieee_math import hypot
 
+from swarm_sim.world.air import AirStates
 from swarm_sim.world.maps import OccupancyMap
 
 __all__ = ['SignalFields']
@@ -29,6 +30,8 @@ class SignalFields:
         cells: free cells solved for.
         solve_s: wall time of the solve (s); 0 when read from the disk cache.
         cached: where this process had the fields from: 'solved' or 'disk'.
+        air: the ventilation's states as the filaments and the anemometer take them
+            (:mod:`swarm_sim.world.air`), or None where neither needs them.
     """
 
     grid: OccupancyMap
@@ -40,6 +43,7 @@ class SignalFields:
     cells: int
     solve_s: float
     cached: str
+    air: AirStates | None = None
 
     def gas_at(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
         """Concentration at points (N, 2): bilinear between the centres of the free cells

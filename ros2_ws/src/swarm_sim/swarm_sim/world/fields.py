@@ -21,7 +21,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from swarm_sim.world.air import AirStates, air_states
 from swarm_sim.world.cell_fields import SignalFields
+from swarm_sim.errors import SimError
 from swarm_sim.world.maps import OccupancyMap
 from swarm_sim.world.roadway import Flow, gas_transport, roadway_distance, ventilation
 from swarm_sim.world.signals import (
@@ -47,9 +49,9 @@ def cache_dir() -> Path:
 
 
 #: Part of every cache key: raised whenever the solution's bits change (2: the band solver of
-#: :mod:`swarm_sim.world.linear_solve` in place of scipy's SuperLU), so that no solution of an
-#: older solver is read back.
-SOLVER_VERSION = 2
+#: :mod:`swarm_sim.world.linear_solve` in place of scipy's SuperLU; 3: the ventilation's states
+#: for the filaments and the anemometer), so that no solution of an older solver is read back.
+SOLVER_VERSION = 3
 
 
 def _key(grid: OccupancyMap, p: SignalParams) -> str:
@@ -58,16 +60,22 @@ def _key(grid: OccupancyMap, p: SignalParams) -> str:
     h.update(json.dumps({
         'shape': grid.shape, 'resolution': grid.resolution, 'origin': list(grid.origin),
         'target': list(p.target), 'gas': [p.gas.model, p.gas.release_rate, p.gas.diffusivity],
-        'call': p.call.model,
+        'call': p.call.model, 'air': _needs_air(p),
         'ventilation': None if p.ventilation is None else asdict(p.ventilation),
         'version': SOLVER_VERSION,
     }, sort_keys=True, default=list).encode())
     return h.hexdigest()[:24]
 
 
+def _needs_air(p: SignalParams) -> bool:
+    """Whether the signals need the ventilation's states (the filaments, or an anemometer in a
+    ventilated mine)."""
+    return p.ventilation is not None and (p.gas.model == 'filaments' or p.anemometer.enabled)
+
+
 def signal_fields(grid: OccupancyMap, p: SignalParams) -> SignalFields | None:
     """The roadway fields of a scenario (its grid and signals), or None if it needs none."""
-    if p.gas.model != 'roadway' and p.call.model != 'roadway':
+    if p.gas.model != 'roadway' and p.call.model != 'roadway' and not _needs_air(p):
         return None
     key = _key(grid, p)
     if key in _MEMORY:  # as this process first had it (solved, or from the disk)
@@ -93,15 +101,43 @@ def _solve(grid: OccupancyMap, p: SignalParams) -> SignalFields:
         gas = gas_transport(grid, flow, p.target, p.gas.release_rate, p.gas.diffusivity)
         flow_x, flow_y = flow.cell_velocity()
         rate = flow.flow_rate
+    air = None
+    if _needs_air(p):
+        assert p.ventilation is not None
+        if flow is None:  # the filaments' or the anemometer's air, at the cell centres
+            v = p.ventilation
+            flow = ventilation(grid, v.intakes, v.returns, v.air_speed, v.height)
+            flow_x, flow_y = flow.cell_velocity()
+            rate = flow.flow_rate
+        _source_in_the_air(grid, flow, p)
+        air = air_states(grid, p.ventilation, flow)
     distance = roadway_distance(grid, p.target) if p.call.model == 'roadway' else None
     cells = int((~grid.occupied).sum())
     return SignalFields(grid, gas, distance, flow_x, flow_y, rate, cells,
-                        time.perf_counter() - t0, 'solved')
+                        time.perf_counter() - t0, 'solved', air)
+
+
+def _source_in_the_air(grid: OccupancyMap, flow: Flow, p: SignalParams) -> None:
+    """The filaments' source must be in a ventilated cell that is no intake (as the roadway
+    gas's: :func:`gas_transport` says the same)."""
+    if p.gas.model != 'filaments':
+        return
+    row, col = grid.cell_of(np.asarray(p.target, dtype=np.float64))
+    if not (0 <= row < grid.shape[0] and 0 <= col < grid.shape[1]) \
+            or not flow.ventilated[row, col] or flow.intake[row, col]:
+        msg = (f'target.position: {list(p.target)} is in a cell no air reaches, or an intake '
+               '(the filaments need a ventilated roadway between an intake and a return)')
+        raise SimError(msg)
+
+
+_AIR = ('times', 'east', 'north', 'kind')
 
 
 def _write(path: Path, f: SignalFields) -> None:
     arrays = {k: getattr(f, k) for k in ('gas', 'distance', 'flow_x', 'flow_y')
               if getattr(f, k) is not None}
+    if f.air is not None:
+        arrays.update({f'air_{k}': getattr(f.air, k) for k in _AIR})
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f'.{os.getpid()}.tmp.npz')
@@ -117,12 +153,15 @@ def _read(path: Path, grid: OccupancyMap) -> SignalFields | None:
             arrays = {k: (np.array(z[k]) if k in z else None)
                       for k in ('gas', 'distance', 'flow_x', 'flow_y')}
             rate, cells = float(z['flow_rate']), int(z['cells'])
+            air = AirStates(*(np.array(z[f'air_{k}']) for k in _AIR)) \
+                if 'air_kind' in z else None
     except (OSError, ValueError, KeyError):
         return None
-    if any(a is not None and a.shape != grid.shape for a in arrays.values()):
+    if any(a is not None and a.shape != grid.shape for a in arrays.values()) or (
+            air is not None and air.kind.shape[1:] != grid.shape):
         return None
     return SignalFields(grid, arrays['gas'], arrays['distance'], arrays['flow_x'],
-                        arrays['flow_y'], rate, cells, 0.0, 'disk')
+                        arrays['flow_y'], rate, cells, 0.0, 'disk', air)
 
 
 def expected_fields(grid: OccupancyMap, p: SignalParams, fields: SignalFields | None

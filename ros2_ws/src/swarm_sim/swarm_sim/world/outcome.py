@@ -70,7 +70,8 @@ class Observation:
     step: int
     odometry: NDArray[np.float64]  # (N, 3) each robot's own pose estimate
     ranges: NDArray[np.float64]  # (N, 16) proximity readings (m), +inf for no return
-    readings: NDArray[np.float64] | None  # (N, 3) gas, RSSI, sound; None off sampling steps
+    readings: NDArray[np.float64] | None  # (N, 5) gas, RSSI, sound, wind x, y (signals.
+    #                                       READING_COLUMNS); None off sampling steps
     reading_ok: NDArray[np.bool_]  # (N,) the robot's reading arrived (sensor dropout)
     heard: NDArray[np.intp]
     sender: NDArray[np.int64]

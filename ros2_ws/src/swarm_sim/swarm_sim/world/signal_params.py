@@ -12,8 +12,19 @@ from dataclasses import dataclass, field, replace
 from swarm_fusion import ieee_math
 
 from swarm_sim.errors import SimError
+from swarm_sim.world.mine_params import (
+    AirChange,
+    AnemometerParams,
+    FilamentParams,
+    GasSensorParams,
+)
 
 __all__ = ['CallParams', 'GasParams', 'RfParams', 'SignalParams', 'VentilationParams']
+
+#: The gas models: the paper's plume (Eq. 12), the steady roadway field, the filaments.
+GAS_MODELS = ('plume', 'roadway', 'filaments')
+#: The RF tag's fast fading per burst: none (the paper's), or Rician.
+FADINGS = ('none', 'rician')
 
 
 def _positive(where: str, **values: float) -> None:
@@ -32,11 +43,13 @@ class GasParams:
     The defaults put the 0.0016 kg/m^3 threshold at 200 m downwind on the centre line (3.1.4)
     and make the six measuring points of section 5.2 fall one in each of Areas 1-6.
     Roadway: the steady advection-diffusion of ``release_rate`` in the ventilation's flow, with
-    the turbulent ``diffusivity`` (m^2/s). ``model`` defaults to ``roadway`` when the scenario
-    declares a ventilation, else ``plume``.
+    the turbulent ``diffusivity`` (m^2/s). Filaments: the same release carried by the same flow
+    as filaments (``filaments``, :class:`FilamentParams`), whose time-mean is the roadway
+    field. ``model`` defaults to ``roadway`` when the scenario declares a ventilation, else
+    ``plume``. ``sensor``: the sensor's response time (:class:`GasSensorParams`).
     """
 
-    model: str | None = None  # 'plume' or 'roadway' (None: by the ventilation, see above)
+    model: str | None = None  # 'plume', 'roadway' or 'filaments' (None: see above)
     release_rate: float = 3.3936  # Q (kg/s)
     diffusivity: float = 1.0  # D of the roadway model (m^2/s)
     width0: float = 1.0  # (m)
@@ -46,10 +59,12 @@ class GasParams:
     centre_offset: float = 0.0  # y_0: crosswind offset of the plume centre line (m)
     threshold: float = 0.0016  # detection threshold (kg/m^3), section 3.1.4
     noise_ratio: float = 0.05  # std of the multiplicative sensor noise (-)
+    filaments: FilamentParams = field(default_factory=FilamentParams)
+    sensor: GasSensorParams = field(default_factory=GasSensorParams)
 
     def __post_init__(self) -> None:
-        if self.model not in (None, 'plume', 'roadway'):
-            msg = f"signals.gas.model must be 'plume' or 'roadway', got {self.model!r}"
+        if self.model not in (None, *GAS_MODELS):
+            msg = f"signals.gas.model must be one of {', '.join(GAS_MODELS)}, got {self.model!r}"
             raise SimError(msg)
         _positive('signals.gas', release_rate=self.release_rate, width0=self.width0,
                   height0=self.height0, threshold=self.threshold, diffusivity=self.diffusivity)
@@ -72,11 +87,26 @@ class RfParams:
     sensitivity: float = -100.0  # below this the receiver decodes no packet: reading -inf (dBm)
     intensity: float = 1.0 / 7.5  # lambda_RF: the tag bursts every 7.5 s on average (1/s)
     wall_loss: float = 0.0  # attenuation per wall crossed (dB); 0: walls ignored (default)
+    correlation_distance: float = 0.0  # the shadowing's decorrelation distance (m); 0: a new
+    #                                    draw every burst (the paper's)
+    fading: str = 'none'  # fast fading per burst on top: 'none' or 'rician'
+    rician_k: float = 4.0  # the Rician K factor (linear: the line of sight's power / the rest)
 
     def __post_init__(self) -> None:
         _positive('signals.rf', d0=self.d0, loss_rate=self.loss_rate, intensity=self.intensity)
         if self.shadowing_std < 0 or self.wall_loss < 0:
             msg = 'signals.rf: shadowing_std and wall_loss must be >= 0'
+            raise SimError(msg)
+        if not (math.isfinite(self.correlation_distance) and
+                0 <= self.correlation_distance <= 1e4):
+            msg = ('signals.rf.correlation_distance must be in [0, 10000] (m), got '
+                   f'{self.correlation_distance}')
+            raise SimError(msg)
+        if self.fading not in FADINGS:
+            msg = f"signals.rf.fading must be one of {', '.join(FADINGS)}, got {self.fading!r}"
+            raise SimError(msg)
+        if not (math.isfinite(self.rician_k) and 0 <= self.rician_k <= 1e4):
+            msg = f'signals.rf.rician_k must be in [0, 10000], got {self.rician_k}'
             raise SimError(msg)
 
     @property
@@ -112,6 +142,11 @@ class CallParams:
     min_distance: float = 0.1  # distances below this count as this (m): no singularity
     wall_factor: float = 1.0  # energy multiplied by this per wall crossed; 1: walls ignored
     detour_limit: float = 60.0  # longest detour along the roadways a call is heard by (m)
+    bouts: bool = False  # the miner calls in bouts, then rests (off: Poisson at ``intensity``)
+    bout_length: float = 60.0  # mean length of a bout (s)
+    rest_length: float = 300.0  # mean rest between bouts (s)
+    bout_intensity: float = 1.0 / 30.0  # calls a second within a bout (1/s)
+    silent_after: float = 0.0  # the miner falls silent after this time (s); 0: never
 
     def __post_init__(self) -> None:
         if self.model not in (None, 'open', 'roadway'):
@@ -125,6 +160,11 @@ class CallParams:
                   min_distance=self.min_distance, wall_factor=self.wall_factor)
         if self.noise_std < 0 or self.wall_factor > 1:
             msg = 'signals.call: noise_std must be >= 0 and wall_factor in (0, 1]'
+            raise SimError(msg)
+        _positive('signals.call', bout_length=self.bout_length, rest_length=self.rest_length,
+                  bout_intensity=self.bout_intensity)
+        if not (math.isfinite(self.silent_after) and self.silent_after >= 0):
+            msg = f'signals.call.silent_after must be >= 0 (s; 0: never), got {self.silent_after}'
             raise SimError(msg)
 
     @property
@@ -144,12 +184,17 @@ class VentilationParams:
     returns: tuple[str | tuple[float, float], ...] = ('east',)
     air_speed: float = 1.0  # mean air speed in the ventilated roadways (m/s), typical 0.5-2
     height: float = 3.0  # roadway height: the depth of the 2-D flow (m)
+    schedule: tuple[AirChange, ...] = ()  # changes during the run, in time order
 
     def __post_init__(self) -> None:
         _positive('signals.ventilation', air_speed=self.air_speed, height=self.height)
         if not self.intakes or not self.returns:
             msg = 'signals.ventilation: needs at least one intake and one return'
             raise SimError(msg)
+        after = 0.0
+        for k, change in enumerate(self.schedule):
+            change.check(f'signals.ventilation.schedule[{k}]', after)
+            after = change.at
 
 @dataclass(frozen=True)
 class SignalParams:
@@ -166,9 +211,14 @@ class SignalParams:
     rf: RfParams = field(default_factory=RfParams)
     call: CallParams = field(default_factory=CallParams)
     ventilation: VentilationParams | None = None
+    anemometer: AnemometerParams = field(default_factory=AnemometerParams)
+    wind_speed: float = 1.0  # the open-space wind's speed (m/s): only the anemometer reads it
 
     def __post_init__(self) -> None:
         _positive('signals', sample_period=self.sample_period)
+        if not (math.isfinite(self.wind_speed) and self.wind_speed >= 0):
+            msg = f'signals.wind_speed must be >= 0 (m/s), got {self.wind_speed}'
+            raise SimError(msg)
         vent = self.ventilation is not None
         if self.gas.model is None:
             object.__setattr__(self, 'gas', replace(self.gas,
@@ -176,8 +226,9 @@ class SignalParams:
         if self.call.model is None:
             object.__setattr__(self, 'call', replace(self.call,
                                                      model='roadway' if vent else 'open'))
-        if self.gas.model == 'roadway' and not vent:
-            msg = 'signals.gas.model: roadway needs a signals.ventilation (intakes, returns)'
+        if self.gas.model in ('roadway', 'filaments') and not vent:
+            msg = (f'signals.gas.model: {self.gas.model} needs a signals.ventilation (intakes, '
+                   'returns)')
             raise SimError(msg)
 
     @property
@@ -185,3 +236,18 @@ class SignalParams:
         """Whether a reading depends on the walls between the robot and the source (the RF's
         wall loss or the call's wall factor)."""
         return self.rf.wall_loss > 0 or self.call.wall_factor < 1
+
+    @property
+    def follows_roadways(self) -> bool:
+        """Whether the gas follows the roadways (the steady roadway field or its filaments):
+        carried by the ventilation, never through rock."""
+        return self.gas.model in ('roadway', 'filaments')
+
+    @property
+    def as_a_mine(self) -> bool:
+        """Whether any of the mine's models is on (filaments, the sensor's response,
+        correlated shadowing, fast fading, call bouts, the anemometer): the world then keeps
+        their state (:mod:`swarm_sim.world.mine_signals`)."""
+        return (self.gas.model == 'filaments' or self.gas.sensor.dynamics
+                or self.rf.correlation_distance > 0 or self.rf.fading != 'none'
+                or self.call.bouts or self.call.silent_after > 0 or self.anemometer.enabled)

@@ -40,18 +40,29 @@ from swarm_sim.world.signal_params import (
     VentilationParams,
 )
 
-__all__ = ['CallParams', 'GasParams', 'RfParams', 'SignalParams', 'SignalSample',
-           'VentilationParams', 'emissions', 'gas_expected', 'plume_expected', 'readings_kernel',
-           'rf_expected', 'roadway_inputs', 'sample_readings', 'sample_signals',
+__all__ = ['NO_MINE', 'READING_COLUMNS', 'CallParams', 'GasParams', 'RfParams', 'SignalParams',
+           'SignalSample', 'VentilationParams', 'emissions', 'gas_expected', 'plume_expected',
+           'readings_kernel', 'rf_expected', 'roadway_inputs', 'sample_readings', 'sample_signals',
            'signal_constants', 'sound_expected', 'walls_crossed', 'world_readings']
+
+
+#: The columns of the world's readings (N, 5): gas (kg/m^3), RSSI (dBm), sound, and the
+#: anemometer's air velocity in the robot's base frame (m/s; NaN without an anemometer).
+READING_COLUMNS = ('gas', 'rf_rssi', 'sound', 'wind_x', 'wind_y')
+
+#: No mine model's inputs to the readings (:mod:`swarm_sim.world.mine_signals`): no RF offset
+#: (the shadowing drawn anew each burst), no call gate, no wind.
+NO_MINE = (np.zeros(0), np.zeros(0, dtype=np.bool_), np.zeros((0, 2)))
 
 
 def gas_expected(points: NDArray[np.float64], p: SignalParams,
                  fields: SignalFields | None = None) -> NDArray[np.float64]:
-    """Noise-free gas concentration (kg/m^3) at points (N, 2), by the scenario's gas model."""
-    if p.gas.model == 'roadway':
+    """Noise-free gas concentration (kg/m^3) at points (N, 2), by the scenario's gas model
+    (the filaments: their time-mean, the steady roadway field, which ``fields`` must hold)."""
+    if p.follows_roadways:
         if fields is None or fields.gas is None:
-            msg = "the roadway gas model needs the scenario's solved fields"
+            msg = (f"the {p.gas.model} gas model's expected field needs the steady roadway "
+                   'field solved')
             raise SimError(msg)
         return fields.gas_at(points)
     return plume_expected(points, p)
@@ -189,9 +200,11 @@ def emissions(seed: int, period: int | NDArray[np.int64], p: SignalParams
 
 @functools.lru_cache(maxsize=64)
 def _emission_odds(p: SignalParams) -> tuple[float, float]:
-    """The probability of a burst and of a call in one sampling period."""
+    """The probability of a burst and of a call in one sampling period (with call bouts: of a
+    call within a bout)."""
     t = p.sample_period
-    return -ieee_math.expm1(-p.rf.intensity * t), -ieee_math.expm1(-p.call.intensity * t)
+    calls = p.call.bout_intensity if p.call.bouts else p.call.intensity
+    return -ieee_math.expm1(-p.rf.intensity * t), -ieee_math.expm1(-calls * t)
 
 _SOURCE_KEY = np.uint64(SOURCE)
 
@@ -254,7 +267,8 @@ def sample_readings(points: NDArray[np.float64], robots: NDArray[np.int64],
                     period: int | NDArray[np.int64], seed: int | NDArray[np.int64],
                     p: SignalParams, walls: NDArray[np.float64] | None = None,
                     fields: SignalFields | None = None) -> NDArray[np.float64]:
-    """:func:`sample_signals` as one array (N, 3): gas, RSSI, sound (the world's readings)."""
+    """:func:`sample_signals` as one array (N, 3): gas, RSSI, sound (the world's readings but
+    the wind)."""
     pts = _points(points)
     n = len(pts)
     periods = np.ascontiguousarray(np.asarray(period, dtype=np.int64).reshape(-1))
@@ -265,8 +279,8 @@ def sample_readings(points: NDArray[np.float64], robots: NDArray[np.int64],
         np.ascontiguousarray(np.asarray(seed, dtype=np.int64).reshape(-1)).view(np.uint64)
     return readings_kernel(
         pts, seeds, np.ascontiguousarray(robots, dtype=np.int64).reshape(-1).view(np.uint64),
-        periods.view(np.uint64), signal_constants(p), gas_road, _walls(walls), road,
-        parallel_for(n))
+        periods.view(np.uint64), signal_constants(p), gas_road, _walls(walls), road, NO_MINE,
+        parallel_for(n))[:, :3].copy()
 
 def roadway_inputs(points: NDArray[np.float64], p: SignalParams, fields: SignalFields | None
                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -294,29 +308,34 @@ def signal_constants(p: SignalParams) -> tuple[Any, ...]:
 def readings_kernel(points: NDArray[np.float64], seed: NDArray[np.uint64],  # type: ignore[no-untyped-def]
                     robots: NDArray[np.uint64], periods: NDArray[np.uint64], constants,
                     gas_road: NDArray[np.float64], walls: NDArray[np.float64],
-                    road: NDArray[np.float64], parallel: bool) -> NDArray[np.float64]:
-    """:func:`sample_readings` compiled: the readings (N, 3) of ``robots`` at ``points`` in
-    sampling ``periods`` (keys as :func:`_sample_kernel`'s), ``constants`` the scenario's
+                    road: NDArray[np.float64], mine, parallel: bool) -> NDArray[np.float64]:
+    """The readings (N, 5) of ``robots`` at ``points`` in sampling ``periods``
+    (:data:`READING_COLUMNS`; keys as :func:`_sample_kernel`'s), ``constants`` the scenario's
     (:func:`signal_constants`), ``gas_road`` and ``road`` the roadway models' inputs
-    (:func:`roadway_inputs`), ``walls`` the walls crossed to the source ((0,): none)."""
+    (:func:`roadway_inputs`; with the mine's models, the gas as the sensors give it),
+    ``walls`` the walls crossed to the source ((0,): none), ``mine`` the mine models' inputs
+    (:data:`NO_MINE`, or :meth:`swarm_sim.world.mine_signals.MineSignals.inputs`')."""
     (streams, rf_odds, call_odds, plume, noise_ratio, power_d0, loss_rate, d0, wall_loss,
      shadowing_std, sensitivity, source_energy, decay, min_distance, wall_factor,
      detour_limit, noise_std) = constants
+    rf_offset, call_gate, wind = mine
     return _sample_kernel(points, seed, robots, periods, streams, rf_odds, call_odds,
                           gas_road, plume, noise_ratio, power_d0, loss_rate, d0, walls,
                           wall_loss, shadowing_std, sensitivity, source_energy, decay,
-                          min_distance, wall_factor, road, detour_limit, noise_std, parallel)
+                          min_distance, wall_factor, road, detour_limit, noise_std, rf_offset,
+                          call_gate, wind, parallel)
 
 @njit(cache=True)
 def world_readings(grid, signals, truth, seed, robots, period, step,  # type: ignore[no-untyped-def]
-                   gas_road, road):
+                   gas_road, road, mine):
     """The world's readings of a sampling step (``World.readings``): every robot's at its
     true position (``truth`` (N, 3)), the walls between it and the source counted where the
     models need them, and which readings arrived (sensor dropout: robot i's keyed draw of the
     step, ``step``, below the dropout's probability loses it). ``grid``: the map's
     ``kernel_args``; ``signals``: (constants (:func:`signal_constants`), source (2,), whether
     the walls count, dropout probability, dropout stream, parallel); ``period``: (1,) the
-    sampling period. Returns (readings (N, 3), arrived (N,))."""
+    sampling period; ``mine``: the mine models' inputs (:data:`NO_MINE` when none is on).
+    Returns (readings (N, 5), arrived (N,))."""
     constants, source, count_walls, dropout, stream, parallel = signals
     n = truth.shape[0]
     points = np.ascontiguousarray(truth[:, :2])
@@ -327,7 +346,7 @@ def world_readings(grid, signals, truth, seed, robots, period, step,  # type: ig
         occ, ox, oy, res = grid
         walls = walls_crossed_kernel(occ, ox, oy, res, points, end).astype(np.float64)
     readings = readings_kernel(points, seed, robots, period, constants, gas_road, walls, road,
-                               parallel)
+                               mine, parallel)
     ok = np.ones(n, dtype=np.bool_)
     if dropout > 0:
         for i in range(n):
@@ -344,11 +363,15 @@ def _sample_kernel(points: NDArray[np.float64], seed: NDArray[np.uint64],
                    wall_loss: float, shadowing_std: float, sensitivity: float,
                    source_energy: float, decay: float, min_distance: float,
                    wall_factor: float, road: NDArray[np.float64], detour_limit: float,
-                   noise_std: float, parallel: bool
+                   noise_std: float, rf_offset: NDArray[np.float64],
+                   call_gate: NDArray[np.bool_], wind: NDArray[np.float64], parallel: bool
                    ) -> NDArray[np.float64]:
-    """:func:`sample_readings` in one call: the emissions, the three noise draws of each
+    """:func:`readings_kernel` in one call: the emissions, the three noise draws of each
     reading, the noise-free models (:func:`_plume_kernel` or the roadway gas given,
-    :func:`_rf_kernel`, :func:`_sound_kernel`) and the readings."""
+    :func:`_rf_kernel`, :func:`_sound_kernel`) and the readings (N, 5). ``rf_offset`` (N,)
+    replaces the shadowing drawn for the burst (the correlated shadowing and the fading, dB),
+    ``call_gate`` (N,) says whether the miner may call (bouts), ``wind`` (N, 2) the
+    anemometer's reading; each (0,) when its model is off."""
     n = points.shape[0]
     rf_on, call_on = _emissions_kernel(seed, periods, rf_odds, call_odds)
     noise = normal_kernel(seed, robots, periods, streams, 1, parallel)
@@ -362,12 +385,20 @@ def _sample_kernel(points: NDArray[np.float64], seed: NDArray[np.uint64],
     rf = _rf_kernel(points, tx, ty, power_d0, loss_rate, d0, walls, wall_loss)
     call = _sound_kernel(points, tx, ty, source_energy, decay, min_distance,
                          walls, wall_factor, road, detour_limit)
-    out = np.empty((n, 3))
+    out = np.empty((n, 5))
     for i in range(n):
         e = i % len(rf_on)
         out[i, 0] = maximum_one(gas_expected[i] * (1.0 + noise_ratio * noise[i % k, 0]), 0.0)
-        level = rf[i] - shadowing_std * noise[k + i % k, 0]  # Eq. 11: - eta
+        if len(rf_offset):
+            level = rf[i] + rf_offset[i]
+        else:
+            level = rf[i] - shadowing_std * noise[k + i % k, 0]  # Eq. 11: - eta
         out[i, 1] = level if rf_on[e] and level >= sensitivity else -np.inf
-        heard = call[i] if call_on[e] else 0.0
+        calling = call_on[e] and (len(call_gate) == 0 or call_gate[i])
+        heard = call[i] if calling else 0.0
         out[i, 2] = maximum_one(heard + noise_std * noise[2 * k + i % k, 0], 0.0)
+        if len(wind):
+            out[i, 3], out[i, 4] = wind[i, 0], wind[i, 1]
+        else:
+            out[i, 3], out[i, 4] = np.nan, np.nan
     return out
