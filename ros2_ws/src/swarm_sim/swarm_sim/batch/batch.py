@@ -45,6 +45,7 @@ class Job:
     seed: int
     faults: Faults = field(default_factory=Faults)
     max_steps: int | None = None
+    world: str = 'nominal'  # or 'mismatch' (swarm_sim.scenario.mismatch)
 
 
 def add_scheduler(p: argparse.ArgumentParser) -> None:
@@ -57,7 +58,7 @@ def add_scheduler(p: argparse.ArgumentParser) -> None:
 def job_scenario(job: Job) -> Scenario:
     """The scenario a job runs: the file with its robot count, seed, step limit and strategy."""
     s = load_scenario(job.scenario).with_overrides(robots=job.robots, seed=job.seed,
-                                                   max_steps=job.max_steps)
+                                                   max_steps=job.max_steps, world=job.world)
     return apply_strategy(s, job.strategy)
 
 
@@ -76,10 +77,12 @@ GROUP = 8
 def _groups(jobs: Sequence[Job], workers: int) -> list[list[int]]:
     """The jobs (their indices) in groups that step together: the runs of one configuration
     (scenario, strategy, robots, faults, step limit), at most :data:`GROUP` a group and small
-    enough that every worker gets at least two groups."""
+    enough that every worker gets at least two groups. A run in a world not as believed has
+    a truth of its own: it steps alone."""
     by_config: dict[tuple[Any, ...], list[int]] = {}
     for i, job in enumerate(jobs):
-        key = (job.scenario, job.strategy, job.robots, job.faults, job.max_steps)
+        key = (job.scenario, job.strategy, job.robots, job.faults, job.max_steps, job.world,
+               i if job.world == 'mismatch' else -1)
         by_config.setdefault(key, []).append(i)
     out = []
     for indices in by_config.values():

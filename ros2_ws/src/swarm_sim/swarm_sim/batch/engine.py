@@ -222,9 +222,12 @@ def _shared_scenario(scenarios: Sequence[Scenario], seeds: Sequence[int]) -> Sce
     for other in scenarios[1:]:
         if {k: v for k, v in other.source.items() if k != 'seed'} != \
                 {k: v for k, v in scenario.source.items() if k != 'seed'} or \
-                other.strategy != scenario.strategy:
+                other.strategy != scenario.strategy or other.world != scenario.world:
             msg = 'simulate_runs: runs stepped together must share their scenario'
             raise SimError(msg)
+    if len(scenarios) > 1 and scenario.world != 'nominal':
+        msg = 'simulate_runs: runs in worlds not as believed (each its own truth) step alone'
+        raise SimError(msg)
     return scenario
 
 def simulate_runs(scenarios: Sequence[Scenario], seeds: Sequence[int],

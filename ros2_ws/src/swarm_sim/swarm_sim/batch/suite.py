@@ -151,7 +151,7 @@ def write_scenarios(folder: Path, chosen: Sequence[Entry] = SUITE) -> dict[str, 
 def run_suite(strategies: Sequence[str], repeats: int, robots: int, seed: int, jobs: int,
               out: Path, max_steps: int | None = None, resume: bool = False,
               scenarios: Sequence[str] | None = None, scheduler: str | None = None,
-              split: str = 'v1') -> list[dict[str, Any]]:
+              split: str = 'v1', world: str = 'nominal') -> list[dict[str, Any]]:
     """Run every strategy on every entry of ``split``; write the files; return suite.csv's
     rows.
 
@@ -171,7 +171,8 @@ def run_suite(strategies: Sequence[str], repeats: int, robots: int, seed: int, j
         raise SimError(msg)
     chosen = [e for e in every if scenarios is None or e.name in scenarios]
     out.mkdir(parents=True, exist_ok=True)
-    settings = {'version': VERSION, 'split': split, 'robots': robots, 'max_steps': max_steps}
+    settings = {'version': VERSION, 'split': split, 'robots': robots, 'max_steps': max_steps,
+                **({'world': world} if world != 'nominal' else {})}
     kept: dict[tuple[str, str, int], dict[str, Any]] = {}
     runs_csv, settings_file = out / 'runs.csv', out / 'suite.json'
     if resume and runs_csv.exists():
@@ -187,7 +188,7 @@ def run_suite(strategies: Sequence[str], repeats: int, robots: int, seed: int, j
     keys = [(e.name, st, seed + r) for e in chosen for st in strategies for r in range(repeats)]
     entry = {e.name: e for e in chosen}
     todo = [k for k in keys if k not in kept]
-    batch = [Job(str(paths[name]), st, robots, sd, entry[name].faults, max_steps)
+    batch = [Job(str(paths[name]), st, robots, sd, entry[name].faults, max_steps, world)
              for name, st, sd in todo]
     settings_file.write_text(json.dumps(settings) + '\n')
     with runs_csv.open('w', newline='') as f:  # what is kept, then every run as it ends

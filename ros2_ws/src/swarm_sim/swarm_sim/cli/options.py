@@ -13,11 +13,13 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from swarm_sim.scenario.mismatch import WORLDS
 from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario
 from swarm_sim.scenario.strategies import STRATEGIES
 from swarm_sim.world.outcome import Faults
 
-__all__ = ['Command', 'add_fault_options', 'add_scenario', 'add_swarm_options', 'at_least',
+__all__ = ['Command', 'add_fault_options', 'add_scenario', 'add_swarm_options',
+           'add_world_option', 'at_least',
            'faults_of', 'finite_number', 'int_list', 'port_number', 'scenario_of']
 
 
@@ -104,6 +106,16 @@ def add_swarm_options(p: argparse.ArgumentParser, robots_list: bool = False) -> 
                        help=f'{", ".join(STRATEGIES)} (default fusion-pso)')
     p.add_argument('--seed', type=at_least(0), help="seed (default: the scenario's)")
     p.add_argument('--max-steps', type=at_least(1), help="step limit (default: the scenario's)")
+    add_world_option(p)
+
+
+def add_world_option(p: argparse.ArgumentParser) -> None:
+    """--world nominal|mismatch: the truth as believed, or drawn around the belief."""
+    p.add_argument('--world', choices=WORLDS, default='nominal',
+                   help='nominal (default): the signals are as the strategies are told; '
+                        "mismatch: each run's truth (tag power, path loss, shadowing, burst "
+                        'interval, gas release, diffusivity, call energy) drawn around the '
+                        'belief, keyed by the seed (docs/scenarios.md)')
 
 
 def add_fault_options(p: argparse.ArgumentParser) -> None:
@@ -136,4 +148,5 @@ def scenario_of(args: argparse.Namespace, robots: int | None = None,
     if robots is None and isinstance(getattr(args, 'robots', None), int):
         robots = args.robots
     return s.with_overrides(robots=robots, seed=getattr(args, 'seed', None),
-                            max_steps=getattr(args, 'max_steps', None))
+                            max_steps=getattr(args, 'max_steps', None),
+                            world=getattr(args, 'world', None))

@@ -11,6 +11,7 @@ from swarm_sim.cli.options import (
     add_fault_options,
     add_scenario,
     add_swarm_options,
+    add_world_option,
     at_least,
     faults_of,
     scenario_of,
@@ -52,7 +53,7 @@ def _batch(args: argparse.Namespace) -> int:
     for st in args.strategy:  # every value is checked before any run
         for n in sizes:
             faults.check(scenario_of(args, robots=n, strategy=st).robots.count)
-    jobs = [Job(str(first.path), st, n, args.seed + r, faults, args.max_steps)
+    jobs = [Job(str(first.path), st, n, args.seed + r, faults, args.max_steps, args.world)
             for st in args.strategy for n in sizes for r in range(args.repeats)]
     args.out.mkdir(parents=True, exist_ok=True)
     rows = run_batch(jobs, args.jobs, scheduler=args.scheduler)
@@ -112,6 +113,7 @@ def _suite_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--resume', action='store_true',
                    help='keep the runs already in DIR/runs.csv (an interrupted suite, or other '
                         'strategies of the same settings) and run only the others')
+    add_world_option(p)
     _jobs_and_out(p)
 
 
@@ -131,7 +133,7 @@ def _suite(args: argparse.Namespace) -> int:
         raise SimError(msg)
     rows = run_suite(args.strategy, args.repeats, args.robots, args.seed, args.jobs, args.out,
                      args.max_steps, resume=args.resume, scenarios=args.scenarios,
-                     scheduler=args.scheduler, split=args.split)
+                     scheduler=args.scheduler, split=args.split, world=args.world)
     print(table(rows, SUITE_COLUMNS))
     print(f'wrote {args.out}/runs.csv, suite.csv, suite.md, suite.png, scenarios/')
     return 0

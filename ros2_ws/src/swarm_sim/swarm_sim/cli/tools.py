@@ -59,7 +59,46 @@ def _field(args: argparse.Namespace) -> int:
     print(_fields_line(s))
     print(f'wrote {args.out}/fields.npz (gas, call, rf, flow_x, flow_y; {s.grid.shape[0]} x '
           f'{s.grid.shape[1]}, row 0 at the map origin) and {args.out}/fields.png')
+    if sig.gas.model == 'filaments':
+        _filament_pictures(s, args.out, arrays['gas'])
     return 0
+
+
+#: How long ``swarm field`` runs a filament plume for its intermittency (s), the first minute
+#: of it filmed, and the probes' distances along the roadways from the miner (m).
+PLUME_SECONDS, FILM_SECONDS, PROBES = 600.0, 60.0, (10.0, 25.0, 50.0)
+
+
+def _filament_pictures(s: Any, out: Path, steady: Any) -> None:
+    """filaments.gif and intermittency.png of a filament scenario (and their numbers in
+    plume.npz)."""
+    import numpy as np
+
+    from swarm_sim.analysis.plume_plots import plot_intermittency, plume_film
+    from swarm_sim.progress import progress
+    from swarm_sim.sim.plume import plume_run, probes_downstream
+
+    sig = s.signals
+    probes = probes_downstream(s, PROBES, steady)
+    every = 2
+    frames = round(FILM_SECONDS / sig.sample_period / every)
+    with progress(total=1, desc=f'plume ({PLUME_SECONDS:g} s of filaments)', unit='run') as bar:
+        run = plume_run(s, PLUME_SECONDS, probes, frames=frames, frame_every=every)
+        bar.update(1)
+    np.savez_compressed(out / 'plume.npz', mean=run.mean, above=run.above, peak=run.peak,
+                        probes=run.probes, at_probes=run.at_probes, sensed=run.sensed)
+    shares = (run.at_probes > sig.gas.threshold).mean(axis=0)
+    title = (f'{s.name}: gas filaments ({sig.gas.filaments.rate:g} a second) in the ventilation,'
+             f' {PLUME_SECONDS:g} s')
+    plot_intermittency(out / 'intermittency.png', s.grid, run, steady, s.target.position,
+                       title)
+    plume_film(out / 'filaments.gif', s.grid, run, s.target.position, PROBES,
+               f'{s.name}: a minute of the gas filaments', every)
+    print('filaments: share of periods above the threshold ' + ', '.join(
+        f'{d:g} m downstream {100 * v:.0f} %' for d, v in zip(PROBES, shares, strict=True)) +
+        f' ({PLUME_SECONDS:g} s; {int(run.counts.mean()):,} filaments on average)')
+    print(f'wrote {out}/filaments.gif (a minute of the plume, the gas sensor at three probes), '
+          f'{out}/intermittency.png and {out}/plume.npz')
 
 
 def _fields_line(s: Any) -> str:
@@ -214,6 +253,9 @@ def _mine_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--signals', choices=('roadway', 'open'), default='roadway',
                    help="roadway signal models with ventilation (default), or the paper's "
                         'open-space models')
+    p.add_argument('--gas', choices=('roadway', 'filaments'), default='roadway',
+                   help='with roadway signals: the steady gas field (default), or the gas as '
+                        'filaments in the ventilation (docs/signals.md)')
     p.add_argument('--robots', type=at_least(1), default=5, help='robots (default 5)')
     p.add_argument('--max-steps', type=at_least(1), default=6000,
                    help='step limit of the scenario (default 6000)')
@@ -224,8 +266,12 @@ def _mine(args: argparse.Namespace) -> int:
 
     p = MineParams(args.width, args.height, args.road, args.pillar, args.blocked,
                    args.miner_distance)
+    if args.gas == 'filaments' and args.signals != 'roadway':
+        from swarm_sim.errors import SimError
+        msg = '--gas filaments needs --signals roadway (the filaments ride the ventilation)'
+        raise SimError(msg)
     made = write_mine(args.family, args.seed, args.out, p, args.signals, args.robots,
-                      args.max_steps)
+                      args.max_steps, gas=args.gas)
     h, w = made['cells']
     print(f'wrote {made["scenario"]}, {made["map"]} and {made["preview"]}: {w} x {h} cells of '
           '0.5 m, '

@@ -122,7 +122,8 @@ def _scenario_of_manifest(bag: Path) -> Any:
         raise SimError(msg)
     s = scenario_from_mapping(data, Path(m.get('scenario_file') or 'scenario.yaml'))
     return apply_strategy(s, m.get('strategy', 'fusion-pso')).with_overrides(
-        robots=m.get('robots'), seed=m.get('seed'), max_steps=m.get('max_steps'))
+        robots=m.get('robots'), seed=m.get('seed'), max_steps=m.get('max_steps'),
+        world=m.get('world', 'nominal'))
 
 
 def _step_of(topic: str, msg: Any, dt: float) -> int | None:

@@ -73,6 +73,7 @@ def node_parameters(s: Scenario, opts: RunOptions, run_dir: Path) -> dict[str, d
     out: dict[str, dict[str, Any]] = {
         '/world': {
             'scenario': str(s.path), 'robots': n, 'seed': s.seed, 'strategy': s.strategy,
+            'world': s.world,
             'mode': opts.mode, 'max_steps': s.run.max_steps, 'lost_timeout': opts.lost_timeout,
             'wait_for_recorder': opts.record is not None,
             'summary_file': str(run_dir / 'summary.json'),

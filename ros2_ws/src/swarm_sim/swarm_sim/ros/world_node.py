@@ -191,7 +191,7 @@ class WorldNode(Node):
             s.path, s.seed, self.mode, self.n, s.run.max_steps,
             {'beacon_loss': faults.beacon_loss, 'occlusion': faults.occlusion,
              'sensor_dropout': faults.sensor_dropout, 'kill': list(faults.kill),
-             'kill_at_step': faults.kill_at_step}, strategy=s.strategy)
+             'kill_at_step': faults.kill_at_step}, strategy=s.strategy, world=s.world)
         self.pub_manifest.publish(String(data=self.manifest_text))
 
     # --- start-up: wait until every robot (and the recorder) is there ---------------------------

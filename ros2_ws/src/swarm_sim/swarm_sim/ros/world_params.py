@@ -15,6 +15,7 @@ from rclpy.node import Node
 from swarm_fusion.ros.beacons import BeaconSigner, key_of_parameter
 from swarm_fusion.ros.node_tools import declare
 
+from swarm_sim.scenario.mismatch import WORLDS
 from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario
 from swarm_sim.sim.world import World
 from swarm_sim.world.outcome import Faults
@@ -31,6 +32,7 @@ class WorldParams:
     seed: int  # -1: the scenario's
     max_steps: int  # 0: the scenario's
     strategy: str
+    world: str  # nominal or mismatch (swarm_sim.scenario.mismatch)
     mode: str  # lockstep or realtime
     lost_timeout: float  # a robot silent this long (wall s) is marked lost
     start_timeout: float  # how long to wait for the robots and their answers to step 0 (s)
@@ -54,8 +56,13 @@ def declare_world(node: Node) -> WorldParams:
     if mode not in ('lockstep', 'realtime'):
         msg = f"mode must be 'lockstep' or 'realtime', got {mode!r}"
         raise ValueError(msg)
+    world = str(declare(node, 'world', 'nominal', 'nominal, or mismatch: the truth drawn '
+                        'around the belief by the seed'))
+    if world not in WORLDS:
+        msg = f"world must be one of {', '.join(WORLDS)}, got {world!r}"
+        raise ValueError(msg)
     return WorldParams(
-        path, robots, seed, max_steps, strategy, mode,
+        path, robots, seed, max_steps, strategy, world, mode,
         lost_timeout=float(declare(node, 'lost_timeout', 5.0, 'a robot silent this '
                                    'long (wall s) is marked lost (from step 1)', 0.1, 3600.0)),
         start_timeout=float(declare(node, 'start_timeout', 60.0, 'how long to wait for '
@@ -101,7 +108,7 @@ def make_world(scenario: Scenario | None, p: WorldParams, faults: Faults
     s = scenario if scenario is not None else load_scenario(p.scenario)
     s = apply_strategy(s, p.strategy).with_overrides(
         robots=p.robots or None, seed=None if p.seed < 0 else p.seed,
-        max_steps=p.max_steps or None)
+        max_steps=p.max_steps or None, world=p.world)
     world = World(s, s.seed, faults)
     # A step's kernels load (numba's cache) on their first call, some 0.1 s: a
     # throwaway copy of the world takes one step now, so that step 0 does not wait.

@@ -38,17 +38,18 @@ def _git_commit() -> str:
 
 
 def manifest(scenario_path: Path, seed: int, mode: str, robots: int, max_steps: int,
-             faults: dict[str, Any], strategy: str = 'fusion-pso') -> str:
+             faults: dict[str, Any], strategy: str = 'fusion-pso', world: str = 'nominal'
+             ) -> str:
     """The manifest as JSON text: the scenario file's text and what was laid over it (the
-    strategy, robot count, seed, step limit, faults), enough to rebuild every node's
-    parameters (``swarm rerun``)."""
+    strategy, robot count, seed, step limit, faults, the kind of world), enough to rebuild
+    every node's parameters (``swarm rerun``)."""
     try:
         text = scenario_path.read_text()
     except OSError:
         text = ''
     return json.dumps({
         'scenario_file': str(scenario_path), 'scenario': text, 'strategy': strategy,
-        'seed': seed, 'mode': mode,
+        'seed': seed, 'mode': mode, 'world': world,
         'robots': robots, 'max_steps': max_steps, 'faults': faults,
         'versions': {p: _version(p.replace('_', '-')) if p.startswith('swarm') else _version(p)
                      for p in _PACKAGES},

@@ -371,10 +371,10 @@ def _preview(path: Path, free: NDArray[np.bool_], region: list[float],
 
 
 def write_mine(family: str, seed: int, out: Path, p: MineParams, signals: str = 'roadway',
-               robots: int = 5, max_steps: int = 6000) -> dict[str, Any]:
+               robots: int = 5, max_steps: int = 6000, gas: str = 'roadway') -> dict[str, Any]:
     """Write ``out/<name>.pgm``, ``out/<name>.yaml`` (map_server), ``out/<name>_scenario.yaml``
     and a picture ``out/<name>.png``; returns what was written (paths, sizes, the miner's
-    place)."""
+    place). ``gas``: with roadway signals, the steady field (``roadway``) or ``filaments``."""
     from PIL import Image
 
     if signals not in ('roadway', 'open'):
@@ -405,7 +405,8 @@ def write_mine(family: str, seed: int, out: Path, p: MineParams, signals: str = 
             'ventilation': {'intakes': ['west'], 'returns': [[round(ret[0], 3),
                                                               round(ret[1], 3)]],
                             'air_speed': 1.0, 'height': 3.0},
-            'gas': {'release_rate': 0.05, 'diffusivity': 1.0},
+            'gas': {'release_rate': 0.05, 'diffusivity': 1.0,
+                    **({'model': 'filaments'} if gas == 'filaments' else {})},
             'rf': {'wall_loss': 40.0},
             'call': {'wall_factor': 0.001, 'detour_limit': 60.0},
         }

@@ -24,6 +24,7 @@ from swarm_pso_apf.pso import PsoParams
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.config import from_mapping
+from swarm_sim.scenario.mismatch import WORLDS, mismatched
 from swarm_sim.scenario.strategies import strategy_changes
 from swarm_sim.world.cell_fields import SignalFields
 from swarm_sim.world.fields import signal_fields
@@ -38,8 +39,8 @@ __all__ = ['PER_ROBOT', 'RobotParams', 'Scenario', 'apply_strategy', 'find_scena
            'scenario_names', 'uses_localiser']
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / 'scenarios'
-_TOP_KEYS = ('name', 'description', 'seed', 'map', 'target', 'signals', 'robots', 'comm_range',
-             'fusion', 'pso', 'motion', 'run')
+_TOP_KEYS = ('name', 'description', 'seed', 'map', 'target', 'signals', 'belief', 'robots',
+             'comm_range', 'fusion', 'pso', 'motion', 'run')
 
 
 #: The per-robot fields of ``robots``: one value for the whole swarm, or one per robot.
@@ -176,6 +177,20 @@ class Scenario:
     source: dict[str, Any] = field(repr=False, default_factory=dict)
     strategy: str = 'fusion-pso'  # set by swarm_sim.scenario.strategies.apply_strategy
     fields: SignalFields | None = field(repr=False, default=None)  # the roadway signal fields
+    #: What the strategies are told of the signals (``belief:`` over ``signals:``); None: the
+    #: signals themselves. The world samples ``signals``, the truth.
+    belief: SignalParams | None = field(repr=False, default=None)
+    world: str = 'nominal'  # or 'mismatch': the truth drawn around the belief, by the seed
+
+    def __post_init__(self) -> None:
+        if self.belief is None:
+            object.__setattr__(self, 'belief', self.signals)
+
+    @property
+    def told(self) -> SignalParams:
+        """The belief (never None once built)."""
+        assert self.belief is not None
+        return self.belief
 
     @property
     def radii(self) -> NDArray[np.float64]:
@@ -183,8 +198,9 @@ class Scenario:
         return self.body.radius
 
     def with_overrides(self, robots: int | None = None, seed: int | None = None,
-                       max_steps: int | None = None) -> Scenario:
-        """The same scenario with another robot count, seed or step limit (re-validated)."""
+                       max_steps: int | None = None, world: str | None = None) -> Scenario:
+        """The same scenario with another robot count, seed, step limit or kind of world
+        (:data:`~swarm_sim.scenario.mismatch.WORLDS`; re-validated)."""
         data = {k: v for k, v in self.source.items()}
         if robots is not None:
             rob = dict(data.get('robots') or {})
@@ -202,13 +218,13 @@ class Scenario:
             data['seed'] = seed
         if max_steps is not None:
             data['run'] = {**(data.get('run') or {}), 'max_steps': max_steps}
-        return apply_strategy(_build(data, self.path), self.strategy)
+        return apply_strategy(_build(data, self.path, world or self.world), self.strategy)
 
 
 def apply_strategy(s: Scenario, name: str) -> Scenario:
     """The scenario with the strategy's parameters (and its name in ``strategy``): see
     :mod:`swarm_sim.scenario.strategies`."""
-    for part, values in strategy_changes(name, s.signals, s.fusion, s.run.dt):
+    for part, values in strategy_changes(name, s.told, s.fusion, s.run.dt):
         s = dataclasses.replace(s, **{part: dataclasses.replace(getattr(s, part), **values)})
     return dataclasses.replace(s, strategy=name)
 
@@ -244,9 +260,9 @@ def scenario_from_mapping(data: dict[str, Any], path: Path) -> Scenario:
     return _build(data, path)
 
 
-def _build(data: dict[str, Any], path: Path) -> Scenario:
+def _build(data: dict[str, Any], path: Path, world: str = 'nominal') -> Scenario:
     try:
-        return _build_unchecked(data, path)
+        return _build_unchecked(data, path, world)
     except SimError as err:
         text = str(err)
         if text.startswith(str(path)):
@@ -254,7 +270,7 @@ def _build(data: dict[str, Any], path: Path) -> Scenario:
         raise SimError(f'{path}: {text}') from err
 
 
-def _build_unchecked(data: dict[str, Any], path: Path) -> Scenario:
+def _build_unchecked(data: dict[str, Any], path: Path, world: str) -> Scenario:
     for key in data:
         if key not in _TOP_KEYS:
             msg = f'{key}: unknown key (expected one of {", ".join(_TOP_KEYS)})'
@@ -272,6 +288,12 @@ def _build_unchecked(data: dict[str, Any], path: Path) -> Scenario:
     grid = _load_map(from_mapping(MapParams, data.get('map'), 'map'), path)
     target = from_mapping(TargetParams, data.get('target'), 'target')
     signals = _signals(data.get('signals'), target)
+    belief = _belief(data.get('signals'), data.get('belief'), target)
+    if world not in WORLDS:
+        msg = f"world: must be one of {', '.join(WORLDS)}, got {world!r}"
+        raise SimError(msg)
+    if world == 'mismatch':
+        signals = mismatched(signals, belief, seed)
     robots = from_mapping(RobotParams, data.get('robots'), 'robots')
     run = from_mapping(RunParams, data.get('run'), 'run')
     comm = data.get('comm_range', 20.0)
@@ -279,11 +301,7 @@ def _build_unchecked(data: dict[str, Any], path: Path) -> Scenario:
             or not math.isfinite(comm):
         msg = f'comm_range: must be a positive number (m), got {comm!r}'
         raise SimError(msg)
-    fusion = from_mapping(
-        FusionParams, data.get('fusion'), 'fusion',
-        thresholds=(signals.gas.threshold, signals.rf.threshold, signals.call.threshold),
-        rf_intensity=signals.rf.intensity, call_intensity=signals.call.intensity,
-        sample_period=signals.sample_period)
+    fusion = _fusion(data.get('fusion'), belief)
 
     pso = from_mapping(PsoParams, data.get('pso'), 'pso')
     motion = from_mapping(MotionParams, data.get('motion'), 'motion', dt=run.dt,
@@ -295,7 +313,25 @@ def _build_unchecked(data: dict[str, Any], path: Path) -> Scenario:
     starts = _start_poses(robots, grid, body.radius, seed)
     fields = signal_fields(grid, signals)  # solved once, cached (roadway models only)
     return Scenario(name, path, description, seed, grid, target, signals, robots, float(comm),
-                    fusion, pso, motion, run, starts, body, dict(data), fields=fields)
+                    fusion, pso, motion, run, starts, body, dict(data), fields=fields,
+                    belief=belief, world=world)
+
+
+def _fusion(data: Any, belief: SignalParams) -> FusionParams:
+    """The fusion's parameters: its thresholds, the signals' rates and the sampling period
+    from the belief (fixed), and what it knows of the emitters (the tag's power at 1 m, its
+    path-loss exponent, the call's energy and decay) from the belief unless ``fusion:`` says
+    otherwise."""
+    if data is not None and not isinstance(data, dict):
+        msg = f'fusion: must be a mapping, got {data!r}'
+        raise SimError(msg)
+    known = {'tag_power_d0': belief.rf.power_d0, 'tag_loss_rate': belief.rf.loss_rate,
+             'call_energy': belief.call.source_energy, 'call_decay': belief.call.decay}
+    return from_mapping(
+        FusionParams, {**known, **(data or {})}, 'fusion',
+        thresholds=(belief.gas.threshold, belief.rf.threshold, belief.call.threshold),
+        rf_intensity=belief.rf.intensity, call_intensity=belief.call.mean_intensity,
+        sample_period=belief.sample_period)
 
 
 def _load_map(m: MapParams, path: Path) -> OccupancyMap:
@@ -326,6 +362,31 @@ def _signals(data: Any, target: TargetParams) -> SignalParams:
         msg = 'signals.target: unknown key (the target is set in target.position)'
         raise SimError(msg)
     return from_mapping(SignalParams, data, 'signals', target=target.position)
+
+
+def _merged(base: Any, over: Any) -> Any:
+    """``over`` laid on ``base``, mapping by mapping (a value of ``over`` wins)."""
+    if not isinstance(base, dict) or not isinstance(over, dict):
+        return over
+    return {**base, **{k: _merged(base.get(k), v) for k, v in over.items()}}
+
+
+def _belief(signals: Any, belief: Any, target: TargetParams) -> SignalParams:
+    """What the strategies are told of the signals: the ``belief:`` section laid over the
+    ``signals:`` one (by default the belief is the nominal models, the signals themselves);
+    its errors name the belief's field."""
+    if belief is not None and not isinstance(belief, dict):
+        msg = f'belief: must be a mapping, got {belief!r}'
+        raise SimError(msg)
+    if belief and 'target' in belief:
+        msg = 'belief.target: unknown key (the miner is not known: it is searched for)'
+        raise SimError(msg)
+    try:
+        return _signals(_merged(signals or {}, belief or {}), target)
+    except SimError as err:
+        text = str(err)
+        raise SimError('belief' + text[len('signals'):] if text.startswith('signals')
+                       else f'belief: {text}') from None
 
 
 def _start_poses(robots: RobotParams, grid: OccupancyMap, radii: NDArray[np.float64],

@@ -73,7 +73,8 @@ Changes = list[tuple[str, dict[str, object]]]
 
 
 def sight_settings(signals: SignalParams, fusion: FusionParams, dt: float) -> dict[str, object]:
-    """robust-fusion-v2's sight parameters from the scenario's RF model: the range at which
+    """robust-fusion-v2's sight parameters from the RF model it is told (the scenario's
+    belief): the range at which
     the expected RSSI is two shadowing deviations above the threshold (a burst from there is
     detected 97.7 % of the time), a line of sight where walls attenuate the signal, a view
     every :data:`SIGHT_PERIODS` sampling periods, the evidence such a view's silence gives a
@@ -99,14 +100,15 @@ def sight_settings(signals: SignalParams, fusion: FusionParams, dt: float) -> di
 
 
 def plume_settings(signals: SignalParams) -> dict[str, object]:
-    """robust-fusion-v2's pull from the scenario's gas model: where the gas follows the
-    roadways (``roadway``: carried by the ventilation, never through rock), the strongest
+    """robust-fusion-v2's pull from the gas model it is told (the belief): where the gas
+    follows the roadways (``roadway``, or its ``filaments``: carried by the ventilation, never
+    through rock), the strongest
     reading known lies on the roadways downstream of the miner and nearer it than any weaker
     one, so the goals are drawn to it and, once there is one, taken by the nearest cell left:
     the swarm sweeps outward from the plume's strongest place. An open-space plume (Eq. 12)
     passes through pillars, so its strongest reading need not be on the way to the miner: the
     fusion's best pulls, by gain (chosen on suite v2's dev split, docs/time-to-find.md)."""
-    if signals.gas.model != 'roadway':
+    if not signals.follows_roadways:
         return {}
     return {'evidence_source': 'gas', 'nearest_on_gas': True}
 
@@ -192,8 +194,9 @@ def _plugin_changes(name: str) -> Changes:
 
 def strategy_changes(name: str, signals: SignalParams, fusion: FusionParams,
                      dt: float) -> Changes:
-    """The parameters the strategy ``name`` sets, part by part, for a scenario of these
-    signals, fusion parameters and time step; a :class:`SimError` for an unknown name (a
+    """The parameters the strategy ``name`` sets, part by part, for a scenario whose signals
+    are believed to be ``signals`` (its belief, never its truth), of these fusion parameters
+    and time step; a :class:`SimError` for an unknown name (a
     :class:`StrategyError` for a plug-in that does not load)."""
     if name in ABLATIONS:
         base = 'robust-fusion-v2' if name.startswith('robust-fusion-v2-') else 'robust-fusion'

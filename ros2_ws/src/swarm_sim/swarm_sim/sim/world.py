@@ -31,6 +31,7 @@ from swarm_pso_apf.keyed_random import Stream, key_array
 from swarm_pso_apf.motion import Body
 
 from swarm_sim.errors import SimError
+from swarm_sim.scenario.mismatch import truth_values
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.sim.step import StepInputs, StepOutputs
 from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
@@ -182,7 +183,7 @@ class World:
         #: The mine models' state (filaments, sensors, shadowing, bouts, anemometers), or None
         #: when the scenario's signals are the paper's and the steady roadway ones.
         self.mine = MineSignals(
-            s.signals, None if s.fields is None else s.fields.air, s.grid,
+            s.signals, s.fields, s.grid,
             np.asarray(self.seeds, dtype=np.int64).view(np.uint64), self.run_of,
             self.robot_keys, self.seed_keys, self.samples_every, s.run.max_steps) \
             if s.signals.as_a_mine else None
@@ -395,7 +396,8 @@ class World:
             generations=round(float(self.generations[a:b].mean()), 3),
             oracle_steps=(oracle := self.t_star()[r]),
             efficiency=-1.0 if oracle < 0 else round(
-                (self.step if self._found[r] else s.run.max_steps) / max(oracle, 1.0), 3))
+                (self.step if self._found[r] else s.run.max_steps) / max(oracle, 1.0), 3),
+            world=s.world, **truth_values(s.signals))
 
     def t_star(self) -> list[float]:
         """Each run's T*: the fewest steps in which one of its robots, driving at full speed

@@ -22,13 +22,14 @@ from swarm_sim.world.maps import OCCUPIED, OccupancyMap
 from swarm_sim.world.roadway import Flow, ventilation
 from swarm_sim.world.signal_params import VentilationParams
 
-__all__ = ['AIR', 'AirStates', 'BLOCKED', 'EXIT', 'air_at_kernel', 'air_states',
+__all__ = ['AIR', 'AirStates', 'BLOCKED', 'INTAKE', 'RETURN', 'air_at_kernel', 'air_states',
            'state_at']
 
 #: The codes of :attr:`AirStates.kind`: free air, a cell the air cannot enter (a wall, a
-#: closed region), a cell where the air leaves the map or enters it fresh (a return, an intake:
-#: gas reaching it is gone).
-AIR, BLOCKED, EXIT = 0, 1, 2
+#: closed region, off the map), an intake (fresh air: gas reaching it is gone, as the steady
+#: field's c = 0 there), a return (the air leaves the map with its gas at the cell's rate,
+#: :attr:`AirStates.leave`).
+AIR, BLOCKED, INTAKE, RETURN = 0, 1, 2, 3
 #: Air slower than this (m/s) is still: 1 mm in 30 years.
 TINY_SPEED = 1e-12
 
@@ -42,17 +43,23 @@ class AirStates:
         east: (S, H, W + 1) velocity across the west face of cell (r, c) towards +x, at
             [s, r, c] (m/s; [s, r, W] is the east face of the last column).
         north: (S, H + 1, W) velocity across the south face of cell (r, c) towards +y (m/s).
-        kind: (S, H, W) :data:`AIR`, :data:`BLOCKED` or :data:`EXIT` per cell.
+        kind: (S, H, W) :data:`AIR`, :data:`BLOCKED`, :data:`INTAKE` or :data:`RETURN` per
+            cell.
+        leave: (S, H, W) the share of a return cell's air that leaves the map a second (1/s:
+            the air leaving it over its volume) in a return inside the map (a shaft); 0
+            elsewhere, and on the map's border, whose face there carries the air out.
     """
 
     times: NDArray[np.float64]
     east: NDArray[np.float64]
     north: NDArray[np.float64]
     kind: NDArray[np.uint8]
+    leave: NDArray[np.float64]
 
 
 def _state(grid: OccupancyMap, flow: Flow, closed: NDArray[np.bool_]
-           ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint8]]:
+           ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint8],
+                      NDArray[np.float64]]:
     h, w = grid.shape
     east = np.zeros((h, w + 1))
     east[:, 1:-1] = flow.u_east
@@ -63,8 +70,28 @@ def _state(grid: OccupancyMap, flow: Flow, closed: NDArray[np.bool_]
     east[np.abs(east) < TINY_SPEED] = 0.0
     north[np.abs(north) < TINY_SPEED] = 0.0
     kind = np.where(grid.occupied | closed, BLOCKED, AIR).astype(np.uint8)
-    kind[flow.intake | flow.outlet] = EXIT
-    return east, north, kind
+    kind[flow.intake] = INTAKE
+    kind[flow.outlet] = RETURN
+    out = np.where(flow.outlet, np.maximum(-flow.net_outflow(), 0.0), 0.0)  # (m^3/s)
+    leave = out / (grid.resolution * grid.resolution * flow.height)
+    # A return on the map's border lets its air out through the border: the face there
+    # carries it (a filament the air takes across is gone); one inside the map (a shaft)
+    # lets it out at the cell's rate.
+    area = flow.face_area
+    h, w = grid.shape
+    for r, c in zip(*np.nonzero(flow.outlet), strict=True):
+        if c == w - 1:
+            east[r, w] = out[r, c] / area
+        elif c == 0:
+            east[r, 0] = -out[r, c] / area
+        elif r == h - 1:
+            north[h, c] = out[r, c] / area
+        elif r == 0:
+            north[0, c] = -out[r, c] / area
+        else:
+            continue
+        leave[r, c] = 0.0
+    return east, north, kind, leave
 
 
 def _closed_cells(grid: OccupancyMap, boxes: tuple[tuple[float, float, float, float], ...],
@@ -102,8 +129,8 @@ def air_states(grid: OccupancyMap, v: VentilationParams, first: Flow | None = No
             raise SimError(msg) from None
         flows.append((change.at, flow, closed))
     parts = [_state(grid, flow, closed) for _, flow, closed in flows]
-    return AirStates(np.array([t for t, _, _ in flows]), np.stack([p[0] for p in parts]),
-                     np.stack([p[1] for p in parts]), np.stack([p[2] for p in parts]))
+    return AirStates(np.array([t for t, _, _ in flows]), *(np.stack([p[k] for p in parts])
+                                                           for k in range(4)))
 
 
 def state_at(times: NDArray[np.float64], t: float) -> int:

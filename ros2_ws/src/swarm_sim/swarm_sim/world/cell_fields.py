@@ -23,7 +23,8 @@ class SignalFields:
     """Per-cell fields of one scenario, (H, W) each, row 0 at the map origin.
 
     Attributes:
-        gas: steady concentration (kg/m^3), or None for the plume model.
+        gas: steady concentration (kg/m^3), or None for the plume model (for the filaments:
+            their time-mean).
         distance: roadway distance from the miner (m, inf where no path), or None.
         flow_x, flow_y: air velocity at the cell centres (m/s), or None.
         flow_rate: air through the section (m^3/s).
@@ -32,6 +33,8 @@ class SignalFields:
         cached: where this process had the fields from: 'solved' or 'disk'.
         air: the ventilation's states as the filaments and the anemometer take them
             (:mod:`swarm_sim.world.air`), or None where neither needs them.
+        age: the steady gas's mean age (s) per cell, for the filaments (their state at the
+            start is drawn from the steady field, each filament of its cell's age), or None.
     """
 
     grid: OccupancyMap
@@ -44,6 +47,7 @@ class SignalFields:
     solve_s: float
     cached: str
     air: AirStates | None = None
+    age: NDArray[np.float64] | None = None
 
     def gas_at(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
         """Concentration at points (N, 2): bilinear between the centres of the free cells

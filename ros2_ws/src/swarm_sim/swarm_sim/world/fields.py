@@ -25,7 +25,7 @@ from swarm_sim.world.air import AirStates, air_states
 from swarm_sim.world.cell_fields import SignalFields
 from swarm_sim.errors import SimError
 from swarm_sim.world.maps import OccupancyMap
-from swarm_sim.world.roadway import Flow, gas_transport, roadway_distance, ventilation
+from swarm_sim.world.roadway import Flow, gas_and_age, roadway_distance, ventilation
 from swarm_sim.world.signals import (
     SignalParams,
     gas_expected,
@@ -91,14 +91,16 @@ def signal_fields(grid: OccupancyMap, p: SignalParams) -> SignalFields | None:
 
 def _solve(grid: OccupancyMap, p: SignalParams) -> SignalFields:
     t0 = time.perf_counter()
-    gas = flow_x = flow_y = None
+    gas = flow_x = flow_y = age = None
     rate = 0.0
     flow: Flow | None = None
-    if p.gas.model == 'roadway':
+    if p.follows_roadways:
         v = p.ventilation
         assert v is not None  # SignalParams insists on one for the roadway gas
         flow = ventilation(grid, v.intakes, v.returns, v.air_speed, v.height)
-        gas = gas_transport(grid, flow, p.target, p.gas.release_rate, p.gas.diffusivity)
+        # The filaments start from their time-mean, the steady field, and its mean age.
+        gas, age = gas_and_age(grid, flow, p.target, p.gas.release_rate, p.gas.diffusivity,
+                               age=p.gas.model == 'filaments')
         flow_x, flow_y = flow.cell_velocity()
         rate = flow.flow_rate
     air = None
@@ -109,33 +111,19 @@ def _solve(grid: OccupancyMap, p: SignalParams) -> SignalFields:
             flow = ventilation(grid, v.intakes, v.returns, v.air_speed, v.height)
             flow_x, flow_y = flow.cell_velocity()
             rate = flow.flow_rate
-        _source_in_the_air(grid, flow, p)
         air = air_states(grid, p.ventilation, flow)
     distance = roadway_distance(grid, p.target) if p.call.model == 'roadway' else None
     cells = int((~grid.occupied).sum())
     return SignalFields(grid, gas, distance, flow_x, flow_y, rate, cells,
-                        time.perf_counter() - t0, 'solved', air)
+                        time.perf_counter() - t0, 'solved', air, age)
 
 
-def _source_in_the_air(grid: OccupancyMap, flow: Flow, p: SignalParams) -> None:
-    """The filaments' source must be in a ventilated cell that is no intake (as the roadway
-    gas's: :func:`gas_transport` says the same)."""
-    if p.gas.model != 'filaments':
-        return
-    row, col = grid.cell_of(np.asarray(p.target, dtype=np.float64))
-    if not (0 <= row < grid.shape[0] and 0 <= col < grid.shape[1]) \
-            or not flow.ventilated[row, col] or flow.intake[row, col]:
-        msg = (f'target.position: {list(p.target)} is in a cell no air reaches, or an intake '
-               '(the filaments need a ventilated roadway between an intake and a return)')
-        raise SimError(msg)
-
-
-_AIR = ('times', 'east', 'north', 'kind')
+_AIR = ('times', 'east', 'north', 'kind', 'leave')
+_FIELDS = ('gas', 'distance', 'flow_x', 'flow_y', 'age')
 
 
 def _write(path: Path, f: SignalFields) -> None:
-    arrays = {k: getattr(f, k) for k in ('gas', 'distance', 'flow_x', 'flow_y')
-              if getattr(f, k) is not None}
+    arrays = {k: getattr(f, k) for k in _FIELDS if getattr(f, k) is not None}
     if f.air is not None:
         arrays.update({f'air_{k}': getattr(f.air, k) for k in _AIR})
     try:
@@ -150,8 +138,7 @@ def _write(path: Path, f: SignalFields) -> None:
 def _read(path: Path, grid: OccupancyMap) -> SignalFields | None:
     try:
         with np.load(path) as z:
-            arrays = {k: (np.array(z[k]) if k in z else None)
-                      for k in ('gas', 'distance', 'flow_x', 'flow_y')}
+            arrays = {k: (np.array(z[k]) if k in z else None) for k in _FIELDS}
             rate, cells = float(z['flow_rate']), int(z['cells'])
             air = AirStates(*(np.array(z[f'air_{k}']) for k in _AIR)) \
                 if 'air_kind' in z else None
@@ -161,7 +148,7 @@ def _read(path: Path, grid: OccupancyMap) -> SignalFields | None:
             air is not None and air.kind.shape[1:] != grid.shape):
         return None
     return SignalFields(grid, arrays['gas'], arrays['distance'], arrays['flow_x'],
-                        arrays['flow_y'], rate, cells, 0.0, 'disk', air)
+                        arrays['flow_y'], rate, cells, 0.0, 'disk', air, arrays['age'])
 
 
 def expected_fields(grid: OccupancyMap, p: SignalParams, fields: SignalFields | None

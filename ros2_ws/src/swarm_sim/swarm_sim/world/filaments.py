@@ -6,20 +6,32 @@ Per sampling period T, for every run:
 
 1. each live filament's turbulent velocity (an Ornstein-Uhlenbeck process, time scale T_L):
    u' = a u + b xi, a = exp(-T / T_L), b = sigma sqrt(1 - a^2); over the period it moves
-   (u + u') T / 2 besides the air's flow (:func:`~swarm_sim.world.air.air_at_kernel`),
-   integrated in sub-steps of at most half a cell. sigma^2 is set so that the walk's long-time
-   diffusivity, T sigma^2 (1 + a) / (2 (1 - a)), is the gas's diffusivity D exactly (T_L
-   sigma^2 = D as T / T_L -> 0). A move into a wall or a closed region is mirrored (and the
+   u' T besides the air's flow (:func:`~swarm_sim.world.air.air_at_kernel`), integrated in
+   sub-steps of at most a cell. sigma^2 is set so that the walk's long-time diffusivity,
+   T sigma^2 (1 + a) / (2 (1 - a)), is the gas's diffusivity D exactly (T_L sigma^2 = D as
+   T / T_L -> 0). With T_L well below T (the default) each period's step is nearly
+   independent of the last, of variance 2 D T (1 - a) / (1 + a): the steady field's diffusion
+   at the scales a robot senses, up to the miner and upstream of it, which is what makes the
+   time-mean the steady field (docs/signals.md). A move into a wall or a closed region is mirrored (and the
    turbulent velocity with it); a filament in a return or an intake, or off the map, is gone;
-2. the miner releases Poisson(rate T) new filaments, each of release_rate / rate kg, at the
-   source (spread by R0), their turbulent velocities drawn from the process's stationary law;
+2. the miner releases Poisson(rate T) new filaments, each of release_rate / rate kg, from
+   the miner's cell (uniformly over it, as the steady field's finite volumes release into it),
+   their turbulent velocities drawn from the process's stationary law;
 3. the oldest go beyond the cap (``max_filaments``).
+
+The plume a run starts with is drawn from its own time-mean (:func:`fill_kernel`): as many
+filaments as the steady roadway field holds mass, each placed by that mass, of the steady
+gas's mean age where it is, then grown for the spin-up: in equilibrium from the first step,
+however long the gas stays in the mine's dead ends (an hour and more in a large one).
 
 The concentration at a point (kg/m^3) is sum_j m / (2 pi R_j^2 H) exp(-d_j^2 / (2 R_j^2)),
 R_j^2 = R0^2 + gamma age_j: each filament's Gaussian depth-averaged over the roadway height H,
-over the filaments within 4 R_j of the point. The turbulent draws are sums of four keyed
-uniforms (unit variance; Irwin-Hall): no transcendental function per filament, the same bits
-on every machine, every draw keyed by (seed, filament, period).
+over the filaments within 4 R_j of the point, with its images in the nearest wall on each axis
+(and in both: the corner), so that the mass a Gaussian would put into rock stays in the
+roadway. The turbulent draws are normal (Box-Muller on keyed uniforms, the project's own
+elementary functions: the same bits on every machine), every draw keyed by (seed, filament,
+period). Normal, not a cheaper sum of uniforms: the plume's reach upstream of the miner is
+set by the tails of a period's step.
 """
 
 from __future__ import annotations
@@ -31,38 +43,48 @@ import numba
 import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
-from swarm_fusion.ieee_math import exp
+from swarm_fusion.ieee_math import exp, log
+from swarm_fusion.ieee_trig import cos, sin
 from swarm_pso_apf.compiled import twins
 from swarm_pso_apf.keyed_random import SOURCE, Stream, key_of, unit_of
 
-from swarm_sim.world.air import AIR, BLOCKED, EXIT, air_at_kernel
+from swarm_sim.world.air import AIR, BLOCKED, INTAKE, RETURN, air_at_kernel
 
-__all__ = ['FILAMENT_BASE', 'FilamentState', 'advance', 'concentration_kernel',
-           'filament_constants', 'release_kernel', 'turbulence_std']
+__all__ = ['FILAMENT_BASE', 'FilamentState', 'advance', 'concentration_kernel', 'deposit_kernel',
+           'filament_constants', 'fill_kernel', 'release_kernel', 'turbulence_std']
 
 #: Filament j's draws are keyed as robot FILAMENT_BASE + j (above every robot id and SOURCE).
 FILAMENT_BASE = 2**33
 #: A filament adds to the concentration within this many radii of its centre.
 CUTOFF = 4.0
+#: The codes of a cell off the map (:func:`_code`): a wall, or the open air beyond a return on
+#: the map's border.
+OFF_MAP, OPEN = 255, 254
+#: A filament this many cells beyond a return on the map's border is gone: the air has taken
+#: it away (e^-20 of it diffuses back against 1 m/s at the default diffusivity).
+OUTFLOW_CELLS = 20
 #: The longest sub-step of a filament's move on each axis, in cells (walls are at least one
 #: cell thick: no sub-step jumps one).
 SUB_CELLS = 1.0
 #: The most sub-steps of one filament in one period.
 MAX_SUBSTEPS = 64
-#: x, y, u, v, age: the columns of a filament.
-N_COLUMNS = 5
+#: x, y, u, v, age, and the x and y of its images in the nearest walls: the columns of a
+#: filament.
+N_COLUMNS = 7
+#: The farthest a wall is looked for to mirror a filament in (cells).
+MIRROR_CELLS = 8
 
 _RELEASE = np.uint64(Stream.FILAMENT_RELEASE)
 _TURBULENCE = np.uint64(Stream.FILAMENT_TURBULENCE)
 _SOURCE = np.uint64(SOURCE)
 _BASE = np.uint64(FILAMENT_BASE)
-_ROOT3 = math.sqrt(3.0)
 
 
 class FilamentState:
-    """The filaments of R runs, C at most per run: ``f`` (R, C, 5) x, y (m), turbulent u, v
-    (m/s), age (s); ``ids`` (R, C) each filament's number in its run; ``count`` (R,) live ones
-    (the first ``count[r]`` rows of run r, oldest first); ``released`` (R,) numbered so far."""
+    """The filaments of R runs, C at most per run: ``f`` (R, C, 7) x, y (m), turbulent u, v
+    (m/s), age (s), its images' x and y (m, NaN: none); ``ids`` (R, C) each filament's number
+    in its run; ``count`` (R,) live ones (the first ``count[r]`` rows of run r, oldest first);
+    ``released`` (R,) numbered so far. 65 bytes a filament, with the moves' scratch."""
 
     def __init__(self, runs: int, cap: int) -> None:
         self.f = np.zeros((runs, cap, N_COLUMNS))
@@ -92,42 +114,60 @@ def turbulence_std(diffusivity: float, lagrangian_time: float, period: float) ->
 def filament_constants(release_rate: float, diffusivity: float, height: float, rate: float,
                        initial_radius: float, growth: float, lagrangian_time: float,
                        period: float, source: tuple[float, float]) -> tuple[float, ...]:
-    """The constants :func:`advance_kernel` and :func:`concentration_kernel` take: (rate T,
-    OU a, OU b, stationary std, T, R0, R0^2, gamma, m / (2 pi H), source x, source y)."""
+    """The constants :func:`advance` and :func:`concentration_kernel` take: (rate T, OU a,
+    OU b, stationary std, T, T_L, R0^2, gamma, m / (2 pi H), source x, source y)."""
     sigma = turbulence_std(diffusivity, lagrangian_time, period)
     a = exp(-period / lagrangian_time)
     mass = release_rate / rate
-    return (rate * period, a, sigma * math.sqrt(1.0 - a * a), sigma, period, initial_radius,
+    return (rate * period, a, sigma * math.sqrt(1.0 - a * a), sigma, period, lagrangian_time,
             initial_radius * initial_radius, growth, mass / (2.0 * math.pi * height),
             float(source[0]), float(source[1]))
 
 
 @njit(cache=True, inline='always')
-def _normal(key: np.uint64, first: int) -> float:
-    """A unit-variance draw from the uniforms ``first`` .. ``first + 3`` of ``key``."""
-    total = 0.0
-    for j in range(4):
-        total += unit_of(key, np.uint64(first + j))
-    return (total - 2.0) * _ROOT3
-
-
-@njit(cache=True, inline='always')
-def _kind(kind: NDArray[np.uint8], ox: float, oy: float, res: float, x: float, y: float
-          ) -> int:
-    """The air's code of the cell at (x, y); off the map: :data:`EXIT`."""
-    c = math.floor((x - ox) / res)
-    r = math.floor((y - oy) / res)
-    if not (0 <= r < kind.shape[0] and 0 <= c < kind.shape[1]):
-        return EXIT
-    return int(kind[r, c])
+def _normals(key: np.uint64, first: int) -> tuple[float, float]:
+    """Two standard normal draws from the uniforms ``first`` and ``first + 1`` of ``key``
+    (Box-Muller, both of its outputs; the project's own log, cos and sin)."""
+    radius = math.sqrt(-2.0 * log(unit_of(key, np.uint64(first))))
+    angle = 2.0 * math.pi * unit_of(key, np.uint64(first + 1))
+    return radius * cos(angle), radius * sin(angle)
 
 
 @njit(cache=True, inline='always')
 def _code(kind: NDArray[np.uint8], r: int, c: int) -> int:
-    """The air's code of cell (r, c); off the map: :data:`EXIT`."""
-    if not (0 <= r < kind.shape[0] and 0 <= c < kind.shape[1]):
-        return EXIT
-    return int(kind[r, c])
+    """The air's code of cell (r, c). Off the map: :data:`OPEN` beyond a return on the map's
+    border (its air leaves the map there, into the roadway beyond: the cells off the map in
+    line with it), else :data:`OFF_MAP` (a wall)."""
+    h, w = kind.shape
+    if 0 <= r < h and 0 <= c < w:
+        return int(kind[r, c])
+    return OPEN if kind[min(max(r, 0), h - 1), min(max(c, 0), w - 1)] == RETURN else OFF_MAP
+
+
+@njit(cache=True, inline='always')
+def _air(east: NDArray[np.float64], north: NDArray[np.float64], ox: float, oy: float,
+         res: float, x: float, y: float) -> tuple[float, float]:
+    """The air's velocity at (x, y): :func:`~swarm_sim.world.air.air_at_kernel` on the map;
+    beyond its border, that of the border's face in line with the point (the air leaving)."""
+    h, w = east.shape[0], north.shape[1]
+    c, r = math.floor((x - ox) / res), math.floor((y - oy) / res)
+    if 0 <= r < h and 0 <= c < w:
+        return air_at_kernel(east, north, ox, oy, res, x, y)
+    rc, cc = min(max(r, 0), h - 1), min(max(c, 0), w - 1)
+    if c >= w:
+        return east[rc, w], 0.0
+    if c < 0:
+        return east[rc, 0], 0.0
+    if r >= h:
+        return 0.0, north[h, cc]
+    return 0.0, north[0, cc]
+
+
+@njit(cache=True, inline='always')
+def _beyond(kind: NDArray[np.uint8], r: int, c: int) -> int:
+    """How many cells off the map (r, c) is (0 on it)."""
+    h, w = kind.shape
+    return max(0, -r, r - h + 1, -c, c - w + 1)
 
 
 @njit(cache=True)
@@ -144,16 +184,24 @@ def _poisson(mean: float, u: float) -> int:
 
 @njit(cache=True, inline='always')
 def _move(f: NDArray[np.float64], r: int, i: int, key: np.uint64, east: NDArray[np.float64],
-          north: NDArray[np.float64], kind: NDArray[np.uint8], ox: float, oy: float,
-          res: float, a: float, b: float, period: float) -> bool:
+          north: NDArray[np.float64], kind: NDArray[np.uint8], leave: NDArray[np.float64],
+          ox: float, oy: float, res: float, a: float, b: float, period: float, r0sq: float,
+          gamma: float) -> bool:
     """Filament ``i`` of run ``r`` through one period; False when it is gone. Each sub-step
     moves at most :data:`SUB_CELLS` of a cell on each axis, x first, then y, so that no move
-    jumps a wall; only a move into another cell looks at that cell's code."""
+    jumps a wall; only a move into another cell looks at that cell's code. A move into a wall
+    (or off the map) is reflected by the wall's face (specular: the filaments stay as dense up
+    to the wall as anywhere), the turbulent velocity across it reversed; into an intake, the
+    filament is gone. Out of the map beyond a return on its border it goes on with the air
+    that leaves there, as in the roadway beyond (and may come back), until the air has taken
+    it :data:`OUTFLOW_CELLS` away; in a return inside the map (a shaft) it leaves with the
+    air at the cell's rate, sub-step by sub-step."""
     x, y, u, v = f[r, i, 0], f[r, i, 1], f[r, i, 2], f[r, i, 3]
-    u1 = a * u + b * _normal(key, 0)
-    v1 = a * v + b * _normal(key, 4)
-    tx, ty = 0.5 * (u + u1) * period, 0.5 * (v + v1) * period
-    ax, ay = air_at_kernel(east, north, ox, oy, res, x, y)
+    gx, gy = _normals(key, 0)
+    u1 = a * u + b * gx
+    v1 = a * v + b * gy
+    tx, ty = u1 * period, v1 * period
+    ax, ay = _air(east, north, ox, oy, res, x, y)
     reach = max(abs(ax) * period + abs(tx), abs(ay) * period + abs(ty))
     inv = 1.0 / res
     n = min(MAX_SUBSTEPS, max(1, math.ceil(reach * inv / SUB_CELLS)))
@@ -161,45 +209,102 @@ def _move(f: NDArray[np.float64], r: int, i: int, key: np.uint64, east: NDArray[
     col, row = math.floor((x - ox) * inv), math.floor((y - oy) * inv)
     for k in range(n):
         if k:
-            ax, ay = air_at_kernel(east, north, ox, oy, res, x, y)
+            ax, ay = _air(east, north, ox, oy, res, x, y)
         dx, dy = ax * h + tx * share, ay * h + ty * share
         c = math.floor((x + dx - ox) * inv)
         if c != col:
-            if _code(kind, row, c) == BLOCKED:  # mirrored by the wall
-                tx, u1, dx = -tx, -u1, -dx
-                c = math.floor((x + dx - ox) * inv)
-                if c != col and _code(kind, row, c) == BLOCKED:
-                    dx, c = 0.0, col
-            if _code(kind, row, c) == EXIT:
-                return False
+            code = _code(kind, row, c)
+            if code == INTAKE:
+                return False  # into fresh air
+            if code == BLOCKED or code == OFF_MAP:  # reflected by the wall's face
+                face = ox + (col + (1 if c > col else 0)) * res
+                new = 2.0 * face - (x + dx)
+                tx, u1 = -tx, -u1
+                c = math.floor((new - ox) * inv)
+                if c != col and _code(kind, row, c) in (BLOCKED, INTAKE, OFF_MAP):
+                    new, c = x, col
+                dx = new - x
         x, col = x + dx, c
         rr = math.floor((y + dy - oy) * inv)
         if rr != row:
-            if _code(kind, rr, col) == BLOCKED:
-                ty, v1, dy = -ty, -v1, -dy
-                rr = math.floor((y + dy - oy) * inv)
-                if rr != row and _code(kind, rr, col) == BLOCKED:
-                    dy, rr = 0.0, row
-            if _code(kind, rr, col) == EXIT:
+            code = _code(kind, rr, col)
+            if code == INTAKE:
                 return False
+            if code == BLOCKED or code == OFF_MAP:
+                face = oy + (row + (1 if rr > row else 0)) * res
+                new = 2.0 * face - (y + dy)
+                ty, v1 = -ty, -v1
+                rr = math.floor((new - oy) * inv)
+                if rr != row and _code(kind, rr, col) in (BLOCKED, INTAKE, OFF_MAP):
+                    new, rr = y, row
+                dy = new - y
         y, row = y + dy, rr
+        if _beyond(kind, row, col):
+            if _beyond(kind, row, col) > OUTFLOW_CELLS:
+                return False  # taken away by the air that left the map
+        elif kind[row, col] == RETURN and leave[row, col] > 0 and \
+                unit_of(key, np.uint64(16 + k)) < 1.0 - exp(-leave[row, col] * h):
+            return False  # gone with the air that leaves the map here
     f[r, i, 0], f[r, i, 1], f[r, i, 2], f[r, i, 3] = x, y, u1, v1
     f[r, i, 4] += period
+    _mirror(f, r, i, kind, ox, oy, res, r0sq, gamma)
     return True
+
+
+@njit(cache=True, inline='always')
+def _wall_face(kind: NDArray[np.uint8], row: int, col: int, dr: int, dc: int, most: int
+               ) -> int:
+    """How many cells from (row, col) along (dr, dc) the first blocked cell is (at most
+    ``most``; 0: none that near). Off the map counts as blocked but beyond a return."""
+    for k in range(1, most + 1):
+        code = _code(kind, row + k * dr, col + k * dc)
+        if code == BLOCKED or code == OFF_MAP:
+            return k
+    return 0
+
+
+@njit(cache=True)
+def _mirror(f: NDArray[np.float64], r: int, i: int, kind: NDArray[np.uint8], ox: float,
+            oy: float, res: float, r0sq: float, gamma: float) -> None:
+    """Filament i's images in the nearest wall on each axis within its reach (columns 5 and
+    6, NaN for none): the mass its Gaussian would put into the wall, reflected back into the
+    roadway (the method of images: no gas crosses a wall)."""
+    x, y = f[r, i, 0], f[r, i, 1]
+    s2 = r0sq + gamma * f[r, i, 4]
+    most = min(MIRROR_CELLS, math.ceil(CUTOFF * math.sqrt(s2) / res))
+    col, row = math.floor((x - ox) / res), math.floor((y - oy) / res)
+    f[r, i, 5] = f[r, i, 6] = np.nan
+    best = math.inf
+    for dc in (-1, 1):
+        k = _wall_face(kind, row, col, 0, dc, most)
+        if k:
+            face = ox + (col + (k if dc > 0 else 1 - k)) * res
+            if abs(x - face) < best:
+                best = abs(x - face)
+                f[r, i, 5] = 2.0 * face - x
+    best = math.inf
+    for dr in (-1, 1):
+        k = _wall_face(kind, row, col, dr, 0, most)
+        if k:
+            face = oy + (row + (k if dr > 0 else 1 - k)) * res
+            if abs(y - face) < best:
+                best = abs(y - face)
+                f[r, i, 6] = 2.0 * face - y
 
 
 def _moves(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArray[np.int64],
            seeds: NDArray[np.uint64], period: np.uint64, east: NDArray[np.float64],
-           north: NDArray[np.float64], kind: NDArray[np.uint8], ox: float, oy: float,
-           res: float, constants: tuple[float, ...], keep: NDArray[np.bool_]) -> None:
+           north: NDArray[np.float64], kind: NDArray[np.uint8], leave: NDArray[np.float64],
+           ox: float, oy: float, res: float, constants: tuple[float, ...],
+           keep: NDArray[np.bool_]) -> None:
     """Every live filament of every run through one period (:func:`_move`); ``keep`` (R, C)
     says which are still there. Each filament is its own: on one core or on all, the same."""
-    _mean, a, b, _sigma, t = constants[0], constants[1], constants[2], constants[3], \
-        constants[4]
+    a, b, t, r0sq, gamma = constants[1], constants[2], constants[4], constants[6], constants[7]
     for r in range(f.shape[0]):
         for i in prange(count[r]):
             key = key_of(seeds[r], _BASE + np.uint64(ids[r, i]), period, _TURBULENCE)
-            keep[r, i] = _move(f, r, i, key, east, north, kind, ox, oy, res, a, b, t)
+            keep[r, i] = _move(f, r, i, key, east, north, kind, leave, ox, oy, res, a, b, t,
+                               r0sq, gamma)
 
 
 #: :func:`_moves` on one core and on all (:mod:`swarm_pso_apf.compiled`).
@@ -212,11 +317,13 @@ PARALLEL_FILAMENTS = 2000
 @njit(cache=True)
 def release_kernel(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArray[np.int64],
                    released: NDArray[np.int64], seeds: NDArray[np.uint64], period: np.uint64,
-                   kind: NDArray[np.uint8], ox: float, oy: float, res: float,
-                   constants: tuple[float, ...], keep: NDArray[np.bool_]) -> None:
+                   east: NDArray[np.float64], north: NDArray[np.float64],
+                   kind: NDArray[np.uint8], leave: NDArray[np.float64], ox: float, oy: float,
+                   res: float, constants: tuple[float, ...], keep: NDArray[np.bool_]) -> None:
     """After :func:`_moves`: every run's filaments that are gone taken out (the oldest ones
-    too, beyond the cap), in order, and the period's new ones released after them."""
-    mean, _a, _b, sigma, _t, r0, _r0sq, _gamma, _scale, sx, sy = constants
+    too, beyond the cap), in order, and the period's new ones released after them, each at a
+    uniform time within the period and moved for the rest of it."""
+    mean, _a, _b, sigma, t, lagrangian, r0sq, gamma, _scale, sx, sy = constants
     cap = f.shape[1]
     for r in range(f.shape[0]):
         born = key_of(seeds[r], _SOURCE, period, _RELEASE)
@@ -236,33 +343,107 @@ def release_kernel(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArra
                         f[r, n, j] = f[r, i, j]
                     ids[r, n] = ids[r, i]
                 n += 1
+        cx, cy = ox + math.floor((sx - ox) / res) * res, oy + math.floor((sy - oy) / res) * res
         for j in range(min(new, cap)):
-            x = sx + r0 * _normal(born, 1 + 8 * j)
-            y = sy + r0 * _normal(born, 5 + 8 * j)
-            if _kind(kind, ox, oy, res, x, y) != AIR:  # spread into a wall: at the source
-                x, y = sx, sy
+            x = cx + res * unit_of(born, np.uint64(1 + 2 * j))
+            y = cy + res * unit_of(born, np.uint64(2 + 2 * j))
             own = key_of(seeds[r], _BASE + np.uint64(released[r]), period, _TURBULENCE)
             f[r, n, 0], f[r, n, 1] = x, y
-            f[r, n, 2], f[r, n, 3] = sigma * _normal(own, 8), sigma * _normal(own, 12)
+            gx, gy = _normals(own, 8)
+            f[r, n, 2], f[r, n, 3] = sigma * gx, sigma * gy
             f[r, n, 4] = 0.0
             ids[r, n] = released[r]
             released[r] += 1
+            # Released at a uniform time within the period: it moves for the rest of it.
+            rest = t * unit_of(born, np.uint64(2 * cap + 1 + j))
+            a = exp(-rest / lagrangian)
+            if rest > 0 and not _move(f, r, n, own, east, north, kind, leave, ox, oy, res, a,
+                                      sigma * math.sqrt(1.0 - a * a), rest, r0sq, gamma):
+                continue
+            if rest <= 0:
+                _mirror(f, r, n, kind, ox, oy, res, r0sq, gamma)
             n += 1
         count[r] = n
 
 
+@njit(cache=True)
+def fill_kernel(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArray[np.int64],
+                released: NDArray[np.int64], seeds: NDArray[np.uint64], period: np.uint64,
+                cumulative: NDArray[np.float64], rows: NDArray[np.int64],
+                cols: NDArray[np.int64], ages: NDArray[np.float64], n: int,
+                kind: NDArray[np.uint8], ox: float, oy: float, res: float,
+                constants: tuple[float, ...]) -> None:
+    """Every run's plume at the start drawn from its time-mean: ``n`` filaments (at most the
+    cap), each in a cell drawn by the steady field's mass (``cumulative``: its running sum over
+    the cells ``rows``, ``cols``), uniformly within it, of the cell's mean age ``ages``, its
+    turbulent velocity from the process's stationary law; keyed by (seed, filament,
+    ``period``)."""
+    _mean, _a, _b, sigma, _t, _tl, r0sq, gamma, _scale, _sx, _sy = constants
+    total = cumulative[-1]
+    for r in range(f.shape[0]):
+        m = min(n, f.shape[1])
+        for j in range(m):
+            key = key_of(seeds[r], _BASE + np.uint64(j), period, _RELEASE)
+            k = min(len(cumulative) - 1, np.searchsorted(cumulative, total * unit_of(
+                key, np.uint64(0))))
+            f[r, j, 0] = ox + (cols[k] + unit_of(key, np.uint64(1))) * res
+            f[r, j, 1] = oy + (rows[k] + unit_of(key, np.uint64(2))) * res
+            gx, gy = _normals(key, 3)
+            f[r, j, 2], f[r, j, 3] = sigma * gx, sigma * gy
+            f[r, j, 4] = ages[k]
+            _mirror(f, r, j, kind, ox, oy, res, r0sq, gamma)
+            ids[r, j] = j
+        count[r] = m
+        released[r] = m
+
+
 def advance(state: FilamentState, seeds: NDArray[np.uint64], period: np.uint64,
             east: NDArray[np.float64], north: NDArray[np.float64], kind: NDArray[np.uint8],
-            grid: tuple[float, float, float], constants: tuple[float, ...]) -> None:
+            leave: NDArray[np.float64], grid: tuple[float, float, float],
+            constants: tuple[float, ...]) -> None:
     """Every run's filaments through sampling period ``period`` (its key), in one state of the
-    air (``east``, ``north``, ``kind`` of :class:`~swarm_sim.world.air.AirStates`): moved
+    air (``east``, ``north``, ``kind``, ``leave`` of :class:`~swarm_sim.world.air.AirStates`):
+    moved
     (on all cores for many), released, capped (module docstring). ``seeds`` (R,) the runs'
     seeds; ``state`` is updated in place."""
     f, ids, count, released = state.arrays
     many = int(count.max(initial=0)) >= PARALLEL_FILAMENTS and numba.get_num_threads() > 1
     (moves_parallel if many else moves_serial)(f, ids, count, seeds, period, east, north,
-                                               kind, *grid, constants, state.keep)
-    release_kernel(f, ids, count, released, seeds, period, kind, *grid, constants, state.keep)
+                                               kind, leave, *grid, constants, state.keep)
+    release_kernel(f, ids, count, released, seeds, period, east, north, kind, leave, *grid,
+                   constants, state.keep)
+
+
+@njit(cache=True, error_model='numpy', inline='always')
+def _gaussian(px: float, py: float, fx: float, fy: float, s2: float, reach: float,
+              scale: float) -> float:
+    """One filament's (or image's) term at (px, py): scale / s2 exp(-d^2 / (2 s2)) within
+    ``reach`` (d^2), else 0."""
+    dx = px - fx
+    if dx * dx > reach:
+        return 0.0
+    dy = py - fy
+    d2 = dx * dx + dy * dy
+    if d2 > reach:
+        return 0.0
+    return scale / s2 * exp(d2 / (-2.0 * s2))
+
+
+@njit(cache=True, error_model='numpy', inline='always')
+def _filament_at(fil: NDArray[np.float64], px: float, py: float, r0sq: float, gamma: float,
+                 scale: float) -> float:
+    """A filament's concentration at (px, py) with its images in the walls (columns 5, 6)."""
+    s2 = r0sq + gamma * fil[4]
+    reach = CUTOFF * CUTOFF * s2
+    x, y, mx, my = fil[0], fil[1], fil[5], fil[6]
+    total = _gaussian(px, py, x, y, s2, reach, scale)
+    if not math.isnan(mx):
+        total += _gaussian(px, py, mx, y, s2, reach, scale)
+    if not math.isnan(my):
+        total += _gaussian(px, py, x, my, s2, reach, scale)
+        if not math.isnan(mx):
+            total += _gaussian(px, py, mx, my, s2, reach, scale)
+    return total
 
 
 @njit(cache=True, error_model='numpy')
@@ -270,23 +451,77 @@ def concentration_kernel(points: NDArray[np.float64], run_of: NDArray[np.int64],
                          f: NDArray[np.float64], count: NDArray[np.int64],
                          constants: tuple[float, ...]) -> NDArray[np.float64]:
     """(N,) the filaments' concentration (kg/m^3) at ``points`` (N, 2), point i reading the
-    filaments of run ``run_of[i]`` (module docstring)."""
-    _mean, _a, _b, _sigma, _t, _r0, r0sq, gamma, scale, _sx, _sy = constants
+    filaments of run ``run_of[i]`` (module docstring), their images in the walls with them."""
+    _mean, _a, _b, _sigma, _t, _tl, r0sq, gamma, scale, _sx, _sy = constants
     out = np.zeros(len(points))
     for i in range(len(points)):
         r = run_of[i]
         px, py = points[i, 0], points[i, 1]
         total = 0.0
         for j in range(count[r]):
-            s2 = r0sq + gamma * f[r, j, 4]
-            reach = CUTOFF * CUTOFF * s2
-            dx = px - f[r, j, 0]
-            if dx * dx > reach:
-                continue
-            dy = py - f[r, j, 1]
-            d2 = dx * dx + dy * dy
-            if d2 > reach:
-                continue
-            total += scale / s2 * exp(d2 / (-2.0 * s2))
+            total += _filament_at(f[r, j], px, py, r0sq, gamma, scale)
         out[i] = total
     return out
+
+
+@njit(cache=True, error_model='numpy')
+def deposit_kernel(f: NDArray[np.float64], count: int, constants: tuple[float, ...],
+                   ox: float, oy: float, res: float, shape: tuple[int, int],
+                   average: bool = False) -> NDArray[np.float64]:
+    """(H, W) the concentration of the first ``count`` filaments ``f`` (C, 7) of one run
+    (kg/m^3), each filament (with its images) added to the cells within its reach: at every
+    cell centre (:func:`concentration_kernel`'s terms, within a square of 4 R rather than its
+    circle), or with ``average`` each cell's mean (the Gaussians integrated over the cell, as
+    a finite-volume field holds it). For plume statistics, not for a run's readings."""
+    _mean, _a, _b, _sigma, _t, _tl, r0sq, gamma, scale, _sx, _sy = constants
+    h, w = shape
+    out = np.zeros((h, w))
+    for j in range(count):
+        s2 = r0sq + gamma * f[j, 4]
+        span = CUTOFF * math.sqrt(s2)
+        xs = (f[j, 0], f[j, 5])
+        ys = (f[j, 1], f[j, 6])
+        for a in range(2):
+            if math.isnan(xs[a]):
+                continue
+            for b in range(2):
+                if math.isnan(ys[b]):
+                    continue
+                _add(out, xs[a], ys[b], s2, span, scale, ox, oy, res, average)
+    return out
+
+
+@njit(cache=True, error_model='numpy')
+def _add(out: NDArray[np.float64], fx: float, fy: float, s2: float, span: float, scale: float,
+         ox: float, oy: float, res: float, average: bool) -> None:
+    """One Gaussian (centre (fx, fy), variance s2) added to the cells of ``out`` in reach (a
+    square of ``span``; separable: one factor per column and per row)."""
+    h, w = out.shape
+    c0 = max(0, math.floor((fx - span - ox) / res))
+    c1 = min(w - 1, math.floor((fx + span - ox) / res))
+    r0 = max(0, math.floor((fy - span - oy) / res))
+    r1 = min(h - 1, math.floor((fy + span - oy) / res))
+    if c1 < c0 or r1 < r0:
+        return
+    px, py = np.empty(c1 - c0 + 1), np.empty(r1 - r0 + 1)
+    if average:  # the Gaussian's share of each column and row, over the cell's area
+        k = 1.0 / math.sqrt(2.0 * s2)
+        for c in range(c0, c1 + 1):
+            x0 = ox + c * res
+            px[c - c0] = 0.5 * (math.erf((x0 + res - fx) * k) - math.erf((x0 - fx) * k))
+        for r in range(r0, r1 + 1):
+            y0 = oy + r * res
+            py[r - r0] = 0.5 * (math.erf((y0 + res - fy) * k) - math.erf((y0 - fy) * k))
+        top = 2.0 * math.pi * scale / (res * res)
+    else:  # at the cells' centres
+        for c in range(c0, c1 + 1):
+            dx = ox + (c + 0.5) * res - fx
+            px[c - c0] = exp(dx * dx / (-2.0 * s2))
+        for r in range(r0, r1 + 1):
+            dy = oy + (r + 0.5) * res - fy
+            py[r - r0] = exp(dy * dy / (-2.0 * s2))
+        top = scale / s2
+    for r in range(r0, r1 + 1):
+        row = top * py[r - r0]
+        for c in range(c0, c1 + 1):
+            out[r, c] += row * px[c - c0]

@@ -43,18 +43,19 @@ class FilamentParams:
     R^2 = ``initial_radius``^2 + ``growth`` x age, is reflected by walls and leaves at the
     returns and intakes. The concentration at a point is the sum of the filaments' Gaussians,
     depth-averaged over the roadway height. At most ``max_filaments`` live per run (the oldest
-    go first); the plume is grown for ``spin_up`` seconds before the run starts.
+    go first); the plume a run starts with is drawn from the steady field (its time-mean) and
+    grown for ``spin_up`` seconds before the run starts.
 
     Defaults: ``rate``, ``initial_radius`` and ``growth`` are GADEN's (Monroy et al. 2017,
     Sensors 17(7): 1479: 10 filaments/s, 10 cm, 15 cm^2/s).
     """
 
-    rate: float = 10.0  # filaments released a second (1/s)
+    rate: float = 0.5  # filaments released a second (1/s)
     initial_radius: float = 0.1  # R0, a filament's std at release (m)
     growth: float = 0.0015  # gamma: R^2 grows by this a second (m^2/s)
-    lagrangian_time: float = 1.0  # T_L, the turbulent velocity's time scale (s)
-    max_filaments: int = 20000  # the cap per run: 57 bytes each (about 1.1 MB)
-    spin_up: float = 300.0  # the plume grows this long before step 0 (s)
+    lagrangian_time: float = 0.05  # T_L, the turbulent velocity's time scale (s)
+    max_filaments: int = 20000  # the cap per run: 65 bytes each (about 1.3 MB)
+    spin_up: float = 120.0  # drawn from its mean, the plume grows this long before step 0 (s)
 
     def __post_init__(self) -> None:
         where = 'signals.gas.filaments'

@@ -30,6 +30,7 @@ from swarm_sim.world.filaments import (
     advance,
     concentration_kernel,
     filament_constants,
+    fill_kernel,
 )
 from swarm_sim.world.signal_params import SignalParams
 from swarm_sim.world.signals import NO_MINE, plume_expected
@@ -170,9 +171,10 @@ class MineSignals:
     robot i of run ``run_of[i]``, keyed as ``robot_keys[i]`` with ``seed_keys`` (the run's
     seed (1,), or each robot's run's (N,))."""
 
-    def __init__(self, p: SignalParams, air: Any, grid: Any, seeds: NDArray[np.uint64],
+    def __init__(self, p: SignalParams, fields: Any, grid: Any, seeds: NDArray[np.uint64],
                  run_of: NDArray[np.int64], robot_keys: NDArray[np.uint64],
                  seed_keys: NDArray[np.uint64], samples_every: int, max_steps: int) -> None:
+        air = None if fields is None else fields.air
         self.p, self.air, self.grid = p, air, grid
         self.seeds, self.run_of = seeds, np.ascontiguousarray(run_of, dtype=np.int64)
         self.robot_keys, self.seed_keys = robot_keys, seed_keys
@@ -195,21 +197,57 @@ class MineSignals:
             self._constants = filament_constants(
                 p.gas.release_rate, p.gas.diffusivity, v.height, f.rate, f.initial_radius,
                 f.growth, f.lagrangian_time, t, p.target)
-            for period in range(-round(f.spin_up / t), 0):
+            spin = round(f.spin_up / t)
+            self._fill(fields, -spin - 1)
+            for period in range(-spin, 0):
                 self._advance(period)
+
+    def _fill(self, fields: Any, period: int) -> None:
+        """The plume at the start, drawn from the steady field (:func:`fill_kernel`)."""
+        assert self.filaments is not None
+        g, p = self.grid, self.p
+        assert p.ventilation is not None
+        volume = g.resolution * g.resolution * p.ventilation.height
+        rows, cols = np.nonzero(fields.gas > 0)
+        mass = fields.gas[rows, cols] * volume
+        if not len(mass):
+            return
+        cumulative = np.cumsum(mass)
+        n = round(float(cumulative[-1]) / (p.gas.release_rate / p.gas.filaments.rate))
+        fill_kernel(*self.filaments.arrays, self.seeds, _period_key(period)[0], cumulative,
+                    rows.astype(np.int64), cols.astype(np.int64),
+                    np.ascontiguousarray(fields.age[rows, cols]), n, self.air.kind[0],
+                    *self._grid_args, self._constants)
+
+    @property
+    def constants(self) -> tuple[float, ...]:
+        """The filaments' constants (:func:`~swarm_sim.world.filaments.filament_constants`)."""
+        return self._constants
+
+    def advance_period(self, period: int) -> None:
+        """The filaments through sampling ``period`` (a plume on its own, without robots:
+        :mod:`swarm_sim.sim.plume`; a run's periods go through :meth:`inputs`)."""
+        self._advance(period)
+
+    def concentration_of(self, points: NDArray[np.float64], run_of: NDArray[np.int64]
+                         ) -> NDArray[np.float64]:
+        """(P,) the filaments' concentration at ``points`` (P, 2), point i in run
+        ``run_of[i]``."""
+        assert self.filaments is not None
+        return concentration_kernel(np.ascontiguousarray(points), run_of,  # type: ignore[no-any-return]
+                                    self.filaments.f, self.filaments.count, self._constants)
 
     def _advance(self, period: int) -> None:
         """The filaments through sampling ``period``, in the ventilation's state of then."""
         assert self.filaments is not None
         s = state_at(self.air.times, period * self.p.sample_period)
         advance(self.filaments, self.seeds, _period_key(period)[0], self.air.east[s],
-                self.air.north[s], self.air.kind[s], self._grid_args, self._constants)
+                self.air.north[s], self.air.kind[s], self.air.leave[s], self._grid_args,
+                self._constants)
 
     def concentration(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
         """(N,) the filaments' concentration at the robots' ``points`` (N, 2) now."""
-        assert self.filaments is not None
-        return concentration_kernel(np.ascontiguousarray(points), self.run_of,  # type: ignore[no-any-return]
-                                    self.filaments.f, self.filaments.count, self._constants)
+        return self.concentration_of(points, self.run_of)
 
     def inputs(self, step: int, truth: NDArray[np.float64], gas_road: NDArray[np.float64]
                ) -> tuple[NDArray[np.float64], tuple[Any, ...]]:

@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -100,6 +101,16 @@ class RunResult:
     generations: float  # PSO iterations (the paper's "iterative generations") per robot, mean
     oracle_steps: float  # T*: the fewest steps any robot could reach the miner in (-1: none)
     efficiency: float  # steps / T* (a miss: the step limit / T*); -1 when T* is -1
+    world: str = 'nominal'  # or 'mismatch': the truth below drawn around the belief
+    # The truth the run was in (swarm_sim.scenario.mismatch.RANGES): drawn with --world
+    # mismatch, the scenario's signals otherwise.
+    tag_power_dbm: float = math.nan  # the tag's RSSI at 1 m
+    path_loss_exponent: float = math.nan
+    shadowing_db: float = math.nan
+    burst_interval_s: float = math.nan  # the tag's mean time between bursts
+    release_kg_s: float = math.nan  # the miner's gas release
+    diffusivity_m2_s: float = math.nan
+    call_energy: float = math.nan  # g s of Eq. 10
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data (JSON): tuples as lists."""

@@ -37,7 +37,8 @@ from swarm_sim.errors import SimError
 from swarm_sim.world.linear_solve import solve
 from swarm_sim.world.maps import OccupancyMap
 
-__all__ = ['EDGES', 'Flow', 'cells_of', 'gas_transport', 'roadway_distance', 'ventilation']
+__all__ = ['EDGES', 'Flow', 'cells_of', 'gas_and_age', 'gas_transport', 'roadway_distance',
+           'ventilation']
 
 EDGES = ('west', 'east', 'south', 'north')
 
@@ -220,6 +221,16 @@ def gas_transport(grid: OccupancyMap, flow: Flow, source: tuple[float, float], r
     Zero outside the ventilated cells and at the intakes. Raises SimError when the source is
     not in a ventilated cell (no air reaches it, so no steady state exists).
     """
+    return gas_and_age(grid, flow, source, rate, diffusivity, age=False)[0]
+
+
+def gas_and_age(grid: OccupancyMap, flow: Flow, source: tuple[float, float], rate: float,
+                diffusivity: float, age: bool = True
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """:func:`gas_transport`'s concentration and, with ``age``, the mean age of the gas in each
+    cell (s, 0 where there is none): the age-weighted concentration A = a c solves the same
+    transport with each cell's gas as its source, M A = c V (the mean age of a steady
+    release, as ventilation engineers compute the age of the air), a = A / c."""
     res = grid.resolution
     col = math.floor((source[0] - grid.origin[0]) / res)
     row = math.floor((source[1] - grid.origin[1]) / res)
@@ -231,6 +242,25 @@ def gas_transport(grid: OccupancyMap, flow: Flow, source: tuple[float, float], r
     if flow.intake[row, col]:
         msg = f'target.position: {list(source)} is in an intake cell (fresh air, c = 0)'
         raise SimError(msg)
+    a, cells, index = _transport_matrix(grid, flow, diffusivity)
+    rhs = np.zeros(a.shape[0])
+    rhs[index[row, col]] = rate
+    conc = np.zeros(grid.shape)
+    conc[cells] = np.maximum(solve(a, rhs), 0.0)
+    if not age:
+        return conc, None
+    weighted = np.zeros(grid.shape)
+    weighted[cells] = np.maximum(solve(a, conc[cells] * (res * res * flow.height)), 0.0)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        mean_age = np.where(conc > 0, weighted / np.where(conc > 0, conc, 1.0), 0.0)
+    return conc, mean_age
+
+
+def _transport_matrix(grid: OccupancyMap, flow: Flow, diffusivity: float
+                      ) -> tuple[sparse.csr_matrix, NDArray[np.bool_], NDArray[np.int64]]:
+    """The steady advection-diffusion's matrix M (m^3/s) over the ventilated cells that are
+    no intake (``cells``, numbered by ``index``): M c = the sources (kg/s)."""
+    res = grid.resolution
     h, w = grid.shape
     cells = flow.ventilated & ~flow.intake
     index = np.full((h, w), -1, dtype=np.int64)
@@ -262,11 +292,7 @@ def gas_transport(grid: OccupancyMap, flow: Flow, source: tuple[float, float], r
     vals.append(exit_rate[out])
     a = sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                           shape=(n, n))
-    rhs = np.zeros(n)
-    rhs[index[row, col]] = rate
-    conc = np.zeros((h, w))
-    conc[cells] = np.maximum(solve(a, rhs), 0.0)
-    return conc
+    return a, cells, index
 
 
 # Moves of the 16-neighbour grid (drow, dcol), one of each opposite pair, with the cells

@@ -172,6 +172,14 @@ class CallParams:
         """Distance at which the expected energy equals the threshold (m)."""
         return float(ieee_math.pow(self.source_energy / self.threshold, 1.0 / self.decay))
 
+    @property
+    def mean_intensity(self) -> float:
+        """The calls a second over a long time (1/s): ``intensity``, or with bouts the bouts'
+        rate times the share of the time in a bout."""
+        if not self.bouts:
+            return self.intensity
+        return self.bout_intensity * self.bout_length / (self.bout_length + self.rest_length)
+
 @dataclass(frozen=True)
 class VentilationParams:
     """The mine's ventilation: where the air comes in and goes out, and how fast it moves.
