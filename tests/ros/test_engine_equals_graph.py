@@ -6,8 +6,11 @@ robust-fusion strategy (range bounds, gas slopes, localisation against the map) 
 map, on mine_panel and on a generated district of real size (800 m x 500 m), one process
 per robot (with robust-fusion's localisers too), robust-fusion-v2 (the tag's silence; with
 the roadway gas its plume rule, which changes both of those runs) on a generated layout of each
-mine family, and the plug-in strategies of examples/frontier_strategy (installed by
-scripts/setup) in one process and one process per robot."""
+mine family, the plug-in strategies of examples/frontier_strategy (installed by
+scripts/setup) in one process and one process per robot, the signals as a mine gives them
+(gas filaments, the gas sensor's response, correlated shadowing and fading, call bouts,
+anemometers; in one process and one per robot), and a world not as believed (--world
+mismatch)."""
 
 from __future__ import annotations
 
@@ -51,7 +54,20 @@ def _mine(family: str, signals: str) -> Callable[[Path], str]:
     return make
 
 
-MAKERS = {'unequal': _unequal_robots, 'district': _district,
+def _in_the_plume(tmp_path: Path) -> str:
+    """mine_roadway_filaments (every model of a mine's signals on: filaments, the gas sensor's
+    response, correlated shadowing with fading, call bouts, anemometers) with the robots
+    starting in the plume downstream of the miner, so that they sense from the first steps."""
+    path = find_scenario('mine_roadway_filaments')
+    data = yaml.safe_load(path.read_text())
+    data['map']['file'] = str((path.parent / data['map']['file']).resolve())
+    data['robots']['start_region'] = [66.0, 28.5, 74.0, 31.5]
+    out = tmp_path / 'plume.yaml'
+    out.write_text(yaml.safe_dump(data))
+    return str(out)
+
+
+MAKERS = {'unequal': _unequal_robots, 'district': _district, 'plume': _in_the_plume,
           'room-and-pillar': _mine('room-and-pillar', 'roadway'),
           'longwall': _mine('longwall', 'roadway'), 'drift, open signals': _mine('drift', 'open')}
 #: robust-fusion-v2 long enough for the silence to cover cells (133 silent periods of 0.4 s).
@@ -83,6 +99,12 @@ CASES = {
         '--robots', '5', '--seed', '3', '--strategy', 'frontier', '--max-steps', '600']),
     'frontier-gas (plug-in), processes': ('fig10_mine', [
         '--robots', '3', '--seed', '2', '--strategy', 'frontier-gas', '--processes']),
+    'mine signals': ('plume', ['--robots', '4', '--seed', '3']),
+    'mine signals, robust-fusion-v2': ('plume', ['--robots', '4', '--seed', '2', '--strategy',
+                                                 'robust-fusion-v2']),
+    'mine signals, processes': ('plume', ['--robots', '3', '--seed', '4', '--processes']),
+    'a world not as believed': ('mine_roadway', ['--robots', '3', '--seed', '6', '--world',
+                                                 'mismatch', '--strategy', 'robust-fusion-v2']),
 }
 
 
@@ -128,6 +150,15 @@ def test_graph_and_engine_write_the_same_ground_truth(tmp_path: Path, case: str)
         # Every robot node's /diagnostics is in the bag.
         assert diagnosed == {f'robot_{i}/{node}' for i in range(3)
                              for node in ('fusion', 'controller')}
+    if case.startswith('mine signals'):  # the robots sensed: the readings took part
+        assert summary['first_detection_step'] >= 0
+        with Reader(tmp_path / 'graph' / 'bag') as bag:
+            conns = [c for c in bag.connections if c.topic == '/robot_0/signals']
+            winds = [swarm_typestore().deserialize_cdr(raw, c.msgtype).wind
+                     for c in conns for _, _, raw in bag.messages(connections=[c])]
+        assert winds and all(w.x == w.x for w in winds)  # the anemometer's, never NaN
+    if case.startswith('a world'):
+        assert summary['world'] == 'mismatch' and summary['tag_power_dbm'] != -56.9357
     if case.startswith('unequal'):
         params = yaml.safe_load((tmp_path / 'graph' / 'params.yaml').read_text())
         radii = [params[f'/robot_{i}/controller']['ros__parameters']['radius'] for i in range(3)]

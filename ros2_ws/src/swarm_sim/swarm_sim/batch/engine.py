@@ -49,8 +49,9 @@ def lockstep_kernel(  # type: ignore[no-untyped-def]
         exploring, explorer):
     """One lockstep step of the whole swarm in one compiled call: the world's rays, readings
     (on a ``sampling`` step: the sampling period ``period_key``, ``roadway`` the roadway
-    models' and the mine models' inputs) and delivery, the robots' step (:mod:`swarm_sim.batch.robot_step`: sense,
-    hear, move), the beacons sent, and the world's motion, in the graph's order.
+    models' and the mine models' inputs) and delivery, the robots' step
+    (:mod:`swarm_sim.batch.robot_step`: sense, hear, move), the beacons sent, and the world's
+    motion, in the graph's order.
 
     ``world`` is the world's ``kernel_constants`` and ``air`` its beacons in flight (sender,
     origin, payload), as :meth:`World.step_whole` gives them; the world's parts are its own

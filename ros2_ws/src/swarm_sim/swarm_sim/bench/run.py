@@ -27,7 +27,9 @@ Parts (``--quick`` runs a small subset of each, for CI):
   counted) against messages in the bag, per topic;
 * sweep: the wall time of many small runs through :func:`run_batch` on every core, as users
   run them: 100 runs of 10 robots x 3,000 steps (the tiled scenario, so that every run steps
-  the same count), and ``swarm paper table4`` (40 runs of 3-10 robots on ``fig10_mine``).
+  the same count), and ``swarm paper table4`` (40 runs of 3-10 robots on ``fig10_mine``);
+* robust: robust-fusion (:mod:`swarm_sim.bench.robust`);
+* filaments: the signals as a mine gives them (:mod:`swarm_sim.bench.filaments`).
 """
 
 from __future__ import annotations
@@ -77,7 +79,8 @@ def plan(quick: bool) -> Plan:
                 sweep=(100, 10, 3000), table4=True, flood=(3, 1500), graph_repeats=3)
 
 #: The parts of the benchmark, for ``swarm bench --only``.
-PARTS = ('engine', 'rays', 'fields', 'graph', 'realtime', 'sweep', 'flood', 'robust')
+PARTS = ('engine', 'rays', 'fields', 'graph', 'realtime', 'sweep', 'flood', 'robust',
+         'filaments')
 
 def _graph_parts(p: Plan, only: tuple[str, ...], work: Path, say: Any) -> dict[str, Any]:
     """The graph's parts of the plan (composed, processes, realtime), each configuration
@@ -155,6 +158,10 @@ def run_benchmarks(quick: bool, out: Path, say: Any = print,
         from swarm_sim.bench.robust import bench_robust
 
         results['robust_fusion'] = bench_robust(work / 'robust', quick, say)
+    if 'filaments' in only:
+        from swarm_sim.bench.filaments import bench_filaments
+
+        results['filaments'] = bench_filaments(work / 'filaments', quick, say)
     composed = [r for r in results.get('graph_composed', []) if 'messages_per_s' in r]
     if composed and 'graph' in only:
         top = max(composed, key=lambda r: r['messages_per_s'])

@@ -106,6 +106,10 @@ def _other_lines(r: dict[str, Any]) -> list[str]:
         from swarm_sim.bench.robust import format_robust
 
         lines += ['', *format_robust(r['robust_fusion'])]
+    if 'filaments' in r:
+        from swarm_sim.bench.filaments import format_filaments
+
+        lines += ['', *format_filaments(r['filaments'])]
     return lines
 
 

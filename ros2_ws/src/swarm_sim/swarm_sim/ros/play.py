@@ -153,6 +153,9 @@ def play(bag: Path, opts: PlayOptions, on_start: Callable[[], None] | None = Non
                     by_topic[c.topic] = node.create_publisher(kind, c.topic, _qos_of(c))
                 pubs[c.id] = by_topic[c.topic]
             clock_pub = by_topic.get('/clock') or node.create_publisher(Clock, '/clock', STEP)
+            from swarm_sim.ros.old_messages import upgrades
+
+            fix = upgrades(bag, chosen)  # an older layout's messages, as today's nodes take them
             if on_start is not None:
                 on_start()
             _wait(opts.delay, stop)
@@ -161,7 +164,7 @@ def play(bag: Path, opts: PlayOptions, on_start: Callable[[], None] | None = Non
                           unit='msg', disable=opts.quiet) as bar:
                 while not stop['flag']:
                     _one_pass(reader, chosen, pubs, clock_pub, has_clock, opts, stop, result,
-                              bar)
+                              bar, fix)
                     result.passes += not stop['flag']
                     if not opts.loop:
                         break
@@ -206,7 +209,7 @@ def _wait(seconds: float, stop: dict[str, bool]) -> None:
 
 def _one_pass(reader: Any, chosen: list[Any], pubs: dict[int, Any], clock_pub: Any,
               has_clock: bool, opts: PlayOptions, stop: dict[str, bool], result: PlayResult,
-              bar: Any) -> None:
+              bar: Any, fix: dict[int, Any]) -> None:
     from rosgraph_msgs.msg import Clock
     from swarm_fusion.ros.node_tools import time_msg
 
@@ -230,7 +233,7 @@ def _one_pass(reader: Any, chosen: list[Any], pubs: dict[int, Any], clock_pub: A
                 clock_pub.publish(Clock(clock=time_msg(sim)))
                 result.published['/clock'] = result.published.get('/clock', 0) + 1
             last_sim = sim
-        pubs[conn.id].publish(raw)
+        pubs[conn.id].publish(fix[conn.id](raw) if conn.id in fix else raw)
         result.published[conn.topic] = result.published.get(conn.topic, 0) + 1
         result.sim_span_s = max(result.sim_span_s, sim - sim0)
         bar.update(1)

@@ -157,10 +157,15 @@ def _recorded(bag: Path, node: str, robot: int, dt: float
         if not any(c.topic == f'{ns}/odom' for c in conns):
             msg = f'{bag}: no {ns}/odom in the bag (is there a robot {robot}?)'
             raise SimError(msg)
+        from swarm_sim.ros.old_messages import upgrades
+
+        fix = upgrades(bag, conns)  # an older layout's messages as the nodes take them now
         for conn, _, raw in reader.messages(connections=conns):
             if conn.topic == '/map':
                 grid = bytes(raw)
                 continue
+            if conn.id in fix:
+                raw = fix[conn.id](raw)
             msg = store.deserialize_cdr(raw, conn.msgtype)
             step = _step_of(conn.topic, msg, dt)
             if conn.topic in inputs and step is not None:

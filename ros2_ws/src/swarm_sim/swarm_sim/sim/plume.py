@@ -80,7 +80,7 @@ def plume_run(s: Scenario, seconds: float, probes: NDArray[np.float64] | None = 
     sensed = np.zeros((n, len(pts)))
     sensor = np.zeros(len(pts))
     shares = (1.0 - exp(-t / p.gas.sensor.rise_time), 1.0 - exp(-t / p.gas.sensor.decay_time))
-    kept = []
+    kept: list[NDArray[np.float64]] = []
     counts = np.zeros(n, dtype=np.int64)
     run_of = np.zeros(len(pts), dtype=np.int64)
     samples = 0
@@ -104,8 +104,8 @@ def plume_run(s: Scenario, seconds: float, probes: NDArray[np.float64] | None = 
             sensed[k] = sensor
     free = ~g.occupied
     return PlumeRun(t, n, p.gas.threshold, np.where(free, total / samples, 0.0),
-                    np.where(free, above / samples, 0.0), np.where(free, peak, 0.0), pts, at, sensed,
-                    np.array(kept).reshape(-1, *g.shape), counts)
+                    np.where(free, above / samples, 0.0), np.where(free, peak, 0.0), pts, at,
+                    sensed, np.array(kept).reshape(-1, *g.shape), counts)
 
 
 def steady_gas(s: Scenario) -> NDArray[np.float64]:

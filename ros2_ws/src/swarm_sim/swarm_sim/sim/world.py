@@ -35,12 +35,12 @@ from swarm_sim.scenario.mismatch import truth_values
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.sim.step import StepInputs, StepOutputs
 from swarm_sim.world.kernels import world_advance, world_deliver, world_rays
+from swarm_sim.world.mine_signals import MineSignals
 from swarm_sim.world.motion_kernels import first_within
 from swarm_sim.world.oracle import oracle_distances, oracle_steps
 from swarm_sim.world.outcome import Faults, Observation, RunResult
 from swarm_sim.world.radio_kernels import beacon_origins
 from swarm_sim.world.robots import TOLERANCE, Contacts
-from swarm_sim.world.mine_signals import MineSignals
 from swarm_sim.world.signals import NO_MINE, roadway_inputs, signal_constants, world_readings
 from swarm_sim.world.timing import Phases
 

@@ -22,8 +22,16 @@ from swarm_sim.world.maps import OCCUPIED, OccupancyMap
 from swarm_sim.world.roadway import Flow, ventilation
 from swarm_sim.world.signal_params import VentilationParams
 
-__all__ = ['AIR', 'AirStates', 'BLOCKED', 'INTAKE', 'RETURN', 'air_at_kernel', 'air_states',
-           'state_at']
+__all__ = [
+    'AIR',
+    'BLOCKED',
+    'INTAKE',
+    'RETURN',
+    'AirStates',
+    'air_at_kernel',
+    'air_states',
+    'state_at',
+]
 
 #: The codes of :attr:`AirStates.kind`: free air, a cell the air cannot enter (a wall, a
 #: closed region, off the map), an intake (fresh air: gas reaching it is gone, as the steady
@@ -129,8 +137,9 @@ def air_states(grid: OccupancyMap, v: VentilationParams, first: Flow | None = No
             raise SimError(msg) from None
         flows.append((change.at, flow, closed))
     parts = [_state(grid, flow, closed) for _, flow, closed in flows]
-    return AirStates(np.array([t for t, _, _ in flows]), *(np.stack([p[k] for p in parts])
-                                                           for k in range(4)))
+    return AirStates(np.array([t for t, _, _ in flows]), np.stack([p[0] for p in parts]),
+                     np.stack([p[1] for p in parts]), np.stack([p[2] for p in parts]),
+                     np.stack([p[3] for p in parts]))
 
 
 def state_at(times: NDArray[np.float64], t: float) -> int:

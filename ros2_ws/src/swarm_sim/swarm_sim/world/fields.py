@@ -23,7 +23,6 @@ from numpy.typing import NDArray
 
 from swarm_sim.world.air import AirStates, air_states
 from swarm_sim.world.cell_fields import SignalFields
-from swarm_sim.errors import SimError
 from swarm_sim.world.maps import OccupancyMap
 from swarm_sim.world.roadway import Flow, gas_and_age, roadway_distance, ventilation
 from swarm_sim.world.signals import (

@@ -12,8 +12,8 @@ Per sampling period T, for every run:
    T / T_L -> 0). With T_L well below T (the default) each period's step is nearly
    independent of the last, of variance 2 D T (1 - a) / (1 + a): the steady field's diffusion
    at the scales a robot senses, up to the miner and upstream of it, which is what makes the
-   time-mean the steady field (docs/signals.md). A move into a wall or a closed region is mirrored (and the
-   turbulent velocity with it); a filament in a return or an intake, or off the map, is gone;
+   time-mean the steady field (docs/signals.md). Walls reflect (:func:`_move`), intakes take
+   the gas away, returns let it out with the air;
 2. the miner releases Poisson(rate T) new filaments, each of release_rate / rate kg, from
    the miner's cell (uniformly over it, as the steady field's finite volumes release into it),
    their turbulent velocities drawn from the process's stationary law;
@@ -48,7 +48,7 @@ from swarm_fusion.ieee_trig import cos, sin
 from swarm_pso_apf.compiled import twins
 from swarm_pso_apf.keyed_random import SOURCE, Stream, key_of, unit_of
 
-from swarm_sim.world.air import AIR, BLOCKED, INTAKE, RETURN, air_at_kernel
+from swarm_sim.world.air import BLOCKED, INTAKE, RETURN, air_at_kernel
 
 __all__ = ['FILAMENT_BASE', 'FilamentState', 'advance', 'concentration_kernel', 'deposit_kernel',
            'filament_constants', 'fill_kernel', 'release_kernel', 'turbulence_std']
@@ -167,7 +167,7 @@ def _air(east: NDArray[np.float64], north: NDArray[np.float64], ox: float, oy: f
 def _beyond(kind: NDArray[np.uint8], r: int, c: int) -> int:
     """How many cells off the map (r, c) is (0 on it)."""
     h, w = kind.shape
-    return max(0, -r, r - h + 1, -c, c - w + 1)
+    return int(max(0, -r, r - h + 1, -c, c - w + 1))
 
 
 @njit(cache=True)
@@ -195,18 +195,21 @@ def _move(f: NDArray[np.float64], r: int, i: int, key: np.uint64, east: NDArray[
     filament is gone. Out of the map beyond a return on its border it goes on with the air
     that leaves there, as in the roadway beyond (and may come back), until the air has taken
     it :data:`OUTFLOW_CELLS` away; in a return inside the map (a shaft) it leaves with the
-    air at the cell's rate, sub-step by sub-step."""
+    air at the cell's rate, sub-step by sub-step. A filament in a cell the ventilation's
+    schedule has closed is gone."""
     x, y, u, v = f[r, i, 0], f[r, i, 1], f[r, i, 2], f[r, i, 3]
+    inv = 1.0 / res
+    col, row = math.floor((x - ox) * inv), math.floor((y - oy) * inv)
+    if _code(kind, row, col) == BLOCKED:
+        return False  # a region closed around it (a door shut on it): its gas is gone
     gx, gy = _normals(key, 0)
     u1 = a * u + b * gx
     v1 = a * v + b * gy
     tx, ty = u1 * period, v1 * period
     ax, ay = _air(east, north, ox, oy, res, x, y)
     reach = max(abs(ax) * period + abs(tx), abs(ay) * period + abs(ty))
-    inv = 1.0 / res
     n = min(MAX_SUBSTEPS, max(1, math.ceil(reach * inv / SUB_CELLS)))
     h, share = period / n, 1.0 / n
-    col, row = math.floor((x - ox) * inv), math.floor((y - oy) * inv)
     for k in range(n):
         if k:
             ax, ay = _air(east, north, ox, oy, res, x, y)
@@ -216,7 +219,7 @@ def _move(f: NDArray[np.float64], r: int, i: int, key: np.uint64, east: NDArray[
             code = _code(kind, row, c)
             if code == INTAKE:
                 return False  # into fresh air
-            if code == BLOCKED or code == OFF_MAP:  # reflected by the wall's face
+            if code in (BLOCKED, OFF_MAP):  # reflected by the wall's face
                 face = ox + (col + (1 if c > col else 0)) * res
                 new = 2.0 * face - (x + dx)
                 tx, u1 = -tx, -u1
@@ -230,7 +233,7 @@ def _move(f: NDArray[np.float64], r: int, i: int, key: np.uint64, east: NDArray[
             code = _code(kind, rr, col)
             if code == INTAKE:
                 return False
-            if code == BLOCKED or code == OFF_MAP:
+            if code in (BLOCKED, OFF_MAP):
                 face = oy + (row + (1 if rr > row else 0)) * res
                 new = 2.0 * face - (y + dy)
                 ty, v1 = -ty, -v1
@@ -258,7 +261,7 @@ def _wall_face(kind: NDArray[np.uint8], row: int, col: int, dr: int, dc: int, mo
     ``most``; 0: none that near). Off the map counts as blocked but beyond a return."""
     for k in range(1, most + 1):
         code = _code(kind, row + k * dr, col + k * dc)
-        if code == BLOCKED or code == OFF_MAP:
+        if code in (BLOCKED, OFF_MAP):
             return k
     return 0
 

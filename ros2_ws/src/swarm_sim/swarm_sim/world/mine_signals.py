@@ -24,7 +24,7 @@ from swarm_fusion.ieee_math import exp, hypot, log10
 from swarm_fusion.ieee_trig import cos, sin
 from swarm_pso_apf.keyed_random import SOURCE, Stream, key_of, normal_kernel, unit_of
 
-from swarm_sim.world.air import air_at_kernel, state_at
+from swarm_sim.world.air import AirStates, air_at_kernel, state_at
 from swarm_sim.world.filaments import (
     FilamentState,
     advance,
@@ -175,7 +175,8 @@ class MineSignals:
                  run_of: NDArray[np.int64], robot_keys: NDArray[np.uint64],
                  seed_keys: NDArray[np.uint64], samples_every: int, max_steps: int) -> None:
         air = None if fields is None else fields.air
-        self.p, self.air, self.grid = p, air, grid
+        self.p, self.grid = p, grid
+        self.air: AirStates | None = air
         self.seeds, self.run_of = seeds, np.ascontiguousarray(run_of, dtype=np.int64)
         self.robot_keys, self.seed_keys = robot_keys, seed_keys
         self.samples_every = samples_every
@@ -214,10 +215,14 @@ class MineSignals:
             return
         cumulative = np.cumsum(mass)
         n = round(float(cumulative[-1]) / (p.gas.release_rate / p.gas.filaments.rate))
-        fill_kernel(*self.filaments.arrays, self.seeds, _period_key(period)[0], cumulative,
-                    rows.astype(np.int64), cols.astype(np.int64),
-                    np.ascontiguousarray(fields.age[rows, cols]), n, self.air.kind[0],
-                    *self._grid_args, self._constants)
+        air = self.air
+        assert air is not None
+        f = self.filaments
+        ox, oy, res = self._grid_args
+        fill_kernel(f.f, f.ids, f.count, f.released, self.seeds, _period_key(period)[0],
+                    cumulative, rows.astype(np.int64), cols.astype(np.int64),
+                    np.ascontiguousarray(fields.age[rows, cols]), n, air.kind[0], ox, oy, res,
+                    self._constants)
 
     @property
     def constants(self) -> tuple[float, ...]:
@@ -234,16 +239,17 @@ class MineSignals:
         """(P,) the filaments' concentration at ``points`` (P, 2), point i in run
         ``run_of[i]``."""
         assert self.filaments is not None
-        return concentration_kernel(np.ascontiguousarray(points), run_of,  # type: ignore[no-any-return]
+        return concentration_kernel(np.ascontiguousarray(points), run_of,
                                     self.filaments.f, self.filaments.count, self._constants)
 
     def _advance(self, period: int) -> None:
         """The filaments through sampling ``period``, in the ventilation's state of then."""
         assert self.filaments is not None
-        s = state_at(self.air.times, period * self.p.sample_period)
-        advance(self.filaments, self.seeds, _period_key(period)[0], self.air.east[s],
-                self.air.north[s], self.air.kind[s], self.air.leave[s], self._grid_args,
-                self._constants)
+        air = self.air
+        assert air is not None
+        s = state_at(air.times, period * self.p.sample_period)
+        advance(self.filaments, self.seeds, _period_key(period)[0], air.east[s], air.north[s],
+                air.kind[s], air.leave[s], self._grid_args, self._constants)
 
     def concentration(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
         """(N,) the filaments' concentration at the robots' ``points`` (N, 2) now."""
@@ -256,7 +262,7 @@ class MineSignals:
         kernel's mine inputs (RF offset (N,) dB, call gate (N,), wind (N, 2); (0,) each when
         off), the models one period on. Once per step: a second call returns the first's."""
         if self._cached is not None and self._cached[0] == step:
-            return self._cached[1]  # type: ignore[return-value]
+            return self._cached[1]
         out = self._inputs(step // self.samples_every, truth, gas_road)
         self._cached = (step, out)
         return out
@@ -282,11 +288,12 @@ class MineSignals:
         rf = self.p.rf
         if rf.correlation_distance <= 0 and rf.fading == 'none':
             return NO_MINE[0]
-        out = rf_offset_kernel(self.seed_keys, self.robot_keys, key, self.shadow, self.last,
-                               points, rf.shadowing_std, rf.correlation_distance,
-                               self._started, rf.rician_k, rf.fading == 'rician')
+        out: NDArray[np.float64] = rf_offset_kernel(
+            self.seed_keys, self.robot_keys, key, self.shadow, self.last, points,
+            rf.shadowing_std, rf.correlation_distance, self._started, rf.rician_k,
+            rf.fading == 'rician')
         self._started = True
-        return out  # type: ignore[no-any-return]
+        return out
 
     def _gate(self, period: int) -> NDArray[np.bool_]:
         c = self.p.call
@@ -311,6 +318,6 @@ class MineSignals:
         else:
             east = north = np.zeros((0, 0))
         uniform = (p.wind_speed * cos(p.wind_direction), p.wind_speed * sin(p.wind_direction))
-        return wind_kernel(np.ascontiguousarray(truth), east, north, self._grid_args,  # type: ignore[no-any-return]
+        return wind_kernel(np.ascontiguousarray(truth), east, north, self._grid_args,
                            uniform, self.seed_keys, self.robot_keys, key, a.noise_std,
                            a.stall_speed)

@@ -1,0 +1,139 @@
+"""``swarm bench``'s filaments part: the engine with the signals as a mine gives them (gas
+filaments, the gas sensor's response, correlated shadowing and fading, call bouts,
+anemometers), on ``mine_roadway_filaments`` and on a district of real size, and the
+filaments' memory.
+
+* engine: 5 robots on ``mine_roadway_filaments``, seed 1, 3,000 steps or to the find, for the
+  paper's strategy and robust-fusion v1 and v2: the median of three runs each (the plume's
+  start, drawn from the steady field and grown for its spin-up, is in every run's time).
+* district: ``swarm mine room-and-pillar --seed 1 --gas filaments`` at 800 m x 500 m, 50
+  robots, robust-fusion, in a fresh process with empty caches: the fields from nothing (the
+  flow, the steady field and the gas's age the plume starts from), the world's set-up (the
+  plume's start), the real-time factor of ``steps`` steps, the filaments alive, the memory
+  their state holds (the cap's), and the process's peak resident memory.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+__all__ = ['bench_filaments', 'filaments_child', 'format_filaments']
+
+STRATEGIES = ('fusion-pso', 'robust-fusion', 'robust-fusion-v2')
+
+
+def _engine(strategy: str, repeats: int, steps: int) -> dict[str, Any]:
+    from swarm_sim.batch.engine import simulate
+    from swarm_sim.scenario.scenario import apply_strategy, load_scenario
+
+    s = apply_strategy(load_scenario('mine_roadway_filaments'), strategy)
+    s = s.with_overrides(max_steps=steps)
+    simulate(s.with_overrides(max_steps=20))  # the kernels and fields, loaded
+    walls = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        result = simulate(s)
+        walls.append(time.perf_counter() - t0)
+    wall = sorted(walls)[len(walls) // 2]
+    return {'scenario': 'mine_roadway_filaments', 'strategy': strategy, 'robots': 5,
+            'steps': result.steps, 'found': result.found, 'wall_s': round(wall, 3),
+            'rtf': round(result.steps * s.run.dt / wall, 1),
+            'rtf_runs': sorted(round(result.steps * s.run.dt / w, 1) for w in walls)}
+
+
+def filaments_child(scenario: str, steps: int) -> int:
+    """The measured process of the district row: prints one JSON line."""
+    import resource
+
+    import numpy as np
+
+    from swarm_sim.batch.engine import simulate
+    from swarm_sim.scenario.scenario import apply_strategy, load_scenario
+    from swarm_sim.sim.world import World
+
+    simulate(apply_strategy(load_scenario('mine_roadway_filaments'), 'robust-fusion')
+             .with_overrides(max_steps=5))  # the compiled kernels, from numba's cache
+    t0 = time.perf_counter()
+    s = apply_strategy(load_scenario(scenario), 'robust-fusion').with_overrides(
+        max_steps=steps)
+    fields_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    world = World(s, s.seed)
+    world_s = time.perf_counter() - t0
+    assert world.mine is not None and world.mine.filaments is not None
+    state = world.mine.filaments
+    t0 = time.perf_counter()
+    result = simulate(s)
+    wall = time.perf_counter() - t0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # KiB -> GiB
+    h, w = s.grid.shape
+    print(json.dumps({
+        'grid': f'{w} x {h} cells of {s.grid.resolution:g} m',
+        'free_cells': int(np.count_nonzero(~s.grid.occupied)), 'robots': s.robots.count,
+        'strategy': s.strategy, 'steps': result.steps, 'fields_s': round(fields_s, 2),
+        'world_s': round(world_s, 2), 'wall_s': round(wall, 2),
+        'ms_per_step': round(1e3 * wall / result.steps, 2),
+        'rtf': round(result.steps * s.run.dt / wall, 2),
+        'filaments': int(state.count.max()), 'cap': int(state.f.shape[1]),
+        'state_mib': round(state.nbytes / 2**20, 2), 'peak_rss_gib': round(peak, 2)}))
+    return 0
+
+
+def _district(work: Path, quick: bool) -> dict[str, Any]:
+    from swarm_sim.bench.robust import DISTRICT
+    from swarm_sim.scenario.mines import MineParams, write_mine
+
+    width, height, pillar = (120.0, 80.0, (8.0, 16.0)) if quick else DISTRICT
+    robots, steps = (10, 100) if quick else (50, 1000)
+    made = write_mine('room-and-pillar', 1, work / 'district', MineParams(
+        width, height, pillar=pillar, miner_distance=45.0), robots=robots, gas='filaments')
+    env = dict(os.environ, SWARM_CACHE=str(work / 'cache'))
+    out = subprocess.run([sys.executable, '-m', 'swarm_sim.bench.filaments', '_district',
+                          str(made['scenario']), str(steps)], env=env, capture_output=True,
+                         text=True, check=False)
+    if out.returncode != 0:
+        lines = out.stderr.strip().splitlines()
+        return {'error': lines[-1] if lines else 'failed'}
+    return dict(json.loads(out.stdout.strip().splitlines()[-1]),
+                scenario=Path(made['scenario']).name)
+
+
+def bench_filaments(work: Path, quick: bool, say: Any = print) -> dict[str, Any]:
+    """Every filaments measure (``quick``: a small one of each, for CI)."""
+    work.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for strategy in STRATEGIES[:1] if quick else STRATEGIES:
+        say(f'bench: filaments, {strategy}, 5 robots on mine_roadway_filaments')
+        rows.append(_engine(strategy, 1 if quick else 3, 300 if quick else 3000))
+    say('bench: filaments, robust-fusion on a generated district (fields from nothing)')
+    return {'engine': rows, 'district': _district(work, quick)}
+
+
+def format_filaments(r: dict[str, Any]) -> list[str]:
+    """The filaments part as markdown lines."""
+    lines = ['| filaments: scenario | strategy | robots | steps | real-time factor (median of '
+             '3) | of the 3 |', '|---|---|---:|---:|---:|---|']
+    lines += [f"| {e['scenario']} | {e['strategy']} | {e['robots']} | {e['steps']:,} | "
+              f"{e['rtf']:g}x | {', '.join(f'{v:g}' for v in e['rtf_runs'])} |"
+              for e in r.get('engine', [])]
+    d = r.get('district') or {}
+    if 'error' in d:
+        lines.append(f"filaments district: failed: {d['error']}")
+    elif d:
+        lines += ['', f"filaments, {d['robots']} robots ({d['strategy']}) on {d['scenario']} "
+                  f"({d['grid']}, {d['free_cells']:,} free): fields from nothing "
+                  f"{d['fields_s']:g} s, the plume's start {d['world_s']:g} s; {d['steps']:,} "
+                  f"steps at {d['rtf']:g}x real time ({d['ms_per_step']:g} ms a step); "
+                  f"{d['filaments']:,} filaments alive (cap {d['cap']:,}: "
+                  f"{d['state_mib']:g} MiB of state); peak RSS {d['peak_rss_gib']:g} GiB"]
+    return lines
+
+
+if __name__ == '__main__' and len(sys.argv) == 4 and sys.argv[1] == '_district':
+    sys.exit(filaments_child(sys.argv[2], int(sys.argv[3])))
