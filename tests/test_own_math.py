@@ -22,6 +22,8 @@ OUTSIDE = {
     'swarm_sim/swarm_sim/analysis/plots.py': 'plotting: the arrows of a flow field',
     'swarm_sim/swarm_sim/ros/world_markers.py': 'RViz markers: the ring drawn round the miner',
     'swarm_sim/swarm_sim/bench': 'benchmark timings and their statistics',
+    'swarm_sim/swarm_sim/world/filament_grid.py': "a filament plume's statistics on the grid "
+                                                  '(swarm field, its validation): not a reading',
 }
 
 TRANSCENDENTAL = {

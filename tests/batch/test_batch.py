@@ -60,7 +60,9 @@ def test_batch_jobs_1_and_2_write_identical_runs(tmp_path: Path) -> None:
     assert lines[0] == ('scenario,strategy,seed,robots,found,finder,steps,sim_time_s,'
                         'total_distance_m,contacts,wall_contacts,robot_contacts,'
                         'first_detection_step,beacons_sent,beacons_delivered,robots_lost,'
-                        'generations,oracle_steps,efficiency')
+                        'generations,oracle_steps,efficiency,world,tag_power_dbm,'
+                        'path_loss_exponent,shadowing_db,burst_interval_s,release_kg_s,'
+                        'diffusivity_m2_s,call_energy')
     assert len(lines) == 1 + 2 * 2 * 2
     summary = (tmp_path / '1' / 'summary.csv').read_text().splitlines()
     assert summary[0] == ('strategy,robots,runs,success_rate,mean_steps,median_steps,'

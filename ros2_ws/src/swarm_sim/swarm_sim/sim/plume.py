@@ -20,7 +20,7 @@ from swarm_fusion.ieee_math import exp
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
-from swarm_sim.world.filaments import deposit_kernel
+from swarm_sim.world.filament_grid import deposit_kernel
 from swarm_sim.world.mine_signals import MineSignals, sensor_kernel
 from swarm_sim.world.roadway import roadway_distance
 
