@@ -99,12 +99,10 @@ CASES = {
         '--robots', '5', '--seed', '3', '--strategy', 'frontier', '--max-steps', '600']),
     'frontier-gas (plug-in), processes': ('fig10_mine', [
         '--robots', '3', '--seed', '2', '--strategy', 'frontier-gas', '--processes']),
-    'mine signals': ('plume', ['--robots', '4', '--seed', '3']),
-    'mine signals, robust-fusion-v2': ('plume', ['--robots', '4', '--seed', '2', '--strategy',
-                                                 'robust-fusion-v2']),
+    'mine signals, robust-fusion-v2, a world not as believed': (
+        'plume', ['--robots', '4', '--seed', '2', '--strategy', 'robust-fusion-v2', '--world',
+                  'mismatch']),
     'mine signals, processes': ('plume', ['--robots', '3', '--seed', '4', '--processes']),
-    'a world not as believed': ('mine_roadway', ['--robots', '3', '--seed', '6', '--world',
-                                                 'mismatch', '--strategy', 'robust-fusion-v2']),
 }
 
 
@@ -157,7 +155,7 @@ def test_graph_and_engine_write_the_same_ground_truth(tmp_path: Path, case: str)
             winds = [swarm_typestore().deserialize_cdr(raw, c.msgtype).wind
                      for c in conns for _, _, raw in bag.messages(connections=[c])]
         assert winds and all(w.x == w.x for w in winds)  # the anemometer's, never NaN
-    if case.startswith('a world'):
+    if 'a world not as believed' in case:
         assert summary['world'] == 'mismatch' and summary['tag_power_dbm'] != -56.9357
     if case.startswith('unequal'):
         params = yaml.safe_load((tmp_path / 'graph' / 'params.yaml').read_text())

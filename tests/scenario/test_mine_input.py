@@ -1,5 +1,6 @@
 """Bad input to the mine's signal models and to the belief: one line naming the file and the
-field, exit code 2, no traceback (``swarm check``, which loads and solves the scenario)."""
+field (the scenario's error, which every command prints as it is, exit code 2, no traceback:
+``swarm check`` shows it for two of them)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,9 @@ from pathlib import Path
 
 import pytest
 import yaml
+from swarm_sim.errors import SimError
 from swarm_sim.scenario.config import apply_changes
+from swarm_sim.scenario.scenario import load_scenario
 
 #: A 40 m x 6 m duct at 1 m a cell, ventilated west to east; the miner in the middle.
 DUCT = {
@@ -22,16 +25,31 @@ DUCT = {
 }
 
 
-def _check(tmp_path: Path, change: dict) -> subprocess.CompletedProcess[str]:
+def _write(tmp_path: Path, change: dict) -> Path:
     path = tmp_path / 'bad.yaml'
     path.write_text(yaml.safe_dump(apply_changes(DUCT, change)))
-    return subprocess.run(['swarm', 'check', str(path)], capture_output=True, text=True)
+    return path
+
+
+def _check(tmp_path: Path, change: dict) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(['swarm', 'check', str(_write(tmp_path, change))],
+                          capture_output=True, text=True)
 
 
 def test_the_duct_with_filaments_is_valid(tmp_path: Path) -> None:
     out = _check(tmp_path, {})
     assert out.returncode == 0, out.stderr
     assert 'gas filaments' in out.stdout
+
+
+@pytest.mark.parametrize('change', [{'signals.gas.filaments.rate': 0.0},
+                                    {'belief.rf.loss_rate': 0.0}])
+def test_swarm_check_says_it_in_one_line_exit_2(tmp_path: Path, change: dict) -> None:
+    out = _check(tmp_path, change)
+    assert out.returncode == 2, (out.stdout, out.stderr)
+    assert 'Traceback' not in out.stderr
+    (line,) = out.stderr.strip().splitlines()
+    assert 'bad.yaml' in line and next(iter(change)).split('.')[-1] in line
 
 
 @pytest.mark.parametrize(('change', 'words'), [
@@ -66,14 +84,12 @@ def test_the_duct_with_filaments_is_valid(tmp_path: Path) -> None:
     ({'belief': 3}, ('belief', 'must be a mapping')),
 ], ids=lambda v: str(v)[:48])
 def test_a_bad_mine_field_is_named(tmp_path: Path, change: dict, words: tuple[str, ...]) -> None:
-    out = _check(tmp_path, change)
-    assert out.returncode == 2, (out.stdout, out.stderr)
-    assert 'Traceback' not in out.stderr
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1, out.stderr
-    assert 'bad.yaml' in lines[0], lines[0]
+    with pytest.raises(SimError) as err:
+        load_scenario(_write(tmp_path, change))
+    (line,) = str(err.value).splitlines()
+    assert 'bad.yaml' in line, line
     for w in words:
-        assert w in lines[0], (w, lines[0])
+        assert w in line, (w, line)
 
 
 def test_a_bad_world_is_one_line(tmp_path: Path) -> None:

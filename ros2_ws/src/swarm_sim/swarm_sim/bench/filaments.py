@@ -8,8 +8,8 @@ filaments' memory.
   start, drawn from the steady field and grown for its spin-up, is in every run's time).
 * district: ``swarm mine room-and-pillar --seed 1 --gas filaments`` at 800 m x 500 m, 50
   robots, robust-fusion, in a fresh process with empty caches: the fields from nothing (the
-  flow, the steady field and the gas's age the plume starts from), the world's set-up (the
-  plume's start), the real-time factor of ``steps`` steps, the filaments alive, the memory
+  flow, the steady field and the gas's age the plume starts from), robust-fusion's planning
+  grids and wall field, the world's set-up (the plume's start), the real-time factor of ``steps`` steps, the filaments alive, the memory
   their state holds (the cap's), and the process's peak resident memory.
 """
 
@@ -52,6 +52,8 @@ def filaments_child(scenario: str, steps: int) -> int:
     import resource
 
     import numpy as np
+    from swarm_pso_apf.explore import shared_map
+    from swarm_pso_apf.localise import WallField
 
     from swarm_sim.batch.engine import simulate
     from swarm_sim.scenario.scenario import apply_strategy, load_scenario
@@ -63,6 +65,11 @@ def filaments_child(scenario: str, steps: int) -> int:
     s = apply_strategy(load_scenario(scenario), 'robust-fusion').with_overrides(
         max_steps=steps)
     fields_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    free = ~s.grid.occupied
+    shared_map(free, s.grid.origin, s.grid.resolution, s.body.radius, s.motion.explore_cell)
+    WallField.shared(free, s.grid.origin, s.grid.resolution)
+    map_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     world = World(s, s.seed)
     world_s = time.perf_counter() - t0
@@ -77,7 +84,7 @@ def filaments_child(scenario: str, steps: int) -> int:
         'grid': f'{w} x {h} cells of {s.grid.resolution:g} m',
         'free_cells': int(np.count_nonzero(~s.grid.occupied)), 'robots': s.robots.count,
         'strategy': s.strategy, 'steps': result.steps, 'fields_s': round(fields_s, 2),
-        'world_s': round(world_s, 2), 'wall_s': round(wall, 2),
+        'map_s': round(map_s, 2), 'world_s': round(world_s, 2), 'wall_s': round(wall, 2),
         'ms_per_step': round(1e3 * wall / result.steps, 2),
         'rtf': round(result.steps * s.run.dt / wall, 2),
         'filaments': int(state.count.max()), 'cap': int(state.f.shape[1]),
@@ -128,7 +135,8 @@ def format_filaments(r: dict[str, Any]) -> list[str]:
     elif d:
         lines += ['', f"filaments, {d['robots']} robots ({d['strategy']}) on {d['scenario']} "
                   f"({d['grid']}, {d['free_cells']:,} free): fields from nothing "
-                  f"{d['fields_s']:g} s, the plume's start {d['world_s']:g} s; {d['steps']:,} "
+                  f"{d['fields_s']:g} s, planning and wall field {d.get('map_s', 0):g} s, the "
+                  f"plume's start {d['world_s']:g} s; {d['steps']:,} "
                   f"steps at {d['rtf']:g}x real time ({d['ms_per_step']:g} ms a step); "
                   f"{d['filaments']:,} filaments alive (cap {d['cap']:,}: "
                   f"{d['state_mib']:g} MiB of state); peak RSS {d['peak_rss_gib']:g} GiB"]

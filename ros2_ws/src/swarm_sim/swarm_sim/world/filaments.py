@@ -314,7 +314,7 @@ def _moves(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArray[np.int
 moves_serial, moves_parallel = twins(_moves)
 
 #: The fewest live filaments whose moves take the parallel twin.
-PARALLEL_FILAMENTS = 2000
+PARALLEL_FILAMENTS = 500
 
 
 @njit(cache=True)
