@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from swarm_sim.errors import SimError
 from swarm_sim.world.maps import OCCUPIED, OccupancyMap
@@ -56,6 +57,9 @@ class AirStates:
         leave: (S, H, W) the share of a return cell's air that leaves the map a second (1/s:
             the air leaving it over its volume) in a return inside the map (a shaft); 0
             elsewhere, and on the map's border, whose face there carries the air out.
+        clear: (S, H, W) how many cells away (in the max norm) the nearest cell that is not
+            free air, or the map's edge, is (0 in such a cell; at most 255): a filament that
+            moves fewer cells than that meets nothing.
     """
 
     times: NDArray[np.float64]
@@ -63,6 +67,14 @@ class AirStates:
     north: NDArray[np.float64]
     kind: NDArray[np.uint8]
     leave: NDArray[np.float64]
+    clear: NDArray[np.uint8]
+
+
+def _clearance(kind: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    """(H, W) :attr:`AirStates.clear` of one state's codes."""
+    padded = np.pad(kind == AIR, 1, constant_values=False)
+    far = ndimage.distance_transform_cdt(padded, metric='chessboard')[1:-1, 1:-1]
+    return np.minimum(far, 255).astype(np.uint8)
 
 
 def _state(grid: OccupancyMap, flow: Flow, closed: NDArray[np.bool_]
@@ -139,7 +151,8 @@ def air_states(grid: OccupancyMap, v: VentilationParams, first: Flow | None = No
     parts = [_state(grid, flow, closed) for _, flow, closed in flows]
     return AirStates(np.array([t for t, _, _ in flows]), np.stack([p[0] for p in parts]),
                      np.stack([p[1] for p in parts]), np.stack([p[2] for p in parts]),
-                     np.stack([p[3] for p in parts]))
+                     np.stack([p[3] for p in parts]),
+                     np.stack([_clearance(p[2]) for p in parts]))
 
 
 def state_at(times: NDArray[np.float64], t: float) -> int:

@@ -117,7 +117,7 @@ def _solve(grid: OccupancyMap, p: SignalParams) -> SignalFields:
                         time.perf_counter() - t0, 'solved', air, age)
 
 
-_AIR = ('times', 'east', 'north', 'kind', 'leave')
+_AIR = ('times', 'east', 'north', 'kind', 'leave', 'clear')
 _FIELDS = ('gas', 'distance', 'flow_x', 'flow_y', 'age')
 
 

@@ -63,8 +63,8 @@ OFF_MAP, OPEN = 255, 254
 #: A filament this many cells beyond a return on the map's border is gone: the air has taken
 #: it away (e^-20 of it diffuses back against 1 m/s at the default diffusivity).
 OUTFLOW_CELLS = 20
-#: The longest sub-step of a filament's move on each axis, in cells (walls are at least one
-#: cell thick: no sub-step jumps one).
+#: The longest sub-step of a filament's move on each axis near a wall, in cells (walls are at
+#: least one cell thick: no sub-step jumps one).
 SUB_CELLS = 1.0
 #: The most sub-steps of one filament in one period.
 MAX_SUBSTEPS = 64
@@ -183,19 +183,41 @@ def _poisson(mean: float, u: float) -> int:
 
 
 @njit(cache=True, inline='always')
+def _step_x(kind: NDArray[np.uint8], x: float, dx: float, row: int, col: int, ox: float,
+            inv: float, res: float) -> tuple[float, int, bool, bool]:
+    """A move of at most a cell along x from (row, col): (the new x, its column, whether it
+    was reflected by a wall's face, whether the filament is gone into an intake)."""
+    c = math.floor((x + dx - ox) * inv)
+    if c == col:
+        return x + dx, c, False, False
+    code = _code(kind, row, c)
+    if code == INTAKE:
+        return x, col, False, True
+    if code == BLOCKED or code == OFF_MAP:
+        face = ox + (col + (1 if c > col else 0)) * res
+        new = 2.0 * face - (x + dx)
+        c = math.floor((new - ox) * inv)
+        if c != col and _code(kind, row, c) in (BLOCKED, INTAKE, OFF_MAP):
+            new, c = x, col
+        return new, c, True, False
+    return x + dx, c, False, False
+
+
+@njit(cache=True, inline='always')
 def _move(f: NDArray[np.float64], r: int, i: int, key: np.uint64, east: NDArray[np.float64],
           north: NDArray[np.float64], kind: NDArray[np.uint8], leave: NDArray[np.float64],
-          ox: float, oy: float, res: float, a: float, b: float, period: float, r0sq: float,
-          gamma: float) -> bool:
-    """Filament ``i`` of run ``r`` through one period; False when it is gone. Each sub-step
-    moves at most :data:`SUB_CELLS` of a cell on each axis, x first, then y, so that no move
-    jumps a wall; only a move into another cell looks at that cell's code. A move into a wall
-    (or off the map) is reflected by the wall's face (specular: the filaments stay as dense up
-    to the wall as anywhere), the turbulent velocity across it reversed; into an intake, the
-    filament is gone. Out of the map beyond a return on its border it goes on with the air
-    that leaves there, as in the roadway beyond (and may come back), until the air has taken
-    it :data:`OUTFLOW_CELLS` away; in a return inside the map (a shaft) it leaves with the
-    air at the cell's rate, sub-step by sub-step. A filament in a cell the ventilation's
+          clear: NDArray[np.uint8], ox: float, oy: float, res: float, a: float, b: float,
+          period: float, r0sq: float, gamma: float) -> bool:
+    """Filament ``i`` of run ``r`` through one period; False when it is gone. It moves with
+    the air and its turbulent velocity in sub-steps: where the nearest wall (or anything but
+    free air) is d cells away, d - 1 cells at once with nothing to look at; within a cell of
+    one, a cell at a time on each axis, x first, then y, looking at the cell it enters. A move
+    into a wall (or off the map) is reflected by the wall's face (specular: the filaments stay
+    as dense up to the wall as anywhere), the turbulent velocity across it reversed; into an
+    intake, the filament is gone. Out of the map beyond a return on its border it goes on with
+    the air that leaves there, as in the roadway beyond (and may come back), until the air has
+    taken it :data:`OUTFLOW_CELLS` away; in a return inside the map (a shaft) it leaves with
+    the air at the cell's rate, sub-step by sub-step. A filament in a cell the ventilation's
     schedule has closed is gone."""
     x, y, u, v = f[r, i, 0], f[r, i, 1], f[r, i, 2], f[r, i, 3]
     inv = 1.0 / res
@@ -205,43 +227,33 @@ def _move(f: NDArray[np.float64], r: int, i: int, key: np.uint64, east: NDArray[
     gx, gy = _normals(key, 0)
     u1 = a * u + b * gx
     v1 = a * v + b * gy
-    tx, ty = u1 * period, v1 * period
-    ax, ay = _air(east, north, ox, oy, res, x, y)
-    reach = max(abs(ax) * period + abs(tx), abs(ay) * period + abs(ty))
-    n = min(MAX_SUBSTEPS, max(1, math.ceil(reach * inv / SUB_CELLS)))
-    h, share = period / n, 1.0 / n
-    for k in range(n):
-        if k:
-            ax, ay = _air(east, north, ox, oy, res, x, y)
-        dx, dy = ax * h + tx * share, ay * h + ty * share
-        c = math.floor((x + dx - ox) * inv)
-        if c != col:
-            code = _code(kind, row, c)
-            if code == INTAKE:
-                return False  # into fresh air
-            if code in (BLOCKED, OFF_MAP):  # reflected by the wall's face
-                face = ox + (col + (1 if c > col else 0)) * res
-                new = 2.0 * face - (x + dx)
-                tx, u1 = -tx, -u1
-                c = math.floor((new - ox) * inv)
-                if c != col and _code(kind, row, c) in (BLOCKED, INTAKE, OFF_MAP):
-                    new, c = x, col
-                dx = new - x
-        x, col = x + dx, c
-        rr = math.floor((y + dy - oy) * inv)
-        if rr != row:
-            code = _code(kind, rr, col)
-            if code == INTAKE:
-                return False
-            if code in (BLOCKED, OFF_MAP):
-                face = oy + (row + (1 if rr > row else 0)) * res
-                new = 2.0 * face - (y + dy)
-                ty, v1 = -ty, -v1
-                rr = math.floor((new - oy) * inv)
-                if rr != row and _code(kind, rr, col) in (BLOCKED, INTAKE, OFF_MAP):
-                    new, rr = y, row
-                dy = new - y
-        y, row = y + dy, rr
+    h_, w_ = kind.shape
+    rest = period
+    for k in range(MAX_SUBSTEPS):
+        if rest <= 0.0:
+            break
+        ax, ay = _air(east, north, ox, oy, res, x, y)
+        vx, vy = ax + u1, ay + v1
+        inside = 0 <= row < h_ and 0 <= col < w_
+        room = max(1, int(clear[row, col]) - 1) if inside else 1
+        speed = max(abs(vx), abs(vy))
+        h = rest if speed * rest <= room * SUB_CELLS * res else \
+            room * SUB_CELLS * res / speed
+        rest -= h
+        if room > 1:  # nothing within reach: no look at the cells
+            x, y = x + vx * h, y + vy * h
+            col, row = math.floor((x - ox) * inv), math.floor((y - oy) * inv)
+            continue
+        x, col, turned, gone = _step_x(kind, x, vx * h, row, col, ox, inv, res)
+        if gone:
+            return False  # into fresh air
+        if turned:
+            u1 = -u1
+        y, row, turned, gone = _step_x(kind.T, y, vy * h, col, row, oy, inv, res)
+        if gone:
+            return False
+        if turned:
+            v1 = -v1
         if _beyond(kind, row, col):
             if _beyond(kind, row, col) > OUTFLOW_CELLS:
                 return False  # taken away by the air that left the map
@@ -298,31 +310,32 @@ def _mirror(f: NDArray[np.float64], r: int, i: int, kind: NDArray[np.uint8], ox:
 def _moves(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArray[np.int64],
            seeds: NDArray[np.uint64], period: np.uint64, east: NDArray[np.float64],
            north: NDArray[np.float64], kind: NDArray[np.uint8], leave: NDArray[np.float64],
-           ox: float, oy: float, res: float, constants: tuple[float, ...],
-           keep: NDArray[np.bool_]) -> None:
+           clear: NDArray[np.uint8], ox: float, oy: float, res: float,
+           constants: tuple[float, ...], keep: NDArray[np.bool_]) -> None:
     """Every live filament of every run through one period (:func:`_move`); ``keep`` (R, C)
     says which are still there. Each filament is its own: on one core or on all, the same."""
     a, b, t, r0sq, gamma = constants[1], constants[2], constants[4], constants[6], constants[7]
     for r in range(f.shape[0]):
         for i in prange(count[r]):
             key = key_of(seeds[r], _BASE + np.uint64(ids[r, i]), period, _TURBULENCE)
-            keep[r, i] = _move(f, r, i, key, east, north, kind, leave, ox, oy, res, a, b, t,
-                               r0sq, gamma)
+            keep[r, i] = _move(f, r, i, key, east, north, kind, leave, clear, ox, oy, res, a,
+                               b, t, r0sq, gamma)
 
 
 #: :func:`_moves` on one core and on all (:mod:`swarm_pso_apf.compiled`).
 moves_serial, moves_parallel = twins(_moves)
 
 #: The fewest live filaments whose moves take the parallel twin.
-PARALLEL_FILAMENTS = 500
+PARALLEL_FILAMENTS = 200
 
 
 @njit(cache=True)
 def release_kernel(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArray[np.int64],
                    released: NDArray[np.int64], seeds: NDArray[np.uint64], period: np.uint64,
                    east: NDArray[np.float64], north: NDArray[np.float64],
-                   kind: NDArray[np.uint8], leave: NDArray[np.float64], ox: float, oy: float,
-                   res: float, constants: tuple[float, ...], keep: NDArray[np.bool_]) -> None:
+                   kind: NDArray[np.uint8], leave: NDArray[np.float64],
+                   clear: NDArray[np.uint8], ox: float, oy: float, res: float,
+                   constants: tuple[float, ...], keep: NDArray[np.bool_]) -> None:
     """After :func:`_moves`: every run's filaments that are gone taken out (the oldest ones
     too, beyond the cap), in order, and the period's new ones released after them, each at a
     uniform time within the period and moved for the rest of it."""
@@ -360,7 +373,8 @@ def release_kernel(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArra
             # Released at a uniform time within the period: it moves for the rest of it.
             rest = t * unit_of(born, np.uint64(2 * cap + 1 + j))
             a = exp(-rest / lagrangian)
-            if rest > 0 and not _move(f, r, n, own, east, north, kind, leave, ox, oy, res, a,
+            if rest > 0 and not _move(f, r, n, own, east, north, kind, leave, clear, ox, oy,
+                                      res, a,
                                       sigma * math.sqrt(1.0 - a * a), rest, r0sq, gamma):
                 continue
             if rest <= 0:
@@ -402,18 +416,20 @@ def fill_kernel(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArray[n
 
 def advance(state: FilamentState, seeds: NDArray[np.uint64], period: np.uint64,
             east: NDArray[np.float64], north: NDArray[np.float64], kind: NDArray[np.uint8],
-            leave: NDArray[np.float64], grid: tuple[float, float, float],
-            constants: tuple[float, ...]) -> None:
+            leave: NDArray[np.float64], clear: NDArray[np.uint8],
+            grid: tuple[float, float, float], constants: tuple[float, ...]) -> None:
     """Every run's filaments through sampling period ``period`` (its key), in one state of the
-    air (``east``, ``north``, ``kind``, ``leave`` of :class:`~swarm_sim.world.air.AirStates`):
-    moved
+    air (``east``, ``north``, ``kind``, ``leave``, ``clear`` of
+    :class:`~swarm_sim.world.air.AirStates`): moved
     (on all cores for many), released, capped (module docstring). ``seeds`` (R,) the runs'
     seeds; ``state`` is updated in place."""
     f, ids, count, released = state.arrays
     many = int(count.max(initial=0)) >= PARALLEL_FILAMENTS and numba.get_num_threads() > 1
     (moves_parallel if many else moves_serial)(f, ids, count, seeds, period, east, north,
-                                               kind, leave, *grid, constants, state.keep)
-    release_kernel(f, ids, count, released, seeds, period, east, north, kind, leave, *grid,
+                                               kind, leave, clear, *grid, constants,
+                                               state.keep)
+    release_kernel(f, ids, count, released, seeds, period, east, north, kind, leave, clear,
+                   *grid,
                    constants, state.keep)
 
 

@@ -249,7 +249,7 @@ class MineSignals:
         assert air is not None
         s = state_at(air.times, period * self.p.sample_period)
         advance(self.filaments, self.seeds, _period_key(period)[0], air.east[s], air.north[s],
-                air.kind[s], air.leave[s], self._grid_args, self._constants)
+                air.kind[s], air.leave[s], air.clear[s], self._grid_args, self._constants)
 
     def concentration(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
         """(N,) the filaments' concentration at the robots' ``points`` (N, 2) now."""
