@@ -9,8 +9,9 @@ filaments' memory.
 * district: ``swarm mine room-and-pillar --seed 1 --gas filaments`` at 800 m x 500 m, 50
   robots, robust-fusion, in a fresh process with empty caches: the fields from nothing (the
   flow, the steady field and the gas's age the plume starts from), robust-fusion's planning
-  grids and wall field, the world's set-up (the plume's start), the real-time factor of ``steps`` steps, the filaments alive, the memory
-  their state holds (the cap's), and the process's peak resident memory.
+  grids and wall field, the world's set-up (the plume's start), the real-time factor of
+  ``steps`` steps, the filaments alive, the memory their state holds (the cap's), and the
+  process's peak resident memory.
 """
 
 from __future__ import annotations

@@ -73,8 +73,9 @@ class AirStates:
 def _clearance(kind: NDArray[np.uint8]) -> NDArray[np.uint8]:
     """(H, W) :attr:`AirStates.clear` of one state's codes."""
     padded = np.pad(kind == AIR, 1, constant_values=False)
-    far = ndimage.distance_transform_cdt(padded, metric='chessboard')[1:-1, 1:-1]
-    return np.minimum(far, 255).astype(np.uint8)
+    far = np.asarray(ndimage.distance_transform_cdt(padded, metric='chessboard'))
+    out: NDArray[np.uint8] = np.minimum(far[1:-1, 1:-1], 255).astype(np.uint8)
+    return out
 
 
 def _state(grid: OccupancyMap, flow: Flow, closed: NDArray[np.bool_]

@@ -193,7 +193,7 @@ def _step_x(kind: NDArray[np.uint8], x: float, dx: float, row: int, col: int, ox
     code = _code(kind, row, c)
     if code == INTAKE:
         return x, col, False, True
-    if code == BLOCKED or code == OFF_MAP:
+    if code in (BLOCKED, OFF_MAP):
         face = ox + (col + (1 if c > col else 0)) * res
         new = 2.0 * face - (x + dx)
         c = math.floor((new - ox) * inv)
