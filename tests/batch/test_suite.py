@@ -96,3 +96,21 @@ def test_a_split_that_does_not_exist_is_one_line_and_exit_2(tmp_path: Path) -> N
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     assert out.stderr.count('\n') <= 2 and 'invalid choice' in out.stderr
+
+
+def test_a_suite_in_worlds_not_as_believed_draws_a_truth_per_run(tmp_path: Path) -> None:
+    out = subprocess.run(['swarm', 'suite', '--repeats', '2', '--strategy', 'random-walk',
+                          '--max-steps', '10', '--world', 'mismatch', '--scenarios',
+                          'mine_roadway,fig10_mine', '--out', str(tmp_path)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    runs = list(csv.DictReader((tmp_path / 'runs.csv').open()))
+    assert len(runs) == 4 and {r['world'] for r in runs} == {'mismatch'}
+    drawn = {(r['scenario'], r['seed']): float(r['tag_power_dbm']) for r in runs}
+    assert len(set(drawn.values())) == 2  # a truth of each seed's own
+    for r in runs:  # around the nominal tag's -56.94 dBm, +-8 dB; 1.8-2.8; 5-20 s
+        assert abs(float(r['tag_power_dbm']) + 56.9357) <= 8.0
+        assert 1.8 <= float(r['path_loss_exponent']) <= 2.8
+        assert 5.0 <= float(r['burst_interval_s']) <= 20.0
+    # The same seed on another scenario draws the same truth (keyed by the seed alone).
+    assert drawn[('mine_roadway', '1')] == drawn[('fig10_mine', '1')]

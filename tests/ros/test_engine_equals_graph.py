@@ -101,7 +101,7 @@ CASES = {
         '--robots', '3', '--seed', '2', '--strategy', 'frontier-gas', '--processes']),
     'mine signals, robust-fusion-v2, a world not as believed': (
         'plume', ['--robots', '4', '--seed', '2', '--strategy', 'robust-fusion-v2', '--world',
-                  'mismatch']),
+                  'mismatch', '--max-steps', '200']),
     'mine signals, processes': ('plume', ['--robots', '3', '--seed', '4', '--processes']),
 }
 

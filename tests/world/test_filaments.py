@@ -15,6 +15,7 @@ import yaml
 from swarm_sim.scenario.scenario import find_scenario, load_scenario, scenario_from_mapping
 from swarm_sim.sim.plume import plume_run, probes_downstream, steady_gas
 from swarm_sim.world.air import BLOCKED
+from swarm_sim.world import filaments
 from swarm_sim.world.filaments import turbulence_std
 from swarm_sim.world.mine_signals import MineSignals
 
@@ -42,10 +43,12 @@ def test_the_walk_diffuses_at_the_gas_diffusivity() -> None:
     assert sigma == pytest.approx(np.sqrt(2.0 / 0.4 * (1 - a) / (1 + a)), rel=1e-12)
 
 
-def test_the_time_mean_in_a_duct_is_the_steady_field() -> None:
+def test_the_time_mean_in_a_duct_is_the_steady_field(monkeypatch: pytest.MonkeyPatch) -> None:
     # 200 filaments a second (the default is 0.5): the mean does not depend on the rate, and a
     # 1,000 s mean of this many is precise enough to hold 15 % where the steady field is a
-    # hundredth of the threshold (a few metres upstream of the miner).
+    # hundredth of the threshold (a few metres upstream of the miner). On one core: the
+    # tests run two at a time.
+    monkeypatch.setattr(filaments, 'PARALLEL_FILAMENTS', 10**9)
     s = _duct(200.0)
     steady = steady_gas(s)
     run = plume_run(s, 1000.0, cell_average=True)
