@@ -14,8 +14,8 @@ import pytest
 import yaml
 from swarm_sim.scenario.scenario import find_scenario, load_scenario, scenario_from_mapping
 from swarm_sim.sim.plume import plume_run, probes_downstream, steady_gas
-from swarm_sim.world.air import BLOCKED
 from swarm_sim.world import filaments
+from swarm_sim.world.air import BLOCKED
 from swarm_sim.world.filaments import turbulence_std
 from swarm_sim.world.mine_signals import MineSignals
 

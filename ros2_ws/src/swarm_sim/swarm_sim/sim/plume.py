@@ -20,6 +20,7 @@ from swarm_fusion.ieee_math import exp
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.scenario import Scenario
+from swarm_sim.world.air import state_at
 from swarm_sim.world.filament_grid import deposit_kernel
 from swarm_sim.world.mine_signals import MineSignals, sensor_kernel
 from swarm_sim.world.roadway import roadway_distance
@@ -90,7 +91,8 @@ def plume_run(s: Scenario, seconds: float, probes: NDArray[np.float64] | None = 
         counts[k] = count
         framed = len(kept) < frames and k % frame_every == 0
         if k % every == 0 or framed:
-            conc = deposit_kernel(f, count, m.constants, ox, oy, res, g.shape, cell_average)
+            kind = s.fields.air.kind[state_at(s.fields.air.times, k * t)]
+            conc = deposit_kernel(f, count, m.constants, kind, ox, oy, res, cell_average)
             if framed:
                 kept.append(conc)
         if k % every == 0:

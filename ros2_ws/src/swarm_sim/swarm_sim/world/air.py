@@ -158,6 +158,8 @@ def air_states(grid: OccupancyMap, v: VentilationParams, first: Flow | None = No
 
 def state_at(times: NDArray[np.float64], t: float) -> int:
     """The index of the ventilation's state at time ``t`` (s)."""
+    if len(times) == 1:  # no schedule: one state
+        return 0
     return max(0, int(np.searchsorted(times, t, side='right')) - 1)
 
 

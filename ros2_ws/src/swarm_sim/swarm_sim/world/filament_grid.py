@@ -12,28 +12,29 @@ from numba import njit
 from numpy.typing import NDArray
 from swarm_fusion.ieee_math import exp
 
-from swarm_sim.world.filaments import CUTOFF
+from swarm_sim.world.filaments import CUTOFF, images
 
 __all__ = ['deposit_kernel']
 
 
 @njit(cache=True, error_model='numpy')
 def deposit_kernel(f: NDArray[np.float64], count: int, constants: tuple[float, ...],
-                   ox: float, oy: float, res: float, shape: tuple[int, int],
+                   kind: NDArray[np.uint8], ox: float, oy: float, res: float,
                    average: bool = False) -> NDArray[np.float64]:
-    """(H, W) the concentration of the first ``count`` filaments ``f`` (C, 7) of one run
-    (kg/m^3), each filament (with its images) added to the cells within its reach: at every
+    """(H, W) the concentration of the first ``count`` filaments ``f`` (C, 5) of one run
+    (kg/m^3), each filament (with its images in the walls of the air's codes ``kind``, whose
+    shape is the map's) added to the cells within its reach: at every
     cell centre (:func:`concentration_kernel`'s terms, within a square of 4 R rather than its
     circle), or with ``average`` each cell's mean (the Gaussians integrated over the cell, as
     a finite-volume field holds it). For plume statistics, not for a run's readings."""
     _mean, _a, _b, _sigma, _t, _tl, r0sq, gamma, scale, _sx, _sy = constants
-    h, w = shape
-    out = np.zeros((h, w))
+    out = np.zeros(kind.shape)
     for j in range(count):
         s2 = r0sq + gamma * f[j, 4]
         span = CUTOFF * math.sqrt(s2)
-        xs = (f[j, 0], f[j, 5])
-        ys = (f[j, 1], f[j, 6])
+        mx, my = images(kind, f[j, 0], f[j, 1], s2, ox, oy, res)
+        xs = (f[j, 0], mx)
+        ys = (f[j, 1], my)
         for a in range(2):
             if math.isnan(xs[a]):
                 continue

@@ -28,8 +28,8 @@ The concentration at a point (kg/m^3) is sum_j m / (2 pi R_j^2 H) exp(-d_j^2 / (
 R_j^2 = R0^2 + gamma age_j: each filament's Gaussian depth-averaged over the roadway height H,
 over the filaments within 4 R_j of the point, with its images in the nearest wall on each axis
 (and in both: the corner), so that the mass a Gaussian would put into rock stays in the
-roadway. The turbulent draws are normal (Box-Muller on keyed uniforms, the project's own
-elementary functions: the same bits on every machine), every draw keyed by (seed, filament,
+roadway. The turbulent draws are normal (Marsaglia's polar method on keyed uniforms, the
+project's own log: the same bits on every machine), every draw keyed by (seed, filament,
 period). Normal, not a cheaper sum of uniforms: the plume's reach upstream of the miner is
 set by the tails of a period's step.
 """
@@ -44,14 +44,14 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 from swarm_fusion.ieee_math import exp, log
-from swarm_fusion.ieee_trig import cos, sin
 from swarm_pso_apf.compiled import twins
 from swarm_pso_apf.keyed_random import SOURCE, Stream, key_of, unit_of
 
 from swarm_sim.world.air import BLOCKED, INTAKE, RETURN, air_at_kernel
 
 __all__ = ['CUTOFF', 'FILAMENT_BASE', 'FilamentState', 'advance', 'concentration_kernel',
-           'filament_constants', 'fill_kernel', 'gaussian', 'release_kernel', 'turbulence_std']
+           'filament_constants', 'fill_kernel', 'gaussian', 'images', 'release_kernel',
+           'turbulence_std']
 
 #: Filament j's draws are keyed as robot FILAMENT_BASE + j (above every robot id and SOURCE).
 FILAMENT_BASE = 2**33
@@ -68,9 +68,8 @@ OUTFLOW_CELLS = 20
 SUB_CELLS = 1.0
 #: The most sub-steps of one filament in one period.
 MAX_SUBSTEPS = 64
-#: x, y, u, v, age, and the x and y of its images in the nearest walls: the columns of a
-#: filament.
-N_COLUMNS = 7
+#: x, y, u, v, age: the columns of a filament.
+N_COLUMNS = 5
 #: The farthest a wall is looked for to mirror a filament in (cells).
 MIRROR_CELLS = 8
 
@@ -81,10 +80,10 @@ _BASE = np.uint64(FILAMENT_BASE)
 
 
 class FilamentState:
-    """The filaments of R runs, C at most per run: ``f`` (R, C, 7) x, y (m), turbulent u, v
-    (m/s), age (s), its images' x and y (m, NaN: none); ``ids`` (R, C) each filament's number
-    in its run; ``count`` (R,) live ones (the first ``count[r]`` rows of run r, oldest first);
-    ``released`` (R,) numbered so far. 65 bytes a filament, with the moves' scratch."""
+    """The filaments of R runs, C at most per run: ``f`` (R, C, 5) x, y (m), turbulent u, v
+    (m/s), age (s); ``ids`` (R, C) each filament's number in its run; ``count`` (R,) live ones
+    (the first ``count[r]`` rows of run r, oldest first); ``released`` (R,) numbered so far.
+    49 bytes a filament, with the moves' scratch."""
 
     def __init__(self, runs: int, cap: int) -> None:
         self.f = np.zeros((runs, cap, N_COLUMNS))
@@ -126,11 +125,17 @@ def filament_constants(release_rate: float, diffusivity: float, height: float, r
 
 @njit(cache=True, inline='always')
 def _normals(key: np.uint64, first: int) -> tuple[float, float]:
-    """Two standard normal draws from the uniforms ``first`` and ``first + 1`` of ``key``
-    (Box-Muller, both of its outputs; the project's own log, cos and sin)."""
-    radius = math.sqrt(-2.0 * log(unit_of(key, np.uint64(first))))
-    angle = 2.0 * math.pi * unit_of(key, np.uint64(first + 1))
-    return radius * cos(angle), radius * sin(angle)
+    """Two standard normal draws from the uniforms ``first`` .. ``first + 31`` of ``key``
+    (Marsaglia's polar method: the first pair in the unit disc, the project's own log; a pair
+    falls outside with probability 1 - pi / 4, all sixteen with 2e-11: then 0, 0)."""
+    for t in range(16):
+        a = 2.0 * unit_of(key, np.uint64(first + 2 * t)) - 1.0
+        b = 2.0 * unit_of(key, np.uint64(first + 2 * t + 1)) - 1.0
+        s = a * a + b * b
+        if 0.0 < s < 1.0:
+            m = math.sqrt(-2.0 * log(s) / s)
+            return a * m, b * m
+    return 0.0, 0.0
 
 
 @njit(cache=True, inline='always')
@@ -258,11 +263,10 @@ def _move(f: NDArray[np.float64], r: int, i: int, key: np.uint64, east: NDArray[
             if _beyond(kind, row, col) > OUTFLOW_CELLS:
                 return False  # taken away by the air that left the map
         elif kind[row, col] == RETURN and leave[row, col] > 0 and \
-                unit_of(key, np.uint64(16 + k)) < 1.0 - exp(-leave[row, col] * h):
+                unit_of(key, np.uint64(64 + k)) < 1.0 - exp(-leave[row, col] * h):
             return False  # gone with the air that leaves the map here
     f[r, i, 0], f[r, i, 1], f[r, i, 2], f[r, i, 3] = x, y, u1, v1
     f[r, i, 4] += period
-    _mirror(f, r, i, kind, ox, oy, res, r0sq, gamma)
     return True
 
 
@@ -278,17 +282,16 @@ def _wall_face(kind: NDArray[np.uint8], row: int, col: int, dr: int, dc: int, mo
     return 0
 
 
-@njit(cache=True)
-def _mirror(f: NDArray[np.float64], r: int, i: int, kind: NDArray[np.uint8], ox: float,
-            oy: float, res: float, r0sq: float, gamma: float) -> None:
-    """Filament i's images in the nearest wall on each axis within its reach (columns 5 and
-    6, NaN for none): the mass its Gaussian would put into the wall, reflected back into the
-    roadway (the method of images: no gas crosses a wall)."""
-    x, y = f[r, i, 0], f[r, i, 1]
-    s2 = r0sq + gamma * f[r, i, 4]
+@njit(cache=True, inline='always')
+def images(kind: NDArray[np.uint8], x: float, y: float, s2: float, ox: float, oy: float,
+           res: float) -> tuple[float, float]:
+    """The images of a filament at (x, y) of variance ``s2`` in the nearest wall on each axis
+    within its reach (x of the image across a wall east or west, y across one north or
+    south; NaN for none): the mass its Gaussian would put into the wall, reflected back into
+    the roadway (the method of images: no gas crosses a wall)."""
     most = min(MIRROR_CELLS, math.ceil(CUTOFF * math.sqrt(s2) / res))
     col, row = math.floor((x - ox) / res), math.floor((y - oy) / res)
-    f[r, i, 5] = f[r, i, 6] = np.nan
+    mx = my = np.nan
     best = math.inf
     for dc in (-1, 1):
         k = _wall_face(kind, row, col, 0, dc, most)
@@ -296,7 +299,7 @@ def _mirror(f: NDArray[np.float64], r: int, i: int, kind: NDArray[np.uint8], ox:
             face = ox + (col + (k if dc > 0 else 1 - k)) * res
             if abs(x - face) < best:
                 best = abs(x - face)
-                f[r, i, 5] = 2.0 * face - x
+                mx = 2.0 * face - x
     best = math.inf
     for dr in (-1, 1):
         k = _wall_face(kind, row, col, dr, 0, most)
@@ -304,7 +307,8 @@ def _mirror(f: NDArray[np.float64], r: int, i: int, kind: NDArray[np.uint8], ox:
             face = oy + (row + (k if dr > 0 else 1 - k)) * res
             if abs(y - face) < best:
                 best = abs(y - face)
-                f[r, i, 6] = 2.0 * face - y
+                my = 2.0 * face - y
+    return mx, my
 
 
 def _moves(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArray[np.int64],
@@ -365,7 +369,7 @@ def release_kernel(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArra
             y = cy + res * unit_of(born, np.uint64(2 + 2 * j))
             own = key_of(seeds[r], _BASE + np.uint64(released[r]), period, _TURBULENCE)
             f[r, n, 0], f[r, n, 1] = x, y
-            gx, gy = _normals(own, 8)
+            gx, gy = _normals(own, 32)
             f[r, n, 2], f[r, n, 3] = sigma * gx, sigma * gy
             f[r, n, 4] = 0.0
             ids[r, n] = released[r]
@@ -377,8 +381,6 @@ def release_kernel(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArra
                                       res, a,
                                       sigma * math.sqrt(1.0 - a * a), rest, r0sq, gamma):
                 continue
-            if rest <= 0:
-                _mirror(f, r, n, kind, ox, oy, res, r0sq, gamma)
             n += 1
         count[r] = n
 
@@ -395,7 +397,7 @@ def fill_kernel(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArray[n
     the cells ``rows``, ``cols``), uniformly within it, of the cell's mean age ``ages``, its
     turbulent velocity from the process's stationary law; keyed by (seed, filament,
     ``period``)."""
-    _mean, _a, _b, sigma, _t, _tl, r0sq, gamma, _scale, _sx, _sy = constants
+    _mean, _a, _b, sigma, _t, _tl, _r0sq, _gamma, _scale, _sx, _sy = constants
     total = cumulative[-1]
     for r in range(f.shape[0]):
         m = min(n, f.shape[1])
@@ -408,7 +410,6 @@ def fill_kernel(f: NDArray[np.float64], ids: NDArray[np.int64], count: NDArray[n
             gx, gy = _normals(key, 3)
             f[r, j, 2], f[r, j, 3] = sigma * gx, sigma * gy
             f[r, j, 4] = ages[k]
-            _mirror(f, r, j, kind, ox, oy, res, r0sq, gamma)
             ids[r, j] = j
         count[r] = m
         released[r] = m
@@ -450,12 +451,18 @@ def gaussian(px: float, py: float, fx: float, fy: float, s2: float, reach: float
 
 @njit(cache=True, error_model='numpy', inline='always')
 def _filament_at(fil: NDArray[np.float64], px: float, py: float, r0sq: float, gamma: float,
-                 scale: float) -> float:
-    """A filament's concentration at (px, py) with its images in the walls (columns 5, 6)."""
+                 scale: float, kind: NDArray[np.uint8], ox: float, oy: float, res: float
+                 ) -> float:
+    """A filament's concentration at (px, py) with its images in the walls (:func:`images`;
+    looked for only when the point is in the filament's reach: an image is never nearer a
+    point of the filament's side of the wall than the filament is)."""
     s2 = r0sq + gamma * fil[4]
     reach = CUTOFF * CUTOFF * s2
-    x, y, mx, my = fil[0], fil[1], fil[5], fil[6]
+    x, y = fil[0], fil[1]
     total = gaussian(px, py, x, y, s2, reach, scale)
+    if total == 0.0:
+        return 0.0
+    mx, my = images(kind, x, y, s2, ox, oy, res)
     if not math.isnan(mx):
         total += gaussian(px, py, mx, y, s2, reach, scale)
     if not math.isnan(my):
@@ -468,9 +475,11 @@ def _filament_at(fil: NDArray[np.float64], px: float, py: float, r0sq: float, ga
 @njit(cache=True, error_model='numpy')
 def concentration_kernel(points: NDArray[np.float64], run_of: NDArray[np.int64],
                          f: NDArray[np.float64], count: NDArray[np.int64],
-                         constants: tuple[float, ...]) -> NDArray[np.float64]:
+                         constants: tuple[float, ...], kind: NDArray[np.uint8], ox: float,
+                         oy: float, res: float) -> NDArray[np.float64]:
     """(N,) the filaments' concentration (kg/m^3) at ``points`` (N, 2), point i reading the
-    filaments of run ``run_of[i]`` (module docstring), their images in the walls with them."""
+    filaments of run ``run_of[i]`` (module docstring), their images in the walls of the air's
+    codes ``kind`` with them."""
     _mean, _a, _b, _sigma, _t, _tl, r0sq, gamma, scale, _sx, _sy = constants
     out = np.zeros(len(points))
     for i in range(len(points)):
@@ -478,6 +487,6 @@ def concentration_kernel(points: NDArray[np.float64], run_of: NDArray[np.int64],
         px, py = points[i, 0], points[i, 1]
         total = 0.0
         for j in range(count[r]):
-            total += _filament_at(f[r, j], px, py, r0sq, gamma, scale)
+            total += _filament_at(f[r, j], px, py, r0sq, gamma, scale, kind, ox, oy, res)
         out[i] = total
     return out

@@ -54,7 +54,7 @@ class FilamentParams:
     initial_radius: float = 0.1  # R0, a filament's std at release (m)
     growth: float = 0.0015  # gamma: R^2 grows by this a second (m^2/s)
     lagrangian_time: float = 0.05  # T_L, the turbulent velocity's time scale (s)
-    max_filaments: int = 20000  # the cap per run: 65 bytes each (about 1.3 MB)
+    max_filaments: int = 20000  # the cap per run: 49 bytes each (about 0.9 MiB)
     spin_up: float = 60.0  # drawn from its mean, the plume grows this long before step 0 (s)
 
     def __post_init__(self) -> None:

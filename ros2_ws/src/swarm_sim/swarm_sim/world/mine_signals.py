@@ -190,6 +190,9 @@ class MineSignals:
             if p.call.bouts else None
         self.filaments: FilamentState | None = None
         self._cached: tuple[int, tuple[Any, ...]] | None = None
+        self._state = 0  # the ventilation's state of the filaments' last period
+        self._uniform = (p.wind_speed * cos(p.wind_direction),
+                         p.wind_speed * sin(p.wind_direction))
         self._grid_args = (float(grid.origin[0]), float(grid.origin[1]), float(grid.resolution))
         if p.gas.model == 'filaments':
             f, v = p.gas.filaments, p.ventilation
@@ -238,16 +241,18 @@ class MineSignals:
                          ) -> NDArray[np.float64]:
         """(P,) the filaments' concentration at ``points`` (P, 2), point i in run
         ``run_of[i]``."""
-        assert self.filaments is not None
-        return concentration_kernel(np.ascontiguousarray(points), run_of,
-                                    self.filaments.f, self.filaments.count, self._constants)
+        assert self.filaments is not None and self.air is not None
+        ox, oy, res = self._grid_args
+        return concentration_kernel(np.ascontiguousarray(points), run_of, self.filaments.f,
+                                    self.filaments.count, self._constants,
+                                    self.air.kind[self._state], ox, oy, res)
 
     def _advance(self, period: int) -> None:
         """The filaments through sampling ``period``, in the ventilation's state of then."""
         assert self.filaments is not None
         air = self.air
         assert air is not None
-        s = state_at(air.times, period * self.p.sample_period)
+        s = self._state = state_at(air.times, period * self.p.sample_period)
         advance(self.filaments, self.seeds, _period_key(period)[0], air.east[s], air.north[s],
                 air.kind[s], air.leave[s], air.clear[s], self._grid_args, self._constants)
 
@@ -317,7 +322,6 @@ class MineSignals:
             east, north = self.air.east[s], self.air.north[s]
         else:
             east = north = np.zeros((0, 0))
-        uniform = (p.wind_speed * cos(p.wind_direction), p.wind_speed * sin(p.wind_direction))
         return wind_kernel(np.ascontiguousarray(truth), east, north, self._grid_args,
-                           uniform, self.seed_keys, self.robot_keys, key, a.noise_std,
+                           self._uniform, self.seed_keys, self.robot_keys, key, a.noise_std,
                            a.stall_speed)
