@@ -16,15 +16,11 @@ filaments' memory.
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
-__all__ = ['bench_filaments', 'filaments_child', 'format_filaments']
+__all__ = ['bench_filaments', 'format_filaments']
 
 STRATEGIES = ('fusion-pso', 'robust-fusion', 'robust-fusion-v2')
 
@@ -48,68 +44,15 @@ def _engine(strategy: str, repeats: int, steps: int) -> dict[str, Any]:
             'rtf_runs': sorted(round(result.steps * s.run.dt / w, 1) for w in walls)}
 
 
-def filaments_child(scenario: str, steps: int) -> int:
-    """The measured process of the district row: prints one JSON line."""
-    import resource
-
-    import numpy as np
-    from swarm_pso_apf.explore import shared_map
-    from swarm_pso_apf.localise import WallField
-
-    from swarm_sim.batch.engine import simulate
-    from swarm_sim.scenario.scenario import apply_strategy, load_scenario
-    from swarm_sim.sim.world import World
-
-    simulate(apply_strategy(load_scenario('mine_roadway_filaments'), 'robust-fusion')
-             .with_overrides(max_steps=5))  # the compiled kernels, from numba's cache
-    t0 = time.perf_counter()
-    s = apply_strategy(load_scenario(scenario), 'robust-fusion').with_overrides(
-        max_steps=steps)
-    fields_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    free = ~s.grid.occupied
-    shared_map(free, s.grid.origin, s.grid.resolution, s.body.radius, s.motion.explore_cell)
-    WallField.shared(free, s.grid.origin, s.grid.resolution)
-    map_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    world = World(s, s.seed)
-    world_s = time.perf_counter() - t0
-    assert world.mine is not None and world.mine.filaments is not None
-    state = world.mine.filaments
-    t0 = time.perf_counter()
-    result = simulate(s)
-    wall = time.perf_counter() - t0
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # KiB -> GiB
-    h, w = s.grid.shape
-    print(json.dumps({
-        'grid': f'{w} x {h} cells of {s.grid.resolution:g} m',
-        'free_cells': int(np.count_nonzero(~s.grid.occupied)), 'robots': s.robots.count,
-        'strategy': s.strategy, 'steps': result.steps, 'fields_s': round(fields_s, 2),
-        'map_s': round(map_s, 2), 'world_s': round(world_s, 2), 'wall_s': round(wall, 2),
-        'ms_per_step': round(1e3 * wall / result.steps, 2),
-        'rtf': round(result.steps * s.run.dt / wall, 2),
-        'filaments': int(state.count.max()), 'cap': int(state.f.shape[1]),
-        'state_mib': round(state.nbytes / 2**20, 2), 'peak_rss_gib': round(peak, 2)}))
-    return 0
-
-
 def _district(work: Path, quick: bool) -> dict[str, Any]:
-    from swarm_sim.bench.robust import DISTRICT
+    from swarm_sim.bench.robust import DISTRICT, district
     from swarm_sim.scenario.mines import MineParams, write_mine
 
     width, height, pillar = (120.0, 80.0, (8.0, 16.0)) if quick else DISTRICT
     robots, steps = (10, 100) if quick else (50, 1000)
     made = write_mine('room-and-pillar', 1, work / 'district', MineParams(
         width, height, pillar=pillar, miner_distance=45.0), robots=robots, gas='filaments')
-    env = dict(os.environ, SWARM_CACHE=str(work / 'cache'))
-    out = subprocess.run([sys.executable, '-m', 'swarm_sim.bench.filaments', '_district',
-                          str(made['scenario']), str(steps)], env=env, capture_output=True,
-                         text=True, check=False)
-    if out.returncode != 0:
-        lines = out.stderr.strip().splitlines()
-        return {'error': lines[-1] if lines else 'failed'}
-    return dict(json.loads(out.stdout.strip().splitlines()[-1]),
-                scenario=Path(made['scenario']).name)
+    return district(Path(made['scenario']), steps, work)
 
 
 def bench_filaments(work: Path, quick: bool, say: Any = print) -> dict[str, Any]:
@@ -142,7 +85,3 @@ def format_filaments(r: dict[str, Any]) -> list[str]:
                   f"{d['filaments']:,} filaments alive (cap {d['cap']:,}: "
                   f"{d['state_mib']:g} MiB of state); peak RSS {d['peak_rss_gib']:g} GiB"]
     return lines
-
-
-if __name__ == '__main__' and len(sys.argv) == 4 and sys.argv[1] == '_district':
-    sys.exit(filaments_child(sys.argv[2], int(sys.argv[3])))

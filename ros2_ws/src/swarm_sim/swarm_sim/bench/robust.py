@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-__all__ = ['DISTRICT', 'bench_robust', 'district_child', 'format_robust']
+__all__ = ['DISTRICT', 'bench_robust', 'district', 'district_child', 'format_robust']
 
 #: The large layout: (width, height, pillar sides) in metres.
 DISTRICT = (800.0, 500.0, (8.0, 16.0))
@@ -65,7 +65,8 @@ def bench_engine_rf(repeats: int = 3) -> dict[str, Any]:
 
 
 def district_child(scenario: str, steps: int) -> int:
-    """The measured process of :func:`bench_district`: prints one JSON line."""
+    """The measured process of :func:`district`: prints one JSON line (with a filament
+    scenario's plume too, :func:`_plume`)."""
     import resource
 
     import numpy as np
@@ -85,22 +86,42 @@ def district_child(scenario: str, steps: int) -> int:
     shared_map(free, s.grid.origin, s.grid.resolution, s.body.radius, s.motion.explore_cell)
     WallField.shared(free, s.grid.origin, s.grid.resolution)
     map_s = time.perf_counter() - t0
+    s = s.with_overrides(max_steps=steps)
+    plume = _plume(s)
     t0 = time.perf_counter()
-    result = simulate(s.with_overrides(max_steps=steps))
+    result = simulate(s)
     wall = time.perf_counter() - t0
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # KiB -> GiB
     h, w = s.grid.shape
     print(json.dumps({
         'grid': f'{w} x {h} cells of {s.grid.resolution:g} m',
         'free_cells': int(np.count_nonzero(free)), 'robots': s.robots.count,
-        'steps': result.steps, 'fields_s': round(fields_s, 2), 'map_s': round(map_s, 2),
-        'setup_s': round(fields_s + map_s, 2), 'wall_s': round(wall, 2),
-        'ms_per_step': round(1e3 * wall / result.steps, 2),
-        'rtf': round(result.steps * s.run.dt / wall, 2), 'peak_rss_gib': round(peak, 2)}))
+        'strategy': s.strategy, 'steps': result.steps, 'fields_s': round(fields_s, 2),
+        'map_s': round(map_s, 2), 'setup_s': round(fields_s + map_s, 2),
+        'wall_s': round(wall, 2), 'ms_per_step': round(1e3 * wall / result.steps, 2),
+        'rtf': round(result.steps * s.run.dt / wall, 2), 'peak_rss_gib': round(peak, 2),
+        **plume}))
     return 0
 
 
-def _district(scenario: Path, steps: int, work: Path) -> dict[str, Any]:
+def _plume(s: Any) -> dict[str, Any]:
+    """A filament scenario's world set up once (the plume's start, timed) and its filaments:
+    alive, the cap, the memory of their state; nothing for other scenarios."""
+    from swarm_sim.sim.world import World
+
+    if s.signals.gas.model != 'filaments':
+        return {}
+    t0 = time.perf_counter()
+    world = World(s, s.seed)
+    world_s = time.perf_counter() - t0
+    world.signal_inputs()  # the mine's kernels loaded before the timed run
+    assert world.mine is not None and world.mine.filaments is not None
+    state = world.mine.filaments
+    return {'world_s': round(world_s, 2), 'filaments': int(state.count.max()),
+            'cap': int(state.f.shape[1]), 'state_mib': round(state.nbytes / 2**20, 2)}
+
+
+def district(scenario: Path, steps: int, work: Path) -> dict[str, Any]:
     """:func:`district_child` in a fresh process whose field cache is empty."""
     cache = work / f'cache_{scenario.stem}'
     env = dict(os.environ, SWARM_CACHE=str(cache))
@@ -150,7 +171,7 @@ def bench_robust(work: Path, quick: bool, say: Any = print) -> dict[str, Any]:
     robots, steps = (10, 100) if quick else (50, 1000)
     say(f'bench: robust-fusion, {robots} robots on a generated {width:g} m x {height:g} m '
         'layout (fields from nothing)')
-    out['district'] = _district(_layout(work, width, height, pillar, robots), steps, work)
+    out['district'] = district(_layout(work, width, height, pillar, robots), steps, work)
     say('bench: robust-fusion sweep' + (' (quick: 6 runs)' if quick else ' (300 runs)'))
     out['sweep'] = bench_sweep_rf(work, 2 if quick else 100)
     say('bench: robust-fusion, composed graph, 5 robots')
@@ -159,7 +180,7 @@ def bench_robust(work: Path, quick: bool, say: Any = print) -> dict[str, Any]:
     for width, height, pillar in SCALES[:1] if quick else SCALES:
         for n in (5,) if quick else (5, 20, 50):
             say(f'bench: robust-fusion scaling, {width:g} m x {height:g} m, {n} robots')
-            scaling.append(_district(_layout(work, width, height, pillar, n), 50 if quick
+            scaling.append(district(_layout(work, width, height, pillar, n), 50 if quick
                                      else 600, work))
     out['scaling'] = scaling
     return out

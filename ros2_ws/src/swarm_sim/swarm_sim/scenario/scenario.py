@@ -354,13 +354,18 @@ def _load_map(m: MapParams, path: Path) -> OccupancyMap:
     return grid_from_rows(list(rows), m.resolution, m.origin, where='map.grid')
 
 
-def _signals(data: Any, target: TargetParams) -> SignalParams:
+def _no_target(data: Any, where: str, why: str) -> None:
+    """A section that must be a mapping, and holds no ``target`` (``why``)."""
     if data is not None and not isinstance(data, dict):
-        msg = f'signals: must be a mapping, got {data!r}'
+        msg = f'{where}: must be a mapping, got {data!r}'
         raise SimError(msg)
     if data and 'target' in data:
-        msg = 'signals.target: unknown key (the target is set in target.position)'
+        msg = f'{where}.target: unknown key ({why})'
         raise SimError(msg)
+
+
+def _signals(data: Any, target: TargetParams) -> SignalParams:
+    _no_target(data, 'signals', 'the target is set in target.position')
     return from_mapping(SignalParams, data, 'signals', target=target.position)
 
 
@@ -375,12 +380,7 @@ def _belief(signals: Any, belief: Any, target: TargetParams) -> SignalParams:
     """What the strategies are told of the signals: the ``belief:`` section laid over the
     ``signals:`` one (by default the belief is the nominal models, the signals themselves);
     its errors name the belief's field."""
-    if belief is not None and not isinstance(belief, dict):
-        msg = f'belief: must be a mapping, got {belief!r}'
-        raise SimError(msg)
-    if belief and 'target' in belief:
-        msg = 'belief.target: unknown key (the miner is not known: it is searched for)'
-        raise SimError(msg)
+    _no_target(belief, 'belief', 'the miner is not known: it is searched for')
     try:
         return _signals(_merged(signals or {}, belief or {}), target)
     except SimError as err:
