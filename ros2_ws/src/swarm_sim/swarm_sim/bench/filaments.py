@@ -16,32 +16,12 @@ filaments' memory.
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
 __all__ = ['bench_filaments', 'format_filaments']
 
 STRATEGIES = ('fusion-pso', 'robust-fusion', 'robust-fusion-v2')
-
-
-def _engine(strategy: str, repeats: int, steps: int) -> dict[str, Any]:
-    from swarm_sim.batch.engine import simulate
-    from swarm_sim.scenario.scenario import apply_strategy, load_scenario
-
-    s = apply_strategy(load_scenario('mine_roadway_filaments'), strategy)
-    s = s.with_overrides(max_steps=steps)
-    simulate(s.with_overrides(max_steps=20))  # the kernels and fields, loaded
-    walls = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        result = simulate(s)
-        walls.append(time.perf_counter() - t0)
-    wall = sorted(walls)[len(walls) // 2]
-    return {'scenario': 'mine_roadway_filaments', 'strategy': strategy, 'robots': 5,
-            'steps': result.steps, 'found': result.found, 'wall_s': round(wall, 3),
-            'rtf': round(result.steps * s.run.dt / wall, 1),
-            'rtf_runs': sorted(round(result.steps * s.run.dt / w, 1) for w in walls)}
 
 
 def _district(work: Path, quick: bool) -> dict[str, Any]:
@@ -57,11 +37,14 @@ def _district(work: Path, quick: bool) -> dict[str, Any]:
 
 def bench_filaments(work: Path, quick: bool, say: Any = print) -> dict[str, Any]:
     """Every filaments measure (``quick``: a small one of each, for CI)."""
+    from swarm_sim.bench.robust import bench_engine_rf
+
     work.mkdir(parents=True, exist_ok=True)
     rows = []
     for strategy in STRATEGIES[:1] if quick else STRATEGIES:
         say(f'bench: filaments, {strategy}, 5 robots on mine_roadway_filaments')
-        rows.append(_engine(strategy, 1 if quick else 3, 300 if quick else 3000))
+        rows.append(bench_engine_rf(1 if quick else 3, 'mine_roadway_filaments', strategy,
+                                    300 if quick else 3000))
     say('bench: filaments, robust-fusion on a generated district (fields from nothing)')
     return {'engine': rows, 'district': _district(work, quick)}
 

@@ -45,12 +45,15 @@ def _layout(work: Path, width: float, height: float, pillar: tuple[float, float]
     return Path(made['scenario'])
 
 
-def bench_engine_rf(repeats: int = 3) -> dict[str, Any]:
-    """robust-fusion, 5 robots on mine_roadway, seed 1, to the find: the median of three."""
+def bench_engine_rf(repeats: int = 3, scenario: str = 'mine_roadway',
+                    strategy: str = 'robust-fusion', steps: int | None = None
+                    ) -> dict[str, Any]:
+    """``strategy`` (robust-fusion), 5 robots on ``scenario`` (mine_roadway), seed 1, to the
+    find (or ``steps``): the median of three."""
     from swarm_sim.batch.engine import simulate
     from swarm_sim.scenario.scenario import apply_strategy, load_scenario
 
-    s = apply_strategy(load_scenario('mine_roadway'), 'robust-fusion')
+    s = apply_strategy(load_scenario(scenario), strategy).with_overrides(max_steps=steps)
     simulate(s.with_overrides(max_steps=30))  # the kernels, the map's grids and fields
     walls = []
     for _ in range(repeats):
@@ -58,7 +61,7 @@ def bench_engine_rf(repeats: int = 3) -> dict[str, Any]:
         result = simulate(s)
         walls.append(time.perf_counter() - t0)
     wall = sorted(walls)[len(walls) // 2]
-    return {'scenario': 'mine_roadway', 'robots': 5, 'steps': result.steps,
+    return {'scenario': scenario, 'strategy': strategy, 'robots': 5, 'steps': result.steps,
             'found': result.found, 'wall_s': round(wall, 3),
             'rtf': round(result.steps * s.run.dt / wall, 1),
             'rtf_runs': sorted(round(result.steps * s.run.dt / w, 1) for w in walls)}
