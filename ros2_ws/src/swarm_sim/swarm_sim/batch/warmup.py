@@ -29,6 +29,24 @@ def _nodes_part() -> None:
              phases=Phases(enabled=True))
 
 
+def _mine_part() -> None:
+    """The signals as a mine gives them: their kernels in one call a step and part by part,
+    the filaments' moves on one core and on all, and a plume's statistics on the grid."""
+    from swarm_sim.sim.plume import plume_run
+    from swarm_sim.world import filaments
+
+    mine = load_scenario('mine_roadway_filaments').with_overrides(max_steps=8)
+    least = filaments.PARALLEL_FILAMENTS
+    try:
+        for filaments.PARALLEL_FILAMENTS in (least, 10**9):
+            simulate(mine)
+            simulate(mine, phases=Phases(enabled=True))
+    finally:
+        filaments.PARALLEL_FILAMENTS = least
+    for average in (False, True):
+        plume_run(mine, 0.4, np.array([[60.0, 30.0]]), cell_average=average)
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel once, serial and parallel twins alike:
     ``scripts/setup`` calls this after a build, so that no run pays the compile.
@@ -60,6 +78,7 @@ def warm_up() -> None:
             simulate_runs([scenario, other], [scenario.seed, other.seed])  # runs together
     finally:
         compiled.PARALLEL_MIN = least
+    _mine_part()
     controller_warm_up()  # what a controller node loads besides (its scans' returns)
     occ = np.zeros((2, 2), dtype=np.bool_)
     poses = np.array([[0.5, 0.5, 0.0], [1.5, 1.5, 1.0]])
