@@ -5,7 +5,9 @@ filaments' memory.
 
 * engine: 5 robots on ``mine_roadway_filaments``, seed 1, 3,000 steps or to the find, for the
   paper's strategy and robust-fusion v1 and v2: the median of three runs each (the plume's
-  start, drawn from the steady field and grown for its spin-up, is in every run's time).
+  start, drawn from the steady field and grown for its spin-up, is in every run's time); and
+  the paper's and v2 on the steady signals of ``mine_roadway`` (the same map), for what the
+  mine's models cost, measured in the same run.
 * district: ``swarm mine room-and-pillar --seed 1 --gas filaments`` at 800 m x 500 m, 50
   robots, robust-fusion, in a fresh process with empty caches: the fields from nothing (the
   flow, the steady field and the gas's age the plume starts from), robust-fusion's planning
@@ -22,6 +24,9 @@ from typing import Any
 __all__ = ['bench_filaments', 'format_filaments']
 
 STRATEGIES = ('fusion-pso', 'robust-fusion', 'robust-fusion-v2')
+#: Rows of the same strategies on the steady signals of mine_roadway, for what the mine's
+#: models cost (measured in the same run).
+STEADY = ('fusion-pso', 'robust-fusion-v2')
 
 
 def _district(work: Path, quick: bool) -> dict[str, Any]:
@@ -45,6 +50,9 @@ def bench_filaments(work: Path, quick: bool, say: Any = print) -> dict[str, Any]
         say(f'bench: filaments, {strategy}, 5 robots on mine_roadway_filaments')
         rows.append(bench_engine_rf(1 if quick else 3, 'mine_roadway_filaments', strategy,
                                     300 if quick else 3000))
+    for strategy in () if quick else STEADY:
+        say(f'bench: filaments, {strategy} on the steady signals of mine_roadway, to compare')
+        rows.append(bench_engine_rf(3, 'mine_roadway', strategy, 3000))
     say('bench: filaments, robust-fusion on a generated district (fields from nothing)')
     return {'engine': rows, 'district': _district(work, quick)}
 
