@@ -168,9 +168,14 @@ def run_benchmarks(quick: bool, out: Path, say: Any = print,
         results['recorder'] = {k: top.get(k) for k in
                                ('robots', 'messages_per_s', 'published', 'recorded',
                                 'recorder_equal')}
+    # The CPU of each part: parts measured before this run keep theirs (those measured before
+    # it was recorded: the machine they were recorded with).
+    cpus = results.get('cpus') or dict.fromkeys(dates, results.get('machine', now)['cpu'])
     for part in only:
         dates[part] = now['date']
+        cpus[part] = now['cpu']
     results['dates'] = dates
+    results['cpus'] = cpus
     out.mkdir(parents=True, exist_ok=True)
     (out / 'results.json').write_text(json.dumps(results, indent=2) + '\n')
     shutil.rmtree(work, ignore_errors=True)

@@ -10,6 +10,17 @@ import numpy as np
 __all__ = ['format_table']
 
 
+def _machines(r: dict[str, Any]) -> list[str]:
+    """Which parts were measured on which CPU, when they were not all on one."""
+    cpus: dict[str, list[str]] = {}
+    for part, cpu in (r.get('cpus') or {}).items():
+        cpus.setdefault(cpu, []).append(part)
+    if len(cpus) < 2:
+        return []
+    return [f"On: {'; '.join(f'{cpu}: {chr(44).join(parts)}' for cpu, parts in cpus.items())}"
+            ' (ratios only within one CPU)']
+
+
 def _engine_lines(r: dict[str, Any]) -> list[str]:
     """The machine and the engine's table."""
     m = r['machine']
@@ -19,6 +30,7 @@ def _engine_lines(r: dict[str, Any]) -> list[str]:
                 if 'host_ms' in m else ''),
              *([f"Measured: {', '.join(f'{k} {v}' for k, v in r['dates'].items())}"]
                if len(set(r.get('dates', {}).values())) > 1 else []),
+             *_machines(r),
              '', '| engine, N | steps | steps/s | real-time factor (median of 3) | of the 3 '
              '| ms/step: rays | signals | radio | fusion | PSO/APF | kinematics | other |',
              '|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|']
