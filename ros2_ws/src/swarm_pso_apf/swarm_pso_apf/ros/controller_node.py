@@ -41,14 +41,11 @@ from swarm_fusion.ros.diagnostics import Diagnostics
 from swarm_fusion.ros.node_tools import (
     StepSlots,
     StepTime,
-    base_frame_of,
-    declare,
-    declare_from,
     run_nodes,
     stamp_of,
 )
 from swarm_fusion.ros.qos import LATCHED, STEP, pose_qos, sensor_qos
-from swarm_fusion.ros.templates import STAMP_FIELDS, Template
+from swarm_fusion.ros.templates import Template
 from swarm_msgs.msg import Beacon, BeaconArray, ControllerState, FusionState
 
 from swarm_pso_apf.control import clip_one
@@ -64,15 +61,18 @@ from swarm_pso_apf.explore import (
 )
 from swarm_pso_apf.keyed_random import key_array
 from swarm_pso_apf.motion import (
-    Body,
-    MotionParams,
     MotionState,
     initial_state,
     motion_step,
     warm_up,
 )
 from swarm_pso_apf.planner import FreeGrid
-from swarm_pso_apf.pso import PsoParams
+from swarm_pso_apf.ros.controller_params import (
+    CMD_FIELDS,
+    STAMPED_FIELDS,
+    STATE_FIELDS,
+    declare_controller,
+)
 from swarm_pso_apf.ros.messages import free_of, pose_of, sensors_of
 from swarm_pso_apf.strategy import (
     StrategyError,
@@ -84,82 +84,10 @@ from swarm_pso_apf.strategy import (
     started,
 )
 
-__all__ = ['ControllerNode', 'main']
+__all__ = ['CMD_FIELDS', 'STATE_FIELDS', 'ControllerNode', 'main']
 
-#: The fields of cmd_vel and controller_state that change from step to step, in the order
-#: :meth:`ControllerNode._answer` gives them (every other field is the same every step).
-CMD_FIELDS = (('linear.x', 'd'), ('angular.z', 'd'))
-#: ... and of cmd_vel as TwistStamped (``cmd_vel_stamped``).
-STAMPED_FIELDS = (*STAMP_FIELDS, ('twist.linear.x', 'd'), ('twist.angular.z', 'd'))
 #: The names of ControllerState's modes, for /diagnostics.
 MODE_NAMES = {0: 'PSO', 1: 'escaping a local minimum'}
-STATE_FIELDS = (*STAMP_FIELDS, ('step', 'I'),
-                ('expected_position.x', 'd'), ('expected_position.y', 'd'), ('mode', 'B'),
-                ('blind', '?'), ('generations', 'I'), ('pose_position.x', 'd'),
-                ('pose_position.y', 'd'), ('pose_yaw', 'd'))
-
-#: The description of each parameter of :class:`MotionParams` (``declare_from``).
-MOTION_DESCRIPTIONS = {
-    'dt': 'control period (s)',
-    'sensor_range': 'S_R of the proximity sensors (m)',
-    'attraction_gain': "gain of (x' - x) / dt in Eq. 19",
-    'repulsion_gain': "gain of the rays' increments in Eq. 19 (1/s)",
-    'escape': 'local-minimum escape: wall_follow or random_walk',
-    'use_apf': 'use the potential field (false: the no-apf baseline)',
-    'search': 'pso (the paper), random_walk, or explore (robust-fusion: coverage of '
-              'the known map, needs /map and neighbours)',
-    'explore_cell': 'explore: side of a coverage cell (m)',
-    'cover_radius': 'explore: a robot this near a cell centre covers it (m)',
-    'evidence_weight': 'explore: pull of the neighbourhood best on goals (-)',
-    'goal_steps': 'explore: the most control steps one goal may take',
-    'lookahead': 'explore: distance along the planned path to the expected position (m)',
-    'goal_reach': 'explore: a goal this near counts as reached (m)',
-    'goal_distance': 'explore: how far along the roadways a new goal is at least (m)',
-    'use_bounds': 'explore: goals among the cells the fewest range bounds rule out',
-    'bound_slack': 'explore: a cell farther than a bound plus this is ruled out (m)',
-    'climb_area': "explore: climb the gas's slope while the cells the bounds leave "
-                  'cover more than this (m^2; .inf: never)',
-    'climb_step': "explore: length of one step up the gas's slope (m)",
-    'climb_steps': 'explore: the most control steps one climbing step may take',
-    'sink_radius': "explore: no climbing within this of where the gas's slope pointed "
-                   'into rock (m)',
-    'sight_range': 'explore: cells this near a robot that hears no RF burst gain '
-                   'evidence that the miner is not there (m; 0: off)',
-    'sight_walls': 'explore: that needs a line of sight (the RF does not pass rock)',
-    'sight_evidence': 'explore: evidence a cell gains per view in sight (nats)',
-    'sight_needed': 'explore: evidence that covers a cell (nats)',
-    'sight_every': 'explore: control steps between two views of the silence',
-    'sight_detected': 'explore: a detection starts the evidence of the cells in its '
-                      'sight within its bound and this again (m)',
-    'sight_near': 'explore: ... and no nearer than this times its bound (-)',
-    'sight_spread': 'explore: > 0: a detection weighs the cells in its sight by the tag law '
-                    'instead, the shadowing deviate per unit of log distance (-)',
-    'gain_overhead': 'explore: 0: the nearest cell left is the next goal; > 0: the cell whose '
-                     'way there passes over the most left to search per metre of its '
-                     'distance plus this (m)',
-    'gain_horizon': 'explore: ... among the cells at most this far along the roadways (m)',
-    'evidence_source': 'explore: what pulls the goals: fusion (the neighbourhood best) or gas '
-                       '(the strongest gas reading known, own or heard)',
-    'nearest_on_gas': 'explore: once a gas reading is known, the nearest cell left (plus the '
-                      'pull) is the next goal instead of goals by gain',
-    'plugin': "external: the plug-in strategy's entry-point name (swarm strategies lists "
-              'them)',
-    'free_rays': "explore: the localiser's free_range is the sensor range (the localiser "
-                 'node takes it as its own parameter)',
-    'localise': 'explore: the strategy localises: a localiser node corrects the '
-                'odometry against /map and this node drives on its pose (odom_topic: '
-                'localised; the node corrects nothing itself)',
-}
-
-#: The description of each parameter of :class:`PsoParams` (``declare_from``).
-PSO_DESCRIPTIONS = {
-    'inertia': 'zeta_0 of Eq. 7', 'inertia_decay': 'c3 of Algorithm 2 line 27',
-    'inertia_floor': 'lowest zeta', 'c1': 'cognitive constant', 'c2': 'social constant',
-    'gain': 'local controller gain K of Eq. 7',
-    'max_step': 'longest displacement of one PSO iteration (m)',
-    'iteration_steps': 'most control steps one PSO iteration may take',
-    'reach': 'an expected position this near counts as reached (m)',
-}
 
 
 @dataclass
@@ -176,41 +104,12 @@ class ControllerNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('controller', **kwargs)
         warm_up()  # the compiled kernels loaded before the node's topics announce it
-        self.robot_id = int(declare(self, 'robot_id', 0, "this robot's unique ID", 0, 2**31 - 1))
-        self.seed = int(declare(self, 'seed', 1, 'seed of the keyed randomness (r1, r2, '
-                                'random walk)', 0, 2**62))
+        c = declare_controller(self)
+        self.robot_id, self.seed, self.lockstep = c.robot_id, c.seed, c.lockstep
         self.seed_key = key_array(self.seed)  # as motion_step takes it (made once, not per step)
-        self.lockstep = bool(declare(self, 'lockstep', True,
-                                     "wait for all of a step's inputs before answering it"))
-        self.frame_id = str(declare(self, 'frame_id', 'map', 'frame of the expected position'))
-        self.base_frame = base_frame_of(self, str(declare(
-            self, 'base_frame', '', "the robot's body frame, of a stamped cmd_vel ('': "
-            "<namespace>/base_link, REP 105 with the robot's prefix)")))
-        stamped = bool(declare(self, 'cmd_vel_stamped', False, 'publish cmd_vel as '
-                               'geometry_msgs/TwistStamped (nav2, ros2_control) instead of '
-                               'Twist'))
-        self.scan_yaw = float(declare(self, 'scan_yaw', 0.0, "yaw of the scan's frame in the "
-                                      "robot's base frame (rad; a lidar mounted backwards: "
-                                      'pi)', -7.0, 7.0))
-        self.scan_timeout = float(declare(
-            self, 'scan_timeout', 1.0, 'out of lockstep: command zero while no scan has come '
-            'for this long (s, wall time; 0: never)', 0.0, 3600.0))
-        qos_name = str(declare(self, 'sensor_qos', 'reliable',
-                               'QoS of the odom and scan subscriptions: reliable|best_effort'))
-        self.motion = declare_from(self, MotionParams, MOTION_DESCRIPTIONS, error=MotionError)
-        try:
-            self.body = Body.one(
-                float(declare(self, 'radius', 0.3, "this robot's radius (m)", 1e-3, 100.0)),
-                float(declare(self, 'v_max', 1.0, 'speed limit (m/s), Eq. 2', 1e-3, 100.0)),
-                float(declare(self, 'omega_max', 2.0, 'turn-rate limit (rad/s), Eq. 2',
-                              1e-3, 100.0)))
-        except MotionError as err:
-            raise ValueError(str(err)) from err
-        self.pso = declare_from(self, PsoParams, PSO_DESCRIPTIONS, error=MotionError)
-
-        self.swarm_size = int(declare(self, 'swarm_size', 64, 'explore: how many robot ids the '
-                                      'swarm has (beacons from higher ids are ignored)',
-                                      1, 100000))
+        self.frame_id, self.base_frame, self.scan_yaw = c.frame_id, c.base_frame, c.scan_yaw
+        self.scan_timeout = c.scan_timeout
+        self.motion, self.body, self.pso, self.swarm_size = c.motion, c.body, c.pso, c.swarm_size
         self.state: MotionState | None = None
         self.explore: ExploreState | None = None
         self.grids: list[FreeGrid] | None = None
@@ -237,9 +136,21 @@ class ControllerNode(Node):
         self.clock_steps = StepTime(self, self.motion.dt)
         self.scan_time: float | None = None  # when the last scan came (monotonic s)
         self.held = 0  # commands held at zero for want of a scan
-        self.stamped = stamped
+        self.stamped = c.stamped
+        self._open_publishers()
+        self.pose_input = self._open_subscriptions(c.qos_name, c.odom_topic)
+        self.mode = 0
+        self.dropped_before = self.held_before = 0
+        self.diagnostics = Diagnostics(
+            self, [self.pose_input, 'scan', 'fusion',
+                   *(('neighbours',) if self.uses_beacons and self.lockstep else ())],
+            self._diagnosed)
+
+    def _open_publishers(self) -> None:
+        """cmd_vel and controller_state, and what they send every step as bytes with the
+        step's values (swarm_fusion.ros.templates)."""
+        stamped = self.stamped
         self.pub_cmd = self.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', STEP)
-        # What it sends every step, as bytes with the step's values (swarm_fusion.ros.templates).
         if stamped:
             cmd = TwistStamped()
             cmd.header.frame_id = self.base_frame
@@ -250,28 +161,23 @@ class ControllerNode(Node):
         state.header.frame_id = self.frame_id
         self.state_bytes = Template(state, STATE_FIELDS)
         self.pub_state = self.create_publisher(ControllerState, 'controller_state', STEP)
-        # Per-step inputs are taken raw and decoded by rosbags (swarm_fusion.ros.cdr).
+
+    def _open_subscriptions(self, qos_name: str, odom_topic: str) -> str:
+        """The inputs, taken raw and decoded by rosbags (swarm_fusion.ros.cdr); returns the
+        topic of the pose it drives on."""
         subscribe_decoded(self, LaserScan, 'scan', self._on_scan, sensor_qos(qos_name))
         subscribe_decoded(self, FusionState, 'fusion', self._on_fusion, STEP)
         if self.uses_map:
             self.create_subscription(OccupancyGrid, '/map', self._on_map, LATCHED)
         if self.uses_beacons:
             subscribe_decoded(self, BeaconArray, 'neighbours', self._on_neighbours, STEP)
-        odom_topic = str(declare(self, 'odom_topic', 'odom', "the pose it drives on: odom, or "
-                                 "a localiser's localised"))
         if self.motion.localise and odom_topic == 'odom':
             self.get_logger().warning('localise is set but odom_topic is odom: driving on the '
                                       'raw odometry (start a localiser and set odom_topic: '
                                       'localised)')
         subscribe_decoded(self, Odometry, odom_topic, self._on_odom,
                           pose_qos(odom_topic, qos_name))
-        self.pose_input = odom_topic
-        self.mode = 0
-        self.dropped_before = self.held_before = 0
-        self.diagnostics = Diagnostics(
-            self, [odom_topic, 'scan', 'fusion',
-                   *(('neighbours',) if self.uses_beacons and self.lockstep else ())],
-            self._diagnosed)
+        return odom_topic
 
     def _diagnosed(self) -> tuple[list[tuple[str, str]], list[str]]:
         """The controller's own figures for /diagnostics, and the problems of the period."""

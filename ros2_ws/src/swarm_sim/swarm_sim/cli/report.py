@@ -18,7 +18,7 @@ def _report_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from swarm_sim.analysis.report import write_report
+    from swarm_sim.analysis.report_files import write_report
 
     for path in write_report(args.folders, args.out):
         print(f'wrote {path}')

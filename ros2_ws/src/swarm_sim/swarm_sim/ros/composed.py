@@ -171,18 +171,52 @@ def _tear_down(nodes: list[Any], context: Any, handlers: dict[int, Any]) -> None
         signal.signal(sig, handler)
 
 
+def _robot_nodes(context: Any, ns: str, params: dict[str, dict[str, Any]]) -> list[Any]:
+    """Robot ``ns``'s fusion and controller nodes (and localiser, when its parameters are
+    there), in ``context``."""
+    from swarm_fusion.ros.fusion_node import FusionNode
+    from swarm_pso_apf.ros.controller_node import ControllerNode
+    from swarm_pso_apf.ros.localiser_node import LocaliserNode
+
+    kinds = [('fusion', FusionNode), ('controller', ControllerNode),
+             ('localiser', LocaliserNode)]
+    return [kind(context=context, namespace=ns,
+                 parameter_overrides=_overrides(params[f'/{ns}/{name}']))
+            for name, kind in kinds if f'/{ns}/{name}' in params]
+
+
+def _spin_to_the_end(executor: Any, nodes: list[Any], over: Any, result: dict[str, Any],
+                     world_timeout: float | None) -> None:
+    """Spin until ``over`` (the world's status said so, or a signal), the world has left
+    the graph, none came within ``world_timeout`` s, or a plug-in strategy failed."""
+    world_seen = False
+    deadline = None if world_timeout is None else time.monotonic() + world_timeout
+    while not over.done():
+        executor.spin_until_future_complete(over, timeout_sec=0.5)
+        # The world is gone (stopped, or its host unreachable) once its status publisher is:
+        # also for a robot that saw the world but never heard a status (it joined as the run
+        # ended), which would otherwise wait for ever.
+        present = nodes[0].count_publishers('/swarm/status') > 0
+        world_seen = world_seen or present or result['heard']
+        if world_seen and not present:
+            result['world_gone'] = True
+            return
+        if not world_seen and deadline is not None and time.monotonic() > deadline:
+            result['no_world'] = True  # none came (--world-timeout)
+            return
+        if _failure(nodes) is not None:  # its plug-in strategy failed: the robot stops
+            return
+
+
 def run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     """One robot's fusion and controller nodes, until the world's status says the run is over,
     the robot is marked lost, the world has left the graph, Ctrl-C / SIGTERM, or its plug-in
     strategy failed (then a StrategyError, its one line)."""
     import rclpy
     from rclpy.task import Future
-    from swarm_fusion.ros.fusion_node import FusionNode
     from swarm_fusion.ros.node_tools import executor_of
     from swarm_fusion.ros.qos import STEP
     from swarm_msgs.msg import SearchStatus
-    from swarm_pso_apf.ros.controller_node import ControllerNode
-    from swarm_pso_apf.ros.localiser_node import LocaliserNode
 
     i = opts.robot_id
     if not 0 <= i < s.robots.count:
@@ -219,35 +253,13 @@ def run_robot(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     nodes: list[Any] = []
     failure: str | None = None
     try:
-        nodes = [FusionNode(context=context, namespace=ns,
-                            parameter_overrides=_overrides(params[f'/{ns}/fusion'])),
-                 ControllerNode(context=context, namespace=ns,
-                                parameter_overrides=_overrides(params[f'/{ns}/controller']))]
-        if f'/{ns}/localiser' in params:
-            nodes.append(LocaliserNode(context=context, namespace=ns,
-                                       parameter_overrides=_overrides(params[f'/{ns}/localiser'])))
+        nodes = _robot_nodes(context, ns, params)
         nodes[0].create_subscription(SearchStatus, '/swarm/status', on_status, STEP)
         executor = executor_of(nodes, context)
         if not opts.quiet:
             print(f'swarm robot: robot_{i} of {s.name}, ROS_DOMAIN_ID={domain}, waiting for '
                   'the world', flush=True)
-        world_seen = False
-        deadline = None if opts.world_timeout is None else time.monotonic() + opts.world_timeout
-        while not over.done():
-            executor.spin_until_future_complete(over, timeout_sec=0.5)
-            # The world is gone (stopped, or its host unreachable) once its status publisher
-            # is: also for a robot that saw the world but never heard a status (it joined as
-            # the run ended), which would otherwise wait for ever.
-            present = nodes[0].count_publishers('/swarm/status') > 0
-            world_seen = world_seen or present or result['heard']
-            if world_seen and not present:
-                result['world_gone'] = True
-                break
-            if not world_seen and deadline is not None and time.monotonic() > deadline:
-                result['no_world'] = True  # none came (--world-timeout)
-                break
-            if _failure(nodes) is not None:  # its plug-in strategy failed: the robot stops
-                break
+        _spin_to_the_end(executor, nodes, over, result, opts.world_timeout)
         for _ in range(5):  # the last answers go out
             executor.spin_once(timeout_sec=0.02)
         failure = _failure(nodes)
