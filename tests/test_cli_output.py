@@ -55,6 +55,11 @@ def test_an_interrupted_run_says_at_which_step(capsys: pytest.CaptureFixture[str
     out = capsys.readouterr().out
     assert out.splitlines()[0] == ('interrupted at step 120: the run folder holds the run up '
                                    'to the signal')
+    # cut short, it has T* but no efficiency (steps / T* would count a miss at the limit)
+    print_summary({**_DONE, 'found': False, 'interrupted': True, 'steps': 120,
+                   'oracle_steps': 233.3, 'efficiency': None})
+    assert 'T* (shortest):  233.3 steps; no efficiency (the run stopped before its end)' in \
+        capsys.readouterr().out.splitlines()
 
 
 def test_a_run_interrupted_before_step_0_says_nothing_was_run(

@@ -114,3 +114,32 @@ def test_a_suite_in_worlds_not_as_believed_draws_a_truth_per_run(tmp_path: Path)
         assert 5.0 <= float(r['burst_interval_s']) <= 20.0
     # The same seed on another scenario draws the same truth (keyed by the seed alone).
     assert drawn[('mine_roadway', '1')] == drawn[('fig10_mine', '1')]
+
+
+def test_a_failing_plugin_is_named_with_its_runs_and_the_others_are_kept(
+        tmp_path: Path) -> None:
+    import os
+
+    env = dict(os.environ)  # tests/plugins registers the bad-* strategies
+    env['PYTHONPATH'] = f'{Path(__file__).resolve().parents[1] / "plugins"}:' \
+                        f'{env.get("PYTHONPATH", "")}'
+    out = subprocess.run(['swarm', 'suite', '--repeats', '2', '--max-steps', '12',
+                          '--strategy', 'bad-raises,random-walk', '--scenarios',
+                          'fig10_mine,open_field_far', '--out', str(tmp_path)],
+                         capture_output=True, text=True, timeout=300, env=env)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert lines[-1].startswith(f'swarm: error: 4 runs of 8 failed and are not in '
+                                f'{tmp_path / "runs.csv"}'), lines
+    # the first failure names its scenario, strategy and seed(s), then the strategy's line
+    assert lines[-1].endswith("the first: fig10_mine, strategy bad-raises, seeds 1 2: strategy "
+                              "'bad-raises' failed at step 5: RuntimeError: the plug-in broke") \
+        or lines[-1].endswith("the first: fig10_mine, strategy bad-raises, seed 1: strategy "
+                              "'bad-raises' failed at step 5: RuntimeError: the plug-in broke")
+    assert 'Traceback' not in out.stderr
+    with (tmp_path / 'runs.csv').open() as f:
+        rows = list(csv.DictReader(f))
+    assert sorted((r['scenario'], r['strategy'], r['seed']) for r in rows) == [
+        ('fig10_mine', 'random-walk', '1'), ('fig10_mine', 'random-walk', '2'),
+        ('open_field_far', 'random-walk', '1'), ('open_field_far', 'random-walk', '2')]
+    assert 'random-walk' in (tmp_path / 'suite.md').read_text()

@@ -33,6 +33,10 @@ def test_swarm_strategies_lists_the_plugins_with_their_packages() -> None:
     assert rows['frontier']['package'] == 'swarm-frontier-strategy'
     assert rows['frontier-gas']['description'].startswith('frontier exploration drawn')
     assert rows['bad-import']['description'].startswith("BROKEN: strategy 'bad-import'")
+    for command in ('run', 'batch', 'suite'):  # --help names the installed plug-ins too
+        text = ''.join(_swarm(command, '--help').stdout.split())  # argparse wraps at hyphens
+        assert 'robust-fusion-v2;installedplug-ins:bad-class,bad-import,bad-nan' in text, command
+        assert 'bad-shape,frontier,frontier-gas(swarmstrategieslistseveryone' in text, command
 
 
 def test_an_uninstalled_strategy_is_one_line_and_exit_2() -> None:
@@ -56,7 +60,7 @@ def test_a_failing_plugin_stops_the_run_in_one_line_and_keeps_the_run_folder(
     run = tmp_path / 'run'
     flags = {'engine': ['--engine'], 'composed': [], 'processes': ['--processes']}[how]
     out = _swarm('run', 'fig10_mine', '--robots', '3', '--strategy', name, '--max-steps', '50',
-                 '--no-plot', '--record', str(run), *flags)
+                 '--record', str(run), *flags)
     assert out.returncode == 2, (out.stdout, out.stderr)
     lines = out.stderr.strip().splitlines()
     # the run's one line (a processes run's robot logs its own in logs/robot_<i>.log)
@@ -65,10 +69,13 @@ def test_a_failing_plugin_stops_the_run_in_one_line_and_keeps_the_run_folder(
     summary = json.loads((run / 'summary.json').read_text())
     assert summary['failure'] == lines[-1].removeprefix('swarm: error: ')
     assert summary['interrupted'] is True
-    # the steps before the failure are kept: 0 .. 5 at least, for every robot
+    # one rule for every driver: the run ends at the step its strategy failed at, its steps
+    # 0 .. 5 kept for every robot and none after; no efficiency (a miss at the limit it is not)
     rows = (run / GROUND_TRUTH).read_text().splitlines()[1:]
     steps = {int(r.split(',')[0]) for r in rows}
-    assert set(range(6)) <= steps and {r.split(',')[1] for r in rows} == {'0', '1', '2'}
+    assert steps == set(range(6)) and {r.split(',')[1] for r in rows} == {'0', '1', '2'}
+    assert summary['steps'] == 5 and summary['efficiency'] is None
+    assert (run / 'trajectories.png').stat().st_size > 0  # drawn as far as it went
     if how != 'engine':
         from rosbags.rosbag2 import Reader
 

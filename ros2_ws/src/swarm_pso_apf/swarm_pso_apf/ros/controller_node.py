@@ -307,10 +307,9 @@ class ControllerNode(Node):
             return
         try:
             self._answer(step, slot.pose, ranges, fusion, slot.beacons or [])
-        except StrategyError as err:  # the plug-in failed: the robot stops, said in one line
-            self.failure = str(err)
-            self.get_logger().error(self.failure)
-            self._command(step, 0.0, 0.0)
+        except StrategyError as err:  # the plug-in failed: the robot stops, said in one line;
+            self.failure = str(err)     # no command for this step, so that the world takes no
+            self.get_logger().error(self.failure)  # step past it (a run ends at step k)
         except Exception as err:  # never let a callback kill the spin loop
             self.get_logger().error(f'step {step}: no command computed: {err}')
             self._command(step, 0.0, 0.0)

@@ -18,13 +18,15 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from swarm_pso_apf.strategy import StrategyError
+
 from swarm_sim.batch.engine import simulate_runs
 from swarm_sim.errors import SimError
 from swarm_sim.progress import progress
 from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario
 from swarm_sim.world.outcome import Faults, RunResult
 
-__all__ = ['RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'add_scheduler', 'efficiency_stats',
+__all__ = ['FAILURE', 'RUN_COLUMNS', 'SUMMARY_COLUMNS', 'Job', 'add_scheduler', 'efficiency_stats',
            'job_scenario', 'plot_fig14', 'read_runs', 'result_row', 'run_batch', 'summarise',
            'table', 'write_csv']
 
@@ -91,11 +93,23 @@ def _groups(jobs: Sequence[Job], workers: int) -> list[list[int]]:
     return out
 
 
+#: The key of a row that is no run's outcome but why its run failed (a plug-in strategy).
+FAILURE = 'failure'
+
+
 def _run_group(group: list[Job]) -> list[dict[str, Any]]:
-    """The rows of runs stepped together, each the row of its run alone."""
+    """The rows of runs stepped together, each the row of its run alone; when a plug-in
+    strategy fails, one row per run saying so (``FAILURE``: scenario, strategy, seeds and the
+    strategy's line), the runs of the group having stepped together."""
     scenarios = [job_scenario(job) for job in group]
-    return [result_row(r) for r in simulate_runs(scenarios, [job.seed for job in group],
-                                                 group[0].faults)]
+    seeds = [job.seed for job in group]
+    try:
+        results = simulate_runs(scenarios, seeds, group[0].faults)
+    except StrategyError as err:
+        where = (f'{Path(group[0].scenario).stem}, strategy {group[0].strategy}, '
+                 f'seed{"s" if len(seeds) > 1 else ""} {" ".join(map(str, seeds))}')
+        return [{FAILURE: f'{where}: {err}'} for _ in group]
+    return [result_row(r) for r in results]
 
 
 def _one_thread() -> None:
@@ -120,9 +134,15 @@ def _indexed_one_thread(item: tuple[list[int], list[Job]]
 
 def run_batch(jobs: Sequence[Job], workers: int = 1, desc: str = 'runs',
               on_result: Callable[[int, dict[str, Any]], None] | None = None,
-              scheduler: str | None = None) -> list[dict[str, Any]]:
+              scheduler: str | None = None, failures: list[str] | None = None
+              ) -> list[dict[str, Any]]:
     """Every job's result, in the order of ``jobs``; ``on_result(index, row)`` is called as
     each run ends (in the order they end), e.g. to keep what is done when interrupted.
+
+    A run whose plug-in strategy failed stops the batch with one line naming its scenario,
+    strategy and seed (a :class:`SimError`); with a ``failures`` list, its line is added there
+    instead (one a run), the batch goes on, and the run is left out of the results and of
+    ``on_result``.
 
     Runs of one configuration step together, a few at a time (:func:`_groups`): each run's
     row is the one it has alone, whatever the grouping and the number of workers. With
@@ -133,6 +153,11 @@ def run_batch(jobs: Sequence[Job], workers: int = 1, desc: str = 'runs',
     with progress(total=len(jobs), desc=desc, unit='run') as bar:
         def done(indices: list[int], rows: list[dict[str, Any]]) -> None:
             for i, row in zip(indices, rows, strict=True):
+                if FAILURE in row:
+                    if failures is None:
+                        raise SimError(row[FAILURE])
+                    failures.append(row[FAILURE])  # one line a run (a group's are alike)
+                    continue
                 results[i] = row
                 if on_result is not None:
                     on_result(i, row)

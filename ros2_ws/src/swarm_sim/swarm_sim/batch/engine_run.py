@@ -13,6 +13,7 @@ from swarm_sim.analysis.ground_truth import GroundTruthLog, write_ground_truth
 from swarm_sim.batch.engine import simulate
 from swarm_sim.progress import progress
 from swarm_sim.ros.launcher import RunOptions, prepare_run
+from swarm_sim.ros.run_folder import unfinished
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.sim.world import World
 
@@ -53,16 +54,16 @@ def run_engine(s: Scenario, opts: RunOptions) -> dict[str, Any]:
     write_ground_truth(run_dir / GROUND_TRUTH, log.rows)
     summary = {**result.as_dict(), 'mode': 'lockstep', 'driver': 'engine',
                'interrupted': interrupted}
-    if failure is not None:
-        summary['failure'] = str(failure)
+    if interrupted:
+        unfinished(summary, None if failure is None else str(failure))
     (run_dir / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
-    if failure is not None:
-        raise failure
-    if opts.plot:
+    if opts.plot:  # a run cut short is drawn as far as it went, as the graph's is
         from swarm_sim.analysis.plots import plot_trajectories, run_title
 
         plot_trajectories(run_dir / 'trajectories.png', s.grid, log.trajectories(),
                           s.target.position, run_title(
                               s.name, result.found, result.steps, result.sim_time_s,
                               result.total_distance_m, result.contacts), result.finder)
+    if failure is not None:
+        raise failure
     return summary

@@ -199,14 +199,14 @@ def run_suite(strategies: Sequence[str], repeats: int, robots: int, seed: int, j
 
         def add(i: int, row: dict[str, Any]) -> None:
             row['scenario'] = todo[i][0]
+            kept[todo[i]] = row
             writer.writerow(row)
             f.flush()
 
-        fresh = run_batch(batch, jobs, desc='suite runs', on_result=add,
-                          scheduler=scheduler)
-    for key, row in zip(todo, fresh, strict=True):
-        kept[key] = row
-    rows = [kept[k] for k in keys]
+        failures: list[str] = []
+        run_batch(batch, jobs, desc='suite runs', on_result=add, scheduler=scheduler,
+                  failures=failures)
+    rows = [kept[k] for k in keys if k in kept]
     wanted = set(keys)  # runs of strategies not asked for this time stay in runs.csv
     write_csv(runs_csv, rows + [r for k, r in kept.items() if k not in wanted], RUN_COLUMNS)
     table = suite_table(rows, chosen, strategies, robots)
@@ -216,6 +216,12 @@ def run_suite(strategies: Sequence[str], repeats: int, robots: int, seed: int, j
     _markdown(table, chosen, out / 'suite.md', title, split)
     groups = list(dict.fromkeys(r['scenario'] for r in table))
     _plot(table, groups, strategies, out / 'suite.png', title)
+    if failures:
+        n = len(failures)
+        msg = (f'{n} run{"s" if n > 1 else ""} of {len(keys)} failed and '
+               f'{"are" if n > 1 else "is"} not in {runs_csv} (the tables hold the others; '
+               f'--resume runs {"them" if n > 1 else "it"} again); the first: {failures[0]}')
+        raise SimError(msg)
     return table
 
 
@@ -279,6 +285,11 @@ def _markdown(table: list[dict[str, Any]], chosen: Sequence[Entry], path: Path, 
     path.write_text('\n'.join(lines) + '\n')
 
 
+#: suite.png's fixed colour scales, the same in every suite so that two pictures compare:
+#: success 0-100 %, efficiency from 1 (T*, the best possible) to this (and beyond).
+EFFICIENCY_SCALE = (1.0, 4.0)
+
+
 def _plot(table: list[dict[str, Any]], names: Sequence[str], strategies: Sequence[str],
           path: Path, title: str) -> None:
     import numpy as np
@@ -292,25 +303,26 @@ def _plot(table: list[dict[str, Any]], names: Sequence[str], strategies: Sequenc
         return np.array([[float(cell[(n, st)]) if cell.get((n, st), '') != '' else np.nan
                           for n in names] for st in strategies])
 
-    fig, axes = plt.subplots(1, 2, figsize=(max(14, 0.45 * len(names) * 2 + 4),
-                                            1.2 + 0.55 * len(strategies) + 3))
-    for ax, data, label, fmt, cmap in (
-            (axes[0], 100 * grid('success_rate'), 'runs that found (%)', '{:.0f}', 'RdYlGn'),
-            (axes[1], grid('median_efficiency'), 'median efficiency (steps / T*)', '{:.1f}',
-             'viridis_r')):
-        im = ax.imshow(data, aspect='auto', cmap=cmap)
-        finite = data[np.isfinite(data)]
-        middle = float(np.mean([finite.min(), finite.max()])) if finite.size else 0.0
-        ax.set_xticks(range(len(names)), names, rotation=40, ha='right', fontsize=7)
-        ax.set_yticks(range(len(strategies)), list(strategies), fontsize=8)
+    fig, axes = plt.subplots(1, 2, figsize=(max(14, 0.55 * len(names) * 2 + 5),
+                                            1.5 + 0.6 * len(strategies) + 3))
+    for ax, data, label, fmt, cmap, scale in (
+            (axes[0], 100 * grid('success_rate'), 'runs that found (%)', '{:.0f}', 'RdYlGn',
+             (0.0, 100.0)),
+            (axes[1], grid('median_efficiency'), 'median efficiency (steps / T*)', '{:.2f}',
+             'viridis_r', EFFICIENCY_SCALE)):
+        im = ax.imshow(data, aspect='auto', cmap=cmap, vmin=scale[0], vmax=scale[1])
+        ax.set_xticks(range(len(names)), names, rotation=40, ha='right', fontsize=9)
+        ax.set_yticks(range(len(strategies)), list(strategies), fontsize=10)
         for (i, j), v in np.ndenumerate(data):
-            # White on the dark end of the efficiency scale, black elsewhere.
-            dark = cmap == 'viridis_r' and np.isfinite(v) and v > middle
+            # the number in black on a light cell, white on a dark one (by the cell's luminance)
+            r, g, b, _ = im.cmap(im.norm(v)) if np.isfinite(v) else (1.0, 1.0, 1.0, 1.0)
+            light = 0.299 * r + 0.587 * g + 0.114 * b > 0.5
             ax.text(j, i, '-' if np.isnan(v) else fmt.format(v), ha='center', va='center',
-                    fontsize=6, color='white' if dark else 'black')
-        fig.colorbar(im, ax=ax, label=label, shrink=0.8)
-        ax.set_title(label, fontsize=9)
-    fig.suptitle(title, fontsize=10)
+                    fontsize=9, color='black' if light else 'white')
+        fig.colorbar(im, ax=ax, label=label, shrink=0.8,
+                     extend='both' if scale == EFFICIENCY_SCALE else 'neither')
+        ax.set_title(label, fontsize=11)
+    fig.suptitle(title, fontsize=12)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from swarm_sim.scenario.mismatch import WORLDS
 from swarm_sim.scenario.scenario import Scenario, apply_strategy, load_scenario
-from swarm_sim.scenario.strategies import STRATEGIES
+from swarm_sim.scenario.strategies import strategy_names
 from swarm_sim.world.outcome import Faults
 
 __all__ = ['Command', 'add_fault_options', 'add_scenario', 'add_swarm_options',
@@ -99,11 +99,11 @@ def add_swarm_options(p: argparse.ArgumentParser, robots_list: bool = False) -> 
                        help="swarm sizes, e.g. 3,5,8,10 (default: the scenario's)")
         p.add_argument('--strategy', type=lambda v: v.split(','), default=['fusion-pso'],
                        metavar='NAME[,NAME...]',
-                       help=f'strategies, of {", ".join(STRATEGIES)} (default fusion-pso)')
+                       help=f'strategies (default fusion-pso): {strategy_names()}')
     else:
         p.add_argument('--robots', type=at_least(1), help="robot count (default: the scenario's)")
         p.add_argument('--strategy', default='fusion-pso', metavar='NAME',
-                       help=f'{", ".join(STRATEGIES)} (default fusion-pso)')
+                       help=f'default fusion-pso; {strategy_names()}')
     p.add_argument('--seed', type=at_least(0), help="seed (default: the scenario's)")
     p.add_argument('--max-steps', type=at_least(1), help="step limit (default: the scenario's)")
     add_world_option(p)

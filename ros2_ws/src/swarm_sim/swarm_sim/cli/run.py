@@ -140,7 +140,8 @@ def _oracle(summary: dict[str, Any]) -> str:
         return 'unknown'
     if oracle < 0:
         return 'no robot can reach the miner'
-    ratio = '' if efficiency is None else (
+    ratio = '; no efficiency (the run stopped before its end)' if summary.get(
+        'interrupted') else '' if efficiency is None else (
         f"; efficiency {efficiency:.2f}{'' if summary.get('found') else ' (a miss: the limit)'}")
     return f'{oracle:g} steps{ratio}'
 

@@ -16,6 +16,7 @@ from swarm_sim.cli.options import (
     faults_of,
     scenario_of,
 )
+from swarm_sim.scenario.strategies import strategy_names
 
 __all__ = ['COMMANDS']
 
@@ -98,7 +99,8 @@ SUITE_DEFAULT = ('robust-fusion-v2', 'robust-fusion', 'fusion-pso', 'gas-only-ps
 def _suite_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--strategy', type=lambda v: v.split(','), metavar='NAME[,NAME...]',
                    help=f'strategies (default: {", ".join(SUITE_DEFAULT)}, and frontier when '
-                        'its package, examples/frontier_strategy, is installed)')
+                        'its package, examples/frontier_strategy, is installed); any of '
+                        f'{strategy_names()}')
     p.add_argument('--robots', type=at_least(1), default=5, help='swarm size (default 5)')
     p.add_argument('--seed', type=at_least(0), default=1, help='first seed (default 1)')
     p.add_argument('--max-steps', type=at_least(1),

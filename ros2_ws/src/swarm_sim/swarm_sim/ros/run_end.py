@@ -20,7 +20,7 @@ from swarm_fusion.typestore import swarm_typestore
 
 from swarm_sim.analysis.ground_truth import FILE as GROUND_TRUTH
 from swarm_sim.analysis.ground_truth import ground_truth_of_bag, write_ground_truth
-from swarm_sim.ros.run_folder import RunOptions
+from swarm_sim.ros.run_folder import RunOptions, unfinished
 from swarm_sim.scenario.scenario import Scenario
 from swarm_sim.topics import run_topics
 
@@ -106,8 +106,8 @@ def finish_run(s: Scenario, opts: RunOptions, run_dir: Path, interrupted: bool,
                                           'before it was up, or killed)'}
         summary['driver'] = driver
         summary['interrupted'] = interrupted
-        if failure is not None:
-            summary['failure'] = failure
+        if interrupted:
+            unfinished(summary, failure)
         summary['bag'] = str(bag)
         if repaired is not None:
             summary['bag_repaired'] = repaired

@@ -18,7 +18,7 @@ from swarm_sim.scenario.scenario import Scenario, robot_node_parameters
 from swarm_sim.topics import robot_ns
 from swarm_sim.world.outcome import Faults
 
-__all__ = ['RunOptions', 'default_run_dir', 'node_parameters', 'prepare_run']
+__all__ = ['RunOptions', 'default_run_dir', 'node_parameters', 'prepare_run', 'unfinished']
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,3 +123,15 @@ def prepare_run(s: Scenario, opts: RunOptions) -> tuple[Path, RunOptions,
         {name: {'ros__parameters': p} for name, p in params.items()}, Dumper=_NoAliases,
         sort_keys=False))
     return run_dir, opts, params
+
+
+def unfinished(summary: dict[str, Any], failure: str | None) -> dict[str, Any]:
+    """``summary`` of a run that stopped before its end (Ctrl-C, or its strategy failed:
+    ``failure``, the one line): ``interrupted``, ``failure`` when one, and no ``efficiency``
+    (None: steps / T* counts a miss at the step limit, which a run cut short never reached).
+    Both drivers (the engine's run, the graph's) end such a run by this one rule."""
+    summary['interrupted'] = True
+    summary['efficiency'] = None
+    if failure is not None:
+        summary['failure'] = failure
+    return summary

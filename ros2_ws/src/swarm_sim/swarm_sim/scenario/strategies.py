@@ -51,7 +51,7 @@ from swarm_sim.world.signals import SignalParams
 
 __all__ = ['ABLATIONS', 'DESCRIPTIONS', 'GAIN_OVERHEAD', 'SIGHT_DETECTION', 'SIGHT_PERIODS',
            'STRATEGIES', 'Changes', 'known_strategies', 'plume_settings', 'sight_settings',
-           'strategy_changes']
+           'strategy_changes', 'strategy_names']
 
 STRATEGIES = ('fusion-pso', 'gas-only-pso', 'rf-only-pso', 'no-apf', 'random-walk',
               'robust-fusion', 'robust-fusion-v2')
@@ -181,6 +181,17 @@ def known_strategies() -> list[tuple[str, str, str]]:
             line = f'BROKEN: {err}'
         out.append((name, info.package, line))
     return out
+
+
+def strategy_names() -> str:
+    """The strategies a run can name, for a command's ``--help``: the project's own, then the
+    installed plug-ins' (by their entry points: none is loaded)."""
+    plugins = sorted(set(plugin_strategies()) - set(DESCRIPTIONS))
+    own = ', '.join(STRATEGIES)
+    if not plugins:
+        return f'{own} (swarm strategies lists every one, with a line on it)'
+    return (f'{own}; installed plug-ins: {", ".join(plugins)} (swarm strategies lists every '
+            'one, with a line on it)')
 
 
 def _plugin_changes(name: str) -> Changes:
