@@ -141,6 +141,8 @@ def test_a_raw_beacon_reads_as_the_message_does(keys, frame: str) -> None:
         b.header.frame_id = frame
         b.position.z, b.personal_best.y, b.range_bound, b.gas_concentration = 7.0, -1e300, 3.5, \
             float('nan')
+        b.rf_rssi, b.sound_energy, b.wind.x, b.wind.y, b.wind.z = -float('inf'), 2e-3, 0.5, \
+            -1.25, 9.0
         BeaconSigner(key).seal(b, 1.3)
         raw = parse_beacon(serialize_message(b))
         assert raw is not None
@@ -150,7 +152,7 @@ def test_a_raw_beacon_reads_as_the_message_does(keys, frame: str) -> None:
         assert raw.payload == beacon_payload(
             9, 13, 1_300_000_000, frame, b.position.x, b.position.y, b.fusion, b.event_code,
             b.personal_best.x, b.personal_best.y, b.personal_best_fusion, b.range_bound,
-            b.gas_concentration)
+            b.gas_concentration, -float('inf'), 2e-3, 0.5, -1.25)
         # The raw check and the message check agree.
         assert BeaconSigner(fleet).raw_rejection(raw) == BeaconSigner(fleet).rejection(b)
     assert parse_beacon(b'') is None and parse_beacon(b'\x00\x01\x00\x00\x01') is None

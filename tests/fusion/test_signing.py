@@ -22,7 +22,8 @@ from swarm_fusion.signing import (
 
 FIELDS = dict(robot_id=1, step=40, timestamp_ns=4_000_000_000, frame_id='map', x=12.5, y=-3.25,
               fusion=1.7, event_code=6, best_x=12.0, best_y=-3.0, best_fusion=1.8,
-              range_bound=math.inf, gas=math.nan)
+              range_bound=math.inf, gas=math.nan, rssi=-math.inf, sound=0.002, wind_x=0.75,
+              wind_y=math.nan)
 
 
 def test_sign_is_hmac_sha256() -> None:
@@ -62,10 +63,11 @@ def test_a_bad_key_file_is_named(tmp_path: Path, content: str | None, mode: int,
 
 def test_the_payload_covers_every_field() -> None:
     base = beacon_payload(**FIELDS)
-    assert len(base) == 8 + 4 + 4 + 8 + 2 + 3 + 3 * 8 + 1 + 5 * 8
+    assert len(base) == 8 + 4 + 4 + 8 + 2 + 3 + 3 * 8 + 1 + 9 * 8
     changed = {'robot_id': 2, 'step': 41, 'timestamp_ns': 4_000_000_001, 'frame_id': 'odom',
                'x': 12.5000001, 'y': -3.0, 'fusion': 1.6, 'event_code': 7, 'best_x': 0.0,
-               'best_y': 0.0, 'best_fusion': 1.7, 'range_bound': 5.0, 'gas': 0.0}
+               'best_y': 0.0, 'best_fusion': 1.7, 'range_bound': 5.0, 'gas': 0.0,
+               'rssi': -80.0, 'sound': 0.0, 'wind_x': -0.75, 'wind_y': 0.0}
     for name, value in changed.items():
         assert beacon_payload(**{**FIELDS, name: value}) != base, name
 

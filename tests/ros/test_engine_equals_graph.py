@@ -9,12 +9,13 @@ the roadway gas its plume rule, which changes both of those runs) on a generated
 mine family, the plug-in strategies of examples/frontier_strategy (installed by
 scripts/setup) in one process and one process per robot, the signals as a mine gives them
 (gas filaments, the gas sensor's response, correlated shadowing and fading, call bouts,
-anemometers; in one process and one per robot), and a world not as believed (--world
-mismatch)."""
+anemometers; in one process and one per robot), a world not as believed (--world
+mismatch), and a plug-in steered by every raw reading and beacon it is given."""
 
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -103,12 +104,23 @@ CASES = {
         'plume', ['--robots', '4', '--seed', '2', '--strategy', 'robust-fusion-v2', '--world',
                   'mismatch', '--max-steps', '200']),
     'mine signals, processes': ('plume', ['--robots', '3', '--seed', '4', '--processes']),
+    # a plug-in steered by every raw reading and beacon (tests/plugins/raw_strategies.py)
+    'raw readings (plug-in), mine signals, a world not as believed': (
+        'plume', ['--robots', '4', '--seed', '3', '--strategy', 'raw-follow', '--world',
+                  'mismatch', '--max-steps', '200']),
+    'raw readings (plug-in), mine signals, processes': (
+        'plume', ['--robots', '3', '--seed', '5', '--strategy', 'raw-follow', '--processes',
+                  '--max-steps', '200']),
 }
+PLUGINS = Path(__file__).resolve().parents[1] / 'plugins'
 
 
 @pytest.mark.parametrize('case', CASES)
-def test_graph_and_engine_write_the_same_ground_truth(tmp_path: Path, case: str) -> None:
+def test_graph_and_engine_write_the_same_ground_truth(tmp_path: Path, case: str,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
     scenario, options = CASES[case]
+    if 'raw-follow' in options:  # tests/plugins registers it
+        monkeypatch.setenv('PYTHONPATH', f'{PLUGINS}:{os.environ.get("PYTHONPATH", "")}')
     scenario = MAKERS[scenario](tmp_path) if scenario in MAKERS else scenario
     steps = [] if '--max-steps' in options else ['--max-steps', STEPS]
     common = [scenario, *[o for o in options if o != '--processes'], *steps, '--no-plot']

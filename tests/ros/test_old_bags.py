@@ -1,5 +1,7 @@
 """Bags of an older message layout are still read: SignalReadings of version 1 (no anemometer)
-come out of ``swarm play`` and ``swarm rerun`` as version 2, with a wind of NaN."""
+come out of ``swarm play`` and ``swarm rerun`` as version 2, with a wind of NaN; Beacon and
+FusionState of version 1 (no raw readings besides the gas) with an RSSI, sound and wind of
+NaN, every field they had kept."""
 
 from __future__ import annotations
 
@@ -59,3 +61,55 @@ def test_a_bag_of_todays_layout_is_left_as_it_is(tmp_path: Path) -> None:
         w.add_connection('/robot_0/signals', NAME, typestore=store)
     with Reader(tmp_path / 'bag') as reader:
         assert upgrades(tmp_path / 'bag', list(reader.connections)) == {}
+
+
+#: Beacon as version 1 had it (no rf_rssi, sound_energy, wind).
+BEACON_V1 = """uint8 EVENT_GAS = 4
+uint8 EVENT_RF = 2
+uint8 EVENT_CALL = 1
+std_msgs/Header header
+uint32 robot_id
+uint32 step
+geometry_msgs/Point position
+float64 fusion
+uint8 event_code
+geometry_msgs/Point personal_best
+float64 personal_best_fusion
+float64 range_bound
+float64 gas_concentration
+uint64 timestamp_ns
+uint32 key_id
+uint8[] signature
+"""
+BEACON = 'swarm_msgs/msg/Beacon'
+
+
+def test_a_version_1_beacon_comes_out_with_no_raw_readings(tmp_path: Path) -> None:
+    import numpy as np
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg(BEACON_V1, BEACON))
+    t = store.types
+    msg = t[BEACON](header=t['std_msgs/msg/Header'](
+        stamp=t['builtin_interfaces/msg/Time'](sec=3, nanosec=200_000_000), frame_id='map'),
+        robot_id=4, step=32, position=t['geometry_msgs/msg/Point'](x=1.5, y=-2.0, z=0.0),
+        fusion=0.75, event_code=4,
+        personal_best=t['geometry_msgs/msg/Point'](x=1.0, y=-2.5, z=0.0),
+        personal_best_fusion=0.8, range_bound=math.inf, gas_concentration=0.002,
+        timestamp_ns=3_200_000_000, key_id=7, signature=np.arange(32, dtype=np.uint8))
+    raw = bytes(store.serialize_cdr(msg, BEACON))
+    with Writer(tmp_path / 'bag', version=8, storage_plugin=StoragePlugin.MCAP) as w:
+        c = w.add_connection('/swarm/neighbourhood', BEACON, typestore=store)
+        w.write(c, 3_200_000_000, raw)
+    with Reader(tmp_path / 'bag') as reader:
+        (conn,) = reader.connections
+        fix = upgrades(tmp_path / 'bag', [conn])
+    new = swarm_typestore().deserialize_cdr(fix[conn.id](raw), BEACON)
+    assert (new.robot_id, new.step, new.position.x, new.position.y, new.fusion,
+            new.event_code, new.personal_best.y, new.personal_best_fusion, new.gas_concentration,
+            new.timestamp_ns, new.key_id) == (4, 32, 1.5, -2.0, 0.75, 4, -2.5, 0.8, 0.002,
+                                              3_200_000_000, 7)
+    assert new.range_bound == math.inf and list(new.signature) == list(range(32))
+    assert new.header.frame_id == 'map' and new.header.stamp.nanosec == 200_000_000
+    assert math.isnan(new.rf_rssi) and math.isnan(new.sound_energy)
+    assert math.isnan(new.wind.x) and math.isnan(new.wind.y) and new.wind.z == 0.0

@@ -93,14 +93,15 @@ def load_key(path: Path) -> bytes:
 
 def beacon_payload(robot_id: int, step: int, timestamp_ns: int, frame_id: str, x: float,
                    y: float, fusion: float, event_code: int, best_x: float, best_y: float,
-                   best_fusion: float, range_bound: float, gas: float) -> bytes:
+                   best_fusion: float, range_bound: float, gas: float, rssi: float,
+                   sound: float, wind_x: float, wind_y: float) -> bytes:
     """The bytes a beacon's signature covers: every field of its content, the sender and the
     timestamp, in a fixed little-endian layout (floats by their IEEE bits)."""
     frame = frame_id.encode()
-    return struct.pack(f'<8sIIQH{len(frame)}sdddBddddd', _MAGIC, robot_id & 0xFFFFFFFF,
+    return struct.pack(f'<8sIIQH{len(frame)}sdddBddddddddd', _MAGIC, robot_id & 0xFFFFFFFF,
                        step & 0xFFFFFFFF, timestamp_ns & 0xFFFFFFFFFFFFFFFF, len(frame), frame,
                        x, y, fusion, event_code & 0xFF, best_x, best_y, best_fusion,
-                       range_bound, gas)
+                       range_bound, gas, rssi, sound, wind_x, wind_y)
 
 
 def sign(key: bytes, payload: bytes) -> bytes:

@@ -1,4 +1,7 @@
 # One robot's signal-fusion state for one control step (section 3.2, Algorithm 1).
+# Version 2 adds the step's raw readings besides the gas (rf_rssi, sound_energy, wind).
+
+uint8 VERSION = 2                    # the layout of this message (1: up to gas_concentration)
 
 std_msgs/Header header               # stamp: sim time of the control step (s); frame_id: frame of the positions (normally "map")
 uint32 robot_id                      # the robot's ID (-)
@@ -18,5 +21,8 @@ uint32 beacons_heard                 # beacons accepted this step (-)
 uint32 beacons_rejected              # beacons dropped as malformed or implausible since start (-)
 float64 range_bound                  # the miner is at most this far from position, by this step's RF burst or call (m); +inf: no bound
 float64 gas_concentration            # this step's gas reading, taken at position (kg/m^3); NaN: no reading this step
+float64 rf_rssi                      # this step's RSSI of the miner's tag (dBm); -inf: no burst heard; NaN: no reading this step (since version 2)
+float64 sound_energy                 # this step's acoustic energy of a call (sensor units); NaN: no reading this step (since version 2)
+geometry_msgs/Vector3 wind           # this step's anemometer reading turned into the frame of position (m/s; z is 0); NaN: no reading this step, or no anemometer (since version 2)
 string[] rejected_reasons            # why beacons were rejected since start, parallel to rejected_counts: a plausibility check (swarm_fusion.fusion.REASONS) or a signing one (unsigned, wrong key, forged, replayed)
 uint32[] rejected_counts             # beacons rejected for each of rejected_reasons since start (-)

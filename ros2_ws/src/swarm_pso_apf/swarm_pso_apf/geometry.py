@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 from swarm_fusion import ieee_arrays, ieee_math
+from swarm_fusion.frames import yaw_of  # written there, for the fusion node too
 from swarm_fusion.ieee_arrays import atan2_into
 
 __all__ = ['SENSOR_ANGLES', 'hypot_against', 'odom_in_map', 'quaternion_of', 'quaternions_of',
@@ -81,13 +82,6 @@ def quaternion_of(yaw: float) -> tuple[float, float]:
     """(z, w) of the rotation by one ``yaw`` (:func:`quaternions_of`)."""
     z, w = quaternions_of(np.array([yaw], dtype=np.float64))
     return z[0], w[0]
-
-
-def yaw_of(x: float, y: float, z: float, w: float) -> float:
-    """Heading (rad) of a quaternion (rotation about z)."""
-    fx, fy, fz, fw = (np.float64(v) for v in (x, y, z, w))
-    return float(ieee_math.atan2(float(2.0 * (fw * fz + fx * fy)),
-                                 float(1.0 - 2.0 * (fy * fy + fz * fz))))
 
 
 def odom_in_map(truth: NDArray[np.float64], odometry: NDArray[np.float64]

@@ -68,7 +68,10 @@ class StrategySetup:
     swarm has (ids are 0 .. swarm_size - 1); ``seed`` (N,) each robot's run's seed (runs stepped
     together in the engine are rows of one call, each with its own seed); ``dt`` the control period
     (s); ``v_max`` (N,) and ``radius`` (N,) each robot's speed limit (m/s) and radius (m);
-    ``sensor_range`` the proximity rays' reach (m)."""
+    ``sensor_range`` the proximity rays' reach (m); ``belief`` what the strategy is told of
+    the signals: the scenario's believed ``signals`` section with every field filled in (plain
+    values: ``belief['rf']['power_d0']``, ``belief['gas']['model']``, ...; docs/scenarios.md),
+    never the truth of a world not as believed, and without the miner's position."""
 
     ids: NDArray[np.int64]
     pose: NDArray[np.float64]
@@ -79,6 +82,7 @@ class StrategySetup:
     v_max: NDArray[np.float64]
     radius: NDArray[np.float64]
     sensor_range: float
+    belief: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -100,6 +104,13 @@ class StrategyInputs:
     * ``heard_by`` (M,) index into the N robots; ``heard_id`` (M,) the sender's id;
       ``heard_position`` (M, 2) where it was; ``heard_bound`` (M,), ``heard_gas`` (M,) its
       range bound and gas reading (inf, NaN when none).
+    * The step's raw readings besides ``gas`` (NaN for a robot with no reading this step: not
+      a sampling step, or it did not arrive): ``rssi`` (N,) the tag's RSSI (dBm; -inf: no
+      burst heard), ``sound`` (N,) the call's acoustic energy (sensor units), ``wind`` (N, 2)
+      the anemometer's reading turned into the map frame by the pose (m/s; NaN also with no
+      anemometer); and those the heard beacons carry, taken where they were sent from:
+      ``heard_rssi`` (M,), ``heard_sound`` (M,), ``heard_wind`` (M, 2). (Left out when the
+      inputs are made by hand, they are NaN.)
     """
 
     step: int
@@ -116,6 +127,20 @@ class StrategyInputs:
     heard_position: NDArray[np.float64]
     heard_bound: NDArray[np.float64]
     heard_gas: NDArray[np.float64]
+    rssi: NDArray[np.float64] = None  # type: ignore[assignment]  # NaN: __post_init__
+    sound: NDArray[np.float64] = None  # type: ignore[assignment]  # NaN: __post_init__
+    wind: NDArray[np.float64] = None  # type: ignore[assignment]  # NaN: __post_init__
+    heard_rssi: NDArray[np.float64] = None  # type: ignore[assignment]  # NaN: __post_init__
+    heard_sound: NDArray[np.float64] = None  # type: ignore[assignment]  # NaN: __post_init__
+    heard_wind: NDArray[np.float64] = None  # type: ignore[assignment]  # NaN: __post_init__
+
+    def __post_init__(self) -> None:
+        n, m = len(self.pose), len(self.heard_by)
+        for name, shape in (('rssi', (n,)), ('sound', (n,)), ('wind', (n, 2)),
+                            ('heard_rssi', (m,)), ('heard_sound', (m,)),
+                            ('heard_wind', (m, 2))):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.full(shape, np.nan))
 
 
 class Strategy:

@@ -39,7 +39,8 @@ def _payload(b: Beacon) -> bytes:
     return beacon_payload(int(b.robot_id), int(b.step), int(b.timestamp_ns), b.header.frame_id,
                           b.position.x, b.position.y, b.fusion, int(b.event_code),
                           b.personal_best.x, b.personal_best.y, b.personal_best_fusion,
-                          b.range_bound, b.gas_concentration)
+                          b.range_bound, b.gas_concentration, b.rf_rssi, b.sound_energy,
+                          b.wind.x, b.wind.y)
 
 
 class RawBeacon:
@@ -64,9 +65,10 @@ class RawBeacon:
 # The fields after the header (which ends with the frame id, a string of any length) in the
 # order of Beacon.msg, with the size each is aligned to: robot_id, step, position (x, y, z),
 # fusion, event_code, personal_best (x, y, z), personal_best_fusion, range_bound,
-# gas_concentration, timestamp_ns, key_id, and the signature's length.
+# gas_concentration, rf_rssi, sound_energy, wind (x, y, z), timestamp_ns, key_id, and the
+# signature's length.
 _AFTER_FRAME = (('I', 4), ('I', 4), ('ddd', 8), ('d', 8), ('B', 1), ('ddd', 8), ('ddd', 8),
-                ('Q', 8), ('I', 4), ('I', 4))
+                ('dd', 8), ('ddd', 8), ('Q', 8), ('I', 4), ('I', 4))
 _HEADER = {e: struct.Struct(e + 'iII') for e in '<>'}  # stamp (sec, nanosec), frame id length
 
 
@@ -96,8 +98,8 @@ def parse_beacon(raw: bytes) -> RawBeacon | None:
         n = _HEADER[e].unpack_from(body, 0)[2]
         at = 12 + n
         after = _after_frame(e, at % 8)
-        (robot_id, step, x, y, _, fusion, code, bx, by, _, best, bound, gas, ts, kid,
-         length) = after.unpack_from(body, at)
+        (robot_id, step, x, y, _, fusion, code, bx, by, _, best, bound, gas, rssi, sound, wx,
+         wy, _, ts, kid, length) = after.unpack_from(body, at)
         raw_frame = bytes(body[12:at])
         at += after.size
         signature = bytes(body[at:at + length])
@@ -107,7 +109,8 @@ def parse_beacon(raw: bytes) -> RawBeacon | None:
     except (struct.error, UnicodeDecodeError):
         return None
     return RawBeacon(robot_id, step, ts, kid, signature,
-                     (frame, x, y, fusion, code, bx, by, best, bound, gas))
+                     (frame, x, y, fusion, code, bx, by, best, bound, gas, rssi, sound, wx,
+                      wy))
 
 
 class BeaconSigner:

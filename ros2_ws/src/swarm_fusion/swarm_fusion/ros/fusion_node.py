@@ -32,6 +32,7 @@ from rclpy.node import Node
 from swarm_msgs.msg import Beacon, BeaconArray, FusionState, SignalReadings
 
 from swarm_fusion.errors import FusionError
+from swarm_fusion.frames import raw_readings, yaw_of
 from swarm_fusion.fusion import (
     FusionMemory,
     FusionParams,
@@ -69,7 +70,8 @@ STATE_FIELDS = (*STAMP_FIELDS, ('step', 'I'),
                 ('personal_best_fusion', 'd'), ('neighbourhood_best.x', 'd'),
                 ('neighbourhood_best.y', 'd'), ('neighbourhood_best_fusion', 'd'),
                 ('neighbourhood_best_id', 'i'), ('broadcast', '?'), ('beacons_heard', 'I'),
-                ('beacons_rejected', 'I'), ('range_bound', 'd'), ('gas_concentration', 'd'))
+                ('beacons_rejected', 'I'), ('range_bound', 'd'), ('gas_concentration', 'd'),
+                ('rf_rssi', 'd'), ('sound_energy', 'd'), ('wind.x', 'd'), ('wind.y', 'd'))
 
 #: The description of each parameter of :class:`FusionParams` (``declare_from``).
 FUSION_DESCRIPTIONS = {
@@ -99,7 +101,9 @@ FUSION_DESCRIPTIONS = {
 @dataclass
 class _Step:
     position: tuple[float, float] | None = None
+    heading: float = math.nan  # the pose's (rad): the wind is turned into the map by it
     readings: tuple[float, float, float] | None = None
+    wind: tuple[float, float] = (math.nan, math.nan)  # the anemometer's, in base_link
     missing: bool = False
     beacons: list[Beacon] | None = None
 
@@ -162,6 +166,9 @@ class FusionNode(Node):
         self.elect = False  # sensed since the last election (one that failed half-way too)
         self.steps: StepSlots[_Step] = StepSlots(_Step)
         self.latest_readings: tuple[float, float, float] | None = None
+        self.latest_wind = (math.nan, math.nan)
+        #: this step's raw readings besides the gas: RSSI, sound, the wind in the map frame
+        self.raw = (math.nan, math.nan, math.nan, math.nan)
         self.range_buffer: list[Beacon] = []
         self.last_seen: dict[int, tuple[float, float, float]] = {}
         self.counters = _Counters()
@@ -236,6 +243,9 @@ class FusionNode(Node):
         if slot is None:
             return
         slot.position = (x, y)
+        q = msg.pose.pose.orientation
+        slot.heading = yaw_of(q.x, q.y, q.z, q.w) if all(
+            math.isfinite(v) for v in (q.x, q.y, q.z, q.w)) else math.nan
         if self.comm_range > 0:
             slot.beacons = self._take_in_range(x, y)
         self._try(step)
@@ -250,10 +260,12 @@ class FusionNode(Node):
                                       throttle_duration_sec=5.0)
         else:
             self.latest_readings = readings
+            self.latest_wind = (msg.wind.x, msg.wind.y)
         step = self.clock_steps.step(msg.header.stamp)
         slot = self.steps.slot(step)
         if slot is not None:
             slot.readings = readings
+            slot.wind = (msg.wind.x, msg.wind.y)
             slot.missing = missing
             self._try(step)
 
@@ -323,6 +335,12 @@ class FusionNode(Node):
             self.memory, broadcast = sense(self.memory, r, pos, np.array([fresh]), self.params)
         self.lapse = fresh
         self.elect = self.elect or fresh
+        # the step's raw readings beside the fusion's gas, for the state and the beacon
+        raw = (*(readings if readings is not None else (0.0, -math.inf, 0.0)),
+               *(slot.wind if self.lockstep else self.latest_wind))
+        rssi, sound, wind = raw_readings(np.array([raw]), np.array([fresh]),
+                                         np.array([slot.heading]))
+        self.raw = (float(rssi[0]), float(sound[0]), float(wind[0, 0]), float(wind[0, 1]))
         self.unanswered = None  # a new step: the world has everything of the last one
         if broadcast[0]:
             beacon = self._beacon(step, time_msg(self.clock_steps.seconds(step)))
@@ -359,6 +377,7 @@ class FusionNode(Node):
         b.personal_best_fusion = float(mem.personal_best_fusion[0])
         b.range_bound = float(mem.bound[0])
         b.gas_concentration = float(mem.gas[0])
+        b.rf_rssi, b.sound_energy, b.wind.x, b.wind.y = self.raw
         self.signer.seal(b, self.clock_steps.seconds(step))
         return b
 
@@ -388,7 +407,8 @@ class FusionNode(Node):
             float(mem.personal_best[0, 0]), float(mem.personal_best[0, 1]),
             float(mem.personal_best_fusion[0]), float(nb.position[0, 0]),
             float(nb.position[0, 1]), float(nb.fusion[0]), int(nb.robot_id[0]), broadcast,
-            heard, self.counters.rejected, float(mem.bound[0]), float(mem.gas[0]), *counts)
+            heard, self.counters.rejected, float(mem.bound[0]), float(mem.gas[0]), *self.raw,
+            *counts)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -110,6 +110,7 @@ class ControllerNode(Node):
         self.frame_id, self.base_frame, self.scan_yaw = c.frame_id, c.base_frame, c.scan_yaw
         self.scan_timeout = c.scan_timeout
         self.motion, self.body, self.pso, self.swarm_size = c.motion, c.body, c.pso, c.swarm_size
+        self.belief = c.belief
         self.state: MotionState | None = None
         self.explore: ExploreState | None = None
         self.grids: list[FreeGrid] | None = None
@@ -386,8 +387,10 @@ class ControllerNode(Node):
                 ids=ids, pose=p.copy(), map=self.strategy_map, swarm_size=self.swarm_size,
                 seed=np.array([self.seed], dtype=np.int64), dt=self.motion.dt,
                 v_max=self.body.v_max.copy(), radius=self.body.radius.copy(),
-                sensor_range=self.motion.sensor_range))
+                sensor_range=self.motion.sensor_range, belief=self.belief))
         current = fusion is not None and fusion.step == step
+        now = fusion if current else None  # this step's raw readings, else none (NaN)
+        nan = math.nan
         m = len(beacons)
         inputs = StrategyInputs(
             step=step, pose=p, ranges=r, personal_best=pb, neighbourhood_best=nb,
@@ -401,7 +404,14 @@ class ControllerNode(Node):
             heard_position=np.array([(b.position.x, b.position.y) for b in beacons],
                                     dtype=np.float64).reshape(m, 2),
             heard_bound=np.array([b.range_bound for b in beacons], dtype=np.float64),
-            heard_gas=np.array([b.gas_concentration for b in beacons], dtype=np.float64))
+            heard_gas=np.array([b.gas_concentration for b in beacons], dtype=np.float64),
+            rssi=np.array([nan if now is None else now.rf_rssi]),
+            sound=np.array([nan if now is None else now.sound_energy]),
+            wind=np.array([(nan, nan) if now is None else (now.wind.x, now.wind.y)]),
+            heard_rssi=np.array([b.rf_rssi for b in beacons], dtype=np.float64),
+            heard_sound=np.array([b.sound_energy for b in beacons], dtype=np.float64),
+            heard_wind=np.array([(b.wind.x, b.wind.y) for b in beacons],
+                                dtype=np.float64).reshape(m, 2))
         return run_step(name, self.plugin, self.plugin_state, inputs)
 
 

@@ -3,7 +3,9 @@ description and range) and the fields of what it publishes every step."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from typing import Any
 
 from rclpy.node import Node
 from swarm_fusion.ros.node_tools import base_frame_of, declare, declare_from
@@ -108,6 +110,7 @@ class ControllerSettings:
     pso: PsoParams
     swarm_size: int
     odom_topic: str
+    belief: dict[str, Any]  # a plug-in strategy's StrategySetup.belief
 
 
 def declare_controller(node: Node) -> ControllerSettings:
@@ -150,4 +153,19 @@ def declare_controller(node: Node) -> ControllerSettings:
         swarm_size=int(declare(node, 'swarm_size', 64, 'explore: how many robot ids the swarm '
                                'has (beacons from higher ids are ignored)', 1, 100000)),
         odom_topic=text('odom_topic', 'odom', "the pose it drives on: odom, or a localiser's "
-                        'localised'))
+                        'localised'),
+        belief=_belief(text('belief', '{}', "external: what the plug-in strategy is told of "
+                            "the signals (JSON of the scenario's believed signals section)")))
+
+
+def _belief(value: str) -> dict[str, Any]:
+    """The ``belief`` parameter's object; not a JSON object raises ValueError (one line)."""
+    try:
+        out = json.loads(value)
+    except json.JSONDecodeError as err:
+        msg = f'parameter belief: not JSON ({err})'
+        raise ValueError(msg) from None
+    if not isinstance(out, dict):
+        msg = f'parameter belief: a JSON object is needed, not {type(out).__name__}'
+        raise ValueError(msg)
+    return out

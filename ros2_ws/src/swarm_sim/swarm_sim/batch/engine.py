@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from numba import njit
+from swarm_fusion.frames import raw_readings
 from swarm_fusion.fusion import FusionMemory, initial_memory, sense_settings
 from swarm_pso_apf.geometry import through_quaternion
 from swarm_pso_apf.motion import STATE_FIELDS, MotionState, initial_state, step_settings
@@ -38,6 +39,8 @@ __all__ = ['keep_freed_memory', 'lockstep_kernel', 'simulate', 'simulate_runs']
 
 #: No beacon in flight: the payload's parts (personal best, its fusion, position, bound, gas).
 _NO_PAYLOAD = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+#: ... and a plug-in strategy's beacons' (those, then the sender's RSSI, sound and wind).
+_NO_PLUGIN_PAYLOAD = (*_NO_PAYLOAD, np.zeros(0), np.zeros(0), np.zeros((0, 2)))
 #: No plug-in strategy's goals (:func:`robots_move`).
 _NO_GOALS = np.zeros((0, 2))
 
@@ -150,7 +153,10 @@ class _Robots:
             readings, fresh = self.no_reading, self.no_fresh
         else:
             readings, fresh = obs.readings, w.alive & obs.reading_ok
-        payload = _NO_PAYLOAD if obs.inbox is None else obs.inbox
+        plugin = self.plugin
+        payload = (_NO_PAYLOAD if plugin is None else _NO_PLUGIN_PAYLOAD) \
+            if obs.inbox is None else obs.inbox
+        heard_payload = payload[:5]  # the project's kernels take the fusion's parts
         exploring = self.explore is not None
         with phases('fusion'):
             pose, ranges, sensed, broadcast = robots_sense(
@@ -158,15 +164,18 @@ class _Robots:
                 self.sensing, exploring or self.localising, self.explorer)
             self.lapse = sensed
         with phases('radio'):
-            senders, sent = robots_hear(obs.heard, sensed, broadcast, obs.sender, payload,
-                                        w.ids, self.memory)
+            senders, sent = robots_hear(obs.heard, sensed, broadcast, obs.sender,
+                                        heard_payload, w.ids, self.memory)
+            if plugin is not None:  # its beacons carry the step's raw readings too
+                raw = raw_readings(readings, fresh, pose[:, 2])
+                sent = (*sent, *(a[senders] for a in raw))
             w.transmit(senders, sent)
         with phases('pso_apf'):
-            goals = _NO_GOALS if self.plugin is None else self.plugin.goals(
-                w.step, pose, ranges, self.memory, obs.heard, obs.sender, payload)
+            goals = _NO_GOALS if plugin is None else plugin.goals(
+                w.step, pose, ranges, self.memory, raw, obs.heard, obs.sender, payload)
             c = w.kernel_constants
             _radii, _range, _angles, _stream, _std, parallel = c.rays
-            v, omega = robots_move(pose, ranges, obs.heard, obs.sender, payload, w.ids,
+            v, omega = robots_move(pose, ranges, obs.heard, obs.sender, heard_payload, w.ids,
                                    self.memory, self.state, self.control, c.body, parallel,
                                    exploring, self.explorer, w.seed_keys, w.robot_keys,
                                    np.uint64(w.step), goals)

@@ -138,9 +138,10 @@ def _step_of(topic: str, msg: Any, dt: float) -> int | None:
 
 def _recorded(bag: Path, node: str, robot: int, dt: float
               ) -> tuple[dict[int, list[tuple[str, bytes]]], list[tuple[str, int | None, bytes]],
-                         bytes | None]:
+                         bytes | None, dict[str, tuple[str, ...]]]:
     """Robot ``robot``'s recorded inputs of ``node`` by step (in the bag's order within a
-    step), its recorded outputs in order (topic, step, bytes), and the /map's bytes."""
+    step), its recorded outputs in order (topic, step, bytes), the /map's bytes, and for each
+    output recorded in an older layout the fields it did not have (not compared)."""
     from swarm_fusion.typestore import swarm_typestore
 
     store = swarm_typestore()
@@ -157,7 +158,7 @@ def _recorded(bag: Path, node: str, robot: int, dt: float
         if not any(c.topic == f'{ns}/odom' for c in conns):
             msg = f'{bag}: no {ns}/odom in the bag (is there a robot {robot}?)'
             raise SimError(msg)
-        from swarm_sim.ros.old_messages import upgrades
+        from swarm_sim.ros.old_messages import ADDED, upgrades
 
         fix = upgrades(bag, conns)  # an older layout's messages as the nodes take them now
         for conn, _, raw in reader.messages(connections=conns):
@@ -176,7 +177,8 @@ def _recorded(bag: Path, node: str, robot: int, dt: float
                 out.append((conn.topic, step, bytes(raw)))
     finally:
         reader.close()
-    return by_step, out, grid
+    older = {c.topic: ADDED[c.msgtype] for c in conns if c.id in fix and c.topic in outputs}
+    return by_step, out, grid, older
 
 
 def rerun(bag: Path, node: str, robot: int, params_file: Path | None = None,
@@ -193,7 +195,7 @@ def rerun(bag: Path, node: str, robot: int, params_file: Path | None = None,
     params = node_parameters_of(bag, node, robot, params_file)
     _check_rerunnable(params, node, robot)
     dt = float(params.get('dt', 0.1))
-    by_step, recorded, grid = _recorded(bag, node, robot, dt)
+    by_step, recorded, grid, older = _recorded(bag, node, robot, dt)
     wanted = max((k for _, _, k in _stepped(recorded)), default=-1)
     if not recorded:
         msg = f'{bag}: robot {robot} recorded no {node} output to compare with'
@@ -225,7 +227,7 @@ def rerun(bag: Path, node: str, robot: int, params_file: Path | None = None,
         _feed(executor, steps, by_step, pubs, got, _answers_expected(recorded),
               answer_timeout, quiet)
         result.steps = len(steps)
-        _compare(recorded, got, result)
+        _compare(recorded, got, result, older)
     finally:
         for n in (made, feeder):
             if n is not None:
@@ -368,7 +370,7 @@ def _spin_until(executor: Any, done: Callable[[], bool], timeout: float, what: s
 
 
 def _compare(recorded: list[tuple[str, int | None, bytes]], got: dict[str, list[bytes]],
-             result: RerunResult) -> None:
+             result: RerunResult, older: dict[str, tuple[str, ...]]) -> None:
     seen: dict[str, int] = {}
     for (topic, _, raw), (_, _, k) in zip(recorded, _stepped(recorded), strict=True):
         i = seen.get(topic, 0)
@@ -377,7 +379,7 @@ def _compare(recorded: list[tuple[str, int | None, bytes]], got: dict[str, list[
         result.compared += 1
         # Equal bytes, or (CDR's padding bytes are not always zeroed) equal fields.
         difference = None if i < len(new) and new[i] == raw else \
-            _field_difference(topic, raw, new[i]) if i < len(new) else \
+            _field_difference(topic, raw, new[i], older.get(topic, ())) if i < len(new) else \
             'recorded, but the rerun published nothing'
         if difference is None:
             result.identical += 1
@@ -386,9 +388,11 @@ def _compare(recorded: list[tuple[str, int | None, bytes]], got: dict[str, list[
             result.first_difference = f'step {k}: {topic}: {difference}'
 
 
-def _field_difference(topic: str, recorded: bytes, rerun: bytes) -> str | None:
+def _field_difference(topic: str, recorded: bytes, rerun: bytes, skip: tuple[str, ...] = ()
+                      ) -> str | None:
     """The first field in which two serialized messages of ``topic`` differ, with both values
-    (None: every field is equal, the bytes differ only in padding)."""
+    (None: every field is equal, the bytes differ only in padding); the fields ``skip`` (an
+    older recording's missing ones) are not compared."""
     from swarm_fusion.typestore import swarm_typestore
 
     from swarm_sim.topics import ROBOT_TOPICS
@@ -397,6 +401,8 @@ def _field_difference(topic: str, recorded: bytes, rerun: bytes) -> str | None:
     kind = 'swarm_msgs/msg/Beacon' if topic == '/swarm/neighbourhood' else \
         ROBOT_TOPICS[topic.rsplit('/', 1)[-1]]
     a, b = store.deserialize_cdr(recorded, kind), store.deserialize_cdr(rerun, kind)
+    for name in skip:  # the recording never had them: the rerun's stand
+        setattr(a, name, getattr(b, name))
     path = _first_diff(a, b, '')
     if path is None:
         return None

@@ -12,6 +12,8 @@ scenario's signals.
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from dataclasses import replace
 from typing import Any
 
@@ -20,7 +22,7 @@ from swarm_pso_apf.keyed_random import SOURCE, Stream, uniform
 
 from swarm_sim.world.signal_params import SignalParams
 
-__all__ = ['RANGES', 'WORLDS', 'mismatched', 'truth_values']
+__all__ = ['RANGES', 'WORLDS', 'belief_of', 'belief_parameter', 'mismatched', 'truth_values']
 
 #: The kinds of world a run can be in.
 WORLDS = ('nominal', 'mismatch')
@@ -71,3 +73,17 @@ def mismatched(signals: SignalParams, belief: SignalParams, seed: int) -> Signal
                   diffusivity=v['diffusivity_m2_s'])
     call = replace(signals.call, source_energy=v['call_energy'])
     return replace(signals, rf=rf, gas=gas, call=call)
+
+
+def belief_parameter(signals: SignalParams) -> str:
+    """The controller node's ``belief`` parameter for a plug-in strategy: the JSON of
+    :func:`belief_of`."""
+    return json.dumps({k: v for k, v in dataclasses.asdict(signals).items() if k != 'target'})
+
+
+def belief_of(signals: SignalParams) -> dict[str, Any]:
+    """What a plug-in strategy is told of the signals (``StrategySetup.belief``): the
+    scenario's believed ``signals`` section with every field filled in, as plain values (the
+    JSON the controller node's ``belief`` parameter carries, read back: the same object in the
+    engine and the graph), without ``target``: where the miner is, no rescuer knows."""
+    return dict(json.loads(belief_parameter(signals)))

@@ -24,7 +24,7 @@ from swarm_pso_apf.pso import PsoParams
 
 from swarm_sim.errors import SimError
 from swarm_sim.scenario.config import from_mapping
-from swarm_sim.scenario.mismatch import WORLDS, mismatched
+from swarm_sim.scenario.mismatch import WORLDS, belief_parameter, mismatched
 from swarm_sim.scenario.strategies import strategy_changes
 from swarm_sim.world.cell_fields import SignalFields
 from swarm_sim.world.fields import signal_fields
@@ -491,6 +491,8 @@ controller nodes take the localiser's ``localised`` pose instead of ``odom``.
                    'map_bounds': beacon_bounds(s), 'max_speed': float(body.v_max.max())},
         'controller': {**common, **controller, 'seed': s.seed, 'swarm_size': s.robots.count},
     }
+    if s.motion.search == 'external':  # a plug-in strategy is told the belief
+        out['controller']['belief'] = belief_parameter(s.told)
     if uses_localiser(s):
         out['localiser'] = {**common, 'dt': s.run.dt, 'frame_id': 'map',
                             'free_range': s.motion.free_range}
