@@ -143,3 +143,44 @@ def test_a_failing_plugin_is_named_with_its_runs_and_the_others_are_kept(
         ('fig10_mine', 'random-walk', '1'), ('fig10_mine', 'random-walk', '2'),
         ('open_field_far', 'random-walk', '1'), ('open_field_far', 'random-walk', '2')]
     assert 'random-walk' in (tmp_path / 'suite.md').read_text()
+
+
+def test_the_mine_cell_turns_every_mine_model_on_and_filaments_where_the_air_carries_gas(
+        ) -> None:
+    import yaml
+    from swarm_sim.batch.suite_cells import with_signals
+    from swarm_sim.scenario.scenario import find_scenario
+
+    roadway = yaml.safe_load(find_scenario('mine_roadway').read_text())
+    assert with_signals(roadway, 'steady') is roadway  # v2's signals, untouched
+    mine = with_signals(roadway, 'mine')['signals']
+    assert mine['gas']['model'] == 'filaments' and mine['gas']['sensor']['dynamics'] is True
+    assert mine['rf']['correlation_distance'] == 5.0 and mine['rf']['fading'] == 'rician'
+    assert mine['call']['bouts'] is True and mine['anemometer']['enabled'] is True
+    assert mine['ventilation'] == roadway['signals']['ventilation']  # the rest as it was
+    assert 'gas' not in roadway['signals'] or 'sensor' not in roadway['signals']['gas']
+    open_field = yaml.safe_load(find_scenario('fig10_mine').read_text())
+    gas = with_signals(open_field, 'mine')['signals']['gas']
+    assert gas.get('model') != 'filaments' and gas['sensor']['dynamics'] is True  # no air
+
+
+def test_a_suite_cell_is_in_its_settings_its_runs_and_its_scenarios(tmp_path: Path) -> None:
+    out = subprocess.run(['swarm', 'suite', '--repeats', '1', '--strategy', 'random-walk',
+                          '--max-steps', '20', '--scenarios', 'mine_panel', '--signals',
+                          'mine', '--out', str(tmp_path)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    import json
+
+    assert json.loads((tmp_path / 'suite.json').read_text())['signals'] == 'mine'
+    with (tmp_path / 'runs.csv').open() as f:
+        (row,) = list(csv.DictReader(f))
+    assert row['signals'] == 'mine' and row['world'] == 'nominal'
+    scenario = load_scenario(tmp_path / 'scenarios' / 'mine_panel.yaml')
+    assert scenario.signals.gas.model == 'filaments' and scenario.signals.anemometer.enabled
+    assert 'mine signals, nominal world' in (tmp_path / 'suite.md').read_text()
+    again = subprocess.run(['swarm', 'suite', '--repeats', '1', '--strategy', 'random-walk',
+                            '--max-steps', '20', '--scenarios', 'mine_panel', '--resume',
+                            '--out', str(tmp_path)], capture_output=True, text=True,
+                           timeout=300)
+    assert again.returncode == 2 and "'signals': 'steady'" in again.stderr  # another cell

@@ -36,8 +36,9 @@ def test_swarm_strategies_lists_the_plugins_with_their_packages() -> None:
     for command in ('run', 'batch', 'suite'):  # --help names the installed plug-ins too
         text = ''.join(_swarm(command, '--help').stdout.split())  # argparse wraps at hyphens
         assert 'robust-fusion-v2;installedplug-ins:bad-class,bad-import,bad-nan' in text, command
-        assert 'bad-shape,frontier,frontier-gas,raw-follow(swarmstrategieslistseveryone' in \
-            text, command
+        listed = text.split('installedplug-ins:')[1].split('(swarmstrategies')[0].split(',')
+        assert {'bad-shape', 'frontier', 'frontier-gas', 'surge-cast'} <= set(listed), command
+        assert listed == sorted(listed), command
 
 
 def test_an_uninstalled_strategy_is_one_line_and_exit_2() -> None:

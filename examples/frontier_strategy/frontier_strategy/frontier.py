@@ -212,6 +212,12 @@ class Frontier(Strategy):
 
     def _one(self, st: FrontierState, inp: StrategyInputs, i: int) -> NDArray[np.float64]:
         """Robot i's expected position: its own rows of the state and inputs only."""
+        self.observe(st, inp, i)
+        return self.explore(st, inp, i)
+
+    def observe(self, st: FrontierState, inp: StrategyInputs, i: int) -> None:
+        """What robot i learns this step: where the robots it heard are, the cells they and
+        it see, and (frontier-gas) the strongest gas reading known."""
         grid = st.grid
         x, y = float(inp.pose[i, 0]), float(inp.pose[i, 1])
         mine = np.flatnonzero(inp.heard_by == i)
@@ -224,6 +230,11 @@ class Frontier(Strategy):
         st.seen[i, grid.within(x, y, VIEW_RADIUS)] = True
         if self.follows_gas:
             self._smell(st, inp, i, mine)
+
+    def explore(self, st: FrontierState, inp: StrategyInputs, i: int) -> NDArray[np.float64]:
+        """Robot i's next point towards its frontier goal (a new goal when it needs one)."""
+        grid = st.grid
+        x, y = float(inp.pose[i, 0]), float(inp.pose[i, 1])
         goal = int(st.goal[i])
         if goal < 0 or st.seen[i, goal] or st.since[i] >= GOAL_STEPS or \
                 self._off_path(st, i, x, y):

@@ -315,12 +315,14 @@ def headline(rows: Sequence[Row]) -> str:
 
 
 def _folder_table(folders: Sequence[Folder]) -> tuple[list[str], list[list[str]]]:
-    head = ['folder', 'path', 'split', 'robots', 'step limit', 'groups', 'strategies',
-            'runs.csv']
+    head = ['folder', 'path', 'split', 'signals', 'world', 'robots', 'step limit', 'groups',
+            'strategies', 'runs.csv']
     body = []
     for f in folders:
         s = f.settings
-        body.append([f.name, str(f.path), str(s.get('split', '-')), str(s.get('robots', '-')),
+        body.append([f.name, str(f.path), str(s.get('split', '-')),
+                     str(s.get('signals', 'steady')), str(s.get('world', 'nominal')),
+                     str(s.get('robots', '-')),
                      str(s.get('max_steps') or "each scenario's"),
                      str(len({r['scenario'] for r in f.rows})),
                      ', '.join(dict.fromkeys(r['strategy'] for r in f.rows)),

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from swarm_sim.batch.batch import add_scheduler
+from swarm_sim.batch.suite_cells import SUITE_SIGNALS
 from swarm_sim.cli.options import (
     Command,
     add_fault_options,
@@ -115,6 +116,11 @@ def _suite_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument('--resume', action='store_true',
                    help='keep the runs already in DIR/runs.csv (an interrupted suite, or other '
                         'strategies of the same settings) and run only the others')
+    p.add_argument('--signals', choices=SUITE_SIGNALS, default='steady',
+                   help="steady (default): each scenario's signals as written (suite v2's); "
+                        'mine: as a mine gives them (gas filaments where the gas follows the '
+                        "roadways' ventilation, the gas sensor's response, correlated "
+                        'shadowing with fading, call bouts, anemometers; docs/signals.md)')
     add_world_option(p)
     _jobs_and_out(p)
 
@@ -135,7 +141,8 @@ def _suite(args: argparse.Namespace) -> int:
         raise SimError(msg)
     rows = run_suite(args.strategy, args.repeats, args.robots, args.seed, args.jobs, args.out,
                      args.max_steps, resume=args.resume, scenarios=args.scenarios,
-                     scheduler=args.scheduler, split=args.split, world=args.world)
+                     scheduler=args.scheduler, split=args.split, world=args.world,
+                     signals=args.signals)
     print(table(rows, SUITE_COLUMNS))
     print(f'wrote {args.out}/runs.csv, suite.csv, suite.md, suite.png, scenarios/')
     return 0

@@ -1,0 +1,1 @@
+"""The gas-source-localisation literature's baselines as swarm-search plug-in strategies."""
