@@ -1,6 +1,6 @@
 """Plug-in strategies that fail on purpose, registered by the dist-info beside this file when
-this folder is on sys.path: each behaves until step 5, then raises, returns another shape, or
-NaN."""
+this folder is on sys.path: each behaves until step 5, then raises, returns another shape, NaN,
+or reads an input that does not exist."""
 
 from __future__ import annotations
 
@@ -42,6 +42,13 @@ class NotFinite(_Steady):
         if inputs.step >= FAIL_AT:
             goals[0, 0] = np.nan
         return goals
+
+
+class ReadsMissing(_Steady):
+    def step(self, state: Any, inputs: StrategyInputs) -> Any:
+        if inputs.step >= FAIL_AT:
+            return inputs.no_such_field  # type: ignore[attr-defined]
+        return super().step(state, inputs)
 
 
 class NotAStrategy:

@@ -10,7 +10,9 @@ mine family, the plug-in strategies of examples/frontier_strategy (installed by
 scripts/setup) in one process and one process per robot, the signals as a mine gives them
 (gas filaments, the gas sensor's response, correlated shadowing and fading, call bouts,
 anemometers; in one process and one per robot), a world not as believed (--world
-mismatch), and a plug-in steered by every raw reading and beacon it is given."""
+mismatch), a plug-in steered by every raw reading and beacon it is given, and the surge-cast
+baseline (examples/gsl_baselines) in the plume and on a generated layout with the mine's
+signals."""
 
 from __future__ import annotations
 
@@ -68,7 +70,23 @@ def _in_the_plume(tmp_path: Path) -> str:
     return str(out)
 
 
+def _mine_signals(family: str) -> Callable[[Path], str]:
+    """A generated layout of ``family`` with suite v3's ``mine`` signals (filaments, the
+    sensor's response, correlated shadowing with fading, call bouts, anemometers)."""
+    def make(tmp_path: Path) -> str:
+        from swarm_sim.batch.suite_cells import with_signals
+
+        path = Path(_mine(family, 'roadway')(tmp_path))
+        data = with_signals(yaml.safe_load(path.read_text()), 'mine')
+        data['map']['file'] = str((path.parent / data['map']['file']).resolve())
+        out = tmp_path / 'mine_signals.yaml'
+        out.write_text(yaml.safe_dump(data))
+        return str(out)
+    return make
+
+
 MAKERS = {'unequal': _unequal_robots, 'district': _district, 'plume': _in_the_plume,
+          'room-and-pillar, mine signals': _mine_signals('room-and-pillar'),
           'room-and-pillar': _mine('room-and-pillar', 'roadway'),
           'longwall': _mine('longwall', 'roadway'), 'drift, open signals': _mine('drift', 'open')}
 #: robust-fusion-v2 long enough for the silence to cover cells (133 silent periods of 0.4 s).
@@ -104,6 +122,12 @@ CASES = {
         'plume', ['--robots', '4', '--seed', '2', '--strategy', 'robust-fusion-v2', '--world',
                   'mismatch', '--max-steps', '200']),
     'mine signals, processes': ('plume', ['--robots', '3', '--seed', '4', '--processes']),
+    # the field's baseline (examples/gsl_baselines): surges and casts in the plume
+    'surge-cast (plug-in), in the plume, processes': ('plume', [
+        '--robots', '3', '--seed', '6', '--strategy', 'surge-cast', '--processes',
+        '--max-steps', '400']),
+    'surge-cast (plug-in), room-and-pillar, mine signals': ('room-and-pillar, mine signals', [
+        '--robots', '5', '--seed', '2', '--strategy', 'surge-cast', '--max-steps', '300']),
     # a plug-in steered by every raw reading and beacon (tests/plugins/raw_strategies.py)
     'raw readings (plug-in), mine signals, a world not as believed': (
         'plume', ['--robots', '4', '--seed', '3', '--strategy', 'raw-follow', '--world',
@@ -140,7 +164,7 @@ def test_graph_and_engine_write_the_same_ground_truth(tmp_path: Path, case: str,
         assert summary['robots_lost'] == [1]
         assert not [r for r in rows if r.split(',')[1] == '1']  # it never took part
         assert {r.split(',')[1] for r in rows} == {'0', '2', '3', '4'}
-    if case.startswith(('robust-fusion', 'frontier')):
+    if case.startswith(('robust-fusion', 'frontier', 'surge-cast')):
         # Each robot's fusion and controller take their pose from its localiser.
         params = yaml.safe_load((tmp_path / 'graph' / 'params.yaml').read_text())
         for i in range(summary['robots']):

@@ -35,7 +35,8 @@ def test_swarm_strategies_lists_the_plugins_with_their_packages() -> None:
     assert rows['bad-import']['description'].startswith("BROKEN: strategy 'bad-import'")
     for command in ('run', 'batch', 'suite'):  # --help names the installed plug-ins too
         text = ''.join(_swarm(command, '--help').stdout.split())  # argparse wraps at hyphens
-        assert 'robust-fusion-v2;installedplug-ins:bad-class,bad-import,bad-nan' in text, command
+        assert 'robust-fusion-v2;installedplug-ins:bad-class,bad-field,bad-import' in text, \
+            command
         listed = text.split('installedplug-ins:')[1].split('(swarmstrategies')[0].split(',')
         assert {'bad-shape', 'frontier', 'frontier-gas', 'surge-cast'} <= set(listed), command
         assert listed == sorted(listed), command
@@ -56,6 +57,10 @@ def test_an_uninstalled_strategy_is_one_line_and_exit_2() -> None:
     ('bad-shape', 'composed', 'returned shape (1, 1), not (1, 2)'),  # a node: one robot
     ('bad-nan', 'processes', 'returned a non-finite position'),
     ('bad-raises', 'processes', 'RuntimeError: the plug-in broke'),
+    ('bad-field', 'engine',
+     "AttributeError: 'StrategyInputs' object has no attribute 'no_such_field'"),
+    ('bad-field', 'composed',
+     "AttributeError: 'StrategyInputs' object has no attribute 'no_such_field'"),
 ])
 def test_a_failing_plugin_stops_the_run_in_one_line_and_keeps_the_run_folder(
         tmp_path: Path, name: str, how: str, what: str) -> None:
