@@ -1,4 +1,5 @@
-"""Helpers for the tests that start the ROS graph: run `swarm`, find leftover processes."""
+"""Helpers for the tests that start the ROS graph: run `swarm`, find leftover processes; and the
+scenario of the robots starting in a mine's plume, which the engine's tests use too."""
 
 from __future__ import annotations
 
@@ -9,6 +10,22 @@ from typing import Any
 
 import numpy as np
 from swarm_sim.analysis.bag import read_bag
+
+
+def in_the_plume(tmp_path: Path) -> Path:
+    """mine_roadway_filaments (every model of a mine's signals on: filaments, the gas sensor's
+    response, correlated shadowing with fading, call bouts, anemometers) with the robots
+    starting in the plume downstream of the miner, so that they sense from the first steps."""
+    import yaml
+    from swarm_sim.scenario.scenario import find_scenario
+
+    path = find_scenario('mine_roadway_filaments')
+    data = yaml.safe_load(path.read_text())
+    data['map']['file'] = str((path.parent / data['map']['file']).resolve())
+    data['robots']['start_region'] = [66.0, 28.5, 74.0, 31.5]
+    out = tmp_path / 'plume.yaml'
+    out.write_text(yaml.safe_dump(data))
+    return out
 
 
 def installed(package: str, executable: str) -> str:

@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 import pytest
-import yaml
+from graph_helpers import in_the_plume
 from swarm_sim.batch.engine import simulate
-from swarm_sim.scenario.scenario import apply_strategy, find_scenario, load_scenario
+from swarm_sim.scenario.scenario import apply_strategy, load_scenario
 
 PLUGINS = Path(__file__).resolve().parents[1] / 'plugins'
 
@@ -41,13 +41,8 @@ def seen(monkeypatch: pytest.MonkeyPatch) -> list[Any]:
 
 
 def _in_the_plume(tmp_path: Path, world: str = 'nominal') -> Any:
-    path = find_scenario('mine_roadway_filaments')
-    data = yaml.safe_load(path.read_text())
-    data['map']['file'] = str((path.parent / data['map']['file']).resolve())
-    data['robots']['start_region'] = [66.0, 28.5, 74.0, 31.5]
-    out = tmp_path / 'plume.yaml'
-    out.write_text(yaml.safe_dump(data))
-    s = load_scenario(out).with_overrides(robots=3, max_steps=13, world=world)
+    s = load_scenario(in_the_plume(tmp_path)).with_overrides(robots=3, max_steps=13,
+                                                              world=world)
     return apply_strategy(s, 'raw-follow')
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from graph_helpers import swarm
+from graph_helpers import in_the_plume, swarm
 from rosbags.rosbag2 import Reader
 from swarm_fusion.typestore import swarm_typestore
 from swarm_sim.scenario.scenario import find_scenario
@@ -58,16 +58,7 @@ def _mine(family: str, signals: str) -> Callable[[Path], str]:
 
 
 def _in_the_plume(tmp_path: Path) -> str:
-    """mine_roadway_filaments (every model of a mine's signals on: filaments, the gas sensor's
-    response, correlated shadowing with fading, call bouts, anemometers) with the robots
-    starting in the plume downstream of the miner, so that they sense from the first steps."""
-    path = find_scenario('mine_roadway_filaments')
-    data = yaml.safe_load(path.read_text())
-    data['map']['file'] = str((path.parent / data['map']['file']).resolve())
-    data['robots']['start_region'] = [66.0, 28.5, 74.0, 31.5]
-    out = tmp_path / 'plume.yaml'
-    out.write_text(yaml.safe_dump(data))
-    return str(out)
+    return str(in_the_plume(tmp_path))
 
 
 def _mine_signals(family: str) -> Callable[[Path], str]:
