@@ -11,8 +11,8 @@ scripts/setup) in one process and one process per robot, the signals as a mine g
 (gas filaments, the gas sensor's response, correlated shadowing and fading, call bouts,
 anemometers; in one process and one per robot), a world not as believed (--world
 mismatch), a plug-in steered by every raw reading and beacon it is given, and the surge-cast
-baseline (examples/gsl_baselines) in the plume and on a generated layout with the mine's
-signals."""
+baseline (examples/gsl_baselines) in the plume and on a generated layout of each family with
+the mine's signals."""
 
 from __future__ import annotations
 
@@ -78,6 +78,8 @@ def _mine_signals(family: str) -> Callable[[Path], str]:
 
 MAKERS = {'unequal': _unequal_robots, 'district': _district, 'plume': _in_the_plume,
           'room-and-pillar, mine signals': _mine_signals('room-and-pillar'),
+          'longwall, mine signals': _mine_signals('longwall'),
+          'drift, mine signals': _mine_signals('drift'),
           'room-and-pillar': _mine('room-and-pillar', 'roadway'),
           'longwall': _mine('longwall', 'roadway'), 'drift, open signals': _mine('drift', 'open')}
 #: robust-fusion-v2 long enough for the silence to cover cells (133 silent periods of 0.4 s).
@@ -119,6 +121,11 @@ CASES = {
         '--max-steps', '400']),
     'surge-cast (plug-in), room-and-pillar, mine signals': ('room-and-pillar, mine signals', [
         '--robots', '5', '--seed', '2', '--strategy', 'surge-cast', '--max-steps', '300']),
+    'surge-cast (plug-in), longwall, mine signals': ('longwall, mine signals', [
+        '--robots', '5', '--seed', '3', '--strategy', 'surge-cast', '--max-steps', '300']),
+    'surge-cast (plug-in), drift, mine signals, a world not as believed': (
+        'drift, mine signals', ['--robots', '5', '--seed', '4', '--strategy', 'surge-cast',
+                                '--world', 'mismatch', '--max-steps', '300']),
     # a plug-in steered by every raw reading and beacon (tests/plugins/raw_strategies.py)
     'raw readings (plug-in), mine signals, a world not as believed': (
         'plume', ['--robots', '4', '--seed', '3', '--strategy', 'raw-follow', '--world',
