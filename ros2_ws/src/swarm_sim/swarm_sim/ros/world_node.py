@@ -12,7 +12,8 @@ Eq. 5), ``scan`` (16 rays, REP 117), ``signals`` (every sampling period) and ``n
 
 ``mode: lockstep``: step k + 1 is published when every live robot has answered step k (its
 cmd_vel, its fusion state and, if that state says so, its beacon); a robot silent for
-``lost_timeout`` seconds is marked lost. ``mode: realtime``: the world steps every dt of wall
+``lost_timeout`` seconds is marked lost (a pause of the world's own process, :data:`STALL`,
+is not counted as its silence). ``mode: realtime``: the world steps every dt of wall
 time with the latest commands (zero-order hold) and never waits for a robot: it serves any
 that publishes ``cmd_vel``. With a recorder (``wait_for_recorder``) it waits before step 0 until
 the recorder has subscribed to the world's own topics, at most :data:`RECORDER_WAIT` seconds
@@ -66,10 +67,14 @@ from swarm_sim.topics import READY_TOPIC, robot_ns
 from swarm_sim.world.outcome import Faults
 from swarm_sim.world.spatial import row_starts
 
-__all__ = ['RECORDER_WAIT', 'WorldNode', 'main']
+__all__ = ['RECORDER_WAIT', 'STALL', 'WorldNode', 'main']
 
 #: In real time, the longest the world waits for the recorder before step 0 (s).
 RECORDER_WAIT = 10.0
+#: Lockstep: a gap this long (s) between two of the world's checks for lost robots (run every
+#: 0.1 s) is a pause of the world's own process (a kernel compiled in it, swapping, a stopped
+#: terminal), not a silence of the robots: the time it lasted is not counted against them.
+STALL = 1.0
 
 
 @dataclass
@@ -112,6 +117,7 @@ class WorldNode(Node):
         self.answers: list[_Answers] = [_Answers() for _ in range(self.n)]
         self.waiting: set[int] = set()  # live robots that have not answered the step yet
         self.last_heard = np.full(self.n, time.monotonic())
+        self.last_check = time.monotonic()
         self.outbox: list[Beacon] = []  # beacons of the current step, delivered at the next
         self.radio = Radio(self.n, self.signer, self.counters)
         self.latest_cmd = np.zeros((self.n, 2))
@@ -313,9 +319,12 @@ class WorldNode(Node):
         self._advance(v, w)
 
     def _check_lost(self) -> None:
+        now = time.monotonic()
+        gap, self.last_check = now - self.last_check, now
+        if gap > STALL:  # the world itself did not run: the robots could not be heard either
+            self.last_heard += gap
         if self.finished or not self.started:
             return
-        now = time.monotonic()
         # A robot's first step also loads what it computes with (the map's planning graph, the
         # compiled kernels), which on a busy machine can take longer than a step: it has the
         # start timeout for step 0, the lost timeout from then on.
