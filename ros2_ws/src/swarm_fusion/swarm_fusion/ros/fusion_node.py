@@ -132,14 +132,7 @@ class FusionNode(Node):
         self.comm_range = float(declare(
             self, 'comm_range', 0.0, 'take beacons from /swarm/neighbourhood within this range '
             '(m); 0: the world delivers them on neighbours', 0.0, 1e6))
-        ids = declare(self, 'known_robot_ids', [-1], 'IDs beacons may come from ([-1]: any)')
-        self.known_ids = None if list(ids) == [-1] else frozenset(int(i) for i in ids)
-        bounds = declare(self, 'map_bounds', [0.0], '[xmin, ymin, xmax, ymax] beacons must lie '
-                         'in ([0.0]: no check) (m)')
-        self.bounds = tuple(float(b) for b in bounds) if len(bounds) == 4 else None
-        vmax = float(declare(self, 'max_speed', 0.0, 'fastest a sender can move (m/s); beacons '
-                             'jumping faster are rejected (0: no check)', 0.0, 1e3))
-        self.max_speed = vmax if vmax > 0 else None
+        self._declare_beacon_checks()
         qos_name = str(declare(self, 'sensor_qos', 'reliable',
                                'QoS of the odom and signals subscriptions: reliable|best_effort'))
         odom_topic = str(declare(self, 'odom_topic', 'odom', "the robot's pose: odom, or a "
@@ -175,6 +168,23 @@ class FusionNode(Node):
         self.undecodable = 0  # inputs that were no message of their type (cdr.py)
 
         warm_up()  # the compiled kernels loaded before the node's topics announce it
+        self._open_topics(qos_name, odom_topic)
+
+    def _declare_beacon_checks(self) -> None:
+        """The plausibility checks of heard beacons: the ids they may come from, the box
+        their positions must lie in, the fastest a sender may move."""
+        ids = declare(self, 'known_robot_ids', [-1], 'IDs beacons may come from ([-1]: any)')
+        self.known_ids = None if list(ids) == [-1] else frozenset(int(i) for i in ids)
+        bounds = declare(self, 'map_bounds', [0.0], '[xmin, ymin, xmax, ymax] beacons must lie '
+                         'in ([0.0]: no check) (m)')
+        self.bounds = tuple(float(b) for b in bounds) if len(bounds) == 4 else None
+        vmax = float(declare(self, 'max_speed', 0.0, 'fastest a sender can move (m/s); beacons '
+                             'jumping faster are rejected (0: no check)', 0.0, 1e3))
+        self.max_speed = vmax if vmax > 0 else None
+
+    def _open_topics(self, qos_name: str, odom_topic: str) -> None:
+        """The publishers, the raw subscriptions (odom last), diagnostics and the resend
+        timer."""
         self.pub_state = self.create_publisher(FusionState, 'fusion', ROBOT_LINK)
         self.state_msg = FusionState(robot_id=self.robot_id, weights=[float(w) for w in self.w])
         self.state_msg.header.frame_id = self.frame_id

@@ -40,6 +40,7 @@ settings it asks for (beacons every sampling period unless it says otherwise).
 
 from __future__ import annotations
 
+import functools
 import math
 
 from swarm_fusion import ieee_math
@@ -183,9 +184,11 @@ def known_strategies() -> list[tuple[str, str, str]]:
     return out
 
 
+@functools.cache
 def strategy_names() -> str:
     """The strategies a run can name, for a command's ``--help``: the project's own, then the
-    installed plug-ins' (by their entry points: none is loaded)."""
+    installed plug-ins' (by their entry points: none is loaded; read once a process, not once
+    a command's parser)."""
     plugins = sorted(set(plugin_strategies()) - set(DESCRIPTIONS))
     own = ', '.join(STRATEGIES)
     if not plugins:
